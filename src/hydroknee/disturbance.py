@@ -1,0 +1,46 @@
+"""Disturbance fd and interaction force fe of section 4, per unit mass [m/s^2]."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._jit import kernel
+from .params import DisturbanceParams
+
+
+@kernel
+def disturbances(t, rand, scale, freq, fd_sin, fd_cos, fd_rand, fd_const, fe_sin, fe_cos, fe_const):
+    """``(fd, fe)`` at time ``t`` with the held random sample ``rand`` in [0, 1), eq (6).
+
+    ``fd = 1.2 sin(2 pi t) + 2 cos(2 pi t) + 3 rand + 0.5``,
+    ``fe = 2 sin(2 pi t) + 8 cos(2 pi t) + 1`` with the paper's coefficients.
+    """
+    w = 2.0 * np.pi * freq
+    s = np.sin(w * t)
+    c = np.cos(w * t)
+    fd = scale * (fd_sin * s + fd_cos * c + fd_rand * rand + fd_const)
+    fe = scale * (fe_sin * s + fe_cos * c + fe_const)
+    return fd, fe
+
+
+def random_samples(params: DisturbanceParams, n_steps: int, seed: int) -> np.ndarray:
+    """The random term's samples, one per ``hold_steps`` integration steps.
+
+    Parameters
+    ----------
+    params : DisturbanceParams
+        ``random`` false gives the constant mean 0.5.
+    n_steps : int
+        Number of integration steps of the run.
+    seed : int
+        Seed of :func:`numpy.random.default_rng` (PCG64); same seed, same samples.
+
+    Returns
+    -------
+    ndarray
+        ``ceil(n_steps / hold_steps)`` samples in [0, 1) (at least one).
+    """
+    n = max(1, -(-n_steps // params.hold_steps))
+    if not params.random:
+        return np.full(n, 0.5)
+    return np.random.default_rng(seed).random(n)

@@ -1,0 +1,190 @@
+"""Typed, immutable parameter records of a hydroknee run.
+
+Every field carries its SI unit in its description. Quantities that follow from
+others (the flow factor ``tau = Ab/As``, the linkage's derived lengths and angles)
+are functions in :mod:`hydroknee.plant.cylinder` and :mod:`hydroknee.plant.linkage`,
+never stored defaults, so that changing one field can never leave a stale copy.
+
+The defaults of every record are the ``paper`` preset: the published values of
+Yang et al. (2022, Table 1 and section 4) and, for what the paper leaves open, the
+reconstruction's documented choices (``docs/reproduction.md``).
+"""
+
+from __future__ import annotations
+
+import math
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class _Record(BaseModel):
+    """Base of all parameter records: frozen, strict about unknown keys."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", validate_default=True)
+
+
+class PlantParams(_Record):
+    """Hydraulic cylinder and servo valve, eqs (1)-(4) and Table 1."""
+
+    mass: float = Field(10.0, gt=0, description="m: mass acting on the rod [kg]")
+    damping: float = Field(1000.0, ge=0, description="c: viscous damping on the rod [N s/m]")
+    area_b: float = Field(7e-4, gt=0, description="Ab: piston area of chamber b [m^2]")
+    area_s: float = Field(3e-4, gt=0, description="As: piston area of chamber s [m^2]")
+    bulk_modulus: float = Field(0.9e9, gt=0, description="beta_e: effective bulk modulus [Pa]")
+    volume_b: float = Field(92e-6, gt=0, description="Vb: initial volume of chamber b [m^3]")
+    volume_s: float = Field(7e-6, gt=0, description="Vs: initial volume of chamber s [m^3]")
+    valve_gain: float = Field(
+        3e-5, gt=0, description="kv: valve flow/signal gain [m^3/(s V)] (not given by the paper)"
+    )
+    deadband_upper: float = Field(1.5, ge=0, description="b-bar: positive deadband width [V]")
+    deadband_lower: float = Field(1.5, ge=0, description="b: negative deadband width [V]")
+    internal_leakage: float = Field(
+        1e-13, ge=0, description="Cli: internal leakage coefficient, Qli = Cli (Pb - Ps) [m^3/(s Pa)]"
+    )
+    external_leakage: float = Field(
+        1e-14, ge=0, description="Cle: external leakage coefficient, Qle = Cle P [m^3/(s Pa)]"
+    )
+
+
+class LinkageParams(_Record):
+    """Knee linkage lengths of eqs (11)-(12) (section 4 and the SPEC's reconstruction)."""
+
+    d1: float = Field(0.05, gt=0, description="d1: thigh mount offset [m]")
+    d2: float = Field(0.25, gt=0, description="d2: thigh mount distance along the thigh [m]")
+    d3: float = Field(0.08, gt=0, description="d3: shank mount distance along the shank [m]")
+    d4: float = Field(0.06, gt=0, description="d4: shank mount offset [m]")
+    extension_at_max_angle: float = Field(
+        0.008,
+        description=(
+            "rod displacement x1 at the largest reference knee angle; places d7 "
+            "(the actuator length at x1 = 0) [m]"
+        ),
+    )
+
+
+class ReferenceParams(_Record):
+    """Desired knee angle qd(t) = mean + amplitude sin(2 pi f t), section 4."""
+
+    mean_angle: float = Field(math.pi / 2, description="mean knee angle [rad] (paper: 90 deg)")
+    amplitude: float = Field(
+        0.6 * math.pi / 4, ge=0, description="amplitude of the knee angle [rad] (paper: 27 deg)"
+    )
+    frequency: float = Field(1.0, gt=0, description="frequency of the knee motion [Hz]")
+
+
+class DisturbanceParams(_Record):
+    """Disturbance fd and interaction force fe per unit mass, section 4 [m/s^2].
+
+    ``fd = s (a sin(2 pi f t) + b cos(2 pi f t) + r rand + c)`` and
+    ``fe = s (a' sin(2 pi f t) + b' cos(2 pi f t) + c')`` with ``s = scale``.
+    """
+
+    scale: float = Field(1.0, ge=0, description="multiplies fd and fe; 0 turns them off [-]")
+    frequency: float = Field(1.0, gt=0, description="frequency of the periodic terms [Hz]")
+    fd_sin: float = Field(1.2, description="sine coefficient of fd [m/s^2]")
+    fd_cos: float = Field(2.0, description="cosine coefficient of fd [m/s^2]")
+    fd_random: float = Field(3.0, description="coefficient of the uniform random term of fd [m/s^2]")
+    fd_const: float = Field(0.5, description="constant term of fd [m/s^2]")
+    fe_sin: float = Field(2.0, description="sine coefficient of fe [m/s^2]")
+    fe_cos: float = Field(8.0, description="cosine coefficient of fe [m/s^2]")
+    fe_const: float = Field(1.0, description="constant term of fe [m/s^2]")
+    random: bool = Field(
+        True, description="draw rand ~ U[0, 1); false replaces it by its mean 0.5"
+    )
+    hold_steps: int = Field(
+        1, ge=1, description="integration steps over which one random sample is held [-]"
+    )
+
+
+class ControllerParams(_Record):
+    """Backstepping controller of section 3 (state or output feedback) and its switches."""
+
+    output_feedback: bool = Field(
+        False, description="estimate the velocity with the high-gain observer (51)"
+    )
+    disturbance_observer: bool = Field(True, description="use the disturbance observer (27)-(28)")
+    barrier: bool = Field(
+        True, description="barrier Lyapunov term z1/(kb^2 - z1^2) in (31); false uses z1"
+    )
+    direction_aware_gain: bool = Field(
+        False, description="use tau g(x1) as the input gain when the velocity estimate is negative"
+    )
+    k1: float = Field(20.0, description="k1: gain of the virtual law (19) [1/s]")
+    k2: float = Field(60.0, description="k2: gain of the virtual law (31) [1/s]")
+    k3: float = Field(100.0, description="k3: gain of the control law (37) [1/s]")
+    kd: float = Field(5.0, description="kd: disturbance observer gain (27) [1/s]")
+    kb: float = Field(0.05, gt=0, description="kb: bound on the tracking error |z1| [m]")
+    rbf_nodes: int = Field(11, ge=1, le=64, description="number of RBF nodes [-]")
+    rbf_center_min: float = Field(-1.5, description="first RBF centre value [-]")
+    rbf_center_max: float = Field(1.5, description="last RBF centre value [-]")
+    rbf_width: float = Field(1.0, gt=0, description="c_i: RBF width (not given by the paper) [-]")
+    adaptation_gain: float = Field(120.0, gt=0, description="Phi_h: NN adaptation gain (38) [-]")
+    sigma: float = Field(0.01, ge=0, description="sigma_h: sigma-modification (38) [-]")
+    initial_weight: float = Field(0.0, description="W_hat(0), every component [-]")
+    observer_epsilon: float = Field(0.002, gt=0, description="epsilon of the high-gain observer (51) [s]")
+    observer_beta1: float = Field(
+        2.0, gt=0, description="beta1 of the high-gain observer (51) (not given; 2 = critical) [-]"
+    )
+
+
+class InitialState(_Record):
+    """Initial plant state (not given by the paper)."""
+
+    rod_position: float = Field(0.0, description="x1(0) [m]")
+    rod_velocity: float = Field(0.0, description="x2(0) [m/s]")
+    pressure_b: float = Field(3e6, description="Pb(0) [Pa]")
+    pressure_s: float = Field(7e6, description="Ps(0) [Pa]")
+
+
+class SimParams(_Record):
+    """Fixed-step integration and logging."""
+
+    dt: float = Field(1e-5, gt=0, description="integration step [s]")
+    duration: float = Field(10.0, gt=0, description="simulated horizon [s]")
+    log_every: int = Field(100, ge=1, description="log one row every this many steps [-]")
+    seed: int = Field(0, ge=0, description="seed of the random disturbance term [-]")
+    hold_control: bool = Field(
+        True, description="hold u over each step (true) or evaluate it at every RK4 stage"
+    )
+
+
+class Config(_Record):
+    """A complete, resolved description of one closed-loop run."""
+
+    plant: PlantParams = PlantParams()
+    linkage: LinkageParams = LinkageParams()
+    reference: ReferenceParams = ReferenceParams()
+    disturbance: DisturbanceParams = DisturbanceParams()
+    controller: ControllerParams = ControllerParams()
+    initial: InitialState = InitialState()
+    sim: SimParams = SimParams()
+
+
+#: The six controllers of the study and the switches that define them.
+CONTROLLERS: dict[str, dict[str, bool]] = {
+    "sf": dict(output_feedback=False, disturbance_observer=True, barrier=True),
+    "of": dict(output_feedback=True, disturbance_observer=True, barrier=True),
+    "sf-nodob": dict(output_feedback=False, disturbance_observer=False, barrier=True),
+    "of-nodob": dict(output_feedback=True, disturbance_observer=False, barrier=True),
+    "sf-noblf": dict(output_feedback=False, disturbance_observer=True, barrier=False),
+    "of-noblf": dict(output_feedback=True, disturbance_observer=True, barrier=False),
+}
+
+
+def with_controller(config: Config, name: str) -> Config:
+    """Return ``config`` with the switches of the named controller set.
+
+    Parameters
+    ----------
+    config : Config
+        Base configuration.
+    name : str
+        One of :data:`CONTROLLERS` (``sf``, ``of``, ``sf-nodob``, ``of-nodob``,
+        ``sf-noblf``, ``of-noblf``).
+    """
+    if name not in CONTROLLERS:
+        raise ValueError(
+            f"unknown controller {name!r}; expected one of {', '.join(CONTROLLERS)}"
+        )
+    ctrl = config.controller.model_copy(update=CONTROLLERS[name])
+    return config.model_copy(update={"controller": ctrl})

@@ -1,0 +1,172 @@
+"""Knee linkage kinematics, eqs (11)-(12).
+
+``q = q1 + q3 + q2(x1)`` with ``q2 = arccos((d5^2 + d6^2 - (d7 + x1)^2) / (2 d5 d6))``:
+the knee, the thigh mount and the shank mount form a triangle with sides ``d5``
+(knee to thigh mount), ``d6`` (knee to shank mount) and the actuator length
+``L = d7 + x1``. The paper's ``d5 = 12 cm`` ("the length of the piston rod")
+contradicts (12); the reconstruction derives ``d5 = hypot(d1, d2)``,
+``d6 = hypot(d3, d4)``, ``q1 = atan(d1/d2)``, ``q3 = atan(d4/d3)`` and places
+``d7`` so that the rod is at ``extension_at_max_angle`` at the largest reference
+angle (see ``docs/reproduction.md``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._jit import kernel
+from ..params import LinkageParams, ReferenceParams
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Resolved linkage constants of eqs (11)-(12).
+
+    Attributes
+    ----------
+    d5, d6 : float
+        Knee-to-thigh-mount and knee-to-shank-mount distances [m].
+    d7 : float
+        Actuator length at ``x1 = 0`` [m].
+    q1, q3 : float
+        Constant angles of eq (11) [rad].
+    """
+
+    d5: float
+    d6: float
+    d7: float
+    q1: float
+    q3: float
+
+    @property
+    def q_offset(self) -> float:
+        """``q1 + q3`` [rad]."""
+        return self.q1 + self.q3
+
+    @property
+    def length_range(self) -> tuple[float, float]:
+        """Actuator lengths the triangle can take, ``(|d5 - d6|, d5 + d6)`` [m]."""
+        return abs(self.d5 - self.d6), self.d5 + self.d6
+
+    @property
+    def angle_range(self) -> tuple[float, float]:
+        """Knee angles the linkage can reach, ``(q1 + q3, q1 + q3 + pi)`` [rad]."""
+        return self.q_offset, self.q_offset + np.pi
+
+    @property
+    def rod_range(self) -> tuple[float, float]:
+        """Rod displacements ``x1`` within the linkage's reach [m]."""
+        lo, hi = self.length_range
+        return lo - self.d7, hi - self.d7
+
+
+@kernel
+def actuator_length(q, d5, d6, q_offset):
+    """Actuator length ``L(q) = d7 + x1`` from the knee angle, inverse of (12) [m]."""
+    q2 = q - q_offset  # (11)
+    return np.sqrt(d5 * d5 + d6 * d6 - 2.0 * d5 * d6 * np.cos(q2))  # (12)
+
+
+@kernel
+def rod_from_angle(q, d5, d6, d7, q_offset):
+    """Rod displacement ``x1`` and its first two derivatives with respect to ``q``.
+
+    Parameters
+    ----------
+    q : float or ndarray
+        Knee angle [rad], within ``(q1 + q3, q1 + q3 + pi)``.
+    d5, d6, d7 : float
+        Linkage lengths [m].
+    q_offset : float
+        ``q1 + q3`` [rad].
+
+    Returns
+    -------
+    tuple
+        ``(x1 [m], dx1/dq [m/rad], d2x1/dq2 [m/rad^2])``, the analytic Jacobian and
+        Hessian of the map of eqs (11)-(12).
+    """
+    q2 = q - q_offset  # (11)
+    L = np.sqrt(d5 * d5 + d6 * d6 - 2.0 * d5 * d6 * np.cos(q2))  # (12)
+    dL = d5 * d6 * np.sin(q2) / L
+    d2L = (d5 * d6 * np.cos(q2) - dL * dL) / L
+    return L - d7, dL, d2L
+
+
+@kernel
+def angle_from_rod(x1, d5, d6, d7, q_offset):
+    """Knee angle ``q`` from the rod displacement ``x1``, eqs (11)-(12) [rad].
+
+    The caller guarantees the reach, ``|d5 - d6| <= d7 + x1 <= d5 + d6``; use
+    :func:`knee_angle` for a checked version.
+    """
+    L = d7 + x1
+    return q_offset + np.arccos((d5 * d5 + d6 * d6 - L * L) / (2.0 * d5 * d6))  # (11), (12)
+
+
+def geometry(linkage: LinkageParams, reference: ReferenceParams) -> Geometry:
+    """Resolve the linkage constants from the lengths d1-d4 and the reference.
+
+    Parameters
+    ----------
+    linkage : LinkageParams
+        Lengths d1-d4 [m] and the rod extension at the largest reference angle [m].
+    reference : ReferenceParams
+        The reference whose largest angle places ``d7``.
+
+    Returns
+    -------
+    Geometry
+    """
+    d5 = float(np.hypot(linkage.d1, linkage.d2))
+    d6 = float(np.hypot(linkage.d3, linkage.d4))
+    q1 = float(np.arctan(linkage.d1 / linkage.d2))
+    q3 = float(np.arctan(linkage.d4 / linkage.d3))
+    q_max = reference.mean_angle + reference.amplitude
+    L_max = float(actuator_length(q_max, d5, d6, q1 + q3))
+    return Geometry(d5=d5, d6=d6, d7=L_max - linkage.extension_at_max_angle, q1=q1, q3=q3)
+
+
+class ReachError(ValueError):
+    """A knee angle or rod displacement outside the linkage's reach."""
+
+
+def rod_position(knee_angle, geom: Geometry):
+    """Rod displacement [m] for knee angle(s) [rad], checked against the reach.
+
+    Raises
+    ------
+    ReachError
+        If an angle is outside ``geom.angle_range``.
+    """
+    q = np.asarray(knee_angle, dtype=float)
+    lo, hi = geom.angle_range
+    if np.any((q < lo) | (q > hi)) or not np.all(np.isfinite(q)):
+        bad = q[(q < lo) | (q > hi) | ~np.isfinite(q)].flat[0]
+        raise ReachError(
+            f"knee angle {np.degrees(bad):.6g} deg is outside the linkage's reach "
+            f"[{np.degrees(lo):.6g}, {np.degrees(hi):.6g}] deg"
+        )
+    x1, _, _ = rod_from_angle(q, geom.d5, geom.d6, geom.d7, geom.q_offset)
+    return x1
+
+
+def knee_angle(rod_position, geom: Geometry):
+    """Knee angle(s) [rad] for rod displacement(s) [m], checked against the reach.
+
+    Raises
+    ------
+    ReachError
+        If a displacement is outside ``geom.rod_range``.
+    """
+    x1 = np.asarray(rod_position, dtype=float)
+    lo, hi = geom.rod_range
+    out = (x1 < lo) | (x1 > hi) | ~np.isfinite(x1)
+    if np.any(out):
+        bad = x1[out].flat[0]
+        raise ReachError(
+            f"rod displacement {bad:.6g} m is outside the linkage's reach [{lo:.6g}, {hi:.6g}] m"
+        )
+    return angle_from_rod(x1, geom.d5, geom.d6, geom.d7, geom.q_offset)

@@ -1,0 +1,1 @@
+"""Closed-loop simulation: parameter packing, the compiled kernel, integrators, results."""

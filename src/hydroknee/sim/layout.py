@@ -1,0 +1,52 @@
+"""Index layout of the flat arrays the compiled kernels exchange.
+
+The kernel takes one float64 parameter vector ``p`` (built by
+:func:`hydroknee.sim.packing.pack`), a state vector ``X``, and fills a log and a
+metrics vector. These names are the one definition of each position.
+"""
+
+from __future__ import annotations
+
+# ---- parameter vector p -------------------------------------------------------------
+(M, C, AB, AS, BETA_E, VB, VS, KV, B_UP, B_LO, CLI, CLE, TAU,
+ D5, D6, D7, Q_OFF, Q_MEAN, Q_AMP, Q_FREQ,
+ DIST_SCALE, DIST_FREQ, FD_SIN, FD_COS, FD_RAND, FD_CONST, FE_SIN, FE_COS, FE_CONST,
+ K1, K2, K3, KD, KB, RBF_WIDTH, PHI, SIGMA, EPS, BETA1,
+ OF, DOB, BLF, DAG, HOLD,
+ DT, X_MIN, X_MAX, L_MIN, L_MAX, SETTLE) = range(50)
+N_PARAMS = 50
+
+# ---- state vector X -----------------------------------------------------------------
+# plant (xp, vp, Pb, Ps), disturbance observer Z_hat, high-gain observer (w1, w2), then
+# the RBF weights W_hat[0:N].
+XP, VP, PB, PS, ZHAT, W1, W2 = range(7)
+W0 = 7
+
+# ---- log channels -------------------------------------------------------------------
+LOG_CHANNELS = ("t", "x1", "x2", "x2_hat", "Pb", "Ps", "x1d", "dx1d", "z1", "u",
+                "D_hat", "W_norm", "f_total")
+(L_T, L_X1, L_X2, L_X2HAT, L_PB, L_PS, L_X1D, L_DX1D, L_Z1, L_U,
+ L_DHAT, L_WNORM, L_FTOT) = range(13)
+N_CHANNELS = 13
+
+# ---- metrics accumulators -----------------------------------------------------------
+(A_N, A_SUM_Z1SQ, A_MAX_Z1, A_N_AFTER, A_SUM_Z1SQ_AFTER, A_MAX_Z1_AFTER,
+ A_FIRST_VIOLATION, A_SUM_USQ, A_MAX_U, A_EVENT_T) = range(10)
+N_ACC = 10
+
+# ---- status codes -------------------------------------------------------------------
+OK = 0
+END_STOP_B = 1  # chamber b volume reached zero (rod fully retracted)
+END_STOP_S = 2  # chamber s volume reached zero (rod fully extended)
+OUT_OF_REACH = 3  # actuator length outside the linkage's triangle
+BARRIER = 4  # |z1| >= kb under a barrier law
+NON_FINITE = 5  # non-finite state or control
+
+EVENTS = {
+    OK: None,
+    END_STOP_B: "end_stop_b",
+    END_STOP_S: "end_stop_s",
+    OUT_OF_REACH: "out_of_reach",
+    BARRIER: "barrier_violation",
+    NON_FINITE: "non_finite",
+}

@@ -1,0 +1,149 @@
+"""Results of a run: the logged time series, the metrics and the stopping event."""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..params import Config
+from ..plant.linkage import angle_from_rod, geometry
+from ..reference import knee_reference
+from . import layout as L
+
+#: Columns of a run's CSV, in order, with their SI units.
+CSV_COLUMNS: dict[str, str] = {
+    "t": "s", "q": "rad", "qd": "rad", "x1": "m", "x1d": "m", "z1": "m", "u": "V",
+    "x2": "m/s", "x2_hat": "m/s", "Pb": "Pa", "Ps": "Pa", "D_hat": "m/s^2",
+    "W_norm": "-", "f_total": "m/s^2",
+}
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """One closed-loop run.
+
+    Attributes
+    ----------
+    config : Config
+        The resolved configuration that produced it.
+    controller : str
+        Controller name (``sf``, ``of``, ... or ``custom``).
+    series : dict of str to ndarray
+        Logged time series, the keys of :data:`CSV_COLUMNS` (SI units).
+    metrics : dict
+        Scalar metrics, see :func:`metrics_from`.
+    final_state : ndarray
+        Closed-loop state at the end (or at the stopping event).
+    """
+
+    config: Config
+    controller: str
+    series: dict[str, np.ndarray]
+    metrics: dict
+    final_state: np.ndarray = field(repr=False)
+
+    @property
+    def stopped_early(self) -> bool:
+        """Whether an event stopped the run before its horizon."""
+        return bool(self.metrics["stopped_early"])
+
+    def to_csv(self, path: str | os.PathLike) -> Path:
+        """Write the time series as CSV (atomically: temporary file, then rename)."""
+        return write_csv(path, self.series)
+
+
+def series_from_log(log: np.ndarray, config: Config) -> dict[str, np.ndarray]:
+    """Named series from the kernel's log array, with the knee angles added."""
+    geom = geometry(config.linkage, config.reference)
+    ref = config.reference
+    col = {name: log[:, i].copy() for i, name in enumerate(L.LOG_CHANNELS)}
+    t = col["t"]
+    qd, _, _ = knee_reference(t, ref.mean_angle, ref.amplitude, ref.frequency)
+    q = angle_from_rod(col["x1"], geom.d5, geom.d6, geom.d7, geom.q_offset)
+    col["q"] = np.asarray(q, dtype=float)
+    col["qd"] = np.asarray(qd, dtype=float)
+    return {name: col[name] for name in CSV_COLUMNS}
+
+
+def metrics_from(acc: np.ndarray, status: int, config: Config, X: np.ndarray,
+                 settle_time: float) -> dict:
+    """Scalar metrics of a run from the kernel's full-rate accumulators.
+
+    Returns
+    -------
+    dict
+        ``rms_z1``, ``max_abs_z1`` (whole run) and ``rms_z1_settled``,
+        ``max_abs_z1_settled`` (after ``settle_time``) [m]; ``first_violation_time``,
+        the first time ``|z1| >= kb`` [s] or ``None``; ``rms_u``, ``max_abs_u`` [V];
+        ``stopped_early``, ``event`` (``None`` or type, time and state at the event),
+        ``simulated_time`` [s] and ``steps``.
+    """
+    n = acc[L.A_N]
+    n_after = acc[L.A_N_AFTER]
+    event = L.EVENTS[status]
+    first = acc[L.A_FIRST_VIOLATION]
+    if event == "barrier_violation" and first < 0:
+        first = acc[L.A_EVENT_T]
+    out = {
+        "rms_z1": math.sqrt(acc[L.A_SUM_Z1SQ] / n) if n else None,
+        "max_abs_z1": float(acc[L.A_MAX_Z1]) if n else None,
+        "rms_z1_settled": math.sqrt(acc[L.A_SUM_Z1SQ_AFTER] / n_after) if n_after else None,
+        "max_abs_z1_settled": float(acc[L.A_MAX_Z1_AFTER]) if n_after else None,
+        "first_violation_time": float(first) if first >= 0 else None,
+        "rms_u": math.sqrt(acc[L.A_SUM_USQ] / n) if n else None,
+        "max_abs_u": float(acc[L.A_MAX_U]) if n else None,
+        "steps": int(n),
+        "simulated_time": float(n * config.sim.dt),
+        "settle_time": settle_time,
+        "kb": config.controller.kb,
+        "stopped_early": event is not None,
+        "event": None,
+    }
+    if event is not None:
+        out["event"] = {
+            "type": event,
+            "time": float(acc[L.A_EVENT_T]),
+            "state": {
+                "rod_position": float(X[L.XP]), "rod_velocity": float(X[L.VP]),
+                "pressure_b": float(X[L.PB]), "pressure_s": float(X[L.PS]),
+            },
+        }
+    return out
+
+
+def write_csv(path: str | os.PathLike, series: dict[str, np.ndarray]) -> Path:
+    """Write named equal-length series as CSV with a header, atomically.
+
+    The data go to a temporary file in the target directory, which is renamed into
+    place only when complete, so an interrupted write never leaves a truncated file.
+    Numbers are written with 12 significant digits (``%.12g``); the same series give
+    the same bytes.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    names = list(series)
+    data = np.column_stack([np.asarray(series[k], dtype=float) for k in names])
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", newline="") as fh:
+            fh.write(",".join(names) + "\n")
+            np.savetxt(fh, data, fmt="%.12g", delimiter=",")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def read_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """Read a CSV written by :func:`write_csv` into named series."""
+    with open(path) as fh:
+        names = fh.readline().strip().split(",")
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {name: data[:, i] for i, name in enumerate(names)}
