@@ -1,0 +1,31 @@
+"""Fig 5: desired knee angle and desired rod displacement over time."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import matplotlib.pyplot as plt
+
+from ..sim.results import RunResult
+from .plotting import save
+
+STEM = "fig05_reference"
+
+
+def make(runs: dict[str, RunResult], out_dir: Path, preset: str) -> list[Path]:
+    """Plot ``qd`` [deg] and ``x1d`` [mm] as logged by the state-feedback run."""
+    s = runs["sf"].series
+    fig, ax1 = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
+    ax1.plot(s["t"], np.degrees(s["qd"]), color="tab:red", lw=1.5, label="desired knee angle $q_d$")
+    ax1.set_xlabel("time $t$ [s]")
+    ax1.set_ylabel("desired knee angle $q_d$ [deg]", color="tab:red")
+    ax2 = ax1.twinx()
+    ax2.plot(s["t"], s["x1d"] * 1e3, color="tab:blue", lw=1.5,
+             label="desired rod displacement $x_{1d}$")
+    ax2.set_ylabel("desired rod displacement $x_{1d}$ [mm]", color="tab:blue")
+    ax1.set_title(f"Fig. 5: reference ({preset} preset)")
+    ax1.grid(alpha=0.3)
+    lines = ax1.get_lines() + ax2.get_lines()
+    ax1.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="lower right")
+    return save(fig, out_dir, STEM)

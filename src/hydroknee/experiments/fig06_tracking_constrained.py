@@ -1,0 +1,17 @@
+"""Fig. 6: Desired and actual rod displacement of the four constrained controllers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..sim.results import RunResult
+from .claims import CONSTRAINED
+from .plotting import tracking_figure, save
+
+STEM = "fig06_tracking_constrained"
+
+
+def make(runs: dict[str, RunResult], out_dir: Path, preset: str) -> list[Path]:
+    """Draw the figure from the runs and save it as PNG and PDF."""
+    fig = tracking_figure(runs, CONSTRAINED, f"Fig. 6: position tracking of the constrained controllers ({preset} preset)")
+    return save(fig, out_dir, STEM)

@@ -1,0 +1,17 @@
+"""Fig. 7: Tracking error of the four constrained controllers, with +-kb."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..sim.results import RunResult
+from .claims import CONSTRAINED
+from .plotting import error_figure, save
+
+STEM = "fig07_error_constrained"
+
+
+def make(runs: dict[str, RunResult], out_dir: Path, preset: str) -> list[Path]:
+    """Draw the figure from the runs and save it as PNG and PDF."""
+    fig = error_figure(runs, CONSTRAINED, f"Fig. 7: tracking error of the constrained controllers ({preset} preset)")
+    return save(fig, out_dir, STEM)

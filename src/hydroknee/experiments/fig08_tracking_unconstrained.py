@@ -1,0 +1,17 @@
+"""Fig. 8: Desired and actual rod displacement of SF and OF without the barrier function."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..sim.results import RunResult
+from .claims import UNCONSTRAINED
+from .plotting import tracking_figure, save
+
+STEM = "fig08_tracking_unconstrained"
+
+
+def make(runs: dict[str, RunResult], out_dir: Path, preset: str) -> list[Path]:
+    """Draw the figure from the runs and save it as PNG and PDF."""
+    fig = tracking_figure(runs, UNCONSTRAINED, f"Fig. 8: position tracking without the BLF ({preset} preset)")
+    return save(fig, out_dir, STEM)

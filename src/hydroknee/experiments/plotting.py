@@ -1,0 +1,74 @@
+"""Shared figure style and saving for the study's figures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from ..sim.results import RunResult  # noqa: E402
+
+#: Colour and label of each controller in every figure.
+STYLE = {
+    "sf": ("tab:blue", "state feedback (SF)"),
+    "of": ("tab:orange", "output feedback (OF)"),
+    "sf-nodob": ("tab:green", "SF without DOB"),
+    "of-nodob": ("tab:red", "OF without DOB"),
+    "sf-noblf": ("tab:purple", "SF without BLF"),
+    "of-noblf": ("tab:brown", "OF without BLF"),
+}
+
+
+def save(fig, out_dir: Path, stem: str) -> list[Path]:
+    """Save ``fig`` as ``stem.png`` and ``stem.pdf`` in ``out_dir``; close it."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for ext in ("png", "pdf"):
+        path = out_dir / f"{stem}.{ext}"
+        # deterministic PDF bytes: no creation date
+        meta = {"CreationDate": None} if ext == "pdf" else {"Software": None}
+        fig.savefig(path, dpi=150, metadata=meta)
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
+def tracking_figure(runs: dict[str, RunResult], names, title: str):
+    """Desired and actual rod displacement of the named runs [mm] over time [s]."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
+    first = runs[names[0]].series
+    ax.plot(first["t"], first["x1d"] * 1e3, color="black", lw=2.0, label="desired $x_{1d}$")
+    for name in names:
+        s = runs[name].series
+        color, label = STYLE[name]
+        if runs[name].stopped_early:
+            ev = runs[name].metrics["event"]
+            label += f" (stopped at {ev['time']:.3g} s: {ev['type']})"
+        ax.plot(s["t"], s["x1"] * 1e3, color=color, lw=1.1, label=label)
+    ax.set_xlabel("time $t$ [s]")
+    ax.set_ylabel("rod displacement $x_1$ [mm]")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+def error_figure(runs: dict[str, RunResult], names, title: str):
+    """Tracking error ``z1`` of the named runs [mm] with ``+-kb`` drawn."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
+    kb = runs[names[0]].config.controller.kb
+    for name in names:
+        s = runs[name].series
+        color, label = STYLE[name]
+        ax.plot(s["t"], s["z1"] * 1e3, color=color, lw=1.1, label=label)
+    ax.axhline(kb * 1e3, color="black", ls="--", lw=1.0, label=r"$\pm k_b$")
+    ax.axhline(-kb * 1e3, color="black", ls="--", lw=1.0)
+    ax.set_xlabel("time $t$ [s]")
+    ax.set_ylabel("tracking error $z_1 = x_1 - x_{1d}$ [mm]")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    return fig

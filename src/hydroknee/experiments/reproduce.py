@@ -1,0 +1,119 @@
+"""``hydroknee reproduce``: the study of section 4 (Figs 5-9), its claims and its report."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+from .. import __version__
+from ..params import Config
+from .. import presets as preset_module
+from . import (fig05_reference, fig06_tracking_constrained, fig07_error_constrained,
+               fig08_tracking_unconstrained, fig09_error_unconstrained)
+from .claims import CONSTRAINED, UNCONSTRAINED
+from .report import render_report
+from .study import run_study, study_claims
+
+FIGURES = (fig05_reference, fig06_tracking_constrained, fig07_error_constrained,
+           fig08_tracking_unconstrained, fig09_error_unconstrained)
+
+#: Metrics shown per controller in the report and the comparison.
+REPORTED = ("rms_z1", "max_abs_z1", "rms_z1_settled", "max_abs_z1_settled",
+            "first_violation_time", "rms_u", "max_abs_u")
+
+
+class OutputExistsError(FileExistsError):
+    """The output directory exists and overwriting was not allowed."""
+
+
+def _summary(runs, claims, config: Config, preset: str, seed: int) -> dict:
+    return {
+        "preset": preset,
+        "seed": seed,
+        "hydroknee_version": __version__,
+        "controllers": {name: r.metrics for name, r in runs.items()},
+        "claims": claims,
+        "config": config.model_dump(mode="json"),
+    }
+
+
+def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config | None = None,
+              seed: int | None = None, compare: bool = True, force: bool = False,
+              progress: Callable[[str, str, int, int], None] | None = None) -> dict:
+    """Run the study and write its figures, CSVs, ``metrics.json`` and ``report.md``.
+
+    Parameters
+    ----------
+    out_dir : path
+        Output directory; written in a staging directory beside it and moved into
+        place when complete, so an interrupted run leaves no half-written result.
+    preset : str
+        Name of the preset the figures use (``paper``, ``calibrated``, ``retuned``).
+    config : Config, optional
+        Configuration to use instead of the preset's (for ``--scenario``/``--set``);
+        ``preset`` is then only its label.
+    seed : int, optional
+        Seed of the random disturbance; default the configuration's.
+    compare : bool
+        Also run every preset and append the side-by-side table to the report.
+    force : bool
+        Replace an existing ``out_dir``.
+    progress : callable, optional
+        ``progress(preset, controller, steps_done, steps_total)``.
+
+    Returns
+    -------
+    dict
+        The content of ``metrics.json``.
+    """
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not force:
+        raise OutputExistsError(
+            f"output directory {out_dir} exists; choose another --out or pass --force")
+    config = config if config is not None else preset_module.get(preset)
+    seed = config.sim.seed if seed is None else seed
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".partial",
+                                  dir=out_dir.parent))
+    try:
+        cb = None if progress is None else (lambda c, d, n: progress(preset, c, d, n))
+        runs = run_study(config, seed=seed, progress=cb)
+        claims = study_claims(runs)
+        summary = _summary(runs, claims, config, preset, seed)
+        for name, run in runs.items():
+            run.to_csv(stage / "runs" / f"{name}.csv")
+        figures = []
+        for module in FIGURES:
+            figures += [p.name for p in module.make(runs, stage, preset)]
+        comparison = {}
+        if compare:
+            for other in preset_module.PRESETS:
+                if other == preset and config == preset_module.get(preset):
+                    comparison[other] = {"controllers": summary["controllers"], "claims": claims}
+                    continue
+                ocb = None if progress is None else (lambda c, d, n, _o=other: progress(_o, c, d, n))
+                oruns = run_study(preset_module.get(other), seed=seed, progress=ocb)
+                comparison[other] = {"controllers": {n: r.metrics for n, r in oruns.items()},
+                                     "claims": study_claims(oruns)}
+        summary["comparison"] = comparison
+        (stage / "metrics.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        (stage / "report.md").write_text(render_report(summary, figures))
+        if out_dir.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".old",
+                                        dir=out_dir.parent))
+            os.replace(out_dir, old / out_dir.name)
+            os.replace(stage, out_dir)
+            shutil.rmtree(old)
+        else:
+            os.replace(stage, out_dir)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    return summary
+
+
+__all__ = ["reproduce", "OutputExistsError", "CONSTRAINED", "UNCONSTRAINED", "REPORTED"]

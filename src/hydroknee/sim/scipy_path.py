@@ -1,0 +1,286 @@
+"""Cross-check path: the closed loop integrated by :mod:`scipy.integrate`.
+
+The right-hand side is the compiled kernel
+:func:`hydroknee.sim.closed_loop.closed_loop_rhs` itself, called from Python at every
+stage of an adaptive explicit Runge-Kutta method (``RK45`` or ``DOP853``); no
+equation is repeated here. The valve command is evaluated from the state at every
+right-hand-side call (continuous control, ``use_u_in=False``), so this path is the
+reference for the fixed-step kernel run with ``config.sim.hold_control = False``.
+The random disturbance term is held at one constant sample over the whole run.
+
+Only explicit methods are offered. The right-hand side is discontinuous at zero rod
+velocity (the flow branches of (3), the input map (10) and the direction-aware gain
+switch do not cancel in general, e.g. with a deadband, with the velocity estimate of
+output feedback, or without the direction-aware gain), and the implicit methods of
+:func:`scipy.integrate.solve_ivp` (``Radau``, ``BDF``, ``LSODA`` when it switches)
+are known to converge to wrong trajectories on it: their Newton iterations and
+finite-difference Jacobians straddle the jump. The explicit methods with tight
+tolerances only pay for a jump with small steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import integrate
+
+from ..params import Config
+from . import layout as L
+from .closed_loop import _log_row, closed_loop_rhs, state_status
+from .packing import initial_state, n_steps, pack, rbf_centers
+from .results import series_from_log
+
+#: The explicit methods of :mod:`scipy.integrate` this path accepts.
+METHODS = {"RK45": integrate.RK45, "DOP853": integrate.DOP853, "RK23": integrate.RK23}
+
+
+class _InvalidState(Exception):
+    """Raised by the right-hand side at a state the kernel marks as an event."""
+
+    def __init__(self, status: int, t: float):
+        super().__init__(L.EVENTS[status], t)
+        self.status = status
+        self.t = t
+
+
+@dataclass(frozen=True)
+class IvpRun:
+    """One closed-loop run integrated by :func:`solve_ivp_closed_loop`.
+
+    Attributes
+    ----------
+    series : dict of str to ndarray
+        The same named series as :attr:`hydroknee.sim.results.RunResult.series`
+        (SI units), at the requested output times (up to the event, if any).
+    states : ndarray, shape (n_times, n_state)
+        The closed-loop state at each output time (layout of
+        :mod:`hydroknee.sim.layout`).
+    final_state : ndarray
+        State at the end of the horizon, or the last valid state before an event.
+    event : dict or None
+        ``None``, or ``{"type", "time", "state"}`` as in the kernel's metrics; the
+        time is that of the last accepted step before the event [s].
+    rand : float
+        The constant random sample used [-].
+    nfev : int
+        Number of right-hand-side evaluations.
+    n_steps : int
+        Number of accepted steps.
+    """
+
+    series: dict[str, np.ndarray]
+    states: np.ndarray = field(repr=False)
+    final_state: np.ndarray = field(repr=False)
+    event: dict | None
+    rand: float
+    nfev: int
+    n_steps: int
+
+    @property
+    def stopped_early(self) -> bool:
+        """Whether an event stopped the run before the last output time."""
+        return self.event is not None
+
+
+def log_times(config: Config) -> np.ndarray:
+    """Times at which the fixed-step kernel logs a row [s].
+
+    Every ``config.sim.log_every``-th step and the final step of
+    ``round(duration / dt)`` steps, i.e. the ``t`` series of
+    :func:`hydroknee.simulate` on a run without event.
+    """
+    steps = n_steps(config)
+    idx = np.arange(0, steps, config.sim.log_every)
+    idx = np.append(idx, steps)
+    return idx * config.sim.dt
+
+
+def default_atol(config: Config, rtol: float) -> np.ndarray:
+    """Absolute tolerances per state component, ``rtol`` times a typical magnitude.
+
+    Magnitudes: rod position 1e-2 m, velocity 1e-1 m/s, pressures 1e6 Pa, observer
+    state ``Z_hat`` 1e1 m/s^2, ``w1`` 1e-2 m, ``w2 = eps x2_hat`` ``eps`` x 1e-1 m, RBF
+    weights 1 [-].
+    """
+    n_w = config.controller.rbf_nodes
+    scale = np.ones(L.W0 + n_w)
+    scale[L.XP] = 1e-2
+    scale[L.VP] = 1e-1
+    scale[L.PB] = 1e6
+    scale[L.PS] = 1e6
+    scale[L.ZHAT] = 1e1
+    scale[L.W1] = 1e-2
+    scale[L.W2] = config.controller.observer_epsilon * 1e-1
+    return rtol * scale
+
+
+def _constant_sample(config: Config, rand: float | None) -> float:
+    ds = config.disturbance
+    if rand is not None:
+        rand = float(rand)
+        if not 0.0 <= rand < 1.0:
+            raise ValueError(f"rand must be in [0, 1), got {rand!r}")
+        return rand
+    if not ds.random or ds.scale == 0.0 or ds.fd_random == 0.0:
+        return 0.5
+    raise ValueError(
+        "the configuration draws a random disturbance term; the solve_ivp path holds it "
+        "constant: pass rand=<sample in [0, 1)> or set disturbance.random = False"
+    )
+
+
+def solve_ivp_closed_loop(config: Config, t_eval=None, *, method: str = "DOP853",
+                          rtol: float = 1e-10, atol=None, rand: float | None = None,
+                          max_step: float = np.inf, first_step: float | None = None) -> IvpRun:
+    """Integrate the closed loop of ``config`` with an adaptive explicit Runge-Kutta
+    method of :mod:`scipy.integrate`, on the kernel's own right-hand side.
+
+    Parameters
+    ----------
+    config : Config
+        The run. ``config.sim.dt`` and ``config.sim.hold_control`` are not used
+        (the step is adaptive and the control is evaluated at every stage);
+        ``config.sim.duration`` and ``log_every`` only give the default ``t_eval``.
+    t_eval : array_like, optional
+        Increasing output times [s], all ``>= 0``; the integration runs from 0 to
+        ``t_eval[-1]``. Default: :func:`log_times` of ``config``.
+    method : {"DOP853", "RK45", "RK23"}
+        Explicit method (see the module docstring for why ``Radau``/``BDF`` are
+        refused: they converge to wrong trajectories on this discontinuous
+        right-hand side).
+    rtol : float
+        Relative tolerance [-].
+    atol : float or array_like, optional
+        Absolute tolerance per state component (state units); default
+        :func:`default_atol`.
+    rand : float, optional
+        Constant sample of the random disturbance term, in [0, 1). Default: the mean
+        0.5, allowed only when the configuration does not draw the term
+        (``disturbance.random`` false, or a zero scale or coefficient).
+    max_step : float
+        Largest step [s].
+    first_step : float, optional
+        Initial step [s]; default chosen by scipy.
+
+    Returns
+    -------
+    IvpRun
+        Series, states, the event (if the trajectory left the valid set, at the last
+        accepted step, as the fixed-step kernel reports it) and solver counters.
+
+    Raises
+    ------
+    ValueError
+        For an unknown or implicit method, bad output times, or a random disturbance
+        without a constant sample.
+    """
+    if method not in METHODS:
+        raise ValueError(
+            f"method {method!r} is not offered; use one of {', '.join(METHODS)} "
+            "(implicit methods converge to wrong trajectories here)"
+        )
+    t_eval = log_times(config) if t_eval is None else np.asarray(t_eval, dtype=float)
+    if t_eval.ndim != 1 or t_eval.size == 0 or t_eval[0] < 0.0 or np.any(np.diff(t_eval) <= 0):
+        raise ValueError("t_eval must be a non-empty, strictly increasing array of times >= 0")
+    r = _constant_sample(config, rand)
+    p = pack(config)
+    v = rbf_centers(config)
+    X0 = initial_state(config)
+    n = X0.shape[0]
+    n_w = v.shape[0]
+    atol = default_atol(config, rtol) if atol is None else atol
+    Xh = np.empty(6)
+    Pi = np.empty(n_w)
+    dX = np.empty(n)
+
+    def fun(t, y):
+        X = np.ascontiguousarray(y, dtype=np.float64)
+        out = closed_loop_rhs(t, X, r, 0.0, False, p, v, Xh, Pi, dX)
+        st = int(out[0])
+        if st == L.OK and not np.isfinite(out[1]):
+            st = L.NON_FINITE
+        if st != L.OK:
+            raise _InvalidState(st, t)
+        return dX.copy()
+
+    log = np.zeros((t_eval.size + 1, L.N_CHANNELS))
+    states = np.zeros((t_eval.size + 1, n))
+    row = 0
+
+    def record(t, X):
+        nonlocal row
+        out = closed_loop_rhs(t, X, r, 0.0, False, p, v, Xh, Pi, np.empty(n))
+        _log_row(log, row, t, X, out[1], out[2], out[3], out[4], out[5], out[6], out[7], n_w)
+        states[row] = X
+        row += 1
+
+    t_end = float(t_eval[-1])
+    k = 0  # next output time to fill
+    status = int(state_status(X0, p))
+    t_valid, X_valid = 0.0, X0.copy()
+    nfev = 0
+    accepted = 0
+    if status == L.OK:
+        try:
+            fun(0.0, X0)
+        except _InvalidState as exc:
+            status = exc.status
+    if status == L.OK and t_eval[0] == 0.0:
+        record(0.0, X0)
+        k = 1
+    if status == L.OK and t_end > 0.0:
+        kwargs = {} if first_step is None else {"first_step": first_step}
+        solver = METHODS[method](fun, 0.0, X0, t_end, rtol=rtol, atol=atol,
+                                 max_step=max_step, **kwargs)
+        while solver.status == "running":
+            try:
+                message = solver.step()
+            except _InvalidState as exc:
+                status = exc.status
+                break
+            if solver.status == "failed":
+                raise RuntimeError(f"solve_ivp {method} failed: {message}")
+            accepted += 1
+            st = int(state_status(np.ascontiguousarray(solver.y), p))
+            if st != L.OK:
+                status = st
+                break
+            dense = solver.dense_output()
+            while k < t_eval.size and t_eval[k] <= solver.t:
+                record(float(t_eval[k]), np.ascontiguousarray(dense(t_eval[k])))
+                k += 1
+            t_valid, X_valid = float(solver.t), solver.y.copy()
+        nfev = solver.nfev
+    event = None
+    if status != L.OK:
+        if row == 0 or log[row - 1, L.L_T] != t_valid:
+            record(t_valid, X_valid)
+        event = {
+            "type": L.EVENTS[status],
+            "time": t_valid,
+            "state": {
+                "rod_position": float(X_valid[L.XP]), "rod_velocity": float(X_valid[L.VP]),
+                "pressure_b": float(X_valid[L.PB]), "pressure_s": float(X_valid[L.PS]),
+            },
+        }
+    series = series_from_log(log[:row], config)
+    return IvpRun(series=series, states=states[:row].copy(), final_state=X_valid.copy(),
+                  event=event, rand=r, nfev=int(nfev), n_steps=accepted)
+
+
+def solve_ivp_run(config: Config, t_eval=None, method: str = "DOP853", rtol: float = 1e-10,
+                  atol=None, *, rand: float | None = None,
+                  max_step: float = np.inf) -> dict[str, np.ndarray]:
+    """Named series of the closed loop integrated by ``scipy`` (see
+    :func:`solve_ivp_closed_loop` for the parameters and the method restriction).
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``t`` [s], ``q``, ``qd`` [rad], ``x1``, ``x1d``, ``z1`` [m], ``u`` [V], ``x2``,
+        ``x2_hat`` [m/s], ``Pb``, ``Ps`` [Pa], ``D_hat`` [m/s^2], ``W_norm`` [-],
+        ``f_total`` [m/s^2], the keys of :data:`hydroknee.sim.results.CSV_COLUMNS`.
+    """
+    return solve_ivp_closed_loop(config, t_eval, method=method, rtol=rtol, atol=atol,
+                                 rand=rand, max_step=max_step).series
