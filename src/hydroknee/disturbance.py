@@ -9,18 +9,31 @@ from .params import DisturbanceParams
 
 
 @kernel
-def disturbances(t, rand, scale, freq, fd_sin, fd_cos, fd_rand, fd_const, fe_sin, fe_cos, fe_const):
-    """``(fd, fe)`` at time ``t`` with the held random sample ``rand`` in [0, 1), eq (6).
+def periodic_disturbances(t, scale, freq, fd_sin, fd_cos, fd_const, fe_sin, fe_cos, fe_const):
+    """Deterministic parts ``(fd - random term, fe)`` at time ``t`` [m/s^2], section 4.
 
-    ``fd = 1.2 sin(2 pi t) + 2 cos(2 pi t) + 3 rand + 0.5``,
-    ``fe = 2 sin(2 pi t) + 8 cos(2 pi t) + 1`` with the paper's coefficients.
+    ``fd = 1.2 sin(2 pi t) + 2 cos(2 pi t) + 3 rand + 0.5`` and
+    ``fe = 2 sin(2 pi t) + 8 cos(2 pi t) + 1`` with the paper's coefficients; this
+    returns fd without its ``3 rand`` term (:func:`random_disturbance`).
     """
     w = 2.0 * np.pi * freq
     s = np.sin(w * t)
     c = np.cos(w * t)
-    fd = scale * (fd_sin * s + fd_cos * c + fd_rand * rand + fd_const)
-    fe = scale * (fe_sin * s + fe_cos * c + fe_const)
-    return fd, fe
+    return scale * (fd_sin * s + fd_cos * c + fd_const), scale * (fe_sin * s + fe_cos * c + fe_const)
+
+
+@kernel
+def random_disturbance(rand, scale, fd_rand):
+    """Random term of fd for the held sample ``rand`` in [0, 1) [m/s^2]."""
+    return scale * fd_rand * rand
+
+
+@kernel
+def disturbances(t, rand, scale, freq, fd_sin, fd_cos, fd_rand, fd_const, fe_sin, fe_cos, fe_const):
+    """``(fd, fe)`` at time ``t`` with the held random sample ``rand``, eq (6) [m/s^2]."""
+    fd, fe = periodic_disturbances(t, scale, freq, fd_sin, fd_cos, fd_const, fe_sin, fe_cos,
+                                   fe_const)
+    return fd + random_disturbance(rand, scale, fd_rand), fe
 
 
 def random_samples(params: DisturbanceParams, n_steps: int, seed: int) -> np.ndarray:

@@ -2,9 +2,18 @@
 
 ``Pi_i(X) = exp(-||X - b_i||^2 / c^2)`` with centres ``b_i = v_i [1, ..., 1]``, the
 ``v_i`` evenly spaced on ``[center_min, center_max]``, and one width ``c``.
+
+:func:`rbf_activations` evaluates that definition directly. The closed loop uses
+:func:`rbf_update`, which evaluates the same activations for evenly spaced centres
+with two exponentials instead of one per node and fuses them with the adaptation
+law: along the nodes the exponent is a parabola in the node index, so neighbouring
+activations differ by a factor whose logarithm changes by the constant ``-b``.
+Starting at the largest activation keeps every factor at most one (no overflow).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -26,17 +35,90 @@ def rbf_activations(X, v, width, Pi):
     Pi : ndarray, shape (N,)
         Output, overwritten.
     """
-    n = X.shape[0]
-    S1 = 0.0
-    S2 = 0.0
-    for j in range(n):
-        S1 += X[j]
-        S2 += X[j] * X[j]
     inv_c2 = 1.0 / (width * width)
     for i in range(v.shape[0]):
-        # ||X - v_i 1||^2 = S2 - 2 v_i S1 + n v_i^2
-        d2 = S2 - 2.0 * v[i] * S1 + n * v[i] * v[i]
+        d2 = 0.0
+        for j in range(X.shape[0]):
+            d2 += (X[j] - v[i]) * (X[j] - v[i])
         Pi[i] = np.exp(-d2 * inv_c2)  # Lemma 3
+
+
+@kernel
+def rbf_update(x_a, x_b, x_c, x_d, x_e, x_f, W, dW, off, n_w, v0, dv, inv_c2, decay,
+               z3, Phi, sigma):
+    """Network output ``W^T Pi(Xh)`` and the adaptation law (38), fused.
+
+    Parameters
+    ----------
+    x_a ... x_f : float
+        The six components of ``Xh = [x1, x2, z1, dz1, alpha1, alpha2]``.
+    W, dW : ndarray
+        Arrays holding the weights and receiving their rates at ``off:off + n_w``.
+    off, n_w : int
+        Offset and number of the weights.
+    v0, dv : float
+        First centre value and the spacing of the centres.
+    inv_c2 : float
+        ``1 / c^2``.
+    decay : float
+        ``exp(-2 n dv^2 / c^2)`` with ``n = 6`` (see :func:`rbf_constants`).
+    z3 : float
+        Third backstepping error [m/s^2].
+    Phi, sigma : float
+        Adaptation gain and sigma-modification of (38).
+
+    Returns
+    -------
+    float
+        ``W^T Pi(Xh)``; ``dW[off + i] = Phi (Pi_i z3 - sigma W_i)`` is written.
+    """
+    S1 = x_a + x_b + x_c + x_d + x_e + x_f
+    S2 = x_a * x_a + x_b * x_b + x_c * x_c + x_d * x_d + x_e * x_e + x_f * x_f
+    n = 6.0
+    # exponent e_i = -(S2 - 2 v_i S1 + n v_i^2) / c^2; e_{i+1} - e_i = a - b i
+    b = 2.0 * n * dv * dv * inv_c2
+    a = (2.0 * dv * S1 - n * dv * (2.0 * v0 + dv)) * inv_c2
+    peak = n_w - 1
+    if b > 0.0:
+        ic = a / b
+        if ic <= 0.0:
+            peak = 0
+        elif ic < n_w - 1:
+            peak = int(math.ceil(ic))
+    vp = v0 + peak * dv
+    P = np.exp(-(S2 - 2.0 * vp * S1 + n * vp * vp) * inv_c2)  # Lemma 3 at the largest node
+    k = off + peak
+    out = W[k] * P
+    dW[k] = Phi * (P * z3 - sigma * W[k])  # (38)
+    # neighbour factors: up exp(a - b peak), down exp(b (peak - 1) - a) = decay / up
+    up = np.exp(a - b * peak) if peak < n_w - 1 else 1.0
+    if peak < n_w - 1:
+        Pi = P
+        r = up
+        for i in range(peak + 1, n_w):
+            Pi *= r
+            r *= decay
+            k = off + i
+            out += W[k] * Pi
+            dW[k] = Phi * (Pi * z3 - sigma * W[k])  # (38)
+    if peak > 0:
+        Pi = P
+        r = decay / up if (peak < n_w - 1 and up > 0.0) else np.exp(b * (peak - 1) - a)
+        for i in range(peak - 1, -1, -1):
+            Pi *= r
+            r *= decay
+            k = off + i
+            out += W[k] * Pi
+            dW[k] = Phi * (Pi * z3 - sigma * W[k])  # (38)
+    return out
+
+
+def rbf_constants(n_nodes: int, center_min: float, center_max: float, width: float):
+    """``(v0, dv, inv_c2, decay)`` of :func:`rbf_update` for evenly spaced centres."""
+    v = centers(n_nodes, center_min, center_max)
+    dv = float(v[1] - v[0]) if n_nodes > 1 else 0.0
+    inv_c2 = 1.0 / (width * width)
+    return float(v[0]), dv, inv_c2, math.exp(-2.0 * 6.0 * dv * dv * inv_c2)
 
 
 @kernel

@@ -12,8 +12,8 @@ import numpy as np
 from .._jit import kernel
 from ..control.backstepping import control_voltage, virtual_laws
 from ..control.disturbance_observer import dob_rate
-from ..control.rbf import rbf_activations, weight_rates
-from ..disturbance import disturbances
+from ..control.rbf import rbf_update
+from ..disturbance import periodic_disturbances, random_disturbance
 from ..observers.high_gain import hgo_rates, hgo_velocity
 from ..plant.cylinder import leakage_flows, load_acceleration, pressure_rates, rod_acceleration
 from ..plant.valve import deadband, valve_flows
@@ -23,38 +23,48 @@ from .integrators import rk4_combine, rk4_stage
 
 
 @kernel
-def closed_loop_rhs(t, X, rand, u_in, use_u_in, p, v, Xh, Pi, dX):
+def exogenous(t, p):
+    """Signals that depend on time only: ``(x1d, dx1d, fd without its random term, fe)``.
+
+    The reference of section 4 through the linkage map, and the disturbances' periodic
+    parts; the kernel evaluates them once per distinct stage time.
+    """
+    x1d, dx1d, _ = rod_reference(t, p[L.Q_MEAN], p[L.Q_AMP], p[L.Q_FREQ],
+                                 p[L.D5], p[L.D6], p[L.D7], p[L.Q_OFF])
+    fd0, fe = periodic_disturbances(t, p[L.DIST_SCALE], p[L.DIST_FREQ], p[L.FD_SIN],
+                                    p[L.FD_COS], p[L.FD_CONST], p[L.FE_SIN], p[L.FE_COS],
+                                    p[L.FE_CONST])
+    return x1d, dx1d, fd0, fe
+
+
+@kernel
+def closed_loop_rhs(X, x1d, dx1d, fd, fe, u_in, use_u_in, p, dX):
     """Time derivative of the closed-loop state.
 
     Parameters
     ----------
-    t : float
-        Time [s].
     X : ndarray
         Closed-loop state (layout in :mod:`hydroknee.sim.layout`).
-    rand : float
-        Random disturbance sample held over the current step, in [0, 1).
+    x1d, dx1d : float
+        Desired rod position [m] and velocity [m/s] at this time.
+    fd, fe : float
+        Disturbance and interaction force per unit mass at this time [m/s^2].
     u_in : float
         Valve command to apply when ``use_u_in`` (a held control) [V].
     use_u_in : bool
         Apply ``u_in`` instead of the command computed from ``X``.
     p : ndarray
         Parameter vector (:func:`hydroknee.sim.packing.pack`).
-    v : ndarray
-        RBF centre values.
-    Xh, Pi : ndarray
-        Work arrays for the network input (6) and activations (N).
     dX : ndarray
         Output: the derivative, overwritten.
 
     Returns
     -------
     tuple
-        ``(status, u, z1, x2c, D_hat, f_total, x1d, dx1d)``: a status code of
-        :mod:`hydroknee.sim.layout` (``OK`` or the event that makes the state
-        invalid), the command computed from ``X`` (or ``u_in``), the tracking error,
-        the velocity the controller used, the disturbance estimate, ``fd + fe`` and
-        the reference.
+        ``(status, u, z1, x2c, D_hat)``: a status code of :mod:`hydroknee.sim.layout`
+        (``OK`` or the event that makes the state invalid), the command computed from
+        ``X`` (or ``u_in``), the tracking error, the velocity the controller used and
+        the disturbance estimate.
     """
     xp = X[L.XP]
     vp = X[L.VP]
@@ -69,13 +79,10 @@ def closed_loop_rhs(t, X, rand, u_in, use_u_in, p, v, Xh, Pi, dX):
     beta_e = p[L.BETA_E]
     kv = p[L.KV]
     tau = p[L.TAU]
-
-    x1d, dx1d, _ = rod_reference(t, p[L.Q_MEAN], p[L.Q_AMP], p[L.Q_FREQ],
-                                 p[L.D5], p[L.D6], p[L.D7], p[L.Q_OFF])
     if xp <= p[L.X_MIN]:
-        return L.END_STOP_B, u_in, xp - x1d, vp, 0.0, 0.0, x1d, dx1d
+        return L.END_STOP_B, u_in, xp - x1d, vp, 0.0
     if xp >= p[L.X_MAX]:
-        return L.END_STOP_S, u_in, xp - x1d, vp, 0.0, 0.0, x1d, dx1d
+        return L.END_STOP_S, u_in, xp - x1d, vp, 0.0
 
     # ---- controller (section 3) --------------------------------------------------
     output_feedback = p[L.OF] != 0.0
@@ -87,18 +94,11 @@ def closed_loop_rhs(t, X, rand, u_in, use_u_in, p, v, Xh, Pi, dX):
         xp, x2c, x1d, dx1d, X[L.ZHAT], m, c, p[L.K1], p[L.K2], p[L.KD], p[L.KB],
         use_dob, use_barrier)
     if use_barrier and abs(z1) >= p[L.KB]:
-        return L.BARRIER, u_in, z1, x2c, D_hat, 0.0, x1d, dx1d
+        return L.BARRIER, u_in, z1, x2c, D_hat
     z3 = x3 - alpha2  # (15)
-    Xh[0] = xp
-    Xh[1] = x2c
-    Xh[2] = z1
-    Xh[3] = dz1
-    Xh[4] = alpha1
-    Xh[5] = alpha2
-    rbf_activations(Xh, v, p[L.RBF_WIDTH], Pi)
-    n_w = Pi.shape[0]
-    W_Pi = weight_rates(X[L.W0:L.W0 + n_w], Pi, z3, p[L.PHI], p[L.SIGMA],
-                        dX[L.W0:L.W0 + n_w])  # (38)
+    W_Pi = rbf_update(xp, x2c, z1, dz1, alpha1, alpha2, X, dX, L.W0, X.shape[0] - L.W0,
+                      p[L.RBF_V0], p[L.RBF_DV], p[L.RBF_INV_C2], p[L.RBF_DECAY],
+                      z3, p[L.PHI], p[L.SIGMA])  # Lemma 3, (38)
     if use_u_in:
         u = u_in
     else:
@@ -114,8 +114,6 @@ def closed_loop_rhs(t, X, rand, u_in, use_u_in, p, v, Xh, Pi, dX):
         dX[L.W2] = 0.0
 
     # ---- plant (1)-(4) -----------------------------------------------------------
-    fd, fe = disturbances(t, rand, p[L.DIST_SCALE], p[L.DIST_FREQ], p[L.FD_SIN], p[L.FD_COS],
-                          p[L.FD_RAND], p[L.FD_CONST], p[L.FE_SIN], p[L.FE_COS], p[L.FE_CONST])
     xn = deadband(u, p[L.B_UP], p[L.B_LO])  # (4)
     Qb, Qs = valve_flows(xn, vp, kv, tau)  # (3)
     Qli, Qle1, Qle2 = leakage_flows(Pb, Ps, p[L.CLI], p[L.CLE])
@@ -124,7 +122,17 @@ def closed_loop_rhs(t, X, rand, u_in, use_u_in, p, v, Xh, Pi, dX):
     dPb, dPs = pressure_rates(xp, vp, Pb, Ps, Qb, Qs, Qli, Qle1, Qle2, Ab, As, Vb, Vs, beta_e)
     dX[L.PB] = dPb  # (2)
     dX[L.PS] = dPs  # (2)
-    return L.OK, u, z1, x2c, D_hat, fd + fe, x1d, dx1d
+    return L.OK, u, z1, x2c, D_hat
+
+
+@kernel
+def closed_loop_rhs_at(t, X, rand, p, dX):
+    """:func:`closed_loop_rhs` at time ``t`` with the control evaluated from ``X``
+    (continuous control) and the random sample ``rand``: the form an adaptive ODE
+    solver needs. Returns the same tuple."""
+    x1d, dx1d, fd0, fe = exogenous(t, p)
+    fd = fd0 + random_disturbance(rand, p[L.DIST_SCALE], p[L.FD_RAND])
+    return closed_loop_rhs(X, x1d, dx1d, fd, fe, 0.0, False, p, dX)
 
 
 @kernel
@@ -165,7 +173,7 @@ def _log_row(log, row, t, X, u, z1, x2c, D_hat, f_total, x1d, dx1d, n_w):
 
 
 @kernel
-def run_closed_loop(X, p, v, rand, step_start, step_stop, n_steps, hold_steps, log_every,
+def run_closed_loop(X, p, rand, step_start, step_stop, n_steps, hold_steps, log_every,
                     log, row, acc):
     """Integrate the closed loop from step ``step_start`` up to ``step_stop`` (fixed RK4
     steps of ``p[DT]``) of a run of ``n_steps`` steps.
@@ -173,8 +181,10 @@ def run_closed_loop(X, p, v, rand, step_start, step_stop, n_steps, hold_steps, l
     The valve command is computed from the state at the start of each step and held
     over it (``p[HOLD] != 0``), or evaluated at every stage. The controller's own
     states (disturbance observer, high-gain observer, RBF weights) are integrated
-    alongside the plant. The run stops at the first event (``layout`` status codes),
-    keeping the last valid state in ``X``.
+    alongside the plant. The time-dependent inputs are evaluated once per distinct
+    stage time (start, middle, end of a step; the end is the next step's start). The
+    run stops at the first event (``layout`` status codes), keeping the last valid
+    state in ``X``.
 
     Parameters
     ----------
@@ -182,8 +192,6 @@ def run_closed_loop(X, p, v, rand, step_start, step_stop, n_steps, hold_steps, l
         Initial state; overwritten with the final (or last valid) state.
     p : ndarray
         Parameter vector.
-    v : ndarray
-        RBF centre values.
     rand : ndarray
         Random disturbance samples, one per ``hold_steps`` steps.
     step_start, step_stop : int
@@ -205,31 +213,33 @@ def run_closed_loop(X, p, v, rand, step_start, step_stop, n_steps, hold_steps, l
         ``OK`` and ``next_step > n_steps``.
     """
     n = X.shape[0]
-    n_w = v.shape[0]
+    n_w = n - L.W0
     h = p[L.DT]
     hold = p[L.HOLD] != 0.0
     settle = p[L.SETTLE]
     kb = p[L.KB]
+    scale = p[L.DIST_SCALE]
+    fd_rand = p[L.FD_RAND]
     k1 = np.empty(n)
     k2 = np.empty(n)
     k3 = np.empty(n)
     k4 = np.empty(n)
     Xs = np.empty(n)
-    Xh = np.empty(6)
-    Pi = np.empty(n_w)
     status = L.OK
     step = step_start
     t = step * h
+    x1d, dx1d, fd0, fe = exogenous(t, p)
     while step < step_stop:
         t = step * h
-        r = rand[min(step, n_steps - 1) // hold_steps]
-        st, u, z1, x2c, D_hat, f_total, x1d, dx1d = closed_loop_rhs(
-            t, X, r, 0.0, False, p, v, Xh, Pi, k1)
+        t_mid = t + 0.5 * h
+        t_end = (step + 1) * h
+        fr = random_disturbance(rand[min(step, n_steps - 1) // hold_steps], scale, fd_rand)
+        st, u, z1, x2c, D_hat = closed_loop_rhs(X, x1d, dx1d, fd0 + fr, fe, 0.0, False, p, k1)
         if st == L.OK and not np.isfinite(u):
             st = L.NON_FINITE
         if st != L.OK or step == n_steps:
             if row < log.shape[0]:
-                _log_row(log, row, t, X, u, z1, x2c, D_hat, f_total, x1d, dx1d, n_w)
+                _log_row(log, row, t, X, u, z1, x2c, D_hat, fd0 + fr + fe, x1d, dx1d, n_w)
                 row += 1
             status = st
             step += 1
@@ -251,17 +261,19 @@ def run_closed_loop(X, p, v, rand, step_start, step_stop, n_steps, hold_steps, l
         if abs(u) > acc[L.A_MAX_U]:
             acc[L.A_MAX_U] = abs(u)
         if step % log_every == 0 and row < log.shape[0]:
-            _log_row(log, row, t, X, u, z1, x2c, D_hat, f_total, x1d, dx1d, n_w)
+            _log_row(log, row, t, X, u, z1, x2c, D_hat, fd0 + fr + fe, x1d, dx1d, n_w)
             row += 1
         # RK4 stages; the held command u is applied at every stage
+        m_x1d, m_dx1d, m_fd0, m_fe = exogenous(t_mid, p)
+        e_x1d, e_dx1d, e_fd0, e_fe = exogenous(t_end, p)
         rk4_stage(Xs, X, 0.5 * h, k1)
-        st = closed_loop_rhs(t + 0.5 * h, Xs, r, u, hold, p, v, Xh, Pi, k2)[0]
+        st = closed_loop_rhs(Xs, m_x1d, m_dx1d, m_fd0 + fr, m_fe, u, hold, p, k2)[0]
         if st == L.OK:
             rk4_stage(Xs, X, 0.5 * h, k2)
-            st = closed_loop_rhs(t + 0.5 * h, Xs, r, u, hold, p, v, Xh, Pi, k3)[0]
+            st = closed_loop_rhs(Xs, m_x1d, m_dx1d, m_fd0 + fr, m_fe, u, hold, p, k3)[0]
         if st == L.OK:
             rk4_stage(Xs, X, h, k3)
-            st = closed_loop_rhs(t + h, Xs, r, u, hold, p, v, Xh, Pi, k4)[0]
+            st = closed_loop_rhs(Xs, e_x1d, e_dx1d, e_fd0 + fr, e_fe, u, hold, p, k4)[0]
         if st == L.OK:
             for i in range(n):
                 Xs[i] = X[i]
@@ -271,11 +283,12 @@ def run_closed_loop(X, p, v, rand, step_start, step_stop, n_steps, hold_steps, l
             # the step cannot be completed: stop at its start, keep the valid state
             status = st
             if row < log.shape[0] and (step % log_every != 0):
-                _log_row(log, row, t, X, u, z1, x2c, D_hat, f_total, x1d, dx1d, n_w)
+                _log_row(log, row, t, X, u, z1, x2c, D_hat, fd0 + fr + fe, x1d, dx1d, n_w)
                 row += 1
             break
         for i in range(n):
             X[i] = Xs[i]
+        x1d, dx1d, fd0, fe = e_x1d, e_dx1d, e_fd0, e_fe
         step += 1
     if status != L.OK:
         acc[L.A_EVENT_T] = t

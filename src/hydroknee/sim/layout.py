@@ -11,10 +11,10 @@ from __future__ import annotations
 (M, C, AB, AS, BETA_E, VB, VS, KV, B_UP, B_LO, CLI, CLE, TAU,
  D5, D6, D7, Q_OFF, Q_MEAN, Q_AMP, Q_FREQ,
  DIST_SCALE, DIST_FREQ, FD_SIN, FD_COS, FD_RAND, FD_CONST, FE_SIN, FE_COS, FE_CONST,
- K1, K2, K3, KD, KB, RBF_WIDTH, PHI, SIGMA, EPS, BETA1,
+ K1, K2, K3, KD, KB, RBF_V0, RBF_DV, RBF_INV_C2, RBF_DECAY, PHI, SIGMA, EPS, BETA1,
  OF, DOB, BLF, DAG, HOLD,
- DT, X_MIN, X_MAX, L_MIN, L_MAX, SETTLE) = range(50)
-N_PARAMS = 50
+ DT, X_MIN, X_MAX, L_MIN, L_MAX, SETTLE) = range(53)
+N_PARAMS = 53
 
 # ---- state vector X -----------------------------------------------------------------
 # plant (xp, vp, Pb, Ps), disturbance observer Z_hat, high-gain observer (w1, w2), then

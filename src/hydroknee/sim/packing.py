@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control.rbf import centers
+from ..control.rbf import centers, rbf_constants
 from ..params import Config
 from ..plant.cylinder import flow_factor, stroke_limits
 from ..plant.linkage import geometry
@@ -30,6 +30,8 @@ def pack(config: Config) -> np.ndarray:
     geom = geometry(config.linkage, ref)
     x_min, x_max = stroke_limits(pl.area_b, pl.area_s, pl.volume_b, pl.volume_s)
     l_min, l_max = geom.length_range
+    v0, dv, inv_c2, decay = rbf_constants(ct.rbf_nodes, ct.rbf_center_min, ct.rbf_center_max,
+                                          ct.rbf_width)
     p = np.zeros(L.N_PARAMS)
     values = {
         L.M: pl.mass, L.C: pl.damping, L.AB: pl.area_b, L.AS: pl.area_s,
@@ -44,7 +46,8 @@ def pack(config: Config) -> np.ndarray:
         L.FD_CONST: ds.fd_const, L.FE_SIN: ds.fe_sin, L.FE_COS: ds.fe_cos,
         L.FE_CONST: ds.fe_const,
         L.K1: ct.k1, L.K2: ct.k2, L.K3: ct.k3, L.KD: ct.kd, L.KB: ct.kb,
-        L.RBF_WIDTH: ct.rbf_width, L.PHI: ct.adaptation_gain, L.SIGMA: ct.sigma,
+        L.RBF_V0: v0, L.RBF_DV: dv, L.RBF_INV_C2: inv_c2,
+        L.RBF_DECAY: decay, L.PHI: ct.adaptation_gain, L.SIGMA: ct.sigma,
         L.EPS: ct.observer_epsilon, L.BETA1: ct.observer_beta1,
         L.OF: ct.output_feedback, L.DOB: ct.disturbance_observer, L.BLF: ct.barrier,
         L.DAG: ct.direction_aware_gain, L.HOLD: config.sim.hold_control,

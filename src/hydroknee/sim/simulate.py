@@ -8,7 +8,7 @@ from ..disturbance import random_samples
 from ..params import Config, with_controller
 from . import layout as L
 from .closed_loop import init_accumulators, run_closed_loop
-from .packing import SETTLE_TIME, initial_state, n_steps, pack, rbf_centers
+from .packing import SETTLE_TIME, initial_state, n_steps, pack
 from .results import RunResult, metrics_from, series_from_log
 
 #: Steps integrated per kernel call when progress is reported.
@@ -51,7 +51,6 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
         config = config.model_copy(update={"sim": config.sim.model_copy(update={"seed": seed})})
     name = controller or "custom"
     p = pack(config)
-    v = rbf_centers(config)
     X = initial_state(config)
     steps = n_steps(config)
     ds = config.disturbance
@@ -64,7 +63,7 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
     step, row, status = 0, 0, L.OK
     while step <= steps:
         stop = min(step + chunk, steps + 1)
-        status, step, row = run_closed_loop(X, p, v, rand, step, stop, steps, ds.hold_steps,
+        status, step, row = run_closed_loop(X, p, rand, step, stop, steps, ds.hold_steps,
                                             log_every, log, row, acc)
         status, step, row = int(status), int(step), int(row)
         if progress is not None:
