@@ -260,6 +260,12 @@ def run_closed_loop(X, p, rand, step_start, step_stop, n_steps, hold_steps, log_
         acc[L.A_SUM_USQ] += u * u
         if abs(u) > acc[L.A_MAX_U]:
             acc[L.A_MAX_U] = abs(u)
+        p_lo = min(X[L.PB], X[L.PS])
+        p_hi = max(X[L.PB], X[L.PS])
+        if p_lo < acc[L.A_MIN_P]:
+            acc[L.A_MIN_P] = p_lo
+        if p_hi > acc[L.A_MAX_P]:
+            acc[L.A_MAX_P] = p_hi
         if step % log_every == 0 and row < log.shape[0]:
             _log_row(log, row, t, X, u, z1, x2c, D_hat, fd0 + fr + fe, x1d, dx1d, n_w)
             row += 1
@@ -302,3 +308,5 @@ def init_accumulators(acc):
         acc[i] = 0.0
     acc[L.A_FIRST_VIOLATION] = -1.0
     acc[L.A_EVENT_T] = -1.0
+    acc[L.A_MIN_P] = np.inf
+    acc[L.A_MAX_P] = -np.inf

@@ -31,8 +31,8 @@ N_CHANNELS = 13
 
 # ---- metrics accumulators -----------------------------------------------------------
 (A_N, A_SUM_Z1SQ, A_MAX_Z1, A_N_AFTER, A_SUM_Z1SQ_AFTER, A_MAX_Z1_AFTER,
- A_FIRST_VIOLATION, A_SUM_USQ, A_MAX_U, A_EVENT_T) = range(10)
-N_ACC = 10
+ A_FIRST_VIOLATION, A_SUM_USQ, A_MAX_U, A_EVENT_T, A_MIN_P, A_MAX_P) = range(12)
+N_ACC = 12
 
 # ---- status codes -------------------------------------------------------------------
 OK = 0

@@ -1,21 +1,26 @@
 """Cross-check path: the closed loop integrated by :mod:`scipy.integrate`.
 
 The right-hand side is the compiled kernel
-:func:`hydroknee.sim.closed_loop.closed_loop_rhs` itself, called from Python at every
+:func:`hydroknee.sim.closed_loop.closed_loop_rhs` itself, through its time-explicit
+form :func:`hydroknee.sim.closed_loop.closed_loop_rhs_at`, called from Python at every
 stage of an adaptive explicit Runge-Kutta method (``RK45`` or ``DOP853``); no
 equation is repeated here. The valve command is evaluated from the state at every
 right-hand-side call (continuous control, ``use_u_in=False``), so this path is the
 reference for the fixed-step kernel run with ``config.sim.hold_control = False``.
 The random disturbance term is held at one constant sample over the whole run.
 
-Only explicit methods are offered. The right-hand side is discontinuous at zero rod
-velocity (the flow branches of (3), the input map (10) and the direction-aware gain
-switch do not cancel in general, e.g. with a deadband, with the velocity estimate of
-output feedback, or without the direction-aware gain), and the implicit methods of
-:func:`scipy.integrate.solve_ivp` (``Radau``, ``BDF``, ``LSODA`` when it switches)
-are known to converge to wrong trajectories on it: their Newton iterations and
-finite-difference Jacobians straddle the jump. The explicit methods with tight
-tolerances only pay for a jump with small steps.
+Only explicit methods are offered. The right-hand side jumps at zero rod velocity
+(the flow branches of (3), the input map (10) and the direction-aware gain switch do
+not cancel in general: with a deadband, with the velocity estimate of output
+feedback, or without the direction-aware gain), and the implicit methods of
+:func:`scipy.integrate.solve_ivp` are known to converge to wrong trajectories on it:
+their Newton iterations and finite-difference Jacobians straddle the jump. Measured
+on 0.3 s of state feedback with ``kv = 3e-6``, the retuned gains, the published
+deadband and the disturbance at its mean, ``Radau`` ended 1.1 mm (rtol 1e-8) and
+0.4 mm (rtol 1e-10) away from ``DOP853`` at rtol 1e-12, i.e. it did not converge as
+the tolerance was tightened, while ``DOP853``/``RK45`` agreed to 3e-11 m; ``BDF``
+stopped with a step-size underflow on another deadband case. The explicit methods
+pay for a jump only with small steps.
 """
 
 from __future__ import annotations
@@ -25,10 +30,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import integrate
 
+from ..disturbance import random_disturbance
 from ..params import Config
 from . import layout as L
-from .closed_loop import _log_row, closed_loop_rhs, state_status
-from .packing import initial_state, n_steps, pack, rbf_centers
+from .closed_loop import _log_row, closed_loop_rhs_at, exogenous, state_status
+from .packing import initial_state, n_steps, pack
 from .results import series_from_log
 
 #: The explicit methods of :mod:`scipy.integrate` this path accepts.
@@ -185,18 +191,15 @@ def solve_ivp_closed_loop(config: Config, t_eval=None, *, method: str = "DOP853"
         raise ValueError("t_eval must be a non-empty, strictly increasing array of times >= 0")
     r = _constant_sample(config, rand)
     p = pack(config)
-    v = rbf_centers(config)
     X0 = initial_state(config)
     n = X0.shape[0]
-    n_w = v.shape[0]
+    n_w = n - L.W0
     atol = default_atol(config, rtol) if atol is None else atol
-    Xh = np.empty(6)
-    Pi = np.empty(n_w)
     dX = np.empty(n)
 
     def fun(t, y):
         X = np.ascontiguousarray(y, dtype=np.float64)
-        out = closed_loop_rhs(t, X, r, 0.0, False, p, v, Xh, Pi, dX)
+        out = closed_loop_rhs_at(t, X, r, p, dX)
         st = int(out[0])
         if st == L.OK and not np.isfinite(out[1]):
             st = L.NON_FINITE
@@ -210,8 +213,10 @@ def solve_ivp_closed_loop(config: Config, t_eval=None, *, method: str = "DOP853"
 
     def record(t, X):
         nonlocal row
-        out = closed_loop_rhs(t, X, r, 0.0, False, p, v, Xh, Pi, np.empty(n))
-        _log_row(log, row, t, X, out[1], out[2], out[3], out[4], out[5], out[6], out[7], n_w)
+        _, u, z1, x2c, D_hat = closed_loop_rhs_at(t, X, r, p, np.empty(n))
+        x1d, dx1d, fd0, fe = exogenous(t, p)
+        f_total = fd0 + random_disturbance(r, p[L.DIST_SCALE], p[L.FD_RAND]) + fe
+        _log_row(log, row, t, X, u, z1, x2c, D_hat, f_total, x1d, dx1d, n_w)
         states[row] = X
         row += 1
 
