@@ -1,0 +1,154 @@
+"""Many independent runs in parallel on the machine's cores, compiled once.
+
+Every run of a batch is the same kernel :func:`~hydroknee.sim.closed_loop.run_closed_loop`
+on its own parameter vector, state and random samples, so a batch run equals the
+corresponding single run of :func:`~hydroknee.sim.simulate.simulate` bit for bit.
+Runs are processed in chunks so that memory stays bounded (the random samples of a
+chunk only) and progress can be reported.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+from numba import prange
+
+from .._jit import kernel
+from ..disturbance import random_samples
+from ..params import Config, with_controller
+from ..presets import apply_overrides
+from . import layout as L
+from .closed_loop import init_accumulators, run_closed_loop
+from .packing import SETTLE_TIME, initial_state, n_steps, pack
+from .results import metrics_from, series_from_log
+
+
+@kernel(parallel=True)
+def _run_many(X, n_x, P, rand, n_rand, steps, hold, log_every, logs, acc, status, rows):
+    """Run ``X.shape[0]`` closed loops in parallel (one ``prange`` iteration each)."""
+    for r in prange(X.shape[0]):
+        init_accumulators(acc[r])
+        st, _, row = run_closed_loop(X[r, :n_x[r]], P[r], rand[r, :n_rand[r]], 0,
+                                     steps[r] + 1, steps[r], hold[r], log_every[r],
+                                     logs[r], 0, acc[r])
+        status[r] = st
+        rows[r] = row
+
+
+@dataclass(frozen=True)
+class BatchRun:
+    """One run of a batch.
+
+    Attributes
+    ----------
+    index : int
+        Position in the batch.
+    seed : int
+        Seed of the random disturbance.
+    overrides : dict
+        Dotted-key overrides applied to the base configuration.
+    metrics : dict
+        Metrics as for a single run (:func:`~hydroknee.sim.results.metrics_from`).
+    series : dict or None
+        Logged time series, only when the batch keeps them.
+    """
+
+    index: int
+    seed: int
+    overrides: dict
+    metrics: dict
+    series: dict | None = field(default=None, repr=False)
+
+
+def jobs(seeds: Iterable[int] = (0,), variations: Sequence[dict] | None = None):
+    """The batch's jobs: every variation (dotted-key overrides) with every seed."""
+    variations = list(variations) if variations else [{}]
+    return [(dict(v), int(s)) for v, s in itertools.product(variations, list(seeds))]
+
+
+def run_batch(base: Config, controller: str | None = None, *, seeds: Iterable[int] = (0,),
+              variations: Sequence[dict] | None = None, keep_series: bool = False,
+              threads: int | None = None, chunk: int | None = None,
+              progress: Callable[[int, int], None] | None = None) -> list[BatchRun]:
+    """Simulate every (variation, seed) pair of a batch in parallel.
+
+    Parameters
+    ----------
+    base : Config
+        Base configuration.
+    controller : str, optional
+        Study controller whose switches apply (see :data:`hydroknee.params.CONTROLLERS`).
+    seeds : iterable of int
+        Seeds of the random disturbance.
+    variations : sequence of dict, optional
+        Dotted-key overrides (e.g. ``{"plant.valve_gain": 1e-6}``); each is run with
+        every seed. Default: the base configuration only.
+    keep_series : bool
+        Keep each run's decimated time series (memory grows with the batch).
+    threads : int, optional
+        Worker threads; default all of numba's (the machine's cores).
+    chunk : int, optional
+        Runs per parallel call; default ``8 * threads``.
+    progress : callable, optional
+        ``progress(runs_done, runs_total)`` after each chunk.
+
+    Returns
+    -------
+    list of BatchRun
+        In job order.
+    """
+    configs = []
+    all_jobs = jobs(seeds, variations)
+    for overrides, seed in all_jobs:
+        cfg = apply_overrides(base, {**overrides, "sim.seed": seed})
+        configs.append(with_controller(cfg, controller) if controller else cfg)
+    n_threads = numba.config.NUMBA_NUM_THREADS if threads is None else int(threads)
+    previous = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(n_threads, numba.config.NUMBA_NUM_THREADS)))
+    size = chunk or 8 * numba.get_num_threads()
+    out: list[BatchRun] = []
+    try:
+        for start in range(0, len(configs), size):
+            part = configs[start:start + size]
+            out += _run_chunk(part, all_jobs[start:start + size], start, keep_series)
+            if progress is not None:
+                progress(len(out), len(configs))
+    finally:
+        numba.set_num_threads(previous)
+    return out
+
+
+def _run_chunk(configs: list[Config], job_list, offset: int, keep_series: bool):
+    R = len(configs)
+    states = [initial_state(c) for c in configs]
+    steps = np.array([n_steps(c) for c in configs], dtype=np.int64)
+    rands = [random_samples(c.disturbance, int(s), c.sim.seed) for c, s in zip(configs, steps)]
+    X = np.zeros((R, max(s.size for s in states)))
+    n_x = np.array([s.size for s in states], dtype=np.int64)
+    for r, s in enumerate(states):
+        X[r, :s.size] = s
+    rand = np.zeros((R, max(a.size for a in rands)))
+    n_rand = np.array([a.size for a in rands], dtype=np.int64)
+    for r, a in enumerate(rands):
+        rand[r, :a.size] = a
+    P = np.stack([pack(c) for c in configs])
+    hold = np.array([c.disturbance.hold_steps for c in configs], dtype=np.int64)
+    log_every = np.array([c.sim.log_every for c in configs], dtype=np.int64)
+    n_rows = int(max(steps // log_every + 2)) if keep_series else 0
+    logs = np.zeros((R, n_rows, L.N_CHANNELS))
+    acc = np.zeros((R, L.N_ACC))
+    status = np.zeros(R, dtype=np.int64)
+    rows = np.zeros(R, dtype=np.int64)
+    _run_many(X, n_x, P, rand, n_rand, steps, hold, log_every, logs, acc, status, rows)
+    result = []
+    for r, cfg in enumerate(configs):
+        overrides, seed = job_list[r]
+        metrics = metrics_from(acc[r], int(status[r]), cfg, X[r, :n_x[r]], SETTLE_TIME)
+        series = series_from_log(logs[r, :rows[r]], cfg) if keep_series else None
+        result.append(BatchRun(index=offset + r, seed=seed, overrides=overrides,
+                               metrics=metrics, series=series))
+    return result
