@@ -16,7 +16,7 @@ from . import (fig05_reference, fig06_tracking_constrained, fig07_error_constrai
                fig08_tracking_unconstrained, fig09_error_unconstrained)
 from .claims import CONSTRAINED, UNCONSTRAINED
 from .report import render_report
-from .study import run_study, study_claims
+from .study import run_studies, study_claims
 
 FIGURES = (fig05_reference, fig06_tracking_constrained, fig07_error_constrained,
            fig08_tracking_unconstrained, fig09_error_unconstrained)
@@ -43,7 +43,7 @@ def _summary(runs, claims, config: Config, preset: str, seed: int) -> dict:
 
 def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config | None = None,
               seed: int | None = None, compare: bool = True, force: bool = False,
-              progress: Callable[[str, str, int, int], None] | None = None) -> dict:
+              progress: Callable[[int, int], None] | None = None) -> dict:
     """Run the study and write its figures, CSVs, ``metrics.json`` and ``report.md``.
 
     Parameters
@@ -63,7 +63,7 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
     force : bool
         Replace an existing ``out_dir``.
     progress : callable, optional
-        ``progress(preset, controller, steps_done, steps_total)``.
+        ``progress(runs_done, runs_total)`` over all the simulations.
 
     Returns
     -------
@@ -80,8 +80,11 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
     stage = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".partial",
                                   dir=out_dir.parent))
     try:
-        cb = None if progress is None else (lambda c, d, n: progress(preset, c, d, n))
-        runs = run_study(config, seed=seed, progress=cb)
+        others = [o for o in preset_module.PRESETS
+                  if compare and not (o == preset and config == preset_module.get(o))]
+        studies = run_studies([config] + [preset_module.get(o) for o in others], seed=seed,
+                              progress=progress)
+        runs = studies[0]
         claims = study_claims(runs)
         summary = _summary(runs, claims, config, preset, seed)
         for name, run in runs.items():
@@ -91,14 +94,14 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
             figures += [p.name for p in module.make(runs, stage, preset)]
         comparison = {}
         if compare:
+            by_name = dict(zip(others, studies[1:]))
             for other in preset_module.PRESETS:
-                if other == preset and config == preset_module.get(preset):
+                if other in by_name:
+                    oruns = by_name[other]
+                    comparison[other] = {"controllers": {n: r.metrics for n, r in oruns.items()},
+                                         "claims": study_claims(oruns)}
+                else:
                     comparison[other] = {"controllers": summary["controllers"], "claims": claims}
-                    continue
-                ocb = None if progress is None else (lambda c, d, n, _o=other: progress(_o, c, d, n))
-                oruns = run_study(preset_module.get(other), seed=seed, progress=ocb)
-                comparison[other] = {"controllers": {n: r.metrics for n, r in oruns.items()},
-                                     "claims": study_claims(oruns)}
         summary["comparison"] = comparison
         (stage / "metrics.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
         (stage / "report.md").write_text(render_report(summary, figures))

@@ -1,41 +1,59 @@
-"""Run the six controllers of the study on one configuration."""
+"""Run the six controllers of the study on one or more configurations."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
-from ..params import CONTROLLERS, Config
+from ..params import CONTROLLERS, Config, with_controller
+from ..sim.batch import simulate_many
 from ..sim.results import RunResult
-from ..sim.simulate import simulate
 from .claims import evaluate, final_window_max
 
 
-def run_study(config: Config, seed: int | None = None,
-              progress: Callable[[str, int, int], None] | None = None,
-              controllers=tuple(CONTROLLERS)) -> dict[str, RunResult]:
-    """Simulate each study controller on ``config``.
+def study_configs(config: Config, seed: int | None = None,
+                  controllers: Sequence[str] = tuple(CONTROLLERS)) -> list[Config]:
+    """The study's configurations: ``config`` with each controller's switches (and seed)."""
+    if seed is not None:
+        config = config.model_copy(update={"sim": config.sim.model_copy(update={"seed": seed})})
+    return [with_controller(config, name) for name in controllers]
+
+
+def run_studies(configs: Sequence[Config], seed: int | None = None,
+                progress: Callable[[int, int], None] | None = None,
+                controllers: Sequence[str] = tuple(CONTROLLERS)) -> list[dict[str, RunResult]]:
+    """Simulate the study controllers on each configuration, all runs in parallel.
 
     Parameters
     ----------
-    config : Config
-        Configuration (its controller switches are replaced per controller).
+    configs : sequence of Config
+        One configuration per study (its controller switches are replaced).
     seed : int, optional
-        Seed of the random disturbance; default ``config.sim.seed``.
+        Seed of the random disturbance; default each configuration's.
     progress : callable, optional
-        ``progress(controller, steps_done, steps_total)``.
+        ``progress(runs_done, runs_total)``.
     controllers : sequence of str
         Which controllers to run; default all six.
 
     Returns
     -------
-    dict
-        Controller name to its :class:`~hydroknee.sim.results.RunResult`.
+    list of dict
+        Per configuration, controller name to its
+        :class:`~hydroknee.sim.results.RunResult`.
     """
-    runs = {}
-    for name in controllers:
-        cb = None if progress is None else (lambda d, n, _name=name: progress(_name, d, n))
-        runs[name] = simulate(config, name, seed=seed, progress=cb)
-    return runs
+    flat, names = [], []
+    for config in configs:
+        flat += study_configs(config, seed, controllers)
+        names += list(controllers)
+    results = simulate_many(flat, names, keep_series=True, progress=progress)
+    k = len(controllers)
+    return [dict(zip(controllers, results[i * k:(i + 1) * k])) for i in range(len(configs))]
+
+
+def run_study(config: Config, seed: int | None = None,
+              progress: Callable[[int, int], None] | None = None,
+              controllers: Sequence[str] = tuple(CONTROLLERS)) -> dict[str, RunResult]:
+    """Simulate each study controller on ``config`` (see :func:`run_studies`)."""
+    return run_studies([config], seed, progress, controllers)[0]
 
 
 def study_claims(runs: dict[str, RunResult]) -> dict:

@@ -24,7 +24,7 @@ from ..presets import apply_overrides
 from . import layout as L
 from .closed_loop import init_accumulators, run_closed_loop
 from .packing import SETTLE_TIME, initial_state, n_steps, pack
-from .results import metrics_from, series_from_log
+from .results import RunResult, metrics_from, series_from_log
 
 
 @kernel(parallel=True)
@@ -70,6 +70,55 @@ def jobs(seeds: Iterable[int] = (0,), variations: Sequence[dict] | None = None):
     return [(dict(v), int(s)) for v, s in itertools.product(variations, list(seeds))]
 
 
+def simulate_many(configs: Sequence[Config], names: Sequence[str] | None = None, *,
+                  keep_series: bool = True, threads: int | None = None,
+                  chunk: int | None = None,
+                  progress: Callable[[int, int], None] | None = None) -> list[RunResult]:
+    """Simulate independent configurations in parallel, one kernel call per chunk.
+
+    Parameters
+    ----------
+    configs : sequence of Config
+        Complete configurations (controller switches included).
+    names : sequence of str, optional
+        Controller labels of the results; default ``"custom"``.
+    keep_series : bool
+        Keep each run's decimated time series; otherwise ``series`` is ``None``.
+    threads : int, optional
+        Worker threads; default all of numba's (the machine's cores).
+    chunk : int, optional
+        Runs per parallel call (bounds the memory of the random samples); default
+        ``16 * threads``.
+    progress : callable, optional
+        ``progress(runs_done, runs_total)`` after each chunk.
+
+    Returns
+    -------
+    list of RunResult
+        In the order of ``configs``; each equal to :func:`~hydroknee.sim.simulate.simulate`
+        of the same configuration.
+    """
+    names = list(names) if names is not None else ["custom"] * len(configs)
+    n_max = numba.config.NUMBA_NUM_THREADS
+    n_threads = n_max if threads is None else max(1, min(int(threads), n_max))
+    previous = numba.get_num_threads()
+    numba.set_num_threads(n_threads)
+    previous_chunk = numba.get_parallel_chunksize()
+    numba.set_parallel_chunksize(1)  # hand out runs one by one: they differ in length
+    size = chunk or 16 * n_threads
+    out: list[RunResult] = []
+    try:
+        for start in range(0, len(configs), size):
+            out += _run_chunk(list(configs[start:start + size]), names[start:start + size],
+                              keep_series)
+            if progress is not None:
+                progress(len(out), len(configs))
+    finally:
+        numba.set_num_threads(previous)
+        numba.set_parallel_chunksize(previous_chunk)
+    return out
+
+
 def run_batch(base: Config, controller: str | None = None, *, seeds: Iterable[int] = (0,),
               variations: Sequence[dict] | None = None, keep_series: bool = False,
               threads: int | None = None, chunk: int | None = None,
@@ -89,40 +138,27 @@ def run_batch(base: Config, controller: str | None = None, *, seeds: Iterable[in
         every seed. Default: the base configuration only.
     keep_series : bool
         Keep each run's decimated time series (memory grows with the batch).
-    threads : int, optional
-        Worker threads; default all of numba's (the machine's cores).
-    chunk : int, optional
-        Runs per parallel call; default ``8 * threads``.
-    progress : callable, optional
-        ``progress(runs_done, runs_total)`` after each chunk.
+    threads, chunk, progress
+        As for :func:`simulate_many`.
 
     Returns
     -------
     list of BatchRun
-        In job order.
+        In job order: variations outer, seeds inner.
     """
-    configs = []
     all_jobs = jobs(seeds, variations)
+    configs = []
     for overrides, seed in all_jobs:
         cfg = apply_overrides(base, {**overrides, "sim.seed": seed})
         configs.append(with_controller(cfg, controller) if controller else cfg)
-    n_threads = numba.config.NUMBA_NUM_THREADS if threads is None else int(threads)
-    previous = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(n_threads, numba.config.NUMBA_NUM_THREADS)))
-    size = chunk or 8 * numba.get_num_threads()
-    out: list[BatchRun] = []
-    try:
-        for start in range(0, len(configs), size):
-            part = configs[start:start + size]
-            out += _run_chunk(part, all_jobs[start:start + size], start, keep_series)
-            if progress is not None:
-                progress(len(out), len(configs))
-    finally:
-        numba.set_num_threads(previous)
-    return out
+    results = simulate_many(configs, [controller or "custom"] * len(configs),
+                            keep_series=keep_series, threads=threads, chunk=chunk,
+                            progress=progress)
+    return [BatchRun(index=i, seed=seed, overrides=overrides, metrics=r.metrics, series=r.series)
+            for i, ((overrides, seed), r) in enumerate(zip(all_jobs, results))]
 
 
-def _run_chunk(configs: list[Config], job_list, offset: int, keep_series: bool):
+def _run_chunk(configs: list[Config], names: list[str], keep_series: bool) -> list[RunResult]:
     R = len(configs)
     states = [initial_state(c) for c in configs]
     steps = np.array([n_steps(c) for c in configs], dtype=np.int64)
@@ -146,9 +182,9 @@ def _run_chunk(configs: list[Config], job_list, offset: int, keep_series: bool):
     _run_many(X, n_x, P, rand, n_rand, steps, hold, log_every, logs, acc, status, rows)
     result = []
     for r, cfg in enumerate(configs):
-        overrides, seed = job_list[r]
-        metrics = metrics_from(acc[r], int(status[r]), cfg, X[r, :n_x[r]], SETTLE_TIME)
+        x_final = X[r, :n_x[r]].copy()
+        metrics = metrics_from(acc[r], int(status[r]), cfg, x_final, SETTLE_TIME)
         series = series_from_log(logs[r, :rows[r]], cfg) if keep_series else None
-        result.append(BatchRun(index=offset + r, seed=seed, overrides=overrides,
-                               metrics=metrics, series=series))
+        result.append(RunResult(config=cfg, controller=names[r], series=series,
+                                metrics=metrics, final_state=x_final))
     return result

@@ -33,8 +33,9 @@ class RunResult:
         The resolved configuration that produced it.
     controller : str
         Controller name (``sf``, ``of``, ... or ``custom``).
-    series : dict of str to ndarray
-        Logged time series, the keys of :data:`CSV_COLUMNS` (SI units).
+    series : dict of str to ndarray, or None
+        Logged time series, the keys of :data:`CSV_COLUMNS` (SI units); ``None`` for a
+        batch run that did not keep them.
     metrics : dict
         Scalar metrics, see :func:`metrics_from`.
     final_state : ndarray
@@ -43,7 +44,7 @@ class RunResult:
 
     config: Config
     controller: str
-    series: dict[str, np.ndarray]
+    series: dict[str, np.ndarray] | None
     metrics: dict
     final_state: np.ndarray = field(repr=False)
 

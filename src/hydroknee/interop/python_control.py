@@ -1,0 +1,101 @@
+"""The plant and the controller as python-control nonlinear I/O systems.
+
+Both systems call the compiled kernels of :mod:`hydroknee.sim.closed_loop`
+(:func:`~hydroknee.sim.closed_loop.plant_rhs` and
+:func:`~hydroknee.sim.closed_loop.controller_rhs`); no equation is repeated. They let
+a python-control user interconnect the exoskeleton with their own blocks, linearise
+the plant, or compare simulators. Requires the optional dependency ``control``
+(``pip install hydroknee[bench]``).
+
+Signals (SI units): plant inputs ``u`` [V], ``fd``, ``fe`` [m/s^2]; plant states and
+outputs ``xp`` [m], ``vp`` [m/s], ``Pb``, ``Ps`` [Pa]; controller inputs the plant
+outputs; controller states ``Z_hat``, ``w1``, ``w2``, ``W0 ... W{N-1}``; controller
+output ``u``. The reference is evaluated inside the controller from time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..params import Config
+from ..sim import layout as L
+from ..sim.closed_loop import controller_rhs, exogenous, plant_rhs
+from ..sim.packing import initial_state, pack
+
+PLANT_STATES = ("xp", "vp", "Pb", "Ps")
+
+
+def _control():
+    try:
+        import control
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError("the python-control bridge needs the 'control' package: "
+                          "pip install 'hydroknee[bench]'") from exc
+    return control
+
+
+def plant_system(config: Config, name: str = "plant"):
+    """The hydraulic plant (1)-(4) as a ``control.NonlinearIOSystem``."""
+    ct = _control()
+    p = pack(config)
+    n_x = initial_state(config).size
+    X = np.zeros(n_x)
+    dX = np.zeros(n_x)
+
+    def update(t, x, u, params):
+        X[:4] = x
+        plant_rhs(X, u[0], u[1], u[2], p, dX)
+        return dX[:4].copy()
+
+    return ct.nlsys(update, lambda t, x, u, params: x, inputs=["u", "fd", "fe"],
+                    outputs=list(PLANT_STATES), states=list(PLANT_STATES), name=name)
+
+
+def controller_system(config: Config, name: str = "controller"):
+    """The controller of section 3 (as configured) as a ``control.NonlinearIOSystem``."""
+    ct = _control()
+    p = pack(config)
+    n_x = initial_state(config).size
+    n_w = n_x - L.W0
+    X = np.zeros(n_x)
+    dX = np.zeros(n_x)
+
+    def _eval(t, xc, y):
+        X[:4] = y
+        X[4:] = xc
+        x1d, dx1d, _, _ = exogenous(t, p)
+        return controller_rhs(X, x1d, dx1d, 0.0, False, p, dX)
+
+    def update(t, xc, y, params):
+        _eval(t, xc, y)
+        return dX[4:].copy()
+
+    def output(t, xc, y, params):
+        return np.array([_eval(t, xc, y)[1]])
+
+    states = ["Z_hat", "w1", "w2"] + [f"W{i}" for i in range(n_w)]
+    return ct.nlsys(update, output, inputs=list(PLANT_STATES), outputs=["u"], states=states,
+                    name=name)
+
+
+def closed_loop_system(config: Config):
+    """Plant and controller interconnected; inputs ``fd``, ``fe``; outputs the plant
+    states and ``u``.
+
+    Returns
+    -------
+    tuple
+        ``(system, x0)``: the ``control.InterconnectedSystem`` and its initial state
+        (plant then controller states, as :func:`hydroknee.sim.packing.initial_state`).
+    """
+    ct = _control()
+    plant = plant_system(config)
+    ctrl = controller_system(config)
+    sys = ct.interconnect(
+        [plant, ctrl],
+        connections=[["plant.u", "controller.u"]]
+        + [[f"controller.{s}", f"plant.{s}"] for s in PLANT_STATES],
+        inplist=["plant.fd", "plant.fe"], inputs=["fd", "fe"],
+        outlist=[f"plant.{s}" for s in PLANT_STATES] + ["controller.u"],
+        outputs=list(PLANT_STATES) + ["u"])
+    return sys, initial_state(config)
