@@ -133,7 +133,7 @@ def reproduce(out_dir, preset, overrides, seed, no_compare, force, quiet):
     try:
         summary = run(out_dir, preset=preset, config=config, seed=seed,
                       compare=not no_compare, force=force,
-                      progress=lambda p, c, d, n: bar(f"{p}:{c}", d, n))
+                      progress=lambda d, n: bar("simulations", d, n))
     except OutputExistsError as exc:
         raise InputError(str(exc)) from None
     finally:
