@@ -100,10 +100,12 @@ def angle_from_rod(x1, d5, d6, d7, q_offset):
     """Knee angle ``q`` from the rod displacement ``x1``, eqs (11)-(12) [rad].
 
     The caller guarantees the reach, ``|d5 - d6| <= d7 + x1 <= d5 + d6``; use
-    :func:`knee_angle` for a checked version.
+    :func:`knee_angle` for a checked version. The arccos argument is clipped to
+    [-1, 1] so that round-off at the ends of the reach cannot produce NaN.
     """
     L = d7 + x1
-    return q_offset + np.arccos((d5 * d5 + d6 * d6 - L * L) / (2.0 * d5 * d6))  # (11), (12)
+    arg = (d5 * d5 + d6 * d6 - L * L) / (2.0 * d5 * d6)
+    return q_offset + np.arccos(np.minimum(np.maximum(arg, -1.0), 1.0))  # (11), (12)
 
 
 def geometry(linkage: LinkageParams, reference: ReferenceParams) -> Geometry:

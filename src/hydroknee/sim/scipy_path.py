@@ -180,6 +180,11 @@ def solve_ivp_closed_loop(config: Config, t_eval=None, *, method: str = "DOP853"
     ValueError
         For an unknown or implicit method, bad output times, or a random disturbance
         without a constant sample.
+    RuntimeError
+        When the adaptive step collapses, with the time in the message; this happens
+        where the continuous-time loop is singular, e.g. as ``|z1| -> kb`` under the
+        barrier law (the BLF term and the command grow without bound), where the
+        fixed-step kernel reports a barrier violation.
     """
     if method not in METHODS:
         raise ValueError(
@@ -245,7 +250,7 @@ def solve_ivp_closed_loop(config: Config, t_eval=None, *, method: str = "DOP853"
                 status = exc.status
                 break
             if solver.status == "failed":
-                raise RuntimeError(f"solve_ivp {method} failed: {message}")
+                raise RuntimeError(f"{method} failed at t = {float(solver.t)!r} s: {message}")
             accepted += 1
             st = int(state_status(np.ascontiguousarray(solver.y), p))
             if st != L.OK:

@@ -1,0 +1,96 @@
+"""Shared configurations and helpers of the hydroknee test suite."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hydroknee.params import (
+    Config,
+    ControllerParams,
+    DisturbanceParams,
+    LinkageParams,
+    PlantParams,
+    ReferenceParams,
+    SimParams,
+)
+from hydroknee.plant.linkage import geometry
+
+
+def make_config(base: Config | None = None, **sections) -> Config:
+    """``base`` (default: the paper preset) with fields of its sections replaced.
+
+    ``make_config(plant={"valve_gain": 3e-6}, sim={"duration": 0.1})``.
+    """
+    config = base if base is not None else Config()
+    update = {}
+    for name, fields in sections.items():
+        update[name] = getattr(config, name).model_copy(update=fields)
+    return config.model_copy(update=update)
+
+
+def nominal_config(duration=0.2, dt=1e-5, log_every=100, **sections) -> Config:
+    """The nominal closed loop: no deadband, no disturbance, no leakage, continuous
+    control, direction-aware gain, ``kv = 3e-6`` and the retuned gains of SPEC
+    section 2 item 5 (``k3 = 3000``, ``kd = 50``).
+
+    Under state feedback the right-hand side is then smooth across zero velocity: the
+    command divides by ``tau g`` exactly when the valve delivers ``tau kv u``, so both
+    flow branches of (3) give the same ``Qb`` and ``Qs``. The convergence and
+    cross-check tests rely on that.
+    """
+    base = Config(
+        plant=PlantParams(valve_gain=3e-6, deadband_upper=0.0, deadband_lower=0.0,
+                          internal_leakage=0.0, external_leakage=0.0),
+        disturbance=DisturbanceParams(scale=0.0),
+        controller=ControllerParams(direction_aware_gain=True, k3=3000.0, kd=50.0),
+        sim=SimParams(hold_control=False, duration=duration, dt=dt, log_every=log_every),
+    )
+    return make_config(base, **sections)
+
+
+def retuned_config(duration=0.2, dt=1e-5, log_every=100, **sections) -> Config:
+    """SPEC section 2 item 5: the published plant (deadband, leakage, disturbance)
+    with ``kv = 3e-6``, ``k3 = 3000``, ``kd = 50`` and the direction-aware gain."""
+    base = Config(
+        plant=PlantParams(valve_gain=3e-6),
+        controller=ControllerParams(direction_aware_gain=True, k3=3000.0, kd=50.0),
+        sim=SimParams(duration=duration, dt=dt, log_every=log_every),
+    )
+    return make_config(base, **sections)
+
+
+@pytest.fixture(scope="session")
+def geom():
+    """Linkage geometry of the paper preset."""
+    return geometry(LinkageParams(), ReferenceParams())
+
+
+@pytest.fixture(scope="session")
+def plant():
+    """Plant parameters of Table 1 (with the reconstruction's kv and leakage)."""
+    return PlantParams()
+
+
+@pytest.fixture
+def rng():
+    """A seeded generator for test inputs."""
+    return np.random.default_rng(20220101)
+
+
+@pytest.fixture(scope="session")
+def make():
+    """:func:`make_config` as a fixture."""
+    return make_config
+
+
+@pytest.fixture(scope="session")
+def nominal():
+    """:func:`nominal_config` as a fixture."""
+    return nominal_config
+
+
+@pytest.fixture(scope="session")
+def retuned():
+    """:func:`retuned_config` as a fixture."""
+    return retuned_config

@@ -1,0 +1,69 @@
+"""Reference of section 4: qd(t) = 90 deg + 27 deg sin(2 pi t) and the rod motion it implies."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hydroknee.params import ReferenceParams
+from hydroknee.reference import knee_reference, rod_reference
+
+DEG = math.pi / 180.0
+REF = ReferenceParams()
+
+
+def rod_ref(t, g, ref=REF):
+    return rod_reference(t, ref.mean_angle, ref.amplitude, ref.frequency,
+                         g.d5, g.d6, g.d7, g.q_offset)
+
+
+def test_published_reference_values():
+    # qd = 0.6 pi/4 sin(2 pi t) 180/pi + 90 deg
+    assert REF.mean_angle == pytest.approx(90 * DEG)
+    assert REF.amplitude == pytest.approx(27 * DEG)
+    for t, q_deg in [(0.0, 90.0), (0.25, 117.0), (0.5, 90.0), (0.75, 63.0), (1.0, 90.0)]:
+        qd, _, _ = knee_reference(t, REF.mean_angle, REF.amplitude, REF.frequency)
+        assert qd == pytest.approx(q_deg * DEG, abs=1e-12)
+    qd, dqd, ddqd = knee_reference(0.0, REF.mean_angle, REF.amplitude, REF.frequency)
+    assert dqd == pytest.approx(27 * DEG * 2 * math.pi)
+    assert ddqd == pytest.approx(0.0, abs=1e-12)
+
+
+def test_knee_reference_derivatives_vs_finite_differences():
+    h = 1e-6
+    for t in np.linspace(0.0, 1.0, 13):
+        q, dq, ddq = knee_reference(t, REF.mean_angle, REF.amplitude, 1.3)
+        qp, dqp, _ = knee_reference(t + h, REF.mean_angle, REF.amplitude, 1.3)
+        qm, dqm, _ = knee_reference(t - h, REF.mean_angle, REF.amplitude, 1.3)
+        assert dq == pytest.approx((qp - qm) / (2 * h), rel=1e-7, abs=1e-8)
+        assert ddq == pytest.approx((dqp - dqm) / (2 * h), rel=1e-7, abs=1e-6)
+
+
+@pytest.mark.parametrize("t", [0.0, 0.1, 0.2, 0.25, 0.37, 0.5, 0.61, 0.75, 0.9])
+def test_rod_reference_derivatives_vs_finite_differences(geom, t):
+    x, dx, ddx = rod_ref(t, geom)
+    h = 1e-5
+    xp, dxp, _ = rod_ref(t + h, geom)
+    xm, dxm, _ = rod_ref(t - h, geom)
+    # truncation error h^2/6 x''' (x''' ~ 1e2 m/s^3 here) ~ 2e-9; rounding ~ 1e-17/h
+    assert dx == pytest.approx((xp - xm) / (2 * h), abs=1e-8)
+    assert ddx == pytest.approx((dxp - dxm) / (2 * h), abs=1e-6)
+    h2 = 1e-4
+    x2p = rod_ref(t + h2, geom)[0]
+    x2m = rod_ref(t - h2, geom)[0]
+    assert ddx == pytest.approx((x2p - 2 * x + x2m) / h2 ** 2, abs=1e-4)
+
+
+def test_rod_reference_range_over_one_period(geom):
+    t = np.linspace(0.0, 1.0, 4001)
+    x, dx, ddx = rod_ref(t, geom)
+    assert x[0] == pytest.approx(-0.0375, abs=5e-5)  # x1d(0) = -37.5 mm
+    assert x.max() == pytest.approx(0.0080, abs=1e-9)  # at t = 0.25 s (117 deg)
+    assert t[np.argmax(x)] == pytest.approx(0.25, abs=1e-3)
+    assert x.min() == pytest.approx(-0.0695, abs=5e-5)  # at t = 0.75 s (63 deg)
+    assert t[np.argmin(x)] == pytest.approx(0.75, abs=1e-3)
+    # periodic, and the velocity vanishes at the turning points
+    np.testing.assert_allclose(rod_ref(1.0, geom), rod_ref(0.0, geom), atol=1e-12)
+    assert rod_ref(0.25, geom)[1] == pytest.approx(0.0, abs=1e-12)
+    # peak speed about 0.17 m/s (the tracking task's scale)
+    assert 0.1 < np.abs(dx).max() < 0.3
