@@ -211,6 +211,27 @@ def state_status(X, p):
 
 
 @kernel
+def classify_step_failure(st, X, dX0, h, p):
+    """Tell a physical end stop from a diverging integration.
+
+    An end stop or a reach event found inside a step (at an RK4 stage or at its end) is
+    physical only if the rod could get there within the step: the valid state at the
+    step's start ``X`` must be within ten times the Taylor bound
+    ``|vp| h + |dvp/dt| h^2 / 2`` of the nearest limit. Otherwise the step itself
+    diverged (the step is too large for the dynamics) and the event is ``UNSTABLE``.
+    """
+    if st != L.END_STOP_B and st != L.END_STOP_S and st != L.OUT_OF_REACH:
+        return st
+    xp = X[L.XP]
+    length = p[L.D7] + xp
+    gap = min(xp - p[L.X_MIN], p[L.X_MAX] - xp, length - p[L.L_MIN], p[L.L_MAX] - length)
+    travel = abs(X[L.VP]) * h + 0.5 * abs(dX0[L.VP]) * h * h
+    if gap > 10.0 * travel:
+        return L.UNSTABLE
+    return st
+
+
+@kernel
 def _log_row(log, row, t, X, u, z1, x2c, D_hat, f_total, x1d, dx1d, n_w):
     log[row, L.L_T] = t
     log[row, L.L_X1] = X[L.XP]
@@ -345,7 +366,7 @@ def run_closed_loop(X, p, rand, step_start, step_stop, n_steps, hold_steps, log_
             st = state_status(Xs, p)
         if st != L.OK:
             # the step cannot be completed: stop at its start, keep the valid state
-            status = st
+            status = classify_step_failure(st, X, k1, h, p)
             if row < log.shape[0] and (step % log_every != 0):
                 _log_row(log, row, t, X, u, z1, x2c, D_hat, fd0 + fr + fe, x1d, dx1d, n_w)
                 row += 1

@@ -41,6 +41,7 @@ END_STOP_S = 2  # chamber s volume reached zero (rod fully extended)
 OUT_OF_REACH = 3  # actuator length outside the linkage's triangle
 BARRIER = 4  # |z1| >= kb under a barrier law
 NON_FINITE = 5  # non-finite state or control
+UNSTABLE = 6  # a step left the valid range far beyond what the rod could travel in it
 
 EVENTS = {
     OK: None,
@@ -49,4 +50,5 @@ EVENTS = {
     OUT_OF_REACH: "out_of_reach",
     BARRIER: "barrier_violation",
     NON_FINITE: "non_finite",
+    UNSTABLE: "integration_unstable",
 }
