@@ -362,3 +362,16 @@ def test_non_finite_state_mid_run(retuned):
     assert row == 41 and log[40, L.L_T] == pytest.approx(400 * 1e-5)
     assert np.all(np.isfinite(log[:40]))
     assert acc[L.A_N] == 400  # the invalid state is not counted
+
+
+def test_diverging_step_is_integration_unstable_not_an_end_stop(retuned):
+    """A high-gain observer 100x faster than the step (eps = 1e-7 s, dt = 1e-5 s) makes
+    RK4 diverge within a step. The stage states leave the stroke, but the rod at the
+    step's start is mid-stroke and nearly at rest, so the event is the integration's,
+    not a physical end stop."""
+    r = simulate(retuned(duration=0.05, controller={"observer_epsilon": 1e-7}), "of")
+    ev = r.metrics["event"]
+    assert ev["type"] == "integration_unstable"
+    assert abs(ev["state"]["rod_position"]) < 1e-3
+    assert r.metrics["simulated_time"] == ev["time"]
+    assert_series_ends_at_event(r)
