@@ -18,9 +18,10 @@ from pydantic import BaseModel, ConfigDict, Field
 
 
 class _Record(BaseModel):
-    """Base of all parameter records: frozen, strict about unknown keys."""
+    """Base of all parameter records: frozen, strict about unknown keys, finite numbers."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid", validate_default=True)
+    model_config = ConfigDict(frozen=True, extra="forbid", validate_default=True,
+                              allow_inf_nan=False)
 
 
 class PlantParams(_Record):
@@ -109,10 +110,10 @@ class ControllerParams(_Record):
     direction_aware_gain: bool = Field(
         False, description="use tau g(x1) as the input gain when the velocity estimate is negative"
     )
-    k1: float = Field(20.0, description="k1: gain of the virtual law (19) [1/s]")
-    k2: float = Field(60.0, description="k2: gain of the virtual law (31) [1/s]")
-    k3: float = Field(100.0, description="k3: gain of the control law (37) [1/s]")
-    kd: float = Field(5.0, description="kd: disturbance observer gain (27) [1/s]")
+    k1: float = Field(20.0, gt=0, description="k1: gain of the virtual law (19) [1/s]")
+    k2: float = Field(60.0, gt=0, description="k2: gain of the virtual law (31) [1/s]")
+    k3: float = Field(100.0, gt=0, description="k3: gain of the control law (37) [1/s]")
+    kd: float = Field(5.0, gt=0, description="kd: disturbance observer gain (27) [1/s]")
     kb: float = Field(0.05, gt=0, description="kb: bound on the tracking error |z1| [m]")
     rbf_nodes: int = Field(11, ge=1, le=64, description="number of RBF nodes [-]")
     rbf_center_min: float = Field(-1.5, description="first RBF centre value [-]")
@@ -130,10 +131,11 @@ class ControllerParams(_Record):
 class InitialState(_Record):
     """Initial plant state (not given by the paper)."""
 
-    rod_position: float = Field(0.0, description="x1(0) [m]")
-    rod_velocity: float = Field(0.0, description="x2(0) [m/s]")
-    pressure_b: float = Field(3e6, description="Pb(0) [Pa]")
-    pressure_s: float = Field(7e6, description="Ps(0) [Pa]")
+    rod_position: float = Field(
+        0.0, description="x1(0): initial rod displacement (0: actuator length d7) [m]")
+    rod_velocity: float = Field(0.0, description="x2(0): initial rod velocity [m/s]")
+    pressure_b: float = Field(3e6, ge=0, description="Pb(0): absolute pressure of chamber b [Pa]")
+    pressure_s: float = Field(7e6, ge=0, description="Ps(0): absolute pressure of chamber s [Pa]")
 
 
 class SimParams(_Record):
