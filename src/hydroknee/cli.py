@@ -1,24 +1,54 @@
 """The ``hydroknee`` command line.
 
-Exit codes: 0 success; 2 bad input (a message names the key, the value and the
-allowed range, and nothing is written); 3 a simulation stopped early at a physical
-event (its outputs up to the event are written).
+Commands: ``simulate`` (one controller), ``reproduce`` (the study), ``batch`` (many runs
+in parallel), ``scenario show`` (print a complete scenario as TOML) and
+``scenario check`` (validate a scenario file without running it). ``simulate`` and
+``reproduce`` take ``--scenario FILE.toml`` or ``--preset NAME``, then ``--set KEY=VALUE``
+overrides on top (format: ``docs/scenarios.md``).
+
+Exit codes:
+
+- 0: success (``reproduce`` also when a controller stopped early: the event is part of
+  the study's result and recorded in ``metrics.json``);
+- 1: an unexpected internal error;
+- 2: bad input: a message names each wrong key, its value, the allowed range and the
+  reason (all problems at once); nothing is simulated or written; also an existing
+  output directory without ``--force``;
+- 3-8: ``simulate`` stopped early at an event; its outputs up to the event are written:
+  3 ``end_stop_b`` (chamber b volume reached zero), 4 ``end_stop_s`` (chamber s volume
+  reached zero), 5 ``out_of_reach`` (actuator length outside the linkage's triangle),
+  6 ``barrier_violation`` (``|z1| >= kb`` under a barrier law), 7 ``non_finite``
+  (non-finite state or control), 8 ``integration_unstable`` (a step diverged); in
+  general ``2 + `` the event's status code in :mod:`hydroknee.sim.layout`;
+- 130 / 143: interrupted by SIGINT (Ctrl-C) / SIGTERM; no result directory is left
+  under its final name.
 """
 
 from __future__ import annotations
 
 import json
+import signal
 import sys
 from pathlib import Path
 
 import click
-from pydantic import ValidationError
 
 from . import presets as preset_module
 from .params import CONTROLLERS, Config
 
 EXIT_USAGE = 2
+#: Exit code of the first event type; see :data:`EVENT_EXIT_CODES`.
 EXIT_EVENT = 3
+
+
+def _event_exit_codes() -> dict[str, int]:
+    from .sim import layout as L
+
+    return {name: 2 + code for code, name in L.EVENTS.items() if name is not None}
+
+
+#: Exit code of ``simulate`` per stopping event.
+EVENT_EXIT_CODES = _event_exit_codes()
 
 
 class InputError(click.ClickException):
@@ -30,17 +60,17 @@ class InputError(click.ClickException):
         click.echo(f"error: {self.message}", err=True)
 
 
-def format_validation_error(exc: ValidationError, prefix: str = "") -> str:
-    """One line per problem: the dotted key, the value given and what is allowed."""
-    lines = []
-    for err in exc.errors():
-        key = ".".join(str(part) for part in err["loc"])
-        key = f"{prefix}{key}" if prefix else key
-        if err["type"] == "extra_forbidden":
-            lines.append(f"{key}: unknown key")
-        else:
-            lines.append(f"{key} = {err.get('input')!r}: {err['msg']}")
-    return "\n  ".join(lines)
+class Interrupted(click.ClickException):
+    """The command was interrupted by a signal; nothing was left half-written."""
+
+    def __init__(self, signum: int):
+        name = signal.Signals(signum).name
+        super().__init__(f"interrupted by {name}; no result was written (results are "
+                         "moved into place only when complete)")
+        self.exit_code = 128 + signum
+
+    def show(self, file=None):  # noqa: D102 - click API
+        click.echo(f"\n{self.message}", err=True)
 
 
 def parse_set(items: tuple[str, ...]) -> dict[str, str]:
@@ -54,21 +84,40 @@ def parse_set(items: tuple[str, ...]) -> dict[str, str]:
     return out
 
 
-def resolve_config(preset: str, overrides: dict[str, str]) -> Config:
-    """The preset with ``--set`` overrides applied, or an :class:`InputError`."""
+def _echo_warnings(warnings) -> None:
+    for w in warnings:
+        click.echo(f"warning: {w}", err=True)
+
+
+def load_scenario(scenario_file: str | None, preset: str | None, overrides: dict,
+                  controllers=None, strict: bool = False):
+    """Resolve and validate a scenario for the CLI; :class:`InputError` on any problem.
+
+    Warnings are printed to stderr.
+    """
+    from .scenario import ScenarioError
+    from .validation import resolve
+
+    if scenario_file is not None and preset is not None:
+        raise InputError("--scenario and --preset are exclusive: a scenario file names its "
+                         "base preset in its top-level `preset` key")
     try:
-        base = preset_module.get(preset)
-    except KeyError:
-        raise InputError(f"--preset {preset!r}: unknown; expected one of "
-                         f"{', '.join(preset_module.PRESETS)}") from None
-    try:
-        return preset_module.apply_overrides(base, overrides)
-    except KeyError as exc:
-        key = exc.args[0]
-        fields = sorted(f"{s}.{f}" for s, sub in base.model_dump().items() for f in sub)
-        raise InputError(f"--set {key}: unknown key; known keys: {', '.join(fields)}") from None
-    except ValidationError as exc:
-        raise InputError("invalid configuration:\n  " + format_validation_error(exc)) from None
+        scenario, warnings = resolve(scenario_file, preset=preset, overrides=overrides,
+                                     controllers=controllers, strict=strict)
+    except ScenarioError as exc:
+        _echo_warnings(exc.warnings)
+        raise InputError(exc.message()) from None
+    _echo_warnings(warnings)
+    return scenario
+
+
+def resolve_config(preset: str, overrides: dict[str, str], controllers="study") -> Config:
+    """The preset with ``--set`` overrides applied and validated, or an :class:`InputError`.
+
+    ``controllers`` selects the controller-dependent checks (default: all six of the
+    study, the conservative choice when the caller picks the controller later).
+    """
+    return load_scenario(None, preset, overrides, controllers).config()
 
 
 class _Progress:
@@ -98,84 +147,210 @@ class _Progress:
             self.bar = None
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Group(click.Group):
+    """Turns SIGINT/SIGTERM into an orderly stop: staged outputs are removed, the exit
+    code is ``128 + signal``."""
+
+    def invoke(self, ctx):
+        received = {}
+
+        def on_term(signum, frame):  # pragma: no cover - exercised in a subprocess
+            received["signum"] = signum
+            raise KeyboardInterrupt
+
+        previous = None
+        try:
+            previous = signal.signal(signal.SIGTERM, on_term)
+        except ValueError:  # not the main thread
+            pass
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            raise Interrupted(received.get("signum", signal.SIGINT)) from None
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="hydroknee")
 def main():
     """Simulate hydraulic knee exoskeletons under adaptive backstepping control."""
 
 
+_scenario_option = click.option(
+    "--scenario", "scenario_file", type=click.Path(dir_okay=False), default=None,
+    metavar="FILE.toml", help="scenario file (format: docs/scenarios.md)")
 _preset_option = click.option(
-    "--preset", default="paper", show_default=True,
-    help=f"named configuration: {', '.join(preset_module.PRESETS)}")
+    "--preset", default=None,
+    help=f"named configuration when no --scenario is given: {', '.join(preset_module.PRESETS)}"
+         " (default paper)")
 _set_option = click.option(
     "--set", "overrides", multiple=True, metavar="KEY=VALUE",
-    help="override a configuration key (dotted, e.g. plant.valve_gain=3e-6); repeatable")
+    help="override a scenario key (dotted, e.g. plant.valve_gain=3e-6); repeatable")
+_strict_option = click.option(
+    "--strict", is_flag=True, help="treat warnings (the paper's stability conditions) as errors")
+
+
+def _output_error(exc) -> InputError:
+    return InputError(str(exc))
 
 
 @main.command()
-@click.option("--out", "out_dir", type=click.Path(file_okay=False), default="results",
-              show_default=True, help="output directory")
+@_scenario_option
 @_preset_option
 @_set_option
 @click.option("--seed", type=int, default=None, help="seed of the random disturbance")
+@_strict_option
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default="results",
+              show_default=True, help="output directory (the scenario's output.directory "
+              "is a subdirectory of it)")
 @click.option("--no-compare", is_flag=True, help="skip running the other presets for the "
               "side-by-side table")
 @click.option("--force", is_flag=True, help="replace an existing output directory")
 @click.option("--quiet", is_flag=True, help="no progress bar")
-def reproduce(out_dir, preset, overrides, seed, no_compare, force, quiet):
-    """Run the paper's study (six controllers) and write figures, CSVs, metrics and report."""
-    from .experiments.reproduce import OutputExistsError, reproduce as run
+def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compare, force, quiet):
+    """Run the paper's study (six controllers) and write figures, CSVs, metrics and report.
 
-    config = resolve_config(preset, parse_set(overrides))
-    if seed is not None and seed < 0:
-        raise InputError(f"--seed {seed}: must be >= 0")
+    The result directory also carries scenario.toml (the resolved scenario) and
+    provenance.json (version, seed, scenario hash). A controller stopped by an event is
+    recorded and the others still run (exit code 0).
+    """
+    from .experiments.reproduce import OutputExistsError as StudyExists
+    from .runner import OutputExistsError, OutputPathError, reproduce as run, result_directory
+
+    values = parse_set(overrides)
+    if seed is not None:
+        values["simulation.seed"] = str(seed)
+    scenario = load_scenario(scenario_file, preset, values, "study", strict)
     bar = _Progress(not quiet)
     try:
-        summary = run(out_dir, preset=preset, config=config, seed=seed,
-                      compare=not no_compare, force=force,
+        final = result_directory(out_dir, scenario)
+        summary = run(scenario, out_dir, force=force, compare=not no_compare, validate=False,
                       progress=lambda d, n: bar("simulations", d, n))
-    except OutputExistsError as exc:
-        raise InputError(str(exc)) from None
+    except (OutputExistsError, StudyExists, OutputPathError) as exc:
+        raise _output_error(exc) from None
     finally:
         bar.close()
-    claims = summary["claims"]
-    click.echo(f"wrote {out_dir}/ (report.md, metrics.json, runs/*.csv, fig05-fig09 .png/.pdf)")
-    for cid, c in claims.items():
+    click.echo(f"wrote {final}/ (report.md, metrics.json, runs/*.csv, fig05-fig09 .png/.pdf, "
+               "scenario.toml, provenance.json)")
+    for name, metrics in summary["controllers"].items():
+        ev = metrics.get("event")
+        if ev:
+            click.echo(f"{name} stopped early: {ev['type']} at t = {ev['time']:.6g} s "
+                       f"(runs/{name}.csv holds the series up to it)", err=True)
+    for cid, c in summary["claims"].items():
         click.echo(f"{cid} {'held' if c['held'] else 'NOT held'}: {c['why']}")
 
 
 @main.command()
-@click.option("--controller", required=True, type=click.Choice(list(CONTROLLERS)),
-              help="which controller of the study")
+@_scenario_option
 @_preset_option
+@click.option("--controller", type=click.Choice(list(CONTROLLERS)), default=None,
+              help="a controller of the study (sets the three controller switches); "
+                   "default: the scenario's switches")
 @click.option("--duration", type=float, default=None, help="simulated horizon [s]")
 @click.option("--seed", type=int, default=None, help="seed of the random disturbance")
 @_set_option
-@click.option("--out", "out_csv", type=click.Path(dir_okay=False), default=None,
-              help="write the time series to this CSV file")
+@_strict_option
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="write the result directory here: the time series CSV, metrics.json, "
+                   "scenario.toml, provenance.json")
+@click.option("--force", is_flag=True, help="replace an existing result directory")
 @click.option("--quiet", is_flag=True, help="no progress bar")
-def simulate(controller, preset, duration, seed, overrides, out_csv, quiet):
-    """Simulate one controller; print its metrics as JSON."""
-    from .sim.simulate import simulate as run
+def simulate(scenario_file, preset, controller, duration, seed, overrides, strict, out_dir,
+             force, quiet):
+    """Simulate one controller; print its metrics as JSON.
 
-    values = parse_set(overrides)
+    Exits 3-8 if an event stopped the run (see ``hydroknee --help`` and
+    docs/scenarios.md); the outputs up to the event are written.
+    """
+    from .runner import OutputExistsError, OutputPathError, result_directory, simulate as run
+
+    values = {}
+    if controller is not None:
+        values.update({f"controller.{k}": v for k, v in CONTROLLERS[controller].items()})
+    values.update(parse_set(overrides))
     if duration is not None:
-        values["sim.duration"] = str(duration)
+        values["simulation.duration"] = duration
     if seed is not None:
-        values["sim.seed"] = str(seed)
-    config = resolve_config(preset, values)
+        values["simulation.seed"] = seed
+    scenario = load_scenario(scenario_file, preset, values, None, strict)
+    label = scenario.controller_name
     bar = _Progress(not quiet)
     try:
-        result = run(config, controller, progress=lambda d, n: bar(controller, d, n))
+        result = run(scenario, out=out_dir, force=force, validate=False,
+                     progress=lambda d, n: bar(label, d, n))
+    except (OutputExistsError, OutputPathError) as exc:
+        raise _output_error(exc) from None
     finally:
         bar.close()
-    if out_csv:
-        result.to_csv(out_csv)
     click.echo(json.dumps(result.metrics, indent=2))
+    if out_dir is not None:
+        click.echo(f"wrote {result_directory(out_dir, scenario)}/", err=True)
     if result.stopped_early:
         ev = result.metrics["event"]
         click.echo(f"stopped early: {ev['type']} at t = {ev['time']:.6g} s", err=True)
-        sys.exit(EXIT_EVENT)
+        sys.exit(EVENT_EXIT_CODES.get(ev["type"], EXIT_EVENT))
+
+
+@main.group()
+def scenario():
+    """Show or check scenario files (format: docs/scenarios.md)."""
+
+
+@scenario.command("show")
+@_scenario_option
+@_preset_option
+@click.option("--controller", type=click.Choice(list(CONTROLLERS)), default=None,
+              help="set the switches of a study controller")
+@_set_option
+@click.option("--no-comments", is_flag=True, help="the canonical form (what is hashed)")
+def scenario_show(scenario_file, preset, controller, overrides, no_comments):
+    """Print the complete resolved scenario as TOML (every key, with units).
+
+    Start a scenario of your own from a preset: hydroknee scenario show --preset
+    retuned > mine.toml
+    """
+    from .runner import scenario_text
+
+    values = {}
+    if controller is not None:
+        values.update({f"controller.{k}": v for k, v in CONTROLLERS[controller].items()})
+    values.update(parse_set(overrides))
+    sc = load_scenario(scenario_file, preset, values, None)
+    click.echo(sc.canonical_toml() if no_comments else scenario_text(sc), nl=False)
+
+
+@scenario.command("check")
+@click.argument("scenario_file", metavar="FILE.toml", type=click.Path(dir_okay=False))
+@click.option("--controller", type=click.Choice(list(CONTROLLERS)), default=None,
+              help="check for this study controller (default: the scenario's switches)")
+@click.option("--study", is_flag=True, help="check for the six controllers of `reproduce`")
+@_set_option
+@_strict_option
+def scenario_check(scenario_file, controller, study, overrides, strict):
+    """Validate a scenario file without running it; print its hash."""
+    if controller is not None and study:
+        raise InputError("--controller and --study are exclusive")
+    values = {}
+    if controller is not None:
+        values.update({f"controller.{k}": v for k, v in CONTROLLERS[controller].items()})
+    values.update(parse_set(overrides))
+    sc = load_scenario(scenario_file, None, values, "study" if study else None, strict)
+    which = "the study's six controllers" if study else sc.controller_name
+    click.echo(f"ok: {scenario_file} is valid for {which}; sha256 {sc.sha256()}")
+
+
+def _register_batch() -> None:
+    try:
+        from .cli_batch import make_command
+    except ImportError:  # pragma: no cover - optional command
+        return
+    main.add_command(make_command(resolve_config, InputError, _Progress), "batch")
+
+
+_register_batch()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -6,7 +6,7 @@ import json
 import os
 import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from .. import __version__
@@ -43,7 +43,8 @@ def _summary(runs, claims, config: Config, preset: str, seed: int) -> dict:
 
 def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config | None = None,
               seed: int | None = None, compare: bool = True, force: bool = False,
-              progress: Callable[[int, int], None] | None = None) -> dict:
+              progress: Callable[[int, int], None] | None = None,
+              extra_files: Mapping[str, str] | None = None) -> dict:
     """Run the study and write its figures, CSVs, ``metrics.json`` and ``report.md``.
 
     Parameters
@@ -64,6 +65,9 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
         Replace an existing ``out_dir``.
     progress : callable, optional
         ``progress(runs_done, runs_total)`` over all the simulations.
+    extra_files : mapping, optional
+        ``{relative name: text}`` written into the directory with the results (the
+        resolved scenario and provenance of :func:`hydroknee.runner.reproduce`).
 
     Returns
     -------
@@ -105,6 +109,9 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
         summary["comparison"] = comparison
         (stage / "metrics.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
         (stage / "report.md").write_text(render_report(summary, figures))
+        for name, text in (extra_files or {}).items():
+            (stage / name).parent.mkdir(parents=True, exist_ok=True)
+            (stage / name).write_text(text)
         if out_dir.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".old",
                                         dir=out_dir.parent))
