@@ -1,0 +1,303 @@
+"""The command line: bad inputs (exit 2, key and range named, nothing written), scenario
+show/check, output directories, provenance and repeatability."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+from click.testing import CliRunner
+
+from hydroknee import presets
+from hydroknee.cli import EVENT_EXIT_CODES, main
+from hydroknee.scenario import load
+from hydroknee.sim.results import read_csv
+
+SHORT = ["--duration", "0.02", "--quiet"]
+
+# Each case: (id, how, payload, substrings the message must contain). ``how`` is
+# "set" (payload: --set items for `simulate`), "file" (payload: a scenario file's text,
+# run with `simulate --scenario`), or "args" (payload: the full argument list).
+BAD_INPUTS = [
+    ("mass-negative", "set", ["plant.mass=-1"], ["plant.mass = -1.0", "> 0 kg"]),
+    ("mass-zero", "set", ["plant.mass=0"], ["plant.mass = 0.0", "> 0 kg"]),
+    ("mass-inf", "set", ["plant.mass=inf"], ["plant.mass", "finite", "> 0 kg"]),
+    ("mass-not-a-number", "set", ["plant.mass=heavy"],
+     ["plant.mass = 'heavy'", "expected a number", "> 0 kg"]),
+    ("damping-negative", "set", ["plant.damping=-5"], ["plant.damping", ">= 0 N s/m"]),
+    ("area-b-zero", "set", ["plant.area_b=0"], ["plant.area_b", "> 0 m^2"]),
+    ("area-s-negative", "set", ["plant.area_s=-3e-4"], ["plant.area_s", "> 0 m^2"]),
+    ("bulk-modulus-zero", "set", ["plant.bulk_modulus=0"], ["plant.bulk_modulus", "> 0 Pa"]),
+    ("volume-b-negative", "set", ["plant.volume_b=-1e-6"], ["plant.volume_b", "> 0 m^3"]),
+    ("volume-s-zero", "set", ["plant.volume_s=0"], ["plant.volume_s", "> 0 m^3"]),
+    ("valve-gain-zero", "set", ["plant.valve_gain=0"], ["plant.valve_gain", "> 0 m^3/(s V)"]),
+    ("internal-leakage-negative", "set", ["plant.internal_leakage=-1e-13"],
+     ["plant.internal_leakage", ">= 0 m^3/(s Pa)"]),
+    ("external-leakage-negative", "set", ["plant.external_leakage=-1"],
+     ["plant.external_leakage", ">= 0 m^3/(s Pa)"]),
+    ("deadband-negative", "set", ["plant.deadband_upper=-0.1"], ["plant.deadband_upper", ">= 0 V"]),
+    ("leakage-too-stiff-for-dt", "set", ["plant.internal_leakage=1e-9"],
+     ["simulation.dt", "leakage", "plant.internal_leakage", "<= 3.61e-06 s"]),
+    ("k1-zero", "set", ["controller.k1=0"], ["controller.k1", "> 0 1/s"]),
+    ("k3-negative", "set", ["controller.k3=-100"], ["controller.k3", "> 0 1/s"]),
+    ("kb-zero", "set", ["controller.kb=0"], ["controller.kb", "> 0 m"]),
+    ("kb-below-initial-error", "set", ["controller.kb=0.03"],
+     ["controller.kb = 0.03", "> |z1(0)| = 0.0375063 m", "barrier"]),
+    ("barrier-not-a-bool", "set", ["controller.barrier=maybe"],
+     ["controller.barrier", "true or false"]),
+    ("rbf-nodes-too-many", "set", ["controller.rbf_nodes=100"],
+     ["controller.rbf_nodes = 100", ">= 1 and <= 64"]),
+    ("rbf-width-zero", "set", ["controller.rbf_width=0"], ["controller.rbf_width", "> 0"]),
+    ("k2-unstable-strict", "args",
+     ["simulate", *SHORT, "--strict", "--set", "controller.k2=0.5"],
+     ["controller.k2 = 0.5", "> 1 1/s", "stability condition"]),
+    ("observer-too-fast-for-dt", "args",
+     ["simulate", *SHORT, "--controller", "of", "--set", "controller.observer_epsilon=1e-6"],
+     ["simulation.dt", "controller.observer_epsilon", "<= 5e-07 s"]),
+    ("dt-zero", "set", ["simulation.dt=0"], ["simulation.dt = 0.0", "> 0 s"]),
+    ("dt-too-large", "set", ["sim.dt=1e-3"],
+     ["simulation.dt = 0.001", "hydraulic natural frequency", "<= 0.000391 s"]),
+    ("dt-longer-than-horizon", "args", ["simulate", "--quiet", "--set", "simulation.dt=3e-4",
+                                        "--set", "simulation.duration=1e-4"],
+     ["simulation.dt", "<= simulation.duration = 0.0001 s"]),
+    ("duration-negative", "args", ["simulate", "--duration", "-1"], ["simulation.duration", "> 0 s"]),
+    ("duration-nan", "args", ["simulate", "--set", "simulation.duration=nan"], ["simulation.duration", "finite"]),
+    ("duration-too-much-memory", "args", ["simulate", "--set", "sim.duration=1e5"],
+     ["simulation.duration", "GiB", "<= 1889 s"]),
+    ("log-every-zero", "set", ["simulation.log_every=0"], ["simulation.log_every", ">= 1"]),
+    ("seed-negative", "args", ["simulate", *SHORT, "--seed", "-1"], ["simulation.seed", ">= 0"]),
+    ("hold-steps-zero", "set", ["disturbance.hold_steps=0"], ["disturbance.hold_steps", ">= 1"]),
+    ("pressure-negative", "set", ["initial.pressure_b=-1"], ["initial.pressure_b", ">= 0 Pa"]),
+    ("d1-zero", "set", ["kinematics.d1=0"], ["kinematics.d1", "> 0 m"]),
+    ("reference-below-reach", "set", ["reference.mean_angle=0.5"],
+     ["reference.mean_angle = 0.5", "linkage's reach (48.1798, 228.18) deg"]),
+    ("reference-amplitude-beyond-reach", "set", ["reference.amplitude=0.9"],
+     ["reference.amplitude = 0.9", "linkage's reach"]),
+    ("reference-beyond-stroke-s", "set", ["kinematics.extension_at_max_angle=0.03"],
+     ["kinematics.extension_at_max_angle = 0.03", "< 0.0233333 m", "end stop of chamber s"]),
+    ("reference-beyond-stroke-b", "set", ["plant.volume_b=3e-5"],
+     ["reference.amplitude", "(-0.0428571, 0.0233333) m", "end stop of chamber b"]),
+    ("initial-rod-beyond-chamber", "set", ["initial.rod_position=0.03"],
+     ["initial.rod_position = 0.03", "(-0.0749091, 0.0233333) m", "chamber range"]),
+    ("initial-rod-beyond-reach", "set", ["initial.rod_position=-0.1"],
+     ["initial.rod_position = -0.1", "(-0.0749091, 0.0233333) m", "reach"]),
+    ("unknown-key", "set", ["plant.mas=10"], ["plant.mas", "did you mean plant.mass?",
+                                              "a key of [plant]"]),
+    ("key-in-wrong-section", "set", ["plant.kb=0.1"], ["plant.kb", "did you mean controller.kb?"]),
+    ("set-without-equals", "args", ["simulate", *SHORT, "--set", "plant.mass"],
+     ["plant.mass", "KEY=VALUE"]),
+    ("unknown-preset", "args", ["simulate", *SHORT, "--preset", "retund"],
+     ["preset = 'retund'", "did you mean 'retuned'?", "paper, calibrated, retuned"]),
+    ("file-unknown-section", "file", "[plnt]\nmass = 10.0\n",
+     ["plnt", "did you mean plant?", "a section"]),
+    ("file-unknown-preset", "file", 'preset = "papr"\n', ["preset = 'papr'", "'paper'"]),
+    ("file-string-for-number", "file", '[plant]\nmass = "10"\n',
+     ["plant.mass = '10'", "wrong type", "> 0 kg"]),
+    ("file-float-for-integer", "file", "[simulation]\nlog_every = 1.5\n",
+     ["simulation.log_every = 1.5", "an integer >= 1"]),
+    ("file-section-not-a-table", "file", "plant = 3\n", ["plant = 3", "a table [plant]"]),
+    ("file-syntax-error", "file", "[plant]\nmass = \n", ["not valid TOML", "line 2"]),
+    ("file-output-escapes", "file", '[output]\ntimeseries = "../escape.csv"\n',
+     ["output.timeseries = '../escape.csv'", "inside the output directory"]),
+    ("file-output-absolute", "file", '[output]\ndirectory = "/tmp/elsewhere"\n',
+     ["output.directory = '/tmp/elsewhere'", "relative path"]),
+    ("file-output-reserved", "file", '[output]\nmetrics = "provenance.json"\n',
+     ["output.metrics", "reserved"]),
+    ("file-output-clash", "file", '[output]\nmetrics = "timeseries.csv"\n',
+     ["output.metrics", "must differ from output.timeseries"]),
+    ("file-strict-key", "file", "[controller]\nk3 = 0.9\n[validation]\nstrict = true\n",
+     ["controller.k3 = 0.9", "> 1 1/s", "stability condition"]),
+    ("file-missing", "args", ["simulate", "--scenario", "no/such/file.toml"],
+     ["no/such/file.toml", "not found", "an existing TOML file"]),
+    ("scenario-and-preset", "args",
+     ["simulate", "--scenario", "scenarios/paper.toml", "--preset", "paper"], ["exclusive"]),
+]
+
+
+def _run(args, **kw):
+    return CliRunner().invoke(main, args, catch_exceptions=False, **kw)
+
+
+@pytest.fixture
+def repo_cwd(monkeypatch):
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    monkeypatch.chdir(root)
+    return root
+
+
+def test_table_has_enough_distinct_cases():
+    ids = [case[0] for case in BAD_INPUTS]
+    assert len(set(ids)) == len(ids) >= 25
+
+
+@pytest.mark.parametrize("how, payload, expected", [c[1:] for c in BAD_INPUTS],
+                         ids=[c[0] for c in BAD_INPUTS])
+def test_bad_input_exits_2_naming_key_and_range(how, payload, expected, tmp_path, repo_cwd):
+    out = tmp_path / "out"
+    if how == "set":
+        args = ["simulate", *SHORT, "--out", str(out)]
+        for item in payload:
+            args += ["--set", item]
+    elif how == "file":
+        path = tmp_path / "bad.toml"
+        path.write_text(payload)
+        args = ["simulate", *SHORT, "--scenario", str(path), "--out", str(out)]
+    else:
+        args = list(payload) + ["--out", str(out)]
+    res = _run(args)
+    assert res.exit_code == 2, res.output
+    assert "Traceback" not in res.output
+    assert res.stderr.startswith("error: ") or "\nerror: " in res.stderr, res.stderr
+    for text in expected:
+        assert text in res.stderr, f"{text!r} not in:\n{res.stderr}"
+    assert not out.exists(), "nothing may be written for a bad input"
+    assert res.stdout == ""
+
+
+def test_several_errors_are_reported_together(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text("[plant]\nmass = -1.0\nvolume_s = 0.0\nmas = 3\n"
+                    "[simulation]\nlog_every = 0\n")
+    res = _run(["scenario", "check", str(path), "--set", "controller.kb=-1"])
+    assert res.exit_code == 2
+    assert "5 problems" in res.stderr
+    for key in ("plant.mass", "plant.volume_s", "plant.mas", "simulation.log_every",
+                "controller.kb"):
+        assert key in res.stderr
+
+
+def test_cross_checks_skip_keys_already_invalid():
+    # an invalid volume is reported once, not again through the checks that read it
+    res = _run(["scenario", "check", "scenarios/paper.toml", "--set", "plant.volume_b=-1"]) \
+        if os.path.exists("scenarios/paper.toml") else None
+    if res is None:
+        pytest.skip("run from the repository root")
+    assert res.exit_code == 2
+    assert res.stderr.count("plant.volume_b") == 1
+
+
+def test_warning_without_strict_runs(tmp_path):
+    res = _run(["simulate", *SHORT, "--set", "controller.k2=0.5"])
+    assert res.exit_code == 0, res.output
+    assert "warning: controller.k2 = 0.5" in res.stderr
+    assert json.loads(res.stdout)["stopped_early"] is False
+
+
+@pytest.mark.parametrize("name", presets.PRESETS)
+def test_show_prints_a_complete_scenario_that_loads_back(name, tmp_path):
+    res = _run(["scenario", "show", "--preset", name])
+    assert res.exit_code == 0, res.output
+    path = tmp_path / f"{name}.toml"
+    path.write_text(res.stdout)
+    loaded = load(path)
+    assert loaded.config() == presets.get(name)
+    assert loaded.preset == name
+    for key in ("[plant]", "[kinematics]", "[reference]", "[disturbance]", "[controller]",
+                "[initial]", "[simulation]", "[output]", "[validation]", "[kg]", "[m^3]"):
+        assert key in res.stdout
+    check = _run(["scenario", "check", str(path), "--study"])
+    assert check.exit_code == 0, check.output
+    assert loaded.sha256() in check.stdout
+
+
+def test_show_canonical_form_is_what_is_hashed():
+    import hashlib
+
+    res = _run(["scenario", "show", "--preset", "retuned", "--no-comments"])
+    assert "#" not in res.stdout
+    digest = hashlib.sha256(res.stdout.encode()).hexdigest()
+    assert digest == load(preset="retuned").sha256()
+
+
+def test_check_depends_on_the_controllers(tmp_path):
+    path = tmp_path / "noblf.toml"
+    path.write_text("[controller]\nbarrier = false\nkb = 0.01\n")
+    ok = _run(["scenario", "check", str(path)])
+    assert ok.exit_code == 0, ok.output
+    assert "sf-noblf" in ok.stdout
+    study = _run(["scenario", "check", str(path), "--study"])
+    assert study.exit_code == 2
+    assert "controller.kb" in study.stderr and "sf, of, sf-nodob, of-nodob" in study.stderr
+
+
+def test_simulate_writes_a_repeatable_result_directory(tmp_path):
+    out = tmp_path / "run"
+    res = _run(["simulate", "--controller", "of", *SHORT, "--seed", "3", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["metrics.json", "provenance.json", "scenario.toml", "timeseries.csv"]
+    prov = json.loads((out / "provenance.json").read_text())
+    scenario = load(out / "scenario.toml")
+    assert prov["scenario_sha256"] == scenario.sha256()
+    assert prov["seed"] == 3 == scenario.simulation.seed
+    assert prov["controllers"] == ["of"] and scenario.controller_name == "of"
+    assert prov["hydroknee_version"]
+    assert json.loads((out / "metrics.json").read_text()) == json.loads(res.stdout)
+    series = read_csv(out / "timeseries.csv")
+    assert series["t"][-1] == pytest.approx(0.02)
+    again = tmp_path / "again"
+    res2 = _run(["simulate", "--scenario", str(out / "scenario.toml"), "--quiet",
+                 "--out", str(again)])
+    assert res2.exit_code == 0, res2.output
+    assert (again / "timeseries.csv").read_bytes() == (out / "timeseries.csv").read_bytes()
+    assert json.loads((again / "provenance.json").read_text())["scenario_sha256"] == \
+        prov["scenario_sha256"]
+
+
+def test_existing_output_needs_force(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "keep.txt").write_text("precious")
+    res = _run(["simulate", *SHORT, "--out", str(out)])
+    assert res.exit_code == 2
+    assert "exists" in res.stderr and "--force" in res.stderr
+    assert (out / "keep.txt").read_text() == "precious"
+    res = _run(["simulate", *SHORT, "--out", str(out), "--force"])
+    assert res.exit_code == 0, res.output
+    assert not (out / "keep.txt").exists() and (out / "timeseries.csv").exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]  # no staging left behind
+
+
+def test_output_section_names_files_inside_out(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('[output]\ndirectory = "batch/one"\ntimeseries = "data/series.csv"\n'
+                    'metrics = "m.json"\n[simulation]\nduration = 0.02\n')
+    res = _run(["simulate", "--scenario", str(path), "--quiet", "--out", str(tmp_path / "o")])
+    assert res.exit_code == 0, res.output
+    final = tmp_path / "o" / "batch" / "one"
+    assert (final / "data" / "series.csv").is_file() and (final / "m.json").is_file()
+
+
+def test_output_directory_cannot_escape_through_a_symlink(tmp_path):
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    root = tmp_path / "o"
+    root.mkdir()
+    (root / "link").symlink_to(outside)
+    path = tmp_path / "s.toml"
+    path.write_text('[output]\ndirectory = "link/run"\n')
+    res = _run(["simulate", "--scenario", str(path), *SHORT, "--out", str(root)])
+    assert res.exit_code == 2
+    assert "output.directory" in res.stderr and "outside the output directory" in res.stderr
+    assert list(outside.iterdir()) == []
+
+
+def test_aliases_of_config_sections_in_set():
+    res = _run(["scenario", "show", "--set", "sim.duration=0.5", "--set", "linkage.d1=0.06",
+                "--no-comments"])
+    assert res.exit_code == 0, res.output
+    assert "duration = 0.5" in res.stdout and "d1 = 0.06" in res.stdout
+
+
+def test_event_exit_codes_are_distinct():
+    codes = list(EVENT_EXIT_CODES.values())
+    assert len(set(codes)) == len(codes)
+    assert not {0, 1, 2} & set(codes)
+    assert EVENT_EXIT_CODES["end_stop_b"] == 3 and EVENT_EXIT_CODES["non_finite"] == 7
+
+
+def test_batch_is_registered_and_validates():
+    assert _run(["batch", "--help"]).exit_code == 0
+    res = _run(["batch", "--controller", "sf", "--set", "plant.mass=-1"])
+    assert res.exit_code == 2 and "plant.mass" in res.stderr

@@ -1,0 +1,300 @@
+"""Scenario files: parsing, resolution, round trips and hashing (property-based), and the
+shipped example files."""
+
+from __future__ import annotations
+
+import math
+import random
+import re
+from pathlib import Path
+
+import pytest
+import tomllib
+from annotated_types import Ge, Gt, Le, Lt
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from hydroknee import presets
+from hydroknee.scenario import (SECTIONS, TOP_LEVEL, OutputParams, Problem, Scenario,
+                                ScenarioError, all_keys, coerce, from_preset, load, parse_toml,
+                                resolve)
+
+ROOT = Path(__file__).resolve().parents[1]
+FAST = settings(max_examples=60, deadline=None,
+                suppress_health_check=[HealthCheck.too_slow])
+
+
+# ---- strategies ---------------------------------------------------------------------------
+
+def _bounds(info):
+    lo = hi = None
+    lo_open = hi_open = False
+    for m in info.metadata:
+        if isinstance(m, Gt):
+            lo, lo_open = m.gt, True
+        elif isinstance(m, Ge):
+            lo = m.ge
+        elif isinstance(m, Lt):
+            hi, hi_open = m.lt, True
+        elif isinstance(m, Le):
+            hi = m.le
+    return lo, lo_open, hi, hi_open
+
+
+_NAME = st.from_regex(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,10}", fullmatch=True).filter(
+    lambda s: s not in (".", "..") and ".." not in s)
+_REL = st.lists(_NAME, min_size=1, max_size=3).map("/".join)
+
+
+def value_strategy(section: str, name: str):
+    """Values that pass the field's own validation."""
+    record = SECTIONS[section][1]
+    info = record.model_fields[name]
+    ann = info.annotation
+    if ann is bool:
+        return st.booleans()
+    if ann is str:
+        if section == "output":
+            return st.just("") | _REL if name == "directory" else _REL
+        return st.text(max_size=20)
+    lo, lo_open, hi, hi_open = _bounds(info)
+    if ann is int:
+        return st.integers(min_value=int(lo) + (1 if lo_open else 0) if lo is not None else -10**9,
+                           max_value=int(hi) if hi is not None else 10**9)
+    return st.floats(min_value=lo, max_value=hi, exclude_min=lo_open and lo is not None,
+                     exclude_max=hi_open and hi is not None, allow_nan=False,
+                     allow_infinity=False)
+
+
+@st.composite
+def scenarios(draw):
+    """Field-valid scenarios (not necessarily physically consistent)."""
+    data = {"preset": draw(st.sampled_from(presets.PRESETS)),
+            "description": draw(st.text(max_size=30))}
+    for sec, (_, record) in SECTIONS.items():
+        fields = list(record.model_fields)
+        chosen = draw(st.lists(st.sampled_from(fields), unique=True, max_size=len(fields)))
+        data[sec] = {name: draw(value_strategy(sec, name)) for name in chosen}
+    out = data["output"]
+    ts = out.get("timeseries", OutputParams().timeseries)
+    if "metrics" in out:
+        assume(out["metrics"] != ts)
+    assume(ts not in ("scenario.toml", "provenance.json")
+           and out.get("metrics", "metrics.json") not in ("scenario.toml", "provenance.json"))
+    if "metrics" not in out:
+        assume(ts != "metrics.json")
+    res = resolve(data)
+    assert res.problems == [], [str(p) for p in res.problems]
+    return res.scenario
+
+
+_SCALARS = (st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=8))
+_TOML_SCALARS = st.booleans() | st.integers(min_value=-2**63, max_value=2**63 - 1) \
+    | st.floats() | st.text(max_size=8)
+_KEY = st.sampled_from(list(SECTIONS) + list(TOP_LEVEL) + ["plnt", "sim", "x", ""]) | st.text(
+    max_size=8)
+_FIELD = st.sampled_from(sorted({k.partition(".")[2] for k in all_keys()} | {"mas", "kb"})) \
+    | st.text(max_size=8)
+junk = st.dictionaries(
+    _KEY, _SCALARS | st.dictionaries(_FIELD, _SCALARS | st.lists(_SCALARS, max_size=2),
+                                     max_size=6), max_size=6)
+
+
+# ---- properties of the parser --------------------------------------------------------------
+
+@FAST
+@given(scenarios())
+def test_round_trip_through_commented_and_canonical_toml(sc):
+    for text in (sc.to_toml(header=["a header"]), sc.canonical_toml()):
+        again = load(text=text)
+        assert again == sc
+        assert again.sha256() == sc.sha256()
+        assert again.canonical_toml() == sc.canonical_toml()
+
+
+@FAST
+@given(scenarios(), st.randoms(use_true_random=False))
+def test_hash_ignores_key_order_comments_and_base(sc, rnd):
+    data = sc.to_data()
+    lines = [f"preset = {tomllib_repr(data['preset'])}  # base",
+             f"description = {tomllib_repr(data['description'])}"]
+    sections = list(SECTIONS)
+    rnd.shuffle(sections)
+    for sec in sections:
+        items = list(data[sec].items())
+        rnd.shuffle(items)
+        lines.append(f"\n# section {sec}\n[{sec}]")
+        lines += [f"{k} = {tomllib_repr(v)}" for k, v in items]
+    again = load(text="\n".join(lines) + "\n")
+    assert again.sha256() == sc.sha256()
+
+
+def tomllib_repr(value) -> str:
+    import tomli_w
+
+    return tomli_w.dumps({"v": value})[4:].rstrip("\n")
+
+
+@FAST
+@given(junk)
+def test_any_parsed_data_resolves_or_reports_problems(raw):
+    res = resolve(raw)
+    assert isinstance(res.scenario, Scenario)  # invalid keys fall back to the base values
+    for p in res.problems:
+        assert isinstance(p, Problem)
+        assert p.key and str(p).startswith(p.key)
+        assert p.reason and p.severity == "error"
+    if not res.problems:
+        assert Scenario.model_validate(res.scenario.to_data()) == res.scenario
+
+
+@FAST
+@given(st.text(max_size=200))
+def test_any_text_parses_or_gives_a_scenario_error(text):
+    try:
+        raw = parse_toml(text)
+    except ScenarioError as exc:
+        assert "not valid TOML" in str(exc)
+        return
+    try:
+        load(text=text)
+    except ScenarioError as exc:
+        assert exc.problems and all(str(p) in str(exc) for p in exc.problems)
+
+
+@FAST
+@given(st.dictionaries(st.sampled_from(all_keys()[2:]), _TOML_SCALARS | st.none(), max_size=5))
+def test_overrides_never_raise_anything_but_scenario_error(overrides):
+    try:
+        load(overrides=overrides)
+    except ScenarioError as exc:
+        for p in exc.problems:
+            assert p.key in overrides or p.key.partition(".")[0] in ("output",)
+
+
+@FAST
+@given(st.data())
+def test_set_strings_convert_like_typed_values(data):
+    key = data.draw(st.sampled_from([k for k in all_keys()[2:]
+                                     if not k.startswith(("output.", "validation."))]))
+    sec, _, name = key.partition(".")
+    value = data.draw(value_strategy(sec, name))
+    text = ("true" if value else "false") if isinstance(value, bool) else repr(value)
+    typed = resolve(None, {key: value})
+    from_text = resolve(None, {key: text})
+    assert typed.problems == from_text.problems == []
+    assert typed.scenario == from_text.scenario
+
+
+@FAST
+@given(st.floats(allow_nan=False, allow_infinity=False))
+def test_coerce_floats_exactly(x):
+    assert coerce(repr(x), float) == x
+    assert coerce(f" {x!r} ", float) == x
+
+
+def test_coerce_rejects_what_does_not_fit():
+    for text, ann in (("1.5", int), ("abc", float), ("maybe", bool), ("", float)):
+        with pytest.raises(ValueError):
+            coerce(text, ann)
+    assert coerce("1e3", int) == 1000 and coerce("On", bool) is True
+
+
+# ---- resolution rules ----------------------------------------------------------------------
+
+def test_file_overrides_base_and_set_overrides_file():
+    sc = load(text='preset = "retuned"\n[plant]\nvalve_gain = 1e-6\nmass = 12\n',
+              overrides={"plant.mass": "11", "sim.seed": "4"})
+    base = presets.get("retuned")
+    assert sc.controller.k3 == base.controller.k3  # from the preset
+    assert sc.plant.valve_gain == 1e-6  # from the file
+    assert sc.plant.mass == 11.0  # --set wins
+    assert sc.simulation.seed == 4
+    assert isinstance(sc.plant.mass, float)
+
+
+def test_from_config_and_back():
+    for name in presets.PRESETS:
+        sc = from_preset(name)
+        assert sc.config() == presets.get(name)
+        assert Scenario.from_config(sc.config(), preset=name) == sc
+    assert from_preset("paper").sha256() != from_preset("retuned").sha256()
+
+
+def test_controller_name_follows_the_switches():
+    sc = from_preset("paper")
+    assert sc.controller_name == "sf"
+    assert sc.with_controller("of-noblf").controller_name == "of-noblf"
+    odd = sc.model_copy(update={"controller": sc.controller.model_copy(
+        update={"output_feedback": True, "disturbance_observer": False, "barrier": False})})
+    assert odd.controller_name == "custom"
+
+
+def test_set_cannot_change_the_base_preset():
+    with pytest.raises(ScenarioError, match="--preset"):
+        load(overrides={"preset": "retuned"})
+
+
+def test_output_paths_are_confined():
+    bad = ["../x", "a/../../x", "/abs", "C:\\x", "..\\x", "~/x", "a\x00b"]
+    for path in bad:
+        with pytest.raises(ScenarioError, match="output.timeseries"):
+            load(overrides={"output.timeseries": path})
+        with pytest.raises(ScenarioError, match="output.directory"):
+            load(overrides={"output.directory": path})
+    ok = load(overrides={"output.directory": "a/b", "output.timeseries": "c/d.csv"})
+    assert ok.output.directory == "a/b"
+
+
+# ---- the shipped files -----------------------------------------------------------------------
+
+def test_paper_scenario_file_is_the_paper_preset_complete():
+    path = ROOT / "scenarios" / "paper.toml"
+    raw = tomllib.loads(path.read_text())
+    for sec, (_, record) in SECTIONS.items():
+        assert set(raw[sec]) == set(record.model_fields), f"[{sec}] is not complete"
+    assert set(TOP_LEVEL) <= set(raw)
+    sc = load(path)
+    assert sc.config() == presets.get("paper")
+    assert sc.preset == "paper"
+
+
+def test_docs_example_is_complete_and_loads():
+    text = (ROOT / "docs" / "scenarios.md").read_text()
+    blocks = re.findall(r"```toml\n(.*?)```", text, flags=re.S)
+    assert blocks, "docs/scenarios.md has no TOML example"
+    full = max(blocks, key=len)
+    sc = load(text=full)
+    assert sc.config() == presets.get("paper")
+    raw = tomllib.loads(full)
+    for sec, (_, record) in SECTIONS.items():
+        assert set(raw[sec]) == set(record.model_fields)
+    for block in blocks:  # every example in the documentation is valid
+        load(text=block)
+
+
+def test_every_key_is_documented_with_its_unit():
+    for sec, (_, record) in SECTIONS.items():
+        for name, info in record.model_fields.items():
+            assert info.description, f"{sec}.{name} has no description"
+            if info.annotation is float and name not in (
+                    "rbf_center_min", "rbf_center_max", "rbf_width", "adaptation_gain", "sigma",
+                    "initial_weight", "observer_beta1", "scale"):
+                assert re.search(r"\[[^\]]+\]", info.description), f"{sec}.{name} has no unit"
+
+
+def test_non_finite_numbers_are_rejected_everywhere():
+    for key in [k for k in all_keys()[2:]]:
+        sec, _, name = key.partition(".")
+        if SECTIONS[sec][1].model_fields[name].annotation is not float:
+            continue
+        for bad in (math.inf, -math.inf, math.nan):
+            res = resolve(None, {key: bad})
+            assert any(p.key == key for p in res.problems), key
+
+
+def test_random_sample_of_presets_resolves_identically():
+    rnd = random.Random(0)
+    for _ in range(5):
+        name = rnd.choice(presets.PRESETS)
+        assert load(preset=name) == load(text=f'preset = "{name}"\n')
