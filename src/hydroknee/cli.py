@@ -29,7 +29,6 @@ from __future__ import annotations
 import json
 import signal
 import sys
-from pathlib import Path
 
 import click
 
@@ -138,8 +137,7 @@ class _Progress:
             self.label = label
             self.bar = tqdm(total=total, desc=label, unit="step", unit_scale=True,
                             delay=1.0, leave=False, file=sys.stderr)
-        self.bar.n = done
-        self.bar.refresh()
+        self.bar.update(done - self.bar.n)  # update() honours the delay; refresh() not
 
     def close(self):
         if self.bar is not None:

@@ -1,0 +1,177 @@
+"""Cross-field validation: the step rule, the stability warnings, strictness, and the
+Python API's behaviour on invalid scenarios."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import pytest
+
+from hydroknee import presets, runner
+from hydroknee.scenario import ScenarioError, from_preset, load
+from hydroknee.validation import (DT_SAFETY, ScenarioWarning, check, ensure_valid, resolve,
+                                  time_scales)
+
+
+def _keys(problems):
+    return [p.key for p in problems]
+
+
+@pytest.mark.parametrize("name", presets.PRESETS)
+def test_presets_are_clean_for_the_whole_study(name):
+    assert check(from_preset(name), "study") == []
+
+
+def test_hydraulic_natural_frequency_of_the_presets():
+    rate, what, main, _ = time_scales(from_preset("paper"), "study")[0]
+    assert "hydraulic natural frequency" in what
+    pl = from_preset("paper").plant
+    w_h = math.sqrt(pl.bulk_modulus / pl.mass * (pl.area_b ** 2 / pl.volume_b
+                                                 + pl.area_s ** 2 / pl.volume_s))
+    assert rate == pytest.approx(w_h) and rate == pytest.approx(1279.25, rel=1e-5)
+    assert from_preset("paper").simulation.dt * rate < 0.02
+
+
+def test_hydraulic_frequency_uses_the_initial_chamber_volumes():
+    near_end = load(overrides={"initial.rod_position": 0.02})
+    assert time_scales(near_end)[0][0] > time_scales(from_preset("paper"))[0][0] * 1.5
+
+
+def test_step_limit_is_the_safety_factor_over_the_fastest_rate():
+    sc = from_preset("paper")
+    rate = time_scales(sc)[0][0]
+    at = load(overrides={"simulation.dt": DT_SAFETY / rate * 0.999,
+                         "simulation.duration": 1.0})
+    over = load(overrides={"simulation.dt": DT_SAFETY / rate * 1.001,
+                           "simulation.duration": 1.0})
+    assert "simulation.dt" not in _keys(check(at))
+    assert "simulation.dt" in _keys(check(over))
+
+
+def test_observer_rate_counts_only_for_output_feedback():
+    sc = load(overrides={"controller.observer_epsilon": 1e-6})
+    assert "simulation.dt" not in _keys(check(sc, ["sf"]))
+    assert "simulation.dt" in _keys(check(sc, ["of"]))
+    fast_beta = load(overrides={"controller.observer_beta1": 1e4})
+    assert "simulation.dt" in _keys(check(fast_beta, ["of"]))
+
+
+def test_kd_counts_only_with_the_disturbance_observer():
+    sc = load(overrides={"controller.kd": 1e5})
+    assert "simulation.dt" not in _keys(check(sc, ["sf-nodob"]))
+    assert "simulation.dt" in _keys(check(sc, ["sf"]))
+
+
+def test_stability_conditions_are_warnings_per_feedback_type():
+    sc = load(overrides={"controller.k2": 1.2, "controller.k3": 1.2})
+    assert check(sc, ["sf"]) == []
+    warned = check(sc, ["of"])
+    assert sorted(_keys(warned)) == ["controller.k2", "controller.k3"]
+    assert all(p.severity == "warning" for p in warned)
+    assert "3/2" not in str(warned[0]) and "> 1.5" in str(warned[0])
+    no_dob = load(overrides={"controller.kd": 0.5})
+    assert check(no_dob, ["sf-nodob"]) == []
+    assert _keys(check(no_dob, ["sf"])) == ["controller.kd"]
+
+
+def test_strict_makes_warnings_errors():
+    scenario, found = resolve(overrides={"controller.k3": 0.5})
+    assert _keys(found) == ["controller.k3"]
+    with pytest.raises(ScenarioError) as exc:
+        resolve(overrides={"controller.k3": 0.5}, strict=True)
+    assert _keys(exc.value.problems) == ["controller.k3"]
+    with pytest.raises(ScenarioError):
+        resolve(overrides={"controller.k3": 0.5, "validation.strict": True})
+
+
+def test_barrier_check_uses_the_initial_error():
+    ok = load(overrides={"controller.kb": 0.038})
+    assert check(ok) == []
+    bad = load(overrides={"controller.kb": 0.0375})
+    assert _keys(check(bad)) == ["controller.kb"]
+    moved = load(overrides={"controller.kb": 0.01, "initial.rod_position": -0.035})
+    assert check(moved) == []
+    assert check(bad, ["sf-noblf", "of-noblf"]) == []
+
+
+def test_reference_and_initial_position_limits_use_the_linkage_and_cylinder():
+    from hydroknee.plant.cylinder import stroke_limits
+    from hydroknee.plant.linkage import geometry
+
+    sc = from_preset("paper")
+    xmin, xmax = stroke_limits(sc.plant.area_b, sc.plant.area_s, sc.plant.volume_b,
+                               sc.plant.volume_s)
+    r_lo, _ = geometry(sc.kinematics, sc.reference).rod_range
+    lo, hi = max(xmin, r_lo), xmax
+    for x, ok in ((lo + 1e-9, True), (lo, False), (hi - 1e-9, True), (hi, False)):
+        problems = check(load(overrides={"initial.rod_position": x,
+                                         "controller.barrier": False}))
+        assert ("initial.rod_position" in _keys(problems)) is not ok, x
+
+
+def test_several_cross_field_errors_together():
+    with pytest.raises(ScenarioError) as exc:
+        resolve(overrides={"simulation.dt": 1e-3, "controller.kb": 0.02,
+                           "initial.rod_position": 0.021, "plant.mass": -1})
+    keys = _keys(exc.value.problems)
+    assert "plant.mass" in keys
+    assert "controller.kb" in keys
+    # the step check read plant.mass, which is invalid: it is not reported on top
+    assert "simulation.dt" not in keys
+
+
+def test_runner_validates_before_running(tmp_path):
+    bad = load(overrides={"controller.kb": 0.01})
+    with pytest.raises(ScenarioError, match="controller.kb"):
+        runner.simulate(bad, out=tmp_path / "x")
+    assert not (tmp_path / "x").exists()
+    with pytest.raises(ScenarioError, match="controller.kb"):
+        runner.reproduce(bad, tmp_path / "y", compare=False)
+    assert not (tmp_path / "y").exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_runner_issues_warnings():
+    sc = load(overrides={"controller.k2": 0.5, "simulation.duration": 0.01})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = runner.simulate(sc)
+    assert any(issubclass(w.category, ScenarioWarning) and "controller.k2" in str(w.message)
+               for w in caught)
+    assert result.metrics["steps"] > 0
+    with pytest.raises(ScenarioError):
+        ensure_valid(sc, strict=True)
+
+
+def test_runner_refuses_existing_output_before_running(tmp_path):
+    sc = load(overrides={"simulation.duration": 0.01})
+    (tmp_path / "run").mkdir()
+    with pytest.raises(runner.OutputExistsError):
+        runner.simulate(sc, out=tmp_path / "run")
+    runner.simulate(sc, out=tmp_path / "run", force=True)
+    assert (tmp_path / "run" / "timeseries.csv").is_file()
+
+
+def test_staged_directory_leaves_nothing_on_error(tmp_path):
+    final = tmp_path / "final"
+    with pytest.raises(RuntimeError):
+        with runner.staged_directory(final) as stage:
+            (stage / "half.csv").write_text("t,x\n0,")
+            raise RuntimeError("interrupted")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_staged_directory_keeps_the_old_result_until_the_new_one_is_complete(tmp_path):
+    final = tmp_path / "final"
+    final.mkdir()
+    (final / "old.csv").write_text("old")
+    with pytest.raises(KeyboardInterrupt):
+        with runner.staged_directory(final, force=True) as stage:
+            (stage / "new.csv").write_text("new")
+            raise KeyboardInterrupt
+    assert (final / "old.csv").read_text() == "old"
+    with runner.staged_directory(final, force=True) as stage:
+        (stage / "new.csv").write_text("new")
+    assert sorted(p.name for p in final.iterdir()) == ["new.csv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["final"]
