@@ -36,6 +36,13 @@ def save(fig, out_dir: Path, stem: str) -> list[Path]:
     return paths
 
 
+def _mark_stop(ax, run: RunResult, key: str, color: str) -> None:
+    """Mark the last valid point of a run that an event stopped with a cross."""
+    if run.stopped_early and len(run.series["t"]):
+        ax.plot(run.series["t"][-1], run.series[key][-1] * 1e3, marker="x", ms=9, mew=2,
+                color=color, ls="none")
+
+
 def tracking_figure(runs: dict[str, RunResult], names, title: str):
     """Desired and actual rod displacement of the named runs [mm] over time [s]."""
     fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
@@ -48,6 +55,7 @@ def tracking_figure(runs: dict[str, RunResult], names, title: str):
             ev = runs[name].metrics["event"]
             label += f" (stopped at {ev['time']:.3g} s: {ev['type']})"
         ax.plot(s["t"], s["x1"] * 1e3, color=color, lw=1.1, label=label)
+        _mark_stop(ax, runs[name], "x1", color)
     ax.set_xlabel("time $t$ [s]")
     ax.set_ylabel("rod displacement $x_1$ [mm]")
     ax.set_title(title)
@@ -63,7 +71,11 @@ def error_figure(runs: dict[str, RunResult], names, title: str):
     for name in names:
         s = runs[name].series
         color, label = STYLE[name]
+        if runs[name].stopped_early:
+            ev = runs[name].metrics["event"]
+            label += f" (stopped at {ev['time']:.3g} s)"
         ax.plot(s["t"], s["z1"] * 1e3, color=color, lw=1.1, label=label)
+        _mark_stop(ax, runs[name], "z1", color)
     ax.axhline(kb * 1e3, color="black", ls="--", lw=1.0, label=r"$\pm k_b$")
     ax.axhline(-kb * 1e3, color="black", ls="--", lw=1.0)
     ax.set_xlabel("time $t$ [s]")
