@@ -301,3 +301,12 @@ def test_batch_is_registered_and_validates():
     assert _run(["batch", "--help"]).exit_code == 0
     res = _run(["batch", "--controller", "sf", "--set", "plant.mass=-1"])
     assert res.exit_code == 2 and "plant.mass" in res.stderr
+
+
+def test_batch_takes_scenario_section_names_and_only_physics_keys(tmp_path):
+    res = _run(["batch", "--controller", "sf", "--duration", "0.01", "--quiet",
+                "--vary", "simulation.dt=1e-5,2e-5", "--out", str(tmp_path / "t.csv")])
+    assert res.exit_code == 0, res.output
+    assert len((tmp_path / "t.csv").read_text().splitlines()) == 3
+    res = _run(["batch", "--controller", "sf", "--vary", "output.timeseries=a.csv,b.csv"])
+    assert res.exit_code == 2 and "output.timeseries" in res.stderr

@@ -116,6 +116,14 @@ def resolve_config(preset: str, overrides: dict[str, str], controllers="study") 
     ``controllers`` selects the controller-dependent checks (default: all six of the
     study, the conservative choice when the caller picks the controller later).
     """
+    from .scenario import SECTIONS, canonical_key
+
+    for key in overrides:
+        canon = canonical_key(key)
+        if canon is not None and SECTIONS.get(canon.partition(".")[0], (None,))[0] is None:
+            raise InputError(f"{key}: not a key of the simulated configuration; allowed: keys "
+                             "of [plant], [kinematics], [reference], [disturbance], "
+                             "[controller], [initial], [simulation]")
     return load_scenario(None, preset, overrides, controllers).config()
 
 

@@ -34,6 +34,9 @@ PRESET_OVERRIDES: dict[str, dict[str, object]] = {
 
 PRESETS = tuple(PRESET_OVERRIDES)
 
+#: Section names of scenario files (:mod:`hydroknee.scenario`) accepted for Config's.
+SECTION_ALIASES = {"simulation": "sim", "kinematics": "linkage"}
+
 
 def apply_overrides(config: Config, overrides: dict[str, object]) -> Config:
     """Return ``config`` with dotted-key overrides applied and validated.
@@ -44,6 +47,8 @@ def apply_overrides(config: Config, overrides: dict[str, object]) -> Config:
         Base configuration.
     overrides : dict
         ``{"section.field": value}``; values are validated by the records' types.
+        ``simulation.`` and ``kinematics.`` (the scenario files' names) are accepted for
+        ``sim.`` and ``linkage.``.
 
     Raises
     ------
@@ -55,6 +60,7 @@ def apply_overrides(config: Config, overrides: dict[str, object]) -> Config:
     data = config.model_dump()
     for key, value in overrides.items():
         section, _, name = key.partition(".")
+        section = SECTION_ALIASES.get(section, section)
         if section not in data or not isinstance(data[section], dict) or not name:
             raise KeyError(key)
         if name not in data[section]:
