@@ -310,3 +310,24 @@ def test_batch_takes_scenario_section_names_and_only_physics_keys(tmp_path):
     assert len((tmp_path / "t.csv").read_text().splitlines()) == 3
     res = _run(["batch", "--controller", "sf", "--vary", "output.timeseries=a.csv,b.csv"])
     assert res.exit_code == 2 and "output.timeseries" in res.stderr
+
+
+def test_output_that_is_a_file_or_unwritable_is_refused_before_running(tmp_path):
+    target = tmp_path / "old.csv"
+    target.write_text("t\n0\n")
+    for extra in ([], ["--force"]):
+        res = _run(["simulate", *SHORT, "--out", str(target), *extra])
+        assert res.exit_code == 2 and "is a file" in res.stderr
+        assert target.read_text() == "t\n0\n"
+    from hydroknee import runner
+
+    with pytest.raises(runner.OutputExistsError, match="not a directory"):
+        runner.simulate(load(overrides={"simulation.duration": 0.01}), out=target, force=True)
+    assert target.read_text() == "t\n0\n"
+    res = _run(["simulate", *SHORT, "--out", str(target / "sub")])
+    assert res.exit_code == 2 and "not a directory" in res.stderr
+    if os.geteuid() != 0:  # root may write anywhere
+        locked = tmp_path / "locked"
+        locked.mkdir(mode=0o500)
+        res = _run(["simulate", *SHORT, "--out", str(locked / "run")])
+        assert res.exit_code == 2 and "no permission" in res.stderr

@@ -282,6 +282,10 @@ def simulate(scenario_file, preset, controller, duration, seed, overrides, stric
     if seed is not None:
         values["simulation.seed"] = seed
     scenario = load_scenario(scenario_file, preset, values, None, strict)
+    if out_dir is not None and out_dir.lower().endswith((".csv", ".json")):
+        click.echo(f"warning: --out {out_dir} names a result directory (it will hold "
+                   f"{scenario.output.timeseries}, {scenario.output.metrics}, scenario.toml, "
+                   "provenance.json)", err=True)
     label = scenario.controller_name
     bar = _Progress(not quiet)
     try:

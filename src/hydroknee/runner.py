@@ -70,11 +70,25 @@ def result_directory(out: str | os.PathLike, scenario: Scenario) -> Path:
 
 
 def check_writable(final: Path, force: bool) -> None:
-    """Refuse an existing ``final`` unless ``force`` (before any work is done)."""
-    if final.exists() and not force:
-        raise OutputExistsError(
-            f"output directory {final} exists; choose another --out or pass --force "
-            "to replace it")
+    """Refuse, before any work is done, an existing ``final`` without ``force``, an
+    existing ``final`` that is not a directory, and a place that cannot be written."""
+    final = Path(final)
+    if final.exists() or final.is_symlink():
+        if not final.is_dir():
+            raise OutputExistsError(
+                f"{final} exists and is not a directory; a result directory is written "
+                "there (choose another --out)")
+        if not force:
+            raise OutputExistsError(
+                f"output directory {final} exists; choose another --out or pass --force "
+                "to replace it")
+    parent = final.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputPathError(f"cannot create {final}: {parent} is not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputPathError(f"cannot create {final}: no permission to write in {parent}")
 
 
 @contextmanager
