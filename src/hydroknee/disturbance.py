@@ -17,8 +17,13 @@ def periodic_disturbances(t, scale, freq, fd_sin, fd_cos, fd_const, fe_sin, fe_c
     returns fd without its ``3 rand`` term (:func:`random_disturbance`).
     """
     w = 2.0 * np.pi * freq
-    s = np.sin(w * t)
-    c = np.cos(w * t)
+    return periodic_disturbances_phase(np.sin(w * t), np.cos(w * t), scale, fd_sin, fd_cos,
+                                       fd_const, fe_sin, fe_cos, fe_const)
+
+
+@kernel
+def periodic_disturbances_phase(s, c, scale, fd_sin, fd_cos, fd_const, fe_sin, fe_cos, fe_const):
+    """:func:`periodic_disturbances` from the phase ``s = sin(w t)``, ``c = cos(w t)``."""
     return scale * (fd_sin * s + fd_cos * c + fd_const), scale * (fe_sin * s + fe_cos * c + fe_const)
 
 

@@ -13,11 +13,11 @@ from .._jit import kernel
 from ..control.backstepping import control_voltage, virtual_laws
 from ..control.disturbance_observer import dob_rate
 from ..control.rbf import rbf_update
-from ..disturbance import periodic_disturbances, random_disturbance
+from ..disturbance import periodic_disturbances_phase, random_disturbance
 from ..observers.high_gain import hgo_rates, hgo_velocity
 from ..plant.cylinder import leakage_flows, load_acceleration, pressure_rates, rod_acceleration
 from ..plant.valve import deadband, valve_flows
-from ..reference import rod_reference
+from ..reference import rod_reference_phase
 from . import layout as L
 from .integrators import rk4_combine, rk4_stage
 
@@ -27,13 +27,21 @@ def exogenous(t, p):
     """Signals that depend on time only: ``(x1d, dx1d, fd without its random term, fe)``.
 
     The reference of section 4 through the linkage map, and the disturbances' periodic
-    parts; the kernel evaluates them once per distinct stage time.
+    parts; the kernel evaluates them once per distinct stage time. When both have the
+    same frequency (as in the paper) they share one evaluation of the phase.
     """
-    x1d, dx1d, _ = rod_reference(t, p[L.Q_MEAN], p[L.Q_AMP], p[L.Q_FREQ],
-                                 p[L.D5], p[L.D6], p[L.D7], p[L.Q_OFF])
-    fd0, fe = periodic_disturbances(t, p[L.DIST_SCALE], p[L.DIST_FREQ], p[L.FD_SIN],
-                                    p[L.FD_COS], p[L.FD_CONST], p[L.FE_SIN], p[L.FE_COS],
-                                    p[L.FE_CONST])
+    w = 2.0 * np.pi * p[L.Q_FREQ]
+    s = np.sin(w * t)
+    c = np.cos(w * t)
+    x1d, dx1d, _ = rod_reference_phase(s, c, w, p[L.Q_MEAN], p[L.Q_AMP],
+                                       p[L.D5], p[L.D6], p[L.D7], p[L.Q_OFF])
+    if p[L.DIST_FREQ] != p[L.Q_FREQ]:
+        w = 2.0 * np.pi * p[L.DIST_FREQ]
+        s = np.sin(w * t)
+        c = np.cos(w * t)
+    fd0, fe = periodic_disturbances_phase(s, c, p[L.DIST_SCALE], p[L.FD_SIN], p[L.FD_COS],
+                                          p[L.FD_CONST], p[L.FE_SIN], p[L.FE_COS],
+                                          p[L.FE_CONST])
     return x1d, dx1d, fd0, fe
 
 
