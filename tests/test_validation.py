@@ -175,3 +175,22 @@ def test_staged_directory_keeps_the_old_result_until_the_new_one_is_complete(tmp
         (stage / "new.csv").write_text("new")
     assert sorted(p.name for p in final.iterdir()) == ["new.csv"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["final"]
+
+
+# ---- robustness: every field-valid scenario gets problems, never an exception -------------
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+
+from test_scenario import scenarios  # noqa: E402
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenarios())
+def test_checks_never_raise_on_field_valid_scenarios(sc):
+    import numpy as np
+
+    with np.errstate(all="ignore"):
+        for controllers in (None, "study"):
+            for p in check(sc, controllers):
+                assert p.key and p.allowed and p.reason
+                assert p.severity in ("error", "warning")

@@ -100,17 +100,24 @@ def time_scales(scenario: Scenario, controllers=None) -> list[tuple[float, str, 
         ``beta_e (Cli + Cle) (1/Vb0 + 1/Vs0)`` (a bound on the pressure modes), the
         damping rate ``c/m``, the gains ``k1, k2, k3`` (and ``kd`` with the disturbance
         observer), the high-gain observer's fastest rate
-        ``max(1, (beta1 + sqrt(beta1^2 - 4))/2) / epsilon`` (output feedback) and the
-        adaptation rate ``Phi_h sigma_h``.
+        ``max(1, (beta1 + sqrt(beta1^2 - 4))/2) / epsilon`` (output feedback), the
+        adaptation rate ``Phi_h sigma_h`` and the angular frequencies ``2 pi f`` of the
+        reference and of the disturbances.
     """
+    with np.errstate(all="ignore"):  # extreme values give inf, reported by check()
+        return _time_scales(scenario, controllers)
+
+
+def _time_scales(scenario: Scenario, controllers) -> list[tuple[float, str, str, tuple]]:
     sel = selected_controllers(scenario, controllers)
-    pl, ct = scenario.plant, scenario.controller
-    x0 = scenario.initial.rod_position
+    pl = _Floats(scenario.plant)
+    ct = _Floats(scenario.controller)
+    x0 = np.float64(scenario.initial.rod_position)
     vb0, vs0 = chamber_volumes(x0, pl.area_b, pl.area_s, pl.volume_b, pl.volume_s)
     out = []
     if vb0 > 0 and vs0 > 0:
-        w_h = math.sqrt(pl.bulk_modulus / pl.mass
-                        * (pl.area_b ** 2 / vb0 + pl.area_s ** 2 / vs0))
+        w_h = np.sqrt(pl.bulk_modulus / pl.mass
+                      * (pl.area_b ** 2 / vb0 + pl.area_s ** 2 / vs0))
         out.append((w_h, "the hydraulic natural frequency sqrt(beta_e/m (Ab^2/Vb + As^2/Vs)) "
                     "at x1(0)", "plant.bulk_modulus",
                     ("plant.bulk_modulus", "plant.mass", *_PLANT_KEYS, "initial.rod_position")))
@@ -129,13 +136,32 @@ def time_scales(scenario: Scenario, controllers=None) -> list[tuple[float, str, 
         out.append((ct.kd, "the gain controller.kd", "controller.kd", ("controller.kd",)))
     if any(s["output_feedback"] for s in sel.values()):
         b = ct.observer_beta1
-        rate = max(1.0, (b + math.sqrt(max(b * b - 4.0, 0.0))) / 2.0) / ct.observer_epsilon
+        rate = max(1.0, (b + np.sqrt(max(b * b - 4.0, 0.0))) / 2.0) / ct.observer_epsilon
         out.append((rate, "the high-gain observer rate max(1, (beta1 + sqrt(beta1^2 - 4))/2)"
                     "/epsilon", "controller.observer_epsilon",
                     ("controller.observer_epsilon", "controller.observer_beta1")))
+    ref = _Floats(scenario.reference)
+    out.append((2 * np.pi * ref.frequency, "the angular frequency of the reference 2 pi f",
+                "reference.frequency", ("reference.frequency",)))
+    dist = _Floats(scenario.disturbance)
+    out.append((2 * np.pi * dist.frequency, "the angular frequency of the disturbances 2 pi f",
+                "disturbance.frequency", ("disturbance.frequency",)))
     out.append((ct.adaptation_gain * ct.sigma, "the adaptation rate Phi_h sigma_h",
                 "controller.adaptation_gain", ("controller.adaptation_gain", "controller.sigma")))
-    return sorted(out, key=lambda s: -s[0])
+    # fastest first; a rate that is not a number (degenerate values) sorts first too
+    return [(float(r), *rest) for r, *rest in
+            sorted(out, key=lambda s: -s[0] if s[0] == s[0] else -math.inf)]
+
+
+class _Floats:
+    """A record's float fields as numpy scalars (inf/nan instead of exceptions)."""
+
+    def __init__(self, record):
+        self._record = record
+
+    def __getattr__(self, name):
+        value = getattr(self._record, name)
+        return np.float64(value) if isinstance(value, float) else value
 
 
 def check(scenario: Scenario, controllers=None) -> list[Problem]:
@@ -152,6 +178,11 @@ def check(scenario: Scenario, controllers=None) -> list[Problem]:
     -------
     list of Problem
     """
+    with np.errstate(all="ignore"):  # extreme values give inf/nan: reported, not raised
+        return _check(scenario, controllers)
+
+
+def _check(scenario: Scenario, controllers) -> list[Problem]:
     sel = selected_controllers(scenario, controllers)
     problems: list[Problem] = []
     pl, ref, ini, ct, sim = (scenario.plant, scenario.reference, scenario.initial,
@@ -229,8 +260,8 @@ def check(scenario: Scenario, controllers=None) -> list[Problem]:
     barrier = [name for name, s in sel.items() if s["barrier"]]
     if barrier and geom_ok and x0_ok:
         qd0 = float(knee_reference(0.0, ref.mean_angle, ref.amplitude, ref.frequency)[0])
-        x1d0 = float(rod_position(qd0, geom))
-        z10 = x0 - x1d0
+        x1d0 = float(rod_position(qd0, geom)) if math.isfinite(qd0) else math.nan
+        z10 = x0 - x1d0  # nan (an absurd frequency) is reported by the step check
         if abs(z10) >= ct.kb:
             problems.append(Problem(
                 "controller.kb", ct.kb,
@@ -270,8 +301,13 @@ def check(scenario: Scenario, controllers=None) -> list[Problem]:
             depends=("simulation.dt", "simulation.duration")))
     if xmin < x0 < xmax:
         rate, what, main, keys = time_scales(scenario, controllers)[0]
-        dt_max = DT_SAFETY / rate
-        if sim.dt > dt_max:
+        if not math.isfinite(rate):
+            problems.append(Problem(
+                main, _value(scenario, main), "values for which the rate is a finite number",
+                f"{what} is not a finite number ({rate!r}): the values overflow or are "
+                "degenerate", depends=("simulation.dt",) + keys))
+        elif sim.dt > DT_SAFETY / rate:
+            dt_max = DT_SAFETY / rate
             main_value = _value(scenario, main)
             problems.append(Problem(
                 "simulation.dt", sim.dt,
@@ -281,12 +317,12 @@ def check(scenario: Scenario, controllers=None) -> list[Problem]:
                 "in this closed loop from dt*omega ~ 1", depends=("simulation.dt",) + keys))
 
     # ---- memory ---------------------------------------------------------------------------
-    ratio = sim.duration / sim.dt
-    steps = n_steps(scenario.config()) if ratio < 1e15 else ratio
+    ratio = np.float64(sim.duration) / np.float64(sim.dt)
+    steps = n_steps(scenario.config()) if ratio < 1e15 else float(ratio)
     need = _run_bytes(steps, scenario.disturbance.hold_steps, sim.log_every)
     if not need <= MAX_RUN_BYTES:
-        per_second = _run_bytes(max(1, int(round(1.0 / sim.dt))), scenario.disturbance.hold_steps,
-                                sim.log_every)
+        per_second = _run_bytes(max(1.0, float(1.0 / np.float64(sim.dt))),
+                                scenario.disturbance.hold_steps, sim.log_every)
         problems.append(Problem(
             "simulation.duration", sim.duration,
             f"<= {MAX_RUN_BYTES / per_second:.4g} s at dt = {sim.dt!r} s, log_every = "
