@@ -268,8 +268,9 @@ def simulate(scenario_file, preset, controller, duration, seed, overrides, stric
              force, quiet):
     """Simulate one controller; print its metrics as JSON.
 
-    Exits 3-8 if an event stopped the run (see ``hydroknee --help`` and
-    docs/scenarios.md); the outputs up to the event are written.
+    Exits 3-8 if an event stopped the run (3 end_stop_b, 4 end_stop_s, 5 out_of_reach,
+    6 barrier_violation, 7 non_finite, 8 integration_unstable; docs/scenarios.md); the
+    outputs up to the event are written.
     """
     from .runner import OutputExistsError, OutputPathError, result_directory, simulate as run
 

@@ -367,8 +367,14 @@ def suggest_key(key: str) -> str:
     sec, _, name = key.partition(".")
     sec = ALIASES.get(sec, sec)
     keys = all_keys()
+    if not name and sec in SECTIONS:
+        first = next(iter(section_record(sec).model_fields))
+        return f"; [{sec}] is a section: name a key inside it, e.g. {sec}.{first}"
     if name and sec in SECTIONS:
         fields = list(section_record(sec).model_fields)
+        same = [f for f in fields if f.lower() == name.lower()]
+        if same:
+            return f"; did you mean {sec}.{same[0]}?"
         close = difflib.get_close_matches(name, fields, n=3, cutoff=0.6)
         if close:
             return "; did you mean " + " or ".join(f"{sec}.{c}" for c in close) + "?"
