@@ -167,12 +167,9 @@ def test_several_errors_are_reported_together(tmp_path):
         assert key in res.stderr
 
 
-def test_cross_checks_skip_keys_already_invalid():
+def test_cross_checks_skip_keys_already_invalid(repo_cwd):
     # an invalid volume is reported once, not again through the checks that read it
-    res = _run(["scenario", "check", "scenarios/paper.toml", "--set", "plant.volume_b=-1"]) \
-        if os.path.exists("scenarios/paper.toml") else None
-    if res is None:
-        pytest.skip("run from the repository root")
+    res = _run(["scenario", "check", "scenarios/paper.toml", "--set", "plant.volume_b=-1"])
     assert res.exit_code == 2
     assert res.stderr.count("plant.volume_b") == 1
 
