@@ -298,3 +298,19 @@ def test_random_sample_of_presets_resolves_identically():
     for _ in range(5):
         name = rnd.choice(presets.PRESETS)
         assert load(preset=name) == load(text=f'preset = "{name}"\n')
+
+
+def test_shipped_example_comments_match_the_code():
+    """The example's comments are what `scenario show` writes now (no stale units)."""
+    text = (ROOT / "scenarios" / "paper.toml").read_text()
+    header, body = text.split("\n\n", 1)
+    header_lines = [line[2:] if line.startswith("# ") else "" for line in header.splitlines()]
+    assert load(text=text).to_toml(header=header_lines) == text
+    docs = (ROOT / "docs" / "scenarios.md").read_text()
+    assert text in docs, "docs/scenarios.md does not show the current scenarios/paper.toml"
+
+
+def test_docs_key_table_lists_every_key():
+    docs = (ROOT / "docs" / "scenarios.md").read_text()
+    for key in all_keys():
+        assert f"| `{key}` |" in docs, key
