@@ -135,7 +135,7 @@ class _Progress:
         self.bar = None
         self.label = None
 
-    def __call__(self, label: str, done: int, total: int):
+    def __call__(self, label: str, done: int, total: int, unit: str = "step"):
         if not self.enabled:
             return
         from tqdm import tqdm
@@ -143,7 +143,7 @@ class _Progress:
         if label != self.label:
             self.close()
             self.label = label
-            self.bar = tqdm(total=total, desc=label, unit="step", unit_scale=True,
+            self.bar = tqdm(total=total, desc=label, unit=unit, unit_scale=unit == "step",
                             delay=1.0, leave=False, file=sys.stderr)
         self.bar.update(done - self.bar.n)  # update() honours the delay; refresh() not
 
@@ -222,7 +222,6 @@ def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compar
     provenance.json (version, seed, scenario hash). A controller stopped by an event is
     recorded and the others still run (exit code 0).
     """
-    from .experiments.reproduce import OutputExistsError as StudyExists
     from .runner import OutputExistsError, OutputPathError, reproduce as run, result_directory
 
     values = parse_set(overrides)
@@ -233,8 +232,8 @@ def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compar
     try:
         final = result_directory(out_dir, scenario)
         summary = run(scenario, out_dir, force=force, compare=not no_compare, validate=False,
-                      progress=lambda d, n: bar("simulations", d, n))
-    except (OutputExistsError, StudyExists, OutputPathError) as exc:
+                      progress=lambda d, n: bar("simulations", d, n, "run"))
+    except (OutputExistsError, OutputPathError) as exc:
         raise _output_error(exc) from None
     finally:
         bar.close()

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import csv
-import io
 import itertools
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import click
+
+from .outputs import atomic_file
 
 #: Metric columns of the batch table, in order.
 METRIC_COLUMNS = ("rms_z1", "max_abs_z1", "rms_z1_settled", "max_abs_z1_settled",
@@ -71,20 +70,10 @@ def rows_of(runs, vary_keys) -> tuple[list[str], list[list]]:
 
 def write_table(path: Path, header, rows) -> None:
     """Write the table as CSV, atomically (temporary file, then rename)."""
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(header)
-    writer.writerows(rows)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(buf.getvalue())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_file(path) as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(header)
+        writer.writerows(rows)
 
 
 def summary_of(runs) -> dict:
@@ -156,7 +145,7 @@ def make_command(resolve, input_error, progress_factory):
         try:
             runs = run_batch(base, controller, seeds=seed_list, variations=variations,
                              keep_series=traces_dir is not None, threads=threads,
-                             progress=lambda d, n: bar("runs", d, n))
+                             progress=lambda d, n: bar("runs", d, n, "run"))
         finally:
             bar.close()
         vary_keys = list(variations[0])

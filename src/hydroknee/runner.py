@@ -26,25 +26,15 @@ from __future__ import annotations
 import json
 import os
 import platform
-import shutil
-import tempfile
 import warnings
 from collections.abc import Callable
-from contextlib import contextmanager
 from pathlib import Path
 
 from . import __version__
+from .outputs import OutputExistsError, OutputPathError, check_writable, staged_directory
 from .params import CONTROLLERS
 from .scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario
 from .validation import ScenarioWarning, ensure_valid
-
-
-class OutputExistsError(FileExistsError):
-    """The result directory exists and replacing it was not allowed (``force``)."""
-
-
-class OutputPathError(ValueError):
-    """A result path that would leave the chosen output directory."""
 
 
 def result_directory(out: str | os.PathLike, scenario: Scenario) -> Path:
@@ -67,78 +57,6 @@ def result_directory(out: str | os.PathLike, scenario: Scenario) -> Path:
             f"output.directory = {sub!r}: resolves to {r_final}, outside the output "
             f"directory {r_root}; allowed: a relative path inside --out")
     return final
-
-
-def check_writable(final: Path, force: bool) -> None:
-    """Refuse, before any work is done, an existing ``final`` without ``force``, an
-    existing ``final`` that is not a directory, and a place that cannot be written."""
-    final = Path(final)
-    if final.exists() or final.is_symlink():
-        if not final.is_dir():
-            raise OutputExistsError(
-                f"{final} exists and is not a directory; a result directory is written "
-                "there (choose another --out)")
-        if not force:
-            raise OutputExistsError(
-                f"output directory {final} exists; choose another --out or pass --force "
-                "to replace it")
-    parent = final.parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise OutputPathError(f"cannot create {final}: {parent} is not a directory")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputPathError(f"cannot create {final}: no permission to write in {parent}")
-
-
-@contextmanager
-def staged_directory(final: str | os.PathLike, force: bool = False):
-    """Yield a staging directory that becomes ``final`` when the block completes.
-
-    On any exception (including ``KeyboardInterrupt``) the staging directory is
-    removed and ``final`` is untouched.
-    """
-    final = Path(final)
-    check_writable(final, force)
-    final.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".partial",
-                                  dir=final.parent))
-    try:
-        yield stage
-        _default_permissions(stage)
-        if final.exists() or final.is_symlink():
-            if not force:
-                raise OutputExistsError(
-                    f"output directory {final} appeared during the run; the results are "
-                    f"kept in {stage}")
-            old = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".old",
-                                        dir=final.parent))
-            os.replace(final, old / final.name)
-            os.replace(stage, final)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(stage, final)
-    except OutputExistsError:
-        raise
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def _default_permissions(root: Path) -> None:
-    """Give a staged tree the permissions of files created normally (temporary files
-    and directories are created private)."""
-    mask = _umask()
-    for path in [root, *root.rglob("*")]:
-        if path.is_symlink():
-            continue
-        os.chmod(path, (0o777 if path.is_dir() else 0o666) & ~mask)
 
 
 def environment() -> dict:
@@ -288,7 +206,6 @@ def reproduce(scenario: Scenario, out: str | os.PathLike = "results", *, force: 
     }
     summary = run(final, preset=scenario.preset, config=scenario.config(), seed=None,
                   compare=compare, force=force, progress=progress, extra_files=extra)
-    _default_permissions(final)
     return summary
 
 

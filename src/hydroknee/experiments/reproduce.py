@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
-import tempfile
 from collections.abc import Callable, Mapping
-from pathlib import Path
 
 from .. import __version__
+from ..outputs import OutputExistsError, staged_directory
 from ..params import Config
 from .. import presets as preset_module
 from . import (fig05_reference, fig06_tracking_constrained, fig07_error_constrained,
@@ -24,10 +22,6 @@ FIGURES = (fig05_reference, fig06_tracking_constrained, fig07_error_constrained,
 #: Metrics shown per controller in the report and the comparison.
 REPORTED = ("rms_z1", "max_abs_z1", "rms_z1_settled", "max_abs_z1_settled",
             "first_violation_time", "rms_u", "max_abs_u")
-
-
-class OutputExistsError(FileExistsError):
-    """The output directory exists and overwriting was not allowed."""
 
 
 def _summary(runs, claims, config: Config, preset: str, seed: int) -> dict:
@@ -74,16 +68,9 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
     dict
         The content of ``metrics.json``.
     """
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not force:
-        raise OutputExistsError(
-            f"output directory {out_dir} exists; choose another --out or pass --force")
     config = config if config is not None else preset_module.get(preset)
     seed = config.sim.seed if seed is None else seed
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".partial",
-                                  dir=out_dir.parent))
-    try:
+    with staged_directory(out_dir, force) as stage:
         others = [o for o in preset_module.PRESETS
                   if compare and not (o == preset and config == preset_module.get(o))]
         studies = run_studies([config] + [preset_module.get(o) for o in others], seed=seed,
@@ -112,17 +99,6 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
         for name, text in (extra_files or {}).items():
             (stage / name).parent.mkdir(parents=True, exist_ok=True)
             (stage / name).write_text(text)
-        if out_dir.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".old",
-                                        dir=out_dir.parent))
-            os.replace(out_dir, old / out_dir.name)
-            os.replace(stage, out_dir)
-            shutil.rmtree(old)
-        else:
-            os.replace(stage, out_dir)
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
     return summary
 
 

@@ -219,17 +219,23 @@ def state_status(X, p):
 
 
 @kernel
-def classify_step_failure(st, X, dX0, h, p):
+def classify_step_failure(st, X, dX0, Xs, h, p):
     """Tell a physical end stop from a diverging integration.
 
-    An end stop or a reach event found inside a step (at an RK4 stage or at its end) is
-    physical only if the rod could get there within the step: the valid state at the
-    step's start ``X`` must be within ten times the Taylor bound
+    An end stop or a reach event found inside a step (at an RK4 stage or at its end,
+    ``Xs``) is physical only if the rod could get there within the step: the valid state
+    at the step's start ``X`` must be within ten times the Taylor bound
     ``|vp| h + |dvp/dt| h^2 / 2`` of the nearest limit. Otherwise the step itself
-    diverged (the step is too large for the dynamics) and the event is ``UNSTABLE``.
+    diverged (the step is too large for the dynamics) and the event is ``UNSTABLE``;
+    a stage state or a start derivative that is not finite is ``NON_FINITE``.
     """
     if st != L.END_STOP_B and st != L.END_STOP_S and st != L.OUT_OF_REACH:
         return st
+    for i in range(Xs.shape[0]):
+        if not np.isfinite(Xs[i]):
+            return L.NON_FINITE
+    if not (np.isfinite(dX0[L.VP]) and np.isfinite(dX0[L.XP])):
+        return L.NON_FINITE
     xp = X[L.XP]
     length = p[L.D7] + xp
     gap = min(xp - p[L.X_MIN], p[L.X_MAX] - xp, length - p[L.L_MIN], p[L.L_MAX] - length)
@@ -374,7 +380,7 @@ def run_closed_loop(X, p, rand, step_start, step_stop, n_steps, hold_steps, log_
             st = state_status(Xs, p)
         if st != L.OK:
             # the step cannot be completed: stop at its start, keep the valid state
-            status = classify_step_failure(st, X, k1, h, p)
+            status = classify_step_failure(st, X, k1, Xs, h, p)
             if row < log.shape[0] and (step % log_every != 0):
                 _log_row(log, row, t, X, u, z1, x2c, D_hat, fd0 + fr + fe, x1d, dx1d, n_w)
                 row += 1

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ..outputs import atomic_file
 from ..params import Config
 from ..plant.linkage import angle_from_rod, geometry
 from ..reference import knee_reference
@@ -129,19 +129,11 @@ def write_csv(path: str | os.PathLike, series: dict[str, np.ndarray]) -> Path:
     the same bytes.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     names = list(series)
     data = np.column_stack([np.asarray(series[k], dtype=float) for k in names])
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(",".join(names) + "\n")
-            np.savetxt(fh, data, fmt="%.12g", delimiter=",")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_file(path) as fh:
+        fh.write(",".join(names) + "\n")
+        np.savetxt(fh, data, fmt="%.12g", delimiter=",")
     return path
 
 
