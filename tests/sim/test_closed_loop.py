@@ -375,3 +375,11 @@ def test_diverging_step_is_integration_unstable_not_an_end_stop(retuned):
     assert abs(ev["state"]["rod_position"]) < 1e-3
     assert r.metrics["simulated_time"] == ev["time"]
     assert_series_ends_at_event(r)
+
+
+def test_overflowing_force_is_non_finite_not_an_end_stop(retuned):
+    """A disturbance of 1e308 m/s^2 sends the first stage to an infinite rod position:
+    that is a non-finite state, not the rod reaching its end stop."""
+    r = simulate(retuned(duration=0.01, disturbance={"fd_const": 1e308}), "sf-noblf")
+    assert r.metrics["event"]["type"] == "non_finite"
+    assert r.metrics["event"]["time"] == 0.0
