@@ -200,7 +200,7 @@ def reproduce_figures(smoke):
     """Wall time and peak RSS of ``hydroknee reproduce`` cold and warm (subprocesses)."""
     cache = tempfile.mkdtemp(prefix="hk-numba-cache-")
     env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-    extra = ["--set", "sim.duration=0.02", "--no-compare"] if smoke else []
+    extra = ["--set", "simulation.duration=0.02", "--no-compare"] if smoke else []
     code = textwrap.dedent("""
         import resource, sys, time, json
         from click.testing import CliRunner
@@ -208,16 +208,16 @@ def reproduce_figures(smoke):
         from hydroknee.cli import main
         import hydroknee.experiments.study as study
         sims = []
-        orig = study.simulate
+        orig = study.simulate_many
         def timed(*a, **k):
             t = time.perf_counter(); r = orig(*a, **k); sims.append(time.perf_counter() - t); return r
-        study.simulate = timed
+        study.simulate_many = timed
         args = sys.argv[1:]
         res = CliRunner().invoke(main, args)
         assert res.exit_code == 0, res.output
         wall = time.perf_counter() - t0
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        print(json.dumps({"wall": wall, "six": sum(sims[:6]), "all_sims": sum(sims), "peak_mb": peak}))
+        print(json.dumps({"wall": wall, "all_sims": sum(sims), "peak_mb": peak}))
     """)
     out = {}
     for label in ("cold cache", "warm cache"):
@@ -227,6 +227,20 @@ def reproduce_figures(smoke):
                            check=True)
         out[label] = json.loads(r.stdout.strip().splitlines()[-1])
     return out
+
+
+def study_speed(horizon, repeats):
+    """Wall time of the six study simulations of the paper preset (warm, in process)."""
+    from hydroknee.experiments.study import run_study
+    from hydroknee.presets import apply_overrides, get
+
+    cfg = apply_overrides(get("paper"), {"sim.duration": horizon})
+    run_study(cfg)
+    res = {}
+    for preset in ("paper", "retuned"):
+        cfg = apply_overrides(get(preset), {"sim.duration": horizon})
+        res[preset] = _median_time(lambda c=cfg: run_study(c), repeats)[0]
+    return res
 
 
 def batch_speed(n_runs, horizon):
@@ -289,12 +303,15 @@ def main(argv=None):
     print("\n" + text)
     sections.append(text)
     rp = reproduce_figures(args.smoke)
-    lines = ["### `hydroknee reproduce` (paper preset figures + all three presets compared)", "",
-             "| cache | whole command [s] | six paper simulations [s] | all 18 simulations [s] "
-             "| peak RSS [MB] |", "|---|---|---|---|---|"]
+    six = study_speed(0.02 if args.smoke else 10.0, 1 if args.smoke else 3)
+    lines = ["### The study's six simulations (one parallel batch, warm cache)", ""]
+    lines += [f"- `{k}` preset, 6 x {0.02 if args.smoke else 10.0:g} s: {v:.3g} s"
+              for k, v in six.items()]
+    lines += ["", "### `hydroknee reproduce` (paper preset figures + all three presets compared)",
+              "", "| cache | whole command [s] | its simulations [s] | peak RSS [MB] |",
+              "|---|---|---|---|"]
     for label, r in rp.items():
-        lines.append(f"| {label} | {r['wall']:.3g} | {r['six']:.3g} | {r['all_sims']:.3g} "
-                     f"| {r['peak_mb']:.0f} |")
+        lines.append(f"| {label} | {r['wall']:.3g} | {r['all_sims']:.3g} | {r['peak_mb']:.0f} |")
     text = "\n".join(lines) + ("\n\nTargets: six simulations <= 1.5 s warm, whole command "
                                "<= 8 s warm and <= 20 s cold, peak RSS <= 400 MB.")
     print("\n" + text)
