@@ -8,7 +8,9 @@
 with two exponentials instead of one per node and fuses them with the adaptation
 law: along the nodes the exponent is a parabola in the node index, so neighbouring
 activations differ by a factor whose logarithm changes by the constant ``-b``.
-Starting at the largest activation keeps every factor at most one (no overflow).
+Starting at the largest activation keeps every factor at most one (no overflow), and
+when even the largest activation underflows (the usual case with the paper's
+unscaled SI inputs, whose ``alpha2`` is of order 10-100) no exponential is evaluated.
 """
 
 from __future__ import annotations
@@ -86,7 +88,14 @@ def rbf_update(x_a, x_b, x_c, x_d, x_e, x_f, W, dW, off, n_w, v0, dv, inv_c2, de
         elif ic < n_w - 1:
             peak = int(math.ceil(ic))
     vp = v0 + peak * dv
-    P = np.exp(-(S2 - 2.0 * vp * S1 + n * vp * vp) * inv_c2)  # Lemma 3 at the largest node
+    e_peak = -(S2 - 2.0 * vp * S1 + n * vp * vp) * inv_c2
+    if e_peak < -746.0:
+        # exp underflows to zero at the largest node, hence at every node: Pi = 0
+        for i in range(n_w):
+            k = off + i
+            dW[k] = Phi * (0.0 * z3 - sigma * W[k])  # (38)
+        return 0.0
+    P = np.exp(e_peak)  # Lemma 3 at the largest node
     k = off + peak
     out = W[k] * P
     dW[k] = Phi * (P * z3 - sigma * W[k])  # (38)
