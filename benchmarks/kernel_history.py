@@ -1,7 +1,7 @@
 """The kernel's speed at each optimisation commit, measured side by side in one run.
 
 ``python benchmarks/kernel_history.py`` checks each commit of :data:`COMMITS` out into a
-temporary git worktree and times the same closed loop (state feedback, 1 s at
+temporary git worktree and times the same closed loop (:data:`LOOP`, state feedback, 1 s at
 dt = 1e-5 s) with that commit's code, in a subprocess with its own numba cache, the
 commits interleaved over several rounds so that a change in the machine's load hits
 them all alike. It prints ns/step (the best of each round's repeats, then the median
@@ -31,12 +31,18 @@ COMMITS = [
     ("HEAD", "no exponential when every RBF activation underflows"),
 ]
 
+#: The loop timed at every commit: the paper preset with the SPEC's measured working
+#: gains (it runs the whole second; the paper loop itself stops at 0.55 s). Spelled out
+#: so that later changes of the presets do not change what is timed.
+LOOP = {"plant.valve_gain": 3e-6, "controller.direction_aware_gain": True,
+        "controller.k3": 3000.0, "controller.kd": 50.0}
+
 _TIMER = textwrap.dedent("""
     import sys, time
     sys.path.insert(0, {src!r})
     from hydroknee import simulate
     from hydroknee.presets import apply_overrides, get
-    cfg = apply_overrides(get({preset!r}), {{"sim.duration": 1.0}})
+    cfg = apply_overrides(get("paper"), {{"sim.duration": 1.0, **{overrides!r}}})
     result = simulate(cfg, "sf")  # compile (or load) outside the timing
     best = float("inf")
     for _ in range({repeats}):
@@ -58,9 +64,6 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--preset", default="retuned",
-                    help="preset whose state-feedback loop is timed (retuned runs the "
-                         "whole second; the paper loop stops at 0.55 s)")
     args = ap.parse_args(argv)
     base = Path(tempfile.mkdtemp(prefix="hk-history-"))
     trees = {}
@@ -70,7 +73,7 @@ def main(argv=None):
         times = {commit: [] for commit, _ in COMMITS}
         for _ in range(args.rounds):
             for commit, _ in COMMITS:
-                code = _TIMER.format(src=str(trees[commit] / "src"), preset=args.preset,
+                code = _TIMER.format(src=str(trees[commit] / "src"), overrides=LOOP,
                                      repeats=args.repeats)
                 env = dict(os.environ, NUMBA_CACHE_DIR=str(base / f"cache-{commit}"))
                 out = subprocess.run([sys.executable, "-c", code], env=env, check=True,
