@@ -20,6 +20,9 @@ STYLE = {
     "sf-noblf": ("tab:purple", "SF without BLF"),
     "of-noblf": ("tab:brown", "OF without BLF"),
 }
+#: Dashed lines for the ablations, so that a run hidden under another still shows.
+DASHES = {"sf": "-", "of": "-", "sf-nodob": "--", "of-nodob": "--", "sf-noblf": "-",
+          "of-noblf": "--"}
 
 
 def save(fig, out_dir: Path, stem: str) -> list[Path]:
@@ -43,24 +46,33 @@ def _mark_stop(ax, run: RunResult, key: str, color: str) -> None:
                 color=color, ls="none")
 
 
-def tracking_figure(runs: dict[str, RunResult], names, title: str):
-    """Desired and actual rod displacement of the named runs [mm] over time [s]."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
-    first = runs[names[0]].series
-    ax.plot(first["t"], first["x1d"] * 1e3, color="black", lw=2.0, label="desired $x_{1d}$")
+def _plot_runs(ax, runs: dict[str, RunResult], names, key: str) -> None:
+    """One line per named run of ``series[key]`` [mm], with its stopping event marked."""
     for name in names:
         s = runs[name].series
         color, label = STYLE[name]
         if runs[name].stopped_early:
             ev = runs[name].metrics["event"]
             label += f" (stopped at {ev['time']:.3g} s: {ev['type']})"
-        ax.plot(s["t"], s["x1"] * 1e3, color=color, lw=1.1, label=label)
-        _mark_stop(ax, runs[name], "x1", color)
+        ax.plot(s["t"], s[key] * 1e3, color=color, lw=1.1, ls=DASHES[name], label=label)
+        _mark_stop(ax, runs[name], key, color)
+
+
+def _finish(ax, ylabel: str, title: str) -> None:
     ax.set_xlabel("time $t$ [s]")
-    ax.set_ylabel("rod displacement $x_1$ [mm]")
+    ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best")
+
+
+def tracking_figure(runs: dict[str, RunResult], names, title: str):
+    """Desired and actual rod displacement of the named runs [mm] over time [s]."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
+    longest = max((runs[n].series for n in names), key=lambda s: len(s["t"]))
+    ax.plot(longest["t"], longest["x1d"] * 1e3, color="black", lw=2.0, label="desired $x_{1d}$")
+    _plot_runs(ax, runs, names, "x1")
+    _finish(ax, "rod displacement $x_1$ [mm]", title)
     return fig
 
 
@@ -68,19 +80,8 @@ def error_figure(runs: dict[str, RunResult], names, title: str):
     """Tracking error ``z1`` of the named runs [mm] with ``+-kb`` drawn."""
     fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
     kb = runs[names[0]].config.controller.kb
-    for name in names:
-        s = runs[name].series
-        color, label = STYLE[name]
-        if runs[name].stopped_early:
-            ev = runs[name].metrics["event"]
-            label += f" (stopped at {ev['time']:.3g} s)"
-        ax.plot(s["t"], s["z1"] * 1e3, color=color, lw=1.1, label=label)
-        _mark_stop(ax, runs[name], "z1", color)
+    _plot_runs(ax, runs, names, "z1")
     ax.axhline(kb * 1e3, color="black", ls="--", lw=1.0, label=r"$\pm k_b$")
     ax.axhline(-kb * 1e3, color="black", ls="--", lw=1.0)
-    ax.set_xlabel("time $t$ [s]")
-    ax.set_ylabel("tracking error $z_1 = x_1 - x_{1d}$ [mm]")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    _finish(ax, "tracking error $z_1 = x_1 - x_{1d}$ [mm]", title)
     return fig
