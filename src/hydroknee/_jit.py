@@ -19,6 +19,12 @@ from pathlib import Path
 import numba
 
 _PACKAGE = Path(__file__).resolve().parent
+
+# numba's built-in work queue runs the parallel batch kernel and stays usable in a
+# process forked after it (a multiprocessing pool); GNU OpenMP, numba's default where
+# it is installed, deadlocks or aborts there. A layer the user chose is kept.
+if not os.environ.get("NUMBA_THREADING_LAYER"):
+    numba.config.THREADING_LAYER = "workqueue"
 _STAMP = "hydroknee-sources.sha256"
 
 

@@ -73,3 +73,12 @@ def test_c4_needs_a_violation_and_then_settling(all_hold):
     f = dict(final, **{"of-noblf": 0.051})  # still beyond kb in the last second
     c4 = evaluate(metrics, f)["C4"]
     assert not c4["held"] and "did not settle" in c4["why"]
+
+
+def test_c2_is_not_held_when_a_constrained_run_stopped(all_hold):
+    """A stopped run has no settled error: it cannot count as the 'larger' one."""
+    metrics, final = all_hold
+    m = copy.deepcopy(metrics)
+    m["of"] = run(None, 0.049, event="barrier_violation")
+    c2 = evaluate(m, final)["C2"]
+    assert not c2["held"] and "of stopped early" in c2["why"]

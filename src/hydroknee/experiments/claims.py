@@ -8,8 +8,8 @@ thresholds are the project's reading of the paper's words, stated here once:
   ``sf-nodob``, ``of-nodob`` runs to the end with no event, ``max |z1| < kb``, and
   tracks: its RMS error after the first second is below ``TRACKING_FRACTION * kb``.
 - **C2** "state feedback has the smallest tracking error, output feedback a larger
-  one": the settled RMS error of ``sf`` is the smallest of the four constrained
-  runs and that of ``of`` is larger than that of ``sf``.
+  one": all four constrained runs complete, the settled RMS error of ``sf`` is the
+  smallest of the four and that of ``of`` is larger than that of ``sf``.
 - **C3** "without the disturbance observer the tracking performance deteriorates
   substantially": the observer cuts the settled RMS error by at least
   ``DOB_REDUCTION`` for both feedback types, ``rms(sf) <= (1 - DOB_REDUCTION)
@@ -97,15 +97,18 @@ def evaluate(metrics: dict[str, dict], final_max: dict[str, float | None]) -> di
 
     # C2 -------------------------------------------------------------------------
     rms = {name: _rms(metrics[name]) for name in CONSTRAINED}
+    stopped = [name for name in CONSTRAINED if not _ok(metrics[name])]
     sf_smallest = all(rms["sf"] <= rms[n] for n in CONSTRAINED)
     of_larger = rms["of"] > rms["sf"]
-    held = bool(np.isfinite(rms["sf"]) and sf_smallest and of_larger)
+    held = bool(not stopped and sf_smallest and of_larger)
+    if stopped:
+        why = f"{', '.join(stopped)} stopped early: no settled errors to compare"
+    else:
+        why = ("sf smallest and of larger" if held else
+               f"sf smallest: {sf_smallest}, of > sf: {of_larger}")
     out["C2"] = {
         "statement": "state feedback has the smallest error, output feedback a larger one",
-        "held": held, "numbers": {"rms_z1_settled": rms},
-        "why": ("sf smallest and of larger" if held else
-                f"sf smallest: {sf_smallest}, of > sf: {of_larger}, "
-                f"sf completed: {np.isfinite(rms['sf'])}"),
+        "held": held, "numbers": {"rms_z1_settled": rms}, "why": why,
     }
 
     # C3 -------------------------------------------------------------------------
