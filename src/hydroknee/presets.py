@@ -20,15 +20,27 @@ from .params import Config
 #: Overrides of each preset relative to the ``paper`` defaults, as dotted keys.
 PRESET_OVERRIDES: dict[str, dict[str, object]] = {
     "paper": {},
+    # docs/search.md: the best of a 2160-point grid over the open quantities with the
+    # published gains; no setting made any claim hold.
     "calibrated": {
-        "plant.valve_gain": 3e-6,
+        "plant.valve_gain": 2e-6,
+        "plant.internal_leakage": 0.0,
+        "plant.external_leakage": 0.0,
+        "controller.observer_beta1": 1.0,
         "controller.direction_aware_gain": True,
     },
+    # docs/search.md: differential evolution over the gains and adaptation rates, seeds
+    # 1 and 2, |z1| < kb and the valve's rated flow as hard constraints.
     "retuned": {
         "plant.valve_gain": 3e-6,
         "controller.direction_aware_gain": True,
-        "controller.k3": 3000.0,
-        "controller.kd": 50.0,
+        "controller.k1": 6.677,
+        "controller.k2": 3927.0,
+        "controller.k3": 6073.0,
+        "controller.kd": 147.4,
+        "controller.adaptation_gain": 1278.0,
+        "controller.sigma": 0.04672,
+        "controller.observer_epsilon": 0.0002547,
     },
 }
 

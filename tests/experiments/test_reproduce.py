@@ -61,12 +61,15 @@ def test_metrics_json_agrees_with_the_csvs(study):
 
 
 def test_claims_in_metrics_json_follow_from_the_csvs(study):
-    """C4's final-window maximum recomputed from the CSVs matches what was decided."""
+    """C4's final-window maximum recomputed from the CSVs matches what was decided (the
+    CSV's 12-digit times can move the sample at the window's edge in or out)."""
     out, summary = study
     for name in ("sf-noblf", "of-noblf"):
         s = read_csv(out / "runs" / f"{name}.csv")
         fin = summary["claims"]["C4"]["numbers"][name]["final_window_max_abs_z1"]
-        assert final_window_max(s) == pytest.approx(fin, rel=1e-9)
+        narrow = final_window_max(s, window=1.0 - 1e-9)
+        wide = final_window_max(s, window=1.0 + 1e-9)
+        assert narrow * (1 - 1e-9) <= fin <= wide * (1 + 1e-9)
     held = [summary["claims"][c]["held"] for c in ("C1", "C2", "C3", "C4")]
     assert all(isinstance(h, bool) for h in held)
 

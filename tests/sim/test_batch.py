@@ -41,7 +41,7 @@ def test_batch_runs_equal_single_runs_exactly(base, threads):
 
 def test_batch_keeps_events_per_run(base):
     """One run of the batch hits an end stop; the others are unaffected."""
-    stop = {"initial.rod_position": 0.023, "initial.rod_velocity": 0.5}
+    stop = {"initial.rod_position": 0.023, "initial.rod_velocity": 2.0}
     runs = run_batch(base, "sf-noblf", seeds=[0], variations=[{}, stop, {}])
     assert [r.metrics["stopped_early"] for r in runs] == [False, True, False]
     assert runs[1].metrics["event"]["type"] == "end_stop_s"
