@@ -76,12 +76,27 @@ def tracking_figure(runs: dict[str, RunResult], names, title: str):
     return fig
 
 
-def error_figure(runs: dict[str, RunResult], names, title: str):
-    """Tracking error ``z1`` of the named runs [mm] with ``+-kb`` drawn."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
+def error_figure(runs: dict[str, RunResult], names, title: str, settle: float = 1.0):
+    """Tracking error ``z1`` of the named runs [mm] with ``+-kb`` drawn (top), and the
+    same after the first ``settle`` seconds on its own scale (bottom)."""
+    fig, (ax, zoom) = plt.subplots(2, 1, figsize=(7.5, 6.4), layout="constrained",
+                                   height_ratios=(3, 2))
     kb = runs[names[0]].config.controller.kb
     _plot_runs(ax, runs, names, "z1")
     ax.axhline(kb * 1e3, color="black", ls="--", lw=1.0, label=r"$\pm k_b$")
     ax.axhline(-kb * 1e3, color="black", ls="--", lw=1.0)
     _finish(ax, "tracking error $z_1 = x_1 - x_{1d}$ [mm]", title)
+    settled = {n: r for n, r in runs.items() if n in names and len(r.series["t"])
+               and r.series["t"][-1] > settle}
+    for name, run in settled.items():
+        s = run.series
+        keep = s["t"] >= settle
+        color, _ = STYLE[name]
+        zoom.plot(s["t"][keep], s["z1"][keep] * 1e3, color=color, lw=1.0, ls=DASHES[name])
+    zoom.set_xlabel("time $t$ [s]")
+    zoom.set_ylabel("$z_1$ after %g s [mm]" % settle)
+    zoom.grid(alpha=0.3)
+    if not settled:
+        zoom.text(0.5, 0.5, f"no run lasted beyond {settle:g} s", ha="center", va="center",
+                  transform=zoom.transAxes)
     return fig
