@@ -140,8 +140,14 @@ def run_uncompiled(horizon, random):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def speed_table(horizon, short_horizon, random, repeats, slow_repeats):
-    """Rows of (name, wall [s] for the horizon, steps/s, ratio, max |dx1| [m])."""
+def speed_table(horizon, short_horizon, slow_horizon, random, repeats, slow_repeats):
+    """Rows of (name, wall [s] for the horizon, steps/s, ratio, max |dx1| [m]).
+
+    The compiled paths run the whole ``horizon``; the adaptive solvers and
+    python-control run ``slow_horizon`` and the uncompiled path ``short_horizon``, each
+    timing scaled to the whole horizon and compared with the compiled continuous-control
+    run of the same length.
+    """
     dt = 1e-5
     n = round(horizon / dt)
     cfg_hold = _config(horizon, random, hold=True)
@@ -149,24 +155,28 @@ def speed_table(horizon, short_horizon, random, repeats, slow_repeats):
     run_compiled(cfg_hold)  # compile / load outside the timing
     t_held, (_, x_held) = _median_time(lambda: run_compiled(cfg_hold), repeats)
     t_cont, (t_ref, x_ref) = _median_time(lambda: run_compiled(cfg_cont), repeats)
-    rows = [("compiled, control held per step (default)", t_held, x_held),
-            ("compiled, continuous control", t_cont, x_ref)]
-    for method in ("RK45", "DOP853"):
-        wall, (ts, xs) = _median_time(lambda m=method: run_solve_ivp(cfg_cont, m, 1e-8, 1e-10),
-                                      slow_repeats)
-        rows.append((f"scipy solve_ivp {method} (rtol 1e-8, atol 1e-10)", wall,
-                     np.interp(t_ref, ts, xs)))
-    wall, (tc, xc) = _median_time(lambda: run_python_control(cfg_cont), slow_repeats)
-    rows.append(("python-control input_output_response (RK45)", wall, np.interp(t_ref, tc, xc)))
-    table = []
-    for name, wall, x in rows:
-        table.append((name, wall, n / wall, wall / t_held, float(np.max(np.abs(x - x_ref)))))
-    # uncompiled: shorter horizon, scaled to the full one
-    m = round(short_horizon / dt)
+    table = [("compiled, control held per step (default)", t_held, n / t_held, 1.0,
+              float(np.max(np.abs(x_held - x_ref)))),
+             ("compiled, continuous control", t_cont, n / t_cont, t_cont / t_held, 0.0)]
+    m = round(slow_horizon / dt)
+    cfg_slow = _config(slow_horizon, random, hold=False)
+    t_slow_ref, x_slow_ref = run_compiled(cfg_slow)
+    slow = [(f"scipy solve_ivp {method} (rtol 1e-8, atol 1e-10)",
+             lambda m_=method: run_solve_ivp(cfg_slow, m_, 1e-8, 1e-10))
+            for method in ("RK45", "DOP853")]
+    slow.append(("python-control input_output_response (RK45, rtol 1e-8)",
+                 lambda: run_python_control(cfg_slow)))
+    for name, fn in slow:
+        wall, (ts, xs) = _median_time(fn, slow_repeats)
+        wall *= n / m
+        scaled = f", {m} steps scaled" if m != n else ""
+        table.append((name + scaled, wall, n / wall, wall / t_held,
+                      float(np.max(np.abs(np.interp(t_slow_ref, ts, xs) - x_slow_ref)))))
+    k = round(short_horizon / dt)
     res = run_uncompiled(short_horizon, random)
     _, x_short = run_compiled(_config(short_horizon, random, hold=False))
-    wall = res["wall"] * n / m
-    table.append((f"uncompiled (NUMBA_DISABLE_JIT=1), {m} steps scaled", wall, n / wall,
+    wall = res["wall"] * n / k
+    table.append((f"uncompiled (NUMBA_DISABLE_JIT=1), {k} steps scaled", wall, n / wall,
                   wall / t_held, float(np.max(np.abs(np.array(res["x1"]) - x_short)))))
     return table
 
@@ -271,6 +281,9 @@ def main(argv=None):
     ap.add_argument("--write", action="store_true", help="write benchmarks/RESULTS.md")
     args = ap.parse_args(argv)
     horizon, short, reps, slow = (0.002, 0.001, 1, 1) if args.smoke else (0.5, 0.005, 5, 1)
+    #: horizon of the adaptive solvers: short where the per-step random jumps make them
+    #: crawl, the whole horizon where the disturbance is smooth
+    slow_horizon = {True: min(horizon, 0.02), False: horizon}
     n_batch, batch_h = (4, 0.002) if args.smoke else (1000, 1.0)
     sections = []
     head = (f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
@@ -280,7 +293,7 @@ def main(argv=None):
     print(head)
     for random, title in ((True, "random term piecewise constant per step (seed 0)"),
                           (False, "random term replaced by its mean")):
-        rows = speed_table(horizon, short, random, reps, slow)
+        rows = speed_table(horizon, short, slow_horizon[random], random, reps, slow)
         text = f"### Closed loop, {title}\n\n{fmt_table(rows)}"
         print("\n" + text)
         sections.append(text)
