@@ -27,8 +27,10 @@ COMMITS = [
                 "every RK4 stage"),
     ("4f5b801", "time-only inputs once per distinct stage time; fused RBF with two "
                 "exponentials"),
+    ("88fb791", "right-hand side split into controller_rhs and plant_rhs (slower)"),
     ("9a26ec2", "reference and disturbance share one phase evaluation"),
-    ("HEAD", "no exponential when every RBF activation underflows"),
+    ("f2fe76f", "no exponential when every RBF activation underflows"),
+    ("HEAD", "controller and plant in one right-hand side again"),
 ]
 
 #: The loop timed at every commit: the paper preset with the SPEC's measured working

@@ -1,8 +1,9 @@
 """The plant and the controller as python-control nonlinear I/O systems.
 
-Both systems call the compiled kernels of :mod:`hydroknee.sim.closed_loop`
-(:func:`~hydroknee.sim.closed_loop.plant_rhs` and
-:func:`~hydroknee.sim.closed_loop.controller_rhs`); no equation is repeated. They let
+Both systems call the compiled right-hand side
+:func:`~hydroknee.sim.closed_loop.closed_loop_rhs` and keep their part of its result:
+the plant with the valve command given as an input (``use_u_in``), the controller with
+the plant state given as an input; no equation is repeated. They let
 a python-control user interconnect the exoskeleton with their own blocks, linearise
 the plant, or compare simulators. Requires the optional dependency ``control``
 (``pip install hydroknee[bench]``).
@@ -19,7 +20,7 @@ import numpy as np
 
 from ..params import Config
 from ..sim import layout as L
-from ..sim.closed_loop import controller_rhs, exogenous, plant_rhs
+from ..sim.closed_loop import closed_loop_rhs, exogenous
 from ..sim.packing import initial_state, pack
 
 PLANT_STATES = ("xp", "vp", "Pb", "Ps")
@@ -38,13 +39,15 @@ def plant_system(config: Config, name: str = "plant"):
     """The hydraulic plant (1)-(4) as a ``control.NonlinearIOSystem``."""
     ct = _control()
     p = pack(config)
+    p[L.BLF] = 0.0  # the plant's rates must not wait on the (unused) controller's barrier
     n_x = initial_state(config).size
     X = np.zeros(n_x)
     dX = np.zeros(n_x)
 
     def update(t, x, u, params):
         X[:4] = x
-        plant_rhs(X, u[0], u[1], u[2], p, dX)
+        dX[:4] = np.nan  # an end stop leaves them so: the solver then stops loudly
+        closed_loop_rhs(X, 0.0, 0.0, u[1], u[2], u[0], True, p, dX)
         return dX[:4].copy()
 
     return ct.nlsys(update, lambda t, x, u, params: x, inputs=["u", "fd", "fe"],
@@ -63,15 +66,17 @@ def controller_system(config: Config, name: str = "controller"):
     def _eval(t, xc, y):
         X[:4] = y
         X[4:] = xc
+        dX[4:] = np.nan  # a barrier violation or an end stop leaves them so
         x1d, dx1d, _, _ = exogenous(t, p)
-        return controller_rhs(X, x1d, dx1d, 0.0, False, p, dX)
+        st, u, _, _, _ = closed_loop_rhs(X, x1d, dx1d, 0.0, 0.0, 0.0, False, p, dX)
+        return u if st == L.OK else np.nan
 
     def update(t, xc, y, params):
         _eval(t, xc, y)
         return dX[4:].copy()
 
     def output(t, xc, y, params):
-        return np.array([_eval(t, xc, y)[1]])
+        return np.array([_eval(t, xc, y)])
 
     states = ["Z_hat", "w1", "w2"] + [f"W{i}" for i in range(n_w)]
     return ct.nlsys(update, output, inputs=list(PLANT_STATES), outputs=["u"], states=states,

@@ -56,109 +56,15 @@ def chamber_status(xp, p):
 
 
 @kernel
-def controller_rhs(X, x1d, dx1d, u_in, use_u_in, p, dX):
-    """The controller of section 3: its valve command and its own states' rates.
-
-    Reads the measured plant state ``X[XP:PS+1]`` (the velocity only under state
-    feedback) and the controller states; writes the rates of ``Z_hat`` (27), of the
-    high-gain observer (51) and of the RBF weights (38) into ``dX``.
-
-    Parameters
-    ----------
-    X : ndarray
-        Closed-loop state (layout in :mod:`hydroknee.sim.layout`).
-    x1d, dx1d : float
-        Desired rod position [m] and velocity [m/s].
-    u_in : float
-        Valve command to return when ``use_u_in`` (a held control) [V].
-    use_u_in : bool
-        Return ``u_in`` instead of evaluating the control law (37)/(63).
-    p : ndarray
-        Parameter vector (:func:`hydroknee.sim.packing.pack`).
-    dX : ndarray
-        Output: controller entries of the derivative, overwritten.
-
-    Returns
-    -------
-    tuple
-        ``(status, u, z1, x2c, D_hat)``: ``OK`` or ``BARRIER`` when ``|z1| >= kb``
-        under a barrier law (the law is undefined there), the valve command [V], the
-        tracking error [m], the velocity the controller used [m/s] and the
-        disturbance estimate [m/s^2].
-    """
-    xp = X[L.XP]
-    m = p[L.M]
-    c = p[L.C]
-    output_feedback = p[L.OF] != 0.0
-    use_dob = p[L.DOB] != 0.0
-    use_barrier = p[L.BLF] != 0.0
-    x2c = hgo_velocity(X[L.W2], p[L.EPS]) if output_feedback else X[L.VP]  # (51)
-    x3 = load_acceleration(X[L.PB], X[L.PS], p[L.AB], p[L.AS], m)  # (5)
-    z1, dz1, alpha1, z2, D_hat, alpha2 = virtual_laws(
-        xp, x2c, x1d, dx1d, X[L.ZHAT], m, c, p[L.K1], p[L.K2], p[L.KD], p[L.KB],
-        use_dob, use_barrier)
-    if use_barrier and abs(z1) >= p[L.KB]:
-        return L.BARRIER, u_in, z1, x2c, D_hat
-    z3 = x3 - alpha2  # (15)
-    W_Pi = rbf_update(xp, x2c, z1, dz1, alpha1, alpha2, X, dX, L.W0, X.shape[0] - L.W0,
-                      p[L.RBF_V0], p[L.RBF_DV], p[L.RBF_INV_C2], p[L.RBF_DECAY],
-                      z3, p[L.PHI], p[L.SIGMA])  # Lemma 3, (38)
-    if use_u_in:
-        u = u_in
-    else:
-        u = control_voltage(xp, x2c, z3, W_Pi, p[L.K3], m, p[L.AB], p[L.AS], p[L.VB],
-                            p[L.VS], p[L.BETA_E], p[L.KV], p[L.TAU], p[L.DAG] != 0.0)  # (37)
-    dX[L.ZHAT] = dob_rate(x3, x2c, D_hat, c / m, p[L.KD]) if use_dob else 0.0  # (27)
-    if output_feedback:
-        dw1, dw2 = hgo_rates(X[L.W1], X[L.W2], xp, p[L.EPS], p[L.BETA1])  # (51)
-        dX[L.W1] = dw1
-        dX[L.W2] = dw2
-    else:
-        dX[L.W1] = 0.0
-        dX[L.W2] = 0.0
-    return L.OK, u, z1, x2c, D_hat
-
-
-@kernel
-def plant_rhs(X, u, fd, fe, p, dX):
-    """The plant (1)-(4): rates of rod position, velocity and chamber pressures.
-
-    Parameters
-    ----------
-    X : ndarray
-        Closed-loop state; reads ``X[XP:PS+1]``.
-    u : float
-        Valve command [V].
-    fd, fe : float
-        Disturbance and interaction force per unit mass [m/s^2], eq (6).
-    p : ndarray
-        Parameter vector.
-    dX : ndarray
-        Output: plant entries of the derivative, overwritten.
-    """
-    xp = X[L.XP]
-    vp = X[L.VP]
-    Pb = X[L.PB]
-    Ps = X[L.PS]
-    m = p[L.M]
-    Ab = p[L.AB]
-    As = p[L.AS]
-    kv = p[L.KV]
-    tau = p[L.TAU]
-    xn = deadband(u, p[L.B_UP], p[L.B_LO])  # (4)
-    Qb, Qs = valve_flows(xn, vp, kv, tau)  # (3)
-    Qli, Qle1, Qle2 = leakage_flows(Pb, Ps, p[L.CLI], p[L.CLE])
-    dX[L.XP] = vp
-    dX[L.VP] = rod_acceleration(Pb, Ps, vp, m * fd, m * fe, m, p[L.C], Ab, As)  # (1), (6)
-    dPb, dPs = pressure_rates(xp, vp, Pb, Ps, Qb, Qs, Qli, Qle1, Qle2, Ab, As, p[L.VB],
-                              p[L.VS], p[L.BETA_E])
-    dX[L.PB] = dPb  # (2)
-    dX[L.PS] = dPs  # (2)
-
-
-@kernel
 def closed_loop_rhs(X, x1d, dx1d, fd, fe, u_in, use_u_in, p, dX):
-    """Time derivative of the closed-loop state: :func:`controller_rhs` then :func:`plant_rhs`.
+    """Time derivative of the closed-loop state: the controller of section 3, then the
+    plant (1)-(4) driven by its command.
+
+    The controller reads the measured plant state (the velocity only under state
+    feedback) and its own states, and writes the rates of ``Z_hat`` (27), of the
+    high-gain observer (51) and of the RBF weights (38); the plant writes the rates of
+    rod position, velocity and chamber pressures. (Both live in this one function: the
+    compiled loop is a third slower when they are two functions.)
 
     Parameters
     ----------
@@ -171,25 +77,76 @@ def closed_loop_rhs(X, x1d, dx1d, fd, fe, u_in, use_u_in, p, dX):
     u_in : float
         Valve command to apply when ``use_u_in`` (a held control) [V].
     use_u_in : bool
-        Apply ``u_in`` instead of the command computed from ``X``.
+        Apply ``u_in`` instead of evaluating the control law (37)/(63).
     p : ndarray
         Parameter vector (:func:`hydroknee.sim.packing.pack`).
     dX : ndarray
-        Output: the derivative, overwritten.
+        Output: the derivative, overwritten (left as it was when the status is not OK).
 
     Returns
     -------
     tuple
-        ``(status, u, z1, x2c, D_hat)`` as :func:`controller_rhs`; the status is also
-        an end stop (:func:`chamber_status`), where the derivative is not computed.
+        ``(status, u, z1, x2c, D_hat)``: ``OK``, an end stop (:func:`chamber_status`) or
+        ``BARRIER`` when ``|z1| >= kb`` under a barrier law (the law is undefined
+        there); the valve command [V], the tracking error [m], the velocity the
+        controller used [m/s] and the disturbance estimate [m/s^2].
     """
-    st = chamber_status(X[L.XP], p)
+    xp = X[L.XP]
+    vp = X[L.VP]
+    Pb = X[L.PB]
+    Ps = X[L.PS]
+    m = p[L.M]
+    c = p[L.C]
+    Ab = p[L.AB]
+    As = p[L.AS]
+    Vb = p[L.VB]
+    Vs = p[L.VS]
+    beta_e = p[L.BETA_E]
+    kv = p[L.KV]
+    tau = p[L.TAU]
+    st = chamber_status(xp, p)
     if st != L.OK:
-        return st, u_in, X[L.XP] - x1d, X[L.VP], 0.0
-    st, u, z1, x2c, D_hat = controller_rhs(X, x1d, dx1d, u_in, use_u_in, p, dX)
-    if st == L.OK:
-        plant_rhs(X, u, fd, fe, p, dX)
-    return st, u, z1, x2c, D_hat
+        return st, u_in, xp - x1d, vp, 0.0
+
+    # ---- controller (section 3) --------------------------------------------------
+    output_feedback = p[L.OF] != 0.0
+    use_dob = p[L.DOB] != 0.0
+    use_barrier = p[L.BLF] != 0.0
+    x2c = hgo_velocity(X[L.W2], p[L.EPS]) if output_feedback else vp  # (51)
+    x3 = load_acceleration(Pb, Ps, Ab, As, m)  # (5)
+    z1, dz1, alpha1, z2, D_hat, alpha2 = virtual_laws(
+        xp, x2c, x1d, dx1d, X[L.ZHAT], m, c, p[L.K1], p[L.K2], p[L.KD], p[L.KB],
+        use_dob, use_barrier)
+    if use_barrier and abs(z1) >= p[L.KB]:
+        return L.BARRIER, u_in, z1, x2c, D_hat
+    z3 = x3 - alpha2  # (15)
+    W_Pi = rbf_update(xp, x2c, z1, dz1, alpha1, alpha2, X, dX, L.W0, X.shape[0] - L.W0,
+                      p[L.RBF_V0], p[L.RBF_DV], p[L.RBF_INV_C2], p[L.RBF_DECAY],
+                      z3, p[L.PHI], p[L.SIGMA])  # Lemma 3, (38)
+    if use_u_in:
+        u = u_in
+    else:
+        u = control_voltage(xp, x2c, z3, W_Pi, p[L.K3], m, Ab, As, Vb, Vs, beta_e, kv, tau,
+                            p[L.DAG] != 0.0)  # (37)
+    dX[L.ZHAT] = dob_rate(x3, x2c, D_hat, c / m, p[L.KD]) if use_dob else 0.0  # (27)
+    if output_feedback:
+        dw1, dw2 = hgo_rates(X[L.W1], X[L.W2], xp, p[L.EPS], p[L.BETA1])  # (51)
+        dX[L.W1] = dw1
+        dX[L.W2] = dw2
+    else:
+        dX[L.W1] = 0.0
+        dX[L.W2] = 0.0
+
+    # ---- plant (1)-(4) -----------------------------------------------------------
+    xn = deadband(u, p[L.B_UP], p[L.B_LO])  # (4)
+    Qb, Qs = valve_flows(xn, vp, kv, tau)  # (3)
+    Qli, Qle1, Qle2 = leakage_flows(Pb, Ps, p[L.CLI], p[L.CLE])
+    dX[L.XP] = vp
+    dX[L.VP] = rod_acceleration(Pb, Ps, vp, m * fd, m * fe, m, c, Ab, As)  # (1), (6)
+    dPb, dPs = pressure_rates(xp, vp, Pb, Ps, Qb, Qs, Qli, Qle1, Qle2, Ab, As, Vb, Vs, beta_e)
+    dX[L.PB] = dPb  # (2)
+    dX[L.PS] = dPs  # (2)
+    return L.OK, u, z1, x2c, D_hat
 
 
 @kernel
