@@ -41,6 +41,11 @@ def disturbances(t, rand, scale, freq, fd_sin, fd_cos, fd_rand, fd_const, fe_sin
     return fd + random_disturbance(rand, scale, fd_rand), fe
 
 
+def n_random_samples(params: DisturbanceParams, n_steps: int) -> int:
+    """Number of random samples of a run of ``n_steps`` steps, one per ``hold_steps``."""
+    return max(1, -(-n_steps // params.hold_steps))
+
+
 def random_samples(params: DisturbanceParams, n_steps: int, seed: int) -> np.ndarray:
     """The random term's samples, one per ``hold_steps`` integration steps.
 
@@ -58,7 +63,7 @@ def random_samples(params: DisturbanceParams, n_steps: int, seed: int) -> np.nda
     ndarray
         ``ceil(n_steps / hold_steps)`` samples in [0, 1) (at least one).
     """
-    n = max(1, -(-n_steps // params.hold_steps))
+    n = n_random_samples(params, n_steps)
     if not params.random:
         return np.full(n, 0.5)
     return np.random.default_rng(seed).random(n)

@@ -18,7 +18,7 @@ import numpy as np
 from numba import prange
 
 from .._jit import kernel
-from ..disturbance import random_samples
+from ..disturbance import n_random_samples, random_samples
 from ..params import Config, with_controller
 from ..presets import apply_overrides
 from . import layout as L
@@ -87,8 +87,8 @@ def simulate_many(configs: Sequence[Config], names: Sequence[str] | None = None,
     threads : int, optional
         Worker threads; default all of numba's (the machine's cores).
     chunk : int, optional
-        Runs per parallel call (bounds the memory of the random samples); default
-        ``16 * threads``.
+        Runs per parallel call; default as many as fit :data:`CHUNK_BYTES` of random
+        samples and logs (at least ``threads``, at most ``16 * threads``).
     progress : callable, optional
         ``progress(runs_done, runs_total)`` after each chunk.
 
@@ -105,7 +105,7 @@ def simulate_many(configs: Sequence[Config], names: Sequence[str] | None = None,
     numba.set_num_threads(n_threads)
     previous_chunk = numba.get_parallel_chunksize()
     numba.set_parallel_chunksize(1)  # hand out runs one by one: they differ in length
-    size = chunk or 16 * n_threads
+    size = chunk or _chunk_size(configs, n_threads, keep_series)
     out: list[RunResult] = []
     try:
         for start in range(0, len(configs), size):
@@ -117,6 +117,23 @@ def simulate_many(configs: Sequence[Config], names: Sequence[str] | None = None,
         numba.set_num_threads(previous)
         numba.set_parallel_chunksize(previous_chunk)
     return out
+
+
+#: Memory a chunk's random samples and logs may take [bytes].
+CHUNK_BYTES = 64 * 2**20
+
+
+def _chunk_size(configs: Sequence[Config], threads: int, keep_series: bool) -> int:
+    """Runs per parallel call: as many as fit :data:`CHUNK_BYTES`, within
+    ``[threads, 16 * threads]``."""
+    if not configs:
+        return 1
+    per_run = 0
+    for c in configs:
+        steps = n_steps(c)
+        rows = steps // c.sim.log_every + 2 if keep_series else 0
+        per_run = max(per_run, 8 * (n_random_samples(c.disturbance, steps) + rows * L.N_CHANNELS))
+    return int(min(16 * threads, max(threads, CHUNK_BYTES // max(per_run, 1))))
 
 
 def run_batch(base: Config, controller: str | None = None, *, seeds: Iterable[int] = (0,),
@@ -162,15 +179,15 @@ def _run_chunk(configs: list[Config], names: list[str], keep_series: bool) -> li
     R = len(configs)
     states = [initial_state(c) for c in configs]
     steps = np.array([n_steps(c) for c in configs], dtype=np.int64)
-    rands = [random_samples(c.disturbance, int(s), c.sim.seed) for c, s in zip(configs, steps)]
     X = np.zeros((R, max(s.size for s in states)))
     n_x = np.array([s.size for s in states], dtype=np.int64)
     for r, s in enumerate(states):
         X[r, :s.size] = s
-    rand = np.zeros((R, max(a.size for a in rands)))
-    n_rand = np.array([a.size for a in rands], dtype=np.int64)
-    for r, a in enumerate(rands):
-        rand[r, :a.size] = a
+    n_rand = np.array([n_random_samples(c.disturbance, int(s)) for c, s in zip(configs, steps)],
+                      dtype=np.int64)
+    rand = np.zeros((R, int(n_rand.max())))
+    for r, (c, s) in enumerate(zip(configs, steps)):
+        rand[r, :n_rand[r]] = random_samples(c.disturbance, int(s), c.sim.seed)
     P = np.stack([pack(c) for c in configs])
     hold = np.array([c.disturbance.hold_steps for c in configs], dtype=np.int64)
     log_every = np.array([c.sim.log_every for c in configs], dtype=np.int64)
