@@ -40,6 +40,8 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+#: Heading of the section that ``kernel_history.py --write`` maintains in RESULTS.md.
+HISTORY_HEADING = "## Kernel optimisation history"
 PY = sys.executable
 
 
@@ -331,7 +333,10 @@ def main(argv=None):
     sections.append(text)
     if args.write:
         body = "# Benchmark results\n\nWritten by `python benchmarks/closed_loop.py --write`.\n\n"
-        (HERE / "RESULTS.md").write_text(body + "\n\n".join(sections) + "\n")
+        path = HERE / "RESULTS.md"
+        old = path.read_text() if path.exists() else ""
+        keep = old[old.index(HISTORY_HEADING):] if HISTORY_HEADING in old else ""
+        path.write_text(body + "\n\n".join(sections) + "\n" + ("\n" + keep if keep else ""))
         print(f"\nwrote {HERE / 'RESULTS.md'}")
 
 

@@ -20,6 +20,7 @@ import textwrap
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+HISTORY_HEADING = "## Kernel optimisation history"
 
 #: (commit, what changed), oldest first.
 COMMITS = [
@@ -30,7 +31,7 @@ COMMITS = [
     ("88fb791", "right-hand side split into controller_rhs and plant_rhs (slower)"),
     ("9a26ec2", "reference and disturbance share one phase evaluation"),
     ("f2fe76f", "no exponential when every RBF activation underflows"),
-    ("HEAD", "controller and plant in one right-hand side again"),
+    ("c6a2678", "controller and plant in one right-hand side again"),
 ]
 
 #: The loop timed at every commit: the paper preset with the SPEC's measured working
@@ -66,6 +67,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--write", action="store_true",
+                    help="replace the history section of benchmarks/RESULTS.md")
     args = ap.parse_args(argv)
     base = Path(tempfile.mkdtemp(prefix="hk-history-"))
     trees = {}
@@ -86,11 +89,22 @@ def main(argv=None):
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(path)],
                            capture_output=True)
     first = statistics.median(times[COMMITS[0][0]])
-    print(f"| commit | change | ns/step (median of {args.rounds} rounds) | vs first |")
-    print("|---|---|---|---|")
+    lines = [f"| commit | change | ns/step (median of {args.rounds} rounds) | vs first |",
+             "|---|---|---|---|"]
     for commit, what in COMMITS:
         med = statistics.median(times[commit])
-        print(f"| `{commit}` | {what} | {med:.0f} | {first / med:.2f}x faster |")
+        lines.append(f"| `{commit}` | {what} | {med:.0f} | {first / med:.2f}x faster |")
+    table = "\n".join(lines)
+    print(table)
+    if args.write:
+        path = Path(__file__).resolve().parent / "RESULTS.md"
+        text = path.read_text() if path.exists() else "# Benchmark results\n"
+        if HISTORY_HEADING in text:
+            text = text[:text.index(HISTORY_HEADING)].rstrip() + "\n"
+        text += (f"\n{HISTORY_HEADING}\n\nWritten by `python benchmarks/kernel_history.py "
+                 f"--write`: the loop `{LOOP}` (state feedback, 1 s at dt = 1e-5 s) at each "
+                 f"commit, in one run, commits interleaved.\n\n{table}\n")
+        path.write_text(text)
 
 
 if __name__ == "__main__":

@@ -37,13 +37,18 @@ def metrics_table(controllers: dict) -> str:
     return "\n".join(rows)
 
 
+def _cell(text: str) -> str:
+    """Text for a markdown table cell (a ``|`` would end the cell)."""
+    return text.replace("|", "\\|")
+
+
 def claims_table(claims: dict) -> str:
     """Markdown table of claims C1-C4: held or not, and why."""
     rows = ["| claim | statement | held | numbers |", "|---|---|---|---|"]
     for cid in ("C1", "C2", "C3", "C4"):
         c = claims[cid]
-        rows.append(f"| {cid} | {c['statement']} | {'**held**' if c['held'] else 'not held'} "
-                    f"| {c['why']} |")
+        rows.append(f"| {cid} | {_cell(c['statement'])} | "
+                    f"{'**held**' if c['held'] else 'not held'} | {_cell(c['why'])} |")
     return "\n".join(rows)
 
 
