@@ -68,11 +68,10 @@ OPEN_QUANTITIES = frozenset({
     "initial.pressure_b", "initial.pressure_s",
 })
 
-#: Runs each claim compares. :mod:`hydroknee.experiments.claims` states that "a run
-#: that stopped early counts against every claim that needs it to complete", but
-#: its C2 test treats a stopped ``of`` as an infinite, hence "larger", error, so
-#: C2 can come out held when ``of`` never finished. The searches apply the stated
-#: rule: a claim counts only if every run it compares completed.
+#: Runs each claim compares. The searches count a claim only if every run it compares
+#: completed, the rule :mod:`hydroknee.experiments.claims` states (and, since its C2
+#: test was corrected, also applies; the recorded searches predate that correction and
+#: keep both counts).
 CLAIM_RUNS: dict[str, tuple[str, ...]] = {
     "C1": CONSTRAINED, "C2": CONSTRAINED, "C3": CONSTRAINED, "C4": UNCONSTRAINED,
 }
