@@ -310,11 +310,11 @@ def test_batch_takes_scenario_section_names_and_only_physics_keys(tmp_path):
 
 
 def test_output_that_is_a_file_or_unwritable_is_refused_before_running(tmp_path):
-    target = tmp_path / "old.csv"
+    target = tmp_path / "old"
     target.write_text("t\n0\n")
     for extra in ([], ["--force"]):
         res = _run(["simulate", *SHORT, "--out", str(target), *extra])
-        assert res.exit_code == 2 and "is a file" in res.stderr
+        assert res.exit_code == 2 and "is not a directory" in res.stderr
         assert target.read_text() == "t\n0\n"
     from hydroknee import runner
 
@@ -328,3 +328,25 @@ def test_output_that_is_a_file_or_unwritable_is_refused_before_running(tmp_path)
         locked.mkdir(mode=0o500)
         res = _run(["simulate", *SHORT, "--out", str(locked / "run")])
         assert res.exit_code == 2 and "no permission" in res.stderr
+
+
+def test_out_ending_in_csv_writes_the_series_file_and_its_sidecars(tmp_path):
+    target = tmp_path / "runs" / "sf.csv"
+    res = _run(["simulate", *SHORT, "--out", str(target)])
+    assert res.exit_code == 0, res.stderr
+    names = sorted(p.name for p in target.parent.iterdir())
+    assert names == ["sf.csv", "sf.metrics.json", "sf.provenance.json", "sf.scenario.toml"]
+    series = read_csv(target)
+    metrics = json.loads((target.parent / "sf.metrics.json").read_text())
+    assert metrics == json.loads(res.stdout)
+    assert series["t"][-1] == pytest.approx(metrics["simulated_time"])
+    before = target.read_bytes()
+    res = _run(["simulate", *SHORT, "--out", str(target)])  # exists: refused, kept
+    assert res.exit_code == 2 and "--force" in res.stderr
+    assert target.read_bytes() == before
+    res = _run(["simulate", *SHORT, "--out", str(target), "--force"])
+    assert res.exit_code == 0 and target.read_bytes() == before  # same run, same bytes
+    again = tmp_path / "again.csv"  # repeated from its own scenario sidecar
+    res = _run(["simulate", "--scenario", str(target.parent / "sf.scenario.toml"),
+                "--out", str(again)])
+    assert res.exit_code == 0 and again.read_bytes() == before

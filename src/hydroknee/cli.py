@@ -258,10 +258,12 @@ def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compar
 @click.option("--seed", type=int, default=None, help="seed of the random disturbance")
 @_set_option
 @_strict_option
-@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+@click.option("--out", "out_dir", type=click.Path(), default=None,
               help="write the result directory here: the time series CSV, metrics.json, "
-                   "scenario.toml, provenance.json")
-@click.option("--force", is_flag=True, help="replace an existing result directory")
+                   "scenario.toml, provenance.json; or, for a name ending in .csv, the time "
+                   "series to that file and NAME.metrics.json, NAME.scenario.toml, "
+                   "NAME.provenance.json beside it")
+@click.option("--force", is_flag=True, help="replace an existing result")
 @click.option("--quiet", is_flag=True, help="no progress bar")
 def simulate(scenario_file, preset, controller, duration, seed, overrides, strict, out_dir,
              force, quiet):
@@ -282,7 +284,7 @@ def simulate(scenario_file, preset, controller, duration, seed, overrides, stric
     if seed is not None:
         values["simulation.seed"] = seed
     scenario = load_scenario(scenario_file, preset, values, None, strict)
-    if out_dir is not None and out_dir.lower().endswith((".csv", ".json")):
+    if out_dir is not None and out_dir.lower().endswith(".json"):
         click.echo(f"warning: --out {out_dir} names a result directory (it will hold "
                    f"{scenario.output.timeseries}, {scenario.output.metrics}, scenario.toml, "
                    "provenance.json)", err=True)
@@ -296,7 +298,10 @@ def simulate(scenario_file, preset, controller, duration, seed, overrides, stric
     finally:
         bar.close()
     click.echo(json.dumps(result.metrics, indent=2))
-    if out_dir is not None:
+    if out_dir is not None and out_dir.lower().endswith(".csv"):
+        click.echo(f"wrote {out_dir} (and its .metrics.json, .scenario.toml, "
+                   ".provenance.json)", err=True)
+    elif out_dir is not None:
         click.echo(f"wrote {result_directory(out_dir, scenario)}/", err=True)
     if result.stopped_early:
         ev = result.metrics["event"]

@@ -38,6 +38,23 @@ def check_writable(final: Path, force: bool) -> None:
             raise OutputExistsError(
                 f"output directory {final} exists; choose another --out or pass --force "
                 "to replace it")
+    _check_parent(final)
+
+
+def check_file_writable(path: Path, force: bool) -> None:
+    """Refuse, before any work is done, an existing file ``path`` without ``force``, a
+    directory in its place, and a place that cannot be written."""
+    path = Path(path)
+    if path.is_dir():
+        raise OutputExistsError(f"{path} is a directory; a file is written there "
+                                "(choose another --out)")
+    if (path.exists() or path.is_symlink()) and not force:
+        raise OutputExistsError(f"{path} exists; choose another --out or pass --force to "
+                                "replace it")
+    _check_parent(path)
+
+
+def _check_parent(final: Path) -> None:
     parent = final.parent
     while not parent.exists():
         parent = parent.parent

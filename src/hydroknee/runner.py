@@ -31,7 +31,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 from . import __version__
-from .outputs import OutputExistsError, OutputPathError, check_writable, staged_directory
+from .outputs import (OutputExistsError, OutputPathError, atomic_file, check_file_writable,
+                      check_writable, staged_directory)
 from .params import CONTROLLERS
 from .scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario
 from .validation import ScenarioWarning, ensure_valid
@@ -116,7 +117,8 @@ def simulate(scenario: Scenario, controller: str | None = None, *,
     out : path, optional
         Output directory; the results go to ``out / output.directory``: the time series
         (``output.timeseries``), the metrics (``output.metrics``), ``scenario.toml`` and
-        ``provenance.json``.
+        ``provenance.json``. A path ending in ``.csv`` is the time-series file itself,
+        with the others beside it (:func:`sidecar_paths`).
     force : bool
         Replace an existing result directory.
     strict : bool, optional
@@ -146,15 +148,47 @@ def simulate(scenario: Scenario, controller: str | None = None, *,
         scenario = scenario.with_controller(controller)
     if validate:
         _warn(ensure_valid(scenario, None, strict))
-    final = None
-    if out is not None:
+    final = files = None
+    if out is not None and str(out).lower().endswith(".csv"):
+        files = sidecar_paths(out)
+        for path in files.values():
+            check_file_writable(path, force)
+    elif out is not None:
         final = result_directory(out, scenario)
         check_writable(final, force)
     name = scenario.controller_name
     result = run(scenario.config(), None if name == "custom" else name, progress=progress)
     if final is not None:
         write_run(result, scenario, final, force=force)
+    if files is not None:
+        write_run_files(result, scenario, files)
     return result
+
+
+def sidecar_paths(csv_path: str | os.PathLike) -> dict[str, Path]:
+    """The files of a run written as ``NAME.csv``: the series, ``NAME.metrics.json``,
+    ``NAME.scenario.toml`` and ``NAME.provenance.json``."""
+    csv_path = Path(csv_path)
+    stem = csv_path.with_suffix("")
+    return {"timeseries": csv_path, "metrics": Path(f"{stem}.metrics.json"),
+            "scenario": Path(f"{stem}.{SCENARIO_FILE}"),
+            "provenance": Path(f"{stem}.{PROVENANCE_FILE}")}
+
+
+def write_run_files(result, scenario: Scenario, files: dict[str, Path]) -> None:
+    """Write one run as the files of :func:`sidecar_paths`, each atomically."""
+    from .sim.results import write_csv
+
+    write_csv(files["timeseries"], result.series)
+    for key, text in (
+            ("metrics", _json(result.metrics)),
+            ("scenario", scenario_text(scenario)),
+            ("provenance", _json(provenance(
+                scenario, "simulate", [result.controller],
+                files={k: p.name for k, p in files.items()},
+                stopped_early=result.stopped_early, event=result.metrics["event"])))):
+        with atomic_file(files[key]) as fh:
+            fh.write(text)
 
 
 def write_run(result, scenario: Scenario, final: str | os.PathLike, force: bool = False) -> Path:
