@@ -350,3 +350,23 @@ def test_out_ending_in_csv_writes_the_series_file_and_its_sidecars(tmp_path):
     res = _run(["simulate", "--scenario", str(target.parent / "sf.scenario.toml"),
                 "--out", str(again)])
     assert res.exit_code == 0 and again.read_bytes() == before
+
+
+def test_batch_table_carries_its_scenario_and_provenance(tmp_path):
+    """The batch can be repeated exactly from the files beside its table."""
+    table = tmp_path / "b.csv"
+    res = _run(["batch", "--controller", "of", "--preset", "retuned", "--seeds", "0-1",
+                "--vary", "plant.valve_gain=2e-6,3e-6", "--duration", "0.02", "--quiet",
+                "--out", str(table)])
+    assert res.exit_code == 0, res.stderr
+    record = json.loads((tmp_path / "b.provenance.json").read_text())
+    assert record["command"] == "batch" and record["seeds"] == [0, 1]
+    assert record["scenario"] == "b.scenario.toml"
+    from hydroknee.sim.batch import run_batch
+
+    again = run_batch(load(tmp_path / "b.scenario.toml").config(), "of",
+                      seeds=record["seeds"], variations=record["variations"])
+    rows = table.read_text().splitlines()[1:]
+    header = table.read_text().splitlines()[0].split(",")
+    col = header.index("rms_z1")
+    assert [float(r.split(",")[col]) for r in rows] == [r.metrics["rms_z1"] for r in again]

@@ -76,6 +76,29 @@ def write_table(path: Path, header, rows) -> None:
         writer.writerows(rows)
 
 
+def write_provenance(table: Path, base, preset: str, controller: str, seeds, variations):
+    """``NAME.scenario.toml`` (the base scenario) and ``NAME.provenance.json`` (version,
+    controller, seeds, variations) beside the batch table ``NAME.csv``, each atomically:
+    with them the batch can be repeated exactly."""
+    from .runner import _json, provenance, scenario_text
+    from .scenario import Scenario
+
+    scenario = Scenario.from_config(base, preset=preset).with_controller(controller)
+    stem = table.with_suffix("")
+    note = ("hydroknee batch runs this scenario for every seed and variation listed in "
+            f"{stem.name}.provenance.json")
+    with atomic_file(Path(f"{stem}.scenario.toml")) as fh:
+        fh.write(scenario_text(scenario, note))
+    record = provenance(scenario, "batch", [controller], seeds=list(seeds),
+                        variations=[dict(v) for v in variations], table=table.name)
+    record["scenario"] = f"{stem.name}.scenario.toml"
+    record["repeat"] = ("hydroknee.sim.batch.run_batch(hydroknee.scenario.load("
+                        f"'{stem.name}.scenario.toml').config(), '{controller}', "
+                        "seeds=<seeds>, variations=<variations>)")
+    with atomic_file(Path(f"{stem}.provenance.json")) as fh:
+        fh.write(_json(record))
+
+
 def summary_of(runs) -> dict:
     """Counts, events and the distribution of the RMS errors over a batch [m]."""
     import numpy as np
@@ -151,6 +174,7 @@ def make_command(resolve, input_error, progress_factory):
         vary_keys = list(variations[0])
         if out_csv:
             write_table(Path(out_csv), *rows_of(runs, vary_keys))
+            write_provenance(Path(out_csv), base, preset, controller, seed_list, variations)
         if traces_dir:
             for r in runs:
                 write_csv(Path(traces_dir) / f"run_{r.index:05d}.csv", r.series)

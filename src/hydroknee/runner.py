@@ -180,13 +180,14 @@ def write_run_files(result, scenario: Scenario, files: dict[str, Path]) -> None:
     from .sim.results import write_csv
 
     write_csv(files["timeseries"], result.series)
-    for key, text in (
-            ("metrics", _json(result.metrics)),
-            ("scenario", scenario_text(scenario)),
-            ("provenance", _json(provenance(
-                scenario, "simulate", [result.controller],
-                files={k: p.name for k, p in files.items()},
-                stopped_early=result.stopped_early, event=result.metrics["event"])))):
+    record = provenance(scenario, "simulate", [result.controller],
+                        files={k: p.name for k, p in files.items()},
+                        stopped_early=result.stopped_early, event=result.metrics["event"])
+    record["scenario"] = files["scenario"].name
+    record["repeat"] = f"hydroknee simulate --scenario {files['scenario'].name} --out NEW.csv"
+    for key, text in (("metrics", _json(result.metrics)),
+                      ("scenario", scenario_text(scenario)),
+                      ("provenance", _json(record))):
         with atomic_file(files[key]) as fh:
             fh.write(text)
 
