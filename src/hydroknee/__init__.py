@@ -3,11 +3,17 @@
 The plant (asymmetric cylinder, servo valve with deadband and leakage, knee linkage),
 the disturbance-observer based adaptive RBF-network backstepping controllers with a
 barrier Lyapunov function of Yang et al. (2022), and the reproduction of their study.
-"""
 
-from .params import CONTROLLERS, Config, with_controller
-from .sim.simulate import simulate
+>>> from hydroknee import simulate, presets
+>>> result = simulate(presets.get("retuned"), "sf")  # doctest: +SKIP
+"""
 
 __version__ = "0.1.0"
 
-__all__ = ["CONTROLLERS", "Config", "simulate", "with_controller", "__version__"]
+from . import presets  # noqa: E402
+from .params import CONTROLLERS, Config, with_controller  # noqa: E402
+from .sim.batch import run_batch, simulate_many  # noqa: E402
+from .sim.simulate import simulate  # noqa: E402
+
+__all__ = ["CONTROLLERS", "Config", "presets", "run_batch", "simulate", "simulate_many",
+           "with_controller", "__version__"]
