@@ -94,3 +94,14 @@ def nominal():
 def retuned():
     """:func:`retuned_config` as a fixture."""
     return retuned_config
+
+
+# CI explores the same property-test examples on every run (derandomize); local runs
+# draw new ones, which is how edge cases are found.
+import os as _os
+
+from hypothesis import settings as _hyp_settings
+
+_hyp_settings.register_profile("ci", derandomize=True, database=None)
+if _os.environ.get("CI"):
+    _hyp_settings.load_profile("ci")

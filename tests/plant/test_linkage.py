@@ -136,3 +136,19 @@ def test_ends_of_reach_are_finite(geom):
     q = angle_from_rod(np.array([lo, hi]), geom.d5, geom.d6, geom.d7, geom.q_offset)
     assert np.all(np.isfinite(q))
     np.testing.assert_allclose(q, geom.angle_range, atol=1e-7)
+
+
+def test_the_ends_of_the_reach_survive_round_off():
+    """A displacement computed as lo + 1.0 * (hi - lo) may miss hi by an ulp: it is the
+    end of the reach, not outside it (found by the property test of the round trip)."""
+    from hydroknee.params import LinkageParams, ReferenceParams
+    from hydroknee.plant.linkage import geometry, knee_angle, rod_position
+
+    geom = geometry(LinkageParams(), ReferenceParams())
+    lo, hi = geom.rod_range
+    for x in (np.nextafter(hi, np.inf), np.nextafter(lo, -np.inf), lo + 1.0 * (hi - lo)):
+        q = knee_angle(x, geom)
+        assert np.isfinite(q)
+        assert float(rod_position(q, geom)) == pytest.approx(x, abs=1e-9)
+    with pytest.raises(ReachError):
+        knee_angle(hi + 1e-9, geom)

@@ -135,18 +135,30 @@ class ReachError(ValueError):
     """A knee angle or rod displacement outside the linkage's reach."""
 
 
+#: Relative slack at the ends of the reach: a value that misses an end by round-off
+#: (a few ulp of the range) is taken as the end itself.
+REACH_SLACK = 1e-12
+
+
+def _outside(values: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    slack = REACH_SLACK * max(1.0, hi - lo)
+    return (values < lo - slack) | (values > hi + slack) | ~np.isfinite(values)
+
+
 def rod_position(knee_angle, geom: Geometry):
     """Rod displacement [m] for knee angle(s) [rad], checked against the reach.
 
     Raises
     ------
     ReachError
-        If an angle is outside ``geom.angle_range``.
+        If an angle is outside ``geom.angle_range`` (by more than round-off,
+        :data:`REACH_SLACK`).
     """
     q = np.asarray(knee_angle, dtype=float)
     lo, hi = geom.angle_range
-    if np.any((q < lo) | (q > hi)) or not np.all(np.isfinite(q)):
-        bad = q[(q < lo) | (q > hi) | ~np.isfinite(q)].flat[0]
+    out = _outside(q, lo, hi)
+    if np.any(out):
+        bad = q[out].flat[0]
         raise ReachError(
             f"knee angle {np.degrees(bad):.6g} deg is outside the linkage's reach "
             f"[{np.degrees(lo):.6g}, {np.degrees(hi):.6g}] deg"
@@ -161,11 +173,12 @@ def knee_angle(rod_position, geom: Geometry):
     Raises
     ------
     ReachError
-        If a displacement is outside ``geom.rod_range``.
+        If a displacement is outside ``geom.rod_range`` (by more than round-off,
+        :data:`REACH_SLACK`).
     """
     x1 = np.asarray(rod_position, dtype=float)
     lo, hi = geom.rod_range
-    out = (x1 < lo) | (x1 > hi) | ~np.isfinite(x1)
+    out = _outside(x1, lo, hi)
     if np.any(out):
         bad = x1[out].flat[0]
         raise ReachError(
