@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hydroknee.control.rbf import centers, rbf_activations, weight_rates
+from hydroknee.control.rbf import centers, rbf_activations
 
 V = centers(11, -1.5, 1.5)
 
@@ -48,15 +48,20 @@ def test_activations_special_points():
     assert Pi.max() < 1e-300
 
 
-def test_weight_rates_sigma_modification(rng):
+def test_adaptation_law_38_sigma_modification(rng):
+    """dW = Phi (Pi z3 - sigma W), with Pi from the definition of Lemma 3."""
+    from hydroknee.control.rbf import rbf_constants, rbf_update
+
+    X = np.array([0.1, -0.3, 0.2, 0.4, -0.2, 0.3])
+    Pi = np.empty(11)
+    rbf_activations(X, V, 1.0, Pi)
     W = rng.normal(size=11)
-    Pi = rng.random(11)
     dW = np.empty(11)
-    out = weight_rates(W, Pi, 0.7, 120.0, 0.01, dW)
-    np.testing.assert_allclose(dW, 120.0 * (Pi * 0.7 - 0.01 * W), rtol=1e-14)
-    assert out == pytest.approx(W @ Pi, rel=1e-13)
+    out = rbf_update(*X, W, dW, 0, 11, *rbf_constants(11, -1.5, 1.5, 1.0), 0.7, 120.0, 0.01)
+    np.testing.assert_allclose(dW, 120.0 * (Pi * 0.7 - 0.01 * W), rtol=1e-10, atol=1e-14)
+    assert out == pytest.approx(W @ Pi, rel=1e-10)
     # with z3 = 0 the law is a pure decay of the weights at rate Phi sigma
-    weight_rates(W, Pi, 0.0, 120.0, 0.01, dW)
+    rbf_update(*X, W, dW, 0, 11, *rbf_constants(11, -1.5, 1.5, 1.0), 0.0, 120.0, 0.01)
     np.testing.assert_allclose(dW, -1.2 * W, rtol=1e-14)
 
 

@@ -130,17 +130,6 @@ def rbf_constants(n_nodes: int, center_min: float, center_max: float, width: flo
     return float(v[0]), dv, inv_c2, math.exp(-2.0 * 6.0 * dv * dv * inv_c2)
 
 
-@kernel
-def weight_rates(W, Pi, z3, Phi, sigma, dW):
-    """Fill ``dW`` with the sigma-modified adaptation law (38),
-    ``dW/dt = Phi (Pi z3 - sigma W)``; returns ``W . Pi``."""
-    out = 0.0
-    for i in range(W.shape[0]):
-        out += W[i] * Pi[i]
-        dW[i] = Phi * (Pi[i] * z3 - sigma * W[i])  # (38)
-    return out
-
-
 def centers(n_nodes: int, center_min: float, center_max: float) -> np.ndarray:
     """Centre values ``v_i``, evenly spaced on ``[center_min, center_max]``."""
     if n_nodes == 1:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control.rbf import centers, rbf_constants
+from ..control.rbf import rbf_constants
 from ..params import Config
 from ..plant.cylinder import flow_factor, stroke_limits
 from ..plant.linkage import geometry
@@ -58,12 +58,6 @@ def pack(config: Config) -> np.ndarray:
     for index, value in values.items():
         p[index] = float(value)
     return p
-
-
-def rbf_centers(config: Config) -> np.ndarray:
-    """Centre values of the RBF network of ``config``."""
-    ct = config.controller
-    return centers(ct.rbf_nodes, ct.rbf_center_min, ct.rbf_center_max)
 
 
 def initial_state(config: Config) -> np.ndarray:
