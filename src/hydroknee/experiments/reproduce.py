@@ -19,10 +19,6 @@ from .study import run_studies, study_claims
 FIGURES = (fig05_reference, fig06_tracking_constrained, fig07_error_constrained,
            fig08_tracking_unconstrained, fig09_error_unconstrained)
 
-#: Metrics shown per controller in the report and the comparison.
-REPORTED = ("rms_z1", "max_abs_z1", "rms_z1_settled", "max_abs_z1_settled",
-            "first_violation_time", "rms_u", "max_abs_u")
-
 
 def _summary(runs, claims, config: Config, preset: str, seed: int) -> dict:
     return {
@@ -102,4 +98,4 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
     return summary
 
 
-__all__ = ["reproduce", "OutputExistsError", "CONSTRAINED", "UNCONSTRAINED", "REPORTED"]
+__all__ = ["reproduce", "OutputExistsError", "CONSTRAINED", "UNCONSTRAINED"]
