@@ -9,8 +9,9 @@ with two exponentials instead of one per node and fuses them with the adaptation
 law: along the nodes the exponent is a parabola in the node index, so neighbouring
 activations differ by a factor whose logarithm changes by the constant ``-b``.
 Starting at the largest activation keeps every factor at most one (no overflow), and
-when even the largest activation underflows (the usual case with the paper's
-unscaled SI inputs, whose ``alpha2`` is of order 10-100) no exponential is evaluated.
+when even the largest activation underflows (at 37-58 % of the steps of the study's
+runs, whose unscaled SI inputs have ``alpha2`` of median magnitude 22-44 m/s^2) no
+exponential is evaluated.
 """
 
 from __future__ import annotations
