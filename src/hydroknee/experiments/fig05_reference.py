@@ -14,8 +14,9 @@ STEM = "fig05_reference"
 
 
 def make(runs: dict[str, RunResult], out_dir: Path, preset: str) -> list[Path]:
-    """Plot ``qd`` [deg] and ``x1d`` [mm] as logged by the state-feedback run."""
-    s = runs["sf"].series
+    """Plot ``qd`` [deg] and ``x1d`` [mm] as logged by the longest run (the reference is
+    the same in every run; a run stopped by an event logged it only up to the event)."""
+    s = max((r.series for r in runs.values()), key=lambda series: len(series["t"]))
     fig, ax1 = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
     ax1.plot(s["t"], np.degrees(s["qd"]), color="tab:red", lw=1.5, label="desired knee angle $q_d$")
     ax1.set_xlabel("time $t$ [s]")
@@ -27,5 +28,6 @@ def make(runs: dict[str, RunResult], out_dir: Path, preset: str) -> list[Path]:
     ax1.set_title(f"Fig. 5: reference ({preset} preset)")
     ax1.grid(alpha=0.3)
     lines = ax1.get_lines() + ax2.get_lines()
-    ax1.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="lower right")
+    ax1.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="upper center",
+               bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False)
     return save(fig, out_dir, STEM)
