@@ -162,6 +162,11 @@ class Config(_Record):
     sim: SimParams = SimParams()
 
 
+#: Config's section names that scenario files (:mod:`hydroknee.scenario`) spell
+#: differently; dotted keys accept either spelling.
+SCENARIO_SECTION_NAMES: dict[str, str] = {"linkage": "kinematics", "sim": "simulation"}
+
+
 #: The six controllers of the study and the switches that define them.
 CONTROLLERS: dict[str, dict[str, bool]] = {
     "sf": dict(output_feedback=False, disturbance_observer=True, barrier=True),

@@ -15,7 +15,7 @@
 
 from __future__ import annotations
 
-from .params import Config
+from .params import SCENARIO_SECTION_NAMES, Config
 
 #: Overrides of each preset relative to the ``paper`` defaults, as dotted keys.
 PRESET_OVERRIDES: dict[str, dict[str, object]] = {
@@ -47,7 +47,7 @@ PRESET_OVERRIDES: dict[str, dict[str, object]] = {
 PRESETS = tuple(PRESET_OVERRIDES)
 
 #: Section names of scenario files (:mod:`hydroknee.scenario`) accepted for Config's.
-SECTION_ALIASES = {"simulation": "sim", "kinematics": "linkage"}
+SECTION_ALIASES = {scenario: config for config, scenario in SCENARIO_SECTION_NAMES.items()}
 
 
 def apply_overrides(config: Config, overrides: dict[str, object]) -> Config:

@@ -40,8 +40,9 @@ from annotated_types import Ge, Gt, Le, Lt
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
 from . import presets as preset_module
-from .params import (CONTROLLERS, Config, ControllerParams, DisturbanceParams, InitialState,
-                     LinkageParams, PlantParams, ReferenceParams, SimParams)
+from .params import (CONTROLLERS, SCENARIO_SECTION_NAMES, Config, ControllerParams,
+                     DisturbanceParams, InitialState, LinkageParams, PlantParams,
+                     ReferenceParams, SimParams)
 
 #: Files every result directory carries besides the results themselves.
 SCENARIO_FILE = "scenario.toml"
@@ -203,7 +204,7 @@ SECTIONS: dict[str, tuple[str | None, type[BaseModel]]] = {
 }
 
 #: Config's section names, accepted as aliases in ``--set`` keys.
-ALIASES = {"linkage": "kinematics", "sim": "simulation"}
+ALIASES = SCENARIO_SECTION_NAMES
 
 #: Top-level keys and their descriptions.
 TOP_LEVEL = {
@@ -251,11 +252,6 @@ class Scenario(_Section):
                  if attr is not None}
         return cls(preset=preset, description=description, output=output or OutputParams(),
                    validation=validation or ValidationParams(), **parts)
-
-    def replace_config(self, config: Config) -> Scenario:
-        """This scenario with its physics replaced by ``config``."""
-        return self.model_copy(update={sec: getattr(config, attr)
-                                       for sec, (attr, _) in SECTIONS.items() if attr})
 
     def with_controller(self, name: str) -> Scenario:
         """This scenario with the switches of the named study controller set."""
