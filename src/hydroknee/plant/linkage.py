@@ -89,7 +89,7 @@ def rod_from_angle(q, d5, d6, d7, q_offset):
         Hessian of the map of eqs (11)-(12).
     """
     q2 = q - q_offset  # (11)
-    L = np.sqrt(d5 * d5 + d6 * d6 - 2.0 * d5 * d6 * np.cos(q2))  # (12)
+    L = actuator_length(q, d5, d6, q_offset)  # (12)
     dL = d5 * d6 * np.sin(q2) / L
     d2L = (d5 * d6 * np.cos(q2) - dL * dL) / L
     return L - d7, dL, d2L
