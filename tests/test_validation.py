@@ -266,6 +266,18 @@ def test_checks_never_raise_on_field_valid_scenarios(sc):
                 assert p.severity in ("error", "warning")
 
 
+def test_an_absurd_area_on_the_orifice_valve_is_a_problem_not_an_overflow():
+    """A case the property test above once drew: with Ab = 1.3e154 m^2 the valve's
+    (Ab/As)^2 exceeds the largest float. It must be reported, not raise
+    OverflowError."""
+    import numpy as np
+
+    sc = load(preset="physical", overrides={"plant.area_b": 1.3e154})
+    with np.errstate(all="ignore"):
+        problems = check(sc, ["sf"])
+    assert any(p.severity == "error" for p in problems)
+
+
 def test_sampled_law_limits_follow_the_gains_the_delay_and_the_observer():
     """The retuned preset: (k2 + kd, k3) = (4074, 6073) 1/s, eps = 2.547e-4 s. With one
     sample of delay the bound is kT = 1 (2 sin(pi/6)), refused from 0.6: T >= 0.6/6073

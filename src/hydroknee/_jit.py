@@ -12,8 +12,11 @@ therefore discards the package's cache whenever any of its source files changed.
 
 from __future__ import annotations
 
+import ast
 import hashlib
+import inspect
 import os
+import textwrap
 from pathlib import Path
 
 import numba
@@ -55,18 +58,45 @@ def _drop_stale_cache() -> None:
 _drop_stale_cache()
 
 
-def kernel(fn=None, **options):
+def _indexes_arrays(fn) -> bool:
+    """Whether ``fn``'s body subscripts anything: it takes arrays (a state, a parameter
+    vector), as opposed to a scalar kernel that numpy arrays may also be passed to."""
+    try:
+        tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
+    except (OSError, TypeError, SyntaxError):
+        return False
+    return any(isinstance(node, ast.Subscript) for node in ast.walk(tree))
+
+
+def kernel(fn=None, *, allocates=False, **options):
     """Compile ``fn`` with numba in nopython mode, cached on disk.
+
+    A kernel that indexes arrays is compiled without numba's reference-counting
+    runtime (NRT), unless it allocates arrays or runs in parallel. With the runtime
+    on, every array a kernel passes down to an inlined helper costs an atomic
+    incref/decref pair through a function pointer, which LLVM cannot remove: the
+    plant's right-hand side took 60-98 ns per call with it and 15 ns without
+    (``benchmarks/sampled.py``, the profile). Scalar kernels keep the runtime, so that
+    numpy arrays can be passed to them from Python (vectorised, which allocates); with
+    scalar arguments the runtime costs nothing. The outer loops that own their work
+    arrays are marked ``allocates=True``.
 
     Parameters
     ----------
     fn : callable, optional
         The function to compile. Without it, returns a decorator.
+    allocates : bool
+        The kernel creates arrays (``np.empty`` and the like) or slices them into new
+        views: it needs the runtime. Implied by ``parallel=True``.
     **options
         Extra options for :func:`numba.njit` (``parallel=True`` for batch kernels).
     """
-    opts = dict(cache=True, nogil=True, error_model="numpy")
-    opts.update(options)
+    def compile_(f):
+        runtime = allocates or options.get("parallel", False) or not _indexes_arrays(f)
+        opts = dict(cache=True, nogil=True, error_model="numpy", _nrt=bool(runtime))
+        opts.update(options)
+        return numba.njit(**opts)(f)
+
     if fn is None:
-        return lambda f: numba.njit(**opts)(f)
-    return numba.njit(**opts)(fn)
+        return compile_
+    return compile_(fn)

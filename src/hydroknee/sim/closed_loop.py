@@ -308,7 +308,7 @@ def _plant_stages(X, Xs, k1, k2, k3, k4, u, fd_mid, fe_mid, fd_end, fe_end, h, p
     return st
 
 
-@kernel
+@kernel(allocates=True)
 def plant_steps(X, u, p, rand, step_start, n, n_steps, hold_steps):
     """Advance the plant alone by ``n`` RK4 steps of ``p[DT]`` under the held valve
     command ``u`` [V], from global step ``step_start`` of a run of ``n_steps`` steps
@@ -425,7 +425,7 @@ def _accumulate(acc, t, z1, u, u_v, X, p, settle, kb, h):
             acc[L.A_RELIEF_S] += h
 
 
-@kernel
+@kernel(allocates=True)
 def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, hold_steps,
                     log_every, log, row, acc):
     """Integrate the closed loop from step ``step_start`` up to ``step_stop`` (fixed RK4

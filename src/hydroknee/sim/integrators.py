@@ -28,7 +28,7 @@ def rk4_combine(x, h, k1, k2, k3, k4, n):
         x[i] += w * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@kernel
+@kernel(allocates=True)
 def rk4_integrate(rhs, x0, t0, h, n_steps):
     """Integrate ``dx/dt = rhs(t, x)`` with ``n_steps`` RK4 steps of size ``h``.
 
