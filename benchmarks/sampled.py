@@ -18,8 +18,9 @@ Measured in one run on this machine, as ratios where a target is a ratio:
    plant right-hand side);
 6. the latency of one :meth:`hydroknee.realtime.Controller.step` from Python, and of
    :func:`hydroknee.realtime.step_kernel` called from numba-compiled code;
-7. the share of a default step taken by logging, the controller, the time-only inputs
-   and the plant (by ablation and a micro-benchmark).
+7. a profile: each piece of a step (the plant's right-hand side, the time-only inputs,
+   the controller's sample, the metrics and state check, the RK4 arithmetic) timed in
+   its own compiled loop, and its share of a 1 kHz and of a default step.
 
     python benchmarks/sampled.py [--write] [--smoke]
 
@@ -83,28 +84,101 @@ def steps_per_second(horizon, repeats):
     return rows
 
 
-def exogenous_cost(n=200_000):
-    """ns per step of the time-only inputs the sampled loop evaluates each step: the
-    disturbances at the mid-step time and reference + disturbances at the end."""
+def kernel_profile(n=400_000):
+    """ns per call of each piece of a step, each in its own compiled loop over a state
+    near the retuned run's: the plant's right-hand side (four per step), the time-only
+    inputs (reference and disturbances at the step's end, disturbances at mid-step), the
+    controller's sample (measure, law, delay line), the metric accumulators, the state
+    check, the RK4 stage arithmetic; and a chain of dependent multiply-adds, the
+    machine's own speed."""
     import numba
 
-    from hydroknee.sim.closed_loop import disturbances_at, exogenous
-    from hydroknee.sim.packing import pack
+    from hydroknee.sim import layout as L
+    from hydroknee.sim.closed_loop import (_accumulate, disturbances_at, exogenous,
+                                           plant_rhs, sample_controller, state_status)
+    from hydroknee.sim.integrators import rk4_combine, rk4_stage
+    from hydroknee.sim.packing import initial_state, pack, sampler_state
+    from hydroknee.params import with_controller
 
-    p = pack(_cfg())
+    cfg = with_controller(_cfg(), "sf")
+    p = pack(cfg)
+    X0 = initial_state(cfg)
+    X0[L.XP], X0[L.VP], X0[L.PB], X0[L.PS] = -0.03, 0.05, 3e6, 7e6
+    S0 = sampler_state(cfg)
+    noise = np.zeros((n + 1, 3))
 
     @numba.njit
-    def loop(p, n, h):
+    def rhs(X, p, n):
+        dX = np.empty(X.shape[0])
         s = 0.0
         for k in range(n):
-            a, b = disturbances_at((k + 0.5) * h, p)
-            c, d, e, f = exogenous((k + 1) * h, p)
+            plant_rhs(X, 1.0 + k * 1e-12, 0.1, 0.2, p, dX)
+            s += dX[L.PB]
+        return s
+
+    @numba.njit
+    def inputs(p, n):
+        s = 0.0
+        for k in range(n):
+            a, b = disturbances_at((k + 0.5) * 1e-5, p)
+            c, d, e, f = exogenous((k + 1) * 1e-5, p)
             s += a + b + c + d + e + f
         return s
 
-    loop(p, 10, 1e-5)
-    t, _ = _best(lambda: loop(p, n, 1e-5), 3)
-    return t / n * 1e9
+    @numba.njit
+    def law(X, S, p, noise, n):
+        s = 0.0
+        for k in range(n):
+            X[L.XP] = -0.03 + 1e-9 * (k % 7)
+            sample_controller(k * 1e-5, X, S, p, noise, -0.03, 0.0)
+            s += S[L.S_UCMD]
+        return s
+
+    @numba.njit
+    def bookkeeping(X, p, n):
+        acc = np.zeros(L.N_ACC)
+        s = 0
+        for k in range(n):
+            X[L.XP] = -0.03 + 1e-9 * (k % 7)
+            _accumulate(acc, k * 1e-5, 1e-4, 1.0, 1.0, X, p, 1.0, 0.01, 1e-5)
+            s += state_status(X, p, L.N_PLANT)
+        return s + acc[0]
+
+    @numba.njit
+    def stages(X, n):
+        m = L.N_PLANT
+        k1 = np.full(m, 1e-3)
+        Xs = np.empty(m)
+        Y = X[:m].copy()
+        for k in range(n):
+            rk4_stage(Xs, Y, 5e-6, k1, m)
+            rk4_stage(Xs, Y, 5e-6, Xs, m)
+            rk4_stage(Xs, Y, 1e-5, Xs, m)
+            rk4_combine(Y, 1e-12, k1, Xs, Xs, k1, m)
+        return Y[0]
+
+    @numba.njit
+    def fma(n):
+        s = 0.0
+        for k in range(n):
+            s = s * 0.999 + k * 1e-9
+        return s
+
+    cases = {
+        "plant right-hand side (x4 per step)": lambda m: rhs(X0.copy(), p, m),
+        "time-only inputs (end and mid-step)": lambda m: inputs(p, m),
+        "controller sample (measure, law, delay)": lambda m: law(X0.copy(), S0.copy(), p,
+                                                                 noise, m),
+        "metrics and state check": lambda m: bookkeeping(X0.copy(), p, m),
+        "RK4 stage arithmetic": lambda m: stages(X0.copy(), m),
+        "one dependent multiply-add (machine speed)": lambda m: fma(m),
+    }
+    out = {}
+    for name, fn in cases.items():
+        fn(10)
+        t, _ = _best(lambda: fn(n), 5)
+        out[name] = t / n * 1e9
+    return out
 
 
 def marginal_simulate(short=0.1, long=30.0):
@@ -141,7 +215,11 @@ def auto_at_1khz(repeats):
                   **SLOW_GAINS})
     simulate(cfg, "sf")
     t, r = _best(lambda: simulate(cfg, "sf"), repeats)
-    return t, r.metrics["dt"], r.metrics["dt_check"]
+    fixed = _cfg(**{"sim.duration": 1.0, "controller.sample_period": 1e-3,
+                    "sim.dt": r.metrics["dt"], **SLOW_GAINS})
+    simulate(fixed, "sf")
+    t_fixed, _ = _best(lambda: simulate(fixed, "sf"), repeats)
+    return t, t_fixed, r.metrics["dt"], r.metrics["dt_check"]
 
 
 def work_precision(horizon, smoke=False):
@@ -318,7 +396,8 @@ def main(argv=None):
     say(SECTION)
     say("")
     say(f"`python benchmarks/sampled.py` on {os.cpu_count()} cores, Python "
-        f"{sys.version.split()[0]}; `retuned` preset, state feedback unless said.")
+        f"{sys.version.split()[0]}, load average {os.getloadavg()[0]:.1f} at the start; "
+        "`retuned` preset, state feedback unless said.")
     say("")
     say("| loop | wall time [s] | steps | steps/s |")
     say("|---|---|---|---|")
@@ -328,7 +407,7 @@ def main(argv=None):
     default = sps["default (law every step, dt = 1e-5 s, log every 100)"]
     khz = sps["1 kHz control, plant dt = 1e-5 s"]
     nolog = sps["default without logging"]
-    exo = exogenous_cost()
+    prof = kernel_profile(20_000 if args.smoke else 400_000)
     ns = 1e9 / default[2]
     ns_khz = 1e9 / khz[2]
     ns_nolog = 1e9 / nolog[2]
@@ -337,13 +416,29 @@ def main(argv=None):
         f"({'met' if default[2] >= 5e6 else 'not met'}); 1 kHz control >= 1.2e7 plant "
         f"steps/s: {khz[2]:.3g} ({'met' if khz[2] >= 1.2e7 else 'not met'}).")
     say("")
-    say(f"Shares of a default step ({ns:.0f} ns): logging {ns - ns_nolog:.0f} ns "
-        f"({(ns - ns_nolog) / ns:.0%}); the controller, once per step, {ns - ns_khz:.0f} ns "
-        f"({(ns - ns_khz) / ns:.0%}; the default minus the 1 kHz loop, whose law runs every "
-        f"100th step); the time-only inputs (disturbances at mid-step, reference and "
-        f"disturbances at the step's end) {exo:.0f} ns ({exo / ns:.0%}, a micro-benchmark); "
-        f"the plant's four stages and the bookkeeping the rest, "
-        f"{ns_khz - exo:.0f} ns ({(ns_khz - exo) / ns:.0%}).")
+    say("Profile: each piece of a step in its own compiled loop, in this run (ns per call; "
+        "the 1 kHz loop runs the controller every 100th step, the default every step):")
+    say("")
+    say("| piece | ns per call | calls per 1 kHz step | share of it | calls per default step | share of it |")
+    say("|---|---|---|---|---|---|")
+    calls = {"plant right-hand side (x4 per step)": 4.0,
+             "controller sample (measure, law, delay)": 0.01}
+    ctrl_ns = prof["controller sample (measure, law, delay)"]
+    for name, c in prof.items():
+        if name.startswith("one dependent"):
+            continue
+        k = calls.get(name, 1.0)
+        k_default = 1.0 if name.startswith("controller") else k
+        say(f"| {name} | {c:.1f} | {k:g} | {c * k / ns_khz:.0%} | {k_default:g} | "
+            f"{c * k_default / ns:.0%} |")
+    known = sum(c * calls.get(n_, 1.0) for n_, c in prof.items() if not n_.startswith("one"))
+    known_default = known + ctrl_ns * (1.0 - 0.01)
+    say(f"| the loop's own work (logging, branches, copies): the rest | | | "
+        f"{(ns_khz - known) / ns_khz:.0%} | | {(ns - known_default) / ns:.0%} |")
+    say("")
+    say(f"One dependent multiply-add takes {prof['one dependent multiply-add (machine speed)']:.1f} "
+        f"ns on this machine. Steps: {ns:.0f} ns (default), {ns_khz:.0f} ns (1 kHz), "
+        f"{ns_nolog:.0f} ns (default without logging).")
     short, long = (0.01, 0.05) if args.smoke else (0.1, 30.0)
     marginal, python, ratio = marginal_simulate(short, long)
     say("")
@@ -351,12 +446,15 @@ def main(argv=None):
         f"{marginal:.0f} ns/step; the same kernels run as plain Python "
         f"(NUMBA_DISABLE_JIT=1): {python:.0f} ns/step; ratio {ratio:.0f}x (target >= 150x: "
         f"{'met' if ratio >= 150 else 'not met'}).")
-    t_auto, dt_auto, check = auto_at_1khz(reps)
+    t_auto, t_fixed, dt_auto, check = auto_at_1khz(reps)
     say("")
     say(f"1 kHz control with the automatic plant step (gains for 1 kHz): 1 s of simulated "
         f"time in {t_auto * 1e3:.3g} ms, the step check included (target <= 2 ms: "
         f"{'met' if t_auto <= 2e-3 else 'not met'}); chose dt = {dt_auto:g} s after "
-        f"{len(check['tried'])} candidate(s), estimate {check['error_estimate']:.2g} m.")
+        f"{len(check['tried'])} candidate(s), estimate {check['error_estimate']:.2g} m. "
+        f"The same run at that fixed step takes {t_fixed * 1e3:.3g} ms "
+        f"({round(1.0 / dt_auto)} steps), so the check is "
+        f"{(t_auto - t_fixed) / t_auto:.0%} of the time.")
     rows = work_precision(0.05 if args.smoke else 0.5, args.smoke)
     say("")
     say(f"Work-precision ({'0.05' if args.smoke else '0.5'} s, sampled at 10 kHz, random "
