@@ -347,7 +347,7 @@ def test_physical_search_is_recorded_and_is_the_preset(tmp_path):
     _assert_resave_is_identical(path, tmp_path)
     s = record.settings
     assert s["max_command_V"] == search.PHYSICAL_MAX_COMMAND == 10.0
-    assert s["command_window"] == "settled" and s["validate"] and s["max_flow_m3_per_s"] is None
+    assert s["command_window"] == "run" and s["validate"] and s["max_flow_m3_per_s"] is None
     assert record.bounds_log10 == {k: list(v) for k, v in search.PHYSICAL_BOUNDS.items()}
     # the preset is the search's best, its automatic plant step included (the search
     # ran with it)
@@ -357,3 +357,43 @@ def test_physical_search_is_recorded_and_is_the_preset(tmp_path):
     for runs in record.best["runs"].values():
         for run in runs.values():
             assert run["event"] is None and run["max_abs_z1_mm"] < 50.0
+            assert run["max_abs_u_V"] <= 10.0  # the bound holds over the whole run
+
+
+def test_the_physical_preset_starts_the_rod_at_the_reference():
+    """x1(0) = x1d(0): the reference's qd(0) = 90 deg through the linkage, computed here
+    by the law of cosines on the triangle d5, d6 (not by the simulator's kernel)."""
+    from hydroknee.plant.linkage import geometry
+
+    cfg = presets.get("physical")
+    g = geometry(cfg.linkage)
+    q2 = cfg.reference.mean_angle - g.q_offset  # sin(0) = 0: qd(0) is the mean angle
+    length = math.sqrt(g.d5 ** 2 + g.d6 ** 2 - 2.0 * g.d5 * g.d6 * math.cos(q2))
+    assert cfg.initial.rod_position == pytest.approx(length - g.d7, abs=1e-12)
+
+
+def test_the_earlier_physical_search_is_recorded_and_is_the_start_point(tmp_path):
+    """Pilot 4 of docs/search.md: the same search from x1(0) = 0 with the command bounded
+    after the settle time. Its best gains are the recorded search's start point."""
+    path = DOCS / "retune_physical_settled.json"
+    record = search.load_json(path)
+    _assert_resave_is_identical(path, tmp_path)
+    assert record.settings["command_window"] == "settled"
+    assert "initial.rod_position" not in record.fixed
+    best = record.best["overrides"]
+    assert {k: best[k] for k in search.PHYSICAL_START} == search.PHYSICAL_START
+
+
+def test_search_page_shows_the_recorded_physical_search():
+    from hydroknee.experiments.report import doc_blocks
+    from hydroknee.experiments.search.tables import doc_tables
+
+    text = (DOCS.parent / "search.md").read_text()
+    page = dict(doc_blocks(text))
+    record = search.load_json(DOCS / "retune_physical.json")
+    for name, table in doc_tables(record, "retune_physical").items():
+        assert page.get(name) == table, f"docs/search.md block {name} is not the record's"
+    assert (f"{record.n_feasible} of the {record.n_evaluations} evaluations were feasible"
+            in text)
+    assert record.best["search_rank"] == 1 and record.rows[0]["evaluation"] == 1  # "none
+    # improved on the start point"

@@ -213,6 +213,7 @@ def run_ladder(preset: str = "physical", base: Config | None = None, *,
 TABLE_COLUMNS = {
     "rung": "", "controller": "", "rms_z1_settled": "m", "rms_z1": "m", "max_abs_z1": "m",
     "constraint_held": "", "tracks": "", "rms_u": "V", "max_abs_u": "V",
+    "max_abs_u_settled": "V",
     "saturation_time": "s", "cavitation_time_b": "s", "cavitation_time_s": "s",
     "first_cavitation_time": "s", "min_pressure": "Pa", "max_pressure": "Pa",
     "event": "", "event_time": "s",
@@ -235,6 +236,7 @@ def run_row(rung: str, name: str, m: dict) -> dict:
         "constraint_held": held,
         "tracks": bool(held and rms is not None and rms < TRACKING_FRACTION * m["kb"]),
         "rms_u": m["rms_u"], "max_abs_u": m["max_abs_u"],
+        "max_abs_u_settled": m["max_abs_u_settled"],
         "saturation_time": m["saturation_time"],
         "cavitation_time_b": m["cavitation_time"]["b"],
         "cavitation_time_s": m["cavitation_time"]["s"],
@@ -455,6 +457,80 @@ def margin_table(config: Config) -> str:
                      f"{sig(d['available_at_peak'] * 6e4)} | {sig(d['margin_at_peak'])} | "
                      f"{sig(d['min_margin'])} |")
     return "\n".join(lines) + "\n"
+
+
+def _by_rung(summary: dict) -> list[tuple[int, str, list[dict]]]:
+    rows = summary["rows"]
+    names = [r["name"] for r in summary["rungs"]]
+    return [(i, name, [r for r in rows if r["rung"] == name]) for i, name in enumerate(names)]
+
+
+def _span(values, num, digits=3) -> str:
+    values = [v for v in values if v is not None]
+    if not values:
+        return "–"
+    lo, hi = num(min(values), digits), num(max(values), digits)
+    if sig(min(values), digits) == sig(max(values), digits):  # one printed value
+        return lo
+    return f"{lo} to {hi}" if min(values) < 0.0 else f"{lo}–{hi}"
+
+
+def settled_table(summary: dict, num=None) -> str:
+    """Settled RMS error per rung and controller [mm], or the event that stopped the
+    run, and the claims that hold on the rung (Markdown, from ``metrics.json``).
+
+    A run that completes but does not track (``tracks`` false: ``max |z1| >= kb`` or a
+    settled error above the C1 criterion) shows its largest error too.
+    """
+    num = sig if num is None else num
+    per_rung = _by_rung(summary)
+    controllers = list(dict.fromkeys(r["controller"] for r in summary["rows"]))
+    lines = ["| rung | " + " | ".join(controllers) + " | claims held |",
+             "|" + "---|" * (len(controllers) + 2)]
+    for i, rung, rows in per_rung:
+        by_name = {r["controller"]: r for r in rows}
+        cells = []
+        for name in controllers:
+            r = by_name[name]
+            if r["event"]:
+                cells.append(f"{r['event']} at {num(r['event_time'], 4)} s")
+                continue
+            rms = r["rms_z1_settled"] if r["rms_z1_settled"] is not None else r["rms_z1"]
+            cell = num(rms * 1e3, 3)
+            if not r["tracks"]:
+                cell += f" (max {num(r['max_abs_z1'] * 1e3, 3)})"
+            cells.append(cell)
+        held = [c for c, v in summary["claims"].get(rung, {}).items() if v]
+        lines.append(f"| {i + 1}. {rung} | " + " | ".join(cells) + " | "
+                     + (", ".join(held) or "none") + " |")
+    return "\n".join(lines)
+
+
+def effort_table(summary: dict, num=None) -> str:
+    """Per rung, the range over the controllers of what the valve and the chambers go
+    through: the largest command over the run and after the settle time, the time the
+    valve is saturated, the time chamber b and s cavitate, and the pressure range."""
+    num = sig if num is None else num
+    lines = ["| rung | max abs u [V] | max abs u after the settle time [V] | saturated [s] | "
+             "cavitating b [s] | cavitating s [s] | min P [MPa] | max P [MPa] |",
+             "|---|---|---|---|---|---|---|---|"]
+    for i, rung, rows in _by_rung(summary):
+        def col(key, scale=1.0):
+            return _span([None if r[key] is None else r[key] * scale for r in rows], num)
+        lines.append(f"| {i + 1}. {rung} | {col('max_abs_u')} | {col('max_abs_u_settled')} | "
+                     f"{col('saturation_time')} | {col('cavitation_time_b')} | "
+                     f"{col('cavitation_time_s')} | {col('min_pressure', 1e-6)} | "
+                     f"{col('max_pressure', 1e-6)} |")
+    return "\n".join(lines)
+
+
+def doc_tables(summary: dict, num=None) -> dict[str, str]:
+    """The tables docs/fidelity.md carries for a ladder run (its ``metrics.json``), by
+    block name: ``ladder:PRESET`` (:func:`settled_table`) and ``ladder-effort:PRESET``
+    (:func:`effort_table`)."""
+    preset = summary["preset"]
+    return {f"ladder:{preset}": settled_table(summary, num),
+            f"ladder-effort:{preset}": effort_table(summary, num)}
 
 
 def render_report(result: LadderResult) -> str:

@@ -7,7 +7,10 @@ Every table here is rendered from the summary that
 :func:`doc_tables`), so that every number they show comes from one run::
 
     hydroknee reproduce --out results
-    python -m hydroknee.experiments.report results/metrics.json README.md docs/*.md
+    hydroknee ladder --preset physical --out ladder-physical
+    hydroknee ladder --preset retuned --out ladder-retuned
+    python -m hydroknee.experiments.report results/metrics.json README.md docs/*.md \
+        --ladder ladder-physical/metrics.json --ladder ladder-retuned/metrics.json
 
 rewrites those blocks (``--check`` only reports the pages that differ), and
 ``tests/experiments/test_documented_numbers.py`` runs the study and checks the pages.
@@ -306,10 +309,14 @@ def doc_blocks(text: str) -> list[tuple[str, str]]:
     return [(m["name"], m["body"].removesuffix("\n")) for m in _BLOCK.finditer(text)]
 
 
-def update_blocks(text: str, tables: dict[str, str]) -> str:
-    """``text`` with the body of every generated block replaced by its table."""
+def update_blocks(text: str, tables: dict[str, str], partial: bool = False) -> str:
+    """``text`` with the body of every generated block replaced by its table; with
+    ``partial``, a block without a table here is left as it is (it comes from another
+    run)."""
     def repl(m):
         if m["name"] not in tables:
+            if partial:
+                return m.group(0)
             raise KeyError(f"no table named {m['name']!r}; known: {', '.join(tables)}")
         return m.group(1) + tables[m["name"]] + "\n" + m.group(4)
     return _BLOCK.sub(repl, text)
@@ -397,23 +404,41 @@ def render_report(summary: dict, figures: list[str]) -> str:
     return "\n".join(lines)
 
 
+def tables_of(summary: dict, digits: int = DIGITS,
+              num: NumberFormat | None = None) -> dict[str, str]:
+    """The generated tables of one ``metrics.json``: a reproduction's
+    (:func:`doc_tables`) or a ladder run's
+    (:func:`hydroknee.experiments.ladder.doc_tables`)."""
+    if "rungs" in summary:
+        from .ladder import doc_tables as ladder_tables
+
+        return ladder_tables(summary, num)
+    return doc_tables(summary, digits, num)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Rewrite (or with ``--check`` compare) the generated blocks of documentation pages."""
     ap = argparse.ArgumentParser(
         prog="python -m hydroknee.experiments.report",
         description="Rewrite the generated tables of documentation pages from the "
-                    "metrics.json of one `hydroknee reproduce` run.")
+                    "metrics.json of one `hydroknee reproduce` run (and of `hydroknee "
+                    "ladder` runs, --ladder).")
     ap.add_argument("metrics", type=Path, help="metrics.json of a reproduce run")
     ap.add_argument("pages", type=Path, nargs="+", help="Markdown pages with generated blocks")
+    ap.add_argument("--ladder", type=Path, action="append", default=[],
+                    help="metrics.json of a `hydroknee ladder` run (repeatable)")
     ap.add_argument("--check", action="store_true",
                     help="write nothing; exit 1 if a page differs from the run")
     args = ap.parse_args(argv)
-    tables = doc_tables(json.loads(args.metrics.read_text()))
+    tables = {}
+    for path in (args.metrics, *args.ladder):
+        tables.update(tables_of(json.loads(path.read_text())))
     differ = []
     for page in args.pages:
         text = page.read_text()
-        new = update_blocks(text, tables)
-        names = [name for name, _ in doc_blocks(text)]
+        names = [name for name, _ in doc_blocks(text) if name in tables]
+        others = [name for name, _ in doc_blocks(text) if name not in tables]
+        new = update_blocks(text, tables, partial=True)
         if new != text:
             differ.append(page)
             if not args.check:
@@ -421,7 +446,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         state = "differs" if new != text else "up to date"
         if new != text and not args.check:
             state = "rewritten"
-        print(f"{page}: {len(names)} block(s) {', '.join(names) or '-'}: {state}")
+        left = f"; left as they are: {', '.join(others)}" if others else ""
+        print(f"{page}: {len(names)} block(s) {', '.join(names) or '-'}: {state}{left}")
     return 1 if args.check and differ else 0
 
 

@@ -96,12 +96,17 @@ PHYSICAL_BOUNDS_WARNING_FREE: dict[str, tuple[float, float]] = {
     "controller.observer_epsilon": (-2.17, -1.3),
 }
 
-#: Starting point of :func:`retune_physical`, placed in the initial population.
+#: Starting point of :func:`retune_physical`, placed in the initial population: the best
+#: gains of the same search under the weaker bound (``command_window = "settled"``, from
+#: ``x1(0) = 0``; docs/search.md), which also meet the whole-run bound from the
+#: reference's start. A start from generic gains (``k1 = 20, k2 = 300, k3 = 500, kd =
+#: 100, Phi_h = 120, sigma_h = 0.01, epsilon = 10 ms``) found 3.97 mm in the same budget.
 PHYSICAL_START: dict[str, float] = {
-    "controller.k1": 20.0, "controller.k2": 300.0, "controller.k3": 500.0,
-    "controller.kd": 100.0, "controller.adaptation_gain": 120.0,
-    "controller.sigma": 0.01, "controller.observer_epsilon": 0.01,
+    "controller.k1": 340.6, "controller.k2": 1161.0, "controller.k3": 1180.0,
+    "controller.kd": 1.945, "controller.adaptation_gain": 7796.0,
+    "controller.sigma": 0.1977, "controller.observer_epsilon": 0.03865,
 }
+
 
 #: The command limit of :func:`retune_physical`: the valve's rated input [V].
 PHYSICAL_MAX_COMMAND = 10.0
@@ -499,7 +504,7 @@ def _objective_text(max_flow, max_command, validate, command_window="run",
 
 
 def retune_physical(*, budget: int = 800, duration: float = SEARCH_DURATION,
-                    seeds: Sequence[int] = (1, 2), command_window: str = "settled",
+                    seeds: Sequence[int] = (1, 2), command_window: str = "run",
                     warning_free: bool = False, processes: int = 2,
                     log: str | os.PathLike | None = None, **kwargs) -> RetuneResult:
     """The retune on the ``physical`` preset's plant under ``|u| <= 10 V``.
@@ -508,10 +513,10 @@ def retune_physical(*, budget: int = 800, duration: float = SEARCH_DURATION,
     :data:`PHYSICAL_START`, no flow limit, ``max_command = PHYSICAL_MAX_COMMAND`` and
     validation of every point; further keyword arguments go to :func:`retune`.
 
-    ``command_window = "settled"`` (the recorded search) bounds the command after the
-    settle time, while the valve clips the start from the 37.5 mm initial error;
-    ``"run"`` bounds it over the whole run, which with that initial error leaves only
-    gains too low to keep the rod in its stroke (docs/search.md). ``warning_free``
+    ``command_window = "run"`` (the recorded search) bounds the command over the whole
+    run, from the preset's start at the reference's initial position; ``"settled"``
+    bounds it only after the settle time, letting the valve clip the start (the search
+    recorded before the preset started at the reference, docs/search.md). ``warning_free``
     searches :data:`PHYSICAL_BOUNDS_WARNING_FREE` and refuses validation warnings too.
     """
     bounds = PHYSICAL_BOUNDS_WARNING_FREE if warning_free else PHYSICAL_BOUNDS
