@@ -112,13 +112,38 @@ class LinkageParams(_Record):
 
 
 class ReferenceParams(_Record):
-    """Desired knee angle qd(t) = mean + amplitude sin(2 pi f t), section 4."""
+    """Desired knee angle: qd(t) = mean + amplitude sin(2 pi f t) (section 4), or a
+    recorded trajectory read from a table (hydroknee.reference_table)."""
+
+    kind: Literal["sine", "table"] = Field(
+        "sine", description="the paper's sinusoid (mean_angle, amplitude, frequency) or a "
+        "table of the knee angle over time (file, time_column, angle_column, ...)")
 
     mean_angle: float = Field(math.pi / 2, description="mean knee angle [rad] (paper: 90 deg)")
     amplitude: float = Field(
         0.6 * math.pi / 4, ge=0, description="amplitude of the knee angle [rad] (paper: 27 deg)"
     )
     frequency: float = Field(1.0, gt=0, description="frequency of the knee motion [Hz]")
+    file: str = Field(
+        "", description="CSV table of the knee angle (kind = \"table\"); a relative path is "
+        "read from the scenario file's directory (from the working directory for --set) "
+        "[path]")
+    time_column: str = Field("time", description="column of the table holding the time [s]")
+    angle_column: str = Field(
+        "knee_angle", description="column of the table holding the knee angle "
+        "[reference.angle_unit]")
+    angle_unit: Literal["deg", "rad"] = Field(
+        "deg", description="unit of the angle column and of reference.offset and "
+        "reference.smoothing")
+    periodic: bool = Field(
+        True, description="repeat the table's cycle (its last row closes the cycle); false: "
+        "the run may not outlast the table")
+    smoothing: float = Field(
+        0.0, ge=0, description="largest RMS departure of the spline from the table's angles; "
+        "0: the interpolating spline [reference.angle_unit]")
+    offset: float = Field(
+        0.0, description="added to the table's angles: from the data's zero to the linkage's "
+        "knee angle [reference.angle_unit]")
 
 
 class DisturbanceParams(_Record):

@@ -6,6 +6,11 @@ list of small checks, each naming the keys it reads; a check that reads a key al
 reported invalid at the field level is skipped. Every problem names its key, the value,
 the allowed range and the reason:
 
+- ``reference_table`` (``reference.kind = "table"``): the table read and checked
+  (:func:`hydroknee.reference_table.read_table`: file, columns, numbers, increasing
+  time, enough rows, units, a closed cycle) and a run no longer than a table that is
+  not repeated; the reach and stroke checks then name the table's worst time, angle
+  and row;
 - ``reference_reach``: the reference's knee angles strictly inside the linkage's reach
   ``(q1 + q3, q1 + q3 + pi)`` (via :func:`hydroknee.plant.linkage.geometry`);
 - ``reference_stroke``: the desired rod positions of the fixed mechanism (``d7`` is
@@ -14,6 +19,10 @@ the allowed range and the reason:
 - ``initial_position``: the initial rod position strictly inside the chamber range and
   the linkage's reach;
 - ``initial_barrier_error``: for a barrier controller, ``|z1(0)| < kb``;
+- ``reference_flow`` (table references): the flow the reference needs against the
+  valve's at full command (:func:`hydroknee.flow.flow_margin`): an error on the orifice
+  valve, a warning on the paper's valve with a ``plant.command_limit`` (without one it
+  has no bound);
 - ``stability_conditions`` (warnings): the paper's conditions ``k1 > 0, k2 > 1,
   k3 > 1, kd > 1`` for state feedback (section 3.1, after (44)) and ``k2, k3 > 3/2,
   kd > 1`` for output feedback (section 3.2, after (68)); ``--strict`` or
@@ -60,7 +69,7 @@ from .params import ALL_CONTROLLERS, CONTROLLERS
 from .plant.cylinder import chamber_volumes, stroke_limits
 from .plant.linkage import ReachError, geometry, rod_position
 from .plant.servo_valve import expected_load_force, linearised_flow_gains, relief_pressure
-from .reference import knee_reference
+from . import reference_table
 from .scenario import Problem, Scenario, ScenarioError, controller_name, raw_data, resolve
 from .sensors import has_noise
 from .sim.packing import n_steps
@@ -90,7 +99,10 @@ STABILITY_OUTPUT = {"k1": 0.0, "k2": 1.5, "k3": 1.5, "kd": 1.0}
 
 _PLANT_KEYS = tuple(f"plant.{k}" for k in ("area_b", "area_s", "volume_b", "volume_s"))
 _LINKAGE_KEYS = ("kinematics.d1", "kinematics.d2", "kinematics.d3", "kinematics.d4")
-_REFERENCE_KEYS = ("reference.mean_angle", "reference.amplitude")
+_TABLE_KEYS = tuple(f"reference.{k}" for k in (
+    "kind", "file", "time_column", "angle_column", "angle_unit", "periodic", "smoothing",
+    "offset"))
+_REFERENCE_KEYS = ("reference.mean_angle", "reference.amplitude") + _TABLE_KEYS
 _STROKE_KEYS = _LINKAGE_KEYS + ("kinematics.d7",) + _REFERENCE_KEYS + _PLANT_KEYS
 
 
@@ -182,8 +194,16 @@ def _time_scales(scenario: Scenario, controllers,
     out.append((pl.damping / pl.mass, "the damping rate c/m", "plant.damping",
                 ("plant.damping", "plant.mass")))
     ref = _Floats(scenario.reference)
-    out.append((2 * np.pi * ref.frequency, "the angular frequency of the reference 2 pi f",
-                "reference.frequency", ("reference.frequency",)))
+    if scenario.reference.kind == "table":
+        try:
+            span = reference_table.cycle(scenario.reference, scenario.simulation.duration)
+            out.append((2 * np.pi / span, "the angular frequency of the reference's cycle "
+                        "2 pi / span", "reference.file", _TABLE_KEYS))
+        except ScenarioError:  # reported by the reference_table check
+            pass
+    else:
+        out.append((2 * np.pi * ref.frequency, "the angular frequency of the reference "
+                    "2 pi f", "reference.frequency", ("reference.frequency",)))
     dist = _Floats(scenario.disturbance)
     out.append((2 * np.pi * dist.frequency, "the angular frequency of the disturbances 2 pi f",
                 "disturbance.frequency", ("disturbance.frequency",)))
@@ -296,11 +316,44 @@ class _Context:
         self.geom = geometry(scenario.kinematics)
         self.stroke = stroke_limits(pl.area_b, pl.area_s, pl.volume_b, pl.volume_s)
         ref = scenario.reference
-        self.q_span = (ref.mean_angle - ref.amplitude, ref.mean_angle + ref.amplitude)
+        self.table, self.table_problems = None, []
+        self.q_times = (0.0, 0.0)
+        if ref.kind == "table":
+            try:
+                self.table = reference_table.load(ref)[0]
+            except ScenarioError as exc:
+                self.table_problems = exc.problems
+            if self.table is not None:
+                t, q = self.reference_samples()[:2]
+                i, j = int(np.argmin(q)), int(np.argmax(q))
+                self.q_span = (float(q[i]), float(q[j]))
+                self.q_times = (float(t[i]), float(t[j]))
+            else:  # reported by reference_table; the other reference checks are skipped
+                self.q_span = (math.nan, math.nan)
+        else:
+            self.q_span = (ref.mean_angle - ref.amplitude, ref.mean_angle + ref.amplitude)
+
+    def reference_samples(self, per_interval: int = 16) -> tuple[np.ndarray, ...]:
+        """``(t, qd, dqd, ddqd)`` of a table reference over its cycle (a period, or the
+        run), ``per_interval`` samples between rows and at least 2001 [s, rad, ...]."""
+        ref = self.scenario.reference
+        span = reference_table.cycle(ref, self.scenario.simulation.duration)
+        n = max(2001, per_interval * len(self.table.times))
+        t = np.linspace(0.0, span, n)
+        return (t, *reference_table.knee_reference_series(ref, t))
+
+    def table_row(self, t: float) -> str:
+        """The row of the table nearest to run time ``t``, as ``row r (line l)``."""
+        table = self.table
+        tau = table.times[0] + (t % table.span if self.scenario.reference.periodic else t)
+        i = int(np.argmin(np.abs(table.times - tau)))
+        return f"row {i + 1} (line {table.lines[i]})"
 
     @functools.cached_property
     def reference_in_reach(self) -> bool:
         """Whether every reference angle lies strictly inside the linkage's reach."""
+        if self.scenario.reference.kind == "table" and self.table is None:
+            return False
         a_lo, a_hi = self.geom.angle_range
         return a_lo < self.q_span[0] and self.q_span[1] < a_hi
 
@@ -342,7 +395,44 @@ class Check:
     run: Callable[[_Context], list[Problem]]
 
 
+def _reference_table(ctx: _Context) -> list[Problem]:
+    ref, sc = ctx.scenario.reference, ctx.scenario
+    if ref.kind != "table":
+        return []
+    if ctx.table is None:
+        return list(ctx.table_problems)
+    if not ref.periodic and sc.simulation.duration > ctx.table.span:
+        return [Problem(
+            "simulation.duration", sc.simulation.duration,
+            f"<= {ctx.table.span!r} s, the span of {ctx.table.path}, or reference.periodic "
+            "= true", "a table that is not repeated ends before the run does")]
+    return []
+
+
+def _table_reach(ctx: _Context) -> list[Problem]:
+    ref, geom, table = ctx.scenario.reference, ctx.geom, ctx.table
+    a_lo, a_hi = geom.angle_range
+    problems = []
+    for q, t, beyond in ((ctx.q_span[0], ctx.q_times[0], not ctx.q_span[0] > a_lo),
+                         (ctx.q_span[1], ctx.q_times[1], not ctx.q_span[1] < a_hi)):
+        if not beyond:
+            continue
+        hint = ""
+        as_rad = np.asarray(table.angles) * (180.0 / math.pi)  # the same numbers read as rad
+        if ref.angle_unit == "deg" and np.all((as_rad > a_lo) & (as_rad < a_hi)):
+            hint = "; the table fits the reach if its angles are rad: check reference.angle_unit"
+        problems.append(Problem(
+            "reference.file", table.path,
+            f"knee angles (column {ref.angle_column!r} + reference.offset) strictly inside the "
+            f"linkage's reach ({_deg(a_lo)}, {_deg(a_hi)}) deg",
+            f"{table.path}: column {ref.angle_column!r}, {ctx.table_row(t)}: at t = {t:.6g} s "
+            f"the desired knee angle is {_deg(q)} deg, outside the reach{hint}"))
+    return problems
+
+
 def _reference_reach(ctx: _Context) -> list[Problem]:
+    if ctx.scenario.reference.kind == "table":
+        return _table_reach(ctx) if ctx.table is not None else []
     if ctx.reference_in_reach:
         return []
     ref, geom = ctx.scenario.reference, ctx.geom
@@ -374,6 +464,18 @@ def _reference_stroke(ctx: _Context) -> list[Problem]:
     problems = []
     for x, q, beyond, end in ((x_hi, q_hi, x_hi >= xmax, "s"), (x_lo, q_lo, x_lo <= xmin, "b")):
         if not beyond:
+            continue
+        if ctx.table is not None:
+            ref, t = ctx.scenario.reference, ctx.q_times[1 if end == "s" else 0]
+            limit = f"Vs/As = {xmax:.6g} m" if end == "s" else f"-Vb/Ab = {xmin:.6g} m"
+            problems.append(Problem(
+                "reference.file", ctx.table.path,
+                f"desired rod positions inside the chamber range ({xmin:.6g}, {xmax:.6g}) m "
+                "(-Vb/Ab, Vs/As) for the mounting's kinematics.d7",
+                f"{ctx.table.path}: column {ref.angle_column!r}, {ctx.table_row(t)}: with "
+                f"kinematics.d7 = {d7!r} m the reference leaves the stroke at t = {t:.6g} s, "
+                f"knee angle {_deg(q)} deg: x1 = {x:.6g} m, at or beyond the end stop of "
+                f"chamber {end} at {limit}"))
             continue
         key = "reference.amplitude" if ctx.scenario.reference.amplitude > 0 \
             else "reference.mean_angle"
@@ -411,7 +513,7 @@ def _initial_barrier_error(ctx: _Context) -> list[Problem]:
         return []
     ref, ct = ctx.scenario.reference, ctx.scenario.controller
     x0 = ctx.scenario.initial.rod_position
-    qd0 = float(knee_reference(0.0, ref.mean_angle, ref.amplitude, ref.frequency)[0])
+    qd0 = float(reference_table.knee_reference_series(ref, 0.0)[0][0])
     x1d0 = float(rod_position(qd0, ctx.geom)) if math.isfinite(qd0) else math.nan
     z10 = x0 - x1d0  # nan (an absurd frequency) is reported by the step check
     if not abs(z10) >= ct.kb:
@@ -423,6 +525,41 @@ def _initial_barrier_error(ctx: _Context) -> list[Problem]:
         f"the initial tracking error z1(0) = x1(0) - x1d(0) = {x0:.6g} - ({x1d0:.6g}) "
         f"= {z10:.6g} m is already at or beyond kb; the barrier law of "
         f"{', '.join(barrier)} is undefined there")]
+
+
+def _reference_flow(ctx: _Context) -> list[Problem]:
+    sc = ctx.scenario
+    if sc.reference.kind != "table":
+        return []  # the paper's sinusoid: the ladder's report shows its margins
+    if not (ctx.reference_in_reach and ctx.stroke[0] < ctx.rod_span[0]
+            and ctx.rod_span[1] < ctx.stroke[1]):
+        return []
+    pl = sc.plant
+    if pl.valve_model == "orifice" and (_valve_orifice(ctx) or pl.command_limit == 0.0):
+        return []  # valve_orifice says why
+    from .flow import flow_margin
+
+    fm = flow_margin(sc.config())
+    problems = []
+    for label, area in (("extend", "Ab"), ("retract", "As")):
+        d = fm[label]
+        if not d["min_margin"] < 1.0:
+            continue
+        orifice = pl.valve_model == "orifice"
+        valve = ("the orifice valve at full command (plant.command_limit = "
+                 f"{pl.command_limit!r} V, supply {pl.supply_pressure:.4g} Pa) against the "
+                 "load" if orifice else
+                 f"the paper's valve at plant.command_limit = {pl.command_limit!r} V")
+        problems.append(Problem(
+            "plant.supply_pressure" if orifice else "plant.command_limit",
+            pl.supply_pressure if orifice else pl.command_limit,
+            "a valve whose flow covers the reference's everywhere (margin >= 1)",
+            f"{label}ing, the reference needs up to {d['peak_need'] * 6e4:.4g} L/min "
+            f"({area} x {d['peak_speed']:.4g} m/s at the peak) but {valve} gives "
+            f"{d['available_at_peak'] * 6e4:.4g} L/min there; the smallest margin over the "
+            f"cycle is {d['min_margin']:.3g} (hydroknee reference show plots it)",
+            severity="error" if orifice else "warning"))
+    return problems
 
 
 def _stability_conditions(ctx: _Context) -> list[Problem]:
@@ -728,6 +865,7 @@ _CLAMP_KEYS = tuple(f"plant.{k}" for k in (
 
 #: The cross-field checks, in the order their problems are reported.
 CHECKS: tuple[Check, ...] = (
+    Check("reference_table", _TABLE_KEYS + ("simulation.duration",), _reference_table),
     Check("reference_reach", _LINKAGE_KEYS + _REFERENCE_KEYS, _reference_reach),
     Check("reference_stroke", _STROKE_KEYS, _reference_stroke),
     Check("initial_position", ("initial.rod_position", "kinematics.d7") + _LINKAGE_KEYS
@@ -735,6 +873,11 @@ CHECKS: tuple[Check, ...] = (
     Check("initial_barrier_error", ("controller.kb", "initial.rod_position",
                                     "reference.frequency") + _STROKE_KEYS,
           _initial_barrier_error),
+    Check("reference_flow", _STROKE_KEYS + _ORIFICE_KEYS + (
+        "reference.frequency", "simulation.duration", "plant.damping") + tuple(
+        f"disturbance.{k}" for k in ("scale", "frequency", "fd_sin", "fd_cos", "fd_random",
+                                     "fd_const", "fe_sin", "fe_cos", "fe_const")),
+        _reference_flow),
     Check("stability_conditions", ("controller.k1", "controller.k2", "controller.k3",
                                    "controller.kd"), _stability_conditions),
     Check("auto_step", ("simulation.dt", "controller.sample_period"), _auto_step),

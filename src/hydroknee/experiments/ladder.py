@@ -40,12 +40,11 @@ from .. import __version__
 from .. import provenance as prov
 from ..outputs import staged_directory
 from ..params import CONTROLLERS, Config, with_controller
-from ..plant.servo_valve import expected_load_force, model_valve_gain, steady_pressures
+from ..plant.servo_valve import model_valve_gain
 from ..presets import get as get_preset
 from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
 from ..sim.batch import simulate_many
-from ..sim.closed_loop import reference_at
-from ..sim.packing import pack
+from ..flow import flow_margin
 from ..sim.results import RunResult
 from .claims import TRACKING_FRACTION, evaluate, final_window_max
 from .report import sig
@@ -292,70 +291,6 @@ def first_failures(result: LadderResult) -> dict[str, dict]:
             "tracks_on": [RUNGS[i].name for i, r in enumerate(mine) if r["tracks"]],
         }
     return out
-
-
-# ---------------------------------------------------------------------------------------
-# the flow the reference needs, against what the valve gives
-# ---------------------------------------------------------------------------------------
-
-def flow_margin(config: Config, samples: int = 2001) -> dict:
-    """The valve's flow at full command against the flow the reference needs.
-
-    Over one period of the reference, the rod must pass ``Qb = Ab x1d'`` into chamber b
-    while extending and ``Qs = As |x1d'|`` into chamber s while retracting, against the
-    load ``F = m x1d'' + c x1d' + m (fd + fe)`` (the random term at its mean). At full
-    opening the orifice valve gives, against that load,
-    ``QN sqrt((Psup - Pb)/dpN)`` extending and ``QN sqrt((Psup - Ps)/dpN)`` retracting
-    at the steady pressures of :func:`~hydroknee.plant.servo_valve.steady_pressures`;
-    the paper's valve gives ``kv E(limit)`` whatever the load.
-
-    Returns
-    -------
-    dict
-        ``extend`` and ``retract``, each with ``peak_need`` [m^3/s] (and ``peak_speed``
-        [m/s]), ``available_at_peak`` [m^3/s], ``margin_at_peak`` and ``min_margin`` (the
-        smallest ratio available / needed over the period, where the need exceeds 5 %
-        of its peak); and ``load_force`` (min, max, mean, the expected load [N]) and
-        ``model_kv`` [m^3/(s V)].
-    """
-    # the reference's parameters only: any plant step packs them
-    p = pack(config if config.sim.dt != "auto" else
-             config.model_copy(update={"sim": config.sim.model_copy(update={"dt": 1e-5})}))
-    pl, ds = config.plant, config.disturbance
-    period = 1.0 / config.reference.frequency
-    t = np.linspace(0.0, period, samples)
-    v = np.array([reference_at(tt, p)[1] for tt in t])
-    a = np.gradient(v, t)
-    w = 2 * np.pi * ds.frequency * t
-    fd = ds.scale * (ds.fd_sin * np.sin(w) + ds.fd_cos * np.cos(w) + 0.5 * ds.fd_random
-                     + ds.fd_const)
-    fe = ds.scale * (ds.fe_sin * np.sin(w) + ds.fe_cos * np.cos(w) + ds.fe_const)
-    F = pl.mass * a + pl.damping * v + pl.mass * (fd + fe)
-    out = {"load_force": {"min": float(F.min()), "max": float(F.max()),
-                          "mean": float(F.mean()), "expected": expected_load_force(config)},
-           "model_kv": model_valve_gain(config)}
-    for label, sign, area in (("extend", 1.0, pl.area_b), ("retract", -1.0, pl.area_s)):
-        need = np.where(sign * v > 0, area * np.abs(v), 0.0)
-        avail = np.array([_full_flow(config, f, sign > 0) for f in F])
-        i = int(np.argmax(need))
-        use = need > 0.05 * need[i]
-        out[label] = {"peak_need": float(need[i]), "peak_speed": float(abs(v[i])),
-                      "available_at_peak": float(avail[i]),
-                      "margin_at_peak": float(avail[i] / need[i]),
-                      "min_margin": float(np.min(avail[use] / need[use]))}
-    return out
-
-
-def _full_flow(config: Config, load: float, extending: bool) -> float:
-    pl = config.plant
-    if pl.valve_model == "paper":  # (3): Qb = kv E(limit) extending, Qs = kv |E(-limit)|
-        lim = pl.command_limit
-        if lim == 0.0:
-            return math.inf
-        return pl.valve_gain * (lim - (pl.deadband_upper if extending else pl.deadband_lower))
-    Pb, Ps = steady_pressures(pl, load, extending)
-    dp = (pl.supply_pressure - Pb) if extending else (pl.supply_pressure - Ps)
-    return pl.rated_flow * math.sqrt(max(dp, 0.0) / pl.rated_pressure_drop)
 
 
 # ---------------------------------------------------------------------------------------

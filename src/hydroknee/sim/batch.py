@@ -24,7 +24,7 @@ from ..scenario import apply_overrides
 from . import layout as L
 from .closed_loop import init_accumulators, run_closed_loop
 from ..sensors import has_noise, noise_samples
-from .packing import initial_state, n_samples, n_steps, pack, sampler_state
+from .packing import initial_state, n_samples, n_steps, pack, sampler_state, stack_params
 from .results import RunResult, metrics_from, series_from_log
 from .step import resolve_step
 
@@ -209,7 +209,7 @@ def _run_chunk(configs: list[Config], names: list[str], keep_series: bool) -> li
     n_noise = np.array([z.shape[0] for z in noises], dtype=np.int64)
     for r, z in enumerate(noises):
         noise[r, :z.shape[0]] = z
-    P = np.stack([pack(c) for c in configs])
+    P = stack_params([pack(c) for c in configs])
     hold = np.array([c.disturbance.hold_steps for c in configs], dtype=np.int64)
     log_every = np.array([c.sim.log_every for c in configs], dtype=np.int64)
     n_rows = int(max(steps // log_every + 2)) if keep_series else 0

@@ -30,20 +30,44 @@ from ..plant.cylinder import (chamber_pressure, leakage_flows, pressure_rates, r
 from ..plant.friction import friction_force
 from ..plant.servo_valve import orifice_flows, spool_opening, spool_rates
 from ..plant.valve import command_saturation, deadband, valve_flows
+from ..plant.linkage import rod_from_angle
 from ..reference import rod_reference_phase
+from ..reference_table import table_knee_reference
 from ..sensors import measure
 from . import layout as L
 from .integrators import rk4_combine, rk4_stage
 
 
 @kernel
+def rod_reference_table(t, p):
+    """Desired rod motion ``(x1d [m], dx1d/dt [m/s], d2x1d/dt2 [m/s^2])`` of a table
+    reference (``p[REF_KIND] = REF_TABLE``): the spline at ``p[REF_BASE:]``
+    (:func:`hydroknee.reference_table.table_knee_reference`) through the linkage map,
+    by the chain rule with its analytic Jacobian and Hessian."""
+    qd, dqd, ddqd = table_knee_reference(t, p, L.REF_BASE, int(p[L.REF_N]), p[L.REF_T0],
+                                         p[L.REF_PERIOD])
+    x1d, J, H = rod_from_angle(qd, p[L.D5], p[L.D6], p[L.D7], p[L.Q_OFF])
+    return x1d, J * dqd, H * dqd * dqd + J * ddqd
+
+
+@kernel
 def exogenous(t, p):
     """Signals that depend on time only: ``(x1d, dx1d, fd without its random term, fe)``.
 
-    The reference of section 4 through the linkage map, and the disturbances' periodic
-    parts; the kernel evaluates them once per distinct stage time. When both have the
-    same frequency (as in the paper) they share one evaluation of the phase.
+    The reference (section 4's sinusoid, or a table) through the linkage map, and the
+    disturbances' periodic parts; the kernel evaluates them once per distinct stage
+    time. When the sinusoid and the disturbances have the same frequency (as in the
+    paper) they share one evaluation of the phase.
     """
+    if p[L.REF_KIND] == L.REF_TABLE:
+        x1d, dx1d, _ = rod_reference_table(t, p)
+        w = 2.0 * np.pi * p[L.DIST_FREQ]
+        s = np.sin(w * t)
+        c = np.cos(w * t)
+        fd0, fe = periodic_disturbances_phase(s, c, p[L.DIST_SCALE], p[L.FD_SIN],
+                                              p[L.FD_COS], p[L.FD_CONST], p[L.FE_SIN],
+                                              p[L.FE_COS], p[L.FE_CONST])
+        return x1d, dx1d, fd0, fe
     w = 2.0 * np.pi * p[L.Q_FREQ]
     s = np.sin(w * t)
     c = np.cos(w * t)
@@ -72,6 +96,9 @@ def disturbances_at(t, p):
 @kernel
 def reference_at(t, p):
     """Desired rod position [m] and velocity [m/s] at time ``t``."""
+    if p[L.REF_KIND] == L.REF_TABLE:
+        x1d, dx1d, _ = rod_reference_table(t, p)
+        return x1d, dx1d
     w = 2.0 * np.pi * p[L.Q_FREQ]
     x1d, dx1d, _ = rod_reference_phase(np.sin(w * t), np.cos(w * t), w, p[L.Q_MEAN],
                                        p[L.Q_AMP], p[L.D5], p[L.D6], p[L.D7], p[L.Q_OFF])

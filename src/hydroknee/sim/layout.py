@@ -20,8 +20,17 @@ from __future__ import annotations
  T_S, POS_RES, POS_NOISE, P_NOISE, VEL_MODE,
  VALVE_MODEL, U_LIM, P_SUP, P_TANK, Q_RATED, INV_SQRT_DPN, DP_LAM, E_POS, E_NEG,
  SP_W, SP_Z, P_CLAMP, P_MIN, P_MAX, FRICTION, F_COULOMB, F_STRIBECK, V_STRIBECK, V_FRICTION,
- KV_CTRL, OPEN_LOOP, IN_KIND, IN_OFFSET, IN_AMP, IN_F0, IN_F1, IN_T0, IN_T1) = range(96)
-N_PARAMS = 96
+ KV_CTRL, OPEN_LOOP, IN_KIND, IN_OFFSET, IN_AMP, IN_F0, IN_F1, IN_T0, IN_T1,
+ REF_KIND, REF_N, REF_T0, REF_PERIOD) = range(100)
+N_PARAMS = 100
+#: A table reference's spline follows the parameters: ``p[N_PARAMS:]`` holds its
+#: ``p[REF_N] + 1`` breaks and ``4 p[REF_N]`` coefficients
+#: (:func:`hydroknee.reference_table.spline_array`); the sine reference adds nothing.
+REF_BASE = N_PARAMS
+
+#: ``p[REF_KIND]``: the paper's sinusoid or a table (``reference.kind``).
+REF_SINE, REF_TABLE = 0, 1
+REFERENCE_KINDS = {"sine": REF_SINE, "table": REF_TABLE}
 
 #: ``p[VEL_MODE]``: how a state-feedback law gets x2 (``sensor.velocity``).
 VEL_EXACT, VEL_DIFFERENCE, VEL_OBSERVER = 0, 1, 2

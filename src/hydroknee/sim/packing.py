@@ -11,6 +11,7 @@ from ..params import Config
 from ..plant.cylinder import flow_factor, stroke_limits
 from ..plant.linkage import geometry
 from ..plant.servo_valve import full_openings, model_valve_gain, relief_pressure
+from ..reference_table import spline_array
 from . import layout as L
 
 def pack(config: Config) -> np.ndarray:
@@ -23,7 +24,8 @@ def pack(config: Config) -> np.ndarray:
 
     Returns
     -------
-    ndarray, shape (N_PARAMS,)
+    ndarray, shape (N_PARAMS,) or (N_PARAMS + 5 n + 1,)
+        With a table reference of ``n`` intervals its spline follows the parameters.
     """
     if config.sim.dt == "auto":
         raise ValueError('simulation.dt = "auto" is chosen by hydroknee.sim.step.resolve_step '
@@ -91,11 +93,29 @@ def pack(config: Config) -> np.ndarray:
         L.IN_KIND: L.INPUT_KINDS[inp.kind], L.IN_OFFSET: inp.offset, L.IN_AMP: inp.amplitude,
         L.IN_F0: inp.frequency, L.IN_F1: inp.frequency_end, L.IN_T0: inp.start_time,
         L.IN_T1: config.sim.duration,
+        L.REF_KIND: L.REFERENCE_KINDS[ref.kind], L.REF_N: 0, L.REF_T0: 0.0, L.REF_PERIOD: 0.0,
     }
     assert len(values) == L.N_PARAMS
     for index, value in values.items():
         p[index] = float(value)
+    if ref.kind == "table":
+        spline, t0, period = spline_array(ref)
+        p[L.REF_N] = (len(spline) - 1) // 5
+        p[L.REF_T0] = t0
+        p[L.REF_PERIOD] = period
+        p = np.concatenate([p, spline])
     return p
+
+
+def stack_params(vectors) -> np.ndarray:
+    """Parameter vectors of several runs as the rows of one array, each padded with zeros
+    to the longest (a table reference's spline makes a vector longer; the kernel reads
+    only its own ``p[REF_N]`` intervals)."""
+    width = max(len(v) for v in vectors)
+    out = np.zeros((len(vectors), width))
+    for i, v in enumerate(vectors):
+        out[i, :len(v)] = v
+    return out
 
 
 def initial_state(config: Config) -> np.ndarray:

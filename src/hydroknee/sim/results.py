@@ -13,7 +13,7 @@ from ..outputs import atomic_file
 from ..params import Config
 from ..plant.cylinder import chamber_pressure
 from ..plant.linkage import angle_from_rod, geometry
-from ..reference import knee_reference
+from ..reference_table import knee_reference_series
 from . import layout as L
 
 #: Columns of a run's CSV, in order, with their SI units.
@@ -66,7 +66,7 @@ def series_from_log(log: np.ndarray, config: Config) -> dict[str, np.ndarray]:
     ref = config.reference
     col = {name: log[:, i].copy() for i, name in enumerate(L.LOG_CHANNELS)}
     t = col["t"]
-    qd, _, _ = knee_reference(t, ref.mean_angle, ref.amplitude, ref.frequency)
+    qd, _, _ = knee_reference_series(ref, t)
     q = angle_from_rod(col["x1"], geom.d5, geom.d6, geom.d7, geom.q_offset)
     col["q"] = np.asarray(q, dtype=float)
     col["qd"] = np.asarray(qd, dtype=float)

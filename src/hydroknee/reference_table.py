@@ -1,0 +1,372 @@
+"""A recorded knee-angle trajectory as the reference (``reference.kind = "table"``).
+
+The table is a CSV file with a header row naming its columns (lines that start with
+``#`` are comments). Two of its columns are read: the time ``reference.time_column``
+[s] and the knee angle ``reference.angle_column`` [``reference.angle_unit``]. The
+desired knee angle of the linkage is
+
+    qd(t) = S(t0 + t) + offset,
+
+where ``t0`` is the table's first time (run time 0 is the table's first row), ``S``
+is a cubic spline through (or near) the table's angles and ``offset`` is
+``reference.offset`` (from the data's zero to the linkage's knee angle, in
+``reference.angle_unit``). ``qd``, ``dqd/dt`` and ``d2qd/dt2`` are continuous:
+
+- **interpolation** (``reference.smoothing = 0``): the cubic spline through every row;
+  with ``reference.periodic`` the periodic one (the last row closes the cycle: its
+  time is the period after the first row and its angle must repeat the first within
+  :data:`CLOSURE_TOLERANCE`), continuous in value, slope and curvature across the wrap;
+  otherwise the not-a-knot spline, and the run may not outlast the table.
+- **smoothing** (``reference.smoothing = sigma > 0``): the smoothest cubic spline
+  (FITPACK's ``splrep``, periodic when the table is) whose RMS departure from the
+  table's angles is at most ``sigma`` (``sum (S(t_i) - q_i)^2 <= n sigma^2``). A
+  measured trajectory carries noise and quantisation that the second derivative
+  amplifies by about ``1/h^2`` for a sample spacing ``h``; smoothing by a few times
+  the noise level removes it and lowers the peak acceleration the laws feed forward
+  (``docs/your-exoskeleton.md`` shows by how much on the shipped example).
+
+The spline's piecewise polynomials are packed into the kernels' parameter vector
+(:func:`spline_array`) and evaluated there by Horner's rule
+(:func:`table_knee_reference`), so the compiled loop never calls back into Python.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import hashlib
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ._jit import kernel
+from .scenario import Problem, ScenarioError
+
+#: The fewest rows a table may have: a cubic spline needs four points.
+MIN_ROWS = 4
+#: Largest gap between a periodic table's last and first angle [rad] (0.5 deg): the last
+#: row closes the cycle.
+CLOSURE_TOLERANCE = math.radians(0.5)
+#: A table in ``rad`` whose angles exceed this in magnitude is taken for degrees [rad].
+RADIAN_LIMIT = 2.0 * math.pi
+
+_UNIT = {"deg": math.pi / 180.0, "rad": 1.0}
+
+
+@dataclass(frozen=True)
+class Table:
+    """A reference table read and checked (:func:`read_table`).
+
+    Attributes
+    ----------
+    path : str
+        The file read.
+    times : ndarray
+        Times of the rows [s], strictly increasing.
+    angles : ndarray
+        Knee angles of the linkage, ``unit x (angle column + offset)`` [rad].
+    lines : ndarray of int
+        Line of the file of each row (1-based, the header is line 1 or later).
+    sha256 : str
+        SHA-256 of the file's bytes.
+    """
+
+    path: str
+    times: np.ndarray
+    angles: np.ndarray
+    lines: np.ndarray
+    sha256: str
+
+    @property
+    def span(self) -> float:
+        """Time from the first to the last row [s] (the period of a periodic table)."""
+        return float(self.times[-1] - self.times[0])
+
+
+def _problem(key: str, value, allowed: str, reason: str) -> ScenarioError:
+    return ScenarioError([Problem(key, value, allowed, reason)])
+
+
+def read_table(ref) -> Table:
+    """Read and check the table of a ``reference`` section.
+
+    Parameters
+    ----------
+    ref : ReferenceParams
+        The reference section (``file``, ``time_column``, ``angle_column``,
+        ``angle_unit``, ``offset``, ``periodic``).
+
+    Returns
+    -------
+    Table
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file, the column and the row (with its line) of what is wrong: a
+        missing or unreadable file, a missing column, a cell that is not a finite
+        number, a time that does not increase, too few rows, angles in ``rad`` that
+        can only be degrees, a periodic table whose last row does not close the cycle.
+    """
+    path = str(ref.file)
+    key = "reference.file"
+    if not path:
+        raise _problem(key, path, "a CSV file with a header row",
+                       'reference.kind = "table" needs a file')
+    try:
+        data = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise _problem(key, path, "an existing CSV file (a relative path is read from the "
+                       "scenario file's directory)", "reference table not found") from None
+    except IsADirectoryError:
+        raise _problem(key, path, "a CSV file", "is a directory, not a table") from None
+    except OSError as exc:
+        raise _problem(key, path, "a readable CSV file",
+                       f"cannot be read ({exc.strerror})") from None
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise _problem(key, path, "UTF-8 text",
+                       f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    rows = [(i + 1, line) for i, line in enumerate(text.splitlines())
+            if line.strip() and not line.lstrip().startswith("#")]
+    if not rows:
+        raise _problem(key, path, "a header row naming the columns, then one row per sample",
+                       "the table is empty")
+    header_line, header = rows[0]
+    names = [c.strip() for c in next(csv.reader([header]))]
+    cols = {}
+    for ck in ("time_column", "angle_column"):
+        name = getattr(ref, ck)
+        if name not in names:
+            raise _problem(f"reference.{ck}", name,
+                           "one of the columns of " + path + ": " + ", ".join(map(repr, names)),
+                           f"{path}: no column {name!r} in the header row (line {header_line})")
+        cols[ck] = names.index(name)
+    times, angles, lines = [], [], []
+    for row, (line, text_row) in enumerate(rows[1:], start=1):
+        cells = next(csv.reader([text_row]))
+        values = []
+        for ck in ("time_column", "angle_column"):
+            name = getattr(ref, ck)
+            j = cols[ck]
+            cell = cells[j].strip() if j < len(cells) else ""
+            try:
+                v = float(cell)
+            except ValueError:
+                v = math.nan
+            if not math.isfinite(v):
+                raise _problem(key, path, "finite numbers in every row of the two columns",
+                               f"{path}: column {name!r}, row {row} (line {line}): "
+                               f"{cell!r} is not a finite number")
+            values.append(v)
+        times.append(values[0])
+        angles.append(values[1])
+        lines.append(line)
+    t = np.array(times)
+    if len(t) < MIN_ROWS:
+        raise _problem(key, path, f"at least {MIN_ROWS} rows (a cubic spline's points)",
+                       f"{path}: {len(t)} row(s) below the header (line {header_line})")
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        i = int(np.argmax(dt <= 0)) + 1
+        raise _problem(key, path, f"strictly increasing values of column {ref.time_column!r}",
+                       f"{path}: column {ref.time_column!r}, row {i + 1} (line {lines[i]}): "
+                       f"the time {float(t[i])!r} s does not increase from row {i} "
+                       f"({float(t[i - 1])!r} s)")
+    raw = np.array(angles)
+    if ref.angle_unit == "rad" and np.max(np.abs(raw + ref.offset)) > RADIAN_LIMIT:
+        i = int(np.argmax(np.abs(raw + ref.offset)))
+        raise _problem("reference.angle_unit", ref.angle_unit,
+                       '"deg" for angles in degrees; "rad" for |angle + offset| <= 2 pi',
+                       f"{path}: column {ref.angle_column!r}, row {i + 1} (line {lines[i]}): "
+                       f"{float(raw[i])!r} + offset {ref.offset!r} exceeds 2 pi: these are "
+                       "degrees")
+    q = _UNIT[ref.angle_unit] * (raw + ref.offset)
+    if ref.periodic and abs(q[-1] - q[0]) > CLOSURE_TOLERANCE:
+        raise _problem(
+            "reference.periodic", True,
+            f"a last row repeating the first angle within "
+            f"{math.degrees(CLOSURE_TOLERANCE):g} deg, or reference.periodic = false",
+            f"{path}: column {ref.angle_column!r}, row {len(q)} (line {lines[-1]}): a periodic "
+            f"table's last row closes the cycle, but its angle differs from row 1's by "
+            f"{math.degrees(abs(q[-1] - q[0])):.4g} deg")
+    return Table(path=path, times=t, angles=q, lines=np.array(lines),
+                 sha256=hashlib.sha256(data).hexdigest())
+
+
+def fit_spline(table: Table, periodic: bool, smoothing: float) -> tuple[np.ndarray, np.ndarray]:
+    """The cubic spline of a table as piecewise polynomials.
+
+    Parameters
+    ----------
+    table : Table
+    periodic : bool
+        The periodic spline (period :attr:`Table.span`; the last row's angle is replaced
+        by the first's), or the not-a-knot one.
+    smoothing : float
+        Largest RMS departure from the table's angles [rad]; 0 interpolates.
+
+    Returns
+    -------
+    (breaks, coefs)
+        ``breaks`` (n + 1,) [s] from the first to the last row; ``coefs`` (n, 4), the
+        polynomial of interval ``i`` is ``c0 d^3 + c1 d^2 + c2 d + c3`` with
+        ``d = t - breaks[i]`` [rad, rad/s^k].
+    """
+    from scipy.interpolate import PPoly, splrep
+
+    t, q = table.times, table.angles.copy()
+    if periodic:
+        q[-1] = q[0]
+    s = len(q) * smoothing ** 2
+    tck = splrep(t, q, k=3, s=s, per=1 if periodic else 0)
+    pp = PPoly.from_spline(tck)
+    x, c = pp.x, pp.c
+    lo, hi = t[0], t[-1]
+    tol = 1e-12 * max(1.0, abs(hi - lo))
+    keep = [i for i in range(len(x) - 1)
+            if x[i + 1] > x[i] and x[i] >= lo - tol and x[i + 1] <= hi + tol]
+    breaks = np.append(x[keep], x[keep[-1] + 1])
+    return breaks, np.ascontiguousarray(c[:, keep].T)
+
+
+@functools.lru_cache(maxsize=32)
+def _cached(path: str, stamp: tuple, time_column: str, angle_column: str, angle_unit: str,
+            offset: float, periodic: bool, smoothing: float):
+    from .params import ReferenceParams
+
+    ref = ReferenceParams(kind="table", file=path, time_column=time_column,
+                          angle_column=angle_column, angle_unit=angle_unit, offset=offset,
+                          periodic=periodic, smoothing=smoothing)
+    table = read_table(ref)
+    breaks, coefs = fit_spline(table, periodic, _UNIT[angle_unit] * smoothing)
+    return table, breaks, coefs
+
+
+def load(ref) -> tuple[Table, np.ndarray, np.ndarray]:
+    """``(table, breaks, coefs)`` of a table reference, cached while the file is
+    unchanged (its path, size and modification time)."""
+    path = str(ref.file)
+    try:
+        st = os.stat(path)
+        stamp = (st.st_size, st.st_mtime_ns)
+    except OSError:
+        stamp = ()
+    return _cached(path, stamp, ref.time_column, ref.angle_column, ref.angle_unit,
+                   float(ref.offset), bool(ref.periodic), float(ref.smoothing))
+
+
+def spline_array(ref) -> tuple[np.ndarray, float, float]:
+    """What the kernels read of a table reference.
+
+    Returns
+    -------
+    (array, t0, period)
+        ``array``: the ``n + 1`` breaks [s] then the ``4 n`` coefficients, interval by
+        interval (:func:`fit_spline`); ``t0`` the first time [s]; ``period`` the span of
+        a periodic table [s], 0 for a table that is not repeated.
+    """
+    table, breaks, coefs = load(ref)
+    period = table.span if ref.periodic else 0.0
+    return np.concatenate([breaks, coefs.ravel()]), float(table.times[0]), period
+
+
+@kernel
+def table_knee_reference(t, p, base, n, t0, period):
+    """Desired knee angle of a table and its derivatives at run time ``t`` [s].
+
+    Parameters
+    ----------
+    t : float
+        Run time [s]; the table's time is ``t0 + t``, wrapped into one period when
+        ``period > 0``.
+    p : ndarray
+        Array holding the spline at ``p[base:]`` (:func:`spline_array`).
+    base, n : int
+        Where the spline starts and its number of intervals.
+    t0, period : float
+        The table's first time and its period (0: not repeated; beyond its ends the
+        end polynomials extend it) [s].
+
+    Returns
+    -------
+    tuple of float
+        ``(qd [rad], dqd/dt [rad/s], d2qd/dt2 [rad/s^2])``.
+    """
+    if period > 0.0:
+        tau = t - period * np.floor(t / period)
+    else:
+        tau = t
+    tau += t0
+    lo = 0
+    hi = n - 1
+    while lo < hi:  # the last interval i with breaks[i] <= tau (clamped to [0, n - 1])
+        mid = (lo + hi + 1) // 2
+        if p[base + mid] <= tau:
+            lo = mid
+        else:
+            hi = mid - 1
+    d = tau - p[base + lo]
+    k = base + n + 1 + 4 * lo
+    a0 = p[k]
+    a1 = p[k + 1]
+    a2 = p[k + 2]
+    a3 = p[k + 3]
+    q = ((a0 * d + a1) * d + a2) * d + a3
+    dq = (3.0 * a0 * d + 2.0 * a1) * d + a2
+    ddq = 6.0 * a0 * d + 2.0 * a1
+    return q, dq, ddq
+
+
+@kernel
+def _table_many(t, arr, n, t0, period, out):
+    for i in range(t.shape[0]):
+        q, dq, ddq = table_knee_reference(t[i], arr, 0, n, t0, period)
+        out[0, i] = q
+        out[1, i] = dq
+        out[2, i] = ddq
+
+
+def knee_reference_series(ref, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Desired knee angle and its derivatives at run times ``t`` for either kind.
+
+    Parameters
+    ----------
+    ref : ReferenceParams
+    t : array_like
+        Run times [s].
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(qd [rad], dqd/dt [rad/s], d2qd/dt2 [rad/s^2])``, the same kernels as the loop
+        (:func:`hydroknee.reference.knee_reference`, :func:`table_knee_reference`).
+    """
+    from .reference import knee_reference
+
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    if ref.kind != "table":
+        q, dq, ddq = knee_reference(t, ref.mean_angle, ref.amplitude, ref.frequency)
+        return (np.asarray(q, dtype=float), np.asarray(dq, dtype=float),
+                np.asarray(ddq, dtype=float))
+    arr, t0, period = spline_array(ref)
+    out = np.empty((3, len(t)))
+    _table_many(t, arr, (len(arr) - 1) // 5, t0, period, out)
+    return out[0], out[1], out[2]
+
+
+def cycle(ref, duration: float) -> float:
+    """The time over which a reference shows all it does [s]: one period of the
+    sinusoid or of a periodic table, else the run's ``duration``."""
+    if ref.kind != "table":
+        return 1.0 / ref.frequency
+    table = load(ref)[0]
+    return table.span if ref.periodic else float(duration)
+
+
+__all__ = ["knee_reference_series", "cycle", "Table", "read_table", "fit_spline", "load", "spline_array",
+           "table_knee_reference", "MIN_ROWS", "CLOSURE_TOLERANCE", "RADIAN_LIMIT"]

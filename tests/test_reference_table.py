@@ -1,0 +1,239 @@
+"""Table references (``reference.kind = "table"``): the spline against closed forms, the
+periodic wrap, and bad tables refused before anything runs."""
+
+import math
+import os
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from hydroknee.cli import main
+from hydroknee.gait import table_rows
+from hydroknee.params import ReferenceParams
+from hydroknee.plant.linkage import geometry, rod_from_angle
+from hydroknee.reference import rod_reference
+from hydroknee.reference_table import knee_reference_series, load
+from hydroknee.scenario import load as load_scenario
+from hydroknee.sim import layout as L
+from hydroknee.sim.closed_loop import rod_reference_table
+from hydroknee.sim.packing import pack
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+GAIT = os.path.join(ROOT, "scenarios", "gait", "synthetic_gait.csv")
+PAPER = ReferenceParams()
+
+
+def _write_sine_table(path, rows_per_period):
+    """The paper's sinusoid 90 + 27 sin(2 pi t) deg, one period, exact float text."""
+    t = np.arange(rows_per_period + 1) / rows_per_period
+    q = 90.0 + 27.0 * np.sin(2 * math.pi * t)
+    with open(path, "w") as f:
+        f.write("# the paper's reference, tabulated\ntime,knee_angle\n")
+        for a, b in zip(t, q):
+            f.write(f"{float(a)!r},{float(b)!r}\n")
+    return 1.0 / rows_per_period
+
+
+def _table_config(path, **ref):
+    sc = load_scenario(overrides={"reference.kind": "table", "reference.file": str(path),
+                                  **{f"reference.{k}": v for k, v in ref.items()}})
+    return sc.config()
+
+
+def test_dense_sine_table_reproduces_the_sine_path(tmp_path):
+    """The table path on the tabulated sinusoid against the sine path's closed form.
+
+    Oracle: ``rod_reference`` (the sinusoid's closed-form derivatives through the linkage).
+    Tolerance from the spacing ``h``: for the periodic cubic spline interpolating a
+    periodic ``f`` in C^4 (Hall & Meyer 1976) the errors are at most
+    ``e0 = 5/384 h^4 M4``, ``e1 = 1/24 h^3 M4``, ``e2 = 3/8 h^2 M4`` in value, slope
+    and curvature, ``M4 = max|f''''| = A w^4`` (``A = 27 deg``, ``w = 2 pi``). Through
+    ``x = g(q)``: ``dx = g' q'``, ``ddx = g'' q'^2 + g' q''``, so to first order in the
+    errors ``|D x| <= G1 e0``, ``|D dx| <= G2 Q1 e0 + G1 e1``, ``|D ddx| <= G3 Q1^2 e0 +
+    2 G2 Q1 e1 + G2 Q2 e0 + G1 e2`` with ``Gk = max|g^(k)|`` over the angles and
+    ``Qk = max|q^(k)| = A w^k``; a factor 2 covers the second-order terms.
+    """
+    h = _write_sine_table(tmp_path / "sine.csv", 200)
+    cfg = _table_config(tmp_path / "sine.csv")
+    p = pack(cfg)
+    g = geometry(cfg.linkage)
+    A, w = PAPER.amplitude, 2 * math.pi
+    M4 = A * w ** 4
+    e0, e1, e2 = 5 / 384 * h ** 4 * M4, h ** 3 / 24 * M4, 3 / 8 * h ** 2 * M4
+    q = np.linspace(PAPER.mean_angle - A, PAPER.mean_angle + A, 2001)
+    _, J, H = rod_from_angle(q, g.d5, g.d6, g.d7, g.q_offset)
+    G1, G2 = np.max(np.abs(J)), np.max(np.abs(H))
+    G3 = np.max(np.abs(np.gradient(H, q)))  # g''' by differences of the tested Hessian
+    Q1, Q2 = A * w, A * w * w
+    tol = 2 * np.array([G1 * e0, G2 * Q1 * e0 + G1 * e1,
+                        G3 * Q1 ** 2 * e0 + 2 * G2 * Q1 * e1 + G2 * Q2 * e0 + G1 * e2])
+    worst = np.zeros(3)
+    for t in np.linspace(0.0, 3.0, 1777):  # three periods: the wrap included
+        got = np.array(rod_reference_table(t, p))
+        want = np.array(rod_reference(t, PAPER.mean_angle, PAPER.amplitude, PAPER.frequency,
+                                      g.d5, g.d6, g.d7, g.q_offset))
+        worst = np.maximum(worst, np.abs(got - want))
+    assert np.all(worst <= tol), (worst, tol)
+    assert np.all(worst > 0)  # the comparison is not between two copies of one path
+
+
+def test_spline_error_falls_as_h_to_the_fourth(tmp_path):
+    """Measured order of the value error: halving h divides it by about 2^4."""
+    errs = []
+    for n in (50, 100, 200):
+        _write_sine_table(tmp_path / f"s{n}.csv", n)
+        ref = _table_config(tmp_path / f"s{n}.csv").reference
+        t = np.linspace(0.0, 1.0, 5001)
+        q = knee_reference_series(ref, t)[0]
+        errs.append(np.max(np.abs(q - (PAPER.mean_angle + PAPER.amplitude
+                                       * np.sin(2 * math.pi * t)))))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all((orders > 3.7) & (orders < 4.3)), orders
+
+
+@pytest.mark.parametrize("smoothing", [0.0, 0.2])
+def test_periodic_table_is_continuous_across_the_wrap(smoothing):
+    """Value, slope and curvature across the wrap (t = k T) differ by no more than the
+    next derivative's bound times the gap 2 delta (the mean value theorem); the
+    asymmetric gait makes a non-periodic spline's ends differ by far more."""
+    cfg = _table_config(GAIT, angle_column="knee_flexion", offset=60.0, smoothing=smoothing)
+    ref = cfg.reference
+    T = load(ref)[0].span
+    t = np.linspace(0.0, T, 20001)
+    q, dq, ddq = knee_reference_series(ref, t)
+    bounds = [np.max(np.abs(dq)), np.max(np.abs(ddq)),
+              np.max(np.abs(np.diff(ddq) / np.diff(t)))]  # q''' is piecewise constant
+    delta = 1e-7
+    for k in (1, 2, 5):
+        a = knee_reference_series(ref, [k * T - delta])
+        b = knee_reference_series(ref, [k * T + delta])
+        for i in range(3):
+            assert abs(a[i][0] - b[i][0]) <= 2 * delta * bounds[i] * 1.01 + 1e-9, (k, i)
+    # not vacuous: the same table without the periodic condition has a curvature jump
+    # between its ends of the order of the curvature itself
+    open_ref = ref.model_copy(update={"periodic": False})
+    end = knee_reference_series(open_ref, [T])[2][0]
+    start = knee_reference_series(open_ref, [0.0])[2][0]
+    assert abs(end - start) > 1e3 * 2 * delta * bounds[2]
+
+
+def test_the_sine_path_packs_nothing_more():
+    """The sine reference's parameter vector is the layout's, with no spline."""
+    p = pack(load_scenario().config())
+    assert p.shape == (L.N_PARAMS,) and p[L.REF_KIND] == L.REF_SINE
+
+
+def test_shipped_gait_table_is_its_formula():
+    """scenarios/gait/synthetic_gait.csv holds hydroknee.gait's formula, rounded."""
+    with open(GAIT) as f:
+        lines = [ln for ln in f.read().splitlines() if not ln.startswith("#")]
+    assert lines[0] == "time,knee_flexion"
+    data = np.array([[float(c) for c in ln.split(",")] for ln in lines[1:]])
+    t, q = table_rows()
+    np.testing.assert_array_equal(data[:, 0], t)
+    np.testing.assert_array_equal(data[:, 1], q)
+
+
+def test_relative_table_path_is_read_beside_the_scenario(tmp_path, monkeypatch):
+    (tmp_path / "sub").mkdir()
+    _write_sine_table(tmp_path / "sub" / "t.csv", 40)
+    (tmp_path / "sub" / "s.toml").write_text('[reference]\nkind = "table"\nfile = "t.csv"\n')
+    monkeypatch.chdir(tmp_path)
+    sc = load_scenario(tmp_path / "sub" / "s.toml")
+    assert sc.reference.file == str(tmp_path / "sub" / "t.csv")
+
+
+# ---- bad tables ---------------------------------------------------------------------------
+
+GOOD = "time,knee_angle\n0.0,90\n0.25,117\n0.5,90\n0.75,63\n1.0,90\n"
+
+#: (id, file text or None for no file, extra --set, texts the message must hold:
+#:  the file, the column, the row)
+BAD_TABLES = [
+    ("missing-file", None, [], ["{file}", "reference table not found"]),
+    ("missing-time-column", GOOD.replace("time,", "t,"), [],
+     ["reference.time_column = 'time'", "{file}", "no column 'time'", "line 1"]),
+    ("missing-angle-column", GOOD.replace(",knee_angle", ",q"), [],
+     ["reference.angle_column = 'knee_angle'", "{file}", "'q'", "line 1"]),
+    ("non-numeric-cell", GOOD.replace("0.5,90", "0.5,ninety"), [],
+     ["{file}", "column 'knee_angle', row 3 (line 4)", "'ninety' is not a finite number"]),
+    ("empty-cell", GOOD.replace("0.25,117", ",117"), [],
+     ["{file}", "column 'time', row 2 (line 3)", "is not a finite number"]),
+    ("nan-cell", GOOD.replace("0.75,63", "0.75,nan"), [],
+     ["{file}", "column 'knee_angle', row 4 (line 5)", "not a finite number"]),
+    ("unsorted-time", GOOD.replace("0.5,90", "0.2,90"), [],
+     ["{file}", "column 'time', row 3 (line 4)", "does not increase"]),
+    ("one-point", "time,knee_angle\n0.0,90\n", [],
+     ["{file}", "1 row(s)", "at least 4 rows"]),
+    ("out-of-reach", GOOD.replace("0.25,117", "0.25,240"), [],
+     ["{file}", "column 'knee_angle', row 2 (line 3)", "outside the reach"]),
+    ("out-of-stroke", GOOD.replace("0.25,117", "0.25,140"), [],
+     ["{file}", "column 'knee_angle', row 2 (line 3)", "leaves the stroke", "chamber s"]),
+    ("degrees-declared-rad", GOOD, ["reference.angle_unit=rad"],
+     ["reference.angle_unit = 'rad'", "{file}", "column 'knee_angle', row 2 (line 3)",
+      "these are degrees"]),
+    ("radians-declared-deg", "time,knee_angle\n0.0,1.5708\n0.25,2.0420\n0.5,1.5708\n"
+     "0.75,1.0996\n1.0,1.5708\n", [],
+     ["{file}", "column 'knee_angle'", "outside the reach", "if its angles are rad"]),
+    ("open-cycle", GOOD.replace("1.0,90", "1.0,100"), [],
+     ["reference.periodic = true", "{file}", "row 5 (line 6)", "closes the cycle"]),
+    ("outlasted", GOOD, ["reference.periodic=false", "simulation.duration=2.0"],
+     ["simulation.duration = 2.0", "{file}", "ends before the run does"]),
+]
+
+
+def test_bad_table_cases_are_distinct():
+    ids = [c[0] for c in BAD_TABLES]
+    assert len(set(ids)) == len(ids)
+
+
+@pytest.mark.parametrize("text, extra, expected", [c[1:] for c in BAD_TABLES],
+                         ids=[c[0] for c in BAD_TABLES])
+@pytest.mark.parametrize("command", ["scenario-check", "simulate"])
+def test_bad_table_exits_2_naming_file_column_row(text, extra, expected, command, tmp_path):
+    table = tmp_path / "gait.csv"
+    if text is not None:
+        table.write_text(text)
+    scen = tmp_path / "s.toml"
+    scen.write_text('[reference]\nkind = "table"\nfile = "gait.csv"\n'
+                    '[simulation]\nduration = 0.02\n')
+    sets = [a for item in extra for a in ("--set", item)]
+    out = tmp_path / "out"
+    if command == "simulate":
+        args = ["simulate", "--controller", "sf", "--scenario", str(scen), *sets,
+                "--out", str(out)]
+    else:
+        args = ["scenario", "check", str(scen), *sets]
+    res = CliRunner().invoke(main, args, catch_exceptions=False)
+    assert res.exit_code == 2, res.output
+    assert "Traceback" not in res.output
+    for want in expected:
+        want = want.format(file=str(table))
+        assert want in res.stderr, f"{want!r} not in:\n{res.stderr}"
+    assert not out.exists()
+
+
+def test_flow_check_on_a_table_reference():
+    """The orifice valve's flow at full command is proportional to its rated flow, so
+    halving ``plant.rated_flow`` halves every margin: the shipped physical gait
+    (smallest margin 1.18 retracting) passes, at half the rated flow it is refused; the
+    paper's valve at a command limit it cannot follow gets a warning, not an error."""
+    from hydroknee.flow import flow_margin
+    from hydroknee.validation import check
+
+    path = os.path.join(ROOT, "scenarios", "gait", "gait-physical.toml")
+    sc = load_scenario(path)
+    fm = flow_margin(sc.config())
+    assert min(fm["extend"]["min_margin"], fm["retract"]["min_margin"]) > 1.0
+    assert "plant.supply_pressure" not in [p.key for p in check(sc, "study")]
+    half = load_scenario(path, overrides={"plant.rated_flow": sc.plant.rated_flow / 2})
+    assert flow_margin(half.config())["retract"]["min_margin"] == pytest.approx(
+        fm["retract"]["min_margin"] / 2, rel=1e-9)
+    errs = [p for p in check(half, "study") if p.key == "plant.supply_pressure"]
+    assert errs and all(p.severity == "error" and "L/min" in p.reason for p in errs)
+    assert any("retracting" in p.reason for p in errs)
+    paper = load_scenario(os.path.join(ROOT, "scenarios", "gait", "gait-retuned.toml"),
+                          overrides={"plant.command_limit": 2.0})
+    warns = [p for p in check(paper, "study") if p.key == "plant.command_limit"]
+    assert warns and all(p.severity == "warning" for p in warns)
