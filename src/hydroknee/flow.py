@@ -17,7 +17,7 @@ from .sim.closed_loop import reference_at
 from .sim.packing import pack
 
 
-def flow_margin(config: Config, samples: int = 2001) -> dict:
+def flow_margin(config: Config, samples: int = 2001, series: bool = False) -> dict:
     """The valve's flow at full command against the flow the reference needs.
 
     Over one cycle of the reference (:func:`hydroknee.reference_table.cycle`: a period
@@ -37,7 +37,9 @@ def flow_margin(config: Config, samples: int = 2001) -> dict:
         [m/s]), ``available_at_peak`` [m^3/s], ``margin_at_peak`` and ``min_margin`` (the
         smallest ratio available / needed over the period, where the need exceeds 5 %
         of its peak); and ``load_force`` (min, max, mean, the expected load [N]) and
-        ``model_kv`` [m^3/(s V)].
+        ``model_kv`` [m^3/(s V)]. With ``series`` also ``series``: the time ``t`` [s],
+        the desired rod velocity ``v`` [m/s], the load ``F`` [N], and per direction
+        the flow needed and the flow available [m^3/s] at each sample.
     """
     # the reference's parameters only: any plant step packs them
     p = pack(config if config.sim.dt != "auto" else
@@ -55,15 +57,19 @@ def flow_margin(config: Config, samples: int = 2001) -> dict:
     out = {"load_force": {"min": float(F.min()), "max": float(F.max()),
                           "mean": float(F.mean()), "expected": expected_load_force(config)},
            "model_kv": model_valve_gain(config)}
+    arrays = {"t": t, "v": v, "F": F}
     for label, sign, area in (("extend", 1.0, pl.area_b), ("retract", -1.0, pl.area_s)):
         need = np.where(sign * v > 0, area * np.abs(v), 0.0)
         avail = np.array([_full_flow(config, f, sign > 0) for f in F])
+        arrays[f"{label}_need"], arrays[f"{label}_available"] = need, avail
         i = int(np.argmax(need))
         use = need > 0.05 * need[i]
         out[label] = {"peak_need": float(need[i]), "peak_speed": float(abs(v[i])),
                       "available_at_peak": float(avail[i]),
                       "margin_at_peak": float(avail[i] / need[i]),
                       "min_margin": float(np.min(avail[use] / need[use]))}
+    if series:
+        out["series"] = arrays
     return out
 
 

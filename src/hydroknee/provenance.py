@@ -3,9 +3,10 @@
 
 This is the one writer of both, used by every command (``simulate``, ``reproduce``,
 ``batch``): the package version, the command and its controllers, the seed, the SHA-256
-of the scenario's canonical form (:meth:`hydroknee.scenario.Scenario.sha256`), the
-command that repeats the run, the interpreter and library versions, and whatever the
-command adds (files, seeds, variations, the event).
+of the scenario's canonical form (:meth:`hydroknee.scenario.Scenario.sha256`), for a
+table reference the file and the SHA-256 of its bytes, the command that repeats the
+run, the interpreter and library versions, and whatever the command adds (files, seeds,
+variations, the event).
 """
 
 from __future__ import annotations
@@ -46,6 +47,12 @@ def record(scenario: Scenario, command: str, controllers: list[str], *,
     **extra
         Further fields (files, seeds, variations, the event).
     """
+    table = {}
+    if scenario.reference.kind == "table":  # the scenario names the file; this its bytes
+        from .reference_table import load
+
+        table = {"reference_table": {"file": scenario.reference.file,
+                                     "sha256": load(scenario.reference)[0].sha256}}
     return {
         "hydroknee_version": __version__,
         "command": command,
@@ -53,6 +60,7 @@ def record(scenario: Scenario, command: str, controllers: list[str], *,
         "seed": scenario.simulation.seed,
         "scenario": scenario_file,
         "scenario_sha256": scenario.sha256(),
+        **table,
         **extra,
         "repeat": repeat or f"hydroknee {command} --scenario {scenario_file} --out NEW_DIR",
         "environment": environment(),
