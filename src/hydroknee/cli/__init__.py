@@ -5,14 +5,15 @@ in parallel), ``ladder`` (the study's controllers on every rung of the fidelity 
 ``bode`` (the plant's frequency response from an open-loop chirp), ``scenario show``
 (print a complete scenario as TOML) and ``scenario check`` (validate a scenario file
 without running it), ``reference show`` (what a reference asks of the mechanism and the
-valve), and ``sweep check``, ``sweep run``, ``sweep export``, ``sweep
-report`` (Monte Carlo and parameter sweeps into a Zarr store, :mod:`hydroknee.sweep`).
+valve), ``kinematics`` (the ``[kinematics]`` section of a mounting, and back), and
+``sweep check``, ``sweep run``, ``sweep export``, ``sweep report`` (Monte Carlo and
+parameter sweeps into a Zarr store, :mod:`hydroknee.sweep`).
 ``simulate``, ``reproduce`` and ``batch`` take ``--scenario FILE.toml`` or ``--preset
 NAME``, then ``--set KEY=VALUE`` overrides on top (format: ``docs/scenarios.md``).
 
 One module per command group (:mod:`.run`, :mod:`.batch`, :mod:`.ladder`, :mod:`.bode`,
-:mod:`.scenario`, :mod:`.sweep`, :mod:`.reference`), each a thin layer over :mod:`hydroknee.runner`,
-:mod:`hydroknee.experiments` and :mod:`hydroknee.sweep`; the options, messages and
+:mod:`.scenario`, :mod:`.sweep`, :mod:`.reference`, :mod:`.kinematics`), each a thin
+layer over :mod:`hydroknee.runner`, :mod:`hydroknee.experiments` and :mod:`hydroknee.sweep`; the options, messages and
 signal handling they share are in :mod:`.common`. No module of the library imports from
 here.
 
@@ -39,6 +40,7 @@ from __future__ import annotations
 from .batch import batch
 from .bode import bode
 from .common import EVENT_EXIT_CODES, EXIT_EVENT, EXIT_USAGE, InputError, main
+from .kinematics import kinematics
 from .ladder import ladder
 from .reference import reference
 from .run import reproduce, simulate
@@ -53,5 +55,6 @@ main.add_command(bode)
 main.add_command(scenario)
 main.add_command(sweep)
 main.add_command(reference)
+main.add_command(kinematics)
 
 __all__ = ["main", "InputError", "EVENT_EXIT_CODES", "EXIT_EVENT", "EXIT_USAGE"]

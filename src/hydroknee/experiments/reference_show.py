@@ -145,6 +145,52 @@ def reference_figure(scenario: Scenario, summary: dict):
     return fig
 
 
+def kinematics_figure(scenario: Scenario, summary: dict):
+    """x1 against the knee angle: the linkage over its reach, the part the reference
+    uses, and the stroke limits of the chambers."""
+    from .plotting import plt
+
+    s, rod = summary["series"], summary["rod"]
+    g = geometry(scenario.kinematics)
+    a_lo, a_hi = g.angle_range
+    q = np.linspace(a_lo, a_hi, 1001)[1:-1]
+    x = rod_from_angle(q, g.d5, g.d6, g.d7, g.q_offset)[0]
+    fig, ax = plt.subplots(figsize=(6.4, 4.4), layout="constrained")
+    ax.plot(np.degrees(q), x * 1e3, color="0.6", lw=1.0, label="linkage over its reach")
+    ax.plot(np.degrees(s["qd"]), s["x1d"] * 1e3, color="tab:blue", lw=2.5,
+            label="over the reference")
+    for lim, name in zip(rod["stroke"], ("chamber b empty (-Vb/Ab)",
+                                          "chamber s empty (Vs/As)")):
+        ax.axhline(lim * 1e3, color="tab:red", ls="--", lw=1.0)
+        ax.annotate(name, (np.degrees(a_lo) + 2, lim * 1e3), color="tab:red", fontsize=8,
+                    va="bottom" if lim < 0 else "top")
+    k = scenario.kinematics
+    ax.set(xlabel="knee angle q [deg]", ylabel="x1 [mm]",
+           title=f"d1-d4 = {k.d1:.4g}, {k.d2:.4g}, {k.d3:.4g}, {k.d4:.4g} m; "
+                 f"d7 = {k.d7:.5g} m", ylim=(rod["stroke"][0] * 1e3 - 20,
+                                            rod["stroke"][1] * 1e3 + 20))
+    ax.legend(fontsize=8, loc="center right")
+    return fig
+
+
+def write_kinematics_figure(scenario: Scenario, out: str | os.PathLike, *,
+                            force: bool = False) -> Path:
+    """Write ``kinematics.png``/``.pdf``, ``scenario.toml`` and ``provenance.json``
+    (staged; an existing ``out`` needs ``force``)."""
+    from .plotting import save
+
+    summary = reference_summary(scenario)
+    with staged_directory(out, force) as stage:
+        save(kinematics_figure(scenario, summary), stage, "kinematics")
+        (stage / SCENARIO_FILE).write_text(prov.scenario_text(
+            scenario, "hydroknee kinematics: the scenario with the mounting's kinematics"))
+        (stage / PROVENANCE_FILE).write_text(prov.to_json(prov.record(
+            scenario, "kinematics", [],
+            repeat="hydroknee reference show --scenario scenario.toml --out NEW_DIR",
+            files=["kinematics.png", "kinematics.pdf"])))
+    return Path(out)
+
+
 def series_csv(summary: dict) -> str:
     """The sampled signals as CSV (SI units, angles in rad)."""
     s = summary["series"]
@@ -189,5 +235,6 @@ def write_reference_show(scenario: Scenario, out: str | os.PathLike, *,
     return summary
 
 
-__all__ = ["reference_summary", "summary_text", "reference_figure", "series_csv",
+__all__ = ["reference_summary", "summary_text", "reference_figure", "kinematics_figure",
+           "write_kinematics_figure", "series_csv",
            "write_reference_show", "SAMPLES"]
