@@ -7,13 +7,14 @@ from pathlib import Path
 import click
 
 from .common import (InputError, Progress, force_option, load_scenario, output_error,
-                     parse_set, quiet_option, set_option)
+                     parse_set, quiet_option, scenario_option, set_option)
 
 
 @click.command()
-@click.option("--preset", type=click.Choice(["retuned", "physical"]), default="physical",
-              show_default=True, help="whose gains (and reference, disturbance, initial "
-              "state) the ladder runs")
+@scenario_option
+@click.option("--preset", type=click.Choice(["retuned", "physical"]), default=None,
+              help="whose gains (and reference, disturbance, initial state) the ladder "
+              "runs when no --scenario is given  [default: physical]")
 @set_option
 @click.option("--duration", type=click.FloatRange(min=0, min_open=True), default=None,
               help="horizon of every run [s] (default 10)")
@@ -24,13 +25,14 @@ from .common import (InputError, Progress, force_option, load_scenario, output_e
                    "rungs/*.toml, scenario.toml, provenance.json")
 @force_option
 @quiet_option
-def ladder(preset, overrides, duration, seed, out_dir, force, quiet):
+def ladder(scenario_file, preset, overrides, duration, seed, out_dir, force, quiet):
     """Run the six controllers of the study on each rung of the fidelity ladder, from the
     paper's valve to the physical plant (docs/fidelity.md), and write the table, the
     figure of the settled error across rungs and the report.
 
     Every rung runs even where validation would refuse it (the report lists what it
-    says); a run stopped by an event is recorded (exit code 0).
+    says); a run stopped by an event is recorded (exit code 0). A --scenario (e.g. a
+    table reference) is the base of every rung: the rungs change only the plant.
     """
     from ..experiments.ladder import LADDER_DURATION, first_failures, run_ladder, write_ladder
     from ..outputs import OutputExistsError, OutputPathError, check_writable
@@ -38,14 +40,16 @@ def ladder(preset, overrides, duration, seed, out_dir, force, quiet):
     values = parse_set(overrides)
     if seed is not None:
         values["simulation.seed"] = seed
-    scenario = load_scenario(None, preset, values, "study")
+    if scenario_file is None and preset is None:
+        preset = "physical"
+    scenario = load_scenario(scenario_file, preset, values, "study")
     try:
         check_writable(Path(out_dir), force)
     except (OutputExistsError, OutputPathError) as exc:
         raise output_error(exc) from None
     bar = Progress(not quiet)
     try:
-        result = run_ladder(preset, scenario.config(),
+        result = run_ladder(scenario.preset, scenario.config(),
                             duration=duration if duration is not None else LADDER_DURATION,
                             progress=lambda d, n: bar("runs", d, n, "run"))
         write_ladder(result, out_dir, force=force, scenario=scenario)

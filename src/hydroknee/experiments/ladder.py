@@ -47,7 +47,7 @@ from ..sim.batch import simulate_many
 from ..flow import flow_margin
 from ..sim.results import RunResult
 from .claims import TRACKING_FRACTION, evaluate, final_window_max
-from .report import sig
+from .report import reference_note, sig
 
 
 @dataclass(frozen=True)
@@ -404,6 +404,8 @@ def render_report(result: LadderResult) -> str:
         f"(7)-(9); their kv is {model_valve_gain(result.configs[0]):.4g} m^3/(s V) on "
         f"the paper's valve and {model_valve_gain(cfg):.4g} m^3/(s V) (the orifice "
         "valve's linearised flow gain at the expected load) from the orifice rung on.\n",
+        *([reference_note(cfg.reference.model_dump()) + "\n"]
+          if reference_note(cfg.reference.model_dump()) else []),
         "## Rungs\n",
         "\n".join(f"{i + 1}. **{r.name}**: {r.title}" for i, r in enumerate(RUNGS)) + "\n",
         "## Where each controller stops tracking\n",

@@ -315,6 +315,17 @@ def update_blocks(text: str, tables: dict[str, str]) -> str:
     return _BLOCK.sub(repl, text)
 
 
+def reference_note(reference: dict) -> str:
+    """For a table reference: that the claims are the paper's, decided on this reference
+    (empty for the paper's sinusoid)."""
+    if reference.get("kind") != "table":
+        return ""
+    return (f"**Reference: the table `{reference['file']}`, not the paper's sinusoid.** The "
+            "claims C1-C4 are the paper's, made for its reference qd = 90 deg + 27 deg "
+            "sin(2 pi t); here they are decided on this reference, which the paper did not "
+            "study.")
+
+
 def render_report(summary: dict, figures: list[str]) -> str:
     """The whole ``report.md`` for a reproduction summary (``metrics.json`` content)."""
     cfg = summary["config"]
@@ -326,6 +337,7 @@ def render_report(summary: dict, figures: list[str]) -> str:
         f"{cfg['sim']['duration']:g} s per controller at dt = {cfg['sim']['dt']:g} s "
         f"(fixed-step RK4), kb = {kb * 1e3:g} mm.",
         "",
+        *([reference_note(cfg["reference"]), ""] if reference_note(cfg["reference"]) else []),
         "## Metrics",
         "",
         metrics_table(summary["controllers"]),

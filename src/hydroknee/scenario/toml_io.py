@@ -87,7 +87,7 @@ def raw_data(path: str | os.PathLike | None = None, text: str | None = None,
         raise ValueError("give a path or a text, not both")
     if path is not None:
         raw = read_toml(path)
-        _anchor_table(raw, Path(path))
+        anchor_table(raw, Path(path))
     elif text is not None:
         raw = parse_toml(text)
     else:
@@ -100,9 +100,10 @@ def raw_data(path: str | os.PathLike | None = None, text: str | None = None,
     return raw
 
 
-def _anchor_table(raw: dict, path: Path) -> None:
-    """A relative ``reference.file`` of a scenario file names a file beside it: make it
-    absolute (the resolved scenario then runs from any working directory)."""
+def anchor_table(raw: dict, path: Path) -> None:
+    """A relative ``reference.file`` in the data ``raw`` of the file ``path`` names a
+    file beside it: make it absolute (the resolved scenario then runs from any working
+    directory)."""
     ref = raw.get("reference")
     if isinstance(ref, dict) and isinstance(ref.get("file"), str) and ref["file"]:
         f = Path(ref["file"])

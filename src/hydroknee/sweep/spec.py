@@ -41,6 +41,7 @@ from .. import __version__
 from ..params import CONTROLLERS
 from ..scenario import (NO_VALUE, SECTIONS, Problem, Scenario, ScenarioError, canonical_key,
                         parse_toml, read_toml, resolve)
+from ..scenario.toml_io import anchor_table
 from ..scenario.keys import key_annotation, unknown_key
 from . import distributions as D
 
@@ -140,17 +141,22 @@ class SweepSpec:
 
     def canonical(self) -> dict:
         """What identifies the sweep: every value that changes a run or the store's
-        layout, and the version of hydroknee. Two specs with the same canonical form
-        give the same store, value for value."""
+        layout, and the version of hydroknee (and a table reference's SHA-256). Two
+        specs with the same canonical form give the same store, value for value."""
         rnd = None
         if self.random is not None:
             rnd = {"samples": self.random.samples, "seed": self.random.seed,
                    "parameters": {k: d.to_dict() for k, d in self.random.parameters.items()}}
-        return {"format": 1, "hydroknee_version": __version__,
-                "base_scenario_sha256": self.base.sha256(),
-                "controllers": list(self.controllers), "seeds": list(self.seeds),
-                "grid": {k: list(v) for k, v in self.grid.items()}, "random": rnd,
-                "chunk": self.chunk, "traces": self.traces}
+        out = {"format": 1, "hydroknee_version": __version__,
+               "base_scenario_sha256": self.base.sha256(),
+               "controllers": list(self.controllers), "seeds": list(self.seeds),
+               "grid": {k: list(v) for k, v in self.grid.items()}, "random": rnd,
+               "chunk": self.chunk, "traces": self.traces}
+        if self.base.reference.kind == "table":  # the scenario names it; this its bytes
+            from ..reference_table import load
+
+            out["reference_table_sha256"] = load(self.base.reference)[0].sha256
+        return out
 
     def sha256(self) -> str:
         """SHA-256 of :meth:`canonical` as sorted JSON."""
@@ -273,6 +279,7 @@ def parse(path: str | os.PathLike | None = None, *, text: str | None = None,
             problems.append(Problem("output", value, "no [output] section", "a sweep writes a "
                                     "store, not result directories: [output] does not apply"))
     sections = {k: v for k, v in raw.items() if k in SPEC_SECTIONS}
+    anchor_table(sections, here / "spec.toml")  # a table beside the spec
     for sec, table in sections.items():
         if isinstance(table, dict):
             for name, value in table.items():
@@ -291,6 +298,7 @@ def parse(path: str | os.PathLike | None = None, *, text: str | None = None,
         else:
             try:
                 merged = read_toml(here / file)
+                anchor_table(merged, here / file)  # a table beside the base scenario
             except ScenarioError as exc:
                 return None, problems + list(exc.problems)
             if "preset" in raw and merged.get("preset", "paper") != raw["preset"]:
