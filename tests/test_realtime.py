@@ -100,3 +100,20 @@ def test_step_kernel_is_callable_from_numba_code():
     for k in range(3):
         v = other.step(k * 1e-5, [0.0, 0.0, 3e6, 7e6])
     assert u == v and ctrl.samples == 3
+
+
+def test_controller_on_a_table_reference_reproduces_simulate_bit_for_bit():
+    """The real-time controller reads the table's spline from the same parameter vector."""
+    import os
+
+    gait = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                        "scenarios", "gait", "synthetic_gait.csv")
+    cfg = apply_overrides(presets.get("retuned"), {
+        "sim.duration": 0.05, "controller.sample_period": 1e-4, "reference.kind": "table",
+        "reference.file": gait, "reference.angle_column": "knee_flexion",
+        "reference.offset": 60.0, "initial.rod_position": -0.06786})
+    X, ctrl = _drive(cfg, "sf")
+    ref = simulate(cfg, "sf")
+    assert not ref.stopped_early
+    np.testing.assert_array_equal(X[:4], ref.final_state[:4])
+    np.testing.assert_array_equal(ctrl.W_hat, ref.final_state[L.W0:])

@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from conftest import nominal_config
 from hydroknee import simulate
 from hydroknee.cli import main
 from hydroknee.scenario import apply_overrides
@@ -63,14 +62,14 @@ def test_table_kernel_compiled_equals_uncompiled(tmp_path):
     assert np.ptp(results[0][:, 0]) > 0.05  # the rod reference moves by centimetres
 
 
-def test_fixed_step_rk4_agrees_with_solve_ivp_on_a_table():
+def test_fixed_step_rk4_agrees_with_solve_ivp_on_a_table(nominal):
     """The compiled RK4 against DOP853 on the same right-hand side, on the gait table.
     The sine's bounds (tests/sim/test_scipy_path.py) are 100 times the measured
     difference there; the spline's third derivative jumps at its knots, where an adaptive
     solver's error grows, so the position bounds here are 10 times looser. The first
     step is given: scipy's own first guess from the rates at x1(0) = -68 mm is so large
     that its trial stage lands beyond the end stop of chamber b."""
-    cfg = apply_overrides(nominal_config(duration=0.3), TABLE)
+    cfg = apply_overrides(nominal(duration=0.3), TABLE)
     kernel = simulate(cfg, "sf")
     ivp = solve_ivp_closed_loop(cfg, method="DOP853", rtol=1e-10, first_step=1e-7)
     assert ivp.event is None and not kernel.stopped_early

@@ -64,5 +64,55 @@ def write_table(path: str | os.PathLike) -> None:
         f.write("\n".join(lines) + "\n")
 
 
+
+
+def smoothing_effect(scenario, smoothings=(0.0, 0.002, 0.003, 0.005, 0.01, 0.05),
+                     samples: int = 20001) -> list[dict]:
+    """How ``reference.smoothing`` moves the peak acceleration of the shipped table.
+
+    The oracle is the formula itself: its derivatives are exact sums of harmonics. For
+    each smoothing of the table (``scenario``'s reference with ``reference.smoothing``
+    replaced) over one cycle: the peak |qd''| [deg/s^2], the largest error of qd'' and
+    of qd against the formula's (plus ``reference.offset``) [deg/s^2, deg], and the
+    peak |qd'| [deg/s].
+    """
+    from .reference_table import knee_reference_series
+
+    ref = scenario.reference
+    t = np.linspace(0.0, CYCLE, samples)
+    mean, harmonics = COEFFICIENTS
+    d1 = np.zeros_like(t)
+    d2 = np.zeros_like(t)
+    for k, (a, b) in enumerate(harmonics, start=1):
+        w = 2 * math.pi * k / CYCLE
+        d1 += w * (-a * np.sin(w * t) + b * np.cos(w * t))
+        d2 += -w * w * (a * np.cos(w * t) + b * np.sin(w * t))
+    rows = [{"smoothing": None, "peak_acceleration": float(np.max(np.abs(d2))),
+             "acceleration_error": 0.0, "angle_error": 0.0,
+             "peak_speed": float(np.max(np.abs(d1)))}]
+    for s in smoothings:
+        q, dq, ddq = knee_reference_series(ref.model_copy(update={"smoothing": s}), t)
+        rows.append({"smoothing": s,
+                     "peak_acceleration": float(np.max(np.abs(np.degrees(ddq)))),
+                     "acceleration_error": float(np.max(np.abs(np.degrees(ddq) - d2))),
+                     "angle_error": float(np.max(np.abs(np.degrees(q) - knee_flexion(t)
+                                                        - ref.offset))),
+                     "peak_speed": float(np.max(np.abs(np.degrees(dq))))})
+    return rows
+
+
+def smoothing_table(rows: list[dict]) -> str:
+    """:func:`smoothing_effect` as the Markdown table of docs/your-exoskeleton.md."""
+    lines = ["| reference.smoothing [deg] | peak qd'' [deg/s^2] | max error of qd'' "
+             "[deg/s^2] | max error of qd [deg] | peak qd' [deg/s] |",
+             "|---|---|---|---|---|"]
+    for r in rows:
+        name = "the formula" if r["smoothing"] is None else f"{r['smoothing']:g}"
+        lines.append(f"| {name} | {r['peak_acceleration']:.0f} | "
+                     f"{r['acceleration_error']:.0f} | {r['angle_error']:.4f} | "
+                     f"{r['peak_speed']:.1f} |")
+    return "\n".join(lines) + "\n"
+
+
 __all__ = ["CYCLE", "RATE", "COEFFICIENTS", "DECIMALS", "knee_flexion", "table_rows",
-           "write_table"]
+           "write_table", "smoothing_effect", "smoothing_table"]

@@ -315,6 +315,11 @@ def update_blocks(text: str, tables: dict[str, str]) -> str:
     return _BLOCK.sub(repl, text)
 
 
+def _dt_text(dt) -> str:
+    """The plant step as the report prints it (``"auto"``: chosen at the run's start)."""
+    return f"{dt:g} s" if not isinstance(dt, str) else f"{dt} (chosen at the start of each run)"
+
+
 def reference_note(reference: dict) -> str:
     """For a table reference: that the claims are the paper's, decided on this reference
     (empty for the paper's sinusoid)."""
@@ -334,7 +339,7 @@ def render_report(summary: dict, figures: list[str]) -> str:
         f"# Reproduction of the simulation study — `{summary['preset']}` preset",
         "",
         f"hydroknee {summary['hydroknee_version']}, seed {summary['seed']}, "
-        f"{cfg['sim']['duration']:g} s per controller at dt = {cfg['sim']['dt']:g} s "
+        f"{cfg['sim']['duration']:g} s per controller at dt = {_dt_text(cfg['sim']['dt'])} "
         f"(fixed-step RK4), kb = {kb * 1e3:g} mm.",
         "",
         *([reference_note(cfg["reference"]), ""] if reference_note(cfg["reference"]) else []),
