@@ -237,3 +237,35 @@ def test_flow_check_on_a_table_reference():
                           overrides={"plant.command_limit": 2.0})
     warns = [p for p in check(paper, "study") if p.key == "plant.command_limit"]
     assert warns and all(p.severity == "warning" for p in warns)
+
+
+def test_table_time_is_counted_from_its_first_row(tmp_path):
+    """Shifting the time column by 5 s changes nothing: run time 0 is the first row."""
+    _write_sine_table(tmp_path / "a.csv", 80)
+    lines = (tmp_path / "a.csv").read_text().splitlines()
+    shifted = lines[:2] + [f"{float(ln.split(',')[0]) + 5.0!r},{ln.split(',')[1]}"
+                           for ln in lines[2:]]
+    (tmp_path / "b.csv").write_text("\n".join(shifted) + "\n")
+    t = np.linspace(0.0, 2.5, 501)
+    a = knee_reference_series(_table_config(tmp_path / "a.csv").reference, t)
+    b = knee_reference_series(_table_config(tmp_path / "b.csv").reference, t)
+    for x, y in zip(a, b):  # the same spline up to the rounding of the shifted times
+        np.testing.assert_allclose(y, x, rtol=0, atol=1e-9 * np.max(np.abs(x)))
+
+
+def test_open_table_follows_the_sine_inside_its_span(tmp_path):
+    """A table that is not repeated (not-a-knot spline, two periods) against the closed
+    form: the interpolation error is O(h^4) in value up to the ends too; within the
+    periodic bound 5/384 h^4 M4 times 10 for the end conditions."""
+    n = 200
+    t_rows = np.arange(2 * n + 1) / n
+    with open(tmp_path / "o.csv", "w") as f:
+        f.write("time,knee_angle\n")
+        for a in t_rows:
+            f.write(f"{float(a)!r},{float(90.0 + 27.0 * np.sin(2 * math.pi * a))!r}\n")
+    ref = _table_config(tmp_path / "o.csv", periodic=False).reference
+    t = np.linspace(0.0, 2.0, 4001)
+    q = knee_reference_series(ref, t)[0]
+    want = PAPER.mean_angle + PAPER.amplitude * np.sin(2 * math.pi * t)
+    bound = 10 * 5 / 384 * (1.0 / n) ** 4 * PAPER.amplitude * (2 * math.pi) ** 4
+    assert np.max(np.abs(q - want)) < bound
