@@ -156,3 +156,22 @@ def test_sweep_runs_a_table_and_its_hash_follows_the_table_bytes(tmp_path):
     text = (tmp_path / "gait.csv").read_text().replace("0.01,5.28", "0.01,5.29")
     (tmp_path / "gait.csv").write_text(text)
     assert parse(spec)[0].sha256() != before  # a resumed store cannot mix two tables
+
+
+def test_observer_started_at_the_rod_lets_output_feedback_start_off_zero():
+    """With the rod at x1d(0) = -68 mm and the high-gain observer at w1 = 0, the
+    observer's initial error (68 mm) exceeds kb = 50 mm and its peaking stops output
+    feedback within a millisecond; started at the first measurement (initial.observer =
+    "rod") it has no initial error and the loop runs. The paper's default, "zero",
+    leaves the sine study as it was (tests/sim/test_paper_rung_unchanged.py)."""
+    from hydroknee.scenario import load
+    from hydroknee.sim import layout as L
+    from hydroknee.sim.packing import initial_state
+
+    rod = load(RETUNED, overrides={"simulation.duration": 0.05})
+    zero = load(RETUNED, overrides={"simulation.duration": 0.05, "initial.observer": "zero"})
+    assert initial_state(rod.config())[L.W1] == rod.initial.rod_position
+    assert initial_state(zero.config())[L.W1] == 0.0
+    assert simulate(rod.config(), "of").metrics.get("event") is None
+    ev = simulate(zero.config(), "of").metrics["event"]
+    assert ev["type"] == "barrier_violation" and ev["time"] < 1e-3

@@ -258,6 +258,10 @@ class InitialState(_Record):
     rod_velocity: float = Field(0.0, description="x2(0): initial rod velocity [m/s]")
     pressure_b: float = Field(3e6, ge=0, description="Pb(0): absolute pressure of chamber b [Pa]")
     pressure_s: float = Field(7e6, ge=0, description="Ps(0): absolute pressure of chamber s [Pa]")
+    observer: Literal["zero", "rod"] = Field(
+        "zero", description="initial state of the high-gain observer (51): \"zero\" "
+        "(w1 = w2 = 0, the paper's) or \"rod\" (w1 = x1(0), the first measurement, "
+        "w2 = 0), for a rod that does not start at 0")
 
 
 class SimParams(_Record):

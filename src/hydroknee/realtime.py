@@ -97,8 +97,8 @@ class Controller:
 
     # ---- the loop -----------------------------------------------------------------------
     def reset(self, t0: float = 0.0) -> None:
-        """Restore the initial controller state (observers at zero, ``W_hat(0)``), with
-        the next sample expected at ``t0`` [s]."""
+        """Restore the initial controller state (the observers as ``initial.observer``
+        says, ``W_hat(0)``), with the next sample expected at ``t0`` [s]."""
         self._X = self._X0.copy()
         self._S = sampler_state(self.config)
         self.t = float(t0)

@@ -119,13 +119,16 @@ def stack_params(vectors) -> np.ndarray:
 
 
 def initial_state(config: Config) -> np.ndarray:
-    """Closed-loop initial state: plant, observers (zero) and RBF weights."""
+    """Closed-loop initial state: plant, observers (zero, or the high-gain observer's
+    w1 at the rod with ``initial.observer = "rod"``) and RBF weights."""
     n_w = config.controller.rbf_nodes
     X = np.zeros(L.W0 + n_w)
     X[L.XP] = config.initial.rod_position
     X[L.VP] = config.initial.rod_velocity
     X[L.PB] = config.initial.pressure_b
     X[L.PS] = config.initial.pressure_s
+    if config.initial.observer == "rod":  # the observer starts at the first measurement
+        X[L.W1] = config.initial.rod_position
     X[L.W0:] = config.controller.initial_weight
     return X
 
