@@ -322,6 +322,22 @@ def update_blocks(text: str, tables: dict[str, str], partial: bool = False) -> s
     return _BLOCK.sub(repl, text)
 
 
+def _dt_text(dt) -> str:
+    """The plant step as the report prints it (``"auto"``: chosen at the run's start)."""
+    return f"{dt:g} s" if not isinstance(dt, str) else f"{dt} (chosen at the start of each run)"
+
+
+def reference_note(reference: dict) -> str:
+    """For a table reference: that the claims are the paper's, decided on this reference
+    (empty for the paper's sinusoid)."""
+    if reference.get("kind") != "table":
+        return ""
+    return (f"**Reference: the table `{reference['file']}`, not the paper's sinusoid.** The "
+            "claims C1-C4 are the paper's, made for its reference qd = 90 deg + 27 deg "
+            "sin(2 pi t); here they are decided on this reference, which the paper did not "
+            "study.")
+
+
 def render_report(summary: dict, figures: list[str]) -> str:
     """The whole ``report.md`` for a reproduction summary (``metrics.json`` content)."""
     cfg = summary["config"]
@@ -330,9 +346,10 @@ def render_report(summary: dict, figures: list[str]) -> str:
         f"# Reproduction of the simulation study — `{summary['preset']}` preset",
         "",
         f"hydroknee {summary['hydroknee_version']}, seed {summary['seed']}, "
-        f"{cfg['sim']['duration']:g} s per controller at dt = {cfg['sim']['dt']:g} s "
+        f"{cfg['sim']['duration']:g} s per controller at dt = {_dt_text(cfg['sim']['dt'])} "
         f"(fixed-step RK4), kb = {kb * 1e3:g} mm.",
         "",
+        *([reference_note(cfg["reference"]), ""] if reference_note(cfg["reference"]) else []),
         "## Metrics",
         "",
         metrics_table(summary["controllers"]),
