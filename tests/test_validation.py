@@ -335,10 +335,11 @@ def test_pressure_clamp_needs_a_relief_above_the_floor_and_the_initial_pressures
 
 def test_ladder_rates_bound_the_step():
     """The orifice valve's laminar stiffness beta/Vs QN/sqrt(dpN delta) at x1(0) = 0 for
-    the physical preset: 0.9e9/7e-6 x 3.333e-4/sqrt(3.5e6 x 3e5) = 4.18e4 1/s, under the
-    step rule's 0.5/dt = 5e4 at dt = 1e-5 s; a laminar region ten times narrower is refused
-    there."""
-    sc = load(preset="physical")
+    the physical preset's plant: 0.9e9/7e-6 x 3.333e-4/sqrt(3.5e6 x 3e5) = 4.18e4 1/s,
+    under the step rule's 0.5/dt = 5e4 at dt = 1e-5 s; a laminar region ten times
+    narrower is refused there. (The preset itself starts at the reference, where chamber
+    s is larger and the stiffness lower.)"""
+    sc = load(preset="physical", overrides={"initial.rod_position": 0.0})
     rates = {main: rate for rate, _, main, _ in time_scales(sc, "study", plant_only=True)}
     assert rates["plant.laminar_pressure"] == pytest.approx(
         0.9e9 / 7e-6 * (20 / 60000) / math.sqrt(3.5e6 * 3e5), rel=1e-9)

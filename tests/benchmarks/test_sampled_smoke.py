@@ -11,6 +11,7 @@ def test_sampled_benchmark_smoke_mode_prints_every_measurement():
     out = subprocess.run([sys.executable, str(SCRIPT), "--smoke"], capture_output=True,
                          text=True, timeout=900)
     assert out.returncode == 0, out.stderr
-    for text in ("steps/s", "Shares of a default step", "automatic plant step", "marginal",
+    for text in ("steps/s", "Profile: each piece of a step", "RK4 stage arithmetic",
+                 "automatic plant step", "at that fixed step", "marginal",
                  "Work-precision", "solve_ivp DOP853", "Controller.step` latency"):
         assert text in out.stdout, text
