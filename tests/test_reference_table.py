@@ -269,3 +269,15 @@ def test_open_table_follows_the_sine_inside_its_span(tmp_path):
     want = PAPER.mean_angle + PAPER.amplitude * np.sin(2 * math.pi * t)
     bound = 10 * 5 / 384 * (1.0 / n) ** 4 * PAPER.amplitude * (2 * math.pi) ** 4
     assert np.max(np.abs(q - want)) < bound
+
+
+def test_a_nul_in_the_table_path_is_a_problem_not_an_exception():
+    """A case the validation property test drew: ``reference.file = "\\x00"``. The OS
+    refuses such a path with ValueError; validation reports it instead."""
+    from hydroknee.scenario import load as load_sc
+    from hydroknee.validation import check
+
+    sc = load_sc(overrides={"reference.kind": "table", "reference.file": "\x00"})
+    problems = [p for p in check(sc) if p.key == "reference.file"]
+    assert problems and problems[0].severity == "error"
+    assert "NUL" in problems[0].reason

@@ -116,6 +116,8 @@ def read_table(ref) -> Table:
     if not path:
         raise _problem(key, path, "a CSV file with a header row",
                        'reference.kind = "table" needs a file')
+    if "\x00" in path:
+        raise _problem(key, path, "a file path", "a path cannot contain a NUL character")
     try:
         data = Path(path).read_bytes()
     except FileNotFoundError:
@@ -254,7 +256,7 @@ def load(ref) -> tuple[Table, np.ndarray, np.ndarray]:
     try:
         st = os.stat(path)
         stamp = (st.st_size, st.st_mtime_ns)
-    except OSError:
+    except (OSError, ValueError):  # ValueError: a NUL in the path (read_table says so)
         stamp = ()
     return _cached(path, stamp, ref.time_column, ref.angle_column, ref.angle_unit,
                    float(ref.offset), bool(ref.periodic), float(ref.smoothing))
