@@ -45,23 +45,28 @@ def field_range(record: type[BaseModel], name: str) -> str:
     if _numeric_or_choice(ann):
         number, choice = _numeric_or_choice(ann)
         return _number_range(number, unit) + " or " + " or ".join(repr(c) for c in choice)
-    lo = hi = None
-    for m in info.metadata:
-        if isinstance(m, Gt):
-            lo = f"> {m.gt:g}"
-        elif isinstance(m, Ge):
-            lo = f">= {m.ge:g}"
-        elif isinstance(m, Lt):
-            hi = f"< {m.lt:g}"
-        elif isinstance(m, Le):
-            hi = f"<= {m.le:g}"
+    bounds = _bounds(info.metadata)
     kind = "an integer" if ann is int else "a number"
-    if lo and hi:
-        return f"{kind} {lo} and {hi}{u}"
-    if lo or hi:
-        return f"{kind} {lo or hi}{u}"
+    if bounds:
+        return f"{kind} {bounds}{u}"
     return f"any finite number{(', in ' + unit) if unit else ''}" if ann is float \
         else f"any integer{(', in ' + unit) if unit else ''}"
+
+
+def _bounds(constraints) -> str:
+    """``> 0 and <= 1`` from annotated-types bounds (``Gt``, ``Ge``, ``Lt``, ``Le``);
+    empty without any."""
+    lo = hi = None
+    for c in constraints:
+        if isinstance(c, Gt):
+            lo = f"> {c.gt:g}"
+        elif isinstance(c, Ge):
+            lo = f">= {c.ge:g}"
+        elif isinstance(c, Lt):
+            hi = f"< {c.lt:g}"
+        elif isinstance(c, Le):
+            hi = f"<= {c.le:g}"
+    return " and ".join(b for b in (lo, hi) if b)
 
 
 def _numeric_or_choice(ann):
@@ -80,20 +85,11 @@ def _numeric_or_choice(ann):
 def _number_range(number, unit: str) -> str:
     """``a number > 0 s`` for an ``Annotated[float, Field(gt=0)]``."""
     base = get_args(number)[0] if get_args(number) else number
-    lo = hi = None
-    for m in getattr(number, "__metadata__", ()):
-        for c in getattr(m, "metadata", [m]):
-            if isinstance(c, Gt):
-                lo = f"> {c.gt:g}"
-            elif isinstance(c, Ge):
-                lo = f">= {c.ge:g}"
-            elif isinstance(c, Lt):
-                hi = f"< {c.lt:g}"
-            elif isinstance(c, Le):
-                hi = f"<= {c.le:g}"
+    constraints = [c for m in getattr(number, "__metadata__", ())
+                   for c in getattr(m, "metadata", [m])]
     kind = "an integer" if base is int else "a number"
     u = f" {unit}" if unit else ""
-    bounds = " and ".join(b for b in (lo, hi) if b)
+    bounds = _bounds(constraints)
     return f"{kind} {bounds}{u}" if bounds else f"{kind}{u}"
 
 
