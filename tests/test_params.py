@@ -37,4 +37,4 @@ def test_with_controller_switches():
         assert c.plant == base.plant
     assert with_controller(base, "of-noblf").controller.barrier is False
     with pytest.raises(ValueError, match="unknown controller"):
-        with_controller(base, "pid")
+        with_controller(base, "lqr")

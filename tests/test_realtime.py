@@ -32,7 +32,7 @@ def _drive(config, name):
 
 
 @pytest.mark.parametrize("name, period", [("sf", 1e-5), ("of", 1e-5), ("sf-nodob", 1e-4),
-                                          ("of", 1e-4)])
+                                          ("of", 1e-4), ("sf-dbi", 1e-4)])
 def test_controller_step_on_the_plant_reproduces_simulate_bit_for_bit(name, period):
     cfg = apply_overrides(presets.get("retuned"), {"sim.duration": 0.05,
                                                    "controller.sample_period": period})
@@ -46,6 +46,24 @@ def test_controller_step_on_the_plant_reproduces_simulate_bit_for_bit(name, peri
     assert ctrl.samples == round(0.05 / period)
     # the valve did open: the comparison is not one inside the deadband
     assert np.max(np.abs(ref.series["u"])) > presets.get("retuned").plant.deadband_upper
+
+
+@pytest.mark.parametrize("name", ["pid", "ladrc"])
+def test_baseline_step_on_the_plant_reproduces_simulate_bit_for_bit(name):
+    """The baselines keep their states in X[C0:C2+1] (the PID's integral, filtered rate
+    and last error; the LADRC's observer): the real-time object reproduces the
+    simulator's final state, baseline states included."""
+    cfg = apply_overrides(presets.get("retuned"), {"sim.duration": 0.05,
+                                                   "controller.sample_period": 1e-4,
+                                                   "controller.deadband_inverse": True})
+    X, ctrl = _drive(cfg, name)
+    ref = simulate(cfg, name)
+    assert not ref.stopped_early
+    np.testing.assert_array_equal(X[:4], ref.final_state[:4])
+    X_ctrl = ctrl.arrays()[0]
+    np.testing.assert_array_equal(X_ctrl[L.C0:L.C2 + 1], ref.final_state[L.C0:L.C2 + 1])
+    assert np.any(ref.final_state[L.C0:L.C2 + 1] != 0.0)
+    assert ctrl.samples == round(0.05 / 1e-4)
 
 
 def test_inspection_and_reset():

@@ -184,6 +184,39 @@ class ControllerParams(_Record):
         False, description="no feedback: the valve command is the signal of the input "
         "section (the open-loop controller; the barrier, the observers and the network are "
         "off)")
+    kind: Literal["backstepping", "pid", "ladrc"] = Field(
+        "backstepping", description="the law: the backstepping law of section 3 (with the "
+        "switches above), PID with feed-forward (control.pid) or linear ADRC "
+        "(control.ladrc); pid and ladrc need controller.sample_period > 0")
+    deadband_inverse: bool = Field(
+        False, description="add the inverse of the valve's deadband (4) to the command: "
+        "+plant.deadband_upper above controller.deadband_band, -plant.deadband_lower below "
+        "its negative (control.valve_inverse)")
+    deadband_band: float = Field(
+        0.05, gt=0, description="half-width of the band around 0 V inside which the deadband "
+        "inverse is linear (continuous at its edges) [V]")
+    pid_kp: float = Field(20.0, gt=0, description="kp: proportional gain of the PID's "
+                          "velocity demand on the rod position error [1/s]")
+    pid_ki: float = Field(100.0, ge=0, description="ki: integral gain of the PID [1/s^2]")
+    pid_kd: float = Field(0.0, ge=0, description="kd: derivative gain of the PID on the "
+                          "filtered error rate [-]")
+    pid_derivative_filter: float = Field(
+        0.002, gt=0, description="time constant of the first-order filter of the PID's "
+        "error rate [s]")
+    pid_acceleration_feedforward: float = Field(
+        0.0, ge=0, description="ka: the PID's velocity demand leads by ka times the "
+        "reference's rod acceleration (the lag of the valve-cylinder) [s]")
+    pid_anti_windup: bool = Field(
+        True, description="clamping anti-windup: the PID's integrator holds while the "
+        "command is at plant.command_limit and the error pushes it further")
+    ladrc_controller_bandwidth: float = Field(
+        20.0, gt=0, description="omega_c: bandwidth of the LADRC's position loop [rad/s]")
+    ladrc_observer_bandwidth: float = Field(
+        200.0, gt=0, description="omega_o: bandwidth of the LADRC's extended state observer, "
+        "its double pole [rad/s]")
+    ladrc_acceleration_feedforward: float = Field(
+        0.0, ge=0, description="ka: the LADRC's velocity demand leads by ka times the "
+        "reference's rod acceleration [s]")
     valve_gain: float = Field(
         0.0, ge=0, description="kv of the controller's model (8); 0: plant.valve_gain on the "
         "paper valve, and on the orifice valve its linearised flow gain at the expected load "
@@ -284,15 +317,33 @@ CONTROLLERS: dict[str, dict[str, bool]] = {
 }
 
 
+#: The baseline controllers the paper's law is compared with (docs/comparison.md): PID
+#: with feed-forward, linear ADRC, and the paper's state-feedback law with a deadband
+#: inverse. ``deadband_inverse`` is left to the configuration for pid and ladrc.
+BASELINES: dict[str, dict[str, object]] = {
+    "pid": dict(kind="pid", output_feedback=False, disturbance_observer=False, barrier=False),
+    "ladrc": dict(kind="ladrc", output_feedback=False, disturbance_observer=False,
+                  barrier=False),
+    "sf-dbi": dict(kind="backstepping", output_feedback=False, disturbance_observer=True,
+                   barrier=True, deadband_inverse=True),
+}
+
+#: Every feedback controller: the six of the study and the baselines.
+FEEDBACK_CONTROLLERS: dict[str, dict[str, object]] = {
+    **{name: dict(switches, kind="backstepping", deadband_inverse=False)
+       for name, switches in CONTROLLERS.items()},
+    **BASELINES,
+}
+
 #: The open-loop controller: the valve command is the [input] signal, no feedback.
 OPEN_LOOP: dict[str, dict[str, bool]] = {
     "open-loop": dict(open_loop=True, output_feedback=False, disturbance_observer=False,
-                      barrier=False),
+                      barrier=False, kind="backstepping", deadband_inverse=False),
 }
 
-#: Every named controller: the six of the study and the open-loop one.
-ALL_CONTROLLERS: dict[str, dict[str, bool]] = {
-    **{name: dict(switches, open_loop=False) for name, switches in CONTROLLERS.items()},
+#: Every named controller: the six of the study, the baselines and the open-loop one.
+ALL_CONTROLLERS: dict[str, dict[str, object]] = {
+    **{name: dict(switches, open_loop=False) for name, switches in FEEDBACK_CONTROLLERS.items()},
     **OPEN_LOOP,
 }
 
@@ -306,7 +357,8 @@ def with_controller(config: Config, name: str) -> Config:
         Base configuration.
     name : str
         One of :data:`ALL_CONTROLLERS`: the study's (``sf``, ``of``, ``sf-nodob``,
-        ``of-nodob``, ``sf-noblf``, ``of-noblf``) or ``open-loop``.
+        ``of-nodob``, ``sf-noblf``, ``of-noblf``), a baseline (``pid``, ``ladrc``,
+        ``sf-dbi``) or ``open-loop``.
     """
     if name not in ALL_CONTROLLERS:
         raise ValueError(

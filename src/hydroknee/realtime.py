@@ -60,7 +60,7 @@ def step_kernel(t, x1, x2, Pb, Ps, X, S, p):
 
 
 class Controller:
-    """A controller of section 3, sampled at ``controller.sample_period``.
+    """A controller of section 3 or a baseline, sampled at ``controller.sample_period``.
 
     Parameters
     ----------
@@ -69,8 +69,9 @@ class Controller:
         which :meth:`step` will be called) and the configuration should pass
         :func:`hydroknee.validation.validate` (``Controller`` checks the period only).
     controller : str, optional
-        A study controller (``sf``, ``of``, ``sf-nodob``, ...) whose switches replace the
-        configuration's; default: the configuration's own switches.
+        A named controller (``sf``, ``of``, ``sf-nodob``, ..., or a baseline: ``pid``,
+        ``ladrc``, ``sf-dbi``) whose switches replace the configuration's; default: the
+        configuration's own switches.
 
     Notes
     -----
@@ -91,7 +92,8 @@ class Controller:
         self.name = controller or "custom"
         self._p = pack(config)
         self._X0 = initial_state(config)
-        self._reads_velocity = (not config.controller.output_feedback
+        self._reads_velocity = (config.controller.kind == "backstepping"
+                                and not config.controller.output_feedback
                                 and config.sensor.velocity == "exact")
         self.reset()
 

@@ -31,6 +31,9 @@ the allowed range and the reason:
   floor and (orifice valve) at or above the supply, and initial pressures inside them;
 - ``friction_smoothing`` (warning): the friction's tanh regularisation narrower than the
   Stribeck peak;
+- ``baseline_sampling``: the PID and LADRC baselines need a sample period (they are
+  sampled-data laws only), and their position loop ``kp T`` or ``omega_c T`` below the
+  sampled loop's bound;
 - ``open_loop_input``: the open-loop controller needs a sample period, a chirp a start
   before the end of the run, and (warning) the signal below half the sampling rate.
 
@@ -110,9 +113,15 @@ def selected_controllers(scenario: Scenario, controllers=None) -> dict[str, dict
         ct = scenario.controller
         if ct.open_loop:
             return {controller_name(ct): dict(ALL_CONTROLLERS["open-loop"])}
+        if ct.kind != "backstepping":
+            return {controller_name(ct): dict(ALL_CONTROLLERS[ct.kind],
+                                              deadband_inverse=ct.deadband_inverse,
+                                              open_loop=False)}
         return {controller_name(ct): dict(output_feedback=ct.output_feedback,
                                           disturbance_observer=ct.disturbance_observer,
-                                          barrier=ct.barrier, open_loop=False)}
+                                          barrier=ct.barrier, open_loop=False,
+                                          kind="backstepping",
+                                          deadband_inverse=ct.deadband_inverse)}
     if controllers == "study":
         return {name: ALL_CONTROLLERS[name] for name in CONTROLLERS}
     if isinstance(controllers, str):
@@ -121,8 +130,16 @@ def selected_controllers(scenario: Scenario, controllers=None) -> dict[str, dict
 
 
 def _closed_loop(selected: dict) -> dict:
-    """The selected controllers that run the law (all but the open-loop one)."""
-    return {n: s for n, s in selected.items() if not s.get("open_loop")}
+    """The selected controllers that run the law of section 3 (all but the open-loop one
+    and the PID and LADRC baselines)."""
+    return {n: s for n, s in selected.items()
+            if not s.get("open_loop") and s.get("kind", "backstepping") == "backstepping"}
+
+
+def _baselines(selected: dict) -> dict:
+    """The selected PID and LADRC baselines."""
+    return {n: s for n, s in selected.items()
+            if not s.get("open_loop") and s.get("kind", "backstepping") != "backstepping"}
 
 
 def _deg(x: float) -> str:
@@ -583,6 +600,40 @@ def _sampled_law_stability(ctx: _Context) -> list[Problem]:
     return problems
 
 
+def _baseline_sampling(ctx: _Context) -> list[Problem]:
+    sc = ctx.scenario
+    ct = sc.controller
+    base = _baselines(ctx.selected)
+    if not base:
+        return []
+    T, d = ct.sample_period, ct.delay_samples
+    names = ", ".join(base)
+    if T == 0.0:
+        return [Problem(
+            "controller.sample_period", T, "> 0 s, a whole multiple of simulation.dt",
+            f"the baselines ({names}) are sampled-data laws only; continuous control (0) "
+            "is implemented for the backstepping law of section 3")]
+    problems = []
+    bound = sampled_stability_bound(d)
+    kinds = {s["kind"] for s in base.values()}
+    loops = []
+    if "pid" in kinds:
+        loops.append(("controller.pid_kp", ct.pid_kp))
+    if "ladrc" in kinds:
+        loops.append(("controller.ladrc_controller_bandwidth", ct.ladrc_controller_bandwidth))
+    for key, rate in loops:
+        kT = rate * T
+        if kT >= SAMPLED_ERROR_FRACTION * bound:
+            problems.append(Problem(
+                key, rate, f"< {SAMPLED_ERROR_FRACTION * bound / T:.4g} 1/s at "
+                f"controller.sample_period = {T!r} s",
+                f"the sampled position loop e[n+1] = e[n] - kT e[n-d] of {names} is unstable "
+                f"from kT = {bound:.3g}: {key} times the sample period is {kT:.3g} "
+                f"(refused from {SAMPLED_ERROR_FRACTION:g} of the bound)",
+                depends=("controller.sample_period", "controller.delay_samples", key)))
+    return problems
+
+
 def _run_memory(ctx: _Context) -> list[Problem]:
     from .sim.step import MAX_SUBSTEPS
 
@@ -753,6 +804,9 @@ CHECKS: tuple[Check, ...] = (
                                     "controller.k1", "controller.k2", "controller.k3",
                                     "controller.kd", "controller.observer_epsilon",
                                     "sensor.velocity"), _sampled_law_stability),
+    Check("baseline_sampling", ("controller.kind", "controller.sample_period",
+                                "controller.delay_samples", "controller.pid_kp",
+                                "controller.ladrc_controller_bandwidth"), _baseline_sampling),
     Check("valve_orifice", _ORIFICE_KEYS, _valve_orifice),
     Check("pressure_limits", _CLAMP_KEYS, _pressure_limits),
     Check("friction_smoothing", ("plant.stribeck_friction", "plant.stribeck_velocity",

@@ -188,6 +188,12 @@ _SCRIPT = textwrap.dedent(
         "of": (retuned_config(0.01, 1e-5, 10, initial={{"rod_position": 0.005}}), "of-nodob"),
         "event": (retuned_config(0.01, 1e-5, 1, initial={{"rod_position": 0.012,
                                                           "rod_velocity": 2.0}}), "sf"),
+        "pid": (retuned_config(0.01, 1e-5, 10, controller={{"sample_period": 1e-4,
+                                                            "pid_kd": 0.5,
+                                                            "deadband_inverse": True}}), "pid"),
+        "ladrc": (retuned_config(0.01, 1e-5, 10, controller={{"sample_period": 1e-4}}),
+                  "ladrc"),
+        "sf-dbi": (retuned_config(0.01, 1e-5, 10), "sf-dbi"),
     }}
     for name, (cfg, ctrl) in cases.items():
         r = simulate(cfg, ctrl, seed=3)

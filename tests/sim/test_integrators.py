@@ -76,7 +76,8 @@ def test_rk4_does_not_modify_x0():
 # xp [m], vp [m/s], Pb, Ps [Pa], Z_hat [m/s^2], w1 [m], w2, RBF weights.
 # by layout position: xp, vp, Pb, Ps, spool position and velocity (at rest here),
 # Z_hat, w1, w2, then the 11 weights
-STATE_SCALE = np.array([1e-2, 1e-1, 1e6, 1e6, 1.0, 1e3, 1e1, 1e-2, 1e-5] + [1.0] * 11)
+STATE_SCALE = np.array([1e-2, 1e-1, 1e6, 1e6, 1.0, 1e3, 1e1, 1e-2, 1e-5] + [1.0] * 3 + [1.0] * 11)
+# (the three ones after w2: the baselines' states C0-C2, zero under this law)
 
 
 def closed_loop_errors(config_of_dt, dt0, controller="sf"):

@@ -28,8 +28,11 @@ from ..plant.cylinder import chamber_pressure, load_acceleration
 from ..sim import layout as L
 from .backstepping import control_voltage, virtual_laws
 from .disturbance_observer import dob_rate, dob_sample
+from .ladrc import ladrc_law_sample
 from .open_loop import open_loop_command
+from .pid import pid_law_sample
 from .rbf import rbf_update
+from .valve_inverse import deadband_inverse
 
 
 @kernel
@@ -101,6 +104,11 @@ def law_rates(X, x1d, dx1d, p, dX):
                                        -p[L.PHI] * p[L.SIGMA], p[L.PHI])
     if st != L.OK:
         return st, u, z1, x2c, D_hat
+    if p[L.DBI] != 0.0:
+        u = deadband_inverse(u, p[L.B_UP], p[L.B_LO], p[L.DBI_BAND])  # (4) inverted
+    dX[L.C0] = 0.0  # the baselines' states (sampled-data only)
+    dX[L.C1] = 0.0
+    dX[L.C2] = 0.0
     dX[L.ZHAT] = dob_rate(x3, x2c, D_hat, p[L.C] / p[L.M], p[L.KD]) if p[L.DOB] != 0.0 \
         else 0.0  # (27)
     if output_feedback:
@@ -120,7 +128,11 @@ def law_sample(t, x1d, dx1d, x1m, x2m, Pbm, Psm, X, S, p):
 
     The open-loop controller (``p[OPEN_LOOP]``) takes the same place: its command is the
     ``[input]`` signal at ``t`` (:func:`~hydroknee.control.open_loop.open_loop_command`)
-    and it has no states to advance.
+    and it has no states to advance. So do the baselines chosen by ``p[CTRL_KIND]``:
+    the PID (:func:`~hydroknee.control.pid.pid_law_sample`) and the LADRC
+    (:func:`~hydroknee.control.ladrc.ladrc_law_sample`), whose states are
+    ``X[C0:C2+1]``. With ``p[DBI]`` the backstepping law's command passes through the
+    deadband inverse (``sf-dbi``).
 
     Parameters
     ----------
@@ -154,6 +166,11 @@ def law_sample(t, x1d, dx1d, x1m, x2m, Pbm, Psm, X, S, p):
         S[L.S_DHAT] = 0.0
         S[L.S_COUNT] += 1.0
         return L.OK, u, x1m - x1d
+    kind = p[L.CTRL_KIND]
+    if kind == L.KIND_PID:
+        return pid_law_sample(t, x1d, dx1d, x1m, X, S, p)
+    if kind == L.KIND_LADRC:
+        return ladrc_law_sample(t, x1d, dx1d, x1m, X, S, p)
     T = p[L.T_S]
     use_hgo = p[L.OF] != 0.0 or p[L.VEL_MODE] == L.VEL_OBSERVER
     if use_hgo:
@@ -167,6 +184,8 @@ def law_sample(t, x1d, dx1d, x1m, x2m, Pbm, Psm, X, S, p):
     st, u, z1, z2, D_hat = control_law(x1m, x2c, x3, x1d, dx1d, X, p, X, p[L.W_A], p[L.W_B])
     if st != L.OK:
         return st, u, z1
+    if p[L.DBI] != 0.0:
+        u = deadband_inverse(u, p[L.B_UP], p[L.B_LO], p[L.DBI_BAND])  # (4) inverted
     if p[L.DOB] != 0.0:
         X[L.ZHAT] = dob_sample(Z_hat, x3, x2c, z2, p[L.C] / p[L.M], p[L.KD], p[L.E_DOB])
     if use_hgo:

@@ -20,8 +20,17 @@ from __future__ import annotations
  T_S, POS_RES, POS_NOISE, P_NOISE, VEL_MODE,
  VALVE_MODEL, U_LIM, P_SUP, P_TANK, Q_RATED, INV_SQRT_DPN, DP_LAM, E_POS, E_NEG,
  SP_W, SP_Z, P_CLAMP, P_MIN, P_MAX, FRICTION, F_COULOMB, F_STRIBECK, V_STRIBECK, V_FRICTION,
- KV_CTRL, OPEN_LOOP, IN_KIND, IN_OFFSET, IN_AMP, IN_F0, IN_F1, IN_T0, IN_T1) = range(96)
-N_PARAMS = 96
+ KV_CTRL, OPEN_LOOP, IN_KIND, IN_OFFSET, IN_AMP, IN_F0, IN_F1, IN_T0, IN_T1,
+ CTRL_KIND, DBI, DBI_BAND, PID_KP, PID_KI, PID_KD, PID_FA, PID_KA, PID_AW,
+ LADRC_WC, LADRC_KA, ESO_F11, ESO_F12, ESO_F21, ESO_F22, ESO_GV1, ESO_GV2, ESO_GY1,
+ ESO_GY2) = range(115)
+N_PARAMS = 115
+
+#: ``p[CTRL_KIND]``: the law (``controller.kind``): the backstepping law of section 3,
+#: PID with feed-forward (:mod:`hydroknee.control.pid`) or linear ADRC
+#: (:mod:`hydroknee.control.ladrc`).
+KIND_BACKSTEPPING, KIND_PID, KIND_LADRC = 0, 1, 2
+CONTROLLER_KINDS = {"backstepping": KIND_BACKSTEPPING, "pid": KIND_PID, "ladrc": KIND_LADRC}
 
 #: ``p[VEL_MODE]``: how a state-feedback law gets x2 (``sensor.velocity``).
 VEL_EXACT, VEL_DIFFERENCE, VEL_OBSERVER = 0, 1, 2
@@ -39,13 +48,15 @@ INPUT_KINDS = {"constant": IN_CONSTANT, "step": IN_STEP, "sine": IN_SINE, "chirp
 
 # ---- state vector X -----------------------------------------------------------------
 # plant (xp, vp, Pb, Ps, spool position xs, spool velocity), disturbance observer Z_hat,
-# high-gain observer (w1, w2), then the RBF weights W_hat[0:N]. The pressure states are
+# high-gain observer (w1, w2), the baselines' states (C0, C1, C2: the PID's integral of
+# the error, filtered error rate and last error; the LADRC's observer states z1, z2),
+# then the RBF weights W_hat[0:N]. The pressure states are
 # the chambers' liquid content expressed as a pressure; with the cavitation clamp on the
 # physical pressure is :func:`hydroknee.plant.cylinder.chamber_pressure` of them. The
 # spool position is in volts (the command that holds it in steady state); without spool
 # dynamics (``plant.spool_bandwidth = 0``) both spool states stay at zero.
-XP, VP, PB, PS, XSP, VSP, ZHAT, W1, W2 = range(9)
-W0 = 9
+XP, VP, PB, PS, XSP, VSP, ZHAT, W1, W2, C0, C1, C2 = range(12)
+W0 = 12
 #: Number of plant states (the sampled-data loop integrates only these by RK4).
 N_PLANT = 6
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..control.disturbance_observer import dob_sample_constant
+from ..control.ladrc import eso_sample_matrices
+from ..control.pid import derivative_filter_coefficient
 from ..control.rbf import rbf_constants, rbf_sample_constants
 from ..observers.high_gain import hgo_sample_matrices
 from ..params import Config
@@ -39,12 +41,22 @@ def pack(config: Config) -> np.ndarray:
     if ct.open_loop and N == 0:
         raise ValueError("the open-loop controller needs controller.sample_period > 0: its "
                          "input is applied by the sampler")
+    baseline = ct.kind != "backstepping" and not ct.open_loop
+    if baseline and N == 0:
+        raise ValueError(f"the {ct.kind} controller is sampled-data only: it needs "
+                         "controller.sample_period > 0")
     if N > 0:
         e_dob = dob_sample_constant(ct.kd, T)
         w_a, w_b = rbf_sample_constants(ct.adaptation_gain, ct.sigma, T)
         F, G = hgo_sample_matrices(ct.observer_epsilon, ct.observer_beta1, T)
     else:  # continuous control: the rates of (27), (38), (51) are used instead
         e_dob, w_a, w_b, F, G = 0.0, 0.0, 0.0, np.zeros((2, 2)), np.zeros(2)
+    if N > 0 and ct.kind == "ladrc":
+        F_eso, G_eso = eso_sample_matrices(ct.ladrc_observer_bandwidth, T)
+    else:
+        F_eso, G_eso = np.zeros((2, 2)), np.zeros((2, 2))
+    pid_a = derivative_filter_coefficient(ct.pid_derivative_filter, T) if N > 0 else 0.0
+    backstepping = not ct.open_loop and ct.kind == "backstepping"
     sn = config.sensor
     inp = config.input
     e_pos, e_neg = full_openings(pl)
@@ -66,10 +78,10 @@ def pack(config: Config) -> np.ndarray:
         L.RBF_V0: v0, L.RBF_DV: dv, L.RBF_INV_C2: inv_c2,
         L.RBF_DECAY: decay, L.PHI: ct.adaptation_gain, L.SIGMA: ct.sigma,
         L.EPS: ct.observer_epsilon, L.BETA1: ct.observer_beta1,
-        # the open-loop controller has no barrier, observers or network
-        L.OF: ct.output_feedback and not ct.open_loop,
-        L.DOB: ct.disturbance_observer and not ct.open_loop,
-        L.BLF: ct.barrier and not ct.open_loop,
+        # the open-loop controller and the baselines have no barrier, observers or network
+        L.OF: ct.output_feedback and backstepping,
+        L.DOB: ct.disturbance_observer and backstepping,
+        L.BLF: ct.barrier and backstepping,
         L.DAG: ct.direction_aware_gain,
         L.DT: config.sim.dt, L.X_MIN: x_min, L.X_MAX: x_max, L.L_MIN: l_min, L.L_MAX: l_max,
         L.SETTLE: config.sim.settle_time,
@@ -91,6 +103,14 @@ def pack(config: Config) -> np.ndarray:
         L.IN_KIND: L.INPUT_KINDS[inp.kind], L.IN_OFFSET: inp.offset, L.IN_AMP: inp.amplitude,
         L.IN_F0: inp.frequency, L.IN_F1: inp.frequency_end, L.IN_T0: inp.start_time,
         L.IN_T1: config.sim.duration,
+        L.CTRL_KIND: L.CONTROLLER_KINDS[ct.kind], L.DBI: ct.deadband_inverse and not ct.open_loop,
+        L.DBI_BAND: ct.deadband_band,
+        L.PID_KP: ct.pid_kp, L.PID_KI: ct.pid_ki, L.PID_KD: ct.pid_kd, L.PID_FA: pid_a,
+        L.PID_KA: ct.pid_acceleration_feedforward, L.PID_AW: ct.pid_anti_windup,
+        L.LADRC_WC: ct.ladrc_controller_bandwidth, L.LADRC_KA: ct.ladrc_acceleration_feedforward,
+        L.ESO_F11: F_eso[0, 0], L.ESO_F12: F_eso[0, 1], L.ESO_F21: F_eso[1, 0],
+        L.ESO_F22: F_eso[1, 1], L.ESO_GV1: G_eso[0, 0], L.ESO_GV2: G_eso[1, 0],
+        L.ESO_GY1: G_eso[0, 1], L.ESO_GY2: G_eso[1, 1],
     }
     assert len(values) == L.N_PARAMS
     for index, value in values.items():

@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..params import CONTROLLERS
+from ..params import FEEDBACK_CONTROLLERS as CONTROLLERS
 from ..scenario import (NO_VALUE, SECTIONS, Problem, Scenario, ScenarioError, canonical_key,
                         parse_toml, read_toml, resolve)
 from ..scenario.keys import key_annotation, unknown_key

@@ -180,7 +180,7 @@ def template(plan: SweepPlan):
         elif dim == "sample":
             attrs = {"long_name": "Monte Carlo draw"}
         elif dim == "controller":
-            attrs = {"long_name": "study controller (hydroknee.params.CONTROLLERS)"}
+            attrs = {"long_name": "controller (hydroknee.params.FEEDBACK_CONTROLLERS)"}
         coords[dim] = (dim, values, attrs)
     data = {}
     chunks = plan.chunk_shape

@@ -1,0 +1,121 @@
+"""PID on the rod position with the reference's velocity and acceleration fed forward.
+
+The PID's output is a velocity demand [m/s]; the valve's nominal model turns it into a
+command (:func:`~hydroknee.control.valve_inverse.velocity_command`, the inverse of the
+steady flows (3)), optionally followed by the deadband inverse of (4). With the gains in
+these units, ``kp`` is the position loop's bandwidth [1/s] whatever the valve gain.
+
+- derivative: the difference of successive errors, filtered by a first-order lag of time
+  constant ``controller.pid_derivative_filter`` (its exact zero-order-hold update);
+- integral: forward Euler, ``I <- I + T e`` (the error held over the period);
+- anti-windup by clamping (conditional integration): while the command is at the valve's
+  rated input ``plant.command_limit`` and the error would drive it further, the
+  integrator holds.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .._jit import kernel
+from ..reference import rod_reference
+from ..sim import layout as L
+from .valve_inverse import deadband_inverse, velocity_command
+
+
+def derivative_filter_coefficient(time_constant: float, T: float) -> float:
+    """``a = exp(-T / time_constant)``: the filter ``tau dD/dt = r - D`` with its input
+    ``r`` held over a period ``T`` [s] is ``D <- a D + (1 - a) r`` exactly."""
+    return math.exp(-T / time_constant)
+
+
+@kernel
+def pid_sample(e, I, D, e_prev, started, kp, ki, kd, a, T):
+    """The PID's output at a sample and its filtered error rate.
+
+    Parameters
+    ----------
+    e : float
+        Error at this sample (reference minus measurement).
+    I, D, e_prev : float
+        Integral of the error up to this sample, filtered error rate at the previous
+        sample and the previous error.
+    started : bool
+        Whether a previous sample exists; at the first sample the error rate is taken
+        as 0 (no derivative kick).
+    kp, ki, kd : float
+        Gains on the error, its integral and its filtered rate.
+    a : float
+        Filter coefficient (:func:`derivative_filter_coefficient`).
+    T : float
+        Sample period [s].
+
+    Returns
+    -------
+    tuple of float
+        ``(kp e + ki I + kd D_new, D_new)`` with ``D_new = a D + (1 - a) (e - e_prev) / T``.
+    """
+    rate = (e - e_prev) / T if started else 0.0
+    D_new = a * D + (1.0 - a) * rate
+    return kp * e + ki * I + kd * D_new, D_new
+
+
+@kernel
+def integrator_sample(I, e, T, hold):
+    """The integral one period later: ``I + T e``, or ``I`` while ``hold`` (anti-windup)."""
+    return I if hold else I + T * e
+
+
+@kernel
+def windup_hold(e, u, limit, anti_windup):
+    """Whether the clamping anti-windup holds the integrator: the command ``u`` [V] is at
+    or beyond ``limit`` [V] (0: no limit) and the error ``e`` has its sign (the
+    integrator would push the command further into saturation)."""
+    return anti_windup and limit > 0.0 and abs(u) >= limit and e * u > 0.0
+
+
+@kernel
+def reference_acceleration(t, p):
+    """The reference's rod acceleration d2x1d/dt2 at time ``t`` [m/s^2], through the
+    linkage's Jacobian and Hessian (:func:`hydroknee.reference.rod_reference`)."""
+    return rod_reference(t, p[L.Q_MEAN], p[L.Q_AMP], p[L.Q_FREQ], p[L.D5], p[L.D6],
+                         p[L.D7], p[L.Q_OFF])[2]
+
+
+@kernel
+def pid_law_sample(t, x1d, dx1d, x1m, X, S, p):
+    """One sample of the PID law: the command and the update of its states.
+
+    ``u = V(dx1d + ka d2x1d + kp e + ki I + kd D)`` with ``e = x1d - x1m`` and ``V`` the
+    valve's inverse (:func:`~hydroknee.control.valve_inverse.velocity_command`), then
+    the deadband inverse when ``controller.deadband_inverse`` is set. The states are in
+    ``X[C0]`` (integral), ``X[C1]`` (filtered error rate) and ``X[C2]`` (last error).
+
+    Returns
+    -------
+    tuple
+        ``(OK, u [V], z1 [m])`` with ``z1 = x1m - x1d``.
+    """
+    T = p[L.T_S]
+    e = x1d - x1m
+    started = S[L.S_COUNT] > 0.0
+    v_pid, D_new = pid_sample(e, X[L.C0], X[L.C1], X[L.C2], started, p[L.PID_KP],
+                              p[L.PID_KI], p[L.PID_KD], p[L.PID_FA], T)
+    v = dx1d + p[L.PID_KA] * reference_acceleration(t, p) + v_pid
+    u = velocity_command(v, p[L.KV_CTRL], p[L.AB], p[L.AS])  # (3) inverted
+    if p[L.DBI] != 0.0:
+        u = deadband_inverse(u, p[L.B_UP], p[L.B_LO], p[L.DBI_BAND])  # (4) inverted
+    hold = windup_hold(e, u, p[L.U_LIM], p[L.PID_AW] != 0.0)
+    X[L.C0] = integrator_sample(X[L.C0], e, T, hold)
+    X[L.C1] = D_new
+    X[L.C2] = e
+    S[L.S_X1M] = x1m
+    S[L.S_UCMD] = u
+    S[L.S_X2C] = dx1d - D_new  # the velocity the filtered error rate implies
+    S[L.S_DHAT] = 0.0
+    S[L.S_COUNT] += 1.0
+    return L.OK, u, -e
+
+
+__all__ = ["pid_sample", "integrator_sample", "windup_hold", "pid_law_sample",
+           "derivative_filter_coefficient", "reference_acceleration"]
