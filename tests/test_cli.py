@@ -54,8 +54,6 @@ BAD_INPUTS = [
     ("pid-continuous", "args",
      ["simulate", *SHORT, "--controller", "pid", "--set", "controller.sample_period=0"],
      ["controller.sample_period = 0.0", "sampled-data laws only"]),
-    ("unknown-controller", "args", ["simulate", *SHORT, "--controller", "lqr"],
-     ["--controller", "'lqr'", "pid", "ladrc", "sf-dbi"]),
     # leakage rate beta_e (Cli + Cle)(1/Vb + 1/Vs) = 0.9e9 * (1e-9 + 1e-14) * (1/92e-6 + 1/7e-6)
     # = 0.9e9 * 1.00001e-9 * (10869.57 + 142857.14) = 138355 1/s; 0.5 / 138355 = 3.614e-6 s
     ("leakage-too-stiff-for-dt", "set", ["plant.internal_leakage=1e-9"],
@@ -262,6 +260,15 @@ def repo_cwd(monkeypatch):
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     monkeypatch.chdir(root)
     return root
+
+
+@pytest.mark.parametrize("command", [["simulate", *SHORT], ["batch", "--seeds", "0"]])
+def test_unknown_controller_name_is_a_usage_error_listing_the_names(command, tmp_path):
+    res = _run([*command, "--controller", "lqr", "--out", str(tmp_path / "out")])
+    assert res.exit_code == 2 and "Traceback" not in res.output
+    for text in ("--controller", "'lqr'", "'pid'", "'ladrc'", "'sf-dbi'"):
+        assert text in res.stderr, res.stderr
+    assert not (tmp_path / "out").exists()
 
 
 def test_table_has_enough_distinct_cases():
