@@ -9,7 +9,7 @@ import os
 import pytest
 from click.testing import CliRunner
 
-from hydroknee import presets
+from hydroknee import presets, simulate
 from hydroknee.cli import EVENT_EXIT_CODES, main
 from hydroknee.scenario import load
 from hydroknee.sim.results import read_csv
@@ -611,3 +611,54 @@ def test_bode_refuses_an_existing_output(tmp_path):
     res = _run(["bode", "--quiet", "--duration", "0.05", "--out", str(out)])
     assert res.exit_code == 2 and "exists" in res.stderr
     assert (out / "keep.txt").read_text() == "precious"
+
+
+# ---- compare ------------------------------------------------------------------------------
+
+def test_compare_writes_its_table_figures_and_report(tmp_path):
+    out = tmp_path / "compare"
+    res = _run(["compare", "--quiet", "--preset", "retuned", "--controllers", "sf,pid,ladrc",
+                "--seeds", "3-4", "--duration", "0.05", "--set", "controller.sample_period=1e-4",
+                "--set", "simulation.settle_time=0.02",
+                "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    for name in ("report.md", "metrics.json", "table.csv", "tracking.png", "tracking.pdf",
+                 "sample_rate.png", "sample_rate.pdf", "scenario.toml", "provenance.json",
+                 "scenarios/sf.toml", "scenarios/pid.toml", "scenarios/ladrc.toml"):
+        assert (out / name).exists(), name
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert [r["controller"] for r in metrics["table"]] == ["sf", "pid", "ladrc"]
+    assert all(r["runs"] == 2 for r in metrics["table"])
+    assert metrics["table"][0]["ratio_to_first"] == pytest.approx(1.0)
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["command"] == "compare" and prov["seeds"] == [3, 4]
+    # a controller's scenario repeats its first-seed run
+    sc = load(out / "scenarios" / "pid.toml")
+    assert sc.controller_name == "pid"
+    again = simulate(sc.config(), seed=3)
+    assert again.metrics["rms_z1"] == metrics["runs"]["pid"][0]["rms_z1"]
+
+
+def test_compare_refuses_an_existing_output(tmp_path):
+    out = tmp_path / "compare"
+    out.mkdir()
+    res = _run(["compare", "--quiet", "--duration", "0.01", "--out", str(out)])
+    assert res.exit_code == 2 and "exists" in res.stderr and "--force" in res.stderr
+    assert list(out.iterdir()) == []
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--controllers", "sf,lqr"], ["'lqr'", "unknown controller", "pid", "ladrc", "sf-dbi"]),
+    (["--controllers", "sf,sf"], ["repeated"]),
+    (["--set", "controller.pid_ki=-3"], ["controller.pid_ki = -3.0", ">= 0 1/s^2"]),
+    (["--seeds", "x"], ["--seeds"]),
+    (["--preset", "nope"], ["--preset 'nope'", "retuned", "physical"]),
+])
+def test_compare_bad_input_exits_2(args, expected, tmp_path):
+    out = tmp_path / "compare"
+    res = _run(["compare", "--quiet", "--duration", "0.01", *args, "--out", str(out)])
+    assert res.exit_code == 2, res.output
+    assert "Traceback" not in res.output
+    for text in expected:
+        assert text in res.stderr, res.stderr
+    assert not out.exists()

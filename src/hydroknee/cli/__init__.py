@@ -2,6 +2,7 @@
 
 Commands: ``simulate`` (one controller), ``reproduce`` (the study), ``batch`` (many runs
 in parallel), ``ladder`` (the study's controllers on every rung of the fidelity ladder),
+``compare`` (the paper's law against the baselines, each with its tuned gains),
 ``bode`` (the plant's frequency response from an open-loop chirp), ``scenario show``
 (print a complete scenario as TOML) and ``scenario check`` (validate a scenario file
 without running it), and ``sweep check``, ``sweep run``, ``sweep export``, ``sweep
@@ -9,7 +10,8 @@ report`` (Monte Carlo and parameter sweeps into a Zarr store, :mod:`hydroknee.sw
 ``simulate``, ``reproduce`` and ``batch`` take ``--scenario FILE.toml`` or ``--preset
 NAME``, then ``--set KEY=VALUE`` overrides on top (format: ``docs/scenarios.md``).
 
-One module per command group (:mod:`.run`, :mod:`.batch`, :mod:`.ladder`, :mod:`.bode`,
+One module per command group (:mod:`.run`, :mod:`.batch`, :mod:`.ladder`, :mod:`.compare`,
+:mod:`.bode`,
 :mod:`.scenario`, :mod:`.sweep`), each a thin layer over :mod:`hydroknee.runner`,
 :mod:`hydroknee.experiments` and :mod:`hydroknee.sweep`; the options, messages and
 signal handling they share are in :mod:`.common`. No module of the library imports from
@@ -36,6 +38,7 @@ Exit codes:
 from __future__ import annotations
 
 from .batch import batch
+from .compare import compare
 from .bode import bode
 from .common import EVENT_EXIT_CODES, EXIT_EVENT, EXIT_USAGE, InputError, main
 from .ladder import ladder
@@ -47,6 +50,7 @@ main.add_command(reproduce)
 main.add_command(simulate)
 main.add_command(batch)
 main.add_command(ladder)
+main.add_command(compare)
 main.add_command(bode)
 main.add_command(scenario)
 main.add_command(sweep)

@@ -19,10 +19,13 @@ STYLE = {
     "of-nodob": ("tab:red", "OF without DOB"),
     "sf-noblf": ("tab:purple", "SF without BLF"),
     "of-noblf": ("tab:brown", "OF without BLF"),
+    "pid": ("tab:gray", "PID with feed-forward"),
+    "ladrc": ("tab:olive", "linear ADRC"),
+    "sf-dbi": ("tab:cyan", "SF with deadband inverse"),
 }
 #: Dashed lines for the ablations, so that a run hidden under another still shows.
 DASHES = {"sf": "-", "of": "-", "sf-nodob": "--", "of-nodob": "--", "sf-noblf": "-",
-          "of-noblf": "--"}
+          "of-noblf": "--", "pid": "-.", "ladrc": "-.", "sf-dbi": ":"}
 
 
 def save(fig, out_dir: Path, stem: str) -> list[Path]:

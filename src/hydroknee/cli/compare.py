@@ -1,0 +1,90 @@
+"""``hydroknee compare``: the paper's law and the baselines on the same plant, seeds and
+sample period, each with its own tuned gains (docs/comparison.md)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..params import ALL_CONTROLLERS
+from .batch import parse_seeds
+from .common import (InputError, Progress, force_option, load_scenario, output_error,
+                     parse_set, quiet_option, set_option)
+
+_NAMES = [n for n in ALL_CONTROLLERS if n != "open-loop"]
+
+
+def parse_controllers(text: str) -> list[str]:
+    """``"sf,of,pid"`` to a list of named controllers; :class:`InputError` naming an
+    unknown one and the allowed names."""
+    names = [c.strip() for c in text.split(",") if c.strip()]
+    if not names:
+        raise InputError(f"--controllers {text!r}: name at least one of {', '.join(_NAMES)}")
+    bad = [c for c in names if c not in _NAMES]
+    if bad:
+        raise InputError(f"--controllers {', '.join(map(repr, bad))}: unknown controller; "
+                         f"expected names from {', '.join(_NAMES)}")
+    if len(set(names)) != len(names):
+        raise InputError(f"--controllers {text!r}: a controller is repeated")
+    return names
+
+
+@click.command()
+@click.option("--preset", default="retuned", show_default=True,
+              help="the plant (and reference, disturbance, sampling): retuned or physical "
+                   "for the recorded comparison, or any preset")
+@click.option("--controllers", "controllers_text", default="sf,of,pid,ladrc,sf-dbi",
+              show_default=True, help="comma-separated controllers; the first is the "
+              "reference of the ratios")
+@click.option("--gains", type=click.Choice(["tuned", "preset"]), default="tuned",
+              show_default=True, help="tuned: each controller's preset PRESET-NAME from the "
+              "fair tuning where it exists; preset: the plant preset's gains for all")
+@click.option("--seeds", default="10-19", show_default=True,
+              help="disturbance seeds, e.g. 10-19 (the tuning trained on 1 and 2)")
+@click.option("--duration", type=click.FloatRange(min=0, min_open=True), default=10.0,
+              show_default=True, help="horizon of every run [s]")
+@set_option
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
+              help="output directory: report.md, table.csv, metrics.json, tracking.png/.pdf, "
+                   "sample_rate.png/.pdf, scenarios/*.toml, scenario.toml, provenance.json")
+@force_option
+@quiet_option
+def compare(preset, controllers_text, gains, seeds, duration, overrides, out_dir, force,
+            quiet):
+    """Run the controllers on the same scenario and seeds, each with its own gains, and
+    write the table (settled RMS and max |z1|, P(|z1| >= kb), RMS and max |u|, saturation
+    time, control effort), the figures (tracking and error; error against the sample
+    rate) and the report.
+
+    A run stopped by an event is recorded (exit code 0).
+    """
+    from ..experiments.compare import run_compare, write_compare
+    from ..outputs import OutputExistsError, OutputPathError, check_writable
+    from ..presets import PRESETS
+    from ..scenario import ScenarioError
+
+    if preset not in PRESETS:
+        raise InputError(f"--preset {preset!r}: unknown preset; expected one of "
+                         f"{', '.join(PRESETS)}")
+    names = parse_controllers(controllers_text)
+    seed_list = parse_seeds(seeds)
+    values = parse_set(overrides)
+    load_scenario(None, preset, values, names)  # bad keys and values: exit 2, all at once
+    try:
+        check_writable(Path(out_dir), force)
+    except (OutputExistsError, OutputPathError) as exc:
+        raise output_error(exc) from None
+    bar = Progress(not quiet)
+    try:
+        result = run_compare(preset, names, seeds=seed_list, duration=duration, gains=gains,
+                             overrides=values, progress=lambda d, n: bar("runs", d, n, "run"))
+        write_compare(result, out_dir, force=force)
+    except (OutputExistsError, OutputPathError) as exc:
+        raise output_error(exc) from None
+    except (ValueError, ScenarioError) as exc:
+        raise InputError(str(exc)) from None
+    finally:
+        bar.close()
+    click.echo(f"wrote {out_dir}/ (report.md, table.csv, metrics.json, tracking.png/.pdf, "
+               "sample_rate.png/.pdf, scenarios/*.toml, scenario.toml, provenance.json)")

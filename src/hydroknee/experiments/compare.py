@@ -1,0 +1,494 @@
+"""The comparison of the paper's law with the baselines (``hydroknee compare``,
+docs/comparison.md).
+
+:func:`run_compare` runs each controller on the same plant, reference, disturbance
+seeds and sample period, each with its own gains: with ``gains = "tuned"`` the preset
+``<plant>-<controller>`` recorded by the fair tuning
+(:mod:`hydroknee.experiments.search.fair`) where it exists, otherwise the plant preset's.
+It also runs each controller on one seed at several sample periods (the error against
+the sample rate). :func:`write_compare` writes the table, two figures and the report.
+
+The table's columns, over the seeds: the settled RMS error (mean, with the 95 % Student
+interval of the mean), its ratio to the first controller's (geometric mean of the
+per-seed ratios, with its 95 % interval: the seeds are paired), the largest settled
+``|z1|``, P(``|z1| >= kb``) (the fraction of runs whose ``|z1|`` reached kb, or that a
+barrier law stopped there, with its 95 % Wilson interval), the RMS and the largest
+command, the time the valve's command is saturated, the control effort ``int u^2 dt``
+and the runs an event stopped.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import provenance as prov
+from ..outputs import staged_directory
+from ..params import ALL_CONTROLLERS, Config, with_controller
+from ..presets import PRESETS, get as get_preset
+from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
+from ..sim.batch import simulate_many
+from ..sim.results import RunResult
+from ..sweep.report import wilson_interval
+from .report import sig
+
+#: The controllers ``hydroknee compare`` runs by default.
+COMPARE_CONTROLLERS = ("sf", "of", "pid", "ladrc", "sf-dbi")
+#: Default disturbance seeds of the comparison (the fair tuning trains on 1 and 2).
+COMPARE_SEEDS = tuple(range(10, 20))
+#: Default horizon [s].
+COMPARE_DURATION = 10.0
+
+
+def tuned_preset(plant: str, controller: str) -> str:
+    """The preset holding ``controller``'s tuned gains on ``plant``'s preset
+    (``<plant>-<controller>``), or ``plant`` itself when there is none."""
+    name = f"{plant}-{controller}"
+    return name if name in PRESETS else plant
+
+
+def controller_config(plant: str, controller: str, gains: str = "tuned",
+                      overrides: dict | None = None) -> tuple[str, Config]:
+    """``(preset name, configuration)`` of one controller of the comparison.
+
+    Parameters
+    ----------
+    plant : str
+        A preset: the plant, reference, disturbance and sampling (``retuned``,
+        ``physical``, ...).
+    controller : str
+        A named controller.
+    gains : str
+        ``tuned``: the controller's preset from the fair tuning (:func:`tuned_preset`);
+        ``preset``: the plant preset's own gains.
+    overrides : dict, optional
+        Dotted keys applied on top (``--set``), by the one override applier.
+    """
+    if controller not in ALL_CONTROLLERS or controller == "open-loop":
+        names = [n for n in ALL_CONTROLLERS if n != "open-loop"]
+        raise ValueError(f"unknown controller {controller!r}; expected one of "
+                         f"{', '.join(names)}")
+    if gains not in ("tuned", "preset"):
+        raise ValueError(f"gains {gains!r}: 'tuned' or 'preset'")
+    name = tuned_preset(plant, controller) if gains == "tuned" else plant
+    cfg = get_preset(name)
+    if overrides:
+        cfg = apply_overrides(cfg, overrides)
+    return name, with_controller(cfg, controller)
+
+
+@dataclass(frozen=True)
+class CompareResult:
+    """What :func:`run_compare` ran and measured.
+
+    Attributes
+    ----------
+    plant : str
+    controllers : tuple of str
+    presets : dict
+        Controller to the preset its gains come from.
+    configs : dict
+        Controller to its configuration (seed aside).
+    seeds : tuple of int
+    runs : dict
+        Controller to its runs, one per seed (series kept for the first seed only).
+    sample_periods : tuple of float
+        Periods of the sample-rate runs [s].
+    rate_runs : dict
+        Controller to its runs at each sample period (first seed; no series).
+    """
+
+    plant: str
+    controllers: tuple[str, ...]
+    presets: dict
+    configs: dict
+    seeds: tuple[int, ...]
+    runs: dict
+    sample_periods: tuple[float, ...]
+    rate_runs: dict
+
+
+def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CONTROLLERS, *,
+                seeds: Sequence[int] = COMPARE_SEEDS, duration: float = COMPARE_DURATION,
+                gains: str = "tuned", overrides: dict | None = None,
+                sample_periods: Sequence[float] | None = None,
+                progress: Callable[[int, int], None] | None = None) -> CompareResult:
+    """Run every controller on every seed, and on the first seed at each sample period.
+
+    Parameters
+    ----------
+    plant : str
+        The plant's preset (``retuned`` or ``physical`` for the recorded comparison).
+    controllers : sequence of str
+        Named controllers; the first is the reference of the ratios.
+    seeds : sequence of int
+        Disturbance (and sensor noise) seeds.
+    duration : float
+        Horizon of every run [s].
+    gains : str
+        ``tuned`` or ``preset`` (:func:`controller_config`).
+    overrides : dict, optional
+        ``--set`` keys applied to every controller's configuration.
+    sample_periods : sequence of float, optional
+        Sample periods of the error-against-rate runs [s]; default :func:`rate_grid`.
+    progress : callable, optional
+        ``progress(runs_done, runs_total)``.
+
+    Raises
+    ------
+    ValueError
+        An unknown controller, an empty list, a repeated name, or a configuration that
+        validation refuses (the message names the key).
+    """
+    from ..validation import check
+
+    controllers = tuple(controllers)
+    if not controllers:
+        raise ValueError("--controllers: name at least one controller")
+    if len(set(controllers)) != len(controllers):
+        raise ValueError(f"--controllers {','.join(controllers)}: a controller is repeated")
+    seeds = tuple(int(s) for s in seeds)
+    if not seeds:
+        raise ValueError("--seeds: at least one seed")
+    presets, configs = {}, {}
+    sim = {"simulation.duration": float(duration)}
+    for name in controllers:
+        presets[name], cfg = controller_config(plant, name, gains, {**(overrides or {}), **sim})
+        errors = [p for p in check(Scenario.from_config(cfg, preset=presets[name]), [name])
+                  if p.severity == "error"]
+        if errors:
+            raise ValueError(f"{name} (preset {presets[name]}): " + "; ".join(map(str, errors)))
+        configs[name] = cfg
+    periods = tuple(sample_periods) if sample_periods is not None else \
+        rate_grid(configs[controllers[0]])
+    flat, labels = [], []
+    for name in controllers:
+        for s in seeds:
+            flat.append(_with(configs[name], {"simulation.seed": s}))
+            labels.append(name)
+    n_main = len(flat)
+    rate_keys = []
+    for name in controllers:
+        for T in periods:
+            try:
+                cfg = _with(configs[name], {"simulation.seed": seeds[0],
+                                            "controller.sample_period": T})
+            except ValueError:
+                continue
+            if cfg.sim.dt != "auto" and abs(T / cfg.sim.dt - round(T / cfg.sim.dt)) > 1e-9:
+                continue
+            flat.append(cfg)
+            labels.append(name)
+            rate_keys.append((name, T))
+    results = simulate_many(flat, labels, keep_series=True, progress=progress)
+    runs = {name: [] for name in controllers}
+    for r in results[:n_main]:
+        runs[r.controller].append(r)
+    rate_runs = {name: {} for name in controllers}
+    for (name, T), r in zip(rate_keys, results[n_main:]):
+        rate_runs[name][T] = r
+    return CompareResult(plant=plant, controllers=controllers, presets=presets,
+                         configs=configs, seeds=seeds, runs=runs,
+                         sample_periods=periods, rate_runs=rate_runs)
+
+
+def _with(config: Config, overrides: dict) -> Config:
+    return apply_overrides(config, overrides)
+
+
+def rate_grid(config: Config) -> tuple[float, ...]:
+    """Sample periods of the error-against-rate runs [s]: with a fixed plant step, the
+    configuration's own period times 1, 2, 5, 10, 20 and 50 (whole multiples of the
+    step); with ``simulation.dt = "auto"``, 0.1, 0.2, 0.5, 1, 2 and 5 times it."""
+    T0 = config.controller.sample_period
+    factors = (0.1, 0.2, 0.5, 1, 2, 5) if config.sim.dt == "auto" else (1, 2, 5, 10, 20, 50)
+    return tuple(float(f"{T0 * k:.6g}") for k in factors)
+
+
+# ---------------------------------------------------------------------------------------
+# what the runs show
+# ---------------------------------------------------------------------------------------
+
+#: Columns of ``table.csv``, with their units.
+TABLE_COLUMNS = {
+    "controller": "", "preset": "", "runs": "", "rms_z1_settled_mean": "m",
+    "rms_z1_settled_lo": "m", "rms_z1_settled_hi": "m", "ratio_to_first": "",
+    "ratio_lo": "", "ratio_hi": "", "max_abs_z1_settled": "m", "p_violation": "",
+    "p_violation_lo": "", "p_violation_hi": "", "rms_u": "V", "max_abs_u": "V",
+    "saturation_time": "s", "effort": "V^2 s", "events": "",
+}
+
+
+def _mean_interval(values: Sequence[float]) -> tuple[float, float, float]:
+    """Mean and its 95 % Student interval (``(mean, mean)`` for one value)."""
+    from scipy import stats
+
+    x = np.asarray(values, dtype=float)
+    m = float(np.mean(x))
+    if x.size < 2:
+        return m, m, m
+    h = float(stats.t.ppf(0.975, x.size - 1) * np.std(x, ddof=1) / math.sqrt(x.size))
+    return m, m - h, m + h
+
+
+def _violated(m: dict) -> bool:
+    return bool(m["max_abs_z1"] is not None and m["max_abs_z1"] >= m["kb"]) or (
+        m["event"] is not None and m["event"]["type"] == "barrier_violation")
+
+
+def table_rows(result: CompareResult) -> list[dict]:
+    """One row per controller (:data:`TABLE_COLUMNS`); ``None`` where no run settled."""
+    first = result.controllers[0]
+    ref = result.runs[first]  # seed by seed: the runs are paired
+    rows = []
+    for name in result.controllers:
+        ms = [r.metrics for r in result.runs[name]]
+        done = [m for m in ms if not m["stopped_early"] and m["rms_z1_settled"] is not None]
+        row = {k: None for k in TABLE_COLUMNS}
+        row.update(controller=name, preset=result.presets[name], runs=len(ms),
+                   events=sum(m["stopped_early"] for m in ms))
+        if done:
+            mean, lo, hi = _mean_interval([m["rms_z1_settled"] for m in done])
+            row.update(rms_z1_settled_mean=mean, rms_z1_settled_lo=lo, rms_z1_settled_hi=hi,
+                       max_abs_z1_settled=max(m["max_abs_z1_settled"] for m in done),
+                       rms_u=float(np.mean([m["rms_u"] for m in done])),
+                       max_abs_u=max(m["max_abs_u"] for m in done),
+                       saturation_time=float(np.mean([m["saturation_time"] for m in done])),
+                       effort=float(np.mean([m["rms_u"] ** 2 * m["simulated_time"]
+                                             for m in done])))
+        pairs = [(a.metrics, b.metrics) for a, b in zip(result.runs[name], ref)
+                 if all(not m["stopped_early"] and m["rms_z1_settled"]
+                        for m in (a.metrics, b.metrics))]
+        if pairs:
+            logs = [math.log(a["rms_z1_settled"] / b["rms_z1_settled"]) for a, b in pairs]
+            m, lo, hi = _mean_interval(logs)
+            row.update(ratio_to_first=math.exp(m), ratio_lo=math.exp(lo), ratio_hi=math.exp(hi))
+        k = sum(_violated(m) for m in ms)
+        p_lo, p_hi = wilson_interval(k, len(ms))
+        row.update(p_violation=k / len(ms), p_violation_lo=p_lo, p_violation_hi=p_hi)
+        rows.append(row)
+    return rows
+
+
+def rate_rows(result: CompareResult) -> list[dict]:
+    """Settled RMS error of each controller at each sample period (first seed)."""
+    rows = []
+    for name in result.controllers:
+        for T, r in sorted(result.rate_runs[name].items()):
+            m = r.metrics
+            rows.append({"controller": name, "sample_period": T,
+                         "rms_z1_settled": None if m["stopped_early"] else m["rms_z1_settled"],
+                         "event": m["event"]["type"] if m["event"] else None})
+    return rows
+
+
+def tracking_figure(result: CompareResult):
+    """Tracking (rod position against its reference) and error ``z1``, side by side, on
+    the first seed."""
+    from .plotting import DASHES, STYLE, plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11.0, 4.2), layout="constrained")
+    first = result.runs[result.controllers[0]][0].series
+    ax1.plot(first["t"], first["x1d"] * 1e3, color="black", lw=2.0, alpha=0.35,
+             label="reference $x_{1d}$")
+    for name in result.controllers:
+        s = result.runs[name][0].series
+        color, label = STYLE.get(name, ("k", name))
+        ax1.plot(s["t"], s["x1"] * 1e3, color=color, ls=DASHES.get(name, "-"), lw=1.0,
+                 label=label)
+        ax2.plot(s["t"], s["z1"] * 1e3, color=color, ls=DASHES.get(name, "-"), lw=1.0,
+                 label=label)
+    kb = result.configs[result.controllers[0]].controller.kb
+    ax1.set_xlabel("t [s]")
+    ax1.set_ylabel("rod position $x_1$ [mm]")
+    ax1.set_title(f"tracking, {result.plant} plant, seed {result.seeds[0]}")
+    ax1.legend(fontsize=7)
+    ax2.set_xlabel("t [s]")
+    ax2.set_ylabel("error $z_1$ [mm] (symmetric log scale)")
+    ax2.set_yscale("symlog", linthresh=0.01)
+    ax2.axhline(kb * 1e3, color="black", ls="--", lw=0.8)
+    ax2.axhline(-kb * 1e3, color="black", ls="--", lw=0.8)
+    ax2.set_title("tracking error ($\\pm k_b$ dashed)")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+    return fig
+
+
+def rate_figure(result: CompareResult):
+    """Settled RMS error against the sampling rate, log-log (first seed); a run an event
+    stopped is left out."""
+    from .plotting import DASHES, STYLE, plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.4), layout="constrained")
+    for name in result.controllers:
+        pts = [(1.0 / r["sample_period"], r["rms_z1_settled"]) for r in rate_rows(result)
+               if r["controller"] == name and r["rms_z1_settled"] is not None]
+        if pts:
+            f, e = zip(*pts)
+            color, label = STYLE.get(name, ("k", name))
+            ax.plot(f, np.array(e) * 1e3, marker="o", ms=4, color=color,
+                    ls=DASHES.get(name, "-"), label=label)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("sampling rate 1/T [Hz]")
+    ax.set_ylabel("settled RMS error of $z_1$ [mm]")
+    ax.set_title(f"error against the sample rate, {result.plant} plant")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    return fig
+
+
+def _mm(v) -> str:
+    return "-" if v is None else sig(v * 1e3)
+
+
+def _num(v) -> str:
+    return "-" if v is None else sig(v)
+
+
+def markdown_table(result: CompareResult) -> str:
+    """The comparison's table in Markdown (lengths in mm)."""
+    first = result.controllers[0]
+    lines = [f"| controller | gains (preset) | settled RMS [mm], mean [95 % CI] | ratio to "
+             f"{first} [95 % CI] | max settled \\|z1\\| [mm] | P(\\|z1\\| >= kb) [95 % CI] | "
+             "RMS u [V] | max \\|u\\| [V] | saturated [s] | effort int u^2 dt [V^2 s] | "
+             "events |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in table_rows(result):
+        rms = "-" if r["rms_z1_settled_mean"] is None else (
+            f"{_mm(r['rms_z1_settled_mean'])} [{_mm(r['rms_z1_settled_lo'])}, "
+            f"{_mm(r['rms_z1_settled_hi'])}]")
+        ratio = "-" if r["ratio_to_first"] is None else (
+            f"{_num(r['ratio_to_first'])} [{_num(r['ratio_lo'])}, {_num(r['ratio_hi'])}]")
+        pv = f"{_num(r['p_violation'])} [{_num(r['p_violation_lo'])}, {_num(r['p_violation_hi'])}]"
+        lines.append(f"| {r['controller']} | {r['preset']} | {rms} | {ratio} | "
+                     f"{_mm(r['max_abs_z1_settled'])} | {pv} | {_num(r['rms_u'])} | "
+                     f"{_num(r['max_abs_u'])} | {_num(r['saturation_time'])} | "
+                     f"{_num(r['effort'])} | {r['events']}/{r['runs']} |")
+    return "\n".join(lines) + "\n"
+
+
+def rate_table(result: CompareResult) -> str:
+    """Settled RMS error [mm] of each controller at each sample period, Markdown."""
+    periods = sorted({r["sample_period"] for r in rate_rows(result)})
+    lines = ["| controller | " + " | ".join(f"{sig(1.0 / T)} Hz" for T in periods) + " |",
+             "|---|" + "---|" * len(periods)]
+    for name in result.controllers:
+        cells = []
+        for T in periods:
+            r = next((x for x in rate_rows(result)
+                      if x["controller"] == name and x["sample_period"] == T), None)
+            if r is None:
+                cells.append("n/a")
+            elif r["rms_z1_settled"] is None:
+                cells.append(f"stopped ({r['event']})")
+            else:
+                cells.append(_mm(r["rms_z1_settled"]))
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def winner(result: CompareResult) -> str:
+    """One sentence: the controller with the lowest mean settled RMS among those that
+    completed every run, and its margin over the runner-up."""
+    rows = [r for r in table_rows(result)
+            if r["events"] == 0 and r["rms_z1_settled_mean"] is not None]
+    if not rows:
+        return "No controller completed every run."
+    rows.sort(key=lambda r: r["rms_z1_settled_mean"])
+    best = rows[0]
+    if len(rows) == 1:
+        return f"Only {best['controller']} completed every run."
+    second = rows[1]
+    overlap = best["rms_z1_settled_hi"] >= second["rms_z1_settled_lo"]
+    return (f"Lowest settled RMS error: {best['controller']} "
+            f"({_mm(best['rms_z1_settled_mean'])} mm), "
+            f"{sig(second['rms_z1_settled_mean'] / best['rms_z1_settled_mean'])} times below "
+            f"the runner-up {second['controller']} ({_mm(second['rms_z1_settled_mean'])} mm)"
+            + ("; their 95 % intervals overlap." if overlap else
+               "; their 95 % intervals do not overlap."))
+
+
+def render_report(result: CompareResult) -> str:
+    """The report: what ran, the table, the error against the sample rate, the winner."""
+    cfg = result.configs[result.controllers[0]]
+    seeds = ", ".join(map(str, result.seeds))
+    lines = [f"# Comparison on the {result.plant} plant", "",
+             f"- controllers: {', '.join(result.controllers)}, each with the gains of the "
+             f"preset named in the table",
+             f"- horizon {sig(cfg.sim.duration)} s, settled metrics after "
+             f"{sig(cfg.sim.settle_time)} s; seeds {seeds}",
+             f"- sample period {sig(cfg.controller.sample_period)} s, plant step "
+             f"{cfg.sim.dt if cfg.sim.dt == 'auto' else sig(cfg.sim.dt)} s; kb = "
+             f"{sig(cfg.controller.kb * 1e3)} mm; command limit "
+             f"{sig(cfg.plant.command_limit) + ' V' if cfg.plant.command_limit else 'none'}",
+             "", "## Table", "", markdown_table(result), winner(result), "",
+             "## Error against the sample rate (first seed)", "", rate_table(result),
+             "", "Figures: `tracking.png` (tracking and error side by side, first seed) and "
+             "`sample_rate.png`.", ""]
+    return "\n".join(lines)
+
+
+def summary(result: CompareResult) -> dict:
+    """The numbers of the comparison (``metrics.json``)."""
+    return {
+        "plant": result.plant, "controllers": list(result.controllers),
+        "presets": result.presets, "seeds": list(result.seeds),
+        "table": table_rows(result), "sample_rate": rate_rows(result),
+        "runs": {n: [r.metrics for r in result.runs[n]] for n in result.controllers},
+    }
+
+
+def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool = False
+                  ) -> Path:
+    """Write ``report.md``, ``table.csv``, ``metrics.json``, ``tracking.png``/``.pdf``,
+    ``sample_rate.png``/``.pdf``, one scenario per controller (``scenarios/NAME.toml``),
+    ``scenario.toml`` (the first controller's) and ``provenance.json``, staged and moved
+    into place when complete (:func:`hydroknee.outputs.staged_directory`)."""
+    from .ladder import _jsonable
+    from .plotting import save
+
+    first = result.controllers[0]
+    scenario = Scenario.from_config(result.configs[first], preset=result.presets[first])
+    with staged_directory(out, force) as stage:
+        (stage / "report.md").write_text(render_report(result))
+        (stage / "metrics.json").write_text(prov.to_json(_jsonable(summary(result))))
+        buf = io.StringIO()
+        writer = csv.DictWriter(buf, fieldnames=list(TABLE_COLUMNS), lineterminator="\n")
+        writer.writeheader()
+        for row in table_rows(result):
+            writer.writerow({k: "" if v is None else v for k, v in row.items()})
+        (stage / "table.csv").write_text(buf.getvalue())
+        save(tracking_figure(result), stage, "tracking")
+        save(rate_figure(result), stage, "sample_rate")
+        scen = stage / "scenarios"
+        scen.mkdir()
+        for name in result.controllers:
+            sc = Scenario.from_config(result.configs[name], preset=result.presets[name],
+                                      description=f"hydroknee compare: {name}")
+            (scen / f"{name}.toml").write_text(prov.scenario_text(
+                sc, f"{name} in hydroknee compare --preset {result.plant}; repeat one seed "
+                    f"with hydroknee simulate --scenario scenarios/{name}.toml"))
+        (stage / SCENARIO_FILE).write_text(prov.scenario_text(
+            scenario, f"the first controller's ({first}); scenarios/*.toml are each "
+                      "controller's"))
+        (stage / PROVENANCE_FILE).write_text(prov.to_json(prov.record(
+            scenario, "compare", list(result.controllers),
+            repeat=(f"hydroknee compare --preset {result.plant} --controllers "
+                    f"{','.join(result.controllers)} --seeds "
+                    f"{','.join(map(str, result.seeds))} --out NEW_DIR"),
+            seeds=list(result.seeds), presets=result.presets,
+            sample_periods=list(result.sample_periods))))
+    return Path(out)
+
+
+__all__ = ["COMPARE_CONTROLLERS", "COMPARE_SEEDS", "COMPARE_DURATION", "CompareResult",
+           "tuned_preset", "controller_config", "run_compare", "rate_grid", "table_rows",
+           "rate_rows", "tracking_figure", "rate_figure", "markdown_table", "rate_table",
+           "winner", "render_report", "summary", "write_compare", "TABLE_COLUMNS"]
