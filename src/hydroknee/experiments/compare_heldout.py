@@ -1,0 +1,157 @@
+"""The held-out evaluation of the comparison: each controller, with its tuned gains, over
+the Monte Carlo of the robustness study (docs/robustness.md), run by the sweep machinery.
+
+For each plant and controller one sweep (:func:`heldout_spec`): the tuned preset as the
+base, ``samples`` draws of the plant's uncertain keys, each uniform within +-20 % of the
+preset's value and seeded with :data:`HELDOUT_RANDOM_SEED` (the draws do not depend on the
+other keys, so every controller meets the same plants: the runs are paired), on the
+held-out disturbance seeds. The controllers keep their nominal model: the spec fixes
+``controller.valve_gain`` at the nominal plant's model gain, so a drawn valve gain is a
+model error. On the paper's plant the uncertain keys are the robustness study's (bulk
+modulus, mass, valve gain, both deadband widths); on the physical plant the bulk modulus,
+the mass, the rated flow, both deadband (overlap) widths and the Coulomb friction.
+
+:func:`summarise` turns the stores into the numbers docs/comparison.md shows.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ..plant.servo_valve import model_valve_gain
+from ..presets import get as get_preset
+from ..sweep.report import wilson_interval
+from .compare import _mean_interval, tuned_preset
+
+#: Seed of the Monte Carlo draws (the robustness study's).
+HELDOUT_RANDOM_SEED = 2026
+#: The uncertain keys of each plant, each uniform within +-20 %.
+UNCERTAIN_KEYS: dict[str, tuple[str, ...]] = {
+    "retuned": ("plant.bulk_modulus", "plant.mass", "plant.valve_gain",
+                "plant.deadband_upper", "plant.deadband_lower"),
+    "physical": ("plant.bulk_modulus", "plant.mass", "plant.rated_flow",
+                 "plant.deadband_upper", "plant.deadband_lower", "plant.coulomb_friction"),
+}
+
+
+def heldout_spec(plant: str, controller: str, *, samples: int, seeds: str,
+                 duration: float) -> str:
+    """The sweep spec (TOML text) of one controller's held-out evaluation."""
+    preset = tuned_preset(plant, controller)
+    kv = model_valve_gain(get_preset(preset))
+    lines = [f"# held-out evaluation of {controller} on the {plant} plant "
+             "(hydroknee.experiments.compare_heldout)",
+             f'preset = "{preset}"',
+             f'description = "{controller}, tuned gains, +-20 % uniform on '
+             f'{", ".join(k.split(".")[1] for k in UNCERTAIN_KEYS[plant])}"',
+             f'controllers = ["{controller}"]', f'seeds = "{seeds}"',
+             f"duration = {float(duration)!r}", "",
+             "[controller]", f"valve_gain = {kv!r}   # the nominal model: a drawn kv is a "
+             "model error", "",
+             "[random]", f"samples = {int(samples)}", f"seed = {HELDOUT_RANDOM_SEED}"]
+    lines += [f'"{k}" = {{ dist = "uniform", relative = 0.2 }}' for k in UNCERTAIN_KEYS[plant]]
+    return "\n".join(lines) + "\n"
+
+
+def run_heldout(plant: str, controllers: Sequence[str], out_dir: str | os.PathLike, *,
+                samples: int = 100, seeds: str = "10-11", duration: float = 3.0,
+                workers: int = 2, progress: Callable[[str], None] | None = None) -> dict:
+    """Run the held-out sweeps of ``controllers`` on ``plant`` into ``out_dir`` (one
+    ``<controller>.toml`` spec and ``<controller>.zarr`` store each, resumable) and
+    return :func:`summarise` of them."""
+    from .. import sweep
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for name in controllers:
+        text = heldout_spec(plant, name, samples=samples, seeds=seeds, duration=duration)
+        (out / f"{name}.toml").write_text(text)
+        plan, _ = sweep.load(text=text)
+        sweep.run(plan, out / f"{name}.zarr", scheduler="local", workers=workers)
+        if progress is not None:
+            progress(name)
+    return summarise(plant, controllers, out)
+
+
+def summarise(plant: str, controllers: Sequence[str], out_dir: str | os.PathLike) -> dict:
+    """Per controller: runs, P(|z1| >= kb) with its Wilson interval, runs stopped by an
+    event, the settled RMS error's mean (95 % Student interval over the runs) and its 5,
+    50 and 95 % quantiles, the largest settled |z1| and |u|; and the paired ratio of the
+    settled RMS to the first controller's, draw by draw (geometric mean with its 95 %
+    interval, and the fraction of draws in which the controller's error is lower)."""
+    from .. import sweep
+
+    out = Path(out_dir)
+    data = {}
+    for name in controllers:
+        ds = sweep.open_dataset(out / f"{name}.zarr").sel(controller=name)
+        rms = ds["rms_z1_settled"].values.ravel()
+        stopped = ds["stopped_early"].values.ravel()
+        data[name] = {
+            "rms": np.where(stopped, np.nan, rms),
+            "violated": ds["violated"].values.ravel(),
+            "stopped": stopped,
+            "max_settled": ds["max_abs_z1_settled"].values.ravel(),
+            "max_u": ds["max_abs_u"].values.ravel(),
+            "max_u_settled": ds["max_abs_u_settled"].values.ravel(),
+        }
+        spec = (out / f"{name}.toml").read_text()
+    first = controllers[0]
+    rows = []
+    for name in controllers:
+        d = data[name]
+        n = int(d["rms"].size)
+        k = int(d["violated"].sum())
+        lo, hi = wilson_interval(k, n)
+        ok = np.isfinite(d["rms"])
+        row = {"controller": name, "preset": tuned_preset(plant, name), "runs": n,
+               "violations": k, "p_violation": k / n, "p_low": lo, "p_high": hi,
+               "stopped": int(d["stopped"].sum())}
+        if ok.any():
+            mean, mlo, mhi = _mean_interval(d["rms"][ok])
+            q5, q50, q95 = np.quantile(d["rms"][ok], [0.05, 0.5, 0.95])
+            row.update(rms_mean=mean, rms_low=mlo, rms_high=mhi, rms_q05=float(q5),
+                       rms_q50=float(q50), rms_q95=float(q95),
+                       max_settled=float(np.nanmax(d["max_settled"][ok])),
+                       max_u=float(np.nanmax(d["max_u"][ok])),
+                       max_u_settled=float(np.nanmax(d["max_u_settled"][ok])))
+        both = ok & np.isfinite(data[first]["rms"])
+        if both.any():
+            logs = np.log(d["rms"][both] / data[first]["rms"][both])
+            m, llo, lhi = _mean_interval(logs)
+            row.update(ratio=math.exp(m), ratio_low=math.exp(llo), ratio_high=math.exp(lhi),
+                       lower_than_first=float(np.mean(logs < 0.0)), paired_runs=int(both.sum()))
+        rows.append(row)
+    return {"plant": plant, "controllers": list(controllers), "spec_example": spec,
+            "rows": rows}
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """``python -m hydroknee.experiments.compare_heldout --plant P --out DIR --json FILE``."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description="held-out Monte Carlo of the comparison")
+    ap.add_argument("--plant", required=True, choices=tuple(UNCERTAIN_KEYS))
+    ap.add_argument("--controllers", default="sf,of,sf-noblf,sf-dbi,pid,ladrc")
+    ap.add_argument("--samples", type=int, default=100)
+    ap.add_argument("--seeds", default="10-11")
+    ap.add_argument("--duration", type=float, default=3.0)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--json", required=True)
+    args = ap.parse_args(argv)
+    result = run_heldout(args.plant, args.controllers.split(","), args.out,
+                         samples=args.samples, seeds=args.seeds, duration=args.duration,
+                         workers=args.workers, progress=lambda n: print("done", n, flush=True))
+    result.update(samples=args.samples, seeds=args.seeds, duration=args.duration)
+    Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
