@@ -662,3 +662,15 @@ def test_compare_bad_input_exits_2(args, expected, tmp_path):
     for text in expected:
         assert text in res.stderr, res.stderr
     assert not out.exists()
+
+
+def test_ladder_runs_the_baselines_too(tmp_path):
+    out = tmp_path / "ladder"
+    res = _run(["ladder", "--quiet", "--duration", "0.02", "--controllers", "sf,pid,ladrc",
+                "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert {r["controller"] for r in metrics["rows"]} == {"sf", "pid", "ladrc"}
+    assert len(metrics["rows"]) == 7 * 3
+    bad = _run(["ladder", "--quiet", "--controllers", "pid,mpc", "--out", str(tmp_path / "x")])
+    assert bad.exit_code == 2 and "'mpc'" in bad.stderr

@@ -19,12 +19,15 @@ from .common import (InputError, Progress, force_option, load_scenario, output_e
               help="horizon of every run [s] (default 10)")
 @click.option("--seed", type=click.IntRange(min=0), default=None,
               help="seed of the random disturbance and the sensor noise")
+@click.option("--controllers", "controllers_text", default=None,
+              help="comma-separated controllers (default: the six of the study, which the "
+                   "claims need), e.g. sf,pid,ladrc,sf-dbi")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
               help="output directory: report.md, metrics.json, table.csv, ladder.png/.pdf, "
                    "rungs/*.toml, scenario.toml, provenance.json")
 @force_option
 @quiet_option
-def ladder(preset, overrides, duration, seed, out_dir, force, quiet):
+def ladder(preset, overrides, duration, seed, controllers_text, out_dir, force, quiet):
     """Run the six controllers of the study on each rung of the fidelity ladder, from the
     paper's valve to the physical plant (docs/fidelity.md), and write the table, the
     figure of the settled error across rungs and the report.
@@ -35,10 +38,16 @@ def ladder(preset, overrides, duration, seed, out_dir, force, quiet):
     from ..experiments.ladder import LADDER_DURATION, first_failures, run_ladder, write_ladder
     from ..outputs import OutputExistsError, OutputPathError, check_writable
 
+    from ..params import CONTROLLERS
+    from .compare import parse_controllers
+
     values = parse_set(overrides)
     if seed is not None:
         values["simulation.seed"] = seed
-    scenario = load_scenario(None, preset, values, "study")
+    names = list(CONTROLLERS) if controllers_text is None else \
+        parse_controllers(controllers_text)
+    scenario = load_scenario(None, preset, values, "study" if controllers_text is None
+                             else names)
     try:
         check_writable(Path(out_dir), force)
     except (OutputExistsError, OutputPathError) as exc:
@@ -47,6 +56,7 @@ def ladder(preset, overrides, duration, seed, out_dir, force, quiet):
     try:
         result = run_ladder(preset, scenario.config(),
                             duration=duration if duration is not None else LADDER_DURATION,
+                            controllers=names,
                             progress=lambda d, n: bar("runs", d, n, "run"))
         write_ladder(result, out_dir, force=force, scenario=scenario)
     except (OutputExistsError, OutputPathError) as exc:
