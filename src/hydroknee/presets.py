@@ -15,6 +15,10 @@
   seal friction, and 1 kHz sampled-data control on quantised and noisy sensors; the
   gains re-chosen by the retune search under ``|u| <= 10 V``.
 
+- ``<plant>-<controller>`` (``retuned-pid``, ``physical-sf``, ...): the ``retuned`` or
+  ``physical`` preset with one controller's switches and the gains the fair tuning of the
+  comparison chose for it (:data:`FAIR_GAINS`; docs/comparison.md, docs/search.md).
+
 ``docs/reproduction.md`` and ``docs/fidelity.md`` give the evidence for each choice.
 """
 
@@ -95,6 +99,31 @@ PRESET_OVERRIDES: dict[str, dict[str, object]] = {
         "controller.observer_epsilon": 0.03865,
     },
 }
+
+#: The fair tuning's best gains (docs/search.md, section 4; the records are
+#: docs/search/fair-<plant>.json): one preset ``<plant>-<controller>`` each.
+FAIR_GAINS: dict[str, dict[str, dict[str, float]]] = {
+    # BEGIN FAIR_GAINS (written from the search records)
+    # END FAIR_GAINS
+}
+
+
+def _fair_presets() -> dict[str, dict[str, object]]:
+    """``<plant>-<controller>``: the plant's preset, the controller's switches (its
+    :data:`hydroknee.params.ALL_CONTROLLERS` entry), for the PID and the LADRC the
+    deadband inverse (which their searches held on), and the searched gains."""
+    from .params import ALL_CONTROLLERS
+
+    out = {}
+    for plant, by_controller in FAIR_GAINS.items():
+        for name, gains in by_controller.items():
+            switches = {f"controller.{k}": v for k, v in ALL_CONTROLLERS[name].items()}
+            extra = {"controller.deadband_inverse": True} if name in ("pid", "ladrc") else {}
+            out[f"{plant}-{name}"] = {**PRESET_OVERRIDES[plant], **switches, **extra, **gains}
+    return out
+
+
+PRESET_OVERRIDES.update(_fair_presets())
 
 PRESETS = tuple(PRESET_OVERRIDES)
 

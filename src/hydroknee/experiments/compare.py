@@ -355,12 +355,18 @@ def _num(v) -> str:
 
 def markdown_table(result: CompareResult) -> str:
     """The comparison's table in Markdown (lengths in mm)."""
-    first = result.controllers[0]
+    return rows_table(table_rows(result))
+
+
+def rows_table(rows: list[dict]) -> str:
+    """:func:`markdown_table` from the rows of :func:`table_rows` (as ``metrics.json``
+    stores them)."""
+    first = rows[0]["controller"]
     lines = [f"| controller | gains (preset) | settled RMS [mm], mean [95 % CI] | ratio to "
              f"{first} [95 % CI] | max settled \\|z1\\| [mm] | P(\\|z1\\| >= kb) [95 % CI] | "
              "RMS u [V] | max \\|u\\| [V] | saturated [s] | effort int u^2 dt [V^2 s] | "
              "events |", "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in table_rows(result):
+    for r in rows:
         rms = "-" if r["rms_z1_settled_mean"] is None else (
             f"{_mm(r['rms_z1_settled_mean'])} [{_mm(r['rms_z1_settled_lo'])}, "
             f"{_mm(r['rms_z1_settled_hi'])}]")
@@ -490,5 +496,6 @@ def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool 
 
 __all__ = ["COMPARE_CONTROLLERS", "COMPARE_SEEDS", "COMPARE_DURATION", "CompareResult",
            "tuned_preset", "controller_config", "run_compare", "rate_grid", "table_rows",
+           "rows_table",
            "rate_rows", "tracking_figure", "rate_figure", "markdown_table", "rate_table",
            "winner", "render_report", "summary", "write_compare", "TABLE_COLUMNS"]

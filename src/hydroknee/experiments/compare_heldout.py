@@ -155,3 +155,34 @@ def main(argv: Sequence[str] | None = None) -> None:
 
 if __name__ == "__main__":
     main()
+
+
+def heldout_table(summary: dict) -> str:
+    """The held-out table of docs/comparison.md (Markdown, lengths in mm) from a
+    :func:`summarise` record."""
+    from .report import sig
+
+    def mm(v):
+        return "-" if v is None else sig(v * 1e3)
+
+    first = summary["controllers"][0]
+    lines = [f"| controller | gains (preset) | runs | P(\\|z1\\| >= kb) [95 % Wilson] | "
+             f"stopped | settled RMS [mm], mean [95 % CI] | 5 / 50 / 95 % [mm] | ratio to "
+             f"{first}, paired [95 % CI] | draws better than {first} | max settled "
+             "\\|z1\\| [mm] | max \\|u\\| after 1 s [V] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in summary["rows"]:
+        rms = "-" if "rms_mean" not in r else \
+            f"{mm(r['rms_mean'])} [{mm(r['rms_low'])}, {mm(r['rms_high'])}]"
+        qs = "-" if "rms_q50" not in r else \
+            f"{mm(r['rms_q05'])} / {mm(r['rms_q50'])} / {mm(r['rms_q95'])}"
+        ratio = "-" if "ratio" not in r else \
+            f"{sig(r['ratio'])} [{sig(r['ratio_low'])}, {sig(r['ratio_high'])}]"
+        better = "-" if "lower_than_first" not in r or r["controller"] == first else \
+            f"{sig(100 * r['lower_than_first'])} %"
+        lines.append(
+            f"| {r['controller']} | {r['preset']} | {r['runs']} | {sig(r['p_violation'])} "
+            f"[{sig(r['p_low'])}, {sig(r['p_high'])}] | {r['stopped']} | {rms} | {qs} | "
+            f"{ratio} | {better} | {mm(r.get('max_settled'))} | "
+            f"{'-' if r.get('max_u_settled') is None else sig(r['max_u_settled'])} |")
+    return "\n".join(lines) + "\n"

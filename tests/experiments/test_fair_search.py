@@ -1,0 +1,58 @@
+"""The fair tuning: the same budget for every controller, and the tuned presets equal the
+best points of the recorded searches."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hydroknee import presets
+from hydroknee.experiments.search.fair import (FAIR_PLANTS, POPULATION, FairObjective,
+                                               fair_tune, initial_population)
+from hydroknee.params import with_controller
+from hydroknee.scenario import apply_overrides
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_every_controller_gets_exactly_the_budget():
+    """Two generations of the population, on a 0.2 s horizon: 2 x POPULATION
+    evaluations whatever the number of searched keys (3 for the LADRC, 7 for sf); the
+    first evaluation is the starting point; the best is the cheapest feasible one."""
+    for name in ("ladrc", "sf"):
+        rec = fair_tune("retuned", name, budget=2 * POPULATION, duration=0.2, seeds=(1,),
+                        processes=1)
+        assert rec["evaluations"] == 2 * POPULATION == len(rec["rows"])
+        obj = FairObjective("retuned", name, 0.2, (1,))
+        np.testing.assert_allclose(rec["rows"][0]["x"], initial_population(obj)[0])
+        feasible = [r for r in rec["rows"] if r["feasible"]]
+        assert rec["best"]["cost"] == min(r["cost"] for r in feasible)
+        assert all(r["cost"] >= 1.0 for r in rec["rows"] if not r["feasible"])
+
+
+def test_a_point_beyond_the_sampled_bound_is_infeasible_without_a_run():
+    obj = FairObjective("physical", "pid")
+    row = obj.details([np.log10(2000.0), 2.0, -2.0, -3.0])  # kp T = 2 at 1 kHz
+    assert not row["feasible"] and row["failure"].startswith("validation")
+    assert row["rms_mm"] == {}
+
+
+@pytest.mark.parametrize("plant", FAIR_PLANTS)
+def test_tuned_presets_are_the_recorded_best_points(plant):
+    path = ROOT / "docs" / "search" / f"fair-{plant}.json"
+    record = json.loads(path.read_text())
+    assert record["searches"], path
+    for name, search in record["searches"].items():
+        assert search["evaluations"] == search["budget"]
+        best = search["best"]
+        cfg = presets.get(f"{plant}-{name}")
+        obj = FairObjective(plant, name, search["duration"], tuple(search["seeds"]))
+        expected = obj.config(obj.overrides(best["x"]))
+        got = with_controller(apply_overrides(cfg, {"sim.duration": search["duration"]}),
+                              name)
+        assert got == expected, name
+        # and the preset alone (no --controller) is that controller
+        assert presets.get(f"{plant}-{name}").controller == expected.controller
