@@ -7,6 +7,7 @@ import math
 import pytest
 
 from hydroknee.experiments.compare import _mean_interval, controller_config, tuned_preset
+from hydroknee import presets
 from hydroknee.presets import PRESETS
 
 
@@ -30,3 +31,12 @@ def test_tuned_gains_come_from_the_controllers_preset():
             assert cfg.controller.kind == ("backstepping" if name == "sf" else name)
     with pytest.raises(ValueError, match="unknown controller 'lqr'"):
         controller_config("retuned", "lqr")
+
+
+def test_name_at_preset_runs_that_presets_gains():
+    chosen, cfg = controller_config("physical", "sf@retuned")
+    assert chosen == "retuned"
+    assert cfg.controller.k1 == presets.get("retuned").controller.k1
+    assert cfg.plant == presets.get("retuned").plant
+    with pytest.raises(ValueError, match="unknown preset 'nope'"):
+        controller_config("retuned", "sf@nope")

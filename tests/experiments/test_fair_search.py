@@ -56,3 +56,11 @@ def test_tuned_presets_are_the_recorded_best_points(plant):
         assert got == expected, name
         # and the preset alone (no --controller) is that controller
         assert presets.get(f"{plant}-{name}").controller == expected.controller
+
+
+@pytest.mark.parametrize("plant", FAIR_PLANTS)
+def test_search_page_shows_the_recorded_searches(plant):
+    from hydroknee.experiments.search.fair import search_table
+
+    record = json.loads((ROOT / "docs" / "search" / f"fair-{plant}.json").read_text())
+    assert search_table(record) in (ROOT / "docs" / "search.md").read_text()

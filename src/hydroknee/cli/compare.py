@@ -21,7 +21,7 @@ def parse_controllers(text: str) -> list[str]:
     names = [c.strip() for c in text.split(",") if c.strip()]
     if not names:
         raise InputError(f"--controllers {text!r}: name at least one of {', '.join(_NAMES)}")
-    bad = [c for c in names if c not in _NAMES]
+    bad = [c for c in names if c.partition("@")[0] not in _NAMES]
     if bad:
         raise InputError(f"--controllers {', '.join(map(repr, bad))}: unknown controller; "
                          f"expected names from {', '.join(_NAMES)}")
@@ -36,7 +36,8 @@ def parse_controllers(text: str) -> list[str]:
                    "for the recorded comparison, or any preset")
 @click.option("--controllers", "controllers_text", default="sf,of,pid,ladrc,sf-dbi",
               show_default=True, help="comma-separated controllers; the first is the "
-              "reference of the ratios")
+              "reference of the ratios; NAME@PRESET runs NAME with PRESET's gains (e.g. "
+              "sf@retuned beside the tuned sf)")
 @click.option("--gains", type=click.Choice(["tuned", "preset"]), default="tuned",
               show_default=True, help="tuned: each controller's preset PRESET-NAME from the "
               "fair tuning where it exists; preset: the plant preset's gains for all")
@@ -70,7 +71,8 @@ def compare(preset, controllers_text, gains, seeds, duration, overrides, out_dir
     names = parse_controllers(controllers_text)
     seed_list = parse_seeds(seeds)
     values = parse_set(overrides)
-    load_scenario(None, preset, values, names)  # bad keys and values: exit 2, all at once
+    # bad keys and values: exit 2, all at once
+    load_scenario(None, preset, values, list(dict.fromkeys(n.partition("@")[0] for n in names)))
     try:
         check_writable(Path(out_dir), force)
     except (OutputExistsError, OutputPathError) as exc:

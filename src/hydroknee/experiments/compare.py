@@ -47,9 +47,20 @@ COMPARE_SEEDS = tuple(range(10, 20))
 COMPARE_DURATION = 10.0
 
 
+def split_name(entry: str) -> tuple[str, str | None]:
+    """``"sf@physical"`` to ``("sf", "physical")``: a controller with the gains of a named
+    preset; ``"sf"`` to ``("sf", None)``."""
+    name, _, preset = entry.partition("@")
+    return name, (preset or None)
+
+
 def tuned_preset(plant: str, controller: str) -> str:
     """The preset holding ``controller``'s tuned gains on ``plant``'s preset
-    (``<plant>-<controller>``), or ``plant`` itself when there is none."""
+    (``<plant>-<controller>``), or ``plant`` itself when there is none; for an entry
+    ``NAME@PRESET``, ``PRESET``."""
+    controller, preset = split_name(controller)
+    if preset is not None:
+        return preset
     name = f"{plant}-{controller}"
     return name if name in PRESETS else plant
 
@@ -64,24 +75,30 @@ def controller_config(plant: str, controller: str, gains: str = "tuned",
         A preset: the plant, reference, disturbance and sampling (``retuned``,
         ``physical``, ...).
     controller : str
-        A named controller.
+        A named controller, or ``NAME@PRESET``: that controller with the gains of
+        ``PRESET`` whatever ``gains`` says (``sf@physical``: the ``physical`` preset's own
+        gains beside the fair tuning's).
     gains : str
         ``tuned``: the controller's preset from the fair tuning (:func:`tuned_preset`);
         ``preset``: the plant preset's own gains.
     overrides : dict, optional
         Dotted keys applied on top (``--set``), by the one override applier.
     """
-    if controller not in ALL_CONTROLLERS or controller == "open-loop":
+    base, fixed = split_name(controller)
+    if base not in ALL_CONTROLLERS or base == "open-loop":
         names = [n for n in ALL_CONTROLLERS if n != "open-loop"]
-        raise ValueError(f"unknown controller {controller!r}; expected one of "
-                         f"{', '.join(names)}")
+        raise ValueError(f"unknown controller {base!r}; expected one of "
+                         f"{', '.join(names)} (optionally NAME@PRESET)")
+    if fixed is not None and fixed not in PRESETS:
+        raise ValueError(f"{controller!r}: unknown preset {fixed!r}; expected one of "
+                         f"{', '.join(PRESETS)}")
     if gains not in ("tuned", "preset"):
         raise ValueError(f"gains {gains!r}: 'tuned' or 'preset'")
-    name = tuned_preset(plant, controller) if gains == "tuned" else plant
+    name = tuned_preset(plant, controller) if gains == "tuned" or fixed else plant
     cfg = get_preset(name)
     if overrides:
         cfg = apply_overrides(cfg, overrides)
-    return name, with_controller(cfg, controller)
+    return name, with_controller(cfg, base)
 
 
 @dataclass(frozen=True)
@@ -161,8 +178,8 @@ def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CON
     sim = {"simulation.duration": float(duration)}
     for name in controllers:
         presets[name], cfg = controller_config(plant, name, gains, {**(overrides or {}), **sim})
-        errors = [p for p in check(Scenario.from_config(cfg, preset=presets[name]), [name])
-                  if p.severity == "error"]
+        errors = [p for p in check(Scenario.from_config(cfg, preset=presets[name]),
+                                   [split_name(name)[0]]) if p.severity == "error"]
         if errors:
             raise ValueError(f"{name} (preset {presets[name]}): " + "; ".join(map(str, errors)))
         configs[name] = cfg
@@ -189,8 +206,8 @@ def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CON
             rate_keys.append((name, T))
     results = simulate_many(flat, labels, keep_series=True, progress=progress)
     runs = {name: [] for name in controllers}
-    for r in results[:n_main]:
-        runs[r.controller].append(r)
+    for label, r in zip(labels[:n_main], results[:n_main]):
+        runs[label].append(r)
     rate_runs = {name: {} for name in controllers}
     for (name, T), r in zip(rate_keys, results[n_main:]):
         rate_runs[name][T] = r
@@ -300,11 +317,10 @@ def tracking_figure(result: CompareResult):
              label="reference $x_{1d}$")
     for name in result.controllers:
         s = result.runs[name][0].series
-        color, label = STYLE.get(name, ("k", name))
-        ax1.plot(s["t"], s["x1"] * 1e3, color=color, ls=DASHES.get(name, "-"), lw=1.0,
-                 label=label)
-        ax2.plot(s["t"], s["z1"] * 1e3, color=color, ls=DASHES.get(name, "-"), lw=1.0,
-                 label=label)
+        color, label = _style(name, STYLE)
+        ls = DASHES.get(split_name(name)[0], "-") if "@" not in name else (0, (1, 3))
+        ax1.plot(s["t"], s["x1"] * 1e3, color=color, ls=ls, lw=1.0, label=label)
+        ax2.plot(s["t"], s["z1"] * 1e3, color=color, ls=ls, lw=1.0, label=label)
     kb = result.configs[result.controllers[0]].controller.kb
     ax1.set_xlabel("t [s]")
     ax1.set_ylabel("rod position $x_1$ [mm]")
@@ -332,9 +348,10 @@ def rate_figure(result: CompareResult):
                if r["controller"] == name and r["rms_z1_settled"] is not None]
         if pts:
             f, e = zip(*pts)
-            color, label = STYLE.get(name, ("k", name))
-            ax.plot(f, np.array(e) * 1e3, marker="o", ms=4, color=color,
-                    ls=DASHES.get(name, "-"), label=label)
+            color, label = _style(name, STYLE)
+            ls = DASHES.get(split_name(name)[0], "-") if "@" not in name else (0, (1, 3))
+            ax.plot(f, np.array(e) * 1e3, marker="o", ms=4, color=color, ls=ls,
+                    label=label)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("sampling rate 1/T [Hz]")
@@ -343,6 +360,14 @@ def rate_figure(result: CompareResult):
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
     return fig
+
+
+def _style(name: str, style: dict) -> tuple[str, str]:
+    """Colour and label of an entry; ``NAME@PRESET`` in black, labelled with its preset."""
+    base, preset = split_name(name)
+    if preset is not None:
+        return "black", f"{style.get(base, ('k', base))[1]}, {preset} preset's gains"
+    return style.get(base, ("k", base))
 
 
 def _mm(v) -> str:
@@ -454,7 +479,8 @@ def summary(result: CompareResult) -> dict:
 def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool = False
                   ) -> Path:
     """Write ``report.md``, ``table.csv``, ``metrics.json``, ``tracking.png``/``.pdf``,
-    ``sample_rate.png``/``.pdf``, one scenario per controller (``scenarios/NAME.toml``),
+    ``sample_rate.png``/``.pdf``, one scenario per controller (``scenarios/NAME.toml``;
+    ``NAME@PRESET`` as ``NAME_at_PRESET.toml``),
     ``scenario.toml`` (the first controller's) and ``provenance.json``, staged and moved
     into place when complete (:func:`hydroknee.outputs.staged_directory`)."""
     from .ladder import _jsonable
@@ -478,7 +504,7 @@ def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool 
         for name in result.controllers:
             sc = Scenario.from_config(result.configs[name], preset=result.presets[name],
                                       description=f"hydroknee compare: {name}")
-            (scen / f"{name}.toml").write_text(prov.scenario_text(
+            (scen / f"{name.replace('@', '_at_')}.toml").write_text(prov.scenario_text(
                 sc, f"{name} in hydroknee compare --preset {result.plant}; repeat one seed "
                     f"with hydroknee simulate --scenario scenarios/{name}.toml"))
         (stage / SCENARIO_FILE).write_text(prov.scenario_text(
@@ -495,7 +521,7 @@ def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool 
 
 
 __all__ = ["COMPARE_CONTROLLERS", "COMPARE_SEEDS", "COMPARE_DURATION", "CompareResult",
-           "tuned_preset", "controller_config", "run_compare", "rate_grid", "table_rows",
+           "split_name", "tuned_preset", "controller_config", "run_compare", "rate_grid", "table_rows",
            "rows_table",
            "rate_rows", "tracking_figure", "rate_figure", "markdown_table", "rate_table",
            "winner", "render_report", "summary", "write_compare", "TABLE_COLUMNS"]

@@ -27,7 +27,7 @@ import numpy as np
 from ..plant.servo_valve import model_valve_gain
 from ..presets import get as get_preset
 from ..sweep.report import wilson_interval
-from .compare import _mean_interval, tuned_preset
+from .compare import _mean_interval, split_name, tuned_preset
 
 #: Seed of the Monte Carlo draws (the robustness study's).
 HELDOUT_RANDOM_SEED = 2026
@@ -44,6 +44,7 @@ def heldout_spec(plant: str, controller: str, *, samples: int, seeds: str,
                  duration: float) -> str:
     """The sweep spec (TOML text) of one controller's held-out evaluation."""
     preset = tuned_preset(plant, controller)
+    controller = split_name(controller)[0]
     kv = model_valve_gain(get_preset(preset))
     lines = [f"# held-out evaluation of {controller} on the {plant} plant "
              "(hydroknee.experiments.compare_heldout)",
@@ -63,8 +64,8 @@ def run_heldout(plant: str, controllers: Sequence[str], out_dir: str | os.PathLi
                 samples: int = 100, seeds: str = "10-11", duration: float = 3.0,
                 workers: int = 2, progress: Callable[[str], None] | None = None) -> dict:
     """Run the held-out sweeps of ``controllers`` on ``plant`` into ``out_dir`` (one
-    ``<controller>.toml`` spec and ``<controller>.zarr`` store each, resumable) and
-    return :func:`summarise` of them."""
+    ``<controller>.toml`` spec and ``<controller>.zarr`` store each, resumable; an entry
+    ``NAME@PRESET`` runs NAME with PRESET's gains) and return :func:`summarise` of them."""
     from .. import sweep
 
     out = Path(out_dir)
@@ -90,7 +91,7 @@ def summarise(plant: str, controllers: Sequence[str], out_dir: str | os.PathLike
     out = Path(out_dir)
     data = {}
     for name in controllers:
-        ds = sweep.open_dataset(out / f"{name}.zarr").sel(controller=name)
+        ds = sweep.open_dataset(out / f"{name}.zarr").sel(controller=split_name(name)[0])
         rms = ds["rms_z1_settled"].values.ravel()
         stopped = ds["stopped_early"].values.ravel()
         data[name] = {
@@ -185,4 +186,29 @@ def heldout_table(summary: dict) -> str:
             f"[{sig(r['p_low'])}, {sig(r['p_high'])}] | {r['stopped']} | {rms} | {qs} | "
             f"{ratio} | {better} | {mm(r.get('max_settled'))} | "
             f"{'-' if r.get('max_u_settled') is None else sig(r['max_u_settled'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def summary_table(summaries: Sequence[dict]) -> str:
+    """The README's table: per controller, on each plant, the held-out settled RMS error
+    (mean and its 95 % interval) and P(|z1| >= kb) (Markdown, mm)."""
+    from .report import sig
+
+    names = list(dict.fromkeys(n for s in summaries for n in s["controllers"]))
+    head = "| controller | " + " | ".join(
+        f"{s['plant']}: settled RMS [mm] (95 % CI) | {s['plant']}: P(\\|z1\\| >= kb)"
+        for s in summaries) + " |"
+    lines = [head, "|---|" + "---|---|" * len(summaries)]
+    for name in names:
+        cells = []
+        for s in summaries:
+            r = next((x for x in s["rows"] if x["controller"] == name), None)
+            if r is None or "rms_mean" not in r:
+                cells += ["-", "-" if r is None else f"{sig(r['p_violation'])}"]
+                continue
+            cells.append(f"{sig(r['rms_mean'] * 1e3)} ({sig(r['rms_low'] * 1e3)}-"
+                         f"{sig(r['rms_high'] * 1e3)})"
+                         + (f", {r['stopped']} of {r['runs']} stopped" if r["stopped"] else ""))
+            cells.append(f"{r['violations']}/{r['runs']}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -294,6 +294,27 @@ def fair_tune(plant: str, controller: str, *, budget: int = 240,
             "wall_s": round(time.perf_counter() - t0, 1)}
 
 
+def search_table(record: dict) -> str:
+    """docs/search.md's table of one plant's fair searches (Markdown): per controller the
+    budget, the feasible evaluations, the starting point's cost, the best cost and the
+    best gains."""
+    from ..report import sig
+
+    lines = ["| controller | evaluations | feasible | start [mm] | best [mm] | at evaluation | "
+             "best gains |", "|---|---|---|---|---|---|---|"]
+    for name, s in record["searches"].items():
+        start = s["rows"][0]
+        start_cost = sig(start["cost"] * 1e3) if start["feasible"] else \
+            f"infeasible ({start['failure']})"
+        best = s["best"]
+        gains = ", ".join(f"{k.split('.', 1)[1]} = {sig(v)}" for k, v in best["gains"].items()) \
+            if best else "-"
+        lines.append(f"| {name} | {s['evaluations']} | {s['n_feasible']} | {start_cost} | "
+                     f"{sig(best['cost'] * 1e3) if best else '-'} | "
+                     f"{best['evaluation'] if best else '-'} | {gains} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """``python -m hydroknee.experiments.search.fair --plant P --out FILE.json``."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -1,0 +1,36 @@
+"""docs/comparison.md and the README carry the comparison's tables as generated from the
+recorded results (docs/comparison/*.json, docs/figures/comparison/*/metrics.json)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from hydroknee.experiments.compare import rows_table
+from hydroknee.experiments.compare_heldout import heldout_table, summary_table
+
+ROOT = Path(__file__).resolve().parents[2]
+PLANTS = ("retuned", "physical")
+
+
+def _heldout(plant):
+    return json.loads((ROOT / "docs" / "comparison" / f"heldout-{plant}.json").read_text())
+
+
+@pytest.mark.parametrize("plant", PLANTS)
+def test_comparison_page_shows_the_recorded_tables(plant):
+    page = (ROOT / "docs" / "comparison.md").read_text()
+    assert heldout_table(_heldout(plant)) in page
+    nominal = json.loads((ROOT / "docs" / "figures" / "comparison" / plant /
+                          "metrics.json").read_text())
+    assert rows_table(nominal["table"]) in page
+    for fig in ("tracking.png", "sample_rate.png"):
+        assert (ROOT / "docs" / "figures" / "comparison" / plant / fig).exists()
+        assert f"figures/comparison/{plant}/{fig}" in page
+
+
+def test_readme_shows_the_comparison():
+    readme = (ROOT / "README.md").read_text()
+    assert summary_table([_heldout(p) for p in PLANTS]) in readme
