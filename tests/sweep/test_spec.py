@@ -50,8 +50,8 @@ BAD_SPECS = [
     ("controller-switch-in-grid", HEAD + '[grid]\n"controller.barrier" = [true, false]\n',
      ["controller.barrier", "`controllers`"]),
     ("seed-in-section", HEAD + "[simulation]\nseed = 3\n", ["simulation.seed", "`seeds`"]),
-    ("unknown-controller", 'preset = "retuned"\ncontrollers = ["sf", "pid"]\n',
-     ["controllers = 'pid'", "unknown controller"]),
+    ("unknown-controller", 'preset = "retuned"\ncontrollers = ["sf", "lqr"]\n',
+     ["controllers = 'lqr'", "unknown controller"]),
     ("no-controllers", 'preset = "retuned"\n', ["controllers", "names no controller"]),
     ("bad-seeds", HEAD + 'seeds = "5-1"\n', ["seeds = '5-1'", "A <= B"]),
     ("no-samples", HEAD + '[random]\n"plant.mass" = { dist = "uniform", relative = 0.1 }\n',
@@ -85,13 +85,13 @@ def test_bad_spec_exit_2_names_the_problem(tmp_path, case):
 
 
 def test_every_problem_is_reported_at_once(tmp_path):
-    text = ('preset = "retuned"\ncontrollers = ["sf", "pid"]\nsedes = 1\n[grid]\n'
+    text = ('preset = "retuned"\ncontrollers = ["sf", "lqr"]\nsedes = 1\n[grid]\n'
             '"plant.mass" = [-1.0]\n[random]\nsamples = 2\n"plant.damping" = '
             '{ dist = "normal", mean = 1.0, std = -2.0 }\n')
     with pytest.raises(SweepError) as err:
         load(write_spec(tmp_path, text))
     msg = err.value.message()
-    for f in ("controllers = 'pid'", "sedes", "plant.mass = -1.0", "random.plant.damping.std"):
+    for f in ("controllers = 'lqr'", "sedes", "plant.mass = -1.0", "random.plant.damping.std"):
         assert f in msg
     assert "(4 problems)" in msg
 

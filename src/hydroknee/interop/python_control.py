@@ -13,7 +13,8 @@ Signals (SI units): plant inputs ``u`` [V], ``fd``, ``fe`` [m/s^2]; plant states
 ``vs`` [V/s] (the spool, at rest without spool dynamics); plant outputs ``xp``, ``vp``
 and the physical chamber pressures ``Pb``, ``Ps``
 (:func:`~hydroknee.plant.cylinder.chamber_pressure`); controller inputs the plant
-outputs; controller states ``Z_hat``, ``w1``, ``w2``, ``W0 ... W{N-1}``; controller
+outputs; controller states ``Z_hat``, ``w1``, ``w2``, ``C0 ... C2`` (the baselines', zero under the
+law of section 3: continuous control is that law's), ``W0 ... W{N-1}``; controller
 output ``u``. The reference is evaluated inside the controller from time. The relief
 valve acts through the rate clamp only here (the fixed-step kernel also projects the
 state at the end of each step).
@@ -92,7 +93,7 @@ def controller_system(config: Config, name: str = "controller"):
     def output(t, xc, y, params):
         return np.array([_eval(t, xc, y)])
 
-    states = ["Z_hat", "w1", "w2"] + [f"W{i}" for i in range(n_w)]
+    states = ["Z_hat", "w1", "w2", "C0", "C1", "C2"] + [f"W{i}" for i in range(n_w)]
     return ct.nlsys(update, output, inputs=list(PLANT_OUTPUTS), outputs=["u"], states=states,
                     name=name)
 
