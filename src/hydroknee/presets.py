@@ -104,6 +104,95 @@ PRESET_OVERRIDES: dict[str, dict[str, object]] = {
 #: docs/search/fair-<plant>.json): one preset ``<plant>-<controller>`` each.
 FAIR_GAINS: dict[str, dict[str, dict[str, float]]] = {
     # BEGIN FAIR_GAINS (written from the search records)
+    "retuned": {
+        "sf": {
+            "controller.k1": 7.405,
+            "controller.k2": 2474.0,
+            "controller.k3": 8476.0,
+            "controller.kd": 154.4,
+            "controller.adaptation_gain": 148.5,
+            "controller.sigma": 0.01892,
+            "controller.observer_epsilon": 0.001167,
+        },
+        "pid": {
+            "controller.pid_kp": 21.94,
+            "controller.pid_ki": 725.1,
+            "controller.pid_kd": 0.02583,
+            "controller.pid_acceleration_feedforward": 0.0001209,
+        },
+        "ladrc": {
+            "controller.ladrc_controller_bandwidth": 31.84,
+            "controller.ladrc_observer_bandwidth": 310.4,
+            "controller.ladrc_acceleration_feedforward": 1.282e-05,
+        },
+        "sf-dbi": {
+            "controller.k1": 7.035,
+            "controller.k2": 5120.0,
+            "controller.k3": 4440.0,
+            "controller.kd": 222.9,
+            "controller.adaptation_gain": 445.1,
+            "controller.sigma": 0.01659,
+            "controller.observer_epsilon": 0.0005306,
+        },
+        "sf-noblf": {
+            "controller.k1": 7.247,
+            "controller.k2": 9422.0,
+            "controller.k3": 6976.0,
+            "controller.kd": 120.4,
+            "controller.adaptation_gain": 11.74,
+            "controller.sigma": 0.5125,
+            "controller.observer_epsilon": 0.0003307,
+        },
+        "of": {
+            "controller.k1": 7.46,
+            "controller.k2": 1492.0,
+            "controller.k3": 9367.0,
+            "controller.kd": 188.7,
+            "controller.adaptation_gain": 355.8,
+            "controller.sigma": 0.0008071,
+            "controller.observer_epsilon": 0.0003298,
+        },
+    },
+    "physical": {
+        "sf": {
+            "controller.k1": 570.7,
+            "controller.k2": 346.1,
+            "controller.k3": 660.8,
+            "controller.kd": 655.4,
+            "controller.adaptation_gain": 6.106,
+            "controller.sigma": 0.04263,
+            "controller.observer_epsilon": 0.01444,
+        },
+        "pid": {
+            "controller.pid_kp": 143.7,
+            "controller.pid_ki": 28170.0,
+            "controller.pid_kd": 0.08951,
+            "controller.pid_acceleration_feedforward": 7.737e-05,
+        },
+        "ladrc": {
+            "controller.ladrc_controller_bandwidth": 876.6,
+            "controller.ladrc_observer_bandwidth": 92.99,
+            "controller.ladrc_acceleration_feedforward": 0.001608,
+        },
+        "sf-noblf": {
+            "controller.k1": 368.0,
+            "controller.k2": 1103.0,
+            "controller.k3": 1156.0,
+            "controller.kd": 3.041,
+            "controller.adaptation_gain": 19.17,
+            "controller.sigma": 0.006848,
+            "controller.observer_epsilon": 0.008684,
+        },
+        "of": {
+            "controller.k1": 845.8,
+            "controller.k2": 691.4,
+            "controller.k3": 1048.0,
+            "controller.kd": 9.362,
+            "controller.adaptation_gain": 1046.0,
+            "controller.sigma": 0.2309,
+            "controller.observer_epsilon": 0.005066,
+        },
+    },
     # END FAIR_GAINS
 }
 

@@ -36,6 +36,7 @@ from ..presets import PRESETS, get as get_preset
 from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
 from ..sim.batch import simulate_many
 from ..sim.results import RunResult
+from ..sim.step import StepError, resolve_step
 from ..sweep.report import wilson_interval
 from .report import sig
 
@@ -119,7 +120,9 @@ class CompareResult:
     sample_periods : tuple of float
         Periods of the sample-rate runs [s].
     rate_runs : dict
-        Controller to its runs at each sample period (first seed; no series).
+        Controller to its runs at each sample period (first seed); ``None`` where the
+        automatic plant step (``simulation.dt = "auto"``) found no step meeting the
+        tolerance.
     """
 
     plant: str
@@ -192,6 +195,7 @@ def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CON
             labels.append(name)
     n_main = len(flat)
     rate_keys = []
+    no_step: dict[tuple[str, float], str] = {}
     for name in controllers:
         for T in periods:
             try:
@@ -200,6 +204,11 @@ def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CON
             except ValueError:
                 continue
             if cfg.sim.dt != "auto" and abs(T / cfg.sim.dt - round(T / cfg.sim.dt)) > 1e-9:
+                continue
+            try:
+                cfg, _ = resolve_step(cfg)  # simulation.dt = "auto": choose it now
+            except StepError as exc:  # no step meets the tolerance at this period
+                no_step[(name, T)] = str(exc)
                 continue
             flat.append(cfg)
             labels.append(name)
@@ -211,6 +220,8 @@ def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CON
     rate_runs = {name: {} for name in controllers}
     for (name, T), r in zip(rate_keys, results[n_main:]):
         rate_runs[name][T] = r
+    for (name, T) in no_step:
+        rate_runs[name][T] = None
     return CompareResult(plant=plant, controllers=controllers, presets=presets,
                          configs=configs, seeds=seeds, runs=runs,
                          sample_periods=periods, rate_runs=rate_runs)
@@ -299,6 +310,10 @@ def rate_rows(result: CompareResult) -> list[dict]:
     rows = []
     for name in result.controllers:
         for T, r in sorted(result.rate_runs[name].items()):
+            if r is None:
+                rows.append({"controller": name, "sample_period": T, "rms_z1_settled": None,
+                             "event": "no plant step meets the tolerance"})
+                continue
             m = r.metrics
             rows.append({"controller": name, "sample_period": T,
                          "rms_z1_settled": None if m["stopped_early"] else m["rms_z1_settled"],
