@@ -116,3 +116,17 @@ def test_traces_are_an_option(tmp_path):
     n = r.series["z1"].size
     assert np.array_equal(ds["series.z1"].values[0, 2, :n], r.series["z1"])
     assert np.array_equal(ds["time"].values[:n], r.series["t"])
+
+
+def test_a_sweep_of_a_preset_with_the_automatic_plant_step_runs(tmp_path):
+    """The physical preset chooses its plant step (simulation.dt = "auto"): its store's
+    schema is built without a step, and each run's metrics carry the step it used."""
+    from hydroknee import sweep
+
+    text = ('preset = "physical"\ncontrollers = ["pid"]\nseeds = "0"\nduration = 0.02\n'
+            '[random]\nsamples = 2\nseed = 1\n"plant.mass" = { dist = "uniform", relative = 0.2 }\n')
+    plan, _ = sweep.load(text=text)
+    sweep.run(plan, tmp_path / "s.zarr", scheduler="local", workers=1)
+    ds = sweep.open_dataset(tmp_path / "s.zarr")
+    assert ds["dt"].values.size == 2
+    assert (ds["dt"].values > 0).all() and (ds["dt"].values <= 1e-3).all()

@@ -92,6 +92,9 @@ def metric_schema(config: Config) -> list[Variable]:
     from ..sim.packing import initial_state
     from ..sim.results import metrics_from
 
+    if config.sim.dt == "auto":  # only the types are read: any step will do
+        step = config.controller.sample_period or 1e-5
+        config = config.model_copy(update={"sim": config.sim.model_copy(update={"dt": step})})
     acc = np.zeros(L.N_ACC)
     getattr(init_accumulators, "py_func", init_accumulators)(acc)
     sample = metrics_from(acc, L.OK, config, initial_state(config))
