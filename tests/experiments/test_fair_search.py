@@ -64,3 +64,11 @@ def test_search_page_shows_the_recorded_searches(plant):
 
     record = json.loads((ROOT / "docs" / "search" / f"fair-{plant}.json").read_text())
     assert search_table(record) in (ROOT / "docs" / "search.md").read_text()
+
+
+def test_comparison_page_shows_the_training_costs():
+    from hydroknee.experiments.search.fair import training_table
+
+    records = [json.loads((ROOT / "docs" / "search" / f"fair-{p}.json").read_text())
+               for p in FAIR_PLANTS]
+    assert training_table(records) in (ROOT / "docs" / "comparison.md").read_text()

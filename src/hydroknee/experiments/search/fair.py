@@ -315,6 +315,22 @@ def search_table(record: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def training_table(records: Sequence[dict]) -> str:
+    """docs/comparison.md's table of the best training cost of each controller on each
+    plant (Markdown, mm)."""
+    from ..report import sig
+
+    lines = ["| plant | " + " | ".join(FAIR_CONTROLLERS) + " |",
+             "|---|" + "---|" * len(FAIR_CONTROLLERS)]
+    for record in records:
+        cells = []
+        for name in FAIR_CONTROLLERS:
+            best = record["searches"][name]["best"]
+            cells.append("no feasible point" if best is None else f"{sig(best['cost'] * 1e3)} mm")
+        lines.append(f"| {record['plant']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """``python -m hydroknee.experiments.search.fair --plant P --out FILE.json``."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
