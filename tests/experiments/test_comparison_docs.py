@@ -26,6 +26,9 @@ def test_comparison_page_shows_the_recorded_tables(plant):
     nominal = json.loads((ROOT / "docs" / "figures" / "comparison" / plant /
                           "metrics.json").read_text())
     assert rows_table(nominal["table"]) in page
+    blf = json.loads((ROOT / "docs" / "figures" / "comparison" / f"blf-{plant}" /
+                      "metrics.json").read_text())
+    assert rows_table(blf["table"]) in page
     for fig in ("tracking.png", "sample_rate.png"):
         assert (ROOT / "docs" / "figures" / "comparison" / plant / fig).exists()
         assert f"figures/comparison/{plant}/{fig}" in page
