@@ -146,7 +146,7 @@ BAD_INPUTS = [
     ("set-without-equals", "args", ["simulate", *SHORT, "--set", "plant.mass"],
      ["plant.mass", "KEY=VALUE"]),
     ("unknown-preset", "args", ["simulate", *SHORT, "--preset", "retund"],
-     ["preset = 'retund'", "did you mean 'retuned'?", "paper, calibrated, retuned"]),
+     ["preset = 'retund'", "did you mean 'retuned'", "paper, calibrated, retuned"]),
     ("file-unknown-section", "file", "[plnt]\nmass = 10.0\n",
      ["plnt", "did you mean plant?", "a section"]),
     ("file-unknown-preset", "file", 'preset = "papr"\n', ["preset = 'papr'", "'paper'"]),

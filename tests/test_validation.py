@@ -20,7 +20,25 @@ def _keys(problems):
     return [p.key for p in problems]
 
 
-@pytest.mark.parametrize("name", presets.PRESETS)
+_TUNED = tuple(presets.PRESETS[len(presets.STUDY_PRESETS) + 1:])
+
+
+def test_tuned_presets_come_after_the_four_base_presets():
+    assert presets.PRESETS[:4] == ("paper", "calibrated", "retuned", "physical")
+    assert _TUNED and all(n.split("-", 1)[0] in ("retuned", "physical") for n in _TUNED)
+
+
+@pytest.mark.parametrize("name", _TUNED)
+def test_tuned_presets_have_no_error_for_their_controller(name):
+    """The fair tuning refused every point with a validation error; its presets keep the
+    warnings of their plant (the physical one's 1 kHz sampled law near its bound)."""
+    controller = name.split("-", 1)[1]
+    sc = from_preset(name)
+    assert sc.controller_name == controller
+    assert [p for p in check(sc, [controller]) if p.severity == "error"] == []
+
+
+@pytest.mark.parametrize("name", presets.PRESETS[:4])
 def test_presets_are_clean_for_the_whole_study(name):
     """No problem, but for the physical preset's documented one: its gains sit near the
     1 kHz sampled law's bound (docs/search.md: below the warning threshold no gains keep

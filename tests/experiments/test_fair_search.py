@@ -48,6 +48,9 @@ def test_tuned_presets_are_the_recorded_best_points(plant):
     for name, search in record["searches"].items():
         assert search["evaluations"] == search["budget"]
         best = search["best"]
+        if best is None:  # no feasible point: no preset, the comparison uses the plant's
+            assert search["n_feasible"] == 0 and f"{plant}-{name}" not in presets.PRESETS
+            continue
         cfg = presets.get(f"{plant}-{name}")
         obj = FairObjective(plant, name, search["duration"], tuple(search["seeds"]))
         expected = obj.config(obj.overrides(best["x"]))

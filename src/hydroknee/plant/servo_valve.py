@@ -128,7 +128,8 @@ def steady_pressures(plant, load_force: float, extending: bool) -> tuple[float, 
       ``Ps = (tau^2 Ab Psup + Ab Pt - F) / (tau^2 Ab + As)``.
     """
     Ab, As = plant.area_b, plant.area_s
-    tau2 = (Ab / As) ** 2
+    tau = Ab / As
+    tau2 = tau * tau  # inf, not OverflowError, for an extreme area ratio
     Psup, Pt = plant.supply_pressure, plant.tank_pressure
     den = tau2 * Ab + As
     if extending:
