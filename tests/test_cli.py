@@ -9,7 +9,7 @@ import os
 import pytest
 from click.testing import CliRunner
 
-from hydroknee import presets
+from hydroknee import presets, simulate
 from hydroknee.cli import EVENT_EXIT_CODES, main
 from hydroknee.scenario import load
 from hydroknee.sim.results import read_csv
@@ -37,6 +37,23 @@ BAD_INPUTS = [
     ("external-leakage-negative", "set", ["plant.external_leakage=-1"],
      ["plant.external_leakage", ">= 0 m^3/(s Pa)"]),
     ("deadband-negative", "set", ["plant.deadband_upper=-0.1"], ["plant.deadband_upper", ">= 0 V"]),
+    ("pid-kp-negative", "set", ["controller.pid_kp=-1"], ["controller.pid_kp = -1.0", "> 0 1/s"]),
+    ("pid-filter-zero", "set", ["controller.pid_derivative_filter=0"],
+     ["controller.pid_derivative_filter = 0.0", "> 0 s"]),
+    ("ladrc-observer-zero", "set", ["controller.ladrc_observer_bandwidth=0"],
+     ["controller.ladrc_observer_bandwidth = 0.0", "> 0 rad/s"]),
+    ("controller-kind-unknown", "set", ["controller.kind=mpc"],
+     ["controller.kind", "'backstepping', 'pid', 'ladrc'"]),
+    ("deadband-band-zero", "set", ["controller.deadband_band=0"],
+     ["controller.deadband_band", "> 0 V"]),
+    # 1 kHz sampling: kp T = 1500 * 1e-3 = 1.5 >= 0.6 * 2, refused from kp = 1200 1/s
+    ("pid-kp-beyond-the-sampled-bound", "args",
+     ["simulate", *SHORT, "--controller", "pid", "--set", "controller.sample_period=1e-3",
+      "--set", "controller.pid_kp=1500"],
+     ["controller.pid_kp = 1500.0", "< 1200 1/s"]),
+    ("pid-continuous", "args",
+     ["simulate", *SHORT, "--controller", "pid", "--set", "controller.sample_period=0"],
+     ["controller.sample_period = 0.0", "sampled-data laws only"]),
     # leakage rate beta_e (Cli + Cle)(1/Vb + 1/Vs) = 0.9e9 * (1e-9 + 1e-14) * (1/92e-6 + 1/7e-6)
     # = 0.9e9 * 1.00001e-9 * (10869.57 + 142857.14) = 138355 1/s; 0.5 / 138355 = 3.614e-6 s
     ("leakage-too-stiff-for-dt", "set", ["plant.internal_leakage=1e-9"],
@@ -129,7 +146,7 @@ BAD_INPUTS = [
     ("set-without-equals", "args", ["simulate", *SHORT, "--set", "plant.mass"],
      ["plant.mass", "KEY=VALUE"]),
     ("unknown-preset", "args", ["simulate", *SHORT, "--preset", "retund"],
-     ["preset = 'retund'", "did you mean 'retuned'?", "paper, calibrated, retuned"]),
+     ["preset = 'retund'", "did you mean 'retuned'", "paper, calibrated, retuned"]),
     ("file-unknown-section", "file", "[plnt]\nmass = 10.0\n",
      ["plnt", "did you mean plant?", "a section"]),
     ("file-unknown-preset", "file", 'preset = "papr"\n', ["preset = 'papr'", "'paper'"]),
@@ -243,6 +260,15 @@ def repo_cwd(monkeypatch):
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     monkeypatch.chdir(root)
     return root
+
+
+@pytest.mark.parametrize("command", [["simulate", *SHORT], ["batch", "--seeds", "0"]])
+def test_unknown_controller_name_is_a_usage_error_listing_the_names(command, tmp_path):
+    res = _run([*command, "--controller", "lqr", "--out", str(tmp_path / "out")])
+    assert res.exit_code == 2 and "Traceback" not in res.output
+    for text in ("--controller", "'lqr'", "'pid'", "'ladrc'", "'sf-dbi'"):
+        assert text in res.stderr, res.stderr
+    assert not (tmp_path / "out").exists()
 
 
 def test_table_has_enough_distinct_cases():
@@ -585,3 +611,66 @@ def test_bode_refuses_an_existing_output(tmp_path):
     res = _run(["bode", "--quiet", "--duration", "0.05", "--out", str(out)])
     assert res.exit_code == 2 and "exists" in res.stderr
     assert (out / "keep.txt").read_text() == "precious"
+
+
+# ---- compare ------------------------------------------------------------------------------
+
+def test_compare_writes_its_table_figures_and_report(tmp_path):
+    out = tmp_path / "compare"
+    res = _run(["compare", "--quiet", "--preset", "retuned", "--controllers", "sf,pid,ladrc",
+                "--seeds", "3-4", "--duration", "0.05", "--set", "controller.sample_period=1e-4",
+                "--set", "simulation.settle_time=0.02",
+                "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    for name in ("report.md", "metrics.json", "table.csv", "tracking.png", "tracking.pdf",
+                 "sample_rate.png", "sample_rate.pdf", "scenario.toml", "provenance.json",
+                 "scenarios/sf.toml", "scenarios/pid.toml", "scenarios/ladrc.toml"):
+        assert (out / name).exists(), name
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert [r["controller"] for r in metrics["table"]] == ["sf", "pid", "ladrc"]
+    assert all(r["runs"] == 2 for r in metrics["table"])
+    assert metrics["table"][0]["ratio_to_first"] == pytest.approx(1.0)
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["command"] == "compare" and prov["seeds"] == [3, 4]
+    # a controller's scenario repeats its first-seed run
+    sc = load(out / "scenarios" / "pid.toml")
+    assert sc.controller_name == "pid"
+    again = simulate(sc.config(), seed=3)
+    assert again.metrics["rms_z1"] == metrics["runs"]["pid"][0]["rms_z1"]
+
+
+def test_compare_refuses_an_existing_output(tmp_path):
+    out = tmp_path / "compare"
+    out.mkdir()
+    res = _run(["compare", "--quiet", "--duration", "0.01", "--out", str(out)])
+    assert res.exit_code == 2 and "exists" in res.stderr and "--force" in res.stderr
+    assert list(out.iterdir()) == []
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--controllers", "sf,lqr"], ["'lqr'", "unknown controller", "pid", "ladrc", "sf-dbi"]),
+    (["--controllers", "sf,sf"], ["repeated"]),
+    (["--set", "controller.pid_ki=-3"], ["controller.pid_ki = -3.0", ">= 0 1/s^2"]),
+    (["--seeds", "x"], ["--seeds"]),
+    (["--preset", "nope"], ["--preset 'nope'", "retuned", "physical"]),
+])
+def test_compare_bad_input_exits_2(args, expected, tmp_path):
+    out = tmp_path / "compare"
+    res = _run(["compare", "--quiet", "--duration", "0.01", *args, "--out", str(out)])
+    assert res.exit_code == 2, res.output
+    assert "Traceback" not in res.output
+    for text in expected:
+        assert text in res.stderr, res.stderr
+    assert not out.exists()
+
+
+def test_ladder_runs_the_baselines_too(tmp_path):
+    out = tmp_path / "ladder"
+    res = _run(["ladder", "--quiet", "--duration", "0.02", "--controllers", "sf,pid,ladrc",
+                "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert {r["controller"] for r in metrics["rows"]} == {"sf", "pid", "ladrc"}
+    assert len(metrics["rows"]) == 7 * 3
+    bad = _run(["ladder", "--quiet", "--controllers", "pid,mpc", "--out", str(tmp_path / "x")])
+    assert bad.exit_code == 2 and "'mpc'" in bad.stderr

@@ -92,6 +92,9 @@ def metric_schema(config: Config) -> list[Variable]:
     from ..sim.packing import initial_state
     from ..sim.results import metrics_from
 
+    if config.sim.dt == "auto":  # only the types are read: any step will do
+        step = config.controller.sample_period or 1e-5
+        config = config.model_copy(update={"sim": config.sim.model_copy(update={"dt": step})})
     acc = np.zeros(L.N_ACC)
     getattr(init_accumulators, "py_func", init_accumulators)(acc)
     sample = metrics_from(acc, L.OK, config, initial_state(config))
@@ -180,7 +183,7 @@ def template(plan: SweepPlan):
         elif dim == "sample":
             attrs = {"long_name": "Monte Carlo draw"}
         elif dim == "controller":
-            attrs = {"long_name": "study controller (hydroknee.params.CONTROLLERS)"}
+            attrs = {"long_name": "controller (hydroknee.params.FEEDBACK_CONTROLLERS)"}
         coords[dim] = (dim, values, attrs)
     data = {}
     chunks = plan.chunk_shape
