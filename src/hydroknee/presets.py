@@ -201,8 +201,19 @@ FAIR_GAINS: dict[str, dict[str, dict[str, float]]] = {
 }
 
 
+#: What the fair comparison (docs/comparison.md) holds on top of each plant's preset, for
+#: every controller: on ``physical`` the rod starts at rest at ``x1 = 0``, 37.5 mm from
+#: the reference, the start of the paper's study (the comparison was tuned and run so,
+#: before the ``physical`` preset itself started at the reference).
+COMPARISON_PLANT: dict[str, dict[str, object]] = {
+    "retuned": {},
+    "physical": {"initial.rod_position": 0.0},
+}
+
+
 def _fair_presets() -> dict[str, dict[str, object]]:
-    """``<plant>-<controller>``: the plant's preset, the controller's switches (its
+    """``<plant>-<controller>``: the plant's preset with the comparison's conditions
+    (:data:`COMPARISON_PLANT`), the controller's switches (its
     :data:`hydroknee.params.ALL_CONTROLLERS` entry), for the PID and the LADRC the
     deadband inverse (which their searches held on), and the searched gains."""
     from .params import ALL_CONTROLLERS
@@ -212,7 +223,8 @@ def _fair_presets() -> dict[str, dict[str, object]]:
         for name, gains in by_controller.items():
             switches = {f"controller.{k}": v for k, v in ALL_CONTROLLERS[name].items()}
             extra = {"controller.deadband_inverse": True} if name in ("pid", "ladrc") else {}
-            out[f"{plant}-{name}"] = {**PRESET_OVERRIDES[plant], **switches, **extra, **gains}
+            out[f"{plant}-{name}"] = {**PRESET_OVERRIDES[plant], **COMPARISON_PLANT[plant],
+                                      **switches, **extra, **gains}
     return out
 
 

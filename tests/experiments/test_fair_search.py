@@ -12,7 +12,7 @@ import pytest
 from hydroknee import presets
 from hydroknee.experiments.search.fair import (FAIR_PLANTS, POPULATION, FairObjective,
                                                fair_tune, initial_population)
-from hydroknee.params import with_controller
+from hydroknee.params import Config, with_controller
 from hydroknee.scenario import apply_overrides
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -75,3 +75,32 @@ def test_comparison_page_shows_the_training_costs():
     records = [json.loads((ROOT / "docs" / "search" / f"fair-{p}.json").read_text())
                for p in FAIR_PLANTS]
     assert training_table(records) in (ROOT / "docs" / "comparison.md").read_text()
+
+
+@pytest.mark.parametrize("plant", FAIR_PLANTS)
+def test_each_search_ran_on_the_plant_its_preset_names(plant):
+    """The conditions a record says its search held fixed are those the code holds now:
+    a change of the plant's preset (such as where the rod starts) that the searches did
+    not see fails here."""
+    from hydroknee.experiments.search.fair import fixed_overrides
+
+    record = json.loads((ROOT / "docs" / "search" / f"fair-{plant}.json").read_text())
+    for name, search in record["searches"].items():
+        obj = FairObjective(plant, name, search["duration"], tuple(search["seeds"]))
+        now = {k: v for k, v in fixed_overrides(plant, name).items() if k not in obj.keys}
+        assert apply_overrides(Config(), search["fixed"]) == apply_overrides(Config(), now), \
+            name
+
+
+def test_the_comparison_on_the_physical_plant_starts_at_rest():
+    """docs/comparison.md: every entry of the physical comparison starts at x1 = 0, the
+    tuned presets and the entries with another preset's gains alike."""
+    from hydroknee.experiments.compare import controller_config
+    from hydroknee.experiments.compare_heldout import heldout_spec
+
+    assert presets.get("physical").initial.rod_position != 0.0
+    for entry in ("sf", "pid", "sf-dbi", "sf@physical"):
+        _, cfg = controller_config("physical", entry)
+        assert cfg.initial.rod_position == 0.0, entry
+        assert "[initial]\nrod_position = 0.0" in heldout_spec(
+            "physical", entry, samples=2, seeds="10", duration=0.1)

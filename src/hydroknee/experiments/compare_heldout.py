@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..plant.servo_valve import model_valve_gain
-from ..presets import get as get_preset
+from ..presets import COMPARISON_PLANT, get as get_preset
 from ..sweep.report import wilson_interval
 from .compare import _mean_interval, split_name, tuned_preset
 
@@ -54,8 +54,12 @@ def heldout_spec(plant: str, controller: str, *, samples: int, seeds: str,
              f'controllers = ["{controller}"]', f'seeds = "{seeds}"',
              f"duration = {float(duration)!r}", "",
              "[controller]", f"valve_gain = {kv!r}   # the nominal model: a drawn kv is a "
-             "model error", "",
-             "[random]", f"samples = {int(samples)}", f"seed = {HELDOUT_RANDOM_SEED}"]
+             "model error", ""]
+    # the comparison's conditions of the plant, for every entry (presets.COMPARISON_PLANT)
+    for key, value in COMPARISON_PLANT.get(plant, {}).items():
+        section, _, name = key.partition(".")
+        lines += [f"[{section}]", f"{name} = {value!r}", ""]
+    lines += ["[random]", f"samples = {int(samples)}", f"seed = {HELDOUT_RANDOM_SEED}"]
     lines += [f'"{k}" = {{ dist = "uniform", relative = 0.2 }}' for k in UNCERTAIN_KEYS[plant]]
     return "\n".join(lines) + "\n"
 

@@ -37,7 +37,7 @@ from scipy.optimize import differential_evolution
 from scipy.stats import qmc
 
 from ...params import with_controller
-from ...presets import PRESET_OVERRIDES
+from ...presets import COMPARISON_PLANT, PRESET_OVERRIDES
 from ...provenance import environment
 from ...scenario import apply_overrides
 from ...params import Config
@@ -103,8 +103,10 @@ def family(controller: str) -> str:
 
 def fixed_overrides(plant: str, controller: str) -> dict[str, object]:
     """What a search holds fixed: the plant preset's overrides (its gains are searched
-    over when they are the controller's), and the deadband inverse for the baselines."""
-    fixed = dict(PRESET_OVERRIDES[plant])
+    over when they are the controller's) with the comparison's conditions
+    (:data:`hydroknee.presets.COMPARISON_PLANT`), and the deadband inverse for the
+    baselines."""
+    fixed = {**PRESET_OVERRIDES[plant], **COMPARISON_PLANT[plant]}
     if family(controller) != "backstepping":
         fixed.update(BASELINE_FIXED)
     return fixed
