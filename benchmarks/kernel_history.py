@@ -32,6 +32,9 @@ COMMITS = [
     ("9a26ec2", "reference and disturbance share one phase evaluation"),
     ("f2fe76f", "no exponential when every RBF activation underflows"),
     ("c6a2678", "controller and plant in one right-hand side again"),
+    ("161e252", "sampled-data default (the law once per step), the fidelity ladder's "
+                "plant codes"),
+    ("7895996", "kernels that index arrays compiled without numba's reference counting"),
 ]
 
 #: The loop timed at every commit: the paper preset with the SPEC's measured working

@@ -639,6 +639,27 @@ def test_compare_writes_its_table_figures_and_report(tmp_path):
     assert again.metrics["rms_z1"] == metrics["runs"]["pid"][0]["rms_z1"]
 
 
+def test_compare_runs_every_entry_on_a_table_scenario(tmp_path):
+    """compare --scenario: the shipped gait's reference reaches every entry, whichever
+    preset its gains come from, and each entry's scenario repeats its run."""
+    gait = os.path.join(os.path.dirname(__file__), os.pardir, "scenarios", "gait",
+                        "gait-retuned.toml")
+    out = tmp_path / "compare"
+    res = _run(["compare", "--quiet", "--scenario", gait, "--controllers", "sf,pid",
+                "--seeds", "3", "--duration", "0.05", "--set", "simulation.settle_time=0.02",
+                "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    for name in ("sf", "pid"):
+        sc = load(out / "scenarios" / f"{name}.toml")
+        assert sc.reference.kind == "table" and sc.reference.file.endswith("synthetic_gait.csv")
+        again = simulate(sc.config(), seed=3)
+        assert again.metrics["rms_z1"] == metrics["runs"][name][0]["rms_z1"]
+    both = _run(["compare", "--quiet", "--scenario", gait, "--preset", "retuned",
+                 "--out", str(tmp_path / "c2")])
+    assert both.exit_code == 2 and "exclusive" in both.stderr
+
+
 def test_compare_refuses_an_existing_output(tmp_path):
     out = tmp_path / "compare"
     out.mkdir()

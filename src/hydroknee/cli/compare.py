@@ -10,7 +10,7 @@ import click
 from ..params import ALL_CONTROLLERS
 from .batch import parse_seeds
 from .common import (InputError, Progress, force_option, load_scenario, output_error,
-                     parse_set, quiet_option, set_option)
+                     parse_set, quiet_option, scenario_option, set_option)
 
 _NAMES = [n for n in ALL_CONTROLLERS if n != "open-loop"]
 
@@ -30,10 +30,34 @@ def parse_controllers(text: str) -> list[str]:
     return names
 
 
+def scenario_overrides(path: str) -> tuple[str, dict]:
+    """``(base preset, dotted keys)`` of a scenario file, its relative table path made
+    absolute: what ``compare --scenario`` applies to every entry on top of the preset its
+    gains come from (through the one override applier)."""
+    from ..scenario import ScenarioError
+    from ..scenario.toml_io import raw_data
+
+    try:
+        raw = raw_data(path)
+    except ScenarioError as exc:
+        raise InputError(exc.message()) from None
+    preset = raw.pop("preset", "paper")
+    raw.pop("description", None)
+    values = {}
+    for section, table in raw.items():
+        if not isinstance(table, dict):
+            raise InputError(f"{path}: top-level key {section!r}: expected a [section] table "
+                             "(or preset, description)")
+        values.update({f"{section}.{key}": value for key, value in table.items()})
+    return str(preset), values
+
+
 @click.command()
-@click.option("--preset", default="retuned", show_default=True,
+@scenario_option
+@click.option("--preset", default=None,
               help="the plant (and reference, disturbance, sampling): retuned or physical "
-                   "for the recorded comparison, or any preset")
+                   "for the recorded comparison, or any preset; with --scenario, the "
+                   "file's preset  [default: retuned]")
 @click.option("--controllers", "controllers_text", default="sf,of,pid,ladrc,sf-dbi",
               show_default=True, help="comma-separated controllers; the first is the "
               "reference of the ratios; NAME@PRESET runs NAME with PRESET's gains (e.g. "
@@ -51,26 +75,35 @@ def parse_controllers(text: str) -> list[str]:
                    "sample_rate.png/.pdf, scenarios/*.toml, scenario.toml, provenance.json")
 @force_option
 @quiet_option
-def compare(preset, controllers_text, gains, seeds, duration, overrides, out_dir, force,
-            quiet):
+def compare(scenario_file, preset, controllers_text, gains, seeds, duration, overrides, out_dir,
+            force, quiet):
     """Run the controllers on the same scenario and seeds, each with its own gains, and
     write the table (settled RMS and max |z1|, P(|z1| >= kb), RMS and max |u|, saturation
     time, control effort), the figures (tracking and error; error against the sample
     rate) and the report.
 
-    A run stopped by an event is recorded (exit code 0).
+    A run stopped by an event is recorded (exit code 0). With --scenario (a recorded
+    gait, say), every entry runs on that file's keys (reference, plant, sampling) on top
+    of the preset its gains come from.
     """
     from ..experiments.compare import run_compare, write_compare
     from ..outputs import OutputExistsError, OutputPathError, check_writable
     from ..presets import PRESETS
     from ..scenario import ScenarioError
 
+    from_file = {}
+    if scenario_file is not None:
+        if preset is not None:
+            raise InputError("--scenario and --preset are exclusive: a scenario file names "
+                             "its base preset in its top-level `preset` key")
+        preset, from_file = scenario_overrides(scenario_file)
+    preset = "retuned" if preset is None else preset
     if preset not in PRESETS:
         raise InputError(f"--preset {preset!r}: unknown preset; expected one of "
                          f"{', '.join(PRESETS)}")
     names = parse_controllers(controllers_text)
     seed_list = parse_seeds(seeds)
-    values = parse_set(overrides)
+    values = {**from_file, **parse_set(overrides)}
     # bad keys and values: exit 2, all at once
     load_scenario(None, preset, values, list(dict.fromkeys(n.partition("@")[0] for n in names)))
     try:
