@@ -21,13 +21,20 @@ LONG_SIMULATE = ["simulate", "--preset", "retuned", "--duration", "300", "--set"
                  "--set", "simulation.log_every=10000"]
 
 
+def _default_sigint():
+    """In the child before exec: SIGINT back to its default. A shell starts background
+    jobs with SIGINT ignored, the child inherits that, and Python then installs no
+    KeyboardInterrupt handler; a user's terminal run has it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 class _Run:
     """A CLI subprocess whose stderr is collected in the background."""
 
     def __init__(self, args, cwd):
         self.cwd = Path(cwd)
         self.proc = subprocess.Popen(CLI + args, cwd=cwd, stdout=subprocess.DEVNULL,
-                                     stderr=subprocess.PIPE)
+                                     stderr=subprocess.PIPE, preexec_fn=_default_sigint)
         self.err = bytearray()
         self.reader = threading.Thread(target=self._read, daemon=True)
         self.reader.start()
