@@ -75,7 +75,6 @@ from .plant.servo_valve import expected_load_force, linearised_flow_gains, relie
 from . import reference_table
 from .scenario import Problem, Scenario, ScenarioError, controller_name, raw_data, resolve
 from .sensors import has_noise
-from .sim.packing import n_steps
 
 #: ``dt * omega_max`` may not exceed this (see the module docstring).
 DT_SAFETY = 0.5

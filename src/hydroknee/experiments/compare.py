@@ -19,8 +19,6 @@ and the runs an event stopped.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -35,7 +33,6 @@ from ..params import ALL_CONTROLLERS, Config, with_controller
 from ..presets import COMPARISON_PLANT, PRESETS, get as get_preset
 from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
 from ..sim.batch import simulate_many
-from ..sim.results import RunResult
 from ..sim.step import StepError, resolve_step
 from ..sweep.report import wilson_interval
 from .report import sig
@@ -500,7 +497,7 @@ def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool 
     ``NAME@PRESET`` as ``NAME_at_PRESET.toml``),
     ``scenario.toml`` (the first controller's) and ``provenance.json``, staged and moved
     into place when complete (:func:`hydroknee.outputs.staged_directory`)."""
-    from .ladder import _jsonable
+    from .ladder import _jsonable, csv_table
     from .plotting import save
 
     first = result.controllers[0]
@@ -508,12 +505,7 @@ def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool 
     with staged_directory(out, force) as stage:
         (stage / "report.md").write_text(render_report(result))
         (stage / "metrics.json").write_text(prov.to_json(_jsonable(summary(result))))
-        buf = io.StringIO()
-        writer = csv.DictWriter(buf, fieldnames=list(TABLE_COLUMNS), lineterminator="\n")
-        writer.writeheader()
-        for row in table_rows(result):
-            writer.writerow({k: "" if v is None else v for k, v in row.items()})
-        (stage / "table.csv").write_text(buf.getvalue())
+        (stage / "table.csv").write_text(csv_table(table_rows(result), TABLE_COLUMNS))
         save(tracking_figure(result), stage, "tracking")
         save(rate_figure(result), stage, "sample_rate")
         scen = stage / "scenarios"

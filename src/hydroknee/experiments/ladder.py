@@ -533,12 +533,7 @@ def write_ladder(result: LadderResult, out: str | os.PathLike, *, force: bool = 
     with staged_directory(out, force) as stage:
         (stage / "report.md").write_text(render_report(result))
         (stage / "metrics.json").write_text(prov.to_json(_jsonable(summary(result))))
-        buf = io.StringIO()
-        writer = csv.DictWriter(buf, fieldnames=list(TABLE_COLUMNS), lineterminator="\n")
-        writer.writeheader()
-        for row in table_rows(result):
-            writer.writerow({k: "" if v is None else v for k, v in row.items()})
-        (stage / "table.csv").write_text(buf.getvalue())
+        (stage / "table.csv").write_text(csv_table(table_rows(result), TABLE_COLUMNS))
         save(ladder_figure(result), stage, "ladder")
         rungs = stage / "rungs"
         rungs.mkdir()
@@ -557,6 +552,17 @@ def write_ladder(result: LadderResult, out: str | os.PathLike, *, force: bool = 
             rungs=[r.name for r in RUNGS],
             duration=result.configs[0].sim.duration)))
     return Path(out)
+
+
+def csv_table(rows, columns) -> str:
+    """CSV text of ``rows`` (dicts) with the header ``columns``; ``None`` is an empty
+    cell (the ``table.csv`` of ``ladder`` and ``compare``)."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: "" if v is None else v for k, v in row.items()})
+    return buf.getvalue()
 
 
 def _jsonable(obj):

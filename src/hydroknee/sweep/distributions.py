@@ -191,7 +191,7 @@ def parse(key: str, table: Any, base_value: Any, annotation) -> tuple[Distributi
     problems = [Problem(f"{where}.{p}", table[p], f"parameters of {name}: "
                         + ", ".join(sorted(allowed)), f"not a parameter of the {name} "
                         "distribution") for p in table if p != "dist" and p not in allowed]
-    problems += [Problem(f"{where}.{p}", "(missing)", f"a number", f"the {name} distribution "
+    problems += [Problem(f"{where}.{p}", "(missing)", "a number", f"the {name} distribution "
                          f"needs {p}") for p in sorted(required) if p not in table]
     if name != "choice" and annotation is not float:
         problems.append(Problem(where, table, "dist = \"choice\" for a key that is not a "
