@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 
 from ..experiments.bode import BODE_AMPLITUDE, BODE_DURATION, BODE_F0, BODE_F1
-from .common import (InputError, Progress, echo_warnings, force_option, load_scenario,
-                     output_error, parse_set, preset_option, quiet_option, scenario_option,
-                     set_option)
+from .common import (InputError, Progress, check_output, echo_warnings, force_option,
+                     load_scenario, output_error, parse_set, preset_option, quiet_option,
+                     scenario_option, set_option)
 
 _POSITIVE = click.FloatRange(min=0, min_open=True)
 
@@ -43,7 +41,7 @@ def bode(scenario_file, preset, overrides, f0, f1, amplitude, offset, duration, 
     with the disturbance off and the rod starting mid-stroke (docs/fidelity.md).
     """
     from ..experiments.bode import chirp_config, run_bode, write_bode
-    from ..outputs import OutputExistsError, OutputPathError, check_writable
+    from ..outputs import OutputExistsError, OutputPathError
     from ..scenario import ScenarioError, Scenario
     from ..validation import validate
 
@@ -58,10 +56,7 @@ def bode(scenario_file, preset, overrides, f0, f1, amplitude, offset, duration, 
         echo_warnings(validate(Scenario.from_config(chirp, preset=scenario.preset)))
     except ScenarioError as exc:
         raise InputError("the chirp experiment is not valid: " + exc.message()) from None
-    try:
-        check_writable(Path(out_dir), force)
-    except (OutputExistsError, OutputPathError) as exc:
-        raise output_error(exc) from None
+    check_output(out_dir, force)
     bar = Progress(not quiet)
     try:
         result = run_bode(base, f0=f0, f1=f1, amplitude=amplitude, offset=offset,

@@ -3,6 +3,8 @@ scenario options and their resolution, output errors and the progress bar."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import signal
 import sys
 
@@ -119,6 +121,17 @@ def load_scenario(scenario_file: str | None, preset: str | None, overrides: dict
 def output_error(exc) -> InputError:
     """An output that may not be written (it exists, or it escapes ``--out``)."""
     return InputError(str(exc))
+
+
+def check_output(out_dir, force: bool) -> None:
+    """Refuse ``--out`` before any run (:func:`hydroknee.outputs.check_writable`):
+    :class:`InputError` when it exists without ``--force`` or cannot be written."""
+    from ..outputs import OutputExistsError, OutputPathError, check_writable
+
+    try:
+        check_writable(Path(out_dir), force)
+    except (OutputExistsError, OutputPathError) as exc:
+        raise output_error(exc) from None
 
 
 class Progress:

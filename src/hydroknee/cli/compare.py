@@ -3,14 +3,12 @@ sample period, each with its own tuned gains (docs/comparison.md)."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 
 from ..params import ALL_CONTROLLERS
 from .batch import parse_seeds
-from .common import (InputError, Progress, force_option, load_scenario, output_error,
-                     parse_set, quiet_option, scenario_option, set_option)
+from .common import (InputError, Progress, check_output, force_option, load_scenario,
+                     output_error, parse_set, quiet_option, scenario_option, set_option)
 
 _NAMES = [n for n in ALL_CONTROLLERS if n != "open-loop"]
 
@@ -87,7 +85,7 @@ def compare(scenario_file, preset, controllers_text, gains, seeds, duration, ove
     of the preset its gains come from.
     """
     from ..experiments.compare import run_compare, write_compare
-    from ..outputs import OutputExistsError, OutputPathError, check_writable
+    from ..outputs import OutputExistsError, OutputPathError
     from ..presets import PRESETS
     from ..scenario import ScenarioError
 
@@ -106,10 +104,7 @@ def compare(scenario_file, preset, controllers_text, gains, seeds, duration, ove
     values = {**from_file, **parse_set(overrides)}
     # bad keys and values: exit 2, all at once
     load_scenario(None, preset, values, list(dict.fromkeys(n.partition("@")[0] for n in names)))
-    try:
-        check_writable(Path(out_dir), force)
-    except (OutputExistsError, OutputPathError) as exc:
-        raise output_error(exc) from None
+    check_output(out_dir, force)
     bar = Progress(not quiet)
     try:
         result = run_compare(preset, names, seeds=seed_list, duration=duration, gains=gains,

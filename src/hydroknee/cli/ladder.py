@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 
-from .common import (InputError, Progress, force_option, load_scenario, output_error,
-                     parse_set, quiet_option, scenario_option, set_option)
+from .common import (InputError, Progress, check_output, force_option, load_scenario,
+                     output_error, parse_set, quiet_option, scenario_option, set_option)
 
 
 @click.command()
@@ -39,7 +37,7 @@ def ladder(scenario_file, preset, overrides, duration, seed, controllers_text, o
     table reference) is the base of every rung: the rungs change only the plant.
     """
     from ..experiments.ladder import LADDER_DURATION, first_failures, run_ladder, write_ladder
-    from ..outputs import OutputExistsError, OutputPathError, check_writable
+    from ..outputs import OutputExistsError, OutputPathError
 
     from ..params import CONTROLLERS
     from .compare import parse_controllers
@@ -53,10 +51,7 @@ def ladder(scenario_file, preset, overrides, duration, seed, controllers_text, o
         parse_controllers(controllers_text)
     scenario = load_scenario(scenario_file, preset, values, "study" if controllers_text is None
                              else names)
-    try:
-        check_writable(Path(out_dir), force)
-    except (OutputExistsError, OutputPathError) as exc:
-        raise output_error(exc) from None
+    check_output(out_dir, force)
     bar = Progress(not quiet)
     try:
         result = run_ladder(scenario.preset, scenario.config(),
