@@ -182,6 +182,40 @@ def _pool(processes: int):
     return None if processes <= 1 else multiprocessing.get_context("spawn").Pool(processes)
 
 
+class RecordingMap:
+    """Map-like ``workers`` for differential evolution that records every evaluation.
+
+    It evaluates the population through the objective's ``details`` (the same cost
+    that DE's own wrapper would compute) so that each point is stored with its own
+    numbers, numbers each row (``evaluation``), logs ``describe(row)`` after
+    ``N/budget``, and hands DE the costs.
+    """
+
+    def __init__(self, objective, processes: int, log: _Logger, budget: int,
+                 describe: Callable[[dict], str]):
+        self.objective = objective
+        self.pool = _pool(processes)
+        self.rows: list[dict] = []
+        self.log = log
+        self.budget = budget
+        self.describe = describe
+
+    def __call__(self, func: Callable, population: Iterable) -> list[float]:
+        xs = [np.asarray(x, dtype=float) for x in population]
+        mapper = map if self.pool is None else self.pool.map
+        rows = list(mapper(self.objective.details, xs))
+        for row in rows:
+            row["evaluation"] = len(self.rows) + 1
+            self.rows.append(row)
+            self.log(f"{row['evaluation']}/{self.budget} {self.describe(row)}")
+        return [row["cost"] for row in rows]
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.close()
+            self.pool.join()
+
+
 def _imap(func: Callable, items: Sequence, processes: int, ordered: bool = True) -> Iterable:
     """``func`` over ``items`` in a pool of ``processes`` or in this process.
 

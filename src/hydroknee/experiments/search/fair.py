@@ -43,7 +43,7 @@ from ...scenario import apply_overrides
 from ...params import Config
 from ...sim.simulate import simulate
 from ...sim.step import StepError
-from .common import SEARCH_DURATION, _Logger, _pool, _round, _settled_rms
+from .common import SEARCH_DURATION, RecordingMap, _Logger, _round, _settled_rms
 from .retune import (INFEASIBLE, PHYSICAL_BOUNDS, PHYSICAL_MAX_COMMAND, PHYSICAL_START,
                      RETUNE_BOUNDS, RETUNE_MAX_FLOW, RETUNE_START, _refused)
 
@@ -203,33 +203,6 @@ class FairObjective:
         return self.details(x)["cost"]
 
 
-class _Recorder:
-    """Map-like ``workers`` of differential evolution that keeps every evaluation."""
-
-    def __init__(self, objective: FairObjective, processes: int, log: _Logger, budget: int):
-        self.objective = objective
-        self.pool = _pool(processes)
-        self.rows: list[dict] = []
-        self.log = log
-        self.budget = budget
-
-    def __call__(self, func, population) -> list[float]:
-        xs = [np.asarray(x, dtype=float) for x in population]
-        mapper = map if self.pool is None else self.pool.map
-        rows = list(mapper(self.objective.details, xs))
-        for row in rows:
-            row["evaluation"] = len(self.rows) + 1
-            self.rows.append(row)
-            self.log(f"{row['evaluation']}/{self.budget} cost={row['cost'] * 1e3:.4g} mm "
-                     f"feasible={row['feasible']} {row['gains']} {row['failure'] or ''}")
-        return [row["cost"] for row in rows]
-
-    def close(self) -> None:
-        if self.pool is not None:
-            self.pool.close()
-            self.pool.join()
-
-
 def initial_population(objective: FairObjective, seed: int = 0) -> np.ndarray:
     """:data:`POPULATION` points: the starting point and a Latin hypercube of the box."""
     lo = np.array([objective.bounds[k][0] for k in objective.keys])
@@ -275,7 +248,9 @@ def fair_tune(plant: str, controller: str, *, budget: int = 240,
                          f"{2 * POPULATION}")
     objective = FairObjective(plant, controller, duration, seeds)
     logger = _Logger(log, f"{plant}/{controller}")
-    rec = _Recorder(objective, processes, logger, budget)
+    rec = RecordingMap(objective, processes, logger, budget,
+                       lambda row: f"cost={row['cost'] * 1e3:.4g} mm feasible={row['feasible']} "
+                                   f"{row['gains']} {row['failure'] or ''}")
     t0 = time.perf_counter()
     try:
         differential_evolution(objective, [objective.bounds[k] for k in objective.keys],

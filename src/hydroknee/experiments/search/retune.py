@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from scipy.optimize import differential_evolution
@@ -34,8 +34,8 @@ from ...provenance import environment
 from ...sim.simulate import simulate
 from ...sim.step import StepError
 from ..claims import CONSTRAINED
-from .common import (SEARCH_DURATION, VERIFY_DURATION, _config, _imap, _Logger,
-                     _point_task, _pool, _round, _run_summary, _settled_rms,
+from .common import (SEARCH_DURATION, VERIFY_DURATION, RecordingMap, _config, _imap,
+                     _Logger, _point_task, _round, _run_summary, _settled_rms,
                      evaluate_setting)
 from .record import RetuneResult
 
@@ -276,40 +276,6 @@ def _refused(config, controllers, warnings: bool = False) -> str | None:
     return f"{p.severity} {p.key}: {p.reason}"[:200]
 
 
-class _RecordingMap:
-    """Map-like ``workers`` for differential evolution that records every evaluation.
-
-    It evaluates the population through :meth:`RetuneObjective.details` (the same
-    cost that DE's own wrapper would compute) so that each point is stored with its
-    per-controller numbers, and hands DE the costs.
-    """
-
-    def __init__(self, objective: RetuneObjective, processes: int, log: "_Logger",
-                 budget: int):
-        self.objective = objective
-        self.pool = _pool(processes)
-        self.rows: list[dict] = []
-        self.log = log
-        self.budget = budget
-
-    def __call__(self, func: Callable, population: Iterable) -> list[float]:
-        xs = [np.asarray(x, dtype=float) for x in population]
-        mapper = map if self.pool is None else self.pool.map
-        rows = list(mapper(self.objective.details, xs))
-        for row in rows:
-            row["evaluation"] = len(self.rows) + 1
-            self.rows.append(row)
-            gains = {k.split(".")[1]: row["overrides"][k] for k in self.objective.keys}
-            self.log(f"{row['evaluation']}/{self.budget} cost={row['cost'] * 1e3:.2f} mm "
-                     f"feasible={row['feasible']} {gains}")
-        return [row["cost"] for row in rows]
-
-    def close(self) -> None:
-        if self.pool is not None:
-            self.pool.close()
-            self.pool.join()
-
-
 def retune(fixed: dict[str, object] | None = None,
            bounds: dict[str, tuple[float, float]] | None = None, *, budget: int = 800,
            duration: float = SEARCH_DURATION, seeds: Sequence[int] = (1, 2),
@@ -410,7 +376,11 @@ def retune(fixed: dict[str, object] | None = None,
         x0 = np.clip([math.log10(start[k]) for k in keys],
                      [bounds[k][0] for k in keys], [bounds[k][1] for k in keys])
     t0 = time.perf_counter()
-    mapper = _RecordingMap(objective, processes, say, n_pop * (maxiter + 1))
+    def describe(row):
+        gains = {k.split(".")[1]: row["overrides"][k] for k in objective.keys}
+        return f"cost={row['cost'] * 1e3:.2f} mm feasible={row['feasible']} {gains}"
+
+    mapper = RecordingMap(objective, processes, say, n_pop * (maxiter + 1), describe)
     try:
         result = differential_evolution(
             objective, [bounds[k] for k in keys], seed=de_seed, popsize=popsize,
