@@ -296,6 +296,18 @@ def test_an_absurd_area_on_the_orifice_valve_is_a_problem_not_an_overflow():
     assert any(p.severity == "error" for p in problems)
 
 
+def test_a_denormal_sample_period_under_the_automatic_step_is_a_problem_not_an_error():
+    """A case the property test drew: controller.sample_period = 5e-324 with
+    simulation.dt = "auto" and noisy sensors. The candidate step T / MAX_SUBSTEPS
+    underflows to 0; validation must report problems, not raise ZeroDivisionError."""
+    import numpy as np
+
+    sc = load(preset="physical", overrides={"controller.sample_period": 5e-324})
+    with np.errstate(all="ignore"):
+        problems = check(sc, ["sf"])
+    assert any(p.severity == "error" for p in problems)
+
+
 def test_sampled_law_limits_follow_the_gains_the_delay_and_the_observer():
     """The retuned preset: (k2 + kd, k3) = (4074, 6073) 1/s, eps = 2.547e-4 s. With one
     sample of delay the bound is kT = 1 (2 sin(pi/6)), refused from 0.6: T >= 0.6/6073

@@ -782,7 +782,9 @@ def _run_memory(ctx: _Context) -> list[Problem]:
     dt = T / MAX_SUBSTEPS if sim.dt == "auto" else sim.dt
     ratio = np.float64(sim.duration) / np.float64(dt)
     steps = max(1.0, float(np.round(ratio))) if ratio < 1e15 else float(ratio)
-    noise = 3.0 / max(1.0, T / dt) if has_noise(sc.sensor) else 0.0
+    # numpy division, as for ratio: a denormal period underflows dt to 0 without raising
+    noise = 3.0 / max(1.0, float(np.float64(T) / np.float64(dt))) if has_noise(sc.sensor) \
+        else 0.0
     need = _run_bytes(steps, hold, sim.log_every, noise)
     if need <= MAX_RUN_BYTES:
         return []
