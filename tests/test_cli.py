@@ -674,6 +674,8 @@ def test_compare_refuses_an_existing_output(tmp_path):
     (["--set", "controller.pid_ki=-3"], ["controller.pid_ki = -3.0", ">= 0 1/s^2"]),
     (["--seeds", "x"], ["--seeds"]),
     (["--preset", "nope"], ["--preset 'nope'", "retuned", "physical"]),
+    (["--scenario", "/nonexistent/gait.toml"], ["/nonexistent/gait.toml", "not found"]),
+    (["--scenario", "/nonexistent/gait.toml", "--preset", "retuned"], ["exclusive"]),
 ])
 def test_compare_bad_input_exits_2(args, expected, tmp_path):
     out = tmp_path / "compare"
