@@ -20,6 +20,7 @@ from hydroknee import presets
 from hydroknee.scenario import (SECTIONS, TOP_LEVEL, OutputParams, Problem, Scenario,
                                 ScenarioError, all_keys, coerce, from_preset, load, parse_toml,
                                 resolve)
+from hydroknee.scenario.keys import key_field, leaf_keys, subrecord
 
 ROOT = Path(__file__).resolve().parents[1]
 FAST = settings(max_examples=60, deadline=None,
@@ -48,9 +49,10 @@ _NAME = st.from_regex(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,10}", fullmatch=True).filte
 _REL = st.lists(_NAME, min_size=1, max_size=3).map("/".join)
 
 
-def value_strategy(section: str, name: str):
-    """Values that pass the field's own validation."""
-    record = SECTIONS[section][1]
+def value_strategy(section: str, name: str, record=None):
+    """Values that pass the field's own validation (``record``: of a sub-table such as
+    ``[controller.pid]``, default the section's)."""
+    record = SECTIONS[section][1] if record is None else record
     info = record.model_fields[name]
     ann = info.annotation
     if ann is bool:
@@ -79,15 +81,27 @@ def value_strategy(section: str, name: str):
                      allow_infinity=False)
 
 
+def table_strategy(section: str, record):
+    """Some keys of a table with field-valid values, sub-tables (``[controller.pid]``) as
+    tables of their own."""
+    fields = list(record.model_fields)
+
+    @st.composite
+    def draw_table(draw):
+        chosen = draw(st.lists(st.sampled_from(fields), unique=True, max_size=len(fields)))
+        return {name: draw(table_strategy(section, subrecord(record, name))
+                           if subrecord(record, name) is not None
+                           else value_strategy(section, name, record)) for name in chosen}
+    return draw_table()
+
+
 @st.composite
 def scenarios(draw):
     """Field-valid scenarios (not necessarily physically consistent)."""
     data = {"preset": draw(st.sampled_from(presets.PRESETS)),
             "description": draw(st.text(max_size=30))}
     for sec, (_, record) in SECTIONS.items():
-        fields = list(record.model_fields)
-        chosen = draw(st.lists(st.sampled_from(fields), unique=True, max_size=len(fields)))
-        data[sec] = {name: draw(value_strategy(sec, name)) for name in chosen}
+        data[sec] = draw(table_strategy(sec, record))
     out = data["output"]
     ts = out.get("timeseries", OutputParams().timeseries)
     if "metrics" in out:
@@ -106,11 +120,13 @@ _TOML_SCALARS = st.booleans() | st.integers(min_value=-2**63, max_value=2**63 - 
     | st.floats() | st.text(max_size=8)
 _KEY = st.sampled_from(list(SECTIONS) + list(TOP_LEVEL) + ["plnt", "sim", "x", ""]) | st.text(
     max_size=8)
-_FIELD = st.sampled_from(sorted({k.partition(".")[2] for k in all_keys()} | {"mas", "kb"})) \
-    | st.text(max_size=8)
+_LEAVES = sorted({k.rpartition(".")[2] for k in all_keys()} | {"mas", "kb", "pid_kp"})
+_FIELD = st.sampled_from(_LEAVES + ["pid", "ladrc"]) | st.text(max_size=8)
 junk = st.dictionaries(
-    _KEY, _SCALARS | st.dictionaries(_FIELD, _SCALARS | st.lists(_SCALARS, max_size=2),
-                                     max_size=6), max_size=6)
+    _KEY, _SCALARS | st.dictionaries(
+        _FIELD, _SCALARS | st.lists(_SCALARS, max_size=2)
+        | st.dictionaries(st.sampled_from(_LEAVES) | st.text(max_size=4), _SCALARS,
+                          max_size=3), max_size=6), max_size=6)
 
 
 # ---- properties of the parser --------------------------------------------------------------
@@ -134,10 +150,17 @@ def test_hash_ignores_key_order_comments_and_base(sc, rnd):
     sections = list(SECTIONS)
     rnd.shuffle(sections)
     for sec in sections:
-        items = list(data[sec].items())
+        items = [(k, v) for k, v in data[sec].items() if not isinstance(v, dict)]
+        tables = [(k, v) for k, v in data[sec].items() if isinstance(v, dict)]
         rnd.shuffle(items)
+        rnd.shuffle(tables)
         lines.append(f"\n# section {sec}\n[{sec}]")
         lines += [f"{k} = {tomllib_repr(v)}" for k, v in items]
+        for name, table in tables:  # a sub-table ([controller.pid]) after the plain keys
+            sub = list(table.items())
+            rnd.shuffle(sub)
+            lines.append(f"[{sec}.{name}]")
+            lines += [f"{k} = {tomllib_repr(v)}" for k, v in sub]
     again = load(text="\n".join(lines) + "\n")
     assert again.sha256() == sc.sha256()
 
@@ -190,8 +213,8 @@ def test_overrides_never_raise_anything_but_scenario_error(overrides):
 def test_set_strings_convert_like_typed_values(data):
     key = data.draw(st.sampled_from([k for k in all_keys()[2:]
                                      if not k.startswith(("output.", "validation."))]))
-    sec, _, name = key.partition(".")
-    value = data.draw(value_strategy(sec, name))
+    record, name = key_field(key)
+    value = data.draw(value_strategy(key.partition(".")[0], name, record))
     text = (("true" if value else "false") if isinstance(value, bool)
             else value if isinstance(value, str) else repr(value))
     typed = resolve(None, {key: value})
@@ -266,11 +289,19 @@ def test_paper_scenario_file_is_the_paper_preset_complete():
     path = ROOT / "scenarios" / "paper.toml"
     raw = tomllib.loads(path.read_text())
     for sec, (_, record) in SECTIONS.items():
-        assert set(raw[sec]) == set(record.model_fields), f"[{sec}] is not complete"
+        assert_complete(raw[sec], record, sec)
     assert set(TOP_LEVEL) <= set(raw)
     sc = load(path)
     assert sc.config() == presets.get("paper")
     assert sc.preset == "paper"
+
+
+def assert_complete(table: dict, record, name: str):
+    """``table`` holds every key of ``record``, and every key of its sub-tables."""
+    assert set(table) == set(record.model_fields), f"[{name}] is not complete"
+    for field in record.model_fields:
+        if subrecord(record, field) is not None:
+            assert_complete(table[field], subrecord(record, field), f"{name}.{field}")
 
 
 def test_docs_example_is_complete_and_loads():
@@ -282,25 +313,26 @@ def test_docs_example_is_complete_and_loads():
     assert sc.config() == presets.get("paper")
     raw = tomllib.loads(full)
     for sec, (_, record) in SECTIONS.items():
-        assert set(raw[sec]) == set(record.model_fields)
+        assert_complete(raw[sec], record, sec)
     for block in blocks:  # every example in the documentation is valid
         load(text=block)
 
 
 def test_every_key_is_documented_with_its_unit():
-    for sec, (_, record) in SECTIONS.items():
-        for name, info in record.model_fields.items():
-            assert info.description, f"{sec}.{name} has no description"
+    for sec, (_, section_record) in SECTIONS.items():
+        for key, record, name in leaf_keys(section_record, sec):
+            info = record.model_fields[name]
+            assert info.description, f"{key} has no description"
             if info.annotation is float and name not in (
                     "rbf_center_min", "rbf_center_max", "rbf_width", "adaptation_gain", "sigma",
                     "initial_weight", "observer_beta1", "scale"):
-                assert re.search(r"\[[^\]]+\]", info.description), f"{sec}.{name} has no unit"
+                assert re.search(r"\[[^\]]+\]", info.description), f"{key} has no unit"
 
 
 def test_non_finite_numbers_are_rejected_everywhere():
     for key in [k for k in all_keys()[2:]]:
-        sec, _, name = key.partition(".")
-        if SECTIONS[sec][1].model_fields[name].annotation is not float:
+        record, name = key_field(key)
+        if record.model_fields[name].annotation is not float:
             continue
         for bad in (math.inf, -math.inf, math.nan):
             res = resolve(None, {key: bad})

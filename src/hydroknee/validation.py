@@ -74,6 +74,7 @@ from .plant.linkage import ReachError, geometry, rod_position
 from .plant.servo_valve import expected_load_force, linearised_flow_gains, relief_pressure
 from . import reference_table
 from .scenario import Problem, Scenario, ScenarioError, controller_name, raw_data, resolve
+from .scenario.keys import key_value
 from .sensors import has_noise
 
 #: ``dt * omega_max`` may not exceed this (see the module docstring).
@@ -1005,8 +1006,7 @@ def _run_bytes(steps: int, hold_steps: int, log_every: int, noise_per_step: floa
 
 
 def _value(scenario: Scenario, key: str) -> Any:
-    sec, _, name = key.partition(".")
-    return getattr(getattr(scenario, sec), name) if name else getattr(scenario, sec)
+    return key_value(scenario, key)
 
 
 def split(problems: Iterable[Problem], strict: bool) -> tuple[list[Problem], list[Problem]]:

@@ -94,7 +94,10 @@ _ALL_KEYS = tuple(k for r in RUNGS for k in r.keys)
 def _value(config: Config, key: str):
     sec, _, name = key.partition(".")
     attr = {"kinematics": "linkage", "simulation": "sim"}.get(sec, sec)
-    return getattr(getattr(config, attr), name)
+    value = getattr(config, attr)
+    for part in name.split("."):  # controller.pid.kp: a sub-table's key
+        value = getattr(value, part)
+    return value
 
 
 def rung_overrides(index: int, top: Config | None = None) -> dict[str, object]:

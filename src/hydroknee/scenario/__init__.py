@@ -7,7 +7,9 @@ A scenario has the sections ``[plant]``, ``[kinematics]``, ``[reference]``,
 ``description``. All but the last two sections are the records of
 :class:`hydroknee.params.Config` (``kinematics`` is
 ``Config.linkage``, ``simulation`` is ``Config.sim``); every key's unit is in its
-description, which :func:`to_toml` writes as a comment above the key.
+description, which :func:`to_toml` writes as a comment above the key. A field of a
+record that is itself a record is a sub-table (``[controller.pid]``, whose dotted keys
+have three parts: ``controller.pid.kp``); every function here takes keys of any depth.
 
 Resolution order (:func:`resolve`, the one path for every caller): the base preset,
 then the file, then ``--set KEY=VALUE`` overrides.

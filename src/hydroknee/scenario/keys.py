@@ -98,36 +98,134 @@ def section_record(section: str) -> type[BaseModel]:
     return SECTIONS[section][1]
 
 
+def subrecord(record: type[BaseModel], name: str) -> type[BaseModel] | None:
+    """The record of a field that is a sub-table (``ControllerParams.pid``), else
+    ``None``."""
+    ann = record.model_fields[name].annotation
+    return ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
+
+
+def plain_fields(record: type[BaseModel]) -> list[str]:
+    """The fields of a record that are values, not sub-tables."""
+    return [n for n in record.model_fields if subrecord(record, n) is None]
+
+
+def sub_tables(record: type[BaseModel]) -> list[str]:
+    """The fields of a record that are sub-tables (``[controller.pid]``)."""
+    return [n for n in record.model_fields if subrecord(record, n) is not None]
+
+
+def leaf_keys(record: type[BaseModel], prefix: str) -> list[tuple[str, type[BaseModel], str]]:
+    """``(dotted key, record, field)`` of every value under ``prefix``, the table's
+    plain keys before its sub-tables (the order TOML writes them)."""
+    out = [(f"{prefix}.{n}", record, n) for n in plain_fields(record)]
+    for n in sub_tables(record):
+        out += leaf_keys(subrecord(record, n), f"{prefix}.{n}")
+    return out
+
+
+def _lookup(parts: list[str]) -> tuple[type[BaseModel], str | None] | None:
+    """What the components of a dotted key name: ``(record, field)`` for a key,
+    ``(record, None)`` for a section or sub-table, ``None`` for nothing (the section
+    may be spelt by its alias)."""
+    if not parts:
+        return None
+    sec = ALIASES.get(parts[0], parts[0])
+    if sec not in SECTIONS:
+        return None
+    record = section_record(sec)
+    for i, part in enumerate(parts[1:], start=2):
+        if part not in record.model_fields:
+            return None
+        sub = subrecord(record, part)
+        if sub is None:
+            return (record, part) if i == len(parts) else None
+        record = sub
+    return record, None
+
+
+def key_field(key: str) -> tuple[type[BaseModel], str]:
+    """``(record, field)`` of a dotted key (``controller.pid.kp``: ``(PidParams,
+    "kp")``); ``KeyError`` for anything else."""
+    found = _lookup(key.split("."))
+    if found is None or found[1] is None:
+        raise KeyError(key)
+    return found  # type: ignore[return-value]
+
+
+def table_record(table: str) -> type[BaseModel] | None:
+    """The record of a section or sub-table (``controller.pid``), else ``None``."""
+    found = _lookup(table.split("."))
+    return found[0] if found is not None and found[1] is None else None
+
+
+def table_of(key: str) -> str | None:
+    """The innermost section or sub-table that holds, or would hold, ``key``
+    (``controller.pid.kpp``: ``controller.pid``), canonically spelt; ``None`` if its
+    section does not exist."""
+    parts = key.split(".")
+    for n in range(len(parts), 0, -1):
+        if table_record(".".join(parts[:n])) is not None:
+            return ".".join([ALIASES.get(parts[0], parts[0]), *parts[1:n]])
+    return None
+
+
+def key_value(scenario, key: str) -> Any:
+    """The value of a canonical dotted key (or a section) in a
+    :class:`~hydroknee.scenario.Scenario`."""
+    value = scenario
+    for part in key.split("."):
+        value = getattr(value, part)
+    return value
+
+
 def all_keys() -> list[str]:
     """Every dotted key of a scenario, in canonical order."""
     keys = list(TOP_LEVEL)
     for sec, (_, record) in SECTIONS.items():
-        keys += [f"{sec}.{name}" for name in record.model_fields]
+        keys += [k for k, _, _ in leaf_keys(record, sec)]
     return keys
+
+
+def _flat(key: str) -> str:
+    """The one-level spelling of a nested key: ``controller.pid.kp`` ->
+    ``controller.pid_kp`` (how the baselines' keys were once spelt)."""
+    sec, _, rest = key.partition(".")
+    return f"{sec}.{rest.replace('.', '_')}"
+
+
+def _first_key(table: str) -> str:
+    return next(k for k, _, _ in leaf_keys(table_record(table), table))
 
 
 def suggest_key(key: str) -> str:
     """A did-you-mean hint for an unknown dotted key."""
-    sec, _, name = key.partition(".")
-    sec = ALIASES.get(sec, sec)
+    parts = key.split(".")
+    parts[0] = ALIASES.get(parts[0], parts[0])
+    canon = ".".join(parts)
     keys = all_keys()
-    if not name and sec in SECTIONS:
-        first = next(iter(section_record(sec).model_fields))
-        return f"; [{sec}] is a section: name a key inside it, e.g. {sec}.{first}"
-    if name and sec in SECTIONS:
-        fields = list(section_record(sec).model_fields)
-        same = [f for f in fields if f.lower() == name.lower()]
+    if table_record(canon) is not None:
+        kind = "a section" if len(parts) == 1 else "a table"
+        return f"; [{canon}] is {kind}: name a key inside it, e.g. {_first_key(canon)}"
+    nested = {_flat(k).lower(): k for k in keys if k.count(".") > 1}
+    if canon.lower() in nested:
+        return f"; did you mean {nested[canon.lower()]}?"
+    table = table_of(canon) if len(parts) > 1 else None
+    if table is not None:
+        inner = [k[len(table) + 1:] for k in keys if k.startswith(table + ".")]
+        rest = canon[len(table) + 1:]
+        same = [f for f in inner if f.lower() == rest.lower()]
         if same:
-            return f"; did you mean {sec}.{same[0]}?"
-        close = difflib.get_close_matches(name, fields, n=3, cutoff=0.6)
+            return f"; did you mean {table}.{same[0]}?"
+        close = difflib.get_close_matches(rest, inner, n=3, cutoff=0.6)
         if close:
-            return "; did you mean " + " or ".join(f"{sec}.{c}" for c in close) + "?"
-    leaf = name or sec
+            return "; did you mean " + " or ".join(f"{table}.{c}" for c in close) + "?"
+    leaf = parts[-1]
     elsewhere = [k for k in keys if k.rpartition(".")[2] == leaf and k != key]
     if elsewhere:
         return "; did you mean " + " or ".join(elsewhere) + "?"
-    if not name:
-        close = difflib.get_close_matches(sec, list(SECTIONS) + list(TOP_LEVEL), n=3,
+    if len(parts) == 1:
+        close = difflib.get_close_matches(parts[0], list(SECTIONS) + list(TOP_LEVEL), n=3,
                                           cutoff=0.6)
         if close:
             return "; did you mean " + " or ".join(close) + "?"
@@ -150,9 +248,15 @@ def key_part(name: str) -> str:
 
 
 def unknown_key(key: str, value: Any, section: str | None = None) -> Problem:
-    if section is not None and section in SECTIONS:
-        known = ", ".join(section_record(section).model_fields)
-        allowed = f"a key of [{section}]: {known}"
+    """The problem of an unknown dotted key; ``section``: the section it is in (the
+    listing of known keys is then of its innermost existing table)."""
+    table = (table_of(key) or section) if section is not None else None
+    if table is not None and table_record(table) is not None:
+        record = table_record(table)
+        allowed = f"a key of [{table}]: " + ", ".join(plain_fields(record))
+        subs = sub_tables(record)
+        if subs:
+            allowed += "; tables " + ", ".join(f"[{table}.{n}]" for n in subs)
     else:
         allowed = "a section (" + ", ".join(SECTIONS) + ") or " + ", ".join(TOP_LEVEL)
     return Problem(key, value, allowed, "unknown key" + suggest_key(key))
@@ -165,10 +269,11 @@ _FALSE = {"false", "no", "off", "0"}
 
 
 def key_annotation(key: str):
-    sec, _, name = key.partition(".")
-    if not name:
+    """The type of a canonical dotted key (``str`` for the top-level keys)."""
+    if "." not in key:
         return str
-    return section_record(sec).model_fields[name].annotation
+    record, name = key_field(key)
+    return record.model_fields[name].annotation
 
 
 def coerce(text: str, annotation) -> Any:
@@ -213,21 +318,25 @@ def coerce(text: str, annotation) -> Any:
 
 def choices(key: str) -> tuple | None:
     """The allowed values of a key with a fixed set of choices, else ``None``."""
-    ann = key_annotation(key)
+    try:
+        ann = key_annotation(key)
+    except KeyError:
+        return None
     return get_args(ann) if get_origin(ann) is Literal else None
 
 
 def canonical_key(key: str) -> str | None:
-    """The scenario's spelling of a dotted key (aliases ``sim.``, ``linkage.`` mapped),
-    or ``None`` if there is no such key."""
+    """The scenario's spelling of a dotted key (aliases ``sim.``, ``linkage.`` mapped;
+    ``controller.pid.kp``), or ``None`` if there is no such key (a section or a
+    sub-table such as ``controller.pid`` is not a key)."""
     key = key.strip()
     if key in TOP_LEVEL:
         return key
-    sec, _, name = key.partition(".")
-    sec = ALIASES.get(sec, sec)
-    if sec in SECTIONS and name in section_record(sec).model_fields:
-        return f"{sec}.{name}"
-    return None
+    parts = key.split(".")
+    found = _lookup(parts)
+    if found is None or found[1] is None:
+        return None
+    return ".".join([ALIASES.get(parts[0], parts[0]), *parts[1:]])
 
 
 def key_table() -> str:
@@ -242,9 +351,12 @@ def key_table() -> str:
             f"| `description` | `{data['description']!r}` | a string | "
             f"{TOP_LEVEL['description']} |"]
     for sec, (_, record) in SECTIONS.items():
-        for name, info in record.model_fields.items():
-            default = tomli_w.dumps({"v": data[sec][name]}).partition(" = ")[2].strip()
-            meaning = (info.description or "").replace("|", "\\|")
-            rows.append(f"| `{sec}.{name}` | `{default}` | {field_range(record, name)} | "
+        for key, rec, name in leaf_keys(record, sec):
+            value = data
+            for part in key.split("."):
+                value = value[part]
+            default = tomli_w.dumps({"v": value}).partition(" = ")[2].strip()
+            meaning = (rec.model_fields[name].description or "").replace("|", "\\|")
+            rows.append(f"| `{key}` | `{default}` | {field_range(rec, name)} | "
                         f"{meaning} |")
     return "\n".join(rows) + "\n"

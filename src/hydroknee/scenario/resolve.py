@@ -3,6 +3,7 @@ a scenario file's values and dotted-key overrides on top, every problem collecte
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -11,10 +12,21 @@ from pydantic import ValidationError
 
 from ..params import Config
 from ..presets import PRESETS
-from .keys import (canonical_key, choices, coerce, field_doc, field_range, key_annotation, key_part,
-                   section_record, unknown_key)
+from .keys import (canonical_key, choices, coerce, field_doc, field_range, key_annotation,
+                   key_field, key_part, section_record, subrecord, table_record,
+                   unknown_key)
 from .problems import NO_VALUE, Problem, ScenarioError, did_you_mean
 from .records import ALIASES, SECTIONS, TOP_LEVEL, Scenario
+
+
+def _field_of(loc: list[str]) -> tuple | None:
+    """``(record, field)`` if ``loc`` names a key of a section (``controller.pid.kp``)."""
+    if not loc or loc[0] not in SECTIONS:
+        return None
+    try:
+        return key_field(".".join(loc))
+    except KeyError:
+        return None
 
 
 def _problem_from_pydantic(err: dict) -> tuple[str, Problem]:
@@ -22,12 +34,14 @@ def _problem_from_pydantic(err: dict) -> tuple[str, Problem]:
     key = ".".join(loc)
     value = err.get("input", NO_VALUE)
     etype = err["type"]
-    if len(loc) == 2 and loc[0] in SECTIONS and loc[1] in section_record(loc[0]).model_fields:
-        record = section_record(loc[0])
-        text, unit = field_doc(record, loc[1])
-        allowed = field_range(record, loc[1])
-    elif len(loc) == 1 and loc[0] in SECTIONS:
-        text, allowed = f"the [{loc[0]}] section", f"a table [{loc[0]}]"
+    found = _field_of(loc)
+    if found is not None:
+        record, name = found
+        text, unit = field_doc(record, name)
+        allowed = field_range(record, name)
+    elif loc and loc[0] in SECTIONS and table_record(key) is not None:
+        kind = "section" if len(loc) == 1 else "table"
+        text, allowed = f"the [{key}] {kind}", f"a table [{key}]"
     elif len(loc) == 1 and loc[0] in TOP_LEVEL:
         text, allowed = TOP_LEVEL[loc[0]], ("one of " + ", ".join(PRESETS)
                                             if loc[0] == "preset" else "a string")
@@ -58,6 +72,15 @@ def _problem_from_pydantic(err: dict) -> tuple[str, Problem]:
     return key, Problem(key, value, allowed, reason)
 
 
+def _field_length(loc: tuple[str, ...]) -> int | None:
+    """How many components of an error's ``loc`` name the key (``("simulation", "dt",
+    "float")``: 2), or ``None`` if no prefix of it is a key."""
+    for n in range(2, len(loc) + 1):
+        if _field_of(list(loc[:n])) is not None:
+            return n
+    return None
+
+
 def _one_error_per_field(errors: list[dict]) -> list[dict]:
     """pydantic reports a field of type ``number | Literal[...]`` once per member (the
     member's tag in ``loc``): keep one error per field, the number's for a number (its
@@ -65,18 +88,47 @@ def _one_error_per_field(errors: list[dict]) -> list[dict]:
     out, seen = [], {}
     for err in errors:
         loc = tuple(str(p) for p in err["loc"])
-        if len(loc) > 2 and loc[0] in SECTIONS and loc[1] in section_record(loc[0]).model_fields:
-            err = {**err, "loc": loc[:2]}
+        n = _field_length(loc) if loc and loc[0] in SECTIONS else None
+        if n is not None and len(loc) > n:
+            err = {**err, "loc": loc[:n]}
             numeric = isinstance(err.get("input"), (int, float)) and not isinstance(
                 err.get("input"), bool)
             preferred = (err["type"] != "literal_error") == numeric
-            if loc[:2] in seen:
+            if loc[:n] in seen:
                 if preferred:
-                    out[seen[loc[:2]]] = err
+                    out[seen[loc[:n]]] = err
                 continue
-            seen[loc[:2]] = len(out)
+            seen[loc[:n]] = len(out)
         out.append(err)
     return out
+
+
+def _merge_table(data: dict, table: Mapping, record, prefix: str, problems: list[Problem],
+                 invalid: set[str]) -> None:
+    """Put the keys of a scenario file's table ``[prefix]`` (a section or a sub-table
+    such as ``[controller.pid]``) into ``data``, reporting unknown keys and sub-tables
+    given as values by their full dotted names."""
+    fields = record.model_fields
+    for name, v in table.items():
+        dotted = f"{prefix}.{key_part(str(name))}"
+        if name not in fields:
+            problems.append(unknown_key(dotted, v, prefix.partition(".")[0]))
+            continue
+        sub = subrecord(record, name)
+        if sub is None:
+            data[name] = v
+        elif not isinstance(v, dict):
+            problems.append(Problem(dotted, v, f"a table [{dotted}] of keys",
+                                    f"[{dotted}] must be a table, not a value"))
+            invalid.add(dotted)
+        else:
+            _merge_table(data[name], v, sub, dotted, problems, invalid)
+
+
+def _get_path(data: Mapping, parts) -> object:
+    for part in parts:
+        data = data[part]
+    return data
 
 
 def _base_data(preset: str) -> dict:
@@ -161,12 +213,7 @@ def resolve(raw: Mapping[str, Any] | None = None,
                                         f"the [{key}] section must be a table, not a value"))
                 invalid.add(key)
                 continue
-            fields = section_record(key).model_fields
-            for name, v in value.items():
-                if name not in fields:
-                    problems.append(unknown_key(f"{key}.{key_part(str(name))}", v, key))
-                    continue
-                data[key][name] = v
+            _merge_table(data[key], value, section_record(key), key, problems, invalid)
         else:
             problems.append(unknown_key(key_part(str(key)), value))
 
@@ -187,22 +234,21 @@ def resolve(raw: Mapping[str, Any] | None = None,
             try:
                 value = coerce(value, ann)
             except ValueError as exc:
-                sec, _, name = key.partition(".")
-                allowed = field_range(section_record(sec), name) if name else "a string"
+                allowed = field_range(*key_field(key)) if "." in key else "a string"
                 problems.append(Problem(key, value, allowed, f"{exc} (from --set)"))
                 invalid.add(key)
                 continue
-        sec, _, name = key.partition(".")
-        if name:
-            if not isinstance(data.get(sec), dict):
-                data[sec] = dict(base[sec])
-            data[sec][name] = value
-        else:
-            data[key] = value
+        parts = key.split(".")
+        node, base_node = data, base
+        for part in parts[:-1]:  # the section, then any sub-table (controller.pid)
+            if not isinstance(node.get(part), dict):
+                node[part] = copy.deepcopy(base_node[part])
+            node, base_node = node[part], base_node[part]
+        node[parts[-1]] = value
 
     for sec in SECTIONS:
         if not isinstance(data.get(sec), dict):
-            data[sec] = dict(base[sec])
+            data[sec] = copy.deepcopy(base[sec])
 
     for _ in range(3):
         try:
@@ -215,11 +261,14 @@ def resolve(raw: Mapping[str, Any] | None = None,
                 invalid.add(key)
                 loc = [str(p) for p in err["loc"]]
                 if len(loc) >= 2 and loc[0] in SECTIONS:
-                    data[loc[0]][loc[1]] = base[loc[0]].get(loc[1])
-                    if loc[1] not in base[loc[0]]:
-                        data[loc[0]].pop(loc[1], None)
+                    # the base's value stands in (a whole sub-table if the error is one)
+                    parent, base_parent = _get_path(data, loc[:-1]), _get_path(base, loc[:-1])
+                    if loc[-1] in base_parent:
+                        parent[loc[-1]] = copy.deepcopy(base_parent[loc[-1]])
+                    else:
+                        parent.pop(loc[-1], None)
                 elif loc and loc[0] in SECTIONS:
-                    data[loc[0]] = dict(base[loc[0]])
+                    data[loc[0]] = copy.deepcopy(base[loc[0]])
                 elif loc and loc[0] in base:
                     data[loc[0]] = base[loc[0]]
     else:  # pragma: no cover - the base values always validate

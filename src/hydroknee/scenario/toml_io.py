@@ -11,7 +11,7 @@ from typing import Any
 
 import tomli_w
 
-from .keys import field_doc, field_range
+from .keys import field_doc, field_range, plain_fields, sub_tables, subrecord
 from .problems import NO_VALUE, Problem, ScenarioError
 from .records import SECTIONS, TOP_LEVEL, Scenario
 from .resolve import resolve
@@ -139,17 +139,26 @@ def to_toml(scenario: Scenario, *, comments: bool = True,
         lines.append(f"# {TOP_LEVEL[key]}")
         lines.append(_toml_line(key, data[key]))
     for sec, (attr, record) in SECTIONS.items():
-        lines.append("")
         doc = _first_line(record.__doc__)
         if attr and attr != sec:
             doc = f"{doc} (Config.{attr})"
-        lines.append(f"[{sec}]")
-        if doc:
-            lines[-1] += f"  # {doc}"
-        for name in record.model_fields:
-            text, unit = field_doc(record, name)
-            rng = field_range(record, name)
-            unit_part = f" [{unit}]" if unit else ""
-            lines.append(f"# {text}{unit_part}; {rng}")
-            lines.append(_toml_line(name, data[sec][name]))
+        _table_lines(lines, sec, doc, record, data[sec])
     return "\n".join(lines) + "\n"
+
+
+def _table_lines(lines: list[str], table: str, doc: str, record, data: dict) -> None:
+    """``[table]`` with its plain keys documented, then its sub-tables
+    (``[controller.pid]``) the same way."""
+    lines.append("")
+    lines.append(f"[{table}]")
+    if doc:
+        lines[-1] += f"  # {doc}"
+    for name in plain_fields(record):
+        text, unit = field_doc(record, name)
+        rng = field_range(record, name)
+        unit_part = f" [{unit}]" if unit else ""
+        lines.append(f"# {text}{unit_part}; {rng}")
+        lines.append(_toml_line(name, data[name]))
+    for name in sub_tables(record):
+        sub = subrecord(record, name)
+        _table_lines(lines, f"{table}.{name}", _first_line(sub.__doc__), sub, data[name])

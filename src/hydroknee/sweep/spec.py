@@ -42,7 +42,7 @@ from ..params import FEEDBACK_CONTROLLERS as CONTROLLERS
 from ..scenario import (NO_VALUE, SECTIONS, Problem, Scenario, ScenarioError, canonical_key,
                         parse_toml, read_toml, resolve)
 from ..scenario.toml_io import anchor_table
-from ..scenario.keys import key_annotation, unknown_key
+from ..scenario.keys import key_annotation, key_value, unknown_key
 from . import distributions as D
 
 #: Runs per chunk when the spec does not say.
@@ -307,7 +307,7 @@ def parse(path: str | os.PathLike | None = None, *, text: str | None = None,
                                         "another base preset; give one of them"))
         for sec, table in sections.items():
             if isinstance(table, dict) and isinstance(merged.get(sec, {}), dict):
-                merged[sec] = {**merged.get(sec, {}), **table}
+                merged[sec] = _merged_tables(merged.get(sec, {}), table)
             else:
                 merged[sec] = table
     else:
@@ -437,8 +437,7 @@ def parse(path: str | os.PathLike | None = None, *, text: str | None = None,
                     problems.append(Problem(key, dist_table, "a key in [grid] or in [random], "
                                             "not both", "duplicate key: it is in [grid] too"))
                     continue
-                sec, _, name = key.partition(".")
-                dist, errs = D.parse(key, dist_table, getattr(getattr(base, sec), name),
+                dist, errs = D.parse(key, dist_table, key_value(base, key),
                                      key_annotation(key))
                 problems += errs
                 if dist is not None:
@@ -451,6 +450,18 @@ def parse(path: str | os.PathLike | None = None, *, text: str | None = None,
                      strict=base.validation.strict, text=text or "", source=origin,
                      description=base.description)
     return spec, problems
+
+
+def _merged_tables(under: dict, over: dict) -> dict:
+    """The spec's table ``over`` on top of the base scenario file's ``under``, sub-table
+    by sub-table (``[controller.pid]`` of both keeps the keys of each)."""
+    out = dict(under)
+    for name, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(name), dict):
+            out[name] = _merged_tables(out[name], value)
+        else:
+            out[name] = value
+    return out
 
 
 def _hint(key: str) -> str:

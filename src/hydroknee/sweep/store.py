@@ -40,7 +40,7 @@ from .. import __version__
 from .. import provenance as prov
 from ..outputs import OutputExistsError, check_writable, staged_directory
 from ..params import Config
-from ..scenario.keys import field_doc, section_record
+from ..scenario.keys import field_doc, key_field
 from ..sim import layout as L
 from .plan import SweepPlan
 
@@ -159,8 +159,7 @@ def trace_times(config: Config) -> np.ndarray:
 
 
 def _key_doc(key: str) -> tuple[str, str]:
-    sec, _, name = key.partition(".")
-    text, unit = field_doc(section_record(sec), name)
+    text, unit = field_doc(*key_field(key))
     return text, unit
 
 

@@ -75,8 +75,10 @@ def _departures(row: dict) -> int:
     paper = Config().model_dump()
     n = 0
     for key, value in row["overrides"].items():
-        section, _, name = key.partition(".")
-        n += paper[section][name] != value
+        at = paper
+        for part in key.split("."):  # controller.pid.kp: a sub-table's key
+            at = at[part]
+        n += at != value
     return n
 
 

@@ -377,7 +377,7 @@ def retune(fixed: dict[str, object] | None = None,
                      [bounds[k][0] for k in keys], [bounds[k][1] for k in keys])
     t0 = time.perf_counter()
     def describe(row):
-        gains = {k.split(".")[1]: row["overrides"][k] for k in objective.keys}
+        gains = {k.split(".", 1)[1]: row["overrides"][k] for k in objective.keys}
         return f"cost={row['cost'] * 1e3:.2f} mm feasible={row['feasible']} {gains}"
 
     mapper = RecordingMap(objective, processes, say, n_pop * (maxiter + 1), describe)
