@@ -170,6 +170,38 @@ class DisturbanceParams(_Record):
     )
 
 
+class PidParams(_Record):
+    """Gains of the PID baseline with feed-forward (controller.kind = "pid", control.pid)."""
+
+    kp: float = Field(20.0, gt=0, description="kp: proportional gain of the PID's "
+                      "velocity demand on the rod position error [1/s]")
+    ki: float = Field(100.0, ge=0, description="ki: integral gain of the PID [1/s^2]")
+    kd: float = Field(0.0, ge=0, description="kd: derivative gain of the PID on the "
+                      "filtered error rate [-]")
+    derivative_filter: float = Field(
+        0.002, gt=0, description="time constant of the first-order filter of the PID's "
+        "error rate [s]")
+    acceleration_feedforward: float = Field(
+        0.0, ge=0, description="ka: the PID's velocity demand leads by ka times the "
+        "reference's rod acceleration (the lag of the valve-cylinder) [s]")
+    anti_windup: bool = Field(
+        True, description="clamping anti-windup: the PID's integrator holds while the "
+        "command is at plant.command_limit and the error pushes it further")
+
+
+class LadrcParams(_Record):
+    """Gains of the linear ADRC baseline (controller.kind = "ladrc", control.ladrc)."""
+
+    controller_bandwidth: float = Field(
+        20.0, gt=0, description="omega_c: bandwidth of the LADRC's position loop [rad/s]")
+    observer_bandwidth: float = Field(
+        200.0, gt=0, description="omega_o: bandwidth of the LADRC's extended state observer, "
+        "its double pole [rad/s]")
+    acceleration_feedforward: float = Field(
+        0.0, ge=0, description="ka: the LADRC's velocity demand leads by ka times the "
+        "reference's rod acceleration [s]")
+
+
 class ControllerParams(_Record):
     """Backstepping controller of section 3 (state or output feedback) and its switches."""
 
@@ -220,32 +252,13 @@ class ControllerParams(_Record):
     deadband_band: float = Field(
         0.05, gt=0, description="half-width of the band around 0 V inside which the deadband "
         "inverse is linear (continuous at its edges) [V]")
-    pid_kp: float = Field(20.0, gt=0, description="kp: proportional gain of the PID's "
-                          "velocity demand on the rod position error [1/s]")
-    pid_ki: float = Field(100.0, ge=0, description="ki: integral gain of the PID [1/s^2]")
-    pid_kd: float = Field(0.0, ge=0, description="kd: derivative gain of the PID on the "
-                          "filtered error rate [-]")
-    pid_derivative_filter: float = Field(
-        0.002, gt=0, description="time constant of the first-order filter of the PID's "
-        "error rate [s]")
-    pid_acceleration_feedforward: float = Field(
-        0.0, ge=0, description="ka: the PID's velocity demand leads by ka times the "
-        "reference's rod acceleration (the lag of the valve-cylinder) [s]")
-    pid_anti_windup: bool = Field(
-        True, description="clamping anti-windup: the PID's integrator holds while the "
-        "command is at plant.command_limit and the error pushes it further")
-    ladrc_controller_bandwidth: float = Field(
-        20.0, gt=0, description="omega_c: bandwidth of the LADRC's position loop [rad/s]")
-    ladrc_observer_bandwidth: float = Field(
-        200.0, gt=0, description="omega_o: bandwidth of the LADRC's extended state observer, "
-        "its double pole [rad/s]")
-    ladrc_acceleration_feedforward: float = Field(
-        0.0, ge=0, description="ka: the LADRC's velocity demand leads by ka times the "
-        "reference's rod acceleration [s]")
     valve_gain: float = Field(
         0.0, ge=0, description="kv of the controller's model (8); 0: plant.valve_gain on the "
         "paper valve, and on the orifice valve its linearised flow gain at the expected load "
         "(plant.servo_valve.model_valve_gain) [m^3/(s V)]")
+    # ---- the baselines' gains: the sub-tables [controller.pid] and [controller.ladrc] ---------
+    pid: PidParams = PidParams()
+    ladrc: LadrcParams = LadrcParams()
 
 
 class SensorParams(_Record):

@@ -755,9 +755,9 @@ def _baseline_sampling(ctx: _Context) -> list[Problem]:
     kinds = {s["kind"] for s in base.values()}
     loops = []
     if "pid" in kinds:
-        loops.append(("controller.pid_kp", ct.pid_kp))
+        loops.append(("controller.pid.kp", ct.pid.kp))
     if "ladrc" in kinds:
-        loops.append(("controller.ladrc_controller_bandwidth", ct.ladrc_controller_bandwidth))
+        loops.append(("controller.ladrc.controller_bandwidth", ct.ladrc.controller_bandwidth))
     for key, rate in loops:
         kT = rate * T
         if kT >= SAMPLED_ERROR_FRACTION * bound:
@@ -950,8 +950,8 @@ CHECKS: tuple[Check, ...] = (
                                     "controller.kd", "controller.observer_epsilon",
                                     "sensor.velocity"), _sampled_law_stability),
     Check("baseline_sampling", ("controller.kind", "controller.sample_period",
-                                "controller.delay_samples", "controller.pid_kp",
-                                "controller.ladrc_controller_bandwidth"), _baseline_sampling),
+                                "controller.delay_samples", "controller.pid.kp",
+                                "controller.ladrc.controller_bandwidth"), _baseline_sampling),
     Check("valve_orifice", _ORIFICE_KEYS, _valve_orifice),
     Check("pressure_limits", _CLAMP_KEYS, _pressure_limits),
     Check("friction_smoothing", ("plant.stribeck_friction", "plant.stribeck_velocity",

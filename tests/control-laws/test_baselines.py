@@ -176,8 +176,8 @@ def _pid_on_saturated_integrator(anti_windup):
     about 2.3 s."""
     cfg = apply_overrides(with_controller(presets.get("paper"), "pid"), {
         "plant.command_limit": 0.5, "controller.sample_period": 1e-3, "sim.dt": 1e-3,
-        "controller.pid_kp": 20.0, "controller.pid_ki": 100.0, "controller.pid_kd": 0.0,
-        "controller.pid_anti_windup": anti_windup})
+        "controller.pid.kp": 20.0, "controller.pid.ki": 100.0, "controller.pid.kd": 0.0,
+        "controller.pid.anti_windup": anti_windup})
     p = pack(cfg)
     X = initial_state(cfg)
     S = sampler_state(cfg)

@@ -181,6 +181,7 @@ _SCRIPT = textwrap.dedent(
     sys.path.insert(0, {tests!r})
     from conftest import retuned_config
     from hydroknee import simulate
+    from hydroknee.params import PidParams
     out, metrics = {{}}, {{}}
     cases = {{
         "sf": (retuned_config(0.01, 1e-5, 10, controller={{"sample_period": 0.0}},
@@ -189,7 +190,7 @@ _SCRIPT = textwrap.dedent(
         "event": (retuned_config(0.01, 1e-5, 1, initial={{"rod_position": 0.012,
                                                           "rod_velocity": 2.0}}), "sf"),
         "pid": (retuned_config(0.01, 1e-5, 10, controller={{"sample_period": 1e-4,
-                                                            "pid_kd": 0.5,
+                                                            "pid": PidParams(kd=0.5),
                                                             "deadband_inverse": True}}), "pid"),
         "ladrc": (retuned_config(0.01, 1e-5, 10, controller={{"sample_period": 1e-4}}),
                   "ladrc"),

@@ -6,7 +6,7 @@ steady flows (3)), optionally followed by the deadband inverse of (4). With the 
 these units, ``kp`` is the position loop's bandwidth [1/s] whatever the valve gain.
 
 - derivative: the difference of successive errors, filtered by a first-order lag of time
-  constant ``controller.pid_derivative_filter`` (its exact zero-order-hold update);
+  constant ``controller.pid.derivative_filter`` (its exact zero-order-hold update);
 - integral: forward Euler, ``I <- I + T e`` (the error held over the period);
 - anti-windup by clamping (conditional integration): while the command is at the valve's
   rated input ``plant.command_limit`` and the error would drive it further, the

@@ -54,10 +54,10 @@ def pack(config: Config) -> np.ndarray:
     else:  # continuous control: the rates of (27), (38), (51) are used instead
         e_dob, w_a, w_b, F, G = 0.0, 0.0, 0.0, np.zeros((2, 2)), np.zeros(2)
     if N > 0 and ct.kind == "ladrc":
-        F_eso, G_eso = eso_sample_matrices(ct.ladrc_observer_bandwidth, T)
+        F_eso, G_eso = eso_sample_matrices(ct.ladrc.observer_bandwidth, T)
     else:
         F_eso, G_eso = np.zeros((2, 2)), np.zeros((2, 2))
-    pid_a = derivative_filter_coefficient(ct.pid_derivative_filter, T) if N > 0 else 0.0
+    pid_a = derivative_filter_coefficient(ct.pid.derivative_filter, T) if N > 0 else 0.0
     backstepping = not ct.open_loop and ct.kind == "backstepping"
     sn = config.sensor
     inp = config.input
@@ -108,9 +108,9 @@ def pack(config: Config) -> np.ndarray:
         L.REF_KIND: L.REFERENCE_KINDS[ref.kind], L.REF_N: 0, L.REF_T0: 0.0, L.REF_PERIOD: 0.0,
         L.CTRL_KIND: L.CONTROLLER_KINDS[ct.kind], L.DBI: ct.deadband_inverse and not ct.open_loop,
         L.DBI_BAND: ct.deadband_band,
-        L.PID_KP: ct.pid_kp, L.PID_KI: ct.pid_ki, L.PID_KD: ct.pid_kd, L.PID_FA: pid_a,
-        L.PID_KA: ct.pid_acceleration_feedforward, L.PID_AW: ct.pid_anti_windup,
-        L.LADRC_WC: ct.ladrc_controller_bandwidth, L.LADRC_KA: ct.ladrc_acceleration_feedforward,
+        L.PID_KP: ct.pid.kp, L.PID_KI: ct.pid.ki, L.PID_KD: ct.pid.kd, L.PID_FA: pid_a,
+        L.PID_KA: ct.pid.acceleration_feedforward, L.PID_AW: ct.pid.anti_windup,
+        L.LADRC_WC: ct.ladrc.controller_bandwidth, L.LADRC_KA: ct.ladrc.acceleration_feedforward,
         L.ESO_F11: F_eso[0, 0], L.ESO_F12: F_eso[0, 1], L.ESO_F21: F_eso[1, 0],
         L.ESO_F22: F_eso[1, 1], L.ESO_GV1: G_eso[0, 0], L.ESO_GV2: G_eso[1, 0],
         L.ESO_GY1: G_eso[0, 1], L.ESO_GY2: G_eso[1, 1],

@@ -58,15 +58,15 @@ TRAINING_SEEDS = (1, 2)
 POPULATION = 12
 
 _PID_BOUNDS = {
-    "controller.pid_kp": (0.0, 3.0),                        # 1 ... 1000 1/s
-    "controller.pid_ki": (0.0, 5.0),                        # 1 ... 1e5 1/s^2
-    "controller.pid_kd": (-3.0, 0.0),                       # 1e-3 ... 1
-    "controller.pid_acceleration_feedforward": (-5.0, -1.0),  # 10 us ... 100 ms
+    "controller.pid.kp": (0.0, 3.0),                        # 1 ... 1000 1/s
+    "controller.pid.ki": (0.0, 5.0),                        # 1 ... 1e5 1/s^2
+    "controller.pid.kd": (-3.0, 0.0),                       # 1e-3 ... 1
+    "controller.pid.acceleration_feedforward": (-5.0, -1.0),  # 10 us ... 100 ms
 }
 _LADRC_BOUNDS = {
-    "controller.ladrc_controller_bandwidth": (0.0, 3.0),      # 1 ... 1000 rad/s
-    "controller.ladrc_observer_bandwidth": (1.0, 3.7),        # 10 ... 5000 rad/s
-    "controller.ladrc_acceleration_feedforward": (-5.0, -1.0),  # 10 us ... 100 ms
+    "controller.ladrc.controller_bandwidth": (0.0, 3.0),      # 1 ... 1000 rad/s
+    "controller.ladrc.observer_bandwidth": (1.0, 3.7),        # 10 ... 5000 rad/s
+    "controller.ladrc.acceleration_feedforward": (-5.0, -1.0),  # 10 us ... 100 ms
 }
 
 #: Search box of each (plant, controller family), log10 of each dotted key.
@@ -82,12 +82,12 @@ FAIR_BOUNDS: dict[tuple[str, str], dict[str, tuple[float, float]]] = {
 FAIR_START: dict[tuple[str, str], dict[str, float]] = {
     ("retuned", "backstepping"): RETUNE_START,
     ("physical", "backstepping"): PHYSICAL_START,
-    ("retuned", "pid"): {"controller.pid_kp": 20.0, "controller.pid_ki": 100.0,
-                         "controller.pid_kd": 0.01,
-                         "controller.pid_acceleration_feedforward": 1e-3},
-    ("retuned", "ladrc"): {"controller.ladrc_controller_bandwidth": 20.0,
-                           "controller.ladrc_observer_bandwidth": 200.0,
-                           "controller.ladrc_acceleration_feedforward": 1e-3},
+    ("retuned", "pid"): {"controller.pid.kp": 20.0, "controller.pid.ki": 100.0,
+                         "controller.pid.kd": 0.01,
+                         "controller.pid.acceleration_feedforward": 1e-3},
+    ("retuned", "ladrc"): {"controller.ladrc.controller_bandwidth": 20.0,
+                           "controller.ladrc.observer_bandwidth": 200.0,
+                           "controller.ladrc.acceleration_feedforward": 1e-3},
 }
 FAIR_START[("physical", "pid")] = FAIR_START[("retuned", "pid")]
 FAIR_START[("physical", "ladrc")] = FAIR_START[("retuned", "ladrc")]
