@@ -155,6 +155,23 @@ BAD_INPUTS = [
     ("file-float-for-integer", "file", "[simulation]\nlog_every = 1.5\n",
      ["simulation.log_every = 1.5", "an integer >= 1"]),
     ("file-section-not-a-table", "file", "plant = 3\n", ["plant = 3", "a table [plant]"]),
+    # the baselines' sub-tables [controller.pid] and [controller.ladrc]
+    ("pid-key-misspelt", "set", ["controller.pid.kpp=30"],
+     ["controller.pid.kpp", "did you mean controller.pid.kp?", "a key of [controller.pid]"]),
+    ("pid-key-flat-spelling", "set", ["controller.pid_kp=30"],
+     ["controller.pid_kp", "did you mean controller.pid.kp?"]),
+    ("pid-table-set-as-a-value", "set", ["controller.pid=3"],
+     ["controller.pid", "[controller.pid] is a table", "controller.pid.kp"]),
+    ("file-pid-string-for-number", "file", '[controller.pid]\nkp = "x"\n',
+     ["controller.pid.kp = 'x'", "wrong type", "> 0 1/s"]),
+    ("file-pid-out-of-range", "file", "[controller.pid]\nkp = -1.0\n",
+     ["controller.pid.kp = -1.0", "out of range", "> 0 1/s"]),
+    ("file-pid-unknown-key", "file", "[controller.pid]\nkpp = 1.0\n",
+     ["controller.pid.kpp", "did you mean controller.pid.kp?"]),
+    ("file-pid-table-as-a-value", "file", "[controller]\npid = 3\n",
+     ["controller.pid = 3", "a table [controller.pid]"]),
+    ("file-flat-pid-key", "file", "[controller]\npid_kp = 20.0\n",
+     ["controller.pid_kp", "did you mean controller.pid.kp?"]),
     ("file-syntax-error", "file", "[plant]\nmass = \n", ["not valid TOML", "line 2"]),
     ("file-output-escapes", "file", '[output]\ntimeseries = "../escape.csv"\n',
      ["output.timeseries = '../escape.csv'", "inside the output directory"]),
@@ -452,6 +469,27 @@ def test_aliases_of_config_sections_in_set():
                 "--no-comments"])
     assert res.exit_code == 0, res.output
     assert "duration = 0.5" in res.stdout and "d1 = 0.06" in res.stdout
+
+
+def test_set_reaches_a_baselines_sub_table(tmp_path):
+    """--set controller.pid.kp=30 sets config.controller.pid.kp, and the scenario shows it
+    in its [controller.pid] table; the rest of that table is the preset's."""
+    res = _run(["scenario", "show", "--preset", "retuned-pid", "--set", "controller.pid.kp=30",
+                "--set", "controller.ladrc.observer_bandwidth=400", "--no-comments"])
+    assert res.exit_code == 0, res.output
+    path = tmp_path / "pid.toml"
+    path.write_text(res.stdout)
+    cfg = load(path).config()
+    assert cfg.controller.pid.kp == 30.0
+    assert cfg.controller.ladrc.observer_bandwidth == 400.0
+    assert cfg.controller.pid.ki == presets.get("retuned-pid").controller.pid.ki
+    pid = res.stdout.index("[controller.pid]\n")
+    assert res.stdout.index("[controller]\n") < pid < res.stdout.index("[controller.ladrc]\n")
+    assert "kp = 30.0\n" in res.stdout[pid:]
+    run = _run(["simulate", *SHORT, "--preset", "retuned-pid", "--set", "controller.pid.kp=30",
+                "--out", str(tmp_path / "run")])
+    assert run.exit_code == 0, run.output
+    assert load(tmp_path / "run" / "scenario.toml").controller.pid.kp == 30.0
 
 
 def test_event_exit_codes_are_distinct():

@@ -369,3 +369,114 @@ def test_docs_key_table_is_the_generated_one():
 
     docs = (ROOT / "docs" / "scenarios.md").read_text()
     assert key_table() in docs
+
+
+# ---- the baselines' sub-tables [controller.pid] and [controller.ladrc] ----------------------
+
+def test_pid_and_ladrc_keys_are_three_part_dotted_keys():
+    from hydroknee.scenario import canonical_key
+
+    keys = all_keys()
+    pid = [k for k in keys if k.startswith("controller.pid.")]
+    assert pid == ["controller.pid.kp", "controller.pid.ki", "controller.pid.kd",
+                   "controller.pid.derivative_filter",
+                   "controller.pid.acceleration_feedforward", "controller.pid.anti_windup"]
+    assert [k for k in keys if k.startswith("controller.ladrc.")] == [
+        "controller.ladrc.controller_bandwidth", "controller.ladrc.observer_bandwidth",
+        "controller.ladrc.acceleration_feedforward"]
+    assert not any(k.startswith(("controller.pid_", "controller.ladrc_")) for k in keys)
+    # the sub-tables follow every plain key of [controller]
+    ctrl = [k for k in keys if k.startswith("controller.")]
+    assert ctrl.index("controller.valve_gain") < ctrl.index("controller.pid.kp")
+    assert canonical_key(" controller.pid.kp ") == "controller.pid.kp"
+    assert canonical_key("controller.pid") is None  # a table, not a key
+    assert canonical_key("controller.pid_kp") is None
+    assert canonical_key("controller.kb.x") is None
+
+
+def test_scenario_with_pid_and_ladrc_tables_round_trips_through_toml():
+    text = ('preset = "retuned-pid"\n[controller]\nsample_period = 2e-4\n'
+            "[controller.pid]\nkp = 31.5\nanti_windup = false\n"
+            "[controller.ladrc]\nobserver_bandwidth = 450.0\n")
+    sc = load(text=text)
+    base = presets.get("retuned-pid").controller
+    assert sc.controller.sample_period == 2e-4
+    assert sc.controller.pid.kp == 31.5 and sc.controller.pid.anti_windup is False
+    assert sc.controller.pid.ki == base.pid.ki  # the rest of the table: the preset's
+    assert sc.controller.ladrc.observer_bandwidth == 450.0
+    assert sc.controller.ladrc.controller_bandwidth == base.ladrc.controller_bandwidth
+    for written in (sc.to_toml(header=["round trip"]), sc.canonical_toml()):
+        raw = tomllib.loads(written)
+        assert raw["controller"]["pid"]["kp"] == 31.5
+        assert "pid_kp" not in raw["controller"]
+        assert written.index("[controller]") < written.index("[controller.pid]") \
+            < written.index("[controller.ladrc]") < written.index("[sensor]")
+        again = load(text=written)
+        assert again == sc and again.sha256() == sc.sha256()
+    commented = sc.to_toml()
+    assert "[controller.pid]  # Gains of the PID baseline" in commented
+    assert "# kp: proportional gain of the PID's velocity demand on the rod position error " \
+        "[1/s]; a number > 0 1/s\nkp = 31.5\n" in commented
+
+
+def test_set_reaches_config_controller_pid():
+    from hydroknee.params import Config
+    from hydroknee.scenario import apply_overrides
+
+    sc = load(preset="retuned-pid", overrides={"controller.pid.kp": "30"})
+    assert sc.config().controller.pid.kp == 30.0
+    cfg = apply_overrides(Config(), {"controller.pid.kp": 30, "controller.ladrc.observer_bandwidth": 90})
+    assert cfg.controller.pid.kp == 30.0 and cfg.controller.ladrc.observer_bandwidth == 90.0
+    assert cfg.controller.pid.ki == Config().controller.pid.ki
+    # a file's partial table and --set on top: both apply, key by key
+    sc = load(text="[controller.pid]\nki = 5.0\n", overrides={"controller.pid.kp": "30"})
+    assert (sc.controller.pid.kp, sc.controller.pid.ki) == (30.0, 5.0)
+
+
+def _problems(raw=None, overrides=None):
+    res = resolve(raw, overrides)
+    return [str(p) for p in res.problems]
+
+
+def test_flat_spelling_of_a_baseline_key_hints_at_its_sub_table():
+    from hydroknee.scenario import suggest_key
+
+    assert suggest_key("controller.pid_kp") == "; did you mean controller.pid.kp?"
+    assert suggest_key("controller.ladrc_observer_bandwidth") == \
+        "; did you mean controller.ladrc.observer_bandwidth?"
+    assert suggest_key("controller.pid.kpp") == "; did you mean controller.pid.kp?"
+    assert suggest_key("controller.pid.KP") == "; did you mean controller.pid.kp?"
+    assert suggest_key("controller.kp") == "; did you mean controller.pid.kp?"
+    assert "[controller.pid] is a table" in suggest_key("controller.pid")
+    for msgs in (_problems(None, {"controller.pid_kp": 20.0}),
+                 _problems({"controller": {"pid_kp": 20.0}})):
+        assert len(msgs) == 1 and msgs[0].startswith("controller.pid_kp = 20.0: unknown key")
+        assert "did you mean controller.pid.kp?" in msgs[0]
+
+
+def test_bad_values_of_a_sub_table_name_the_full_key_and_its_range():
+    for raw, overrides in (({"controller": {"pid": {"kp": -1.0}}}, None),
+                           (None, {"controller.pid.kp": -1.0}),
+                           (None, {"controller.pid.kp": "-1"})):
+        msgs = _problems(raw, overrides)
+        assert len(msgs) == 1, msgs
+        assert msgs[0].startswith("controller.pid.kp = -1.0: out of range")
+        assert msgs[0].endswith("allowed: a number > 0 1/s")
+    (msg,) = _problems({"controller": {"pid": {"kp": "x"}}})
+    assert msg.startswith("controller.pid.kp = 'x': wrong type") and "> 0 1/s" in msg
+    (msg,) = _problems(None, {"controller.pid.kp": "x"})
+    assert msg.startswith("controller.pid.kp = 'x': expected a number (from --set)")
+    (msg,) = _problems({"controller": {"pid": {"kpp": 1.0}}})
+    assert msg.startswith("controller.pid.kpp = 1.0: unknown key; did you mean controller.pid.kp?")
+    assert "a key of [controller.pid]: kp, ki, kd" in msg
+    (msg,) = _problems({"controller": {"pid": 3}})
+    assert msg.startswith("controller.pid = 3") and "a table [controller.pid]" in msg
+    (msg,) = _problems(None, {"controller.pid": 3})
+    assert msg.startswith("controller.pid = 3: unknown key; [controller.pid] is a table")
+    (msg,) = _problems(None, {"controller.ladrc.observer_bandwidth": 0.0})
+    assert msg.startswith("controller.ladrc.observer_bandwidth = 0.0: out of range")
+    # a bad key of a sub-table leaves the others of the file applied
+    res = resolve({"controller": {"pid": {"kp": -1.0, "ki": 7.0}}})
+    assert res.scenario.controller.pid.ki == 7.0
+    assert res.scenario.controller.pid.kp == Scenario().controller.pid.kp
+    assert res.invalid == {"controller.pid.kp"}

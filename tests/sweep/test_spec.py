@@ -64,6 +64,16 @@ BAD_SPECS = [
      "{ dist = \"uniform\", relative = 0.1 }\n", ["grid = 5", "expected a table"]),
     ("missing-scenario-file", 'scenario = "nowhere.toml"\ncontrollers = ["sf"]\n',
      ["nowhere.toml", "not found"]),
+    ("unknown-sub-table-grid-key", HEAD + '[grid]\n"controller.pid.kpp" = [10.0, 20.0]\n',
+     ["controller.pid.kpp", "unknown key", "did you mean controller.pid.kp?", "[grid]"]),
+    ("flat-baseline-grid-key", HEAD + '[grid]\n"controller.pid_kp" = [10.0, 20.0]\n',
+     ["controller.pid_kp", "did you mean controller.pid.kp?"]),
+    ("sub-table-grid-value-out-of-range", HEAD + '[grid]\n"controller.pid.kp" = [10.0, -1.0]\n',
+     ["controller.pid.kp = -1.0", "> 0 1/s", "grid value 2 of controller.pid.kp"]),
+    ("sub-table-key-out-of-range", HEAD + "[controller.pid]\nkp = -1.0\n",
+     ["controller.pid.kp = -1.0", "> 0 1/s"]),
+    ("sub-table-as-a-value", HEAD + "[controller]\npid = 3\n",
+     ["controller.pid = 3", "a table [controller.pid]"]),
 ]
 
 
@@ -150,6 +160,16 @@ def test_scenario_file_base_with_section_overrides(tmp_path):
     assert base.preset == "retuned"
     assert base.plant.mass == 12.0 and base.plant.damping == 900.0
     assert plan.dims == ("controller", "seed") and plan.n_runs == 1
+
+
+def test_a_scenario_files_sub_table_and_the_specs_merge_key_by_key(tmp_path):
+    (tmp_path / "base.toml").write_text('preset = "retuned-pid"\n[controller.pid]\nkp = 25.0\n'
+                                        'ki = 300.0\n')
+    text = ('scenario = "base.toml"\ncontrollers = ["pid"]\nduration = 0.02\n'
+            "[controller.pid]\nki = 400.0\n")
+    plan, problems = load(write_spec(tmp_path, text))
+    pid = plan.spec.base.controller.pid
+    assert (pid.kp, pid.ki) == (25.0, 400.0)
 
 
 def test_check_prints_runs_time_and_size(small_spec):

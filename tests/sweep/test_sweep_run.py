@@ -130,3 +130,32 @@ def test_a_sweep_of_a_preset_with_the_automatic_plant_step_runs(tmp_path):
     ds = sweep.open_dataset(tmp_path / "s.zarr")
     assert ds["dt"].values.size == 2
     assert (ds["dt"].values > 0).all() and (ds["dt"].values <= 1e-3).all()
+
+
+def test_a_grid_over_a_baselines_sub_table_key_is_a_labelled_dimension(tmp_path):
+    """A [grid] over controller.pid.kp and a [random] key of [controller.pid]: the store's
+    coordinate and variable are named by the three-part keys, each run is the single
+    simulation with those gains, and the spec's [controller.pid] table sets the rest."""
+    text = ('preset = "retuned-pid"\ncontrollers = ["pid"]\nseeds = "0"\nduration = 0.02\n'
+            '[controller.pid]\nkd = 0.01\n'
+            '[grid]\n"controller.pid.kp" = [15.0, 30.0]\n'
+            '[random]\nsamples = 2\nseed = 3\n'
+            '"controller.pid.ki" = { dist = "uniform", low = 100.0, high = 800.0 }\n')
+    plan, _ = load(write_spec(tmp_path, text))
+    assert plan.dims == ("controller", "controller.pid.kp", "sample", "seed")
+    run(plan, tmp_path / "pid.zarr")
+    ds = open_dataset(tmp_path / "pid.zarr").load()
+    assert tuple(ds["rms_z1"].dims) == ("controller", "controller.pid.kp", "sample", "seed")
+    assert list(ds["controller.pid.kp"].values) == [15.0, 30.0]
+    assert ds["controller.pid.kp"].attrs["units"] == "1/s"
+    assert ds["controller.pid.kp"].attrs["role"] == "grid key"
+    assert ds["controller.pid.ki"].dims == ("sample",)
+    assert ds["controller.pid.ki"].attrs["units"] == "1/s^2"
+    for k in range(2):
+        for s in range(2):
+            cfg = plan.config((0, k, s, 0))
+            assert cfg.controller.pid.kp == [15.0, 30.0][k]
+            assert cfg.controller.pid.ki == float(ds["controller.pid.ki"].values[s])
+            assert cfg.controller.pid.kd == 0.01
+            r = simulate(cfg, "pid")
+            assert float(ds["rms_z1"].values[0, k, s, 0]) == r.metrics["rms_z1"]
