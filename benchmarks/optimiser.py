@@ -3,7 +3,8 @@ TPE, on the same objective, box, start point and budget, measured in one run.
 
 The objective is :class:`hydroknee.experiments.search.fair.FairObjective` (the settled
 RMS over training seeds 1 and 2, 3 s, the comparison's constraints as a penalty), the box
-its log10 bounds, the first point of both the fair tuning's start point. Each optimiser
+its log10 bounds, the first point of both the fair tuning's start point; both run by
+:func:`hydroknee.experiments.search.fair.fair_tune` (``optimiser="de"`` and ``"tpe"``). Each optimiser
 runs with several seeds of its own; the table gives the best feasible cost each found
 within the budget and the median over seeds.
 
@@ -20,47 +21,19 @@ import statistics
 import time
 from pathlib import Path
 
-import numpy as np
-
 HERE = Path(__file__).resolve().parent
 SECTION = "## Optimiser: differential evolution against Optuna TPE"
 CASES = (("retuned", "pid"), ("retuned", "ladrc"), ("physical", "pid"))
 
 
-def de_best(plant, controller, budget, seed):
+def best_cost(plant, controller, budget, seed, optimiser):
+    """Best feasible cost [m] (``None`` for none) and the number of feasible evaluations
+    of one fair search."""
     from hydroknee.experiments.search.fair import fair_tune
 
-    rec = fair_tune(plant, controller, budget=budget, processes=1, seed=seed)
+    rec = fair_tune(plant, controller, budget=budget, optimiser=optimiser, processes=1,
+                    seed=seed)
     return rec["best"]["cost"] if rec["best"] else None, rec["n_feasible"]
-
-
-def tpe_best(plant, controller, budget, seed):
-    import optuna
-
-    from hydroknee.experiments.search.fair import (FAIR_START, FairObjective,
-                                                   family)
-
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    obj = FairObjective(plant, controller)
-    start = FAIR_START[(plant, family(controller))]
-    best, n_feasible = None, 0
-
-    def trial_cost(trial):
-        nonlocal best, n_feasible
-        x = [trial.suggest_float(k, *obj.bounds[k]) for k in obj.keys]
-        row = obj.details(x)
-        if row["feasible"]:
-            n_feasible += 1
-            best = row["cost"] if best is None else min(best, row["cost"])
-        return row["cost"]
-
-    study = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=seed))
-    lo = {k: obj.bounds[k][0] for k in obj.keys}
-    hi = {k: obj.bounds[k][1] for k in obj.keys}
-    study.enqueue_trial({k: float(np.clip(np.log10(start[k]), lo[k], hi[k]))
-                         for k in obj.keys})
-    study.optimize(trial_cost, n_trials=budget)
-    return best, n_feasible
 
 
 def main(argv=None):
@@ -82,9 +55,9 @@ def main(argv=None):
     verdict = []
     for plant, controller in CASES:
         medians = {}
-        for label, fn in (("differential evolution", de_best), ("Optuna TPE", tpe_best)):
+        for label, optimiser in (("differential evolution", "de"), ("Optuna TPE", "tpe")):
             t0 = time.perf_counter()
-            res = [fn(plant, controller, args.budget, s) for s in seeds]
+            res = [best_cost(plant, controller, args.budget, s, optimiser) for s in seeds]
             wall = time.perf_counter() - t0
             costs = [c for c, _ in res]
             ok = [c for c in costs if c is not None]

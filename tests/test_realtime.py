@@ -135,3 +135,39 @@ def test_controller_on_a_table_reference_reproduces_simulate_bit_for_bit():
     assert not ref.stopped_early
     np.testing.assert_array_equal(X[:4], ref.final_state[:4])
     np.testing.assert_array_equal(ctrl.W_hat, ref.final_state[L.W0:])
+
+
+@pytest.mark.parametrize("name", ["sf", "of", "sf-dbi", "pid", "ladrc"])
+def test_the_command_depends_on_the_controllers_model_not_on_the_plant(name):
+    """The law reads the controller's model of the plant (controller.mass,
+    bulk_modulus, deadband_upper, deadband_lower, valve_gain), not the plant's keys:
+    a controller whose model says m = 12 kg on a 10 kg plant commands exactly what the
+    default controller ("plant": read the plant) commands on a 12 kg plant, sample for
+    sample, and exactly what it commands on any other plant (the plant keys alone
+    change nothing); the same for the bulk modulus and the deadband widths. The
+    measurements are a fixed sequence, not a closed loop, so only the law is compared."""
+    base = apply_overrides(presets.get("retuned"), {"controller.sample_period": 1e-4,
+                                                    "controller.deadband_inverse": True})
+    drawn = {"mass": 12.0, "bulk_modulus": 1.05e9, "deadband_upper": 1.3,
+             "deadband_lower": 1.7, "valve_gain": 3.3e-5}
+    plant_drawn = apply_overrides(base, {f"plant.{k}": v for k, v in drawn.items()})
+    model_drawn = apply_overrides(base, {f"controller.{k}": v for k, v in drawn.items()})
+    other_plant = apply_overrides(model_drawn, {"plant.mass": 8.0, "plant.bulk_modulus": 7e8,
+                                                "plant.deadband_upper": 1.0,
+                                                "plant.deadband_lower": 2.0,
+                                                "plant.valve_gain": 2.5e-5})
+    rng = np.random.default_rng(3)
+    ts = np.arange(200) * 1e-4
+    meas = [(0.002 * np.sin(40 * t) - 0.0375, 0.08 * np.cos(40 * t),
+             3e6 + 2e5 * rng.standard_normal(), 7e6 + 2e5 * rng.standard_normal())
+            for t in ts]
+
+    def commands(cfg):
+        ctrl = Controller(cfg, name)
+        return np.array([ctrl.step(t, m) for t, m in zip(ts, meas)])
+
+    u_plant, u_model, u_other, u_base = map(commands, (plant_drawn, model_drawn,
+                                                       other_plant, base))
+    np.testing.assert_array_equal(u_model, u_plant)
+    np.testing.assert_array_equal(u_other, u_model)
+    assert np.max(np.abs(u_model - u_base)) > 1e-3  # the model's values do matter

@@ -65,9 +65,11 @@ def value_strategy(section: str, name: str, record=None):
         choice = next(m for m in members if typing.get_origin(m) is typing.Literal)
         number = next(m for m in members if m is not choice)
         bounds = [c for m in number.__metadata__ for c in getattr(m, "metadata", [m])]
-        lo = next((c.gt for c in bounds if isinstance(c, Gt)), None)
+        gt = next((c.gt for c in bounds if isinstance(c, Gt)), None)
+        ge = next((c.ge for c in bounds if isinstance(c, Ge)), None)
+        lo = gt if gt is not None else ge
         return st.sampled_from(typing.get_args(choice)) | st.floats(
-            min_value=lo, exclude_min=lo is not None, max_value=1e3, allow_nan=False)
+            min_value=lo, exclude_min=gt is not None, max_value=1e3, allow_nan=False)
     if ann is str:
         if section == "output":
             return st.just("") | _REL if name == "directory" else _REL

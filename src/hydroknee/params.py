@@ -256,6 +256,19 @@ class ControllerParams(_Record):
         0.0, ge=0, description="kv of the controller's model (8); 0: plant.valve_gain on the "
         "paper valve, and on the orifice valve its linearised flow gain at the expected load "
         "(plant.servo_valve.model_valve_gain) [m^3/(s V)]")
+    mass: Annotated[float, Field(gt=0)] | Literal["plant"] = Field(
+        "plant", description="m of the controller's model, read by the backstepping law "
+        "(19)-(37) and the disturbance observer (27); \"plant\": plant.mass. A Monte Carlo "
+        "that draws plant.mass sets it to the nominal value, so the draw is a model error [kg]")
+    bulk_modulus: Annotated[float, Field(gt=0)] | Literal["plant"] = Field(
+        "plant", description="beta_e of the controller's model, read by the control law "
+        "(37); \"plant\": plant.bulk_modulus [Pa]")
+    deadband_upper: Annotated[float, Field(ge=0)] | Literal["plant"] = Field(
+        "plant", description="b-bar of the controller's model, the width the deadband "
+        "inverse adds above controller.deadband_band; \"plant\": plant.deadband_upper [V]")
+    deadband_lower: Annotated[float, Field(ge=0)] | Literal["plant"] = Field(
+        "plant", description="b of the controller's model, the width the deadband inverse "
+        "subtracts below -controller.deadband_band; \"plant\": plant.deadband_lower [V]")
     # ---- the baselines' gains: the sub-tables [controller.pid] and [controller.ladrc] ---------
     pid: PidParams = PidParams()
     ladrc: LadrcParams = LadrcParams()

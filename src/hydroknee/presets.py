@@ -110,110 +110,108 @@ FAIR_GAINS: dict[str, dict[str, dict[str, float]]] = {
     # BEGIN FAIR_GAINS (written from the search records)
     "retuned": {
         "sf": {
-            "controller.k1": 7.405,
-            "controller.k2": 2474.0,
-            "controller.k3": 8476.0,
-            "controller.kd": 154.4,
-            "controller.adaptation_gain": 148.5,
-            "controller.sigma": 0.01892,
-            "controller.observer_epsilon": 0.001167,
-        },
-        "pid": {
-            "controller.pid.kp": 21.94,
-            "controller.pid.ki": 725.1,
-            "controller.pid.kd": 0.02583,
-            "controller.pid.acceleration_feedforward": 0.0001209,
-        },
-        "ladrc": {
-            "controller.ladrc.controller_bandwidth": 31.84,
-            "controller.ladrc.observer_bandwidth": 310.4,
-            "controller.ladrc.acceleration_feedforward": 1.282e-05,
-        },
-        "sf-dbi": {
-            "controller.k1": 7.035,
-            "controller.k2": 5120.0,
-            "controller.k3": 4440.0,
-            "controller.kd": 222.9,
-            "controller.adaptation_gain": 445.1,
-            "controller.sigma": 0.01659,
-            "controller.observer_epsilon": 0.0005306,
-        },
-        "sf-noblf": {
-            "controller.k1": 7.247,
-            "controller.k2": 9422.0,
-            "controller.k3": 6976.0,
-            "controller.kd": 120.4,
-            "controller.adaptation_gain": 11.74,
-            "controller.sigma": 0.5125,
-            "controller.observer_epsilon": 0.0003307,
+            "controller.k1": 7.014,
+            "controller.k2": 9786.0,
+            "controller.k3": 9855.0,
+            "controller.kd": 86.13,
+            "controller.adaptation_gain": 1.758,
+            "controller.sigma": 0.01685,
+            "controller.observer_epsilon": 0.003142,
         },
         "of": {
-            "controller.k1": 7.46,
-            "controller.k2": 1492.0,
-            "controller.k3": 9367.0,
-            "controller.kd": 188.7,
-            "controller.adaptation_gain": 355.8,
-            "controller.sigma": 0.0008071,
-            "controller.observer_epsilon": 0.0003298,
+            "controller.k1": 6.899,
+            "controller.k2": 5404.0,
+            "controller.k3": 9688.0,
+            "controller.kd": 195.0,
+            "controller.adaptation_gain": 8.772,
+            "controller.sigma": 0.009721,
+            "controller.observer_epsilon": 0.0002017,
+        },
+        "sf-noblf": {
+            "controller.k1": 6.946,
+            "controller.k2": 9821.0,
+            "controller.k3": 9391.0,
+            "controller.kd": 280.5,
+            "controller.adaptation_gain": 27.6,
+            "controller.sigma": 0.005949,
+            "controller.observer_epsilon": 0.0002297,
+        },
+        "sf-dbi": {
+            "controller.k1": 7.906,
+            "controller.k2": 9918.0,
+            "controller.k3": 1705.0,
+            "controller.kd": 474.9,
+            "controller.adaptation_gain": 38.4,
+            "controller.sigma": 0.0001291,
+            "controller.observer_epsilon": 0.0004316,
+        },
+        "pid": {
+            "controller.pid.kp": 30.09,
+            "controller.pid.ki": 915.6,
+            "controller.pid.kd": 0.002639,
+            "controller.pid.acceleration_feedforward": 0.0001311,
+        },
+        "ladrc": {
+            "controller.ladrc.controller_bandwidth": 30.54,
+            "controller.ladrc.observer_bandwidth": 340.8,
+            "controller.ladrc.acceleration_feedforward": 1.001e-05,
         },
     },
     "physical": {
         "sf": {
-            "controller.k1": 570.7,
-            "controller.k2": 346.1,
-            "controller.k3": 660.8,
-            "controller.kd": 655.4,
-            "controller.adaptation_gain": 6.106,
-            "controller.sigma": 0.04263,
-            "controller.observer_epsilon": 0.01444,
-        },
-        "pid": {
-            "controller.pid.kp": 143.7,
-            "controller.pid.ki": 28170.0,
-            "controller.pid.kd": 0.08951,
-            "controller.pid.acceleration_feedforward": 7.737e-05,
-        },
-        "ladrc": {
-            "controller.ladrc.controller_bandwidth": 876.6,
-            "controller.ladrc.observer_bandwidth": 92.99,
-            "controller.ladrc.acceleration_feedforward": 0.001608,
-        },
-        "sf-noblf": {
-            "controller.k1": 368.0,
-            "controller.k2": 1103.0,
-            "controller.k3": 1156.0,
-            "controller.kd": 3.041,
-            "controller.adaptation_gain": 19.17,
-            "controller.sigma": 0.006848,
-            "controller.observer_epsilon": 0.008684,
+            "controller.k1": 403.1,
+            "controller.k2": 1139.0,
+            "controller.k3": 1184.0,
+            "controller.kd": 5.699,
+            "controller.adaptation_gain": 896.5,
+            "controller.sigma": 0.2383,
+            "controller.observer_epsilon": 0.0203,
         },
         "of": {
-            "controller.k1": 845.8,
-            "controller.k2": 691.4,
-            "controller.k3": 1048.0,
-            "controller.kd": 9.362,
-            "controller.adaptation_gain": 1046.0,
-            "controller.sigma": 0.2309,
-            "controller.observer_epsilon": 0.005066,
+            "controller.k1": 403.6,
+            "controller.k2": 1162.0,
+            "controller.k3": 1190.0,
+            "controller.kd": 4.744,
+            "controller.adaptation_gain": 6228.0,
+            "controller.sigma": 0.1479,
+            "controller.observer_epsilon": 0.04946,
+        },
+        "sf-noblf": {
+            "controller.k1": 423.8,
+            "controller.k2": 1132.0,
+            "controller.k3": 1186.0,
+            "controller.kd": 1.313,
+            "controller.adaptation_gain": 9553.0,
+            "controller.sigma": 0.8334,
+            "controller.observer_epsilon": 0.03561,
+        },
+        "sf-dbi": {
+            "controller.k1": 5.565,
+            "controller.k2": 13.67,
+            "controller.k3": 24.46,
+            "controller.kd": 80.55,
+            "controller.adaptation_gain": 6861.0,
+            "controller.sigma": 0.01253,
+            "controller.observer_epsilon": 0.04136,
+        },
+        "pid": {
+            "controller.pid.kp": 150.7,
+            "controller.pid.ki": 32390.0,
+            "controller.pid.kd": 0.1715,
+            "controller.pid.acceleration_feedforward": 0.01153,
+        },
+        "ladrc": {
+            "controller.ladrc.controller_bandwidth": 962.6,
+            "controller.ladrc.observer_bandwidth": 91.62,
+            "controller.ladrc.acceleration_feedforward": 0.0008164,
         },
     },
     # END FAIR_GAINS
 }
 
 
-#: What the fair comparison (docs/comparison.md) holds on top of each plant's preset, for
-#: every controller: on ``physical`` the rod starts at rest at ``x1 = 0``, 37.5 mm from
-#: the reference, the start of the paper's study (the comparison was tuned and run so,
-#: before the ``physical`` preset itself started at the reference).
-COMPARISON_PLANT: dict[str, dict[str, object]] = {
-    "retuned": {},
-    "physical": {"initial.rod_position": 0.0},
-}
-
-
 def _fair_presets() -> dict[str, dict[str, object]]:
-    """``<plant>-<controller>``: the plant's preset with the comparison's conditions
-    (:data:`COMPARISON_PLANT`), the controller's switches (its
+    """``<plant>-<controller>``: the plant's preset, the controller's switches (its
     :data:`hydroknee.params.ALL_CONTROLLERS` entry), for the PID and the LADRC the
     deadband inverse (which their searches held on), and the searched gains."""
     from .params import ALL_CONTROLLERS
@@ -223,8 +221,7 @@ def _fair_presets() -> dict[str, dict[str, object]]:
         for name, gains in by_controller.items():
             switches = {f"controller.{k}": v for k, v in ALL_CONTROLLERS[name].items()}
             extra = {"controller.deadband_inverse": True} if name in ("pid", "ladrc") else {}
-            out[f"{plant}-{name}"] = {**PRESET_OVERRIDES[plant], **COMPARISON_PLANT[plant],
-                                      **switches, **extra, **gains}
+            out[f"{plant}-{name}"] = {**PRESET_OVERRIDES[plant], **switches, **extra, **gains}
     return out
 
 

@@ -37,3 +37,16 @@ def test_comparison_page_shows_the_recorded_tables(plant):
 def test_readme_shows_the_comparison():
     readme = (ROOT / "README.md").read_text()
     assert summary_table([_heldout(p) for p in PLANTS]) in readme
+
+
+@pytest.mark.parametrize("page", ["docs/comparison.md", "docs/search.md", "README.md"])
+def test_every_comparison_block_is_the_one_its_record_generates(page):
+    """Rewriting a page's comparison blocks from the records changes nothing, and the
+    page has at least one such block."""
+    from hydroknee.experiments.comparison_docs import doc_tables
+    from hydroknee.experiments.report import doc_blocks, update_blocks
+
+    text = (ROOT / page).read_text()
+    tables = doc_tables(ROOT)
+    assert any(name in tables for name, _ in doc_blocks(text))
+    assert update_blocks(text, tables, partial=True) == text

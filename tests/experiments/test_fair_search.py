@@ -18,19 +18,64 @@ from hydroknee.scenario import apply_overrides
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_every_controller_gets_exactly_the_budget():
-    """Two generations of the population, on a 0.2 s horizon: 2 x POPULATION
-    evaluations whatever the number of searched keys (3 for the LADRC, 7 for sf); the
-    first evaluation is the starting point; the best is the cheapest feasible one."""
+@pytest.mark.parametrize("optimiser", ["tpe", "de"])
+def test_every_controller_gets_exactly_the_budget(optimiser):
+    """Two generations' worth of evaluations, on a 0.2 s horizon: exactly the budget
+    whatever the number of searched keys (3 for the LADRC, 7 for sf) and the optimiser;
+    the first evaluation is the starting point; the best is the cheapest feasible one;
+    an infeasible point costs more than any feasible one can (|z1| < kb = 50 mm)."""
     for name in ("ladrc", "sf"):
         rec = fair_tune("retuned", name, budget=2 * POPULATION, duration=0.2, seeds=(1,),
-                        processes=1)
+                        optimiser=optimiser)
         assert rec["evaluations"] == 2 * POPULATION == len(rec["rows"])
+        assert [r["evaluation"] for r in rec["rows"]] == list(range(1, 2 * POPULATION + 1))
         obj = FairObjective("retuned", name, 0.2, (1,))
         np.testing.assert_allclose(rec["rows"][0]["x"], initial_population(obj)[0])
         feasible = [r for r in rec["rows"] if r["feasible"]]
         assert rec["best"]["cost"] == min(r["cost"] for r in feasible)
         assert all(r["cost"] >= 1.0 for r in rec["rows"] if not r["feasible"])
+        assert all(r["cost"] < 0.05 for r in feasible)
+
+
+def test_tpe_is_reproducible_and_stays_in_the_box():
+    """Same seed, same trials, bit for bit; another seed, other trials; every trial
+    inside the box (log10 bounds)."""
+    runs = [fair_tune("retuned", "pid", budget=14, duration=0.2, seeds=(1,), seed=s)
+            for s in (0, 0, 1)]
+    assert runs[0]["rows"] == runs[1]["rows"]
+    assert [r["x"] for r in runs[0]["rows"][1:]] != [r["x"] for r in runs[2]["rows"][1:]]
+    bounds = runs[0]["bounds"]
+    for row in runs[0]["rows"] + runs[2]["rows"]:
+        for k, xi in zip(runs[0]["keys"], row["x"]):
+            assert bounds[k][0] <= xi <= bounds[k][1]
+
+
+def test_bad_optimiser_settings_are_refused():
+    with pytest.raises(ValueError, match="optimiser 'cma'"):
+        fair_tune("retuned", "pid", budget=12, optimiser="cma")
+    with pytest.raises(ValueError, match="processes 2"):
+        fair_tune("retuned", "pid", budget=12, processes=2)
+    with pytest.raises(ValueError, match="budget 13: a multiple of 12"):
+        fair_tune("retuned", "pid", budget=13, optimiser="de")
+
+
+def test_the_preset_block_is_written_from_the_records(tmp_path):
+    """hydroknee/presets.py's FAIR_GAINS block is what --presets writes from the
+    records: rewriting a copy of the file changes nothing."""
+    from hydroknee.experiments.search.fair import write_presets
+
+    records = [json.loads((ROOT / "docs" / "search" / f"fair-{p}.json").read_text())
+               for p in FAIR_PLANTS]
+    source = Path(presets.__file__).read_text()
+    copy = tmp_path / "presets.py"
+    copy.write_text(source)
+    write_presets(records, copy)
+    assert copy.read_text() == source
+    # and the records' best gains are what the block holds
+    for record in records:
+        for name, search in record["searches"].items():
+            if search["best"] is not None:
+                assert presets.FAIR_GAINS[record["plant"]][name] == search["best"]["gains"]
 
 
 def test_a_point_beyond_the_sampled_bound_is_infeasible_without_a_run():
@@ -92,15 +137,49 @@ def test_each_search_ran_on_the_plant_its_preset_names(plant):
             name
 
 
-def test_the_comparison_on_the_physical_plant_starts_at_rest():
-    """docs/comparison.md: every entry of the physical comparison starts at x1 = 0, the
-    tuned presets and the entries with another preset's gains alike."""
+def test_the_comparison_on_the_physical_plant_starts_where_its_preset_starts():
+    """docs/comparison.md: every entry of the physical comparison, tuned presets and
+    entries with another preset's gains alike, starts the rod at the physical preset's
+    x1(0) = x1d(0), the wearer's knee."""
     from hydroknee.experiments.compare import controller_config
     from hydroknee.experiments.compare_heldout import heldout_spec
+    from hydroknee.sweep import load
 
-    assert presets.get("physical").initial.rod_position != 0.0
+    x0 = presets.get("physical").initial.rod_position
+    assert x0 != 0.0
     for entry in ("sf", "pid", "sf-dbi", "sf@physical"):
         _, cfg = controller_config("physical", entry)
-        assert cfg.initial.rod_position == 0.0, entry
-        assert "[initial]\nrod_position = 0.0" in heldout_spec(
-            "physical", entry, samples=2, seeds="10", duration=0.1)
+        assert cfg.initial.rod_position == x0, entry
+        plan, _ = load(text=heldout_spec("physical", entry, samples=2, seeds="10",
+                                         duration=0.1))
+        configs = [plan.config(i) for c in range(plan.n_chunks) for i in plan.indices(c)]
+        assert len(configs) == 2
+        assert all(c.initial.rod_position == x0 for c in configs), entry
+
+
+@pytest.mark.parametrize("plant", FAIR_PLANTS)
+def test_the_heldout_draws_are_model_errors_for_every_controller(plant):
+    """Equal knowledge: in every held-out run each controller's model of the plant is
+    the nominal plant's, whatever the draw (and the draws do move the plant)."""
+    from hydroknee.experiments.compare_heldout import NOMINAL_MODEL, heldout_spec
+    from hydroknee.plant.servo_valve import model_valve_gain
+    from hydroknee.sim import layout as L
+    from hydroknee.sim.packing import pack
+    from hydroknee.sweep import load
+
+    for entry in ("sf", "pid", "ladrc"):
+        plan, _ = load(text=heldout_spec(plant, entry, samples=3, seeds="10", duration=0.1))
+        nominal = presets.get(f"{plant}-{entry}")
+        configs = [plan.config(i) for c in range(plan.n_chunks) for i in plan.indices(c)]
+        for cfg in configs:
+            # the kernel's own parameter vector, at a fixed step (physical's is "auto")
+            p = pack(apply_overrides(cfg, {"sim.dt": cfg.controller.sample_period / 10}))
+            assert p[L.M_CTRL] == nominal.plant.mass
+            assert p[L.BETA_CTRL] == nominal.plant.bulk_modulus
+            assert p[L.B_UP_CTRL] == nominal.plant.deadband_upper
+            assert p[L.B_LO_CTRL] == nominal.plant.deadband_lower
+            assert p[L.KV_CTRL] == model_valve_gain(nominal)
+        for key in NOMINAL_MODEL.values():
+            name = key.split(".", 1)[1]
+            drawn = {getattr(c.plant, name) for c in configs}
+            assert len(drawn) == 3 and getattr(nominal.plant, name) not in drawn, key

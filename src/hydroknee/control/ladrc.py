@@ -91,12 +91,12 @@ def ladrc_law_sample(t, x1d, dx1d, x1m, X, S, p):
     u = velocity_command(v, kv, p[L.AB], p[L.AS])  # (3) inverted
     dbi = p[L.DBI] != 0.0
     if dbi:
-        u = deadband_inverse(u, p[L.B_UP], p[L.B_LO], p[L.DBI_BAND])  # (4) inverted
+        u = deadband_inverse(u, p[L.B_UP_CTRL], p[L.B_LO_CTRL], p[L.DBI_BAND])  # (4) inverted
     lim = p[L.U_LIM]
     if lim > 0.0 and abs(u) > lim:  # the velocity the saturated command gives
         u_open = command_saturation(u, lim)
         if dbi:
-            u_open = deadband(u_open, p[L.B_UP], p[L.B_LO])  # (4)
+            u_open = deadband(u_open, p[L.B_UP_CTRL], p[L.B_LO_CTRL])  # (4)
         v = command_velocity(u_open, kv, p[L.AB], p[L.AS])
     z1n, z2n = eso_sample(z1, z2, v, x1m, p[L.ESO_F11], p[L.ESO_F12], p[L.ESO_F21],
                           p[L.ESO_F22], p[L.ESO_GV1], p[L.ESO_GV2], p[L.ESO_GY1],

@@ -63,7 +63,7 @@ def control_law(x1, x2c, x3, x1d, dx1d, X, p, W_target, a_w, b_w):
         ``u`` not computed, ``W_target`` untouched) when ``|z1| >= kb`` under the
         barrier law, which is undefined there.
     """
-    m = p[L.M]
+    m = p[L.M_CTRL]
     c = p[L.C]
     use_barrier = p[L.BLF] != 0.0
     z1, dz1, alpha1, z2, D_hat, alpha2 = virtual_laws(
@@ -76,7 +76,7 @@ def control_law(x1, x2c, x3, x1d, dx1d, X, p, W_target, a_w, b_w):
                       X.shape[0] - L.W0, p[L.RBF_V0], p[L.RBF_DV], p[L.RBF_INV_C2],
                       p[L.RBF_DECAY], z3, a_w, b_w)  # Lemma 3, (38)
     u = control_voltage(x1, x2c, z3, W_Pi, p[L.K3], m, p[L.AB], p[L.AS], p[L.VB], p[L.VS],
-                        p[L.BETA_E], p[L.KV_CTRL], p[L.TAU], p[L.DAG] != 0.0)  # (37)
+                        p[L.BETA_CTRL], p[L.KV_CTRL], p[L.TAU], p[L.DAG] != 0.0)  # (37)
     return L.OK, u, z1, z2, D_hat
 
 
@@ -99,17 +99,17 @@ def law_rates(X, x1d, dx1d, p, dX):
     x2c = hgo_velocity(X[L.W2], p[L.EPS]) if output_feedback else X[L.VP]  # (51)
     Pb = chamber_pressure(X[L.PB], p[L.P_CLAMP], p[L.P_MIN], p[L.P_MAX])
     Ps = chamber_pressure(X[L.PS], p[L.P_CLAMP], p[L.P_MIN], p[L.P_MAX])
-    x3 = load_acceleration(Pb, Ps, p[L.AB], p[L.AS], p[L.M])  # (5)
+    x3 = load_acceleration(Pb, Ps, p[L.AB], p[L.AS], p[L.M_CTRL])  # (5)
     st, u, z1, z2, D_hat = control_law(x1, x2c, x3, x1d, dx1d, X, p, dX,
                                        -p[L.PHI] * p[L.SIGMA], p[L.PHI])
     if st != L.OK:
         return st, u, z1, x2c, D_hat
     if p[L.DBI] != 0.0:
-        u = deadband_inverse(u, p[L.B_UP], p[L.B_LO], p[L.DBI_BAND])  # (4) inverted
+        u = deadband_inverse(u, p[L.B_UP_CTRL], p[L.B_LO_CTRL], p[L.DBI_BAND])  # (4) inverted
     dX[L.C0] = 0.0  # the baselines' states (sampled-data only)
     dX[L.C1] = 0.0
     dX[L.C2] = 0.0
-    dX[L.ZHAT] = dob_rate(x3, x2c, D_hat, p[L.C] / p[L.M], p[L.KD]) if p[L.DOB] != 0.0 \
+    dX[L.ZHAT] = dob_rate(x3, x2c, D_hat, p[L.C] / p[L.M_CTRL], p[L.KD]) if p[L.DOB] != 0.0 \
         else 0.0  # (27)
     if output_feedback:
         dw1, dw2 = hgo_rates(X[L.W1], X[L.W2], x1, p[L.EPS], p[L.BETA1])  # (51)
@@ -179,15 +179,15 @@ def law_sample(t, x1d, dx1d, x1m, x2m, Pbm, Psm, X, S, p):
         x2c = (x1m - S[L.S_X1M]) / T if S[L.S_COUNT] > 0.0 else 0.0
     else:
         x2c = x2m
-    x3 = load_acceleration(Pbm, Psm, p[L.AB], p[L.AS], p[L.M])  # (5)
+    x3 = load_acceleration(Pbm, Psm, p[L.AB], p[L.AS], p[L.M_CTRL])  # (5)
     Z_hat = X[L.ZHAT]
     st, u, z1, z2, D_hat = control_law(x1m, x2c, x3, x1d, dx1d, X, p, X, p[L.W_A], p[L.W_B])
     if st != L.OK:
         return st, u, z1
     if p[L.DBI] != 0.0:
-        u = deadband_inverse(u, p[L.B_UP], p[L.B_LO], p[L.DBI_BAND])  # (4) inverted
+        u = deadband_inverse(u, p[L.B_UP_CTRL], p[L.B_LO_CTRL], p[L.DBI_BAND])  # (4) inverted
     if p[L.DOB] != 0.0:
-        X[L.ZHAT] = dob_sample(Z_hat, x3, x2c, z2, p[L.C] / p[L.M], p[L.KD], p[L.E_DOB])
+        X[L.ZHAT] = dob_sample(Z_hat, x3, x2c, z2, p[L.C] / p[L.M_CTRL], p[L.KD], p[L.E_DOB])
     if use_hgo:
         w1, w2 = hgo_sample(X[L.W1], X[L.W2], x1m, p[L.HGO_F11], p[L.HGO_F12], p[L.HGO_F21],
                             p[L.HGO_F22], p[L.HGO_G1], p[L.HGO_G2])

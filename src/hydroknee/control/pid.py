@@ -104,7 +104,7 @@ def pid_law_sample(t, x1d, dx1d, x1m, X, S, p):
     v = dx1d + p[L.PID_KA] * reference_acceleration(t, p) + v_pid
     u = velocity_command(v, p[L.KV_CTRL], p[L.AB], p[L.AS])  # (3) inverted
     if p[L.DBI] != 0.0:
-        u = deadband_inverse(u, p[L.B_UP], p[L.B_LO], p[L.DBI_BAND])  # (4) inverted
+        u = deadband_inverse(u, p[L.B_UP_CTRL], p[L.B_LO_CTRL], p[L.DBI_BAND])  # (4) inverted
     hold = windup_hold(e, u, p[L.U_LIM], p[L.PID_AW] != 0.0)
     X[L.C0] = integrator_sample(X[L.C0], e, T, hold)
     X[L.C1] = D_new

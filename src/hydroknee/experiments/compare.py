@@ -30,7 +30,7 @@ import numpy as np
 from .. import provenance as prov
 from ..outputs import staged_directory
 from ..params import ALL_CONTROLLERS, Config, with_controller
-from ..presets import COMPARISON_PLANT, PRESETS, get as get_preset
+from ..presets import PRESETS, get as get_preset
 from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
 from ..sim.batch import simulate_many
 from ..sim.step import StepError, resolve_step
@@ -80,9 +80,7 @@ def controller_config(plant: str, controller: str, gains: str = "tuned",
         ``tuned``: the controller's preset from the fair tuning (:func:`tuned_preset`);
         ``preset``: the plant preset's own gains.
     overrides : dict, optional
-        Dotted keys applied on top (``--set``), by the one override applier, after the
-        comparison's conditions of the plant (:data:`hydroknee.presets.COMPARISON_PLANT`),
-        which every entry gets, whichever preset its gains come from.
+        Dotted keys applied on top (``--set``), by the one override applier.
     """
     base, fixed = split_name(controller)
     if base not in ALL_CONTROLLERS or base == "open-loop":
@@ -95,9 +93,7 @@ def controller_config(plant: str, controller: str, gains: str = "tuned",
     if gains not in ("tuned", "preset"):
         raise ValueError(f"gains {gains!r}: 'tuned' or 'preset'")
     name = tuned_preset(plant, controller) if gains == "tuned" or fixed else plant
-    # every entry on the comparison's plant, whichever preset its gains come from
-    cfg = apply_overrides(get_preset(name), {**COMPARISON_PLANT.get(plant, {}),
-                                             **(overrides or {})})
+    cfg = apply_overrides(get_preset(name), dict(overrides or {}))
     return name, with_controller(cfg, base)
 
 

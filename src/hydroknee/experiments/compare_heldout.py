@@ -5,9 +5,12 @@ For each plant and controller one sweep (:func:`heldout_spec`): the tuned preset
 base, ``samples`` draws of the plant's uncertain keys, each uniform within +-20 % of the
 preset's value and seeded with :data:`HELDOUT_RANDOM_SEED` (the draws do not depend on the
 other keys, so every controller meets the same plants: the runs are paired), on the
-held-out disturbance seeds. The controllers keep their nominal model: the spec fixes
-``controller.valve_gain`` at the nominal plant's model gain, so a drawn valve gain is a
-model error. On the paper's plant the uncertain keys are the robustness study's (bulk
+held-out disturbance seeds. Every controller keeps the nominal model (equal knowledge):
+the spec fixes the controller's model of the plant, ``controller.valve_gain``,
+``mass``, ``bulk_modulus``, ``deadband_upper`` and ``deadband_lower``, at the nominal
+plant's values (:data:`NOMINAL_MODEL`), so every draw is a model error for every law:
+the backstepping laws' m and beta_e, the deadband inverses' widths, the valve gain of
+all. On the paper's plant the uncertain keys are the robustness study's (bulk
 modulus, mass, valve gain, both deadband widths); on the physical plant the bulk modulus,
 the mass, the rated flow, both deadband (overlap) widths and the Coulomb friction.
 
@@ -25,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..plant.servo_valve import model_valve_gain
-from ..presets import COMPARISON_PLANT, get as get_preset
+from ..presets import get as get_preset
 from ..sweep.report import wilson_interval
 from .compare import _mean_interval, split_name, tuned_preset
 
@@ -40,12 +43,22 @@ UNCERTAIN_KEYS: dict[str, tuple[str, ...]] = {
 }
 
 
+#: The controller's model keys the held-out spec fixes, and the plant keys whose nominal
+#: values they take.
+NOMINAL_MODEL: dict[str, str] = {
+    "controller.mass": "plant.mass", "controller.bulk_modulus": "plant.bulk_modulus",
+    "controller.deadband_upper": "plant.deadband_upper",
+    "controller.deadband_lower": "plant.deadband_lower",
+}
+
+
 def heldout_spec(plant: str, controller: str, *, samples: int, seeds: str,
                  duration: float) -> str:
     """The sweep spec (TOML text) of one controller's held-out evaluation."""
     preset = tuned_preset(plant, controller)
     controller = split_name(controller)[0]
-    kv = model_valve_gain(get_preset(preset))
+    nominal = get_preset(preset)
+    kv = model_valve_gain(nominal)
     lines = [f"# held-out evaluation of {controller} on the {plant} plant "
              "(hydroknee.experiments.compare_heldout)",
              f'preset = "{preset}"',
@@ -53,12 +66,12 @@ def heldout_spec(plant: str, controller: str, *, samples: int, seeds: str,
              f'{", ".join(k.split(".")[1] for k in UNCERTAIN_KEYS[plant])}"',
              f'controllers = ["{controller}"]', f'seeds = "{seeds}"',
              f"duration = {float(duration)!r}", "",
-             "[controller]", f"valve_gain = {kv!r}   # the nominal model: a drawn kv is a "
-             "model error", ""]
-    # the comparison's conditions of the plant, for every entry (presets.COMPARISON_PLANT)
-    for key, value in COMPARISON_PLANT.get(plant, {}).items():
-        section, _, name = key.partition(".")
-        lines += [f"[{section}]", f"{name} = {value!r}", ""]
+             "[controller]  # the nominal model: every draw is a model error",
+             f"valve_gain = {kv!r}"]
+    for key, plant_key in NOMINAL_MODEL.items():
+        value = getattr(nominal.plant, plant_key.split(".", 1)[1])
+        lines.append(f"{key.split('.', 1)[1]} = {value!r}")
+    lines.append("")
     lines += ["[random]", f"samples = {int(samples)}", f"seed = {HELDOUT_RANDOM_SEED}"]
     lines += [f'"{k}" = {{ dist = "uniform", relative = 0.2 }}' for k in UNCERTAIN_KEYS[plant]]
     return "\n".join(lines) + "\n"
@@ -158,10 +171,6 @@ def main(argv: Sequence[str] | None = None) -> None:
     Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
 
 
-if __name__ == "__main__":
-    main()
-
-
 def heldout_table(summary: dict) -> str:
     """The held-out table of docs/comparison.md (Markdown, lengths in mm) from a
     :func:`summarise` record."""
@@ -216,3 +225,7 @@ def summary_table(summaries: Sequence[dict]) -> str:
             cells.append(f"{r['violations']}/{r['runs']}")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    main()

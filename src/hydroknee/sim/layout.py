@@ -23,8 +23,14 @@ from __future__ import annotations
  KV_CTRL, OPEN_LOOP, IN_KIND, IN_OFFSET, IN_AMP, IN_F0, IN_F1, IN_T0, IN_T1,
  CTRL_KIND, DBI, DBI_BAND, PID_KP, PID_KI, PID_KD, PID_FA, PID_KA, PID_AW,
  LADRC_WC, LADRC_KA, ESO_F11, ESO_F12, ESO_F21, ESO_F22, ESO_GV1, ESO_GV2, ESO_GY1,
- ESO_GY2, REF_KIND, REF_N, REF_T0, REF_PERIOD) = range(119)
-N_PARAMS = 119
+ ESO_GY2, REF_KIND, REF_N, REF_T0, REF_PERIOD,
+ M_CTRL, BETA_CTRL, B_UP_CTRL, B_LO_CTRL) = range(123)
+N_PARAMS = 123
+
+#: ``p[M_CTRL]``, ``p[BETA_CTRL]``, ``p[B_UP_CTRL]``, ``p[B_LO_CTRL]`` and ``p[KV_CTRL]``
+#: are the controller's model of the plant (``controller.mass``, ``bulk_modulus``,
+#: ``deadband_upper``, ``deadband_lower``, ``valve_gain``): the laws read these, the
+#: plant ``M``, ``BETA_E``, ``B_UP``, ``B_LO``, ``KV``. By default they are equal.
 
 #: ``p[CTRL_KIND]``: the law (``controller.kind``): the backstepping law of section 3,
 #: PID with feed-forward (:mod:`hydroknee.control.pid`) or linear ADRC

@@ -114,6 +114,10 @@ def pack(config: Config) -> np.ndarray:
         L.ESO_F11: F_eso[0, 0], L.ESO_F12: F_eso[0, 1], L.ESO_F21: F_eso[1, 0],
         L.ESO_F22: F_eso[1, 1], L.ESO_GV1: G_eso[0, 0], L.ESO_GV2: G_eso[1, 0],
         L.ESO_GY1: G_eso[0, 1], L.ESO_GY2: G_eso[1, 1],
+        L.M_CTRL: model_value(ct.mass, pl.mass),
+        L.BETA_CTRL: model_value(ct.bulk_modulus, pl.bulk_modulus),
+        L.B_UP_CTRL: model_value(ct.deadband_upper, pl.deadband_upper),
+        L.B_LO_CTRL: model_value(ct.deadband_lower, pl.deadband_lower),
     }
     assert len(values) == L.N_PARAMS
     for index, value in values.items():
@@ -125,6 +129,12 @@ def pack(config: Config) -> np.ndarray:
         p[L.REF_PERIOD] = period
         p = np.concatenate([p, spline])
     return p
+
+
+def model_value(controller_value: float | str, plant_value: float) -> float:
+    """A parameter of the controller's model: its own ``controller.*`` value, or the
+    plant's where it says ``"plant"``."""
+    return plant_value if controller_value == "plant" else controller_value
 
 
 def stack_params(vectors) -> np.ndarray:

@@ -1,11 +1,16 @@
 """The fair tuning of the comparison (docs/comparison.md): every controller, the paper's
 included, tuned by the same optimiser with the same budget, objective and constraints.
 
-- optimiser: :func:`scipy.optimize.differential_evolution`, the project's search (the
-  one behind the ``retuned`` and ``physical`` presets), with a population of
-  :data:`POPULATION` points drawn by a Latin hypercube from a fixed seed plus the
-  controller's starting point (:data:`FAIR_START`), ``budget // POPULATION``
-  generations, no polishing: exactly ``budget`` evaluations for every controller;
+- optimiser: Optuna's tree-structured Parzen estimator (:data:`OPTIMISER` ``"tpe"``,
+  ``optuna.samplers.TPESampler`` with its defaults and a fixed seed, one trial at a
+  time), which ``benchmarks/optimiser.py`` measured against the project's differential
+  evolution on this objective (lower median best cost in every case measured). The
+  controller's starting point (:data:`FAIR_START`) is the first trial. Every controller
+  gets :data:`FAIR_BUDGET` evaluations, the budget of the presets' own searches.
+  Differential evolution (``"de"``: :func:`scipy.optimize.differential_evolution`,
+  :data:`POPULATION` points from a Latin hypercube plus the starting point,
+  ``budget // POPULATION`` generations, no polishing) stays available, for that
+  measurement;
 - objective: the settled RMS error (after 1 s) over the training seeds
   (:data:`TRAINING_SEEDS`) on a 3 s horizon, mean over the seeds;
 - constraints (hard, a penalty above every feasible cost): no event, ``|z1| < kb``
@@ -19,7 +24,8 @@ The search spaces (:data:`FAIR_BOUNDS`, log10 of each key) are the retune's for 
 backstepping laws (``sf``, ``of``, ``sf-noblf``, ``sf-dbi``) and ranges of the same
 breadth for the PID and the LADRC (whose deadband inverse is on, the standard practice
 with a known deadband). Run ``python -m hydroknee.experiments.search.fair`` to repeat a
-search; the records are ``docs/search/fair-<plant>.json``.
+search; the records are ``docs/search/fair-<plant>.json``, and ``--presets`` writes
+their best points into :data:`hydroknee.presets.FAIR_GAINS`.
 """
 
 from __future__ import annotations
@@ -37,7 +43,7 @@ from scipy.optimize import differential_evolution
 from scipy.stats import qmc
 
 from ...params import with_controller
-from ...presets import COMPARISON_PLANT, PRESET_OVERRIDES
+from ...presets import PRESET_OVERRIDES
 from ...provenance import environment
 from ...scenario import apply_overrides
 from ...params import Config
@@ -56,6 +62,14 @@ FAIR_CONTROLLERS = ("sf", "of", "sf-noblf", "sf-dbi", "pid", "ladrc")
 TRAINING_SEEDS = (1, 2)
 #: Points per generation of differential evolution.
 POPULATION = 12
+#: The optimisers of :func:`fair_tune`, and the one the recorded searches use.
+OPTIMISERS = ("tpe", "de")
+OPTIMISER = "tpe"
+#: Evaluations per controller and plant: the budget of the presets' own retune searches
+#: (docs/search.md).
+FAIR_BUDGET = 798
+#: Random trials before TPE models the costs (Optuna's default, stated).
+TPE_STARTUP = 10
 
 _PID_BOUNDS = {
     "controller.pid.kp": (0.0, 3.0),                        # 1 ... 1000 1/s
@@ -103,10 +117,8 @@ def family(controller: str) -> str:
 
 def fixed_overrides(plant: str, controller: str) -> dict[str, object]:
     """What a search holds fixed: the plant preset's overrides (its gains are searched
-    over when they are the controller's) with the comparison's conditions
-    (:data:`hydroknee.presets.COMPARISON_PLANT`), and the deadband inverse for the
-    baselines."""
-    fixed = {**PRESET_OVERRIDES[plant], **COMPARISON_PLANT[plant]}
+    over when they are the controller's), and the deadband inverse for the baselines."""
+    fixed = dict(PRESET_OVERRIDES[plant])
     if family(controller) != "backstepping":
         fixed.update(BASELINE_FIXED)
     return fixed
@@ -208,15 +220,13 @@ def initial_population(objective: FairObjective, seed: int = 0) -> np.ndarray:
     lo = np.array([objective.bounds[k][0] for k in objective.keys])
     hi = np.array([objective.bounds[k][1] for k in objective.keys])
     lhs = qmc.LatinHypercube(d=len(lo), seed=seed).random(POPULATION - 1)
-    start = FAIR_START[(objective.plant, family(objective.controller))]
-    x0 = np.clip(np.log10([start[k] for k in objective.keys]), lo, hi)
-    return np.vstack([x0, lo + lhs * (hi - lo)])
+    return np.vstack([starting_point(objective), lo + lhs * (hi - lo)])
 
 
-def fair_tune(plant: str, controller: str, *, budget: int = 240,
-              duration: float = SEARCH_DURATION, seeds: Sequence[int] = TRAINING_SEEDS,
-              processes: int = 2, log: str | os.PathLike | None = None,
-              seed: int = 0) -> dict:
+def fair_tune(plant: str, controller: str, *, budget: int = FAIR_BUDGET,
+              optimiser: str = OPTIMISER, duration: float = SEARCH_DURATION,
+              seeds: Sequence[int] = TRAINING_SEEDS, processes: int = 1,
+              log: str | os.PathLike | None = None, seed: int = 0) -> dict:
     """Tune one controller on one plant (see the module docstring).
 
     Parameters
@@ -224,28 +234,40 @@ def fair_tune(plant: str, controller: str, *, budget: int = 240,
     plant, controller : str
         A plant of :data:`FAIR_PLANTS` and a named controller.
     budget : int
-        Objective evaluations, a multiple of :data:`POPULATION`.
+        Objective evaluations; for ``"de"`` a multiple of :data:`POPULATION`.
+    optimiser : str
+        ``"tpe"`` (Optuna's TPE sampler, the recorded searches') or ``"de"``
+        (differential evolution).
     duration : float
         Horizon of the training runs [s].
     seeds : sequence of int
         Training seeds.
     processes : int
-        Worker processes evaluating a generation.
+        Worker processes evaluating a generation of differential evolution; TPE runs
+        its trials one after the other in this process (each trial is conditioned on
+        all before it, which is what makes it reproducible), so it needs 1.
     log : path, optional
         Progress log, one line per evaluation.
     seed : int
-        Seed of the initial population and of differential evolution.
+        Seed of the optimiser (TPE's sampler; DE's initial population and mutation).
 
     Returns
     -------
     dict
-        ``plant``, ``controller``, ``budget``, ``evaluations``, ``keys``, ``bounds``,
-        ``fixed``, ``best`` (the best feasible evaluation, or ``None``), ``rows`` (every
-        evaluation), ``wall_s``.
+        ``plant``, ``controller``, ``optimiser``, ``budget``, ``evaluations``, ``keys``,
+        ``bounds``, ``fixed``, ``best`` (the best feasible evaluation, or ``None``),
+        ``rows`` (every evaluation, the first the starting point), ``wall_s``.
     """
-    if budget % POPULATION or budget < 2 * POPULATION:
+    if optimiser not in OPTIMISERS:
+        raise ValueError(f"optimiser {optimiser!r}: one of {', '.join(OPTIMISERS)}")
+    if optimiser == "de" and (budget % POPULATION or budget < 2 * POPULATION):
         raise ValueError(f"budget {budget}: a multiple of {POPULATION}, at least "
-                         f"{2 * POPULATION}")
+                         f"{2 * POPULATION} for differential evolution")
+    if optimiser == "tpe" and processes != 1:
+        raise ValueError(f"processes {processes}: TPE runs its trials in order, in one "
+                         "process (run plants or controllers side by side instead)")
+    if budget < 1:
+        raise ValueError(f"budget {budget}: at least 1 evaluation")
     objective = FairObjective(plant, controller, duration, seeds)
     logger = _Logger(log, f"{plant}/{controller}")
     rec = RecordingMap(objective, processes, logger, budget,
@@ -253,22 +275,58 @@ def fair_tune(plant: str, controller: str, *, budget: int = 240,
                                    f"{row['gains']} {row['failure'] or ''}")
     t0 = time.perf_counter()
     try:
-        differential_evolution(objective, [objective.bounds[k] for k in objective.keys],
-                               init=initial_population(objective, seed),
-                               maxiter=budget // POPULATION - 1, tol=0.0, atol=0.0,
-                               polish=False, seed=seed, updating="deferred", workers=rec)
+        if optimiser == "tpe":
+            settings = _tpe(objective, rec, budget, seed)
+        else:
+            differential_evolution(objective, [objective.bounds[k] for k in objective.keys],
+                                   init=initial_population(objective, seed),
+                                   maxiter=budget // POPULATION - 1, tol=0.0, atol=0.0,
+                                   polish=False, seed=seed, updating="deferred", workers=rec)
+            settings = {"population": POPULATION, "generations": budget // POPULATION,
+                        "init": "the starting point and a Latin hypercube",
+                        "polish": False, "updating": "deferred"}
     finally:
         rec.close()
     rows = rec.rows[:budget]
     feasible = [r for r in rows if r["feasible"]]
     best = min(feasible, key=lambda r: r["cost"]) if feasible else None
-    return {"plant": plant, "controller": controller, "budget": budget,
+    return {"plant": plant, "controller": controller, "optimiser": optimiser,
+            "optimiser_settings": settings, "budget": budget,
             "evaluations": len(rows), "keys": list(objective.keys),
             "bounds": {k: list(v) for k, v in objective.bounds.items()},
             "fixed": {k: v for k, v in objective.fixed.items() if k not in objective.keys},
-            "duration": duration, "seeds": list(seeds), "population": POPULATION,
-            "seed": seed, "best": best, "n_feasible": len(feasible), "rows": rows,
+            "duration": duration, "seeds": list(seeds), "seed": seed, "best": best,
+            "n_feasible": len(feasible), "rows": rows,
             "wall_s": round(time.perf_counter() - t0, 1)}
+
+
+def starting_point(objective: FairObjective) -> np.ndarray:
+    """The controller's starting point (:data:`FAIR_START`) in the search's coordinates
+    (log10 of each key), clipped to the box."""
+    lo = np.array([objective.bounds[k][0] for k in objective.keys])
+    hi = np.array([objective.bounds[k][1] for k in objective.keys])
+    start = FAIR_START[(objective.plant, family(objective.controller))]
+    return np.clip(np.log10([start[k] for k in objective.keys]), lo, hi)
+
+
+def _tpe(objective: FairObjective, rec: RecordingMap, budget: int, seed: int) -> dict:
+    """Run Optuna's TPE for ``budget`` trials, the first the starting point, each
+    evaluated and recorded through ``rec``; return the sampler's settings."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=TPE_STARTUP)
+    study = optuna.create_study(sampler=sampler, direction="minimize")
+    study.enqueue_trial(dict(zip(objective.keys, map(float, starting_point(objective)))))
+
+    def trial_cost(trial) -> float:
+        x = [trial.suggest_float(k, *objective.bounds[k]) for k in objective.keys]
+        return rec(objective, [x])[0]
+
+    study.optimize(trial_cost, n_trials=budget)
+    return {"library": f"optuna {optuna.__version__}", "sampler": "TPESampler",
+            "sampler_seed": seed, "n_startup_trials": TPE_STARTUP,
+            "first_trial": "the starting point (FAIR_START)"}
 
 
 def search_table(record: dict) -> str:
@@ -308,25 +366,69 @@ def training_table(records: Sequence[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def preset_block(records: Sequence[dict]) -> str:
+    """The body of :data:`hydroknee.presets.FAIR_GAINS` (Python source) from the
+    records: each controller's best gains, for every search that found a feasible
+    point."""
+    lines = []
+    for record in records:
+        lines.append(f"    {record['plant']!r}: {{".replace("'", '"'))
+        for name, search in record["searches"].items():
+            if search["best"] is None:
+                continue
+            lines.append(f'        "{name}": {{')
+            lines += [f'            "{k}": {v!r},' for k, v in search["best"]["gains"].items()]
+            lines.append("        },")
+        lines.append("    },")
+    return "\n".join(lines) + "\n"
+
+
+def write_presets(records: Sequence[dict], path: str | os.PathLike | None = None) -> None:
+    """Rewrite the ``FAIR_GAINS`` block of ``hydroknee/presets.py`` from the records."""
+    from ... import presets
+
+    path = Path(path or presets.__file__)
+    text = path.read_text()
+    begin = "    # BEGIN FAIR_GAINS (written from the search records)\n"
+    end = "    # END FAIR_GAINS\n"
+    head, _, rest = text.partition(begin)
+    _, _, tail = rest.partition(end)
+    if not tail:
+        raise ValueError(f"{path}: no FAIR_GAINS block")
+    path.write_text(head + begin + preset_block(records) + end + tail)
+
+
 def main(argv: Sequence[str] | None = None) -> None:
-    """``python -m hydroknee.experiments.search.fair --plant P --out FILE.json``."""
+    """``python -m hydroknee.experiments.search.fair --plant P --out FILE.json``, or
+    ``--presets FILE.json ...`` to write the records' best points into the presets."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--plant", choices=FAIR_PLANTS, required=True)
+    ap.add_argument("--plant", choices=FAIR_PLANTS)
     ap.add_argument("--controllers", default=",".join(FAIR_CONTROLLERS))
-    ap.add_argument("--budget", type=int, default=240)
-    ap.add_argument("--processes", type=int, default=2)
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--budget", type=int, default=FAIR_BUDGET)
+    ap.add_argument("--optimiser", choices=OPTIMISERS, default=OPTIMISER)
+    ap.add_argument("--processes", type=int, default=1,
+                    help="worker processes (differential evolution only)")
+    ap.add_argument("--out")
     ap.add_argument("--log", default=None)
+    ap.add_argument("--presets", nargs="+", metavar="RECORD",
+                    help="write these records' best gains into hydroknee/presets.py")
     args = ap.parse_args(argv)
+    if args.presets:
+        write_presets([json.loads(Path(f).read_text()) for f in args.presets])
+        return
+    if args.plant is None or args.out is None:
+        ap.error("--plant and --out are required (or --presets)")
     out = Path(args.out)
     record = {"plant": args.plant, "objective": "mean settled RMS of z1 over the training "
-              "seeds", "environment": environment(), "searches": {}}
+              "seeds", "optimiser": args.optimiser, "environment": environment(),
+              "searches": {}}
     if out.exists():
         record = json.loads(out.read_text())
     for name in args.controllers.split(","):
         if name in record["searches"]:
             continue
         record["searches"][name] = fair_tune(args.plant, name, budget=args.budget,
+                                             optimiser=args.optimiser,
                                              processes=args.processes, log=args.log)
         tmp = out.with_suffix(".tmp")
         tmp.write_text(json.dumps(record, indent=1, default=_json_default) + "\n")

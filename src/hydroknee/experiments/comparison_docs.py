@@ -1,0 +1,74 @@
+"""Rewrite the comparison's generated blocks of the documentation from its recorded
+results: ``python -m hydroknee.experiments.comparison_docs PAGE...``.
+
+The blocks (``<!-- hydroknee:comparison:NAME -->``) and their sources:
+
+- ``fair-training``, ``fair-<plant>``: the fair searches, ``docs/search/fair-<plant>.json``
+  (:func:`~hydroknee.experiments.search.fair.training_table`, ``search_table``);
+- ``nominal-<plant>``, ``blf-<plant>``: ``hydroknee compare`` runs,
+  ``docs/figures/comparison/<plant>/metrics.json`` and ``blf-<plant>/metrics.json``
+  (:func:`~hydroknee.experiments.compare.rows_table`);
+- ``heldout-<plant>``, ``comparison-summary``: the held-out Monte Carlo,
+  ``docs/comparison/heldout-<plant>.json``
+  (:func:`~hydroknee.experiments.compare_heldout.heldout_table`, ``summary_table``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from .compare import rows_table
+from .compare_heldout import heldout_table, summary_table
+from .report import doc_blocks, update_blocks
+from .search.fair import FAIR_PLANTS, search_table, training_table
+
+#: The repository's root (the records' paths are relative to it).
+ROOT = Path(__file__).resolve().parents[3]
+
+
+def _json(path: Path) -> dict:
+    return json.loads(path.read_text())
+
+
+def doc_tables(root: str | Path = ROOT) -> dict[str, str]:
+    """Every comparison block's table, from the records under ``root``."""
+    root = Path(root)
+    fair = [_json(root / "docs" / "search" / f"fair-{p}.json") for p in FAIR_PLANTS]
+    heldout = [_json(root / "docs" / "comparison" / f"heldout-{p}.json") for p in FAIR_PLANTS]
+    figures = root / "docs" / "figures" / "comparison"
+    tables = {"comparison:fair-training": training_table(fair),
+              "comparison:comparison-summary": summary_table(heldout)}
+    for plant, record, summary in zip(FAIR_PLANTS, fair, heldout):
+        tables[f"comparison:fair-{plant}"] = search_table(record)
+        tables[f"comparison:heldout-{plant}"] = heldout_table(summary)
+        for kind in ("", "blf-"):
+            metrics = _json(figures / f"{kind}{plant}" / "metrics.json")
+            tables[f"comparison:{'blf' if kind else 'nominal'}-{plant}"] = \
+                rows_table(metrics["table"])
+    return {k: v.removesuffix("\n") for k, v in tables.items()}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Rewrite the comparison blocks of the pages named on the command line."""
+    ap = argparse.ArgumentParser(prog="python -m hydroknee.experiments.comparison_docs",
+                                 description=main.__doc__)
+    ap.add_argument("pages", type=Path, nargs="+")
+    args = ap.parse_args(argv)
+    tables = doc_tables()
+    for page in args.pages:
+        text = page.read_text()
+        mine = [n for n, _ in doc_blocks(text) if n in tables]
+        new = update_blocks(text, tables, partial=True)
+        if new != text:
+            page.write_text(new)
+        print(f"{page}: {', '.join(mine) or 'no comparison block'}"
+              f"{': rewritten' if new != text else ''}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
