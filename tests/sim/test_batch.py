@@ -87,3 +87,28 @@ def test_a_process_forked_after_a_parallel_batch_still_runs():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+
+
+def test_a_run_without_an_automatic_step_is_recorded_not_raised():
+    """simulate() refuses a configuration whose automatic plant step cannot meet the
+    tolerance (no step down to T/1024 estimates an error of 1e-15 m: RK4's error on a
+    moving rod is far above it); a batch records that run as stopped at t = 0 by
+    "no_plant_step", and its other runs equal their single runs."""
+    from hydroknee.sim.step import StepError
+
+    from hydroknee.params import with_controller
+
+    base = apply_overrides(get("physical"), {"sim.duration": 0.2})
+    pid, sf = with_controller(base, "pid"), with_controller(base, "sf")
+    bad = apply_overrides(pid, {"simulation.tolerance": 1e-15})
+    with pytest.raises(StepError, match="no plant step"):
+        simulate(bad)
+    ok, refused, ok2 = simulate_many([pid, bad, sf], ["pid", "pid", "sf"])
+    assert refused.metrics["stopped_early"] and refused.metrics["steps"] == 0
+    assert refused.metrics["event"]["type"] == "no_plant_step"
+    assert refused.metrics["event"]["time"] == 0.0 == refused.metrics["simulated_time"]
+    assert "no plant step" in refused.metrics["event"]["message"]
+    assert refused.metrics["rms_z1"] is None and refused.metrics["dt"] is None
+    assert ok.metrics == simulate(pid).metrics
+    assert ok2.metrics == simulate(sf).metrics
+    assert set(refused.series) == set(ok.series) and refused.series["t"].size == 0

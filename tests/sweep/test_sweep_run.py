@@ -159,3 +159,31 @@ def test_a_grid_over_a_baselines_sub_table_key_is_a_labelled_dimension(tmp_path)
             assert cfg.controller.pid.kd == 0.01
             r = simulate(cfg, "pid")
             assert float(ds["rms_z1"].values[0, k, s, 0]) == r.metrics["rms_z1"]
+
+
+def test_a_point_without_an_automatic_step_is_a_recorded_event(tmp_path):
+    """A sweep point whose automatic plant step cannot meet its tolerance (1e-15 m) is
+    stored as stopped at t = 0 by "no_plant_step"; the sweep goes on, the other point
+    equals its single simulation, and the report counts the event."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text('preset = "physical"\ncontrollers = ["pid"]\nseeds = "0"\n'
+                    'duration = 0.1\n\n[grid]\n"simulation.tolerance" = [1e-5, 1e-15]\n')
+    plan, _ = load(spec)
+    out = tmp_path / "s.zarr"
+    run(plan, out, scheduler="local", workers=1)
+    ds = open_dataset(out).load()
+    sel = {"controller": "pid", "seed": 0}
+    bad = ds.sel(**sel, **{"simulation.tolerance": 1e-15})
+    good = ds.sel(**sel, **{"simulation.tolerance": 1e-5})
+    assert int(bad["event"]) == EVENT_CODES["no_plant_step"]
+    assert bool(bad["stopped_early"]) and int(bad["steps"]) == 0
+    assert float(bad["simulated_time"]) == 0.0 and math.isnan(float(bad["rms_z1"]))
+    configs = [plan.config(i) for c in range(plan.n_chunks) for i in plan.indices(c)]
+    r = simulate(next(c for c in configs if c.sim.tolerance == 1e-5))
+    assert float(good["rms_z1"]) == r.metrics["rms_z1"] and int(good["event"]) == 0
+    assert "no_plant_step" in ds["event"].attrs["flag_meanings"].split()
+    report = tmp_path / "report"
+    res = CliRunner().invoke(main, ["sweep", "report", str(out), "--out", str(report)])
+    assert res.exit_code == 0, res.output
+    events = (report / "events.csv").read_text()
+    assert "no_plant_step" in events

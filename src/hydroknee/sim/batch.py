@@ -26,7 +26,7 @@ from .closed_loop import init_accumulators, run_closed_loop
 from ..sensors import has_noise, noise_samples
 from .packing import initial_state, n_samples, n_steps, pack, sampler_state, stack_params
 from .results import RunResult, metrics_from, series_from_log
-from .step import resolve_step
+from .step import StepError, resolve_step
 
 
 @kernel(parallel=True)
@@ -99,10 +99,23 @@ def simulate_many(configs: Sequence[Config], names: Sequence[str] | None = None,
     -------
     list of RunResult
         In the order of ``configs``; each equal to :func:`~hydroknee.sim.simulate.simulate`
-        of the same configuration.
+        of the same configuration, except that a configuration with ``simulation.dt =
+        "auto"`` for which no plant step meets the tolerance (where ``simulate`` raises
+        :class:`~hydroknee.sim.step.StepError`) is recorded, not raised: a run stopped
+        at t = 0 by the event ``no_plant_step`` (:func:`no_step_result`), so one such
+        point of a sweep does not stop the others.
     """
     names = list(names) if names is not None else ["custom"] * len(configs)
-    resolved = [resolve_step(c) for c in configs]  # simulation.dt = "auto": choose it
+    # simulation.dt = "auto": choose it; a run for which no step meets the tolerance is
+    # recorded as stopped at t = 0 by the event "no_plant_step" (and not simulated)
+    resolved, refused = [], {}
+    for i, c in enumerate(configs):
+        try:
+            resolved.append(resolve_step(c))
+        except StepError as exc:
+            refused[i] = no_step_result(c, names[i], str(exc), keep_series)
+    todo = [i for i in range(len(configs)) if i not in refused]
+    names_all, names = names, [names[i] for i in todo]
     configs = [c for c, _ in resolved]
     checks = [check for _, check in resolved]
     n_max = numba.config.NUMBA_NUM_THREADS
@@ -125,7 +138,29 @@ def simulate_many(configs: Sequence[Config], names: Sequence[str] | None = None,
     for result, check in zip(out, checks):
         if check is not None:
             result.metrics["dt_check"] = check
+    if refused:
+        done = iter(out)
+        out = [refused[i] if i in refused else next(done) for i in range(len(names_all))]
     return out
+
+
+def no_step_result(config: Config, name: str, message: str, keep_series: bool) -> RunResult:
+    """The record of a run whose automatic plant step could not be chosen: the metrics of
+    a run stopped at t = 0 by the event ``no_plant_step`` (no step taken; ``dt`` is
+    ``None``), with the check's message as ``event["message"]``."""
+    T = config.controller.sample_period or 1e-5
+    placeholder = config.model_copy(update={"sim": config.sim.model_copy(update={"dt": T})})
+    acc = np.zeros(L.N_ACC)
+    getattr(init_accumulators, "py_func", init_accumulators)(acc)
+    X = initial_state(placeholder)
+    metrics = metrics_from(acc, L.NO_STEP, placeholder, X)
+    metrics.update(dt=None, simulated_time=0.0)
+    metrics["event"].update(time=0.0, message=message)
+    series = ({k: np.empty(0) for k in series_from_log(np.zeros((0, L.N_CHANNELS)),
+                                                        placeholder)}
+              if keep_series else None)
+    return RunResult(config=config, controller=name, series=series, metrics=metrics,
+                     final_state=X)
 
 
 #: Memory a chunk's random samples and logs may take [bytes].

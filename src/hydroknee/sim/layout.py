@@ -105,6 +105,7 @@ OUT_OF_REACH = 3  # actuator length outside the linkage's triangle
 BARRIER = 4  # |z1| >= kb under a barrier law
 NON_FINITE = 5  # non-finite state or control
 UNSTABLE = 6  # a step left the valid range far beyond what the rod could travel in it
+NO_STEP = 7  # simulation.dt = "auto" found no plant step (set by the batch; no kernel run)
 
 EVENTS = {
     OK: None,
@@ -114,4 +115,5 @@ EVENTS = {
     BARRIER: "barrier_violation",
     NON_FINITE: "non_finite",
     UNSTABLE: "integration_unstable",
+    NO_STEP: "no_plant_step",
 }
