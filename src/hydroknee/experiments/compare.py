@@ -319,7 +319,7 @@ def rate_rows(result: CompareResult) -> list[dict]:
 def tracking_figure(result: CompareResult):
     """Tracking (rod position against its reference) and error ``z1``, side by side, on
     the first seed."""
-    from .plotting import DASHES, STYLE, plt
+    from .plotting import plt
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11.0, 4.2), layout="constrained")
     first = result.runs[result.controllers[0]][0].series
@@ -327,8 +327,7 @@ def tracking_figure(result: CompareResult):
              label="reference $x_{1d}$")
     for name in result.controllers:
         s = result.runs[name][0].series
-        color, label = _style(name, STYLE)
-        ls = DASHES.get(split_name(name)[0], "-") if "@" not in name else (0, (1, 3))
+        color, ls, label = _line(name, result.controllers)
         ax1.plot(s["t"], s["x1"] * 1e3, color=color, ls=ls, lw=1.0, label=label)
         ax2.plot(s["t"], s["z1"] * 1e3, color=color, ls=ls, lw=1.0, label=label)
     kb = result.configs[result.controllers[0]].controller.kb
@@ -350,7 +349,7 @@ def tracking_figure(result: CompareResult):
 def rate_figure(result: CompareResult):
     """Settled RMS error against the sampling rate, log-log (first seed); a run an event
     stopped is left out."""
-    from .plotting import DASHES, STYLE, plt
+    from .plotting import plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.4), layout="constrained")
     for name in result.controllers:
@@ -358,8 +357,7 @@ def rate_figure(result: CompareResult):
                if r["controller"] == name and r["rms_z1_settled"] is not None]
         if pts:
             f, e = zip(*pts)
-            color, label = _style(name, STYLE)
-            ls = DASHES.get(split_name(name)[0], "-") if "@" not in name else (0, (1, 3))
+            color, ls, label = _line(name, result.controllers)
             ax.plot(f, np.array(e) * 1e3, marker="o", ms=4, color=color, ls=ls,
                     label=label)
     ax.set_xscale("log")
@@ -370,6 +368,22 @@ def rate_figure(result: CompareResult):
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
     return fig
+
+
+#: Dash patterns of the ``NAME@PRESET`` entries (black), in their order in the table.
+_PRESET_DASHES = ((0, (1, 3)), (0, (6, 2, 1, 2)), (0, (3, 1, 1, 1, 1, 1)), (0, (8, 4)))
+
+
+def _line(name: str, names: Sequence[str]) -> tuple[str, object, str]:
+    """Colour, line style and label of an entry of the figures: a named controller in
+    its colour and dashes, each ``NAME@PRESET`` entry in black with its own dashes."""
+    from .plotting import DASHES, STYLE
+
+    color, label = _style(name, STYLE)
+    if "@" not in name:
+        return color, DASHES.get(split_name(name)[0], "-"), label
+    fixed = [n for n in names if "@" in n]
+    return color, _PRESET_DASHES[fixed.index(name) % len(_PRESET_DASHES)], label
 
 
 def _style(name: str, style: dict) -> tuple[str, str]:
