@@ -50,3 +50,14 @@ def test_every_comparison_block_is_the_one_its_record_generates(page):
     tables = doc_tables(ROOT)
     assert any(name in tables for name, _ in doc_blocks(text))
     assert update_blocks(text, tables, partial=True) == text
+
+
+def test_robustness_page_shows_the_reports_tables():
+    """docs/robustness.md's tables are those the two sweep reports generate."""
+    from hydroknee.experiments.report import doc_blocks, update_blocks
+    from hydroknee.experiments.robustness_docs import doc_tables
+
+    text = (ROOT / "docs" / "robustness.md").read_text()
+    tables = doc_tables(ROOT)
+    assert {name for name, _ in doc_blocks(text)} >= set(tables)
+    assert update_blocks(text, tables, partial=True) == text

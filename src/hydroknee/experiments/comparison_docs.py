@@ -23,7 +23,7 @@ from pathlib import Path
 
 from .compare import rows_table
 from .compare_heldout import heldout_table, summary_table
-from .report import doc_blocks, update_blocks
+from .report import rewrite_pages
 from .search.fair import FAIR_PLANTS, search_table, training_table
 
 #: The repository's root (the records' paths are relative to it).
@@ -58,15 +58,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                  description=main.__doc__)
     ap.add_argument("pages", type=Path, nargs="+")
     args = ap.parse_args(argv)
-    tables = doc_tables()
-    for page in args.pages:
-        text = page.read_text()
-        mine = [n for n, _ in doc_blocks(text) if n in tables]
-        new = update_blocks(text, tables, partial=True)
-        if new != text:
-            page.write_text(new)
-        print(f"{page}: {', '.join(mine) or 'no comparison block'}"
-              f"{': rewritten' if new != text else ''}")
+    lines, _ = rewrite_pages(args.pages, doc_tables())
+    print("\n".join(lines))
     return 0
 
 

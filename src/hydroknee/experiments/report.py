@@ -322,6 +322,32 @@ def update_blocks(text: str, tables: dict[str, str], partial: bool = False) -> s
     return _BLOCK.sub(repl, text)
 
 
+def rewrite_pages(pages, tables: dict[str, str], check: bool = False
+                  ) -> tuple[list[str], list[Path]]:
+    """Rewrite the generated blocks of ``pages`` that ``tables`` has (the others are left
+    as they are; with ``check`` nothing is written): the one page writer of the
+    documentation generators. Returns one line per page (its blocks, whether it was up to
+    date, differs or was rewritten, and the blocks left alone) and the pages that
+    differed."""
+    lines, differ = [], []
+    for page in pages:
+        page = Path(page)
+        text = page.read_text()
+        names = [name for name, _ in doc_blocks(text) if name in tables]
+        others = [name for name, _ in doc_blocks(text) if name not in tables]
+        new = update_blocks(text, tables, partial=True)
+        state = "up to date"
+        if new != text:
+            differ.append(page)
+            state = "differs" if check else "rewritten"
+            if not check:
+                page.write_text(new)
+        left = f"; left as they are: {', '.join(others)}" if others else ""
+        lines.append(f"{page}: {len(names)} block(s) {', '.join(names) or '-'}: "
+                     f"{state}{left}")
+    return lines, differ
+
+
 def _dt_text(dt) -> str:
     """The plant step as the report prints it (``"auto"``: chosen at the run's start)."""
     return f"{dt:g} s" if not isinstance(dt, str) else f"{dt} (chosen at the start of each run)"
@@ -450,21 +476,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     tables = {}
     for path in (args.metrics, *args.ladder):
         tables.update(tables_of(json.loads(path.read_text())))
-    differ = []
-    for page in args.pages:
-        text = page.read_text()
-        names = [name for name, _ in doc_blocks(text) if name in tables]
-        others = [name for name, _ in doc_blocks(text) if name not in tables]
-        new = update_blocks(text, tables, partial=True)
-        if new != text:
-            differ.append(page)
-            if not args.check:
-                page.write_text(new)
-        state = "differs" if new != text else "up to date"
-        if new != text and not args.check:
-            state = "rewritten"
-        left = f"; left as they are: {', '.join(others)}" if others else ""
-        print(f"{page}: {len(names)} block(s) {', '.join(names) or '-'}: {state}{left}")
+    lines, differ = rewrite_pages(args.pages, tables, check=args.check)
+    print("\n".join(lines))
     return 1 if args.check and differ else 0
 
 

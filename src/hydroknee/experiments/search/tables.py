@@ -96,22 +96,15 @@ def doc_tables(record: RetuneResult, name: str) -> dict[str, str]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Rewrite the search blocks of pages from a record:
     ``python -m hydroknee.experiments.search.tables RECORD.json PAGE...``."""
-    from ..report import doc_blocks, update_blocks
+    from ..report import rewrite_pages
 
     ap = argparse.ArgumentParser(prog="python -m hydroknee.experiments.search.tables",
                                  description=main.__doc__.splitlines()[0])
     ap.add_argument("record", type=Path)
     ap.add_argument("pages", type=Path, nargs="+")
     args = ap.parse_args(argv)
-    tables = doc_tables(load_json(args.record), args.record.stem)
-    for page in args.pages:
-        text = page.read_text()
-        mine = [n for n, _ in doc_blocks(text) if n in tables]
-        new = update_blocks(text, tables, partial=True)
-        if new != text:
-            page.write_text(new)
-        print(f"{page}: {', '.join(mine) or 'no block of this record'}"
-              f"{': rewritten' if new != text else ''}")
+    lines, _ = rewrite_pages(args.pages, doc_tables(load_json(args.record), args.record.stem))
+    print("\n".join(lines))
     return 0
 
 
