@@ -91,6 +91,12 @@ def marked_tables(tmp_path_factory):
     # against the record in tests/experiments/test_search.py)
     record = ROOT / "docs" / "search" / "retune_physical.json"
     tables.update(search_tables(load_json(record), record.stem))
+    # the comparison's and the robustness studies' tables come from their records
+    # (checked against them in tests/experiments/test_comparison_docs.py)
+    from hydroknee.experiments import comparison_docs, robustness_docs
+
+    tables.update(comparison_docs.doc_tables(ROOT))
+    tables.update(robustness_docs.doc_tables(ROOT))
     return tables
 
 
