@@ -15,7 +15,6 @@ The blocks (``<!-- hydroknee:comparison:NAME -->``) and their sources:
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from collections.abc import Sequence
@@ -23,7 +22,7 @@ from pathlib import Path
 
 from .compare import rows_table
 from .compare_heldout import heldout_table, summary_table
-from .report import rewrite_pages
+from .report import pages_main
 from .search.fair import FAIR_PLANTS, search_table, training_table
 
 #: The repository's root (the records' paths are relative to it).
@@ -54,13 +53,7 @@ def doc_tables(root: str | Path = ROOT) -> dict[str, str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Rewrite the comparison blocks of the pages named on the command line."""
-    ap = argparse.ArgumentParser(prog="python -m hydroknee.experiments.comparison_docs",
-                                 description=main.__doc__)
-    ap.add_argument("pages", type=Path, nargs="+")
-    args = ap.parse_args(argv)
-    lines, _ = rewrite_pages(args.pages, doc_tables())
-    print("\n".join(lines))
-    return 0
+    return pages_main("hydroknee.experiments.comparison_docs", main.__doc__, doc_tables, argv)
 
 
 if __name__ == "__main__":

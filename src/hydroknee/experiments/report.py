@@ -348,6 +348,19 @@ def rewrite_pages(pages, tables: dict[str, str], check: bool = False
     return lines, differ
 
 
+def pages_main(prog: str, description: str, tables: Callable[[], dict[str, str]],
+               argv: Sequence[str] | None = None) -> int:
+    """The command line of a documentation generator whose tables come from records in
+    the repository: ``python -m PROG PAGE...`` rewrites the blocks of ``tables()`` in the
+    pages (:func:`rewrite_pages`) and prints a line per page."""
+    ap = argparse.ArgumentParser(prog=f"python -m {prog}", description=description)
+    ap.add_argument("pages", type=Path, nargs="+")
+    args = ap.parse_args(argv)
+    lines, _ = rewrite_pages(args.pages, tables())
+    print("\n".join(lines))
+    return 0
+
+
 def _dt_text(dt) -> str:
     """The plant step as the report prints it (``"auto"``: chosen at the run's start)."""
     return f"{dt:g} s" if not isinstance(dt, str) else f"{dt} (chosen at the start of each run)"

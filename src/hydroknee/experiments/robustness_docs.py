@@ -13,13 +13,12 @@ The blocks (``<!-- hydroknee:robustness:NAME -->``) come from
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .report import rewrite_pages, sig
+from .report import pages_main, sig
 
 #: The repository's root (the reports' paths are relative to it).
 ROOT = Path(__file__).resolve().parents[3]
@@ -90,13 +89,7 @@ def doc_tables(root: str | Path = ROOT) -> dict[str, str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Rewrite the robustness blocks of the pages named on the command line."""
-    ap = argparse.ArgumentParser(prog="python -m hydroknee.experiments.robustness_docs",
-                                 description=main.__doc__)
-    ap.add_argument("pages", type=Path, nargs="+")
-    args = ap.parse_args(argv)
-    lines, _ = rewrite_pages(args.pages, doc_tables())
-    print("\n".join(lines))
-    return 0
+    return pages_main("hydroknee.experiments.robustness_docs", main.__doc__, doc_tables, argv)
 
 
 if __name__ == "__main__":
