@@ -88,3 +88,23 @@ def test_chirp_config_is_an_open_loop_experiment():
     assert cfg.disturbance.scale == 0.0
     assert cfg.input.kind == "chirp" and cfg.input.frequency_end == 300.0
     assert 1.0 / (cfg.sim.log_every * cfg.sim.dt) >= 20 * 300.0
+
+
+def test_the_chirp_step_is_chosen_at_the_chirps_own_start():
+    """A scenario that starts near an end of the stroke (the physical gait, x1(0) =
+    -67.9 mm, where chamber b is small) has its automatic step chosen for that start; the
+    chirp starts mid-stroke, so its step is chosen there: validation, an independent
+    check of the step against the plant's stiffest time scale at x1(0), accepts the
+    experiment (before, it refused the step chosen for the scenario's own start), and the
+    documented recipe on the physical preset keeps its step."""
+    from hydroknee.scenario import load
+    from hydroknee.scenario.records import Scenario
+    from hydroknee.validation import check
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[2]
+    gait = load(root / "scenarios" / "gait" / "gait-physical.toml").config()
+    cfg = chirp_config(gait)
+    errors = [p for p in check(Scenario.from_config(cfg)) if p.severity == "error"]
+    assert errors == [], [str(p) for p in errors]
+    assert cfg.initial.rod_position != gait.initial.rod_position
+    assert chirp_config(get("physical")).sim.dt == 1.5625e-05

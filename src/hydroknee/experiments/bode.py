@@ -92,22 +92,27 @@ def chirp_config(base: Config, *, f0: float = BODE_F0, f1: float = BODE_F1,
                  duration: float = BODE_DURATION) -> Config:
     """``base`` as an open-loop chirp experiment: the input applied every step
     (``controller.sample_period = sim.dt``, no delay; an automatic ``dt`` is first chosen
-    for ``base``'s own sampling), the disturbance off, the rod
+    for ``base``'s own sampling, from the experiment's start), the disturbance off, the rod
     starting at the middle of the range it can travel, the series logged at least
     twenty times per period of ``f1``. ``offset`` ``None``: :func:`centring_offset`."""
     from ..plant.cylinder import stroke_limits
     from ..plant.linkage import geometry
 
-    if base.sim.dt == "auto":  # the step the automatic choice makes for base's sampling
-        from ..sim.step import resolve_step
-
-        base = resolve_step(base)[0]
-    dt = base.sim.dt
-    log_every = max(1, int(1.0 / (20.0 * f1 * dt)))
     xmin, xmax = stroke_limits(base.plant.area_b, base.plant.area_s, base.plant.volume_b,
                                base.plant.volume_s)
     r_lo, r_hi = geometry(base.linkage).rod_range
     x0 = 0.5 * (max(xmin, r_lo) + min(xmax, r_hi))
+    if base.sim.dt == "auto":
+        # the step the automatic choice makes for base's sampling, from the experiment's
+        # own start (a scenario starting near an end of the stroke would choose it for
+        # chamber volumes the chirp never sees)
+        from ..sim.step import resolve_step
+
+        at_x0 = apply_overrides(base, {"initial.rod_position": x0,
+                                       "initial.rod_velocity": 0.0})
+        base = base.model_copy(update={"sim": resolve_step(at_x0)[0].sim})
+    dt = base.sim.dt
+    log_every = max(1, int(1.0 / (20.0 * f1 * dt)))
     cfg = apply_overrides(base, {
         "controller.open_loop": True, "controller.output_feedback": False,
         "controller.disturbance_observer": False, "controller.barrier": False,
