@@ -48,11 +48,11 @@ def test_controller_step_on_the_plant_reproduces_simulate_bit_for_bit(name, peri
     assert np.max(np.abs(ref.series["u"])) > presets.get("retuned").plant.deadband_upper
 
 
-@pytest.mark.parametrize("name", ["pid", "ladrc"])
+@pytest.mark.parametrize("name", ["pid", "ladrc", "smc"])
 def test_baseline_step_on_the_plant_reproduces_simulate_bit_for_bit(name):
     """The baselines keep their states in X[C0:C2+1] (the PID's integral, filtered rate
-    and last error; the LADRC's observer): the real-time object reproduces the
-    simulator's final state, baseline states included."""
+    and last error; the LADRC's observer; the sliding mode's integral): the real-time
+    object reproduces the simulator's final state, baseline states included."""
     cfg = apply_overrides(presets.get("retuned"), {"sim.duration": 0.05,
                                                    "controller.sample_period": 1e-4,
                                                    "controller.deadband_inverse": True})
@@ -137,7 +137,7 @@ def test_controller_on_a_table_reference_reproduces_simulate_bit_for_bit():
     np.testing.assert_array_equal(ctrl.W_hat, ref.final_state[L.W0:])
 
 
-@pytest.mark.parametrize("name", ["sf", "of", "sf-dbi", "pid", "ladrc"])
+@pytest.mark.parametrize("name", ["sf", "of", "sf-dbi", "pid", "ladrc", "smc"])
 def test_the_command_depends_on_the_controllers_model_not_on_the_plant(name):
     """The law reads the controller's model of the plant (controller.mass,
     bulk_modulus, deadband_upper, deadband_lower, valve_gain), not the plant's keys:

@@ -202,6 +202,26 @@ class LadrcParams(_Record):
         "reference's rod acceleration [s]")
 
 
+class SmcParams(_Record):
+    """Gains of the sliding-mode baseline (controller.kind = "smc", control.smc)."""
+
+    surface_bandwidth: float = Field(
+        20.0, gt=0, description="lambda: weight of the error's integral in the sliding "
+        "surface s = e + lambda I, the bandwidth of the motion on s = 0 [1/s]")
+    switching_gain: float = Field(
+        0.02, gt=0, description="K: amplitude of the switching velocity demand "
+        "K sat(s/phi); reaching needs K above the unmodelled velocity |f| [m/s]")
+    boundary_layer: float = Field(
+        0.001, gt=0, description="phi: half-width of the boundary layer |s| <= phi inside "
+        "which the switching term is linear, K s/phi [m]")
+    acceleration_feedforward: float = Field(
+        0.0, ge=0, description="ka: the sliding mode's velocity demand leads by ka times "
+        "the reference's rod acceleration [s]")
+    anti_windup: bool = Field(
+        True, description="clamping anti-windup: the integral in the sliding surface holds "
+        "while the command is at plant.command_limit and the error pushes it further")
+
+
 class ControllerParams(_Record):
     """Backstepping controller of section 3 (state or output feedback) and its switches."""
 
@@ -241,10 +261,11 @@ class ControllerParams(_Record):
         False, description="no feedback: the valve command is the signal of the input "
         "section (the open-loop controller; the barrier, the observers and the network are "
         "off)")
-    kind: Literal["backstepping", "pid", "ladrc"] = Field(
+    kind: Literal["backstepping", "pid", "ladrc", "smc"] = Field(
         "backstepping", description="the law: the backstepping law of section 3 (with the "
-        "switches above), PID with feed-forward (control.pid) or linear ADRC "
-        "(control.ladrc); pid and ladrc need controller.sample_period > 0")
+        "switches above), PID with feed-forward (control.pid), linear ADRC "
+        "(control.ladrc) or sliding mode with a boundary layer (control.smc); pid, ladrc "
+        "and smc need controller.sample_period > 0")
     deadband_inverse: bool = Field(
         False, description="add the inverse of the valve's deadband (4) to the command: "
         "+plant.deadband_upper above controller.deadband_band, -plant.deadband_lower below "
@@ -269,9 +290,11 @@ class ControllerParams(_Record):
     deadband_lower: Annotated[float, Field(ge=0)] | Literal["plant"] = Field(
         "plant", description="b of the controller's model, the width the deadband inverse "
         "subtracts below -controller.deadband_band; \"plant\": plant.deadband_lower [V]")
-    # ---- the baselines' gains: the sub-tables [controller.pid] and [controller.ladrc] ---------
+    # ---- the baselines' gains: the sub-tables [controller.pid], [controller.ladrc] and
+    # [controller.smc] --------------------------------------------------------------------
     pid: PidParams = PidParams()
     ladrc: LadrcParams = LadrcParams()
+    smc: SmcParams = SmcParams()
 
 
 class SensorParams(_Record):
@@ -373,14 +396,16 @@ CONTROLLERS: dict[str, dict[str, bool]] = {
 
 
 #: The baseline controllers the paper's law is compared with (docs/comparison.md): PID
-#: with feed-forward, linear ADRC, and the paper's state-feedback law with a deadband
-#: inverse. ``deadband_inverse`` is left to the configuration for pid and ladrc.
+#: with feed-forward, linear ADRC, sliding mode with a boundary layer, and the paper's
+#: state-feedback law with a deadband inverse. ``deadband_inverse`` is left to the
+#: configuration for pid, ladrc and smc.
 BASELINES: dict[str, dict[str, object]] = {
     "pid": dict(kind="pid", output_feedback=False, disturbance_observer=False, barrier=False),
     "ladrc": dict(kind="ladrc", output_feedback=False, disturbance_observer=False,
                   barrier=False),
     "sf-dbi": dict(kind="backstepping", output_feedback=False, disturbance_observer=True,
                    barrier=True, deadband_inverse=True),
+    "smc": dict(kind="smc", output_feedback=False, disturbance_observer=False, barrier=False),
 }
 
 #: Every feedback controller: the six of the study and the baselines.
@@ -412,7 +437,7 @@ def with_controller(config: Config, name: str) -> Config:
         Base configuration.
     name : str
         One of :data:`ALL_CONTROLLERS`: the study's (``sf``, ``of``, ``sf-nodob``,
-        ``of-nodob``, ``sf-noblf``, ``of-noblf``), a baseline (``pid``, ``ladrc``,
+        ``of-nodob``, ``sf-noblf``, ``of-noblf``), a baseline (``pid``, ``ladrc``, ``smc``,
         ``sf-dbi``) or ``open-loop``.
     """
     if name not in ALL_CONTROLLERS:

@@ -70,8 +70,8 @@ class Controller:
         :func:`hydroknee.validation.validate` (``Controller`` checks the period only).
     controller : str, optional
         A named controller (``sf``, ``of``, ``sf-nodob``, ..., or a baseline: ``pid``,
-        ``ladrc``, ``sf-dbi``) whose switches replace the configuration's; default: the
-        configuration's own switches.
+        ``ladrc``, ``smc``, ``sf-dbi``) whose switches replace the configuration's;
+        default: the configuration's own switches.
 
     Notes
     -----

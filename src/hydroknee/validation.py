@@ -40,9 +40,9 @@ the allowed range and the reason:
   floor and (orifice valve) at or above the supply, and initial pressures inside them;
 - ``friction_smoothing`` (warning): the friction's tanh regularisation narrower than the
   Stribeck peak;
-- ``baseline_sampling``: the PID and LADRC baselines need a sample period (they are
-  sampled-data laws only), and their position loop ``kp T`` or ``omega_c T`` below the
-  sampled loop's bound;
+- ``baseline_sampling``: the PID, LADRC and sliding-mode baselines need a sample period
+  (they are sampled-data laws only), and their position loop ``kp T``, ``omega_c T`` or
+  ``(lambda + K/phi) T`` (the boundary layer's linear gain) below the sampled loop's bound;
 - ``open_loop_input``: the open-loop controller needs a sample period, a chirp a start
   before the end of the run, and (warning) the signal below half the sampling rate.
 
@@ -143,13 +143,13 @@ def selected_controllers(scenario: Scenario, controllers=None) -> dict[str, dict
 
 def _closed_loop(selected: dict) -> dict:
     """The selected controllers that run the law of section 3 (all but the open-loop one
-    and the PID and LADRC baselines)."""
+    and the PID, LADRC and sliding-mode baselines)."""
     return {n: s for n, s in selected.items()
             if not s.get("open_loop") and s.get("kind", "backstepping") == "backstepping"}
 
 
 def _baselines(selected: dict) -> dict:
-    """The selected PID and LADRC baselines."""
+    """The selected PID, LADRC and sliding-mode baselines."""
     return {n: s for n, s in selected.items()
             if not s.get("open_loop") and s.get("kind", "backstepping") != "backstepping"}
 
@@ -753,21 +753,37 @@ def _baseline_sampling(ctx: _Context) -> list[Problem]:
     problems = []
     bound = sampled_stability_bound(d)
     kinds = {s["kind"] for s in base.values()}
-    loops = []
+    limit = SAMPLED_ERROR_FRACTION * bound / T  # the largest loop gain accepted [1/s]
+    loops = []  # (key, its value, the loop gain [1/s], what the gain is, requirement)
     if "pid" in kinds:
-        loops.append(("controller.pid.kp", ct.pid.kp))
+        loops.append(("controller.pid.kp", ct.pid.kp, ct.pid.kp, "controller.pid.kp",
+                      f"< {limit:.4g} 1/s"))
     if "ladrc" in kinds:
-        loops.append(("controller.ladrc.controller_bandwidth", ct.ladrc.controller_bandwidth))
-    for key, rate in loops:
+        wc = ct.ladrc.controller_bandwidth
+        loops.append(("controller.ladrc.controller_bandwidth", wc, wc,
+                      "controller.ladrc.controller_bandwidth", f"< {limit:.4g} 1/s"))
+    if "smc" in kinds:
+        # inside the boundary layer the switching term is linear, K s / phi: the position
+        # loop's proportional gain is lambda + K/phi
+        sm = ct.smc
+        loops.append(("controller.smc.switching_gain", sm.switching_gain,
+                      sm.surface_bandwidth + sm.switching_gain / sm.boundary_layer,
+                      "the boundary layer's gain controller.smc.surface_bandwidth + "
+                      "controller.smc.switching_gain / controller.smc.boundary_layer",
+                      f"< {(limit - sm.surface_bandwidth) * sm.boundary_layer:.4g} m/s "
+                      f"(lambda + K/phi < {limit:.4g} 1/s)"))
+    for key, value, rate, what, requirement in loops:
         kT = rate * T
         if kT >= SAMPLED_ERROR_FRACTION * bound:
+            depends = ("controller.sample_period", "controller.delay_samples", key)
+            if key.startswith("controller.smc."):
+                depends += ("controller.smc.surface_bandwidth", "controller.smc.boundary_layer")
             problems.append(Problem(
-                key, rate, f"< {SAMPLED_ERROR_FRACTION * bound / T:.4g} 1/s at "
-                f"controller.sample_period = {T!r} s",
+                key, value, f"{requirement} at controller.sample_period = {T!r} s",
                 f"the sampled position loop e[n+1] = e[n] - kT e[n-d] of {names} is unstable "
-                f"from kT = {bound:.3g}: {key} times the sample period is {kT:.3g} "
+                f"from kT = {bound:.3g}: {what} times the sample period is {kT:.3g} "
                 f"(refused from {SAMPLED_ERROR_FRACTION:g} of the bound)",
-                depends=("controller.sample_period", "controller.delay_samples", key)))
+                depends=depends))
     return problems
 
 
@@ -951,7 +967,10 @@ CHECKS: tuple[Check, ...] = (
                                     "sensor.velocity"), _sampled_law_stability),
     Check("baseline_sampling", ("controller.kind", "controller.sample_period",
                                 "controller.delay_samples", "controller.pid.kp",
-                                "controller.ladrc.controller_bandwidth"), _baseline_sampling),
+                                "controller.ladrc.controller_bandwidth",
+                                "controller.smc.surface_bandwidth",
+                                "controller.smc.switching_gain",
+                                "controller.smc.boundary_layer"), _baseline_sampling),
     Check("valve_orifice", _ORIFICE_KEYS, _valve_orifice),
     Check("pressure_limits", _CLAMP_KEYS, _pressure_limits),
     Check("friction_smoothing", ("plant.stribeck_friction", "plant.stribeck_velocity",

@@ -1,8 +1,9 @@
 """The baseline controllers' kernels against oracles that are not their code: the
 deadband inverse against the deadband (4), the valve inverse against the flows (3), the
 PID's closed-loop poles on a double integrator against the characteristic polynomial of
-its gains, the ESO's estimation error against its closed-form solution, and the
-anti-windup against a hand bound."""
+its gains, the ESO's estimation error against its closed-form solution, the
+anti-windup against a hand bound, and the sliding mode's reaching and boundary layer
+against the hand bounds of its surface's recursion and the continuous solution."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from hydroknee import presets
 from hydroknee.control.ladrc import eso_sample, eso_sample_matrices
 from hydroknee.control.pid import (derivative_filter_coefficient, integrator_sample,
                                    pid_law_sample, pid_sample)
+from hydroknee.control.smc import smc_law_sample, smc_sample
 from hydroknee.control.valve_inverse import (command_velocity, deadband_inverse,
                                              velocity_command)
 from hydroknee.params import with_controller
@@ -210,3 +212,127 @@ def test_anti_windup_bounds_the_integrator_and_the_error_recovers():
     rows_off, _ = _pid_on_saturated_integrator(False)
     assert rows_off[:, 2].max() > 20 * I.max()  # the wound-up integrator
     assert -rows_off[:, 1].min() > 10 * max(overshoot, 1e-6)
+
+
+# ---- the sliding mode with a boundary layer -------------------------------------------
+
+# lambda [1/s], K [m/s], phi [m], d [m/s]: |d| < K; the layer's time constant phi/K = 50 ms
+SMC_LAM, SMC_K, SMC_PHI, SMC_D = 20.0, 0.02, 1e-3, -0.012
+
+
+def _smc_on_first_order_plant(T, t_end, s0=0.01, substeps=1):
+    """smc_sample driving x' = v + d (reference 0, so e = -x) with a constant d, the
+    velocity demand held over each period T: the plant is integrated exactly. From
+    x(0) = -s0, I(0) = 0 (so s(0) = s0). Returns the sample times, s at the samples
+    (the controller's s = e + lambda I) and, on ``substeps`` points inside each period,
+    s(t) = e(t) + lambda (I_k + (t - t_k) e_k): the surface with the controller's
+    integral interpolated linearly between its samples."""
+    n = int(round(t_end / T))
+    x, I = -s0, 0.0
+    t = np.arange(n + 1) * T
+    s = np.empty(n + 1)
+    between = []
+    for k in range(n + 1):
+        e = -x
+        v, s[k], I_next = smc_sample(e, I, 0.0, 0.0, 0.0, SMC_LAM, SMC_K, SMC_PHI, T, False)
+        for j in range(1, substeps):
+            h = j * T / substeps
+            between.append((-(x + h * (v + SMC_D))) + SMC_LAM * (I + h * e) - s[k])
+        x += T * (v + SMC_D)
+        I = I_next
+    return t, s, np.array(between)
+
+
+def test_smc_reaches_the_boundary_layer_and_settles_within_the_hand_bound():
+    """With e' = -(v + d) and v = lambda e + K sat(s/phi), the samples obey exactly
+
+        s[k+1] = s[k] - T K sat(s[k]/phi) - T d,
+
+    (the lambda e terms cancel against the integral's T lambda e). Hand bounds:
+
+    - outside the layer |s| falls by T (K sign(s) + d) sign(s) >= T (K - |d|) per
+      sample: |s| <= phi after at most |s(0)| / (K - |d|) + T; and not before
+      (|s(0)| - phi) / (K + |d|) (the bound is not vacuous);
+    - inside it s[k+1] - s* = a (s[k] - s*) with a = 1 - T K/phi in (0, 1) and
+      s* = -phi d / K: s stays in the layer and, n samples after entering,
+      |s| <= phi |d|/K + a^n (phi + phi |d|/K) (no O(T) term at the samples);
+    - between samples s(t) - s[k] = -(t - t_k)(K sat(s[k]/phi) + d): the O(T) slack
+      of the continuous surface is T (K + |d|)."""
+    T = 1e-4
+    t, s, between = _smc_on_first_order_plant(T, 2.0, substeps=4)
+    inside = np.abs(s) <= SMC_PHI
+    k_r = int(np.argmax(inside))
+    assert inside[k_r]
+    assert t[k_r] <= abs(s[0]) / (SMC_K - abs(SMC_D)) + T
+    assert t[k_r] >= (abs(s[0]) - SMC_PHI) / (SMC_K + abs(SMC_D)) - T
+    assert np.all(inside[k_r:])  # the layer is invariant
+    a = 1.0 - T * SMC_K / SMC_PHI
+    band = SMC_PHI * abs(SMC_D) / SMC_K
+    n = np.arange(len(s) - k_r)
+    assert np.all(np.abs(s[k_r:]) <= band + a ** n * (SMC_PHI + band) + 1e-15)
+    # settled (10 layer time constants after entry): within the band, and at its edge
+    settled = s[k_r + int(10 * SMC_PHI / SMC_K / T):]
+    assert np.max(np.abs(settled)) <= band * (1 + 1e-3) + 1e-15
+    assert np.min(np.abs(settled)) >= 0.99 * band
+    # between samples
+    assert np.max(np.abs(between)) <= T * (SMC_K + abs(SMC_D)) * (1 + 1e-9)
+
+
+def _smc_surface_exact(t, s0):
+    """The continuous ds/dt = -K sat(s/phi) - d from s0 > phi (d < K): a straight
+    line down to phi at t_r = (s0 - phi)/(K + d), then s* + (phi - s*) exp(-K (t -
+    t_r)/phi) with s* = -phi d/K."""
+    t_r = (s0 - SMC_PHI) / (SMC_K + SMC_D)
+    s_star = -SMC_PHI * SMC_D / SMC_K
+    return np.where(t < t_r, s0 - (SMC_K + SMC_D) * t,
+                    s_star + (SMC_PHI - s_star) * np.exp(-SMC_K * (t - t_r) / SMC_PHI))
+
+
+def test_smc_sampled_loop_is_first_order_in_the_sample_period():
+    """The samples are forward Euler of ds/dt = -K sat(s/phi) - d (the recursion of the
+    previous test), so their error against the continuous solution is first order in
+    T: it halves with T. s(0) is chosen so that every T meets the layer's edge exactly
+    on a sample (t_r = 0.5 s, a multiple of each T): the reaching line is exact and the
+    error is the exponential's inside the layer, ~ (T/2)(K/phi)^2 t exp(-K t/phi)
+    (phi - s*) at most, bounded by 0.2 T (K/phi) (phi - s*)."""
+    s0 = SMC_PHI + 0.5 * (SMC_K + SMC_D)
+    s_star = -SMC_PHI * SMC_D / SMC_K
+    errs = []
+    for T in (4e-4, 2e-4, 1e-4):
+        t, s, _ = _smc_on_first_order_plant(T, 1.0, s0=s0)
+        err = np.max(np.abs(s - _smc_surface_exact(t, s0)))
+        assert err <= 0.2 * T * SMC_K / SMC_PHI * (SMC_PHI - s_star)
+        errs.append(err)
+    ratios = [errs[0] / errs[1], errs[1] / errs[2]]
+    assert all(1.8 < r < 2.2 for r in ratios), ratios
+
+
+def test_smc_law_sample_is_the_kernel_through_the_valve_inverse():
+    """smc_law_sample: u = velocity_command(v) of smc_sample's demand (deadband inverse
+    off), the integral advanced by T e, and the sampler entries written as the PID's."""
+    cfg = apply_overrides(with_controller(presets.get("retuned"), "smc"), {
+        "controller.sample_period": 1e-4, "controller.deadband_inverse": False,
+        "controller.smc.acceleration_feedforward": 2e-3})
+    p = pack(cfg)
+    X = initial_state(cfg)
+    S = sampler_state(cfg)
+    X[L.C0] = 3e-5
+    t, x1d, dx1d, x1m = 0.01, -0.03, 0.02, -0.0302
+    from hydroknee.control.pid import reference_acceleration
+    v, s, I_next = smc_sample(x1d - x1m, 3e-5, dx1d, reference_acceleration(t, p), 2e-3,
+                              cfg.controller.smc.surface_bandwidth,
+                              cfg.controller.smc.switching_gain,
+                              cfg.controller.smc.boundary_layer, 1e-4, False)
+    st, u, z1 = smc_law_sample(t, x1d, dx1d, x1m, X, S, p)
+    assert st == L.OK and z1 == x1m - x1d
+    assert u == velocity_command(v, p[L.KV_CTRL], p[L.AB], p[L.AS])
+    assert X[L.C0] == I_next == 3e-5 + 1e-4 * (x1d - x1m)
+    assert S[L.S_UCMD] == u and S[L.S_X2C] == v and S[L.S_X1M] == x1m
+    assert S[L.S_DHAT] == 0.0 and S[L.S_COUNT] == 1.0
+    # by hand: s = e + lambda I, v = dx1d + ka a_d + lambda e + K sat(s/phi)
+    e = x1d - x1m
+    lam, K, phi = 20.0, 0.02, 1e-3
+    assert s == pytest.approx(e + lam * 3e-5, rel=1e-14)
+    sat = max(-1.0, min(1.0, s / phi))
+    assert v == pytest.approx(dx1d + 2e-3 * reference_acceleration(t, p) + lam * e + K * sat,
+                              rel=1e-14)

@@ -194,6 +194,9 @@ _SCRIPT = textwrap.dedent(
                                                             "deadband_inverse": True}}), "pid"),
         "ladrc": (retuned_config(0.01, 1e-5, 10, controller={{"sample_period": 1e-4}}),
                   "ladrc"),
+        "smc": (retuned_config(0.01, 1e-5, 10, controller={{"sample_period": 1e-4,
+                                                            "deadband_inverse": True}}),
+                "smc"),
         "sf-dbi": (retuned_config(0.01, 1e-5, 10), "sf-dbi"),
     }}
     for name, (cfg, ctrl) in cases.items():

@@ -20,7 +20,7 @@ from .common import (InputError, Progress, check_output, force_option, load_scen
               help="seed of the random disturbance and the sensor noise")
 @click.option("--controllers", "controllers_text", default=None,
               help="comma-separated controllers (default: the six of the study, which the "
-                   "claims need), e.g. sf,pid,ladrc,sf-dbi")
+                   "claims need), e.g. sf,pid,ladrc,smc,sf-dbi")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
               help="output directory: report.md, metrics.json, table.csv, ladder.png/.pdf, "
                    "rungs/*.toml, scenario.toml, provenance.json")

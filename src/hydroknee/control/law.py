@@ -32,6 +32,7 @@ from .ladrc import ladrc_law_sample
 from .open_loop import open_loop_command
 from .pid import pid_law_sample
 from .rbf import rbf_update
+from .smc import smc_law_sample
 from .valve_inverse import deadband_inverse
 
 
@@ -129,8 +130,9 @@ def law_sample(t, x1d, dx1d, x1m, x2m, Pbm, Psm, X, S, p):
     The open-loop controller (``p[OPEN_LOOP]``) takes the same place: its command is the
     ``[input]`` signal at ``t`` (:func:`~hydroknee.control.open_loop.open_loop_command`)
     and it has no states to advance. So do the baselines chosen by ``p[CTRL_KIND]``:
-    the PID (:func:`~hydroknee.control.pid.pid_law_sample`) and the LADRC
-    (:func:`~hydroknee.control.ladrc.ladrc_law_sample`), whose states are
+    the PID (:func:`~hydroknee.control.pid.pid_law_sample`), the LADRC
+    (:func:`~hydroknee.control.ladrc.ladrc_law_sample`) and the sliding mode
+    (:func:`~hydroknee.control.smc.smc_law_sample`), whose states are
     ``X[C0:C2+1]``. With ``p[DBI]`` the backstepping law's command passes through the
     deadband inverse (``sf-dbi``).
 
@@ -171,6 +173,8 @@ def law_sample(t, x1d, dx1d, x1m, x2m, Pbm, Psm, X, S, p):
         return pid_law_sample(t, x1d, dx1d, x1m, X, S, p)
     if kind == L.KIND_LADRC:
         return ladrc_law_sample(t, x1d, dx1d, x1m, X, S, p)
+    if kind == L.KIND_SMC:
+        return smc_law_sample(t, x1d, dx1d, x1m, X, S, p)
     T = p[L.T_S]
     use_hgo = p[L.OF] != 0.0 or p[L.VEL_MODE] == L.VEL_OBSERVER
     if use_hgo:

@@ -24,8 +24,9 @@ from __future__ import annotations
  CTRL_KIND, DBI, DBI_BAND, PID_KP, PID_KI, PID_KD, PID_FA, PID_KA, PID_AW,
  LADRC_WC, LADRC_KA, ESO_F11, ESO_F12, ESO_F21, ESO_F22, ESO_GV1, ESO_GV2, ESO_GY1,
  ESO_GY2, REF_KIND, REF_N, REF_T0, REF_PERIOD,
- M_CTRL, BETA_CTRL, B_UP_CTRL, B_LO_CTRL) = range(123)
-N_PARAMS = 123
+ M_CTRL, BETA_CTRL, B_UP_CTRL, B_LO_CTRL,
+ SMC_LAM, SMC_K, SMC_PHI, SMC_KA, SMC_AW) = range(128)
+N_PARAMS = 128
 
 #: ``p[M_CTRL]``, ``p[BETA_CTRL]``, ``p[B_UP_CTRL]``, ``p[B_LO_CTRL]`` and ``p[KV_CTRL]``
 #: are the controller's model of the plant (``controller.mass``, ``bulk_modulus``,
@@ -33,10 +34,12 @@ N_PARAMS = 123
 #: plant ``M``, ``BETA_E``, ``B_UP``, ``B_LO``, ``KV``. By default they are equal.
 
 #: ``p[CTRL_KIND]``: the law (``controller.kind``): the backstepping law of section 3,
-#: PID with feed-forward (:mod:`hydroknee.control.pid`) or linear ADRC
-#: (:mod:`hydroknee.control.ladrc`).
-KIND_BACKSTEPPING, KIND_PID, KIND_LADRC = 0, 1, 2
-CONTROLLER_KINDS = {"backstepping": KIND_BACKSTEPPING, "pid": KIND_PID, "ladrc": KIND_LADRC}
+#: PID with feed-forward (:mod:`hydroknee.control.pid`), linear ADRC
+#: (:mod:`hydroknee.control.ladrc`) or sliding mode with a boundary layer
+#: (:mod:`hydroknee.control.smc`).
+KIND_BACKSTEPPING, KIND_PID, KIND_LADRC, KIND_SMC = 0, 1, 2, 3
+CONTROLLER_KINDS = {"backstepping": KIND_BACKSTEPPING, "pid": KIND_PID, "ladrc": KIND_LADRC,
+                    "smc": KIND_SMC}
 
 #: A table reference's spline follows the parameters: ``p[N_PARAMS:]`` holds its
 #: ``p[REF_N] + 1`` breaks and ``4 p[REF_N]`` coefficients
@@ -64,7 +67,8 @@ INPUT_KINDS = {"constant": IN_CONSTANT, "step": IN_STEP, "sine": IN_SINE, "chirp
 # ---- state vector X -----------------------------------------------------------------
 # plant (xp, vp, Pb, Ps, spool position xs, spool velocity), disturbance observer Z_hat,
 # high-gain observer (w1, w2), the baselines' states (C0, C1, C2: the PID's integral of
-# the error, filtered error rate and last error; the LADRC's observer states z1, z2),
+# the error, filtered error rate and last error; the LADRC's observer states z1, z2; the
+# sliding mode's integral of the error in C0),
 # then the RBF weights W_hat[0:N]. The pressure states are
 # the chambers' liquid content expressed as a pressure; with the cavitation clamp on the
 # physical pressure is :func:`hydroknee.plant.cylinder.chamber_pressure` of them. The

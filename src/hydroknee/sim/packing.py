@@ -118,6 +118,9 @@ def pack(config: Config) -> np.ndarray:
         L.BETA_CTRL: model_value(ct.bulk_modulus, pl.bulk_modulus),
         L.B_UP_CTRL: model_value(ct.deadband_upper, pl.deadband_upper),
         L.B_LO_CTRL: model_value(ct.deadband_lower, pl.deadband_lower),
+        L.SMC_LAM: ct.smc.surface_bandwidth, L.SMC_K: ct.smc.switching_gain,
+        L.SMC_PHI: ct.smc.boundary_layer, L.SMC_KA: ct.smc.acceleration_feedforward,
+        L.SMC_AW: ct.smc.anti_windup,
     }
     assert len(values) == L.N_PARAMS
     for index, value in values.items():

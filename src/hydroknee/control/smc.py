@@ -1,0 +1,118 @@
+"""Sliding mode on the rod position with a boundary layer (Slotine & Li).
+
+The model is the LADRC's reduced order one: the valve commands a flow, so the rod
+follows ``dx1/dt = v + f`` with ``v`` [m/s] the velocity the nominal valve gives for the
+command (the inverse of the steady flows (3),
+:func:`~hydroknee.control.valve_inverse.velocity_command`) and ``f`` [m/s] what that
+model leaves out (load, compressibility, leakage, deadband, model errors). For this first
+order model the sliding surface is an integral one, on the tracking error
+``e = x1d - x1m`` [m] and its integral ``I`` [m s]::
+
+    s = e + lambda I,
+    v = dx1d + ka d2x1d + lambda e + K sat(s / phi),      sat(y) = clip(y, -1, 1).
+
+With ``dx1/dt = v + f`` (and ``ka = 0``) this gives ``ds/dt = -K sat(s/phi) - f``:
+
+- outside the boundary layer ``|s| > phi`` the switching term is ``K sign(s)``, so
+  ``d|s|/dt <= -(K - |f|)`` and ``s`` reaches ``|s| <= phi`` within
+  ``(|s(0)| - phi) / (K - |f|)`` when ``K > |f|`` (the reaching condition);
+- inside it the term is linear, ``K s / phi``, and ``s`` settles at ``-phi f / K``:
+  ``|s| <= phi |f| / K``. The boundary layer trades the chattering of the discontinuous
+  law (its switching at the sample rate) for this residual, and on ``s`` the error obeys
+  ``de/dt = -lambda e``: the bandwidth ``lambda`` [1/s] of the motion on the surface.
+
+In the boundary layer the law is a PI on the error with gains ``lambda + K/phi`` and
+``lambda K/phi``; its sampled loop is checked like the PID's
+(:mod:`hydroknee.validation`). Sampled-data only, period ``T = controller.sample_period``:
+
+- integral: forward Euler, ``I <- I + T e`` (the error held over the period), with the
+  PID's clamping anti-windup (:func:`~hydroknee.control.pid.windup_hold`);
+- the command, optionally followed by the deadband inverse of (4) with the controller's
+  model of the deadband widths.
+"""
+
+from __future__ import annotations
+
+from .._jit import kernel
+from ..sim import layout as L
+from .pid import integrator_sample, reference_acceleration, windup_hold
+from .valve_inverse import deadband_inverse, velocity_command
+
+
+@kernel
+def saturation(y):
+    """``sat(y) = clip(y, -1, 1)``: the boundary layer's switching function [-]."""
+    return -1.0 if y < -1.0 else (1.0 if y > 1.0 else y)
+
+
+@kernel
+def smc_sample(e, I, dx1d, d2x1d, ka, lam, K, phi, T, hold):
+    """The sliding mode's velocity demand at a sample and its integral one period later.
+
+    Parameters
+    ----------
+    e : float
+        Tracking error at this sample, reference minus measurement [m].
+    I : float
+        Integral of the error up to this sample [m s].
+    dx1d, d2x1d : float
+        The reference's rod velocity [m/s] and acceleration [m/s^2].
+    ka : float
+        Acceleration feed-forward [s].
+    lam : float
+        lambda: surface bandwidth, ``s = e + lambda I`` [1/s].
+    K : float
+        Switching gain [m/s].
+    phi : float
+        Half-width of the boundary layer [m].
+    T : float
+        Sample period [s].
+    hold : bool
+        Whether the integrator holds (anti-windup).
+
+    Returns
+    -------
+    tuple of float
+        ``(v, s, I_next)``: the velocity demand
+        ``v = dx1d + ka d2x1d + lambda e + K sat(s/phi)`` [m/s], the surface
+        ``s = e + lambda I`` [m] and ``I_next = I + T e`` (``I`` while ``hold``) [m s].
+    """
+    s = e + lam * I
+    v = dx1d + ka * d2x1d + lam * e + K * saturation(s / phi)
+    return v, s, integrator_sample(I, e, T, hold)
+
+
+@kernel
+def smc_law_sample(t, x1d, dx1d, x1m, X, S, p):
+    """One sample of the sliding-mode law: the command and the update of its state.
+
+    ``u = V(v)`` with ``v`` the velocity demand of :func:`smc_sample` and ``V`` the
+    valve's inverse (:func:`~hydroknee.control.valve_inverse.velocity_command`), then
+    the deadband inverse when ``controller.deadband_inverse`` is set. The integral of the
+    error is ``X[C0]``; the integrator holds while the command is at
+    ``plant.command_limit`` and the error pushes it further (``controller.smc.anti_windup``).
+
+    Returns
+    -------
+    tuple
+        ``(OK, u [V], z1 [m])`` with ``z1 = x1m - x1d``.
+    """
+    T = p[L.T_S]
+    e = x1d - x1m
+    I = X[L.C0]
+    v, s, I_free = smc_sample(e, I, dx1d, reference_acceleration(t, p), p[L.SMC_KA],
+                              p[L.SMC_LAM], p[L.SMC_K], p[L.SMC_PHI], T, False)
+    u = velocity_command(v, p[L.KV_CTRL], p[L.AB], p[L.AS])  # (3) inverted
+    if p[L.DBI] != 0.0:
+        u = deadband_inverse(u, p[L.B_UP_CTRL], p[L.B_LO_CTRL], p[L.DBI_BAND])  # (4) inverted
+    hold = windup_hold(e, u, p[L.U_LIM], p[L.SMC_AW] != 0.0)
+    X[L.C0] = I if hold else I_free
+    S[L.S_X1M] = x1m
+    S[L.S_UCMD] = u
+    S[L.S_X2C] = v  # the velocity the demand implies
+    S[L.S_DHAT] = 0.0
+    S[L.S_COUNT] += 1.0
+    return L.OK, u, -e
+
+
+__all__ = ["saturation", "smc_sample", "smc_law_sample"]
