@@ -22,10 +22,12 @@ STYLE = {
     "pid": ("tab:gray", "PID with feed-forward"),
     "ladrc": ("tab:olive", "linear ADRC"),
     "sf-dbi": ("tab:cyan", "SF with deadband inverse"),
+    "smc": ("tab:pink", "sliding mode (boundary layer)"),
 }
 #: Dashed lines for the ablations, so that a run hidden under another still shows.
 DASHES = {"sf": "-", "of": "-", "sf-nodob": "--", "of-nodob": "--", "sf-noblf": "-",
-          "of-noblf": "--", "pid": "-.", "ladrc": "-.", "sf-dbi": ":"}
+          "of-noblf": "--", "pid": "-.", "ladrc": "-.", "sf-dbi": ":",
+          "smc": "-."}
 
 
 def save(fig, out_dir: Path, stem: str) -> list[Path]:

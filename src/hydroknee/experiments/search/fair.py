@@ -22,8 +22,8 @@ included, tuned by the same optimiser with the same budget, objective and constr
 
 The search spaces (:data:`FAIR_BOUNDS`, log10 of each key) are the retune's for the
 backstepping laws (``sf``, ``of``, ``sf-noblf``, ``sf-dbi``) and ranges of the same
-breadth for the PID and the LADRC (whose deadband inverse is on, the standard practice
-with a known deadband). Run ``python -m hydroknee.experiments.search.fair`` to repeat a
+breadth for the PID, the LADRC and the sliding mode (whose deadband inverse is on, the
+standard practice with a known deadband). Run ``python -m hydroknee.experiments.search.fair`` to repeat a
 search; the records are ``docs/search/fair-<plant>.json``, and ``--presets`` writes
 their best points into :data:`hydroknee.presets.FAIR_GAINS`.
 """
@@ -57,7 +57,7 @@ from .retune import (INFEASIBLE, PHYSICAL_BOUNDS, PHYSICAL_MAX_COMMAND, PHYSICAL
 #: the ``physical`` preset's plant.
 FAIR_PLANTS = ("retuned", "physical")
 #: The controllers tuned for the comparison.
-FAIR_CONTROLLERS = ("sf", "of", "sf-noblf", "sf-dbi", "pid", "ladrc")
+FAIR_CONTROLLERS = ("sf", "of", "sf-noblf", "sf-dbi", "pid", "ladrc", "smc")
 #: Seeds of the training runs (the held-out evaluation uses others).
 TRAINING_SEEDS = (1, 2)
 #: Points per generation of differential evolution.
@@ -82,6 +82,12 @@ _LADRC_BOUNDS = {
     "controller.ladrc.observer_bandwidth": (1.0, 3.7),        # 10 ... 5000 rad/s
     "controller.ladrc.acceleration_feedforward": (-5.0, -1.0),  # 10 us ... 100 ms
 }
+_SMC_BOUNDS = {
+    "controller.smc.surface_bandwidth": (0.0, 3.0),          # 1 ... 1000 1/s
+    "controller.smc.switching_gain": (-4.0, 0.0),            # 1e-4 ... 1 m/s
+    "controller.smc.boundary_layer": (-6.0, -2.0),           # 1 um ... 10 mm
+    "controller.smc.acceleration_feedforward": (-5.0, -1.0),  # 10 us ... 100 ms
+}
 
 #: Search box of each (plant, controller family), log10 of each dotted key.
 FAIR_BOUNDS: dict[tuple[str, str], dict[str, tuple[float, float]]] = {
@@ -89,6 +95,7 @@ FAIR_BOUNDS: dict[tuple[str, str], dict[str, tuple[float, float]]] = {
     ("physical", "backstepping"): PHYSICAL_BOUNDS,
     ("retuned", "pid"): _PID_BOUNDS, ("physical", "pid"): _PID_BOUNDS,
     ("retuned", "ladrc"): _LADRC_BOUNDS, ("physical", "ladrc"): _LADRC_BOUNDS,
+    ("retuned", "smc"): _SMC_BOUNDS, ("physical", "smc"): _SMC_BOUNDS,
 }
 
 #: The starting point placed in each initial population: the retune's own starting
@@ -102,17 +109,23 @@ FAIR_START: dict[tuple[str, str], dict[str, float]] = {
     ("retuned", "ladrc"): {"controller.ladrc.controller_bandwidth": 20.0,
                            "controller.ladrc.observer_bandwidth": 200.0,
                            "controller.ladrc.acceleration_feedforward": 1e-3},
+    ("retuned", "smc"): {"controller.smc.surface_bandwidth": 20.0,
+                         "controller.smc.switching_gain": 0.02,
+                         "controller.smc.boundary_layer": 1e-3,
+                         "controller.smc.acceleration_feedforward": 1e-3},
 }
 FAIR_START[("physical", "pid")] = FAIR_START[("retuned", "pid")]
 FAIR_START[("physical", "ladrc")] = FAIR_START[("retuned", "ladrc")]
+FAIR_START[("physical", "smc")] = FAIR_START[("retuned", "smc")]
 
-#: What the PID and the LADRC hold fixed on top of the plant's preset.
+#: What the PID, the LADRC and the sliding mode hold fixed on top of the plant's preset.
 BASELINE_FIXED = {"controller.deadband_inverse": True}
 
 
 def family(controller: str) -> str:
-    """``pid``, ``ladrc`` or ``backstepping``: which search box a controller uses."""
-    return controller if controller in ("pid", "ladrc") else "backstepping"
+    """``pid``, ``ladrc``, ``smc`` or ``backstepping``: which search box a controller
+    uses."""
+    return controller if controller in ("pid", "ladrc", "smc") else "backstepping"
 
 
 def fixed_overrides(plant: str, controller: str) -> dict[str, object]:
@@ -352,14 +365,22 @@ def search_table(record: dict) -> str:
 
 def training_table(records: Sequence[dict]) -> str:
     """docs/comparison.md's table of the best training cost of each controller on each
-    plant (Markdown, mm)."""
+    plant (Markdown, mm).
+
+    The columns are the controllers of :data:`FAIR_CONTROLLERS` that some record
+    searched (a controller no record has yet is left out); one a record lacks is "not
+    tuned" there."""
     from ..report import sig
 
-    lines = ["| plant | " + " | ".join(FAIR_CONTROLLERS) + " |",
-             "|---|" + "---|" * len(FAIR_CONTROLLERS)]
+    names = [n for n in FAIR_CONTROLLERS if any(n in r["searches"] for r in records)]
+    lines = ["| plant | " + " | ".join(names) + " |",
+             "|---|" + "---|" * len(names)]
     for record in records:
         cells = []
-        for name in FAIR_CONTROLLERS:
+        for name in names:
+            if name not in record["searches"]:
+                cells.append("not tuned")
+                continue
             best = record["searches"][name]["best"]
             cells.append("no feasible point" if best is None else f"{sig(best['cost'] * 1e3)} mm")
         lines.append(f"| {record['plant']} | " + " | ".join(cells) + " |")
