@@ -183,3 +183,24 @@ def test_the_heldout_draws_are_model_errors_for_every_controller(plant):
             name = key.split(".", 1)[1]
             drawn = {getattr(c.plant, name) for c in configs}
             assert len(drawn) == 3 and getattr(nominal.plant, name) not in drawn, key
+
+
+def test_training_table_tolerates_a_controller_a_record_has_not_searched():
+    """A controller of FAIR_CONTROLLERS that no record has searched yet (smc before its
+    tuning) is left out of the table; one that only some records have is "not tuned"
+    in the others."""
+    from hydroknee.experiments.search.fair import FAIR_CONTROLLERS, training_table
+
+    best = {"best": {"cost": 1e-4}}
+    a = {"plant": "retuned", "searches": {"pid": best, "ladrc": best}}
+    b = {"plant": "physical", "searches": {"pid": best}}
+    assert "smc" in FAIR_CONTROLLERS
+    table = training_table([a, b])
+    assert table.splitlines()[0] == "| plant | pid | ladrc |"
+    assert table.splitlines()[3] == "| physical | 0.100 mm | not tuned |"
+    assert "smc" not in training_table([a, b])
+    with_smc = {"plant": "retuned", "searches": {"pid": best, "smc": {"best": None}}}
+    assert training_table([with_smc, b]).splitlines()[3] == \
+        "| physical | 0.100 mm | not tuned |"
+    assert training_table([with_smc]).splitlines()[2] == \
+        "| retuned | 0.100 mm | no feasible point |"
