@@ -23,9 +23,10 @@ included, tuned by the same optimiser with the same budget, objective and constr
 The search spaces (:data:`FAIR_BOUNDS`, log10 of each key) are the retune's for the
 backstepping laws (``sf``, ``of``, ``sf-noblf``, ``sf-dbi``) and ranges of the same
 breadth for the PID, the LADRC and the sliding mode (whose deadband inverse is on, the
-standard practice with a known deadband). Run ``python -m hydroknee.experiments.search.fair`` to repeat a
-search; the records are ``docs/search/fair-<plant>.json``, and ``--presets`` writes
-their best points into :data:`hydroknee.presets.FAIR_GAINS`.
+standard practice with a known deadband). Run
+``python -m hydroknee.experiments.search.fair`` to repeat a search; the records are
+``docs/search/fair-<plant>.json``, and ``--presets`` writes their best points into
+:data:`hydroknee.presets.FAIR_GAINS`.
 """
 
 from __future__ import annotations
