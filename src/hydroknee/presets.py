@@ -156,6 +156,12 @@ FAIR_GAINS: dict[str, dict[str, dict[str, float]]] = {
             "controller.ladrc.observer_bandwidth": 340.8,
             "controller.ladrc.acceleration_feedforward": 1.001e-05,
         },
+        "smc": {
+            "controller.smc.surface_bandwidth": 29.07,
+            "controller.smc.switching_gain": 0.1188,
+            "controller.smc.boundary_layer": 0.001938,
+            "controller.smc.acceleration_feedforward": 0.0002764,
+        },
     },
     "physical": {
         "sf": {
@@ -204,6 +210,12 @@ FAIR_GAINS: dict[str, dict[str, dict[str, float]]] = {
             "controller.ladrc.controller_bandwidth": 962.6,
             "controller.ladrc.observer_bandwidth": 91.62,
             "controller.ladrc.acceleration_feedforward": 0.0008164,
+        },
+        "smc": {
+            "controller.smc.surface_bandwidth": 101.0,
+            "controller.smc.switching_gain": 0.7939,
+            "controller.smc.boundary_layer": 0.007667,
+            "controller.smc.acceleration_feedforward": 0.0001029,
         },
     },
     # END FAIR_GAINS

@@ -40,3 +40,24 @@ def test_name_at_preset_runs_that_presets_gains():
     assert cfg.plant == presets.get("retuned").plant
     with pytest.raises(ValueError, match="unknown preset 'nope'"):
         controller_config("retuned", "sf@nope")
+
+
+def test_heldout_refuses_a_store_of_another_sweep_without_losing_it(tmp_path, capsys):
+    """compare_heldout resumes its own stores; a store written by another spec (here a
+    shorter horizon) is an error naming the store, exit 2, and the store is kept."""
+    from hydroknee.experiments.compare_heldout import main
+
+    out = tmp_path / "heldout"
+    args = ["--plant", "retuned", "--controllers", "pid", "--samples", "2", "--seeds", "10",
+            "--out", str(out), "--json", str(tmp_path / "a.json")]
+    assert main(args + ["--duration", "0.05"]) == 0
+    before = sorted(p.name for p in (out / "pid.zarr").rglob("*"))
+    capsys.readouterr()
+    assert main(args[:-1] + [str(tmp_path / "b.json"), "--duration", "0.06"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "pid.zarr holds another sweep" in err
+    assert sorted(p.name for p in (out / "pid.zarr").rglob("*")) == before
+    assert not (tmp_path / "b.json").exists()
+    assert main(["--plant", "retuned", "--controllers", "nope", "--samples", "2",
+                 "--out", str(tmp_path / "c"), "--json", str(tmp_path / "c.json")]) == 2
+    assert "controllers = 'nope': unknown controller" in capsys.readouterr().err

@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -150,13 +151,17 @@ def summarise(plant: str, controllers: Sequence[str], out_dir: str | os.PathLike
             "rows": rows}
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-    """``python -m hydroknee.experiments.compare_heldout --plant P --out DIR --json FILE``."""
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m hydroknee.experiments.compare_heldout --plant P --out DIR --json FILE``;
+    a store of another sweep in ``DIR`` or a bad controller name is an error (exit 2)."""
     import argparse
+
+    from ..outputs import OutputExistsError
+    from ..sweep import SweepError
 
     ap = argparse.ArgumentParser(description="held-out Monte Carlo of the comparison")
     ap.add_argument("--plant", required=True, choices=tuple(UNCERTAIN_KEYS))
-    ap.add_argument("--controllers", default="sf,of,sf-noblf,sf-dbi,pid,ladrc")
+    ap.add_argument("--controllers", default="sf,of,sf-noblf,sf-dbi,pid,ladrc,smc")
     ap.add_argument("--samples", type=int, default=100)
     ap.add_argument("--seeds", default="10-11")
     ap.add_argument("--duration", type=float, default=3.0)
@@ -164,11 +169,17 @@ def main(argv: Sequence[str] | None = None) -> None:
     ap.add_argument("--out", required=True)
     ap.add_argument("--json", required=True)
     args = ap.parse_args(argv)
-    result = run_heldout(args.plant, args.controllers.split(","), args.out,
-                         samples=args.samples, seeds=args.seeds, duration=args.duration,
-                         workers=args.workers, progress=lambda n: print("done", n, flush=True))
+    try:
+        result = run_heldout(args.plant, args.controllers.split(","), args.out,
+                             samples=args.samples, seeds=args.seeds,
+                             duration=args.duration, workers=args.workers,
+                             progress=lambda n: print("done", n, flush=True))
+    except (OutputExistsError, SweepError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     result.update(samples=args.samples, seeds=args.seeds, duration=args.duration)
     Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
+    return 0
 
 
 def heldout_table(summary: dict) -> str:
@@ -228,4 +239,4 @@ def summary_table(summaries: Sequence[dict]) -> str:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
