@@ -29,8 +29,8 @@ import numpy as np
 from .._jit import kernel
 from ..plant.valve import command_saturation, deadband
 from ..sim import layout as L
-from .pid import reference_acceleration
-from .valve_inverse import command_velocity, deadband_inverse, velocity_command
+from .pid import record_sample, reference_acceleration
+from .valve_inverse import baseline_command, command_velocity
 
 
 def eso_sample_matrices(omega_o: float, T: float) -> tuple[np.ndarray, np.ndarray]:
@@ -88,10 +88,8 @@ def ladrc_law_sample(t, x1d, dx1d, x1m, X, S, p):
     kv = p[L.KV_CTRL]
     v = (dx1d + p[L.LADRC_KA] * reference_acceleration(t, p)
          + p[L.LADRC_WC] * (x1d - z1) - z2)
-    u = velocity_command(v, kv, p[L.AB], p[L.AS])  # (3) inverted
+    u = baseline_command(v, p)  # (3), (4) inverted
     dbi = p[L.DBI] != 0.0
-    if dbi:
-        u = deadband_inverse(u, p[L.B_UP_CTRL], p[L.B_LO_CTRL], p[L.DBI_BAND])  # (4) inverted
     lim = p[L.U_LIM]
     if lim > 0.0 and abs(u) > lim:  # the velocity the saturated command gives
         u_open = command_saturation(u, lim)
@@ -103,11 +101,7 @@ def ladrc_law_sample(t, x1d, dx1d, x1m, X, S, p):
                           p[L.ESO_GY2])
     X[L.C0] = z1n
     X[L.C1] = z2n
-    S[L.S_X1M] = x1m
-    S[L.S_UCMD] = u
-    S[L.S_X2C] = v + z2  # the ESO's velocity estimate
-    S[L.S_DHAT] = 0.0
-    S[L.S_COUNT] += 1.0
+    record_sample(S, x1m, u, v + z2)  # the ESO's velocity estimate
     return L.OK, u, x1m - x1d
 
 

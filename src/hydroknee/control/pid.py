@@ -20,7 +20,7 @@ import math
 from .._jit import kernel
 from ..reference import rod_reference
 from ..sim import layout as L
-from .valve_inverse import deadband_inverse, velocity_command
+from .valve_inverse import baseline_command
 
 
 def derivative_filter_coefficient(time_constant: float, T: float) -> float:
@@ -83,6 +83,18 @@ def reference_acceleration(t, p):
 
 
 @kernel
+def record_sample(S, x1m, u, x2c):
+    """Write a baseline's sample into the sampler state ``S``: the measured position
+    [m], the command [V], the velocity the law implies [m/s] (logged as ``x2_hat``), no
+    disturbance estimate, one more sample."""
+    S[L.S_X1M] = x1m
+    S[L.S_UCMD] = u
+    S[L.S_X2C] = x2c
+    S[L.S_DHAT] = 0.0
+    S[L.S_COUNT] += 1.0
+
+
+@kernel
 def pid_law_sample(t, x1d, dx1d, x1m, X, S, p):
     """One sample of the PID law: the command and the update of its states.
 
@@ -102,20 +114,14 @@ def pid_law_sample(t, x1d, dx1d, x1m, X, S, p):
     v_pid, D_new = pid_sample(e, X[L.C0], X[L.C1], X[L.C2], started, p[L.PID_KP],
                               p[L.PID_KI], p[L.PID_KD], p[L.PID_FA], T)
     v = dx1d + p[L.PID_KA] * reference_acceleration(t, p) + v_pid
-    u = velocity_command(v, p[L.KV_CTRL], p[L.AB], p[L.AS])  # (3) inverted
-    if p[L.DBI] != 0.0:
-        u = deadband_inverse(u, p[L.B_UP_CTRL], p[L.B_LO_CTRL], p[L.DBI_BAND])  # (4) inverted
+    u = baseline_command(v, p)  # (3), (4) inverted
     hold = windup_hold(e, u, p[L.U_LIM], p[L.PID_AW] != 0.0)
     X[L.C0] = integrator_sample(X[L.C0], e, T, hold)
     X[L.C1] = D_new
     X[L.C2] = e
-    S[L.S_X1M] = x1m
-    S[L.S_UCMD] = u
-    S[L.S_X2C] = dx1d - D_new  # the velocity the filtered error rate implies
-    S[L.S_DHAT] = 0.0
-    S[L.S_COUNT] += 1.0
+    record_sample(S, x1m, u, dx1d - D_new)  # the velocity the filtered error rate implies
     return L.OK, u, -e
 
 
-__all__ = ["pid_sample", "integrator_sample", "windup_hold", "pid_law_sample",
+__all__ = ["pid_sample", "integrator_sample", "windup_hold", "pid_law_sample", "record_sample",
            "derivative_filter_coefficient", "reference_acceleration"]

@@ -35,8 +35,8 @@ from __future__ import annotations
 
 from .._jit import kernel
 from ..sim import layout as L
-from .pid import integrator_sample, reference_acceleration, windup_hold
-from .valve_inverse import deadband_inverse, velocity_command
+from .pid import integrator_sample, record_sample, reference_acceleration, windup_hold
+from .valve_inverse import baseline_command
 
 
 @kernel
@@ -102,16 +102,10 @@ def smc_law_sample(t, x1d, dx1d, x1m, X, S, p):
     I = X[L.C0]
     v, s, I_free = smc_sample(e, I, dx1d, reference_acceleration(t, p), p[L.SMC_KA],
                               p[L.SMC_LAM], p[L.SMC_K], p[L.SMC_PHI], T, False)
-    u = velocity_command(v, p[L.KV_CTRL], p[L.AB], p[L.AS])  # (3) inverted
-    if p[L.DBI] != 0.0:
-        u = deadband_inverse(u, p[L.B_UP_CTRL], p[L.B_LO_CTRL], p[L.DBI_BAND])  # (4) inverted
+    u = baseline_command(v, p)  # (3), (4) inverted
     hold = windup_hold(e, u, p[L.U_LIM], p[L.SMC_AW] != 0.0)
     X[L.C0] = I if hold else I_free
-    S[L.S_X1M] = x1m
-    S[L.S_UCMD] = u
-    S[L.S_X2C] = v  # the velocity the demand implies
-    S[L.S_DHAT] = 0.0
-    S[L.S_COUNT] += 1.0
+    record_sample(S, x1m, u, v)  # the velocity the demand implies
     return L.OK, u, -e
 
 

@@ -5,6 +5,7 @@ a demanded velocity."""
 from __future__ import annotations
 
 from .._jit import kernel
+from ..sim import layout as L
 
 
 @kernel
@@ -69,4 +70,16 @@ def command_velocity(u, kv, Ab, As):
     return kv * u / As
 
 
-__all__ = ["deadband_inverse", "velocity_command", "command_velocity"]
+@kernel
+def baseline_command(v, p):
+    """The valve command [V] of a baseline for the velocity demand ``v`` [m/s]: the
+    inverse of the steady flows (3) with the controller's model ``kv``
+    (:func:`velocity_command`), then, with ``controller.deadband_inverse``, the deadband
+    inverse of (4) with the model's widths (:func:`deadband_inverse`)."""
+    u = velocity_command(v, p[L.KV_CTRL], p[L.AB], p[L.AS])  # (3) inverted
+    if p[L.DBI] != 0.0:
+        u = deadband_inverse(u, p[L.B_UP_CTRL], p[L.B_LO_CTRL], p[L.DBI_BAND])  # (4) inverted
+    return u
+
+
+__all__ = ["deadband_inverse", "velocity_command", "command_velocity", "baseline_command"]
