@@ -61,3 +61,15 @@ def test_heldout_refuses_a_store_of_another_sweep_without_losing_it(tmp_path, ca
     assert main(["--plant", "retuned", "--controllers", "nope", "--samples", "2",
                  "--out", str(tmp_path / "c"), "--json", str(tmp_path / "c.json")]) == 2
     assert "controllers = 'nope': unknown controller" in capsys.readouterr().err
+
+
+def test_the_command_line_default_is_the_comparison_default():
+    """`hydroknee compare` without --controllers runs COMPARE_CONTROLLERS, every
+    baseline included."""
+    from hydroknee.cli.compare import compare
+    from hydroknee.experiments.compare import COMPARE_CONTROLLERS
+    from hydroknee.params import BASELINES
+
+    option = next(p for p in compare.params if p.name == "controllers_text")
+    assert tuple(option.default.split(",")) == COMPARE_CONTROLLERS
+    assert set(BASELINES) <= set(COMPARE_CONTROLLERS)

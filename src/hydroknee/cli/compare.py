@@ -56,7 +56,7 @@ def scenario_overrides(path: str) -> tuple[str, dict]:
               help="the plant (and reference, disturbance, sampling): retuned or physical "
                    "for the recorded comparison, or any preset; with --scenario, the "
                    "file's preset  [default: retuned]")
-@click.option("--controllers", "controllers_text", default="sf,of,pid,ladrc,sf-dbi",
+@click.option("--controllers", "controllers_text", default="sf,of,pid,ladrc,smc,sf-dbi",
               show_default=True, help="comma-separated controllers; the first is the "
               "reference of the ratios; NAME@PRESET runs NAME with PRESET's gains (e.g. "
               "sf@retuned beside the tuned sf)")

@@ -38,7 +38,7 @@ from ..sweep.report import wilson_interval
 from .report import sig
 
 #: The controllers ``hydroknee compare`` runs by default.
-COMPARE_CONTROLLERS = ("sf", "of", "pid", "ladrc", "sf-dbi")
+COMPARE_CONTROLLERS = ("sf", "of", "pid", "ladrc", "smc", "sf-dbi")
 #: Default disturbance seeds of the comparison (the fair tuning trains on 1 and 2).
 COMPARE_SEEDS = tuple(range(10, 20))
 #: Default horizon [s].
