@@ -169,7 +169,7 @@ def main() -> None:
             say(f"| {n} | {d['chunks']} | {d['wall']:.1f} | {d['rss_mb']:.0f} | "
                 f"{d['store_bytes'] / 1e6:.2f} |")
         say("")
-        say(f"Target: peak RSS <= 1 GB for 1e5 runs (the store holds metrics, not time series; "
+        say("Target: peak RSS <= 1 GB for 1e5 runs (the store holds metrics, not time series; "
             "a chunk's arrays are the only per-run memory)")
     if args.write and not args.smoke:
         path = HERE / "RESULTS.md"

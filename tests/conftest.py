@@ -11,7 +11,6 @@ from hydroknee.params import (
     DisturbanceParams,
     LinkageParams,
     PlantParams,
-    ReferenceParams,
     SimParams,
 )
 from hydroknee.plant.linkage import geometry

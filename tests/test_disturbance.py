@@ -1,6 +1,5 @@
 """Disturbances of section 4 per unit mass and the seeded random term."""
 
-import math
 
 import numpy as np
 import pytest

@@ -190,7 +190,7 @@ def test_any_parsed_data_resolves_or_reports_problems(raw):
 @given(st.text(max_size=200))
 def test_any_text_parses_or_gives_a_scenario_error(text):
     try:
-        raw = parse_toml(text)
+        parse_toml(text)
     except ScenarioError as exc:
         assert "not valid TOML" in str(exc)
         return

@@ -7,7 +7,6 @@ against the hand bounds of its surface's recursion and the continuous solution."
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest

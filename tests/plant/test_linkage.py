@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hydroknee.params import LinkageParams, ReferenceParams
+from hydroknee.params import LinkageParams
 from hydroknee.plant.linkage import (
     d7_for_extension,
     ReachError,
@@ -199,7 +199,7 @@ def test_ends_of_reach_are_finite(geom):
 def test_the_ends_of_the_reach_survive_round_off():
     """A displacement computed as lo + 1.0 * (hi - lo) may miss hi by an ulp: it is the
     end of the reach, not outside it (found by the property test of the round trip)."""
-    from hydroknee.params import LinkageParams, ReferenceParams
+    from hydroknee.params import LinkageParams
     from hydroknee.plant.linkage import geometry, knee_angle, rod_position
 
     geom = geometry(LinkageParams())

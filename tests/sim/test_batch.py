@@ -1,7 +1,6 @@
 """Parallel batches: every run equals its single run bit for bit, the decimated log is
 every k-th row of the full one, and a process forked after a batch still works."""
 
-import multiprocessing
 import subprocess
 import sys
 import textwrap

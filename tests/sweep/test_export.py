@@ -7,7 +7,6 @@ import json
 
 import numpy as np
 import pandas as pd
-import pytest
 import xarray as xr
 from click.testing import CliRunner
 from scipy.io import loadmat
