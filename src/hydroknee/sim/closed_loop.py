@@ -51,6 +51,16 @@ def rod_reference_table(t, p):
 
 
 @kernel
+def disturbances_at(t, p):
+    """The disturbances' periodic parts at time ``t``: ``(fd without its random term, fe)``
+    [m/s^2] (the plant's only time input between samples)."""
+    w = 2.0 * np.pi * p[L.DIST_FREQ]
+    return periodic_disturbances_phase(np.sin(w * t), np.cos(w * t), p[L.DIST_SCALE],
+                                       p[L.FD_SIN], p[L.FD_COS], p[L.FD_CONST], p[L.FE_SIN],
+                                       p[L.FE_COS], p[L.FE_CONST])
+
+
+@kernel
 def exogenous(t, p):
     """Signals that depend on time only: ``(x1d, dx1d, fd without its random term, fe)``.
 
@@ -61,12 +71,7 @@ def exogenous(t, p):
     """
     if p[L.REF_KIND] == L.REF_TABLE:
         x1d, dx1d, _ = rod_reference_table(t, p)
-        w = 2.0 * np.pi * p[L.DIST_FREQ]
-        s = np.sin(w * t)
-        c = np.cos(w * t)
-        fd0, fe = periodic_disturbances_phase(s, c, p[L.DIST_SCALE], p[L.FD_SIN],
-                                              p[L.FD_COS], p[L.FD_CONST], p[L.FE_SIN],
-                                              p[L.FE_COS], p[L.FE_CONST])
+        fd0, fe = disturbances_at(t, p)
         return x1d, dx1d, fd0, fe
     w = 2.0 * np.pi * p[L.Q_FREQ]
     s = np.sin(w * t)
@@ -81,16 +86,6 @@ def exogenous(t, p):
                                           p[L.FD_CONST], p[L.FE_SIN], p[L.FE_COS],
                                           p[L.FE_CONST])
     return x1d, dx1d, fd0, fe
-
-
-@kernel
-def disturbances_at(t, p):
-    """The disturbances' periodic parts at time ``t``: ``(fd without its random term, fe)``
-    [m/s^2] (the plant's only time input between samples)."""
-    w = 2.0 * np.pi * p[L.DIST_FREQ]
-    return periodic_disturbances_phase(np.sin(w * t), np.cos(w * t), p[L.DIST_SCALE],
-                                       p[L.FD_SIN], p[L.FD_COS], p[L.FD_CONST], p[L.FE_SIN],
-                                       p[L.FE_COS], p[L.FE_CONST])
 
 
 @kernel
