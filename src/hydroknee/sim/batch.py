@@ -25,7 +25,8 @@ from . import layout as L
 from .closed_loop import init_accumulators, run_closed_loop
 from ..sensors import has_noise, noise_samples
 from .packing import initial_state, n_samples, n_steps, pack, sampler_state, stack_params
-from .results import RunResult, metrics_from, series_from_log
+from .results import (CSV_COLUMNS, RunResult, metrics_before_start, metrics_from,
+                      series_from_log)
 from .step import StepError, resolve_step
 
 
@@ -148,17 +149,10 @@ def no_step_result(config: Config, name: str, message: str, keep_series: bool) -
     """The record of a run whose automatic plant step could not be chosen: the metrics of
     a run stopped at t = 0 by the event ``no_plant_step`` (no step taken; ``dt`` is
     ``None``), with the check's message as ``event["message"]``."""
-    T = config.controller.sample_period or 1e-5
-    placeholder = config.model_copy(update={"sim": config.sim.model_copy(update={"dt": T})})
-    acc = np.zeros(L.N_ACC)
-    getattr(init_accumulators, "py_func", init_accumulators)(acc)
-    X = initial_state(placeholder)
-    metrics = metrics_from(acc, L.NO_STEP, placeholder, X)
+    metrics, X = metrics_before_start(config, L.NO_STEP)
     metrics.update(dt=None, simulated_time=0.0)
     metrics["event"].update(time=0.0, message=message)
-    series = ({k: np.empty(0) for k in series_from_log(np.zeros((0, L.N_CHANNELS)),
-                                                        placeholder)}
-              if keep_series else None)
+    series = {k: np.empty(0) for k in CSV_COLUMNS} if keep_series else None
     return RunResult(config=config, controller=name, series=series, metrics=metrics,
                      final_state=X)
 

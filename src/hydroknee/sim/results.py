@@ -137,6 +137,23 @@ def metrics_from(acc: np.ndarray, status: int, config: Config, X: np.ndarray) ->
     return out
 
 
+def metrics_before_start(config: Config, status: int = L.OK) -> tuple[dict, np.ndarray]:
+    """The metrics of a run that has taken no step (:func:`metrics_from` of freshly
+    initialised accumulators, with ``status``) and its initial state. For
+    ``simulation.dt = "auto"``, not chosen yet, the sample period (or 1e-5 s) stands in;
+    only the metrics' ``dt`` reads it."""
+    from .closed_loop import init_accumulators
+    from .packing import initial_state
+    from .step import with_step
+
+    if config.sim.dt == "auto":
+        config = with_step(config, config.controller.sample_period or 1e-5)
+    acc = np.zeros(L.N_ACC)
+    getattr(init_accumulators, "py_func", init_accumulators)(acc)
+    X = initial_state(config)
+    return metrics_from(acc, status, config, X), X
+
+
 def physical_pressures(X: np.ndarray, config: Config) -> tuple[float, float]:
     """The physical chamber pressures ``(Pb, Ps)`` [Pa] of a state ``X``
     (:func:`~hydroknee.plant.cylinder.chamber_pressure`: the states themselves without

@@ -88,16 +88,9 @@ def metric_schema(config: Config) -> list[Variable]:
     booleans stay booleans, integers int64, every other scalar float64 (``None`` is
     NaN); the ``event`` record gives ``event`` (status code) and ``event_time``; nested
     records of other metrics give one variable per number (``name.field``)."""
-    from ..sim.closed_loop import init_accumulators
-    from ..sim.packing import initial_state
-    from ..sim.results import metrics_from
+    from ..sim.results import metrics_before_start
 
-    if config.sim.dt == "auto":  # only the types are read: any step will do
-        step = config.controller.sample_period or 1e-5
-        config = config.model_copy(update={"sim": config.sim.model_copy(update={"dt": step})})
-    acc = np.zeros(L.N_ACC)
-    getattr(init_accumulators, "py_func", init_accumulators)(acc)
-    sample = metrics_from(acc, L.OK, config, initial_state(config))
+    sample = metrics_before_start(config)[0]  # only the types are read
     out = []
     for name, value in sample.items():
         if name == "event":
