@@ -222,19 +222,23 @@ FAIR_GAINS: dict[str, dict[str, dict[str, float]]] = {
 }
 
 
+#: What the fair tuning holds fixed on top of the plant's preset for the baselines with
+#: a law of their own (the PID, the LADRC and the sliding mode): the deadband inverse.
+BASELINE_FIXED: dict[str, object] = {"controller.deadband_inverse": True}
+
+
 def _fair_presets() -> dict[str, dict[str, object]]:
     """``<plant>-<controller>``: the plant's preset, the controller's switches (its
     :data:`hydroknee.params.ALL_CONTROLLERS` entry), for the PID, the LADRC and the
-    sliding mode the deadband inverse (which their searches held on), and the searched
-    gains."""
+    sliding mode the deadband inverse (:data:`BASELINE_FIXED`, which their searches held
+    on), and the searched gains."""
     from .params import ALL_CONTROLLERS
 
     out = {}
     for plant, by_controller in FAIR_GAINS.items():
         for name, gains in by_controller.items():
             switches = {f"controller.{k}": v for k, v in ALL_CONTROLLERS[name].items()}
-            extra = {"controller.deadband_inverse": True} \
-                if name in ("pid", "ladrc", "smc") else {}
+            extra = BASELINE_FIXED if ALL_CONTROLLERS[name]["kind"] != "backstepping" else {}
             out[f"{plant}-{name}"] = {**PRESET_OVERRIDES[plant], **switches, **extra, **gains}
     return out
 

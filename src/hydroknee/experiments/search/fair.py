@@ -43,11 +43,10 @@ import numpy as np
 from scipy.optimize import differential_evolution
 from scipy.stats import qmc
 
-from ...params import with_controller
-from ...presets import PRESET_OVERRIDES
+from ...params import ALL_CONTROLLERS, Config, with_controller
+from ...presets import BASELINE_FIXED, PRESET_OVERRIDES
 from ...provenance import environment
 from ...scenario import apply_overrides
-from ...params import Config
 from ...sim.simulate import simulate
 from ...sim.step import StepError
 from .common import SEARCH_DURATION, RecordingMap, _Logger, _round, _settled_rms
@@ -119,14 +118,10 @@ FAIR_START[("physical", "pid")] = FAIR_START[("retuned", "pid")]
 FAIR_START[("physical", "ladrc")] = FAIR_START[("retuned", "ladrc")]
 FAIR_START[("physical", "smc")] = FAIR_START[("retuned", "smc")]
 
-#: What the PID, the LADRC and the sliding mode hold fixed on top of the plant's preset.
-BASELINE_FIXED = {"controller.deadband_inverse": True}
-
-
 def family(controller: str) -> str:
-    """``pid``, ``ladrc``, ``smc`` or ``backstepping``: which search box a controller
-    uses."""
-    return controller if controller in ("pid", "ladrc", "smc") else "backstepping"
+    """The law a named controller runs (``controller.kind``: ``backstepping``, ``pid``,
+    ``ladrc`` or ``smc``): which search box it uses."""
+    return str(ALL_CONTROLLERS[controller]["kind"])
 
 
 def fixed_overrides(plant: str, controller: str) -> dict[str, object]:
