@@ -384,6 +384,14 @@ class Config(_Record):
 SCENARIO_SECTION_NAMES: dict[str, str] = {"linkage": "kinematics", "sim": "simulation"}
 
 
+#: The plant quantities of which the controller keeps its own model value:
+#: ``controller.NAME`` is ``plant.NAME`` in the controller's model, ``"plant"`` (the
+#: default) reading the plant's own (``controller.valve_gain``, whose 0 means the
+#: plant's, is the model's kv).
+CONTROLLER_MODEL: tuple[str, ...] = ("mass", "bulk_modulus", "deadband_upper",
+                                     "deadband_lower")
+
+
 #: The six controllers of the study and the switches that define them.
 CONTROLLERS: dict[str, dict[str, bool]] = {
     "sf": dict(output_feedback=False, disturbance_observer=True, barrier=True),

@@ -161,7 +161,8 @@ def test_the_comparison_on_the_physical_plant_starts_where_its_preset_starts():
 def test_the_heldout_draws_are_model_errors_for_every_controller(plant):
     """Equal knowledge: in every held-out run each controller's model of the plant is
     the nominal plant's, whatever the draw (and the draws do move the plant)."""
-    from hydroknee.experiments.compare_heldout import NOMINAL_MODEL, heldout_spec
+    from hydroknee.experiments.compare_heldout import heldout_spec
+    from hydroknee.params import CONTROLLER_MODEL
     from hydroknee.plant.servo_valve import model_valve_gain
     from hydroknee.sim import layout as L
     from hydroknee.sim.packing import pack
@@ -179,8 +180,8 @@ def test_the_heldout_draws_are_model_errors_for_every_controller(plant):
             assert p[L.B_UP_CTRL] == nominal.plant.deadband_upper
             assert p[L.B_LO_CTRL] == nominal.plant.deadband_lower
             assert p[L.KV_CTRL] == model_valve_gain(nominal)
-        for key in NOMINAL_MODEL.values():
-            name = key.split(".", 1)[1]
+        for name in CONTROLLER_MODEL:
+            key = f"plant.{name}"
             drawn = {getattr(c.plant, name) for c in configs}
             assert len(drawn) == 3 and getattr(nominal.plant, name) not in drawn, key
 

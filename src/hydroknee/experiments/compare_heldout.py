@@ -8,7 +8,7 @@ other keys, so every controller meets the same plants: the runs are paired), on 
 held-out disturbance seeds. Every controller keeps the nominal model (equal knowledge):
 the spec fixes the controller's model of the plant, ``controller.valve_gain``,
 ``mass``, ``bulk_modulus``, ``deadband_upper`` and ``deadband_lower``, at the nominal
-plant's values (:data:`NOMINAL_MODEL`), so every draw is a model error for every law:
+plant's values (:data:`hydroknee.params.CONTROLLER_MODEL`), so every draw is a model error for every law:
 the backstepping laws' m and beta_e, the deadband inverses' widths, the valve gain of
 all. On the paper's plant the uncertain keys are the robustness study's (bulk
 modulus, mass, valve gain, both deadband widths); on the physical plant the bulk modulus,
@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..params import CONTROLLER_MODEL
 from ..plant.servo_valve import model_valve_gain
 from ..presets import get as get_preset
 from ..sweep.report import wilson_interval
@@ -41,15 +42,6 @@ UNCERTAIN_KEYS: dict[str, tuple[str, ...]] = {
                 "plant.deadband_upper", "plant.deadband_lower"),
     "physical": ("plant.bulk_modulus", "plant.mass", "plant.rated_flow",
                  "plant.deadband_upper", "plant.deadband_lower", "plant.coulomb_friction"),
-}
-
-
-#: The controller's model keys the held-out spec fixes, and the plant keys whose nominal
-#: values they take.
-NOMINAL_MODEL: dict[str, str] = {
-    "controller.mass": "plant.mass", "controller.bulk_modulus": "plant.bulk_modulus",
-    "controller.deadband_upper": "plant.deadband_upper",
-    "controller.deadband_lower": "plant.deadband_lower",
 }
 
 
@@ -69,9 +61,7 @@ def heldout_spec(plant: str, controller: str, *, samples: int, seeds: str,
              f"duration = {float(duration)!r}", "",
              "[controller]  # the nominal model: every draw is a model error",
              f"valve_gain = {kv!r}"]
-    for key, plant_key in NOMINAL_MODEL.items():
-        value = getattr(nominal.plant, plant_key.split(".", 1)[1])
-        lines.append(f"{key.split('.', 1)[1]} = {value!r}")
+    lines += [f"{name} = {getattr(nominal.plant, name)!r}" for name in CONTROLLER_MODEL]
     lines.append("")
     lines += ["[random]", f"samples = {int(samples)}", f"seed = {HELDOUT_RANDOM_SEED}"]
     lines += [f'"{k}" = {{ dist = "uniform", relative = 0.2 }}' for k in UNCERTAIN_KEYS[plant]]

@@ -9,7 +9,7 @@ from ..control.ladrc import eso_sample_matrices
 from ..control.pid import derivative_filter_coefficient
 from ..control.rbf import rbf_constants, rbf_sample_constants
 from ..observers.high_gain import hgo_sample_matrices
-from ..params import Config
+from ..params import CONTROLLER_MODEL, Config
 from ..plant.cylinder import flow_factor, stroke_limits
 from ..plant.linkage import geometry
 from ..plant.servo_valve import full_openings, model_valve_gain, relief_pressure
@@ -63,6 +63,7 @@ def pack(config: Config) -> np.ndarray:
     inp = config.input
     e_pos, e_neg = full_openings(pl)
     friction = pl.coulomb_friction > 0.0 or pl.stribeck_friction > 0.0
+    model = {n: model_value(getattr(ct, n), getattr(pl, n)) for n in CONTROLLER_MODEL}
     p = np.zeros(L.N_PARAMS)
     values = {
         L.M: pl.mass, L.C: pl.damping, L.AB: pl.area_b, L.AS: pl.area_s,
@@ -114,10 +115,8 @@ def pack(config: Config) -> np.ndarray:
         L.ESO_F11: F_eso[0, 0], L.ESO_F12: F_eso[0, 1], L.ESO_F21: F_eso[1, 0],
         L.ESO_F22: F_eso[1, 1], L.ESO_GV1: G_eso[0, 0], L.ESO_GV2: G_eso[1, 0],
         L.ESO_GY1: G_eso[0, 1], L.ESO_GY2: G_eso[1, 1],
-        L.M_CTRL: model_value(ct.mass, pl.mass),
-        L.BETA_CTRL: model_value(ct.bulk_modulus, pl.bulk_modulus),
-        L.B_UP_CTRL: model_value(ct.deadband_upper, pl.deadband_upper),
-        L.B_LO_CTRL: model_value(ct.deadband_lower, pl.deadband_lower),
+        L.M_CTRL: model["mass"], L.BETA_CTRL: model["bulk_modulus"],
+        L.B_UP_CTRL: model["deadband_upper"], L.B_LO_CTRL: model["deadband_lower"],
         L.SMC_LAM: ct.smc.surface_bandwidth, L.SMC_K: ct.smc.switching_gain,
         L.SMC_PHI: ct.smc.boundary_layer, L.SMC_KA: ct.smc.acceleration_feedforward,
         L.SMC_AW: ct.smc.anti_windup,
