@@ -22,11 +22,9 @@ from pathlib import Path
 
 from .compare import rows_table
 from .compare_heldout import heldout_table, summary_table
-from .report import pages_main
+from .report import REPO_ROOT as ROOT, pages_main
 from .search.fair import FAIR_PLANTS, search_table, training_table
 
-#: The repository's root (the records' paths are relative to it).
-ROOT = Path(__file__).resolve().parents[3]
 
 
 def _json(path: Path) -> dict:

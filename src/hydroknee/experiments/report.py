@@ -348,6 +348,11 @@ def rewrite_pages(pages, tables: dict[str, str], check: bool = False
     return lines, differ
 
 
+#: The repository's root: the records the documentation generators read
+#: (``docs/search``, ``docs/comparison``, ``docs/figures``) lie under it.
+REPO_ROOT = Path(__file__).resolve().parents[3]
+
+
 def pages_main(prog: str, description: str, tables: Callable[[], dict[str, str]],
                argv: Sequence[str] | None = None) -> int:
     """The command line of a documentation generator whose tables come from records in

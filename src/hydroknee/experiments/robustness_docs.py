@@ -18,10 +18,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .report import pages_main, sig
+from .report import REPO_ROOT as ROOT, pages_main, sig
 
-#: The repository's root (the reports' paths are relative to it).
-ROOT = Path(__file__).resolve().parents[3]
 
 
 def _summary(root: Path, study: str) -> dict:

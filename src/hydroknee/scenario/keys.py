@@ -170,6 +170,13 @@ def table_of(key: str) -> str | None:
     return None
 
 
+def value_at(data: Any, parts) -> Any:
+    """The value at the path ``parts`` (section, sub-tables, key) of nested dicts."""
+    for part in parts:
+        data = data[part]
+    return data
+
+
 def key_value(scenario, key: str) -> Any:
     """The value of a canonical dotted key (or a section) in a
     :class:`~hydroknee.scenario.Scenario`."""
@@ -352,10 +359,7 @@ def key_table() -> str:
             f"{TOP_LEVEL['description']} |"]
     for sec, (_, record) in SECTIONS.items():
         for key, rec, name in leaf_keys(record, sec):
-            value = data
-            for part in key.split("."):
-                value = value[part]
-            default = tomli_w.dumps({"v": value}).partition(" = ")[2].strip()
+            default = tomli_w.dumps({"v": value_at(data, key.split("."))}).partition(" = ")[2].strip()
             meaning = (rec.model_fields[name].description or "").replace("|", "\\|")
             rows.append(f"| `{key}` | `{default}` | {field_range(rec, name)} | "
                         f"{meaning} |")

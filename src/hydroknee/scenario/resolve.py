@@ -14,7 +14,7 @@ from ..params import Config
 from ..presets import PRESETS
 from .keys import (canonical_key, choices, coerce, field_doc, field_range, key_annotation,
                    key_field, key_part, section_record, subrecord, table_record,
-                   unknown_key)
+                   unknown_key, value_at)
 from .problems import NO_VALUE, Problem, ScenarioError, did_you_mean
 from .records import ALIASES, SECTIONS, TOP_LEVEL, Scenario
 
@@ -123,12 +123,6 @@ def _merge_table(data: dict, table: Mapping, record, prefix: str, problems: list
             invalid.add(dotted)
         else:
             _merge_table(data[name], v, sub, dotted, problems, invalid)
-
-
-def _get_path(data: Mapping, parts) -> object:
-    for part in parts:
-        data = data[part]
-    return data
 
 
 def _base_data(preset: str) -> dict:
@@ -262,7 +256,7 @@ def resolve(raw: Mapping[str, Any] | None = None,
                 loc = [str(p) for p in err["loc"]]
                 if len(loc) >= 2 and loc[0] in SECTIONS:
                     # the base's value stands in (a whole sub-table if the error is one)
-                    parent, base_parent = _get_path(data, loc[:-1]), _get_path(base, loc[:-1])
+                    parent, base_parent = value_at(data, loc[:-1]), value_at(base, loc[:-1])
                     if loc[-1] in base_parent:
                         parent[loc[-1]] = copy.deepcopy(base_parent[loc[-1]])
                     else:
