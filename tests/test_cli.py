@@ -712,6 +712,20 @@ def test_compare_runs_every_entry_on_a_table_scenario(tmp_path):
     assert both.exit_code == 2 and "exclusive" in both.stderr
 
 
+def test_compare_applies_a_scenario_files_sub_tables(tmp_path):
+    """A scenario file's [controller.pid] reaches compare's entries key by key, as
+    --set controller.pid.kp does (it was once passed on as one value and refused)."""
+    scen = tmp_path / "pid.toml"
+    scen.write_text('preset = "retuned"\n\n[controller.pid]\nkp = 25.0\n')
+    out = tmp_path / "compare"
+    res = _run(["compare", "--quiet", "--scenario", str(scen), "--controllers", "pid",
+                "--seeds", "3", "--duration", "0.05", "--set",
+                "simulation.settle_time=0.02", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert load(out / "scenarios" / "pid.toml").controller.pid.kp == 25.0
+    assert presets.get("retuned-pid").controller.pid.kp != 25.0
+
+
 def test_compare_refuses_an_existing_output(tmp_path):
     out = tmp_path / "compare"
     out.mkdir()

@@ -33,6 +33,7 @@ def scenario_overrides(path: str) -> tuple[str, dict]:
     absolute: what ``compare --scenario`` applies to every entry on top of the preset its
     gains come from (through the one override applier)."""
     from ..scenario import ScenarioError
+    from ..scenario.keys import dotted_items
     from ..scenario.toml_io import raw_data
 
     try:
@@ -46,7 +47,7 @@ def scenario_overrides(path: str) -> tuple[str, dict]:
         if not isinstance(table, dict):
             raise InputError(f"{path}: top-level key {section!r}: expected a [section] table "
                              "(or preset, description)")
-        values.update({f"{section}.{key}": value for key, value in table.items()})
+        values.update(dotted_items(table, section))
     return str(preset), values
 
 

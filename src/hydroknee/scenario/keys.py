@@ -4,6 +4,7 @@ did-you-mean hints and the conversion of ``--set`` text to their types."""
 from __future__ import annotations
 
 import difflib
+from collections.abc import Mapping
 import math
 import re
 from typing import Any, Literal, get_args, get_origin
@@ -175,6 +176,17 @@ def value_at(data: Any, parts) -> Any:
     for part in parts:
         data = data[part]
     return data
+
+
+def dotted_items(table: Mapping, prefix: str) -> list[tuple[str, Any]]:
+    """``(dotted key, value)`` of every value in the table ``[prefix]`` of a scenario
+    file's data, its sub-tables descended (``[controller.pid] kp`` is
+    ``controller.pid.kp``)."""
+    out = []
+    for name, value in table.items():
+        key = f"{prefix}.{name}"
+        out += dotted_items(value, key) if isinstance(value, Mapping) else [(key, value)]
+    return out
 
 
 def key_value(scenario, key: str) -> Any:
