@@ -43,6 +43,7 @@ from ..params import CONTROLLERS, Config, with_controller
 from ..plant.servo_valve import model_valve_gain
 from ..presets import get as get_preset
 from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
+from ..scenario.keys import config_value
 from ..sim.batch import simulate_many
 from ..flow import flow_margin
 from ..sim.results import RunResult
@@ -91,22 +92,13 @@ LADDER_DURATION = 10.0
 _ALL_KEYS = tuple(k for r in RUNGS for k in r.keys)
 
 
-def _value(config: Config, key: str):
-    sec, _, name = key.partition(".")
-    attr = {"kinematics": "linkage", "simulation": "sim"}.get(sec, sec)
-    value = getattr(config, attr)
-    for part in name.split("."):  # controller.pid.kp: a sub-table's key
-        value = getattr(value, part)
-    return value
-
-
 def rung_overrides(index: int, top: Config | None = None) -> dict[str, object]:
     """The ladder's keys on rung ``index`` (0 = ``paper``): the top plant's values for
     the keys of rungs ``1 .. index``, the paper's defaults for the others."""
     top = get_preset(TOP) if top is None else top
     paper = Config()
     on = {k for r in RUNGS[1:index + 1] for k in r.keys}
-    return {k: _value(top if k in on else paper, k) for k in _ALL_KEYS}
+    return {k: config_value(top if k in on else paper, k) for k in _ALL_KEYS}
 
 
 def rung_configs(base: Config, top: Config | None = None) -> list[Config]:

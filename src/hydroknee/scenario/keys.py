@@ -198,6 +198,14 @@ def key_value(scenario, key: str) -> Any:
     return value
 
 
+def config_value(config, key: str) -> Any:
+    """The value of a canonical dotted key of a section in a
+    :class:`~hydroknee.params.Config` (whose attributes name ``kinematics`` ``linkage``
+    and ``simulation`` ``sim``)."""
+    sec, _, rest = key.partition(".")
+    return key_value(getattr(config, SECTIONS[sec][0]), rest)
+
+
 def all_keys() -> list[str]:
     """Every dotted key of a scenario, in canonical order."""
     keys = list(TOP_LEVEL)

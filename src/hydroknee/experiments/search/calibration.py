@@ -23,6 +23,7 @@ import numpy as np
 
 from ...params import Config
 from ...provenance import environment
+from ...scenario.keys import value_at
 from .common import VERIFY_DURATION, _imap, _Logger, _mm, _point_task
 from .record import CalibrationResult
 
@@ -75,10 +76,7 @@ def _departures(row: dict) -> int:
     paper = Config().model_dump()
     n = 0
     for key, value in row["overrides"].items():
-        at = paper
-        for part in key.split("."):  # controller.pid.kp: a sub-table's key
-            at = at[part]
-        n += at != value
+        n += value_at(paper, key.split(".")) != value  # a sub-table's key too
     return n
 
 
