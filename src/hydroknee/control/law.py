@@ -33,7 +33,7 @@ from .open_loop import open_loop_command
 from .pid import pid_law_sample
 from .rbf import rbf_update
 from .smc import smc_law_sample
-from .valve_inverse import deadband_inverse
+from .valve_inverse import model_deadband_inverse
 
 
 @kernel
@@ -105,8 +105,7 @@ def law_rates(X, x1d, dx1d, p, dX):
                                        -p[L.PHI] * p[L.SIGMA], p[L.PHI])
     if st != L.OK:
         return st, u, z1, x2c, D_hat
-    if p[L.DBI] != 0.0:
-        u = deadband_inverse(u, p[L.B_UP_CTRL], p[L.B_LO_CTRL], p[L.DBI_BAND])  # (4) inverted
+    u = model_deadband_inverse(u, p)  # (4) inverted (sf-dbi)
     dX[L.C0] = 0.0  # the baselines' states (sampled-data only)
     dX[L.C1] = 0.0
     dX[L.C2] = 0.0
@@ -188,8 +187,7 @@ def law_sample(t, x1d, dx1d, x1m, x2m, Pbm, Psm, X, S, p):
     st, u, z1, z2, D_hat = control_law(x1m, x2c, x3, x1d, dx1d, X, p, X, p[L.W_A], p[L.W_B])
     if st != L.OK:
         return st, u, z1
-    if p[L.DBI] != 0.0:
-        u = deadband_inverse(u, p[L.B_UP_CTRL], p[L.B_LO_CTRL], p[L.DBI_BAND])  # (4) inverted
+    u = model_deadband_inverse(u, p)  # (4) inverted (sf-dbi)
     if p[L.DOB] != 0.0:
         X[L.ZHAT] = dob_sample(Z_hat, x3, x2c, z2, p[L.C] / p[L.M_CTRL], p[L.KD], p[L.E_DOB])
     if use_hgo:

@@ -71,15 +71,21 @@ def command_velocity(u, kv, Ab, As):
 
 
 @kernel
-def baseline_command(v, p):
-    """The valve command [V] of a baseline for the velocity demand ``v`` [m/s]: the
-    inverse of the steady flows (3) with the controller's model ``kv``
-    (:func:`velocity_command`), then, with ``controller.deadband_inverse``, the deadband
-    inverse of (4) with the model's widths (:func:`deadband_inverse`)."""
-    u = velocity_command(v, p[L.KV_CTRL], p[L.AB], p[L.AS])  # (3) inverted
+def model_deadband_inverse(u, p):
+    """``u`` [V] through the deadband inverse of (4) with the controller's model widths
+    when ``controller.deadband_inverse`` is set (``p[DBI]``), else ``u`` itself."""
     if p[L.DBI] != 0.0:
-        u = deadband_inverse(u, p[L.B_UP_CTRL], p[L.B_LO_CTRL], p[L.DBI_BAND])  # (4) inverted
+        return deadband_inverse(u, p[L.B_UP_CTRL], p[L.B_LO_CTRL], p[L.DBI_BAND])
     return u
 
 
-__all__ = ["deadband_inverse", "velocity_command", "command_velocity", "baseline_command"]
+@kernel
+def baseline_command(v, p):
+    """The valve command [V] of a baseline for the velocity demand ``v`` [m/s]: the
+    inverse of the steady flows (3) with the controller's model ``kv``
+    (:func:`velocity_command`), then :func:`model_deadband_inverse` (4)."""
+    u = velocity_command(v, p[L.KV_CTRL], p[L.AB], p[L.AS])  # (3) inverted
+    return model_deadband_inverse(u, p)  # (4) inverted
+
+__all__ = ["deadband_inverse", "velocity_command", "command_velocity",
+           "model_deadband_inverse", "baseline_command"]
