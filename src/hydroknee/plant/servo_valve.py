@@ -42,8 +42,9 @@ from .valve import deadband
 
 @kernel
 def reg_root(dp, delta):
-    """``sign(dp) sqrt(|dp|)`` with a laminar transition of width ``delta`` [sqrt(Pa)]:
-    ``dp / (dp^2 + delta^2)^(1/4)`` (smooth; slope ``1/sqrt(delta)`` at ``dp = 0``)."""
+    """``sign(dp) sqrt(|dp|)`` [sqrt(Pa)] of the pressure drop ``dp`` [Pa] with a laminar
+    transition of width ``delta`` [Pa]: ``dp / (dp^2 + delta^2)^(1/4)`` (smooth; slope
+    ``1/sqrt(delta)`` [1/sqrt(Pa)] at ``dp = 0``)."""
     return dp / np.sqrt(np.sqrt(dp * dp + delta * delta))
 
 
