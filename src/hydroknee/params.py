@@ -44,7 +44,8 @@ class PlantParams(_Record):
         1e-13, ge=0, description="Cli: internal leakage coefficient, Qli = Cli (Pb - Ps) [m^3/(s Pa)]"
     )
     external_leakage: float = Field(
-        1e-14, ge=0, description="Cle: external leakage coefficient, Qle = Cle P [m^3/(s Pa)]"
+        1e-14, ge=0, description="Cle: external leakage coefficient, Qle = Cle (P - "
+        "plant.tank_pressure) from each chamber to the surroundings [m^3/(s Pa)]"
     )
     # ---- the fidelity ladder (docs/fidelity.md); the defaults are the paper's plant --------
     valve_model: Literal["paper", "orifice"] = Field(
@@ -57,7 +58,9 @@ class PlantParams(_Record):
     supply_pressure: float = Field(
         0.0, ge=0, description="supply pressure, absolute; the orifice valve needs it above "
         "plant.tank_pressure [Pa]")
-    tank_pressure: float = Field(0.0, ge=0, description="tank (return) pressure, absolute [Pa]")
+    tank_pressure: float = Field(
+        0.0, ge=0, description="tank (return) pressure, absolute, and the pressure of the "
+        "surroundings the external leakage drains to [Pa]")
     rated_flow: float = Field(
         0.0, ge=0, description="rated flow of one metering land at full opening and "
         "plant.rated_pressure_drop across it (the datasheet convention); the orifice valve "

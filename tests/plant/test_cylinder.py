@@ -37,10 +37,28 @@ def test_table1_derived_constants(plant):
 
 
 def test_leakage_flows_hand_values():
-    Qli, Qle1, Qle2 = leakage_flows(5e6, 2e6, 1e-13, 1e-14)
+    Qli, Qle1, Qle2 = leakage_flows(5e6, 2e6, 1e-13, 1e-14, 0.0)
     assert Qli == pytest.approx(3e-7, rel=1e-14)
     assert Qle1 == pytest.approx(5e-8, rel=1e-14)
     assert Qle2 == pytest.approx(2e-8, rel=1e-14)
+    # surroundings at 1 bar: the seals leak by the pressure above it,
+    # 1e-14 (5e6 - 1e5) = 4.9e-8 and 1e-14 (2e6 - 1e5) = 1.9e-8 m^3/s; Qli does not move
+    Qli, Qle1, Qle2 = leakage_flows(5e6, 2e6, 1e-13, 1e-14, 1e5)
+    assert Qli == pytest.approx(3e-7, rel=1e-14)
+    assert Qle1 == pytest.approx(4.9e-8, rel=1e-14)
+    assert Qle2 == pytest.approx(1.9e-8, rel=1e-14)
+
+
+def test_a_chamber_at_the_surroundings_pressure_has_no_external_leakage():
+    """Limit case: both chambers at the tank pressure (1 bar) leak neither to the
+    surroundings nor to each other, so with the rod at rest and the valve closed the
+    pressures stay where they are; the absolute-pressure law (Qle = Cle P) would drain
+    them at beta_e/V Cle P = 1.3e14 * 1e-9 = 1.3e5 Pa/s (chamber s)."""
+    P0 = 1e5
+    Qli, Qle1, Qle2 = leakage_flows(P0, P0, 1e-13, 1e-14, P0)
+    assert (Qli, Qle1, Qle2) == (0.0, 0.0, 0.0)
+    dPb, dPs = pressure_rates(0.0, 0.0, P0, P0, 0.0, 0.0, Qli, Qle1, Qle2, AB, AS, VB, VS, BETA)
+    assert (dPb, dPs) == (0.0, 0.0)
 
 
 def test_rod_acceleration_hand_value():
@@ -82,7 +100,7 @@ def x3_rate(xp, vp, Pb, Ps, xn, kv, Cli=0.0, Cle=0.0, Ab=AB, As=AS, Vb=VB, Vs=VS
     and pressure dynamics (2), without the state-space functions f, g, h."""
     tau = flow_factor(Ab, As)
     Qb, Qs = valve_flows(xn, vp, kv, tau)
-    Qli, Qle1, Qle2 = leakage_flows(Pb, Ps, Cli, Cle)
+    Qli, Qle1, Qle2 = leakage_flows(Pb, Ps, Cli, Cle, 0.0)
     dPb, dPs = pressure_rates(xp, vp, Pb, Ps, Qb, Qs, Qli, Qle1, Qle2, Ab, As, Vb, Vs, beta)
     return (Ab * dPb - As * dPs) / m
 
@@ -160,7 +178,7 @@ def test_zero_velocity_zero_flow_leaves_leakage_only():
     dPs = beta/Vs (Qli - Qle2)  = 1.2857143e14 * (-4.7e-7) = -6.0428571e7 Pa/s;
     x3' = (7e-4 * 3.6195652e6 + 3e-4 * 6.0428571e7)/10 = (2533.696 + 18128.571)/10
         = 2066.2267 m/s^3, which is h of (9)."""
-    Qli, Qle1, Qle2 = leakage_flows(3e6, 7e6, 1e-13, 1e-14)
+    Qli, Qle1, Qle2 = leakage_flows(3e6, 7e6, 1e-13, 1e-14, 0.0)
     Qb, Qs = valve_flows(deadband(1.0, 1.5, 1.5), 0.0, 3e-5, TAU)  # inside the deadband
     assert (Qb, Qs) == (0.0, 0.0)
     dPb, dPs = pressure_rates(0.0, 0.0, 3e6, 7e6, Qb, Qs, Qli, Qle1, Qle2, AB, AS, VB, VS, BETA)
@@ -223,7 +241,7 @@ def test_state_space_form_equals_pressure_dynamics(xp, vp, sign, Pb, Ps, u, b_up
     v = sign * vp
     xn = deadband(u, b_up, b_lo)
     Qb, Qs = valve_flows(xn, v, kv, tau)
-    Qli, Qle1, Qle2 = leakage_flows(Pb, Ps, Cli, Cle)
+    Qli, Qle1, Qle2 = leakage_flows(Pb, Ps, Cli, Cle, 0.0)
     dPb, dPs = pressure_rates(xp, v, Pb, Ps, Qb, Qs, Qli, Qle1, Qle2, Ab, As, Vb, Vs, beta)
     lhs = (Ab * dPb - As * dPs) / m
     rhs = (f_drift(xp, v, m, Ab, As, Vb, Vs, beta)

@@ -72,7 +72,8 @@ def test_rhs_is_the_plant_of_eq5(retuned, make, vp, controller):
     assert dX[L.XP] == vp
     assert dX[L.VP] == pytest.approx(x3 - c / m * vp - fd - fe, rel=1e-12)
     tau = Ab / As
-    Qli, Qle1, Qle2 = leakage_flows(X[L.PB], X[L.PS], pl.internal_leakage, pl.external_leakage)
+    Qli, Qle1, Qle2 = leakage_flows(X[L.PB], X[L.PS], pl.internal_leakage, pl.external_leakage,
+                                   pl.tank_pressure)
     args = (m, Ab, As, pl.volume_b, pl.volume_s, pl.bulk_modulus)
     xn = deadband(u, pl.deadband_upper, pl.deadband_lower)
     x3_dot = (f_drift(0.004, vp, *args) + g_gain(0.004, *args, pl.valve_gain, tau) * input_map(xn, vp, tau)
@@ -84,6 +85,27 @@ def test_rhs_is_the_plant_of_eq5(retuned, make, vp, controller):
         assert dX[L.W1] == 0.0 and dX[L.W2] == 0.0
     else:
         assert dX[L.W1] == pytest.approx(X[L.W2] / 0.002)
+
+
+def test_plant_at_rest_with_a_closed_valve_leaks_to_the_tank_pressure(make):
+    """Hand calculation through the compiled plant: Table 1 at x1 = 0, rod at rest, the
+    command inside the deadband (valve closed), Pb = 3 MPa, Ps = 7 MPa, Cli = 1e-13,
+    Cle = 1e-14 m^3/(s Pa) and the surroundings at plant.tank_pressure = 1 bar:
+    Qli = 1e-13 (3e6 - 7e6) = -4e-7, Qle1 = 1e-14 (3e6 - 1e5) = 2.9e-8,
+    Qle2 = 1e-14 (7e6 - 1e5) = 6.9e-8 m^3/s;
+    dPb = -beta/Vb (Qli + Qle1) = -9.7826087e12 * (-3.71e-7) = 3.6293478e6 Pa/s,
+    dPs = beta/Vs (Qli - Qle2) = 1.2857143e14 * (-4.69e-7) = -6.03e7 Pa/s."""
+    from hydroknee.sim.closed_loop import plant_rhs
+
+    cfg = make(plant={"internal_leakage": 1e-13, "external_leakage": 1e-14,
+                      "tank_pressure": 1e5},
+               initial={"rod_position": 0.0, "rod_velocity": 0.0, "pressure_b": 3e6,
+                        "pressure_s": 7e6})
+    X = initial_state(cfg)
+    dX = np.zeros_like(X)
+    assert plant_rhs(X, 1.0, 0.0, 0.0, pack(cfg), dX) == L.OK
+    assert dX[L.PB] == pytest.approx(3.6293478e6, rel=1e-7)
+    assert dX[L.PS] == pytest.approx(-6.03e7, rel=1e-7)
 
 
 def test_plant_rhs_under_the_laws_command_is_the_closed_loop_plant_part(retuned):

@@ -57,9 +57,18 @@ def relief_rate(P, dP, clamp, p_max):
 
 
 @kernel
-def leakage_flows(Pb, Ps, Cli, Cle):
-    """Leakage flows ``(Qli, Qle1, Qle2)`` [m^3/s] (linear laminar model; the paper gives none)."""
-    return Cli * (Pb - Ps), Cle * Pb, Cle * Ps
+def leakage_flows(Pb, Ps, Cli, Cle, P_out):
+    """Leakage flows ``(Qli, Qle1, Qle2)`` [m^3/s] of (2), a linear laminar model (the paper
+    gives none).
+
+    The internal leakage ``Qli = Cli (Pb - Ps)`` flows from chamber b to chamber s across
+    the piston; the external leakages ``Qle1 = Cle (Pb - P_out)`` and
+    ``Qle2 = Cle (Ps - P_out)`` flow past the rod seals to the surroundings at the
+    absolute pressure ``P_out`` [Pa] (``plant.tank_pressure``: the drain goes to tank),
+    so a chamber at the surroundings' pressure does not leak. ``Cli``, ``Cle`` in
+    [m^3/(s Pa)], pressures in [Pa].
+    """
+    return Cli * (Pb - Ps), Cle * (Pb - P_out), Cle * (Ps - P_out)
 
 
 @kernel

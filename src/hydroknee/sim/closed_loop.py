@@ -174,7 +174,7 @@ def plant_rhs(X, u, fd, fe, p, dX):
     else:
         xn = deadband(xs, p[L.B_UP], p[L.B_LO])  # (4)
         Qb, Qs = valve_flows(xn, vp, p[L.KV], p[L.TAU])  # (3)
-    Qli, Qle1, Qle2 = leakage_flows(Pb, Ps, p[L.CLI], p[L.CLE])
+    Qli, Qle1, Qle2 = leakage_flows(Pb, Ps, p[L.CLI], p[L.CLE], p[L.P_TANK])
     dX[L.XP] = vp
     if p[L.FRICTION] != 0.0:
         Ff = friction_force(vp, p[L.F_COULOMB], p[L.F_STRIBECK], p[L.V_STRIBECK],
