@@ -79,10 +79,11 @@ def _config(horizon, random=True, hold=True):
 
 
 def _rand_per_step(config):
-    from hydroknee.disturbance import random_samples
+    from hydroknee.disturbance import random_samples, steps_per_draw
     from hydroknee.sim.packing import n_steps
 
-    return random_samples(config.disturbance, n_steps(config), config.sim.seed)
+    per_draw = steps_per_draw(config.disturbance, config.sim.dt)
+    return random_samples(config.disturbance, n_steps(config), per_draw, config.sim.seed)
 
 
 def run_compiled(config):
@@ -103,13 +104,14 @@ def run_solve_ivp(config, method, rtol, atol):
     """solve_ivp on closed_loop_rhs_at with the random sample of the current step."""
     from scipy.integrate import solve_ivp
 
+    from hydroknee.disturbance import steps_per_draw
     from hydroknee.sim.closed_loop import closed_loop_rhs_at
     from hydroknee.sim.packing import initial_state, n_steps, pack
 
     p = pack(config)
     rand = _rand_per_step(config)
-    hold = config.disturbance.hold_steps
     dt = config.sim.dt
+    hold = steps_per_draw(config.disturbance, dt)
     n = n_steps(config)
     X0 = initial_state(config)
     dX = np.zeros_like(X0)
@@ -127,7 +129,7 @@ def run_solve_ivp(config, method, rtol, atol):
 def run_python_control(config):
     import control as ct
 
-    from hydroknee.disturbance import disturbances
+    from hydroknee.disturbance import disturbances, steps_per_draw
     from hydroknee.interop.python_control import closed_loop_system
     from hydroknee.sim.packing import n_steps
 
@@ -136,7 +138,7 @@ def run_python_control(config):
     dt = config.sim.dt
     T = np.arange(n + 1) * dt
     rand = _rand_per_step(config)
-    idx = np.minimum(np.arange(n + 1), n - 1) // config.disturbance.hold_steps
+    idx = np.minimum(np.arange(n + 1), n - 1) // steps_per_draw(config.disturbance, dt)
     d = config.disturbance
     fd, fe = disturbances(T, rand[idx], d.scale, d.frequency, d.fd_sin, d.fd_cos, d.fd_random,
                           d.fd_const, d.fe_sin, d.fe_cos, d.fe_const)

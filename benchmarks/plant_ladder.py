@@ -35,7 +35,7 @@ TARGET = 1.5
 
 
 def _arrays(config):
-    from hydroknee.disturbance import random_samples
+    from hydroknee.disturbance import random_samples, steps_per_draw
     from hydroknee.params import with_controller
     from hydroknee.sensors import noise_samples
     from hydroknee.sim import layout as L
@@ -45,10 +45,11 @@ def _arrays(config):
 
     config = resolve_step(with_controller(config, "sf"))[0]  # an automatic dt chosen
     steps = n_steps(config)
+    per_draw = steps_per_draw(config.disturbance, config.sim.dt)
     return dict(p=pack(config), X=initial_state(config), S=sampler_state(config),
-                rand=random_samples(config.disturbance, steps, config.sim.seed),
+                rand=random_samples(config.disturbance, steps, per_draw, config.sim.seed),
                 noise=noise_samples(config.sensor, n_samples(config), config.sim.seed),
-                steps=steps, hold=config.disturbance.hold_steps,
+                steps=steps, per_draw=per_draw,
                 log_every=config.sim.log_every,
                 log=np.zeros((steps // config.sim.log_every + 2, L.N_CHANNELS)),
                 acc=np.zeros(L.N_ACC))
@@ -61,7 +62,8 @@ def _time_one(a) -> tuple[float, int]:
     init_accumulators(acc)
     t0 = time.perf_counter()
     status, step, _ = run_closed_loop(X, S, a["p"], a["rand"], a["noise"], 0, a["steps"] + 1,
-                                      a["steps"], a["hold"], a["log_every"], a["log"], 0, acc)
+                                      a["steps"], a["per_draw"], a["log_every"], a["log"], 0,
+                                      acc)
     wall = time.perf_counter() - t0
     if status != 0:
         raise RuntimeError(f"the benchmark run stopped (status {status}) at step {step}")

@@ -211,12 +211,14 @@ def marginal_simulate(short=0.1, long=30.0):
 def auto_at_1khz(repeats):
     from hydroknee import simulate
 
+    # the random term drawn once per sample: a period every candidate step divides
     cfg = _cfg(**{"sim.duration": 1.0, "controller.sample_period": 1e-3, "sim.dt": "auto",
-                  **SLOW_GAINS})
+                  "disturbance.random_period": 1e-3, **SLOW_GAINS})
     simulate(cfg, "sf")
     t, r = _best(lambda: simulate(cfg, "sf"), repeats)
     fixed = _cfg(**{"sim.duration": 1.0, "controller.sample_period": 1e-3,
-                    "sim.dt": r.metrics["dt"], **SLOW_GAINS})
+                    "sim.dt": r.metrics["dt"], "disturbance.random_period": 1e-3,
+                    **SLOW_GAINS})
     simulate(fixed, "sf")
     t_fixed, _ = _best(lambda: simulate(fixed, "sf"), repeats)
     return t, t_fixed, r.metrics["dt"], r.metrics["dt_check"]
@@ -233,12 +235,12 @@ def work_precision(horizon, smoke=False):
         n = round(T / dt) if dt != "auto" else 1
         return _cfg(**{"sim.duration": horizon, "controller.sample_period": T,
                        "sim.dt": dt, "sim.log_every": n if dt != "auto" else 1,
-                       "disturbance.hold_steps": n})
+                       "disturbance.random_period": T})
 
     ref_dt = 1e-5 / 16
     ref = _cfg(**{"sim.duration": horizon, "controller.sample_period": T, "sim.dt": ref_dt,
                   "sim.log_every": round(T / ref_dt),
-                  "disturbance.hold_steps": round(T / ref_dt)})
+                  "disturbance.random_period": T})
     x_ref = simulate(ref, "sf").series["x1"]
     rows = []
     for dt in (1e-5, 2e-5, 5e-5):
@@ -247,14 +249,15 @@ def work_precision(horizon, smoke=False):
         t, r = _best(lambda: simulate(c, "sf"), 3)
         rows.append(("hydroknee RK4", f"dt = {dt:g} s", t, float(np.max(np.abs(
             r.series["x1"] - x_ref)))))
-    # auto: its step is the period here, so the random term's hold is one sample too
+    # auto: the random term is held over one sample, as in the fixed-step runs
     c = _cfg(**{"sim.duration": horizon, "controller.sample_period": T, "sim.dt": "auto",
-                "sim.tolerance": 1e-6})
+                "sim.tolerance": 1e-6, "disturbance.random_period": T})
     simulate(c, "sf")
     t, r = _best(lambda: simulate(c, "sf"), 3)
     n = round(T / r.metrics["dt"])
     exact = _cfg(**{"sim.duration": horizon, "controller.sample_period": T,
-                    "sim.dt": r.metrics["dt"], "sim.log_every": n, "disturbance.hold_steps": n})
+                    "sim.dt": r.metrics["dt"], "sim.log_every": n,
+                    "disturbance.random_period": T})
     t_exact, r_exact = _best(lambda: simulate(exact, "sf"), 3)
     rows.append(("hydroknee RK4", f"auto (chose dt = {r.metrics['dt']:g} s, tolerance 1e-6 m; "
                  "time includes the check)", t,
@@ -287,7 +290,7 @@ def python_control_sampled(config, rtol):
     ``(wall time [s], x1 at the samples)``."""
     import control as ct
 
-    from hydroknee.disturbance import random_disturbance, random_samples
+    from hydroknee.disturbance import random_disturbance, random_samples, steps_per_draw
     from hydroknee.interop.python_control import plant_system
     from hydroknee.params import with_controller
     from hydroknee.sim import layout as L
@@ -303,7 +306,8 @@ def python_control_sampled(config, rtol):
     noise = np.zeros((1, 3))
     N, dt, steps = sample_steps(cfg), cfg.sim.dt, n_steps(cfg)
     T = N * dt
-    rand = random_samples(cfg.disturbance, steps, cfg.sim.seed)
+    per_draw = steps_per_draw(cfg.disturbance, dt)
+    rand = random_samples(cfg.disturbance, steps, per_draw, cfg.sim.seed)
     x1 = [X[0]]
     t0 = time.perf_counter()
     for k in range(steps // N):
@@ -311,7 +315,7 @@ def python_control_sampled(config, rtol):
         x1d, dx1d = reference_at(tk, p)
         sample_controller(tk, X, S, p, noise, x1d, dx1d)
         u = S[L.S_UVALVE]
-        fr = random_disturbance(rand[(k * N) // cfg.disturbance.hold_steps],
+        fr = random_disturbance(rand[(k * N) // per_draw],
                                 p[L.DIST_SCALE], p[L.FD_RAND])
         ts = np.array([tk, tk + T])
         ends = [disturbances_at(t, p) for t in ts]

@@ -138,6 +138,15 @@ BAD_INPUTS = [
     ("log-every-zero", "set", ["simulation.log_every=0"], ["simulation.log_every", ">= 1"]),
     ("seed-negative", "args", ["simulate", *SHORT, "--seed", "-1"], ["simulation.seed", ">= 0"]),
     ("hold-steps-zero", "set", ["disturbance.hold_steps=0"], ["disturbance.hold_steps", ">= 1"]),
+    # 2.5e-5 / 1e-5 = 2.5 steps: a new draw would fall inside a step
+    ("random-period-not-a-multiple", "set", ["disturbance.random_period=2.5e-5"],
+     ["disturbance.random_period = 2.5e-05", "whole multiple of simulation.dt = 1e-05 s",
+      "simulation.dt = 2.5 is not a whole number"]),
+    # physical: dt = "auto" chooses 1e-3 / N, N a power of two up to 1024; 1e-5 s is
+    # 1e-5 N / 1e-3 = N / 100 steps, a whole number for no N <= 1024
+    ("random-period-auto-step", "args",
+     ["simulate", "--preset", "physical", "--quiet", "--set", "disturbance.random_period=1e-5"],
+     ["disturbance.random_period = 1e-05", "controller.sample_period / N = 0.001 s / N"]),
     ("pressure-negative", "set", ["initial.pressure_b=-1"], ["initial.pressure_b", ">= 0 Pa"]),
     ("d1-zero", "set", ["kinematics.d1=0"], ["kinematics.d1", "> 0 m"]),
     # the reach starts at q1 + q3 = atan(0.2) + atan(0.75) = atan((0.2 + 0.75)/(1 - 0.15))

@@ -119,7 +119,8 @@ def test_python_api_returns_and_writes_the_partial_run(tmp_path):
 def test_validation_keeps_a_diverging_step_from_running(tmp_path):
     # forced past validation, dt = 1 ms makes the retuned loop leave the valid range;
     # the CLI refuses it before running
-    sc = load(preset="retuned", overrides={"simulation.dt": 1e-3, "simulation.duration": 0.3})
+    sc = load(preset="retuned", overrides={"simulation.dt": 1e-3, "simulation.duration": 0.3,
+                                           "disturbance.random_period": 1e-3})
     forced = runner.simulate(sc, "sf", validate=False)
     assert forced.stopped_early
     res = CliRunner().invoke(main, ["simulate", "--preset", "retuned", "--quiet",

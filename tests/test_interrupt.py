@@ -17,7 +17,7 @@ import pytest
 CLI = [sys.executable, "-c", "from hydroknee.cli import main; main()"]
 
 #: A run far longer than the time before the signal (3e7 steps: several seconds).
-LONG_SIMULATE = ["simulate", "--preset", "retuned", "--duration", "300", "--set", "disturbance.hold_steps=1000",
+LONG_SIMULATE = ["simulate", "--preset", "retuned", "--duration", "300", "--set", "disturbance.random_period=0.01",
                  "--set", "simulation.log_every=10000"]
 
 
@@ -138,7 +138,7 @@ def test_sigkill_while_writing_leaves_only_a_staging_name(tmp_path):
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGKILL, -9)])
 def test_signal_during_reproduce_leaves_no_final_name(tmp_path, signum, code):
     run = _Run(["reproduce", "--no-compare", "--quiet", "--out", "study",
-                "--set", "simulation.duration=30", "--set", "disturbance.hold_steps=1000",
+                "--set", "simulation.duration=30", "--set", "disturbance.random_period=0.01",
                 "--set", "simulation.log_every=1000"], tmp_path)
     run.wait_until(run.staging("study"))  # the study is being simulated
     time.sleep(0.5)

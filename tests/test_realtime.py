@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hydroknee import presets, simulate
-from hydroknee.disturbance import random_samples
+from hydroknee.disturbance import random_samples, steps_per_draw
 from hydroknee.realtime import Controller, ControllerError, step_kernel
 from hydroknee.scenario import apply_overrides
 from hydroknee.sim import layout as L
@@ -21,13 +21,14 @@ def _drive(config, name):
     X = initial_state(cfg)
     steps = n_steps(cfg)
     N = sample_steps(cfg)
-    rand = random_samples(cfg.disturbance, steps, cfg.sim.seed)
+    per_draw = steps_per_draw(cfg.disturbance, cfg.sim.dt)
+    rand = random_samples(cfg.disturbance, steps, per_draw, cfg.sim.seed)
     ctrl = Controller(cfg, name)
     ctrl.reset(0.0)
     for k in range(steps // N):
         t = (k * N) * cfg.sim.dt  # the kernel's own sample times
         u = ctrl.step(t, X[:4])
-        assert plant_steps(X, u, p, rand, k * N, N, steps, cfg.disturbance.hold_steps) == L.OK
+        assert plant_steps(X, u, p, rand, k * N, N, steps, per_draw) == L.OK
     return X, ctrl
 
 

@@ -252,6 +252,35 @@ def test_file_overrides_base_and_set_overrides_file():
     assert isinstance(sc.plant.mass, float)
 
 
+def test_the_replaced_hold_steps_is_read_as_a_random_period_with_a_warning():
+    """An old file's ``disturbance.hold_steps`` (draws held over that many steps) is
+    ``random_period = hold_steps * dt``: 4 steps of 2.5e-6 s = 1e-5 s (the same draws at
+    the same times as before), with a FutureWarning naming the new key."""
+    text = "[disturbance]\nhold_steps = 4\n[simulation]\ndt = 2.5e-6\n"
+    with pytest.warns(FutureWarning, match="write disturbance.random_period = 1e-05"):
+        sc = load(text=text)
+    assert sc.disturbance.random_period == 1e-05
+    with pytest.warns(FutureWarning, match="disturbance.random_period = 3e-05"):
+        assert load(overrides={"disturbance.hold_steps": "3"}).disturbance.random_period == 3e-5
+
+
+@pytest.mark.parametrize("text, overrides, words", [
+    # the automatic step is not known when the file is read
+    ('preset = "physical"\n[disturbance]\nhold_steps = 2\n', {}, ['simulation.dt = \'auto\'',
+                                                                  "write disturbance.random_period"]),
+    ("[disturbance]\nhold_steps = 2\nrandom_period = 1e-5\n", {}, ["give only"]),
+    ("", {"disturbance.hold_steps": "2", "disturbance.random_period": "2e-5"}, ["give only"]),
+    ("", {"disturbance.hold_steps": "0"}, [">= 1"]),
+])
+def test_the_replaced_hold_steps_is_refused_where_it_cannot_be_converted(text, overrides, words):
+    with pytest.raises(ScenarioError) as err:
+        load(text=text, overrides=overrides)
+    message = str(err.value)
+    assert "disturbance.hold_steps" in message and "disturbance.random_period" in message
+    for word in words:
+        assert word in message, message
+
+
 def test_from_config_and_back():
     for name in presets.PRESETS:
         sc = from_preset(name)

@@ -168,9 +168,10 @@ class DisturbanceParams(_Record):
     random: bool = Field(
         True, description="draw rand ~ U[0, 1); false replaces it by its mean 0.5"
     )
-    hold_steps: int = Field(
-        1, ge=1, description="integration steps over which one random sample is held [-]"
-    )
+    random_period: float = Field(
+        1e-5, gt=0, description="time over which one draw of rand is held: rand is piecewise "
+        "constant, a new draw every random_period, which must be a whole multiple of "
+        "simulation.dt (the default is the reconstruction's step, not a value of the paper) [s]")
 
 
 class PidParams(_Record):

@@ -87,6 +87,10 @@ PRESET_OVERRIDES: dict[str, dict[str, object]] = {
         # pressure noise
         "controller.sample_period": 1e-3,
         "sim.dt": "auto",
+        # the random disturbance is drawn once per control period: a period of its own,
+        # independent of the automatic step, and a whole multiple of every candidate
+        # step T/N (the default 1e-5 s is a multiple of none of them here)
+        "disturbance.random_period": 1e-3,
         # ten counts of the encoder: the step-doubling estimate cannot fall below one count,
         # which a one-count difference between the runs at dt and dt/2 already makes
         "sim.tolerance": 1e-5,

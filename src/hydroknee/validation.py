@@ -31,6 +31,9 @@ the allowed range and the reason:
 - ``step_time_scale``: ``dt`` against the fastest time scale of the closed loop (see
   :func:`time_scales`), ``dt <= DT_SAFETY / omega_max``;
 - ``run_memory``: the memory the run's arrays would take;
+- ``random_period_multiple``: ``disturbance.random_period`` a whole multiple of
+  ``simulation.dt`` (with ``"auto"``: of some candidate step ``sample_period / N``),
+  unless the random term is constant (not drawn, or scaled to 0);
 - ``sample_period_multiple``, ``sampling_needs_a_period``, ``sampled_law_stability``:
   the sampled-data controller's period, delay and sensor model;
 - ``valve_orifice``: the orifice valve's supply above its tank, a rated flow, a command
@@ -791,7 +794,7 @@ def _run_memory(ctx: _Context) -> list[Problem]:
     from .sim.step import MAX_SUBSTEPS
 
     sc = ctx.scenario
-    sim, hold = sc.simulation, sc.disturbance.hold_steps
+    sim, period = sc.simulation, sc.disturbance.random_period
     T = sc.controller.sample_period
     if sim.dt == "auto" and not T > 0.0:
         return []  # no automatic step under continuous control: auto_step reports it
@@ -802,18 +805,53 @@ def _run_memory(ctx: _Context) -> list[Problem]:
     # numpy division, as for ratio: a denormal period underflows dt to 0 without raising
     noise = 3.0 / max(1.0, float(np.float64(T) / np.float64(dt))) if has_noise(sc.sensor) \
         else 0.0
-    need = _run_bytes(steps, hold, sim.log_every, noise)
+    draws = float(np.float64(sim.duration) / np.float64(period))  # one per random_period
+    need = _run_bytes(steps, draws, sim.log_every, noise)
     if need <= MAX_RUN_BYTES:
         return []
-    per_second = _run_bytes(max(1.0, float(1.0 / np.float64(dt))), hold, sim.log_every,
-                            noise)
+    per_second = _run_bytes(max(1.0, float(1.0 / np.float64(dt))),
+                            float(1.0 / np.float64(period)), sim.log_every, noise)
     return [Problem(
         "simulation.duration", sim.duration,
         f"<= {MAX_RUN_BYTES / per_second:.4g} s at dt = {dt!r} s, log_every = "
-        f"{sim.log_every}, hold_steps = {hold}",
+        f"{sim.log_every}, random_period = {period!r} s",
         f"{steps:.4g} steps would need about {need / 2 ** 30:.3g} GiB for the random samples, "
         f"the sensor noise and the log (limit {MAX_RUN_BYTES / 2 ** 30:.3g} GiB); raise log_every or "
-        "disturbance.hold_steps, or shorten the run")]
+        "disturbance.random_period, or shorten the run")]
+
+
+def _random_period_multiple(ctx: _Context) -> list[Problem]:
+    from .disturbance import random_term_varies, whole_ratio
+    from .sim.step import MAX_SUBSTEPS, min_substeps
+
+    sc = ctx.scenario
+    P, dt, T = sc.disturbance.random_period, sc.simulation.dt, sc.controller.sample_period
+    if not random_term_varies(sc.disturbance):
+        return []  # a constant term (not drawn, or scaled to 0): the period has no effect
+    if dt == "auto":
+        if not T > 0.0 or min_substeps(P, T) is not None:
+            return []  # (no automatic step under continuous control: auto_step reports it)
+        return [Problem(
+            "disturbance.random_period", P,
+            f"a whole multiple of controller.sample_period / N = {T!r} s / N for a power of "
+            f"two N <= {MAX_SUBSTEPS} (e.g. {T!r} s, the sample period)",
+            'with simulation.dt = "auto" the step is controller.sample_period / N, and the '
+            "random term changes only between integration steps: its period must be a "
+            "whole number of steps")]
+    if whole_ratio(P, dt) is not None:
+        return []
+    ratio = P / dt
+    if not math.isfinite(ratio) or ratio > 1e15:
+        return [Problem("disturbance.random_period", P, "a whole multiple of simulation.dt",
+                        f"the period is {ratio!r} integration steps of {dt!r} s")]
+    lo = max(1, math.floor(ratio))
+    return [Problem(
+        "disturbance.random_period", P,
+        f"a whole multiple of simulation.dt = {dt!r} s (e.g. {lo * dt:.6g} or "
+        f"{(lo + 1) * dt:.6g} s)",
+        f"disturbance.random_period / simulation.dt = {ratio:.6g} is not a whole number: "
+        "the random term changes only between integration steps, so its period must be "
+        "a whole number of steps")]
 
 
 def _valve_orifice(ctx: _Context) -> list[Problem]:
@@ -953,8 +991,12 @@ CHECKS: tuple[Check, ...] = (
     Check("step_horizon", _TIME_KEYS, _step_horizon),
     Check("step_time_scale", ("simulation.dt", "initial.rod_position") + _PLANT_KEYS,
           _step_time_scale),
-    Check("run_memory", _TIME_KEYS + ("simulation.log_every", "disturbance.hold_steps"),
+    Check("run_memory", _TIME_KEYS + ("simulation.log_every", "disturbance.random_period"),
           _run_memory),
+    Check("random_period_multiple", ("disturbance.random_period", "simulation.dt",
+                                     "controller.sample_period", "disturbance.random",
+                                     "disturbance.scale", "disturbance.fd_random"),
+          _random_period_multiple),
     Check("sample_period_multiple", ("controller.sample_period", "simulation.dt"),
           _sample_period_multiple),
     Check("sampling_needs_a_period", ("controller.sample_period", "controller.delay_samples",
@@ -1014,13 +1056,13 @@ def check(scenario: Scenario, controllers=None, invalid: Iterable[str] = ()) -> 
     return out
 
 
-def _run_bytes(steps: int, hold_steps: int, log_every: int, noise_per_step: float = 0.0) -> float:
-    """Memory of a run's random samples, sensor noise, log and logged series (three
-    copies) [bytes]."""
+def _run_bytes(steps: float, draws: float, log_every: int, noise_per_step: float = 0.0) -> float:
+    """Memory of a run's ``draws`` random samples, sensor noise, log and logged series
+    (three copies) over ``steps`` steps [bytes]."""
     from .sim import layout as L
 
     steps = float(steps)
-    return 8.0 * (steps / hold_steps + 1 + noise_per_step * steps
+    return 8.0 * (draws + 1 + noise_per_step * steps
                   + 3 * (steps / log_every + 2) * (L.N_CHANNELS + 1))
 
 

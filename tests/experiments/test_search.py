@@ -352,7 +352,11 @@ def test_physical_search_is_recorded_and_is_the_preset(tmp_path):
     # the preset is the search's best, its automatic plant step included (the search
     # ran with it)
     assert record.best["overrides"]["sim.dt"] == "auto"
-    assert apply_overrides(Config(), record.best["overrides"]) == presets.get("physical")
+    # the record predates disturbance.random_period (it drew the random term once per
+    # automatic step); the preset draws it once per control period, the only key added
+    assert "disturbance.random_period" not in record.best["overrides"]
+    assert apply_overrides(Config(), {**record.best["overrides"],
+                                      "disturbance.random_period": 1e-3}) == presets.get("physical")
     assert record.best["feasible"]
     for runs in record.best["runs"].values():
         for run in runs.values():

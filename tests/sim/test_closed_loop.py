@@ -465,7 +465,7 @@ def test_non_finite_state_mid_run(retuned):
     S = sampler_state(cfg)
     noise = np.zeros((1, 3))
     steps = 1000
-    rand = random_samples(cfg.disturbance, steps, 0)
+    rand = random_samples(cfg.disturbance, steps, 1, 0)
     log = np.zeros((steps // 10 + 2, L.N_CHANNELS))
     acc = np.zeros(L.N_ACC)
     init_accumulators(acc)

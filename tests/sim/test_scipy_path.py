@@ -73,12 +73,13 @@ def test_output_feedback_kernel_converges_at_first_order(nominal):
 
 
 def test_constant_random_sample_matches_held_sample(nominal):
-    """With one random sample held over the whole run (hold_steps >= steps) the kernel's
-    disturbance is the scipy path's constant sample."""
+    """With one random draw held over the whole run (a random period of 10^9 steps) the
+    kernel's disturbance is the scipy path's constant sample, the generator's first."""
     cfg = nominal(duration=0.2, dt=1e-5, log_every=100,
-                  disturbance={"scale": 1.0, "hold_steps": 10 ** 9})
+                  disturbance={"scale": 1.0, "random_period": 1e4})
     kernel = simulate(cfg, "sf", seed=5)
-    sample = float(random_samples(cfg.disturbance, 20_000, seed=5)[0])
+    sample = float(np.random.default_rng(5).random())
+    assert random_samples(cfg.disturbance, 20_000, 10 ** 9, seed=5).tolist() == [sample]
     ivp = solve_ivp_closed_loop(cfg, rand=sample)
     assert ivp.rand == sample
     assert np.abs(ivp.series["f_total"] - kernel.series["f_total"]).max() < 1e-12

@@ -4,6 +4,7 @@ a scenario file's values and dotted-key overrides on top, every problem collecte
 from __future__ import annotations
 
 import copy
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -125,6 +126,61 @@ def _merge_table(data: dict, table: Mapping, record, prefix: str, problems: list
             _merge_table(data[name], v, sub, dotted, problems, invalid)
 
 
+#: A key that was replaced: scenario files and ``--set`` may still give it.
+HOLD_STEPS = "disturbance.hold_steps"
+
+
+def _pop_hold_steps(raw: dict, overrides: dict) -> tuple[bool, Any, bool]:
+    """Take the replaced ``disturbance.hold_steps`` out of a file's ``[disturbance]`` and
+    the overrides (an override wins): ``(given, value, random_period_given)``."""
+    given, value = False, None
+    table = raw.get("disturbance")
+    period_given = False
+    if isinstance(table, dict):
+        period_given = "random_period" in table
+        if "hold_steps" in table:
+            table = dict(table)
+            given, value = True, table.pop("hold_steps")
+            raw["disturbance"] = table
+    for dotted in list(overrides):
+        key = str(dotted).strip()
+        if key == HOLD_STEPS:
+            given, value = True, overrides.pop(dotted)
+        elif canonical_key(key) == "disturbance.random_period":
+            period_given = True
+    return given, value, period_given
+
+
+def _convert_hold_steps(data: dict, value: Any, period_given: bool) -> Problem | None:
+    """``disturbance.random_period = hold_steps * simulation.dt`` in ``data``, with a
+    ``FutureWarning`` naming the new key; a problem when that cannot be done."""
+    new = "disturbance.random_period"
+    if isinstance(value, str):
+        try:
+            value = int(value.strip())
+        except ValueError:
+            pass
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        return Problem(HOLD_STEPS, value, "an integer >= 1 (or, better, "
+                       f"{new} in seconds)", f"{HOLD_STEPS} was replaced by {new} [s]; an old "
+                       "value is converted as hold_steps * simulation.dt")
+    if period_given:
+        return Problem(HOLD_STEPS, value, f"{new} alone",
+                       f"{HOLD_STEPS} was replaced by {new} [s]: give only {new}")
+    dt = data["simulation"].get("dt")
+    if isinstance(dt, bool) or not isinstance(dt, (int, float)):
+        return Problem(HOLD_STEPS, value, f"{new} = <seconds>",
+                       f"{HOLD_STEPS} was replaced by {new} [s]; with simulation.dt = {dt!r} "
+                       "the held time hold_steps * dt is not known: write "
+                       f"{new} instead")
+    period = float(f"{value * float(dt):.15g}")  # 3 * 1e-5 is 3.0000000000000004e-05
+    data["disturbance"]["random_period"] = period
+    warnings.warn(f"{HOLD_STEPS} = {value} is deprecated: it is read as {new} = {period!r} s "
+                  f"(hold_steps * simulation.dt); write {new} = {period!r} instead",
+                  FutureWarning, stacklevel=3)
+    return None
+
+
 def _base_data(preset: str) -> dict:
     from ..presets import get
 
@@ -177,6 +233,7 @@ def resolve(raw: Mapping[str, Any] | None = None,
     overrides = dict(overrides or {})
     problems: list[Problem] = []
     invalid: set[str] = set()
+    hold_given, hold_value, period_given = _pop_hold_steps(raw, overrides)
 
     if base is not None:
         if "preset" in raw:
@@ -243,6 +300,11 @@ def resolve(raw: Mapping[str, Any] | None = None,
     for sec in SECTIONS:
         if not isinstance(data.get(sec), dict):
             data[sec] = copy.deepcopy(base[sec])
+    if hold_given:
+        problem = _convert_hold_steps(data, hold_value, period_given)
+        if problem is not None:
+            problems.append(problem)
+            invalid.add(HOLD_STEPS)
 
     for _ in range(3):
         try:

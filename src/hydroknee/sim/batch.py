@@ -18,7 +18,7 @@ import numpy as np
 from numba import prange
 
 from .._jit import kernel
-from ..disturbance import n_random_samples, random_samples
+from ..disturbance import n_random_samples, random_samples, steps_per_draw
 from ..params import Config, with_controller
 from ..scenario import apply_overrides
 from . import layout as L
@@ -31,14 +31,14 @@ from .step import StepError, resolve_step
 
 
 @kernel(parallel=True)
-def _run_many(X, n_x, S, n_s, P, rand, n_rand, noise, n_noise, steps, hold, log_every, logs,
+def _run_many(X, n_x, S, n_s, P, rand, n_rand, noise, n_noise, steps, per_draw, log_every, logs,
               acc, status, rows):
     """Run ``X.shape[0]`` closed loops in parallel (one ``prange`` iteration each)."""
     for r in prange(X.shape[0]):
         init_accumulators(acc[r])
         st, _, row = run_closed_loop(X[r, :n_x[r]], S[r, :n_s[r]], P[r], rand[r, :n_rand[r]],
                                      noise[r, :n_noise[r]], 0, steps[r] + 1, steps[r],
-                                     hold[r], log_every[r], logs[r], 0, acc[r])
+                                     per_draw[r], log_every[r], logs[r], 0, acc[r])
         status[r] = st
         rows[r] = row
 
@@ -171,7 +171,8 @@ def _chunk_size(configs: Sequence[Config], threads: int, keep_series: bool) -> i
         steps = n_steps(c)
         rows = steps // c.sim.log_every + 2 if keep_series else 0
         noise = 3 * n_samples(c) if has_noise(c.sensor) else 3
-        per_run = max(per_run, 8 * (n_random_samples(c.disturbance, steps) + noise
+        draws = n_random_samples(steps, steps_per_draw(c.disturbance, c.sim.dt))
+        per_run = max(per_run, 8 * (draws + noise
                                     + rows * L.N_CHANNELS))
     return int(min(16 * threads, max(threads, CHUNK_BYTES // max(per_run, 1))))
 
@@ -223,11 +224,13 @@ def _run_chunk(configs: list[Config], names: list[str], keep_series: bool) -> li
     n_x = np.array([s.size for s in states], dtype=np.int64)
     for r, s in enumerate(states):
         X[r, :s.size] = s
-    n_rand = np.array([n_random_samples(c.disturbance, int(s)) for c, s in zip(configs, steps)],
+    per_draw = np.array([steps_per_draw(c.disturbance, c.sim.dt) for c in configs],
+                        dtype=np.int64)
+    n_rand = np.array([n_random_samples(int(s), int(k)) for s, k in zip(steps, per_draw)],
                       dtype=np.int64)
     rand = np.zeros((R, int(n_rand.max())))
     for r, (c, s) in enumerate(zip(configs, steps)):
-        rand[r, :n_rand[r]] = random_samples(c.disturbance, int(s), c.sim.seed)
+        rand[r, :n_rand[r]] = random_samples(c.disturbance, int(s), int(per_draw[r]), c.sim.seed)
     samplers = [sampler_state(c) for c in configs]
     S = np.zeros((R, max(s.size for s in samplers)))
     n_s = np.array([s.size for s in samplers], dtype=np.int64)
@@ -239,14 +242,13 @@ def _run_chunk(configs: list[Config], names: list[str], keep_series: bool) -> li
     for r, z in enumerate(noises):
         noise[r, :z.shape[0]] = z
     P = stack_params([pack(c) for c in configs])
-    hold = np.array([c.disturbance.hold_steps for c in configs], dtype=np.int64)
     log_every = np.array([c.sim.log_every for c in configs], dtype=np.int64)
     n_rows = int(max(steps // log_every + 2)) if keep_series else 0
     logs = np.zeros((R, n_rows, L.N_CHANNELS))
     acc = np.zeros((R, L.N_ACC))
     status = np.zeros(R, dtype=np.int64)
     rows = np.zeros(R, dtype=np.int64)
-    _run_many(X, n_x, S, n_s, P, rand, n_rand, noise, n_noise, steps, hold, log_every, logs,
+    _run_many(X, n_x, S, n_s, P, rand, n_rand, noise, n_noise, steps, per_draw, log_every, logs,
               acc, status, rows)
     result = []
     for r, cfg in enumerate(configs):

@@ -331,10 +331,11 @@ def _plant_stages(X, Xs, k1, k2, k3, k4, u, fd_mid, fe_mid, fd_end, fe_end, h, p
 
 
 @kernel(allocates=True)
-def plant_steps(X, u, p, rand, step_start, n, n_steps, hold_steps):
+def plant_steps(X, u, p, rand, step_start, n, n_steps, per_draw):
     """Advance the plant alone by ``n`` RK4 steps of ``p[DT]`` under the held valve
     command ``u`` [V], from global step ``step_start`` of a run of ``n_steps`` steps
-    (the random disturbance sample of each step is ``rand[step // hold_steps]``).
+    (every stage of step ``step`` reads the random draw ``rand[step // per_draw]``,
+    ``per_draw = random_period / dt``: :func:`hydroknee.disturbance.steps_per_draw`).
 
     The same stages as :func:`run_closed_loop`'s sampled-data loop, for a caller that
     runs its own controller at the sample instants (a hardware-in-the-loop rig, or
@@ -350,7 +351,7 @@ def plant_steps(X, u, p, rand, step_start, n, n_steps, hold_steps):
     Xs = np.empty(m)
     for step in range(step_start, step_start + n):
         t = step * h
-        fr = random_disturbance(rand[min(step, n_steps - 1) // hold_steps], p[L.DIST_SCALE],
+        fr = random_disturbance(rand[min(step, n_steps - 1) // per_draw], p[L.DIST_SCALE],
                                 p[L.FD_RAND])
         fd0, fe = disturbances_at(t, p)
         st = plant_rhs(X, u, fd0 + fr, fe, p, k1)
@@ -448,7 +449,7 @@ def _accumulate(acc, t, z1, u, u_v, X, p, settle, kb, h):
 
 
 @kernel(allocates=True)
-def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, hold_steps,
+def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_draw,
                     log_every, log, row, acc):
     """Integrate the closed loop from step ``step_start`` up to ``step_stop`` (fixed RK4
     steps of ``p[DT]``) of a run of ``n_steps`` steps.
@@ -470,14 +471,17 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, hold_s
     p : ndarray
         Parameter vector.
     rand : ndarray
-        Random disturbance samples, one per ``hold_steps`` steps.
+        Random disturbance draws, one per ``per_draw`` steps: every RK4 stage of step
+        ``n`` reads ``rand[n // per_draw]`` (integer arithmetic; the draw is piecewise
+        constant in time, :func:`hydroknee.disturbance.steps_per_draw`).
     noise : ndarray, shape (n_samples, 3)
         Standard normal sensor noise, one row per sample (:mod:`hydroknee.sensors`).
     step_start, step_stop : int
         Global index of the first step of this call and the step to stop before (a run
         is integrated in chunks so that a caller can report progress).
-    n_steps, hold_steps, log_every : int
-        Steps of the whole run; steps per random sample; steps per log row.
+    n_steps, per_draw, log_every : int
+        Steps of the whole run; steps per random draw (``random_period / dt``); steps
+        per log row.
     log : ndarray, shape (n_rows, N_CHANNELS)
         Log, filled row by row: every ``log_every``-th step and the final state.
     row : int
@@ -517,7 +521,7 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, hold_s
         t = step * h
         t_mid = t + 0.5 * h
         t_end = (step + 1) * h
-        fr = random_disturbance(rand[min(step, n_steps - 1) // hold_steps], scale, fd_rand)
+        fr = random_disturbance(rand[min(step, n_steps - 1) // per_draw], scale, fd_rand)
         if sampled:
             st = L.OK
             if step % N == 0 and step < n_steps:

@@ -334,7 +334,8 @@ def solve_ivp_sampled(config: Config, *, method: str = "DOP853", rtol: float = 1
     :func:`hydroknee.sim.closed_loop.sample_controller`); between samples the plant's
     right-hand side :func:`hydroknee.sim.closed_loop.plant_rhs` under the held command is
     integrated by ``method`` from ``scipy.integrate``, restarted wherever the held random
-    disturbance sample changes (every ``disturbance.hold_steps`` steps). The same system
+    disturbance draw changes (every ``disturbance.random_period``, a whole number of
+    steps: :func:`hydroknee.disturbance.steps_per_draw`). The same system
     the fixed-step kernel integrates by RK4 sub-steps: the two converge to each other as
     ``sim.dt`` shrinks and ``rtol`` tightens.
 
@@ -354,7 +355,7 @@ def solve_ivp_sampled(config: Config, *, method: str = "DOP853", rtol: float = 1
     -------
     SampledIvpRun
     """
-    from ..disturbance import random_samples
+    from ..disturbance import random_samples, steps_per_draw
     from ..sensors import noise_samples
     from .closed_loop import disturbances_at, plant_rhs, reference_at, sample_controller
     from .packing import n_samples, sample_steps, sampler_state
@@ -371,7 +372,8 @@ def solve_ivp_sampled(config: Config, *, method: str = "DOP853", rtol: float = 1
     steps = n_steps(config)
     dt = config.sim.dt
     ds = config.disturbance
-    rand = random_samples(ds, steps, config.sim.seed)
+    per_draw = steps_per_draw(ds, dt)
+    rand = random_samples(ds, steps, per_draw, config.sim.seed)
     noise = noise_samples(config.sensor, n_samples(config), config.sim.seed)
     atol = default_atol(config, rtol)[:L.N_PLANT] if atol is None else atol
     dX = np.empty(L.N_PLANT)
@@ -398,9 +400,9 @@ def solve_ivp_sampled(config: Config, *, method: str = "DOP853", rtol: float = 1
         last = min(first + N, steps)
         step = first
         try:
-            while step < last:  # pieces of constant random sample
-                stop = min(last, (step // ds.hold_steps + 1) * ds.hold_steps)
-                state["fr"] = random_disturbance(rand[min(step, steps - 1) // ds.hold_steps],
+            while step < last:  # pieces of constant random draw
+                stop = min(last, (step // per_draw + 1) * per_draw)
+                state["fr"] = random_disturbance(rand[min(step, steps - 1) // per_draw],
                                                  p[L.DIST_SCALE], p[L.FD_RAND])
                 sol = integrate.solve_ivp(fun, (step * dt, stop * dt), X[:L.N_PLANT],
                                           method=method, rtol=rtol, atol=atol)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..disturbance import random_samples
+from ..disturbance import random_samples, steps_per_draw
 from ..params import Config, with_controller
 from . import layout as L
 from .closed_loop import init_accumulators, run_closed_loop
@@ -58,7 +58,8 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
     S = sampler_state(config)
     steps = n_steps(config)
     ds = config.disturbance
-    rand = random_samples(ds, steps, config.sim.seed)
+    per_draw = steps_per_draw(ds, config.sim.dt)
+    rand = random_samples(ds, steps, per_draw, config.sim.seed)
     noise = noise_samples(config.sensor, n_samples(config), config.sim.seed)
     log_every = config.sim.log_every
     log = np.zeros((steps // log_every + 2, L.N_CHANNELS))
@@ -69,7 +70,7 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
     while step <= steps:
         stop = min(step + chunk, steps + 1)
         status, step, row = run_closed_loop(X, S, p, rand, noise, step, stop, steps,
-                                            ds.hold_steps, log_every, log, row, acc)
+                                            per_draw, log_every, log, row, acc)
         status, step, row = int(status), int(step), int(row)
         if progress is not None:
             progress(min(step, steps), steps)

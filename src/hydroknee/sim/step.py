@@ -4,7 +4,9 @@ Under sampled-data control the plant is integrated by RK4 sub-steps of ``dt`` be
 samples, so ``dt`` is a choice of accuracy, not of the controller. ``"auto"`` picks it:
 
 1. the candidates are the whole fractions ``T / N`` of the sample period ``T``, ``N`` a
-   power of two up to :data:`MAX_SUBSTEPS`;
+   power of two up to :data:`MAX_SUBSTEPS`, of which the random disturbance's period
+   ``disturbance.random_period`` is a whole multiple (:func:`min_substeps`; a period
+   that is a whole multiple of ``T``, such as ``T`` itself, admits every candidate);
 2. the largest candidate within the plant's time-scale rule (``dt <= DT_SAFETY /
    omega``, :func:`hydroknee.validation.time_scales` with ``plant_only``) is tried first;
 3. it is checked by step doubling over the first :data:`CHECK_SAMPLES` samples (or the
@@ -41,15 +43,41 @@ def with_step(config: Config, dt: float) -> Config:
     return config.model_copy(update={"sim": config.sim.model_copy(update={"dt": float(dt)})})
 
 
+def min_substeps(random_period: float, sample_period: float) -> int | None:
+    """The fewest sub-steps per sample ``N`` (a power of two up to :data:`MAX_SUBSTEPS`)
+    for which ``random_period`` is a whole multiple of the step ``sample_period / N``
+    (:func:`hydroknee.disturbance.whole_ratio`); every larger power of two qualifies too.
+    ``None`` when there is none."""
+    from ..disturbance import whole_ratio
+
+    N = 1
+    while N <= MAX_SUBSTEPS:
+        if whole_ratio(random_period, sample_period / N) is not None:
+            return N
+        N *= 2
+    return None
+
+
 def first_candidate(config: Config) -> int:
-    """Sub-steps per sample of the largest candidate the plant's time scales allow."""
+    """Sub-steps per sample of the largest candidate the plant's time scales allow and
+    the random disturbance's period admits (:func:`min_substeps`)."""
     from ..scenario import Scenario
     from ..validation import DT_SAFETY, time_scales
 
     T = config.controller.sample_period
     rate = time_scales(Scenario.from_config(config), None, plant_only=True)[0][0]
     bound = DT_SAFETY / rate if np.isfinite(rate) and rate > 0 else T
-    N = 1
+    from ..disturbance import random_term_varies
+
+    N = min_substeps(config.disturbance.random_period, T)
+    if N is None and not random_term_varies(config.disturbance):
+        N = 1  # a constant random term: its period has no effect
+    if N is None:
+        raise StepError(
+            f"disturbance.random_period = {config.disturbance.random_period!r} s is not a "
+            f"whole multiple of controller.sample_period / N = {T!r} s / N for any power of "
+            f"two N <= {MAX_SUBSTEPS}, so simulation.dt = \"auto\" has no candidate step; "
+            f"choose a period that is a whole multiple of the sample period (e.g. {T!r} s)")
     while T / N > bound and N < MAX_SUBSTEPS:
         N *= 2
     return N
@@ -110,5 +138,6 @@ def _sample_positions(simulate, config: Config, dt: float, per_sample: int, hori
     return run.series["x1"]
 
 
-__all__ = ["resolve_step", "first_candidate", "with_step", "StepError", "MAX_SUBSTEPS",
+__all__ = ["resolve_step", "first_candidate", "min_substeps", "with_step", "StepError",
+           "MAX_SUBSTEPS",
            "CHECK_SAMPLES"]
