@@ -88,9 +88,9 @@ def kernel_profile(n=400_000):
     """ns per call of each piece of a step, each in its own compiled loop over a state
     near the retuned run's: the plant's right-hand side (four per step), the time-only
     inputs (reference and disturbances at the step's end, disturbances at mid-step), the
-    controller's sample (measure, law, delay line), the metric accumulators, the state
-    check, the RK4 stage arithmetic; and a chain of dependent multiply-adds, the
-    machine's own speed."""
+    controller's sample (reference, measure, law, delay line), the metric accumulators,
+    the state check, the RK4 stage arithmetic; and a chain of dependent multiply-adds,
+    the machine's own speed."""
     import numba
 
     from hydroknee.sim import layout as L
@@ -130,7 +130,7 @@ def kernel_profile(n=400_000):
         s = 0.0
         for k in range(n):
             X[L.XP] = -0.03 + 1e-9 * (k % 7)
-            sample_controller(k * 1e-5, X, S, p, noise, -0.03, 0.0)
+            sample_controller(k * 1e-5, X, S, p, noise)
             s += S[L.S_UCMD]
         return s
 
@@ -291,7 +291,7 @@ def python_control_sampled(config, rtol):
     from hydroknee.interop.python_control import plant_system
     from hydroknee.params import with_controller
     from hydroknee.sim import layout as L
-    from hydroknee.sim.closed_loop import disturbances_at, reference_at, sample_controller
+    from hydroknee.sim.closed_loop import disturbances_at, sample_controller
     from hydroknee.sim.packing import (initial_state, n_steps, pack, sample_steps,
                                        sampler_state)
 
@@ -308,8 +308,7 @@ def python_control_sampled(config, rtol):
     t0 = time.perf_counter()
     for k in range(steps // N):
         tk = (k * N) * dt
-        x1d, dx1d = reference_at(tk, p)
-        sample_controller(tk, X, S, p, noise, x1d, dx1d)
+        sample_controller(tk, X, S, p, noise)
         u = S[L.S_UVALVE]
         fr = random_disturbance(rand[(k * N) // cfg.disturbance.hold_steps],
                                 p[L.DIST_SCALE], p[L.FD_RAND])

@@ -52,8 +52,8 @@ def step_kernel(t, x1, x2, Pb, Ps, X, S, p):
     [m/s] (read by state feedback with exact velocity only), ``Pb``, ``Ps`` [Pa]:
     ``(status, u [V], z1 [m])``, with the controller's states ``X`` and sampler state
     ``S`` advanced by one period (:func:`hydroknee.control.law.law_sample`)."""
-    x1d, dx1d = reference_at(t, p)
-    st, u, z1 = law_sample(t, x1d, dx1d, x1, x2, Pb, Ps, X, S, p)
+    x1d, dx1d, ddx1d = reference_at(t, p)
+    st, u, z1 = law_sample(t, x1d, dx1d, ddx1d, x1, x2, Pb, Ps, X, S, p)
     if st == L.OK and not np.isfinite(u):
         st = L.NON_FINITE
     return st, u, z1

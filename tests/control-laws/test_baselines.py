@@ -186,7 +186,7 @@ def _pid_on_saturated_integrator(anti_windup):
     x, x_ref = 0.0, 0.05
     rows = []
     for k in range(int(6.0 / T)):
-        st, u, z1 = pid_law_sample(k * T, x_ref, 0.0, x, X, S, p)
+        st, u, z1 = pid_law_sample(k * T, x_ref, 0.0, 0.0, x, X, S, p)
         assert st == L.OK
         rows.append((k * T, x_ref - x, X[L.C0], abs(u) >= lim))
         x += T * command_velocity(max(-lim, min(lim, u)), kv, Ab, As)
@@ -308,7 +308,8 @@ def test_smc_sampled_loop_is_first_order_in_the_sample_period():
 
 def test_smc_law_sample_is_the_kernel_through_the_valve_inverse():
     """smc_law_sample: u = velocity_command(v) of smc_sample's demand (deadband inverse
-    off), the integral advanced by T e, and the sampler entries written as the PID's."""
+    off), the integral advanced by T e, and the sampler entries written as the PID's;
+    the acceleration fed forward is the one passed in."""
     cfg = apply_overrides(with_controller(presets.get("retuned"), "smc"), {
         "controller.sample_period": 1e-4, "controller.deadband_inverse": False,
         "controller.smc.acceleration_feedforward": 2e-3})
@@ -316,13 +317,12 @@ def test_smc_law_sample_is_the_kernel_through_the_valve_inverse():
     X = initial_state(cfg)
     S = sampler_state(cfg)
     X[L.C0] = 3e-5
-    t, x1d, dx1d, x1m = 0.01, -0.03, 0.02, -0.0302
-    from hydroknee.control.pid import reference_acceleration
-    v, s, I_next = smc_sample(x1d - x1m, 3e-5, dx1d, reference_acceleration(t, p), 2e-3,
+    t, x1d, dx1d, ddx1d, x1m = 0.01, -0.03, 0.02, -0.4, -0.0302
+    v, s, I_next = smc_sample(x1d - x1m, 3e-5, dx1d, ddx1d, 2e-3,
                               cfg.controller.smc.surface_bandwidth,
                               cfg.controller.smc.switching_gain,
                               cfg.controller.smc.boundary_layer, 1e-4, False)
-    st, u, z1 = smc_law_sample(t, x1d, dx1d, x1m, X, S, p)
+    st, u, z1 = smc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p)
     assert st == L.OK and z1 == x1m - x1d
     assert u == velocity_command(v, p[L.KV_CTRL], p[L.AB], p[L.AS])
     assert X[L.C0] == I_next == 3e-5 + 1e-4 * (x1d - x1m)
@@ -333,5 +333,4 @@ def test_smc_law_sample_is_the_kernel_through_the_valve_inverse():
     lam, K, phi = 20.0, 0.02, 1e-3
     assert s == pytest.approx(e + lam * 3e-5, rel=1e-14)
     sat = max(-1.0, min(1.0, s / phi))
-    assert v == pytest.approx(dx1d + 2e-3 * reference_acceleration(t, p) + lam * e + K * sat,
-                              rel=1e-14)
+    assert v == pytest.approx(dx1d + 2e-3 * ddx1d + lam * e + K * sat, rel=1e-14)

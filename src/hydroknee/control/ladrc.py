@@ -29,7 +29,7 @@ import numpy as np
 from .._jit import kernel
 from ..plant.valve import command_saturation, deadband
 from ..sim import layout as L
-from .pid import record_sample, reference_acceleration
+from .pid import record_sample
 from .valve_inverse import baseline_command, command_velocity
 
 
@@ -66,14 +66,15 @@ def eso_sample(z1, z2, v, y, F11, F12, F21, F22, GV1, GV2, GY1, GY2):
 
 
 @kernel
-def ladrc_law_sample(t, x1d, dx1d, x1m, X, S, p):
+def ladrc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
     """One sample of the LADRC law: the command and the ESO's update.
 
     The ESO's states are ``X[C0] = z1`` [m] and ``X[C1] = z2`` [m/s]; at the first sample
     ``z1`` starts at the measurement and ``z2`` at 0. The ESO is driven by the velocity
     of the command the valve receives: the command saturated at ``plant.command_limit``
     and, with the deadband inverse on, passed through the deadband (4) that the inverse
-    compensates.
+    compensates. ``x1d``, ``dx1d``, ``ddx1d`` [m, m/s, m/s^2] are the reference at the
+    sample time ``t`` [s] (:func:`hydroknee.sim.closed_loop.reference_at`).
 
     Returns
     -------
@@ -86,8 +87,7 @@ def ladrc_law_sample(t, x1d, dx1d, x1m, X, S, p):
     z1 = X[L.C0]
     z2 = X[L.C1]
     kv = p[L.KV_CTRL]
-    v = (dx1d + p[L.LADRC_KA] * reference_acceleration(t, p)
-         + p[L.LADRC_WC] * (x1d - z1) - z2)
+    v = dx1d + p[L.LADRC_KA] * ddx1d + p[L.LADRC_WC] * (x1d - z1) - z2
     u = baseline_command(v, p)  # (3), (4) inverted
     dbi = p[L.DBI] != 0.0
     lim = p[L.U_LIM]

@@ -122,7 +122,7 @@ def law_rates(X, x1d, dx1d, p, dX):
 
 
 @kernel
-def law_sample(t, x1d, dx1d, x1m, x2m, Pbm, Psm, X, S, p):
+def law_sample(t, x1d, dx1d, ddx1d, x1m, x2m, Pbm, Psm, X, S, p):
     """Sampled-data control: one sample of the law at the measurement, and the exact
     update of the controller's states over the sample period ``p[T_S]``.
 
@@ -139,8 +139,10 @@ def law_sample(t, x1d, dx1d, x1m, x2m, Pbm, Psm, X, S, p):
     ----------
     t : float
         Time of the sample [s].
-    x1d, dx1d : float
-        Desired rod position [m] and velocity [m/s] at the sample time.
+    x1d, dx1d, ddx1d : float
+        Desired rod position [m], velocity [m/s] and acceleration [m/s^2] at the sample
+        time (:func:`hydroknee.sim.closed_loop.reference_at`); the backstepping law
+        reads the first two, the baselines' feed-forward the acceleration too.
     x1m, x2m, Pbm, Psm : float
         Measured rod position [m], velocity [m/s] (read only under state feedback with
         ``sensor.velocity = "exact"``), chamber pressures [Pa].
@@ -169,11 +171,11 @@ def law_sample(t, x1d, dx1d, x1m, x2m, Pbm, Psm, X, S, p):
         return L.OK, u, x1m - x1d
     kind = p[L.CTRL_KIND]
     if kind == L.KIND_PID:
-        return pid_law_sample(t, x1d, dx1d, x1m, X, S, p)
+        return pid_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p)
     if kind == L.KIND_LADRC:
-        return ladrc_law_sample(t, x1d, dx1d, x1m, X, S, p)
+        return ladrc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p)
     if kind == L.KIND_SMC:
-        return smc_law_sample(t, x1d, dx1d, x1m, X, S, p)
+        return smc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p)
     T = p[L.T_S]
     use_hgo = p[L.OF] != 0.0 or p[L.VEL_MODE] == L.VEL_OBSERVER
     if use_hgo:

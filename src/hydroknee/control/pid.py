@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 
 from .._jit import kernel
-from ..reference import rod_reference
 from ..sim import layout as L
 from .valve_inverse import baseline_command
 
@@ -75,14 +74,6 @@ def windup_hold(e, u, limit, anti_windup):
 
 
 @kernel
-def reference_acceleration(t, p):
-    """The reference's rod acceleration d2x1d/dt2 at time ``t`` [m/s^2], through the
-    linkage's Jacobian and Hessian (:func:`hydroknee.reference.rod_reference`)."""
-    return rod_reference(t, p[L.Q_MEAN], p[L.Q_AMP], p[L.Q_FREQ], p[L.D5], p[L.D6],
-                         p[L.D7], p[L.Q_OFF])[2]
-
-
-@kernel
 def record_sample(S, x1m, u, x2c):
     """Write a baseline's sample into the sampler state ``S``: the measured position
     [m], the command [V], the velocity the law implies [m/s] (logged as ``x2_hat``), no
@@ -95,13 +86,15 @@ def record_sample(S, x1m, u, x2c):
 
 
 @kernel
-def pid_law_sample(t, x1d, dx1d, x1m, X, S, p):
+def pid_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
     """One sample of the PID law: the command and the update of its states.
 
     ``u = V(dx1d + ka d2x1d + kp e + ki I + kd D)`` with ``e = x1d - x1m`` and ``V`` the
     valve's inverse (:func:`~hydroknee.control.valve_inverse.velocity_command`), then
     the deadband inverse when ``controller.deadband_inverse`` is set. The states are in
     ``X[C0]`` (integral), ``X[C1]`` (filtered error rate) and ``X[C2]`` (last error).
+    ``x1d``, ``dx1d``, ``ddx1d`` [m, m/s, m/s^2] are the reference at the sample time
+    ``t`` [s] (:func:`hydroknee.sim.closed_loop.reference_at`).
 
     Returns
     -------
@@ -113,7 +106,7 @@ def pid_law_sample(t, x1d, dx1d, x1m, X, S, p):
     started = S[L.S_COUNT] > 0.0
     v_pid, D_new = pid_sample(e, X[L.C0], X[L.C1], X[L.C2], started, p[L.PID_KP],
                               p[L.PID_KI], p[L.PID_KD], p[L.PID_FA], T)
-    v = dx1d + p[L.PID_KA] * reference_acceleration(t, p) + v_pid
+    v = dx1d + p[L.PID_KA] * ddx1d + v_pid
     u = baseline_command(v, p)  # (3), (4) inverted
     hold = windup_hold(e, u, p[L.U_LIM], p[L.PID_AW] != 0.0)
     X[L.C0] = integrator_sample(X[L.C0], e, T, hold)
@@ -124,4 +117,4 @@ def pid_law_sample(t, x1d, dx1d, x1m, X, S, p):
 
 
 __all__ = ["pid_sample", "integrator_sample", "windup_hold", "pid_law_sample", "record_sample",
-           "derivative_filter_coefficient", "reference_acceleration"]
+           "derivative_filter_coefficient"]

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 from .._jit import kernel
 from ..sim import layout as L
-from .pid import integrator_sample, record_sample, reference_acceleration, windup_hold
+from .pid import integrator_sample, record_sample, windup_hold
 from .valve_inverse import baseline_command
 
 
@@ -83,7 +83,7 @@ def smc_sample(e, I, dx1d, d2x1d, ka, lam, K, phi, T, hold):
 
 
 @kernel
-def smc_law_sample(t, x1d, dx1d, x1m, X, S, p):
+def smc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
     """One sample of the sliding-mode law: the command and the update of its state.
 
     ``u = V(v)`` with ``v`` the velocity demand of :func:`smc_sample` and ``V`` the
@@ -91,6 +91,8 @@ def smc_law_sample(t, x1d, dx1d, x1m, X, S, p):
     the deadband inverse when ``controller.deadband_inverse`` is set. The integral of the
     error is ``X[C0]``; the integrator holds while the command is at
     ``plant.command_limit`` and the error pushes it further (``controller.smc.anti_windup``).
+    ``x1d``, ``dx1d``, ``ddx1d`` [m, m/s, m/s^2] are the reference at the sample time
+    ``t`` [s] (:func:`hydroknee.sim.closed_loop.reference_at`).
 
     Returns
     -------
@@ -100,7 +102,7 @@ def smc_law_sample(t, x1d, dx1d, x1m, X, S, p):
     T = p[L.T_S]
     e = x1d - x1m
     I = X[L.C0]
-    v, s, I_free = smc_sample(e, I, dx1d, reference_acceleration(t, p), p[L.SMC_KA],
+    v, s, I_free = smc_sample(e, I, dx1d, ddx1d, p[L.SMC_KA],
                               p[L.SMC_LAM], p[L.SMC_K], p[L.SMC_PHI], T, False)
     u = baseline_command(v, p)  # (3), (4) inverted
     hold = windup_hold(e, u, p[L.U_LIM], p[L.SMC_AW] != 0.0)

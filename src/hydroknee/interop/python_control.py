@@ -82,7 +82,7 @@ def controller_system(config: Config, name: str = "controller"):
         X[L.XP], X[L.VP], X[L.PB], X[L.PS] = y  # physical pressures: no clamp applies
         X[c:] = xc
         dX[c:] = np.nan  # a barrier violation or an end stop leaves them so
-        x1d, dx1d = reference_at(t, p)
+        x1d, dx1d, _ = reference_at(t, p)
         st, u, _, _, _ = law_rates(X, x1d, dx1d, p, dX)
         return u if st == L.OK else np.nan
 

@@ -90,14 +90,19 @@ def exogenous(t, p):
 
 @kernel
 def reference_at(t, p):
-    """Desired rod position [m] and velocity [m/s] at time ``t``."""
+    """Desired rod motion ``(x1d [m], dx1d/dt [m/s], d2x1d/dt2 [m/s^2])`` at time ``t``.
+
+    The one evaluation of the reference that every law reads: section 4's sinusoid
+    (``p[REF_KIND] = REF_SINE``) through the linkage map by the chain rule
+    (:func:`hydroknee.reference.rod_reference_phase`), or a table's spline
+    (:func:`rod_reference_table`). :func:`exogenous` evaluates the same functions for
+    the plant's time inputs, sharing the sinusoid's phase with the disturbances.
+    """
     if p[L.REF_KIND] == L.REF_TABLE:
-        x1d, dx1d, _ = rod_reference_table(t, p)
-        return x1d, dx1d
+        return rod_reference_table(t, p)
     w = 2.0 * np.pi * p[L.Q_FREQ]
-    x1d, dx1d, _ = rod_reference_phase(np.sin(w * t), np.cos(w * t), w, p[L.Q_MEAN],
-                                       p[L.Q_AMP], p[L.D5], p[L.D6], p[L.D7], p[L.Q_OFF])
-    return x1d, dx1d
+    return rod_reference_phase(np.sin(w * t), np.cos(w * t), w, p[L.Q_MEAN], p[L.Q_AMP],
+                               p[L.D5], p[L.D6], p[L.D7], p[L.Q_OFF])
 
 
 @kernel
@@ -373,16 +378,17 @@ def plant_steps(X, u, p, rand, step_start, n, n_steps, hold_steps):
 
 
 @kernel
-def sample_controller(t, X, S, p, noise, x1d, dx1d):
-    """One sample of the sampled-data controller at time ``t``: measure, evaluate the
-    law and advance
-    its states (:func:`hydroknee.control.law.law_sample`), and pass the command through
+def sample_controller(t, X, S, p, noise):
+    """One sample of the sampled-data controller at time ``t``: evaluate the reference
+    (:func:`reference_at`, once per sample), measure, evaluate the law and advance its
+    states (:func:`hydroknee.control.law.law_sample`), and pass the command through
     the delay line of ``p[DELAY]`` samples to the valve (``S[S_UVALVE]``; the valve
     receives 0 V until the first command arrives). Returns the law's status, or
     ``NON_FINITE`` for a command that is not finite."""
     k = int(S[L.S_COUNT])
+    x1d, dx1d, ddx1d = reference_at(t, p)
     x1m, x2m, Pbm, Psm = measure(X, noise, k, p)
-    st, u, _ = law_sample(t, x1d, dx1d, x1m, x2m, Pbm, Psm, X, S, p)
+    st, u, _ = law_sample(t, x1d, dx1d, ddx1d, x1m, x2m, Pbm, Psm, X, S, p)
     if st != L.OK:
         return st
     if not np.isfinite(u):
@@ -521,7 +527,7 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, hold_s
         if sampled:
             st = L.OK
             if step % N == 0 and step < n_steps:
-                st = sample_controller(t, X, S, p, noise, x1d, dx1d)
+                st = sample_controller(t, X, S, p, noise)
             u = S[L.S_UCMD]
             u_v = S[L.S_UVALVE]
             x2c = S[L.S_X2C]

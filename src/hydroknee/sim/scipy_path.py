@@ -356,7 +356,7 @@ def solve_ivp_sampled(config: Config, *, method: str = "DOP853", rtol: float = 1
     """
     from ..disturbance import random_samples
     from ..sensors import noise_samples
-    from .closed_loop import disturbances_at, plant_rhs, reference_at, sample_controller
+    from .closed_loop import disturbances_at, plant_rhs, sample_controller
     from .packing import n_samples, sample_steps, sampler_state
 
     N = sample_steps(config)
@@ -388,8 +388,7 @@ def solve_ivp_sampled(config: Config, *, method: str = "DOP853", rtol: float = 1
     event, nfev = None, 0
     for k in range(-(-steps // N)):
         first = k * N
-        x1d, dx1d = reference_at(first * dt, p)
-        st = sample_controller(first * dt, X, S, p, noise, x1d, dx1d)
+        st = sample_controller(first * dt, X, S, p, noise)
         if st != L.OK:
             event = L.EVENTS[int(st)]
             break
