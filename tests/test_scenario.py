@@ -385,7 +385,7 @@ def test_pid_and_ladrc_keys_are_three_part_dotted_keys():
                    "controller.pid.acceleration_feedforward", "controller.pid.anti_windup"]
     assert [k for k in keys if k.startswith("controller.ladrc.")] == [
         "controller.ladrc.controller_bandwidth", "controller.ladrc.observer_bandwidth",
-        "controller.ladrc.acceleration_feedforward"]
+        "controller.ladrc.acceleration_feedforward", "controller.ladrc.observer"]
     assert not any(k.startswith(("controller.pid_", "controller.ladrc_")) for k in keys)
     # the sub-tables follow every plain key of [controller]
     ctrl = [k for k in keys if k.startswith("controller.")]

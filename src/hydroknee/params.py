@@ -200,6 +200,11 @@ class LadrcParams(_Record):
     acceleration_feedforward: float = Field(
         0.0, ge=0, description="ka: the LADRC's velocity demand leads by ka times the "
         "reference's rod acceleration [s]")
+    observer: Literal["current", "prediction"] = Field(
+        "current", description="sampled form of the extended state observer: \"current\" "
+        "(corrected by the sample's measurement before the command, Miklosovic, Radke & "
+        "Gao 2006) or \"prediction\" (the continuous observer's zero-order hold, updated "
+        "after the command: the command uses an estimate one sample old)")
 
 
 class SmcParams(_Record):

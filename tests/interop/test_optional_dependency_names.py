@@ -15,8 +15,9 @@ import pytest
 
 TESTS = Path(__file__).resolve().parents[1]
 
-#: Import names of the optional dependencies (pyproject.toml, [bench]).
-OPTIONAL = ("control",)
+#: Import names of the optional dependencies (pyproject.toml, [bench] and [test]'s
+#: pyadrc).
+OPTIONAL = ("control", "pyadrc")
 
 
 @pytest.mark.parametrize("name", OPTIONAL)

@@ -7,15 +7,35 @@ the velocity the valve's nominal model gives the command
 (:func:`~hydroknee.control.valve_inverse.command_velocity`, steady flows (3); ``b0`` is
 that model's gain ``kv/Ab`` or ``kv/As``) and ``f`` the total disturbance: the deadband,
 the load, leakage, compressibility and every model error. A second-order extended state
-observer (ESO) estimates ``z1 ~ x1`` and ``z2 ~ f``:
-
-    dz1/dt = z2 + v + beta1 (x1 - z1),   dz2/dt = beta2 (x1 - z1),
-
-with the bandwidth parameterisation ``beta1 = 2 omega_o``, ``beta2 = omega_o^2`` (a
-double pole of the estimation error at ``-omega_o``). The law cancels the estimate and
-closes a first-order loop of bandwidth ``omega_c``:
+observer (ESO) estimates ``z1 ~ x1`` and ``z2 ~ f``, its estimation error with a double
+pole at ``-omega_o`` (``exp(-omega_o T)`` per sample of period ``T``). The law cancels
+the estimate and closes a first-order loop of bandwidth ``omega_c``:
 
     v = dx1d + ka d2x1d + omega_c (x1d - z1) - z2.
+
+The ESO is sampled in one of two forms (``controller.ladrc.observer``):
+
+- ``"current"`` (the default): the current discrete ESO of Miklosovic, Radke & Gao
+  (2006), the standard discrete LADRC. At sample ``k`` the prediction ``zbar`` is
+  corrected by the measurement ``y_k`` before the command is computed,
+
+      zhat = zbar + L (y_k - zbar1),   L = [1 - beta^2, (1 - beta)^2 / T],
+
+  and then predicted over the period by the model's exact discretisation,
+  ``zbar <- Phi zhat + Gamma v`` with ``Phi = [[1, T], [0, 1]]``, ``Gamma = [T, 0]``
+  (``v`` held, ``f`` constant). The error ``x - zhat`` evolves by ``(I - L C) Phi``,
+  whose double eigenvalue is ``beta = exp(-omega_o T)``.
+- ``"prediction"``: the zero-order-hold discretisation of the continuous ESO
+  ``dz1/dt = z2 + v + 2 omega_o (x1 - z1)``, ``dz2/dt = omega_o^2 (x1 - z1)``, updated
+  after the command: the command at ``t_k`` uses an estimate that has not seen
+  ``y_k``, one sample late. On the signals of a closed-loop run of the physical preset
+  (1 kHz) its position estimate is about 0.1 mm from the rod whatever ``omega_o``; the
+  current form's is closer by a factor that grows with ``omega_o T``
+  (``tests/control-laws/test_ladrc_observer.py``).
+
+Both are one kernel (:func:`ladrc_law_sample`): the correction gain ``L`` (zero for the
+prediction form) and the update ``z <- F z + G [v, y]`` are data in the parameter
+vector (:func:`eso_sample_constants`).
 
 This replaces the third-order ESO of a second-order model (``d2x1/dt2 = b0 u + f``), whose
 ``b0`` a flow-controlled actuator does not have: the command sets the velocity, not the
@@ -32,9 +52,13 @@ from ..sim import layout as L
 from .pid import record_sample
 from .valve_inverse import baseline_command, command_velocity
 
+#: The ESO's sampled forms (``controller.ladrc.observer``).
+OBSERVER_FORMS = ("current", "prediction")
+
 
 def eso_sample_matrices(omega_o: float, T: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(F, G)`` of the zero-order-hold discretisation of the ESO over ``T`` [s].
+    """``(F, G)`` of the zero-order-hold discretisation of the ESO over ``T`` [s] (the
+    prediction form).
 
     The ESO is ``dz/dt = A z + B [v, x1]`` with ``A = [[-2 w, 1], [-w^2, 0]]`` and
     ``B = [[1, 2 w], [0, w^2]]`` (``w = omega_o``). ``A + w I`` is nilpotent, so
@@ -56,9 +80,68 @@ def eso_sample_matrices(omega_o: float, T: float) -> tuple[np.ndarray, np.ndarra
     return F, G
 
 
+def eso_current_gains(omega_o: float, T: float) -> np.ndarray:
+    """Correction gains ``L = [1 - beta^2, (1 - beta)^2 / T]`` of the current discrete
+    ESO, ``beta = exp(-omega_o T)`` (Miklosovic, Radke & Gao 2006).
+
+    With ``Phi = [[1, T], [0, 1]]`` and ``C = [1, 0]``, the error matrix ``(I - L C) Phi
+    = [[1 - l1, (1 - l1) T], [-l2, 1 - l2 T]]`` has determinant ``1 - l1`` and trace
+    ``2 - l1 - l2 T``; setting them to ``beta^2`` and ``2 beta`` (a double eigenvalue
+    ``beta``) gives ``L``.
+
+    Returns
+    -------
+    ndarray
+        ``[l1 [-], l2 [1/s]]``.
+    """
+    beta = np.exp(-float(omega_o) * T)
+    return np.array([1.0 - beta * beta, (1.0 - beta) ** 2 / T])
+
+
+def eso_sample_constants(omega_o: float, T: float, form: str = "current"
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What :func:`ladrc_law_sample` reads of the ESO in either form.
+
+    Parameters
+    ----------
+    omega_o : float
+        Observer bandwidth [rad/s].
+    T : float
+        Sample period [s].
+    form : {"current", "prediction"}
+        ``controller.ladrc.observer``.
+
+    Returns
+    -------
+    (F, G, Lc)
+        The update ``z <- F z + G [v, y]`` after the command (``G``'s columns for the
+        velocity ``v`` and the measurement ``y``) and the correction gain ``Lc`` applied
+        before it: for the current form ``F = Phi``, ``G = [[T, 0], [0, 0]]`` and
+        ``Lc`` of :func:`eso_current_gains`; for the prediction form
+        :func:`eso_sample_matrices` and ``Lc = 0``.
+    """
+    if form == "prediction":
+        F, G = eso_sample_matrices(omega_o, T)
+        return F, G, np.zeros(2)
+    if form != "current":
+        raise ValueError(f"controller.ladrc.observer = {form!r}: expected one of "
+                         f"{', '.join(map(repr, OBSERVER_FORMS))}")
+    F = np.array([[1.0, T], [0.0, 1.0]])
+    G = np.array([[T, 0.0], [0.0, 0.0]])
+    return F, G, eso_current_gains(omega_o, T)
+
+
+@kernel
+def eso_correct(z1, z2, y, L1, L2):
+    """The estimate corrected by the measurement ``y`` [m]: ``z + L (y - z1)``
+    (:func:`eso_current_gains`; ``L = 0``: the prediction form, ``z`` unchanged)."""
+    innovation = y - z1
+    return z1 + L1 * innovation, z2 + L2 * innovation
+
+
 @kernel
 def eso_sample(z1, z2, v, y, F11, F12, F21, F22, GV1, GV2, GY1, GY2):
-    """The ESO's state one sample later, ``F z + G [v, y]`` (:func:`eso_sample_matrices`),
+    """The ESO's state one sample later, ``F z + G [v, y]`` (:func:`eso_sample_constants`),
     for the velocity ``v`` [m/s] the applied command gives and the measured position
     ``y`` [m], both held over the period."""
     return (F11 * z1 + F12 * z2 + GV1 * v + GY1 * y,
@@ -67,14 +150,19 @@ def eso_sample(z1, z2, v, y, F11, F12, F21, F22, GV1, GV2, GY1, GY2):
 
 @kernel
 def ladrc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
-    """One sample of the LADRC law: the command and the ESO's update.
+    """One sample of the LADRC law: the ESO's correction, the command and the ESO's
+    update.
 
-    The ESO's states are ``X[C0] = z1`` [m] and ``X[C1] = z2`` [m/s]; at the first sample
-    ``z1`` starts at the measurement and ``z2`` at 0. The ESO is driven by the velocity
-    of the command the valve receives: the command saturated at ``plant.command_limit``
-    and, with the deadband inverse on, passed through the deadband (4) that the inverse
-    compensates. ``x1d``, ``dx1d``, ``ddx1d`` [m, m/s, m/s^2] are the reference at the
-    sample time ``t`` [s] (:func:`hydroknee.sim.closed_loop.reference_at`).
+    The ESO's states are ``X[C0] = z1`` [m] and ``X[C1] = z2`` [m/s], the estimate
+    before this sample's measurement; at the first sample ``z1`` starts at the
+    measurement and ``z2`` at 0. The estimate is corrected by the measurement
+    (:func:`eso_correct`, the current form; no change in the prediction form), the
+    command computed from it, and the ESO advanced over the period (:func:`eso_sample`)
+    by the velocity of the command the valve receives: the command saturated at
+    ``plant.command_limit`` and, with the deadband inverse on, passed through the
+    deadband (4) that the inverse compensates. ``x1d``, ``dx1d``, ``ddx1d`` [m, m/s,
+    m/s^2] are the reference at the sample time ``t`` [s]
+    (:func:`hydroknee.sim.closed_loop.reference_at`).
 
     Returns
     -------
@@ -84,8 +172,7 @@ def ladrc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
     if S[L.S_COUNT] == 0.0:
         X[L.C0] = x1m
         X[L.C1] = 0.0
-    z1 = X[L.C0]
-    z2 = X[L.C1]
+    z1, z2 = eso_correct(X[L.C0], X[L.C1], x1m, p[L.ESO_L1], p[L.ESO_L2])
     kv = p[L.KV_CTRL]
     v = dx1d + p[L.LADRC_KA] * ddx1d + p[L.LADRC_WC] * (x1d - z1) - z2
     u = baseline_command(v, p)  # (3), (4) inverted
@@ -105,4 +192,5 @@ def ladrc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
     return L.OK, u, x1m - x1d
 
 
-__all__ = ["eso_sample_matrices", "eso_sample", "ladrc_law_sample"]
+__all__ = ["OBSERVER_FORMS", "eso_sample_matrices", "eso_current_gains",
+           "eso_sample_constants", "eso_correct", "eso_sample", "ladrc_law_sample"]

@@ -25,13 +25,19 @@ from __future__ import annotations
  LADRC_WC, LADRC_KA, ESO_F11, ESO_F12, ESO_F21, ESO_F22, ESO_GV1, ESO_GV2, ESO_GY1,
  ESO_GY2, REF_KIND, REF_N, REF_T0, REF_PERIOD,
  M_CTRL, BETA_CTRL, B_UP_CTRL, B_LO_CTRL,
- SMC_LAM, SMC_K, SMC_PHI, SMC_KA, SMC_AW) = range(128)
-N_PARAMS = 128
+ SMC_LAM, SMC_K, SMC_PHI, SMC_KA, SMC_AW,
+ ESO_L1, ESO_L2) = range(130)
+N_PARAMS = 130
 
 #: ``p[M_CTRL]``, ``p[BETA_CTRL]``, ``p[B_UP_CTRL]``, ``p[B_LO_CTRL]`` and ``p[KV_CTRL]``
 #: are the controller's model of the plant (``controller.mass``, ``bulk_modulus``,
 #: ``deadband_upper``, ``deadband_lower``, ``valve_gain``): the laws read these, the
 #: plant ``M``, ``BETA_E``, ``B_UP``, ``B_LO``, ``KV``. By default they are equal.
+
+#: ``p[ESO_F11:ESO_GY2+1]``, ``p[ESO_L1]``, ``p[ESO_L2]``: the LADRC's observer in the
+#: form ``controller.ladrc.observer`` chose, as data
+#: (:func:`hydroknee.control.ladrc.eso_sample_constants`): the correction gains (zero in
+#: the prediction form) and the update after the command.
 
 #: ``p[CTRL_KIND]``: the law (``controller.kind``): the backstepping law of section 3,
 #: PID with feed-forward (:mod:`hydroknee.control.pid`), linear ADRC

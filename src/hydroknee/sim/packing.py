@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..control.disturbance_observer import dob_sample_constant
-from ..control.ladrc import eso_sample_matrices
+from ..control.ladrc import eso_sample_constants
 from ..control.pid import derivative_filter_coefficient
 from ..control.rbf import rbf_constants, rbf_sample_constants
 from ..observers.high_gain import hgo_sample_matrices
@@ -54,9 +54,10 @@ def pack(config: Config) -> np.ndarray:
     else:  # continuous control: the rates of (27), (38), (51) are used instead
         e_dob, w_a, w_b, F, G = 0.0, 0.0, 0.0, np.zeros((2, 2)), np.zeros(2)
     if N > 0 and ct.kind == "ladrc":
-        F_eso, G_eso = eso_sample_matrices(ct.ladrc.observer_bandwidth, T)
+        F_eso, G_eso, L_eso = eso_sample_constants(ct.ladrc.observer_bandwidth, T,
+                                                   ct.ladrc.observer)
     else:
-        F_eso, G_eso = np.zeros((2, 2)), np.zeros((2, 2))
+        F_eso, G_eso, L_eso = np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2)
     pid_a = derivative_filter_coefficient(ct.pid.derivative_filter, T) if N > 0 else 0.0
     backstepping = not ct.open_loop and ct.kind == "backstepping"
     sn = config.sensor
@@ -114,7 +115,7 @@ def pack(config: Config) -> np.ndarray:
         L.LADRC_WC: ct.ladrc.controller_bandwidth, L.LADRC_KA: ct.ladrc.acceleration_feedforward,
         L.ESO_F11: F_eso[0, 0], L.ESO_F12: F_eso[0, 1], L.ESO_F21: F_eso[1, 0],
         L.ESO_F22: F_eso[1, 1], L.ESO_GV1: G_eso[0, 0], L.ESO_GV2: G_eso[1, 0],
-        L.ESO_GY1: G_eso[0, 1], L.ESO_GY2: G_eso[1, 1],
+        L.ESO_GY1: G_eso[0, 1], L.ESO_GY2: G_eso[1, 1], L.ESO_L1: L_eso[0], L.ESO_L2: L_eso[1],
         L.M_CTRL: model["mass"], L.BETA_CTRL: model["bulk_modulus"],
         L.B_UP_CTRL: model["deadband_upper"], L.B_LO_CTRL: model["deadband_lower"],
         L.SMC_LAM: ct.smc.surface_bandwidth, L.SMC_K: ct.smc.switching_gain,
