@@ -107,6 +107,15 @@ BAD_INPUTS = [
      ["simulate", *SHORT, "--set", "controller.sample_period=0.03", "--set", "sim.dt=1e-5"],
      ["controller.sample_period = 0.03", "unstable", "controller.k3 = 100 1/s", "is 3,",
       "< 0.012 s"]),
+    # the retuned gains at 10 kHz with one sample of delay (the sampled-data recipe of the
+    # README before it moved to 25 kHz): k3 = 6073 1/s is the fastest loop; one sample of
+    # delay, bound kT = 2 sin(pi/6) = 1, refused from 0.6: T < 0.6 / 6073 = 9.880e-5 s
+    ("sample-period-10khz-one-sample-late", "args",
+     ["simulate", *SHORT, "--controller", "sf", "--preset", "retuned",
+      "--set", "controller.sample_period=1e-4", "--set", "controller.delay_samples=1",
+      "--set", "sim.dt=auto"],
+     ["controller.sample_period = 0.0001", "unstable", "controller.k3 = 6073 1/s",
+      "1 sample of delay", "< 9.88e-05 s"]),
     ("sample-period-not-a-multiple", "set", ["controller.sample_period=1.5e-5"],
      ["controller.sample_period = 1.5e-05", "whole multiple of simulation.dt = 1e-05 s"]),
     ("delay-negative", "set", ["controller.delay_samples=-1"],
@@ -771,3 +780,47 @@ def test_ladder_runs_the_baselines_too(tmp_path):
     assert len(metrics["rows"]) == 7 * 3
     bad = _run(["ladder", "--quiet", "--controllers", "pid,mpc", "--out", str(tmp_path / "x")])
     assert bad.exit_code == 2 and "'mpc'" in bad.stderr
+
+
+# ---- the README's recipes -------------------------------------------------------------------
+
+def _readme_command(comment: str) -> list[str]:
+    """The README command that follows the comment line starting with ``comment``, its
+    continuation lines joined, as an argument list (without the program name)."""
+    import shlex
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    with open(os.path.join(root, "README.md")) as fh:
+        lines = fh.read().splitlines()
+    i = next(n for n, line in enumerate(lines) if line.startswith(comment))
+    while lines[i].startswith("#"):
+        i += 1
+    text = ""
+    while True:
+        text += lines[i].rstrip().removesuffix("\\") + " "
+        if not lines[i].rstrip().endswith("\\"):
+            break
+        i += 1
+    argv = shlex.split(text)
+    assert argv[0] == "hydroknee"
+    return argv[1:]
+
+
+def test_readme_sampled_data_recipe_runs_and_tracks_as_the_default():
+    """The README's sampled-data recipe runs as written (exit 0, no warning) and shows
+    what its comment says: the law at 25 kHz, one sample late, on a 1 um encoder tracks
+    as the default law sampled at 100 kHz does. Oracle: the limit of a fast sampler, the
+    default run of the same controller, gains and horizon; the comment's 0.072 mm is
+    that run's settled RMS error to its two digits."""
+    args = _readme_command("# sampled-data control")
+    assert "controller.sample_period=4e-5" in args and "controller.delay_samples=1" in args
+    res = _run([*args, "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert "warning" not in res.stderr, res.stderr
+    metrics = json.loads(res.stdout)
+    assert metrics["dt_check"]["error_estimate"] <= 1e-6
+    default = simulate(presets.get("retuned").model_copy(update={
+        "sim": presets.get("retuned").sim.model_copy(update={"duration": 2.0})}), "sf")
+    assert default.metrics["rms_z1_settled"] == pytest.approx(7.2e-5, abs=0.05e-5)
+    assert metrics["rms_z1_settled"] == pytest.approx(default.metrics["rms_z1_settled"],
+                                                      rel=0.01)
