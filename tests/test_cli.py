@@ -824,3 +824,30 @@ def test_readme_sampled_data_recipe_runs_and_tracks_as_the_default():
     assert default.metrics["rms_z1_settled"] == pytest.approx(7.2e-5, abs=0.05e-5)
     assert metrics["rms_z1_settled"] == pytest.approx(default.metrics["rms_z1_settled"],
                                                       rel=0.01)
+
+
+def test_fidelity_recipe_repeats_a_rung_of_the_ladder(tmp_path):
+    """docs/fidelity.md: "repeat any rung with hydroknee simulate --scenario
+    rungs/3-orifice.toml --controller sf". The rung's scenario, as the ladder writes it
+    (10 s, the physical preset's plant step chosen automatically at T = 1e-5 s), runs
+    (exit 0); the memory check once assumed the smallest automatic step and refused it
+    for 11 GiB."""
+    from hydroknee import provenance as prov
+    from hydroknee.experiments.ladder import LADDER_DURATION, rung_configs
+    from hydroknee.scenario import Scenario
+
+    doc = open(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                            "docs", "fidelity.md")).read()
+    assert "hydroknee simulate --scenario rungs/3-orifice.toml --controller sf" in doc
+    top = presets.get("physical")
+    top = top.model_copy(update={"sim": top.sim.model_copy(update={"duration": LADDER_DURATION})})
+    rung = tmp_path / "rungs" / "3-orifice.toml"
+    rung.parent.mkdir()
+    rung.write_text(prov.scenario_text(Scenario.from_config(rung_configs(top)[2],
+                                                            preset="physical"), "rung 3"))
+    res = _run(["simulate", "--scenario", str(rung), "--controller", "sf", "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert "GiB" not in res.stderr
+    metrics = json.loads(res.stdout)
+    assert metrics["simulated_time"] == pytest.approx(LADDER_DURATION)
+    assert metrics["dt"] == 1e-5

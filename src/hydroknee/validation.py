@@ -30,7 +30,10 @@ the allowed range and the reason:
 - ``step_horizon``: ``dt <= duration``;
 - ``step_time_scale``: ``dt`` against the fastest time scale of the closed loop (see
   :func:`time_scales`), ``dt <= DT_SAFETY / omega_max``;
-- ``run_memory``: the memory the run's arrays would take;
+- ``run_memory``: the memory the run's arrays would take at its plant step; for
+  ``simulation.dt = "auto"`` at the largest step the chooser may take, its first
+  candidate (:func:`memory_problem`; the chooser refuses a smaller step that does not
+  fit);
 - ``sample_period_multiple``, ``sampling_needs_a_period``, ``sampled_law_stability``:
   the sampled-data controller's period, delay and sensor model;
 - ``valve_orifice``: the orifice valve's supply above its tank, a rated flow, a command
@@ -788,32 +791,62 @@ def _baseline_sampling(ctx: _Context) -> list[Problem]:
 
 
 def _run_memory(ctx: _Context) -> list[Problem]:
-    from .sim.step import MAX_SUBSTEPS
-
     sc = ctx.scenario
-    sim, hold = sc.simulation, sc.disturbance.hold_steps
-    T = sc.controller.sample_period
+    sim, T = sc.simulation, sc.controller.sample_period
     if sim.dt == "auto" and not T > 0.0:
         return []  # no automatic step under continuous control: auto_step reports it
-    # the automatic step's memory is bounded by its smallest candidate
-    dt = T / MAX_SUBSTEPS if sim.dt == "auto" else sim.dt
+    problem = memory_problem(sc.config(), None if sim.dt == "auto" else sim.dt)
+    return [] if problem is None else [problem]
+
+
+def memory_problem(config, dt: float | None = None) -> Problem | None:
+    """The memory problem of a run at the plant step ``dt``, or ``None`` if it fits.
+
+    Parameters
+    ----------
+    config : Config
+    dt : float, optional
+        The plant step [s]; default: ``simulation.dt``, and for ``"auto"`` the step the
+        chooser tries first (:func:`hydroknee.sim.step.first_candidate`), the largest it
+        may take. Memory grows as the step shrinks, so a run that does not fit at that
+        step fits at none; the chooser itself refuses a smaller step that does not fit
+        (:func:`hydroknee.sim.step.resolve_step`).
+
+    Returns
+    -------
+    Problem or None
+        On ``simulation.duration``: the memory the random samples, the sensor noise
+        and the log of the run would take, against :data:`MAX_RUN_BYTES`.
+    """
+    sim, hold = config.sim, config.disturbance.hold_steps
+    T = config.controller.sample_period
+    first = dt is None and sim.dt == "auto"
+    if first:
+        from .sim.step import first_candidate
+
+        N = first_candidate(config)
+        dt = T / N
+        at = f"dt = {dt!r} s (T/{N}, the automatic step's largest candidate)"
+    else:
+        dt = sim.dt if dt is None else dt
+        at = f"dt = {dt!r} s"
     ratio = np.float64(sim.duration) / np.float64(dt)
     steps = max(1.0, float(np.round(ratio))) if ratio < 1e15 else float(ratio)
     # numpy division, as for ratio: a denormal period underflows dt to 0 without raising
-    noise = 3.0 / max(1.0, float(np.float64(T) / np.float64(dt))) if has_noise(sc.sensor) \
-        else 0.0
+    noise = 3.0 / max(1.0, float(np.float64(T) / np.float64(dt))) \
+        if has_noise(config.sensor) else 0.0
     need = _run_bytes(steps, hold, sim.log_every, noise)
     if need <= MAX_RUN_BYTES:
-        return []
+        return None
     per_second = _run_bytes(max(1.0, float(1.0 / np.float64(dt))), hold, sim.log_every,
                             noise)
-    return [Problem(
+    return Problem(
         "simulation.duration", sim.duration,
-        f"<= {MAX_RUN_BYTES / per_second:.4g} s at dt = {dt!r} s, log_every = "
+        f"<= {MAX_RUN_BYTES / per_second:.4g} s at {at}, log_every = "
         f"{sim.log_every}, hold_steps = {hold}",
         f"{steps:.4g} steps would need about {need / 2 ** 30:.3g} GiB for the random samples, "
         f"the sensor noise and the log (limit {MAX_RUN_BYTES / 2 ** 30:.3g} GiB); raise log_every or "
-        "disturbance.hold_steps, or shorten the run")]
+        "disturbance.hold_steps, or shorten the run")
 
 
 def _valve_orifice(ctx: _Context) -> list[Problem]:
@@ -953,8 +986,8 @@ CHECKS: tuple[Check, ...] = (
     Check("step_horizon", _TIME_KEYS, _step_horizon),
     Check("step_time_scale", ("simulation.dt", "initial.rod_position") + _PLANT_KEYS,
           _step_time_scale),
-    Check("run_memory", _TIME_KEYS + ("simulation.log_every", "disturbance.hold_steps"),
-          _run_memory),
+    Check("run_memory", _TIME_KEYS + ("simulation.log_every", "disturbance.hold_steps",
+                                      "controller.sample_period"), _run_memory),
     Check("sample_period_multiple", ("controller.sample_period", "simulation.dt"),
           _sample_period_multiple),
     Check("sampling_needs_a_period", ("controller.sample_period", "controller.delay_samples",
@@ -1093,6 +1126,7 @@ def validate(scenario: Scenario, controllers=None, strict: bool | None = None) -
 
 __all__ = ["SAMPLED_ERROR_FRACTION", "SAMPLED_WARNING_FRACTION", "OBSERVER_SAMPLE_LIMIT",
            "CHECKS", "Check", "check", "load_validated", "validate", "time_scales",
+           "memory_problem", "MAX_RUN_BYTES",
            "sampled_law_limit", "sampled_stability_bound",
            "selected_controllers", "split", "ScenarioWarning", "DT_SAFETY", "STABILITY_STATE",
            "STABILITY_OUTPUT"]

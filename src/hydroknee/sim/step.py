@@ -10,7 +10,10 @@ samples, so ``dt`` is a choice of accuracy, not of the controller. ``"auto"`` pi
 3. it is checked by step doubling over the first :data:`CHECK_SAMPLES` samples (or the
    whole run, if shorter): the run at ``dt`` and at ``dt/2`` are compared at the sample
    times, and twice the largest difference in rod position must not exceed
-   ``simulation.tolerance``; otherwise ``dt`` is halved and checked again. Twice the
+   ``simulation.tolerance``; otherwise ``dt`` is halved and checked again. A candidate
+   whose whole run would not fit in memory
+   (:func:`hydroknee.validation.memory_problem`) ends the search: smaller ones need
+   more. Twice the
    difference is the error estimate of a first-order method, and an upper estimate for
    any higher order: RK4 is fourth order on the plant alone when its right-hand side is
    smooth (tests/sim/test_sampled.py), but the valve's flow branches switch at zero
@@ -68,11 +71,13 @@ def resolve_step(config: Config) -> tuple[Config, dict | None]:
     Raises
     ------
     StepError
-        When no candidate down to ``T / MAX_SUBSTEPS`` meets the tolerance, or the
-        configuration is not sampled-data control.
+        When no candidate down to ``T / MAX_SUBSTEPS`` meets the tolerance, or the first
+        that would meet it is reached only through one whose run does not fit in memory,
+        or the configuration is not sampled-data control.
     """
     if config.sim.dt != "auto":
         return config, None
+    from ..validation import memory_problem
     from .simulate import simulate
 
     T = config.controller.sample_period
@@ -84,6 +89,13 @@ def resolve_step(config: Config) -> tuple[Config, dict | None]:
     N = first_candidate(config)
     tried = []
     while N <= MAX_SUBSTEPS:
+        too_large = memory_problem(config, T / N)
+        if too_large is not None:  # smaller steps need more: none of them fits either
+            estimates = ", ".join(f"{t['error_estimate']:.3g}" for t in tried)
+            before = (f" (the larger steps tried estimate {estimates} m against "
+                      f"simulation.tolerance = {tol!r} m)" if tried else "")
+            raise StepError(f"the plant step T/{N} = {T / N:.3g} s would not fit in memory"
+                            f"{before}: {too_large}")
         coarse = _sample_positions(simulate, config, T / N, N, horizon)
         fine = _sample_positions(simulate, config, T / (2 * N), 2 * N, horizon)
         if coarse is not None and fine is not None and coarse.shape == fine.shape:
