@@ -851,3 +851,38 @@ def test_fidelity_recipe_repeats_a_rung_of_the_ladder(tmp_path):
     metrics = json.loads(res.stdout)
     assert metrics["simulated_time"] == pytest.approx(LADDER_DURATION)
     assert metrics["dt"] == 1e-5
+
+
+def test_reference_show_shows_the_valve_that_simulate_refuses_as_too_small(tmp_path,
+                                                                           repo_cwd):
+    """The orifice valve too small for the gait: simulate refuses it and points to
+    `hydroknee reference show`, which must then show it (that is when it is needed).
+    Oracle: the orifice flow QN x sqrt(dp/dpN) is proportional to the rated flow QN and
+    the steady pressures of the margin do not depend on QN (the drops' ratio is tau^2),
+    so the margin at QN = 2e-4 m^3/s is the shipped valve's (20 L/min) times
+    2e-4 / (20/60000) = 0.6."""
+    gait = "scenarios/gait/gait-physical.toml"
+    small = ["--set", "plant.rated_flow=2e-4"]
+    refused = _run(["simulate", *SHORT, "--scenario", gait, *small])
+    assert refused.exit_code == 2
+    assert "plant.supply_pressure" in refused.stderr and "margin >= 1" in refused.stderr
+    assert "hydroknee reference show" in refused.stderr
+    shown = {}
+    for name, extra in (("shipped", []), ("small", small)):
+        out = tmp_path / name
+        res = _run(["reference", "show", "--scenario", gait, *extra, "--out", str(out)])
+        assert res.exit_code == 0, res.output
+        shown[name] = json.loads((out / "margins.json").read_text())["flow"]
+        shown[name + "-text"] = res.stdout
+    for label in ("extend", "retract"):
+        assert shown["small"][label]["min_margin"] == pytest.approx(
+            shown["shipped"][label]["min_margin"] * 2e-4 / (20 / 60000), rel=1e-9)
+    assert shown["small"]["retract"]["min_margin"] < 1.0 < shown["shipped"]["retract"][
+        "min_margin"]
+    assert "retract: " in shown["small-text"] and "below 1" in shown["small-text"]
+    assert "below 1" not in shown["shipped-text"]
+    # what it evaluates is still checked: a reference beyond the stroke exits 2
+    beyond = _run(["reference", "show", "--scenario", gait, "--set", "reference.offset=120",
+                   "--out", str(tmp_path / "beyond")])
+    assert beyond.exit_code == 2 and "end stop of chamber s" in beyond.stderr
+    assert not (tmp_path / "beyond").exists()

@@ -440,3 +440,21 @@ def test_memory_of_the_automatic_step_is_checked_at_the_step_the_chooser_tries_f
     assert problem.key == "simulation.duration"
     assert problem.allowed.startswith(f"<= {limit:.4g} s at dt = 1e-05 s (T/1")
     assert "hold_steps = 1" in problem.allowed
+
+
+def test_only_runs_the_named_checks_and_refuses_unknown_names():
+    """The reference checks alone pass the gait with a valve too small for it (the flow
+    check is left out) and still refuse a reference beyond the stroke."""
+    from hydroknee.validation import REFERENCE_CHECKS
+
+    import os
+
+    gait = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                        "scenarios", "gait", "gait-physical.toml")
+    small = load(gait, overrides={"plant.rated_flow": 2e-4})
+    assert "plant.supply_pressure" in _keys(check(small))
+    assert check(small, (), only=REFERENCE_CHECKS) == []
+    beyond = load(gait, overrides={"reference.offset": 120.0})
+    assert set(_keys(check(beyond, (), only=REFERENCE_CHECKS))) == {"reference.file"}
+    with pytest.raises(ValueError, match="unknown checks"):
+        check(small, only=["reference_flows"])

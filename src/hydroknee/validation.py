@@ -1014,7 +1014,16 @@ CHECKS: tuple[Check, ...] = (
 )
 
 
-def check(scenario: Scenario, controllers=None, invalid: Iterable[str] = ()) -> list[Problem]:
+#: The checks of what ``hydroknee reference show`` evaluates, which simulates nothing: the
+#: table, the reference's reach and stroke through the linkage and the orifice valve's
+#: own keys (without which its flow is undefined). The reference's flow margin is not
+#: among them: showing it is the command's purpose, also (above all) when it is below 1.
+REFERENCE_CHECKS = ("reference_table", "reference_reach", "reference_stroke",
+                    "valve_orifice")
+
+
+def check(scenario: Scenario, controllers=None, invalid: Iterable[str] = (),
+          only: Iterable[str] | None = None) -> list[Problem]:
     """Cross-field problems of a (field-valid) scenario, errors and warnings.
 
     Parameters
@@ -1027,16 +1036,26 @@ def check(scenario: Scenario, controllers=None, invalid: Iterable[str] = ()) -> 
         Keys already reported invalid at the field level (their base value stands in
         the scenario): checks that read one are skipped, and so are problems whose
         ``depends`` name one.
+    only : iterable of str, optional
+        Names of the checks to run (:data:`CHECKS`), for a command that evaluates part
+        of a scenario and runs nothing (:data:`REFERENCE_CHECKS`); default all.
 
     Returns
     -------
     list of Problem
     """
     invalid = set(invalid)
+    names = {item.name for item in CHECKS}
+    only = None if only is None else set(only)
+    if only is not None and not only <= names:
+        raise ValueError(f"unknown checks {sorted(only - names)}; expected names of "
+                         f"validation.CHECKS: {', '.join(sorted(names))}")
     out: list[Problem] = []
     with np.errstate(all="ignore"):  # extreme values give inf/nan: reported, not raised
         ctx = _Context(scenario, controllers)
         for item in CHECKS:
+            if only is not None and item.name not in only:
+                continue
             if invalid & set(item.reads):
                 continue
             for problem in item.run(ctx):
@@ -1076,8 +1095,8 @@ def split(problems: Iterable[Problem], strict: bool) -> tuple[list[Problem], lis
 
 def load_validated(path: str | os.PathLike | None = None, *, text: str | None = None,
                    preset: str | None = None, overrides: Mapping[str, Any] | None = None,
-                   controllers=None, strict: bool | None = None
-                   ) -> tuple[Scenario, list[Problem]]:
+                   controllers=None, strict: bool | None = None,
+                   only: Iterable[str] | None = None) -> tuple[Scenario, list[Problem]]:
     """Load, resolve and fully validate a scenario: field checks and :func:`check`.
 
     Parameters
@@ -1092,6 +1111,8 @@ def load_validated(path: str | os.PathLike | None = None, *, text: str | None = 
         Controllers the run will use (see :func:`selected_controllers`).
     strict : bool, optional
         Treat warnings as errors; default the scenario's ``validation.strict``.
+    only : iterable of str, optional
+        The cross-field checks to run (see :func:`check`); default all.
 
     Returns
     -------
@@ -1105,7 +1126,7 @@ def load_validated(path: str | os.PathLike | None = None, *, text: str | None = 
     """
     raw = raw_data(path, text, preset)
     res = resolve(raw, overrides, origin=str(path) if path is not None else "scenario")
-    cross = check(res.scenario, controllers, invalid=res.invalid)
+    cross = check(res.scenario, controllers, invalid=res.invalid, only=only)
     strict = bool(strict) or res.scenario.validation.strict
     errors, warnings = split(cross, strict)
     errors = res.problems + errors
@@ -1126,7 +1147,7 @@ def validate(scenario: Scenario, controllers=None, strict: bool | None = None) -
 
 __all__ = ["SAMPLED_ERROR_FRACTION", "SAMPLED_WARNING_FRACTION", "OBSERVER_SAMPLE_LIMIT",
            "CHECKS", "Check", "check", "load_validated", "validate", "time_scales",
-           "memory_problem", "MAX_RUN_BYTES",
+           "memory_problem", "MAX_RUN_BYTES", "REFERENCE_CHECKS",
            "sampled_law_limit", "sampled_stability_bound",
            "selected_controllers", "split", "ScenarioWarning", "DT_SAFETY", "STABILITY_STATE",
            "STABILITY_OUTPUT"]

@@ -99,8 +99,9 @@ def echo_warnings(warnings) -> None:
 
 
 def load_scenario(scenario_file: str | None, preset: str | None, overrides: dict,
-                  controllers=None, strict: bool = False):
-    """Resolve and validate a scenario for the controllers that will run;
+                  controllers=None, strict: bool = False, checks=None):
+    """Resolve and validate a scenario for the controllers that will run (``checks``:
+    only these cross-field checks, :func:`hydroknee.validation.check`);
     :class:`InputError` on any problem. Warnings are printed to stderr."""
     from ..scenario import ScenarioError
     from ..validation import load_validated
@@ -110,7 +111,8 @@ def load_scenario(scenario_file: str | None, preset: str | None, overrides: dict
                          "base preset in its top-level `preset` key")
     try:
         scenario, warnings = load_validated(scenario_file, preset=preset, overrides=overrides,
-                                            controllers=controllers, strict=strict)
+                                            controllers=controllers, strict=strict,
+                                            only=checks)
     except ScenarioError as exc:
         echo_warnings(exc.warnings)
         raise InputError(exc.message()) from None

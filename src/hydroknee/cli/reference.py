@@ -27,12 +27,17 @@ def reference_show(scenario_file, preset, overrides, out_dir, force):
     """Plot qd, x1d with the chamber range, the rod speed and the flow the reference
     needs against the valve's capacity at full command; print the margins.
 
-    The scenario is validated first (a bad table exits 2 naming file, column and row).
+    The scenario is validated first for what the command evaluates (a bad table exits
+    2 naming file, column and row; so do a reference beyond the linkage's reach or the
+    stroke and an orifice valve without supply, rated flow or full opening). A valve
+    too small for the reference is shown, with its margin below 1, not refused.
     """
     from ..experiments.reference_show import summary_text, write_reference_show
     from ..outputs import OutputExistsError, OutputPathError, check_writable
+    from ..validation import REFERENCE_CHECKS
 
-    scenario = load_scenario(scenario_file, preset, parse_set(overrides), None)
+    scenario = load_scenario(scenario_file, preset, parse_set(overrides), (),
+                             checks=REFERENCE_CHECKS)
     try:
         check_writable(Path(out_dir), force)
         summary = write_reference_show(scenario, out_dir, force=force)

@@ -89,9 +89,11 @@ def summary_text(summary: dict) -> str:
         avail = d["available_at_peak"]
         avail_text = "unbounded (no plant.command_limit)" if math.isinf(avail) else \
             f"{avail * 6e4:.4g} L/min"
+        short = ("; below 1: at full command the valve cannot give the flow the reference "
+                 "needs" if d["min_margin"] < 1.0 else "")
         lines.append(f"{label}: needs up to {d['peak_need'] * 6e4:.4g} L/min; the valve at "
                      f"full command gives {avail_text} there; margin at the peak "
-                     f"{d['margin_at_peak']:.3g}, smallest {d['min_margin']:.3g}")
+                     f"{d['margin_at_peak']:.3g}, smallest {d['min_margin']:.3g}{short}")
     return "\n".join(lines) + "\n"
 
 
