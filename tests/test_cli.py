@@ -886,3 +886,37 @@ def test_reference_show_shows_the_valve_that_simulate_refuses_as_too_small(tmp_p
                    "--out", str(tmp_path / "beyond")])
     assert beyond.exit_code == 2 and "end stop of chamber s" in beyond.stderr
     assert not (tmp_path / "beyond").exists()
+
+
+def test_a_radian_table_labelled_degrees_is_warned_about_naming_the_unit(tmp_path,
+                                                                         repo_cwd):
+    """The shipped gait's flexion in radians (deg x pi/180: 0.07 to 1.05) labelled
+    "deg", with an offset of 90 deg that brings it into the linkage's reach: read as
+    degrees the knee would move 56 x pi/180 = 0.98 deg. Validation warns naming
+    reference.angle_unit (exit 0 for scenario check, 2 under --strict); the same
+    column in degrees (span 56 deg) gets no such warning."""
+    import math
+
+    rows = [line for line in open("scenarios/gait/synthetic_gait.csv").read().splitlines()
+            if line and not line.startswith("#")]
+    table = tmp_path / "radians.csv"
+    table.write_text("time,knee_flexion\n" + "".join(
+        f"{t},{math.radians(float(q))!r}\n" for t, q in (r.split(",") for r in rows[1:])))
+    scenario = tmp_path / "radians.toml"
+    scenario.write_text('preset = "retuned"\n[reference]\nkind = "table"\n'
+                        'file = "radians.csv"\ntime_column = "time"\n'
+                        'angle_column = "knee_flexion"\nangle_unit = "deg"\noffset = 90.0\n'
+                        'smoothing = 0.0\n[initial]\nrod_position = -0.037\n')
+    res = _run(["scenario", "check", str(scenario)])
+    assert res.exit_code == 0, res.output
+    assert "warning: reference.angle_unit = 'deg'" in res.stderr, res.stderr
+    degrees = [float(r.split(",")[1]) for r in rows[1:]]
+    span = math.radians(max(degrees) - min(degrees))  # 56.03 deg = 0.978 rad
+    assert 0.97 < span < 0.99
+    for text in ("look like radians", f"spans {span:.4g}", f"moves {span:.4g} deg",
+                 "reference.offset = 90.0 deg"):
+        assert text in res.stderr, res.stderr
+    strict = _run(["scenario", "check", str(scenario), "--strict"])
+    assert strict.exit_code == 2 and "reference.angle_unit" in strict.stderr
+    shipped = _run(["scenario", "check", "scenarios/gait/gait-retuned.toml"])
+    assert shipped.exit_code == 0 and "angle_unit" not in shipped.stderr

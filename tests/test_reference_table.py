@@ -281,3 +281,27 @@ def test_a_nul_in_the_table_path_is_a_problem_not_an_exception():
     problems = [p for p in check(sc) if p.key == "reference.file"]
     assert problems and problems[0].severity == "error"
     assert "NUL" in problems[0].reason
+
+
+@pytest.mark.parametrize("values, warned", [
+    ((0.5, 1.0, 3.6, 0.5), True),      # span 3.1 < pi, all within 2 pi: radians-like
+    ((0.5, 1.0, 3.7, 0.5), False),     # span 3.2 > pi: a motion of degrees
+    ((0.0, 6.0, 6.3, 0.0), False),     # span above pi and a value beyond 2 pi
+    ((89.0, 90.0, 91.0, 89.0), False),  # a small motion in degrees beyond 2 pi
+])
+def test_a_degree_table_that_looks_like_radians_is_warned_about(tmp_path, values, warned):
+    """The warning's boundaries (reference_table.unit_problems): a deg column spanning
+    less than pi, every value within +-2 pi; none in rad, where read_table checks the
+    opposite mistake."""
+    from hydroknee.reference_table import DEGREE_SPAN_LIMIT, RADIAN_LIMIT, unit_problems
+
+    assert DEGREE_SPAN_LIMIT == math.pi and RADIAN_LIMIT == 2 * math.pi
+    path = tmp_path / "t.csv"
+    path.write_text("time,knee_angle\n" + "".join(f"{i},{v}\n" for i, v in enumerate(values)))
+    ref = ReferenceParams(kind="table", file=str(path), offset=90.0)
+    problems = unit_problems(ref, load(ref)[0])
+    assert [p.key for p in problems] == (["reference.angle_unit"] if warned else [])
+    assert all(p.severity == "warning" for p in problems)
+    rad = ReferenceParams(kind="table", file=str(path), angle_unit="rad", offset=0.0)
+    if max(values) <= 2 * math.pi:
+        assert unit_problems(rad, load(rad)[0]) == []

@@ -52,6 +52,11 @@ MIN_ROWS = 4
 CLOSURE_TOLERANCE = math.radians(0.5)
 #: A table in ``rad`` whose angles exceed this in magnitude is taken for degrees [rad].
 RADIAN_LIMIT = 2.0 * math.pi
+#: A table in ``deg`` whose column spans less than this, all within +-:data:`RADIAN_LIMIT`,
+#: looks like radians [deg]: a knee's whole range of motion is below 180 deg, so a knee
+#: trajectory in radians spans less than pi in its numbers, while one in degrees that
+#: spans less than pi degrees is a nearly constant posture (:func:`unit_problems`).
+DEGREE_SPAN_LIMIT = math.pi
 
 _UNIT = {"deg": math.pi / 180.0, "rad": 1.0}
 
@@ -70,6 +75,8 @@ class Table:
         Knee angles of the linkage, ``unit x (angle column + offset)`` [rad].
     lines : ndarray of int
         Line of the file of each row (1-based, the header is line 1 or later).
+    column : ndarray
+        The angle column as read, without the offset [``reference.angle_unit``].
     sha256 : str
         SHA-256 of the file's bytes.
     """
@@ -79,6 +86,7 @@ class Table:
     angles: np.ndarray
     lines: np.ndarray
     sha256: str
+    column: np.ndarray
 
     @property
     def span(self) -> float:
@@ -197,7 +205,36 @@ def read_table(ref) -> Table:
             f"table's last row closes the cycle, but its angle differs from row 1's by "
             f"{math.degrees(abs(q[-1] - q[0])):.4g} deg")
     return Table(path=path, times=t, angles=q, lines=np.array(lines),
-                 sha256=hashlib.sha256(data).hexdigest())
+                 sha256=hashlib.sha256(data).hexdigest(), column=raw)
+
+
+def unit_problems(ref, table: Table) -> list[Problem]:
+    """Warnings about the unit of a table that :func:`read_table` accepted.
+
+    A ``deg`` table whose column spans less than :data:`DEGREE_SPAN_LIMIT` with every
+    value within +-2 pi holds, most likely, radians: an offset in degrees can bring such
+    numbers into the linkage's reach, and the run then tracks an almost constant knee
+    angle. It may also be a genuine small motion in degrees, hence a warning (an error
+    under ``--strict``), naming ``reference.angle_unit``.
+
+    Returns
+    -------
+    list of Problem
+    """
+    col = table.column
+    if ref.angle_unit != "deg" or not np.all(np.abs(col) <= RADIAN_LIMIT):
+        return []
+    lo, hi = float(np.min(col)), float(np.max(col))
+    if not hi - lo < DEGREE_SPAN_LIMIT:
+        return []
+    return [Problem(
+        "reference.angle_unit", ref.angle_unit,
+        f'"rad" for a column in radians; "deg" if the knee really moves less than '
+        f"{DEGREE_SPAN_LIMIT:.3g} deg",
+        f"{table.path}: column {ref.angle_column!r} spans {hi - lo:.4g} (from {lo:.4g} to "
+        f"{hi:.4g}), every value within +-2 pi: these look like radians, which read as "
+        f"degrees make a knee angle that moves {hi - lo:.4g} deg (reference.offset = "
+        f"{ref.offset!r} deg brings it into the linkage's reach)", severity="warning")]
 
 
 def fit_spline(table: Table, periodic: bool, smoothing: float) -> tuple[np.ndarray, np.ndarray]:
@@ -371,4 +408,5 @@ def cycle(ref, duration: float) -> float:
 
 
 __all__ = ["knee_reference_series", "cycle", "Table", "read_table", "fit_spline", "load", "spline_array",
-           "table_knee_reference", "MIN_ROWS", "CLOSURE_TOLERANCE", "RADIAN_LIMIT"]
+           "table_knee_reference", "unit_problems", "MIN_ROWS", "CLOSURE_TOLERANCE",
+           "RADIAN_LIMIT", "DEGREE_SPAN_LIMIT"]

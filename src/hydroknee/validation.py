@@ -8,8 +8,9 @@ the allowed range and the reason:
 
 - ``reference_table`` (``reference.kind = "table"``): the table read and checked
   (:func:`hydroknee.reference_table.read_table`: file, columns, numbers, increasing
-  time, enough rows, units, a closed cycle) and a run no longer than a table that is
-  not repeated; the reach and stroke checks then name the table's worst time, angle
+  time, enough rows, units, a closed cycle), a warning for a ``deg`` table that looks
+  like radians (:func:`hydroknee.reference_table.unit_problems`) and a run no longer
+  than a table that is not repeated; the reach and stroke checks then name the table's worst time, angle
   and row;
 - ``reference_reach``: the reference's knee angles strictly inside the linkage's reach
   ``(q1 + q3, q1 + q3 + pi)`` (via :func:`hydroknee.plant.linkage.geometry`);
@@ -421,12 +422,13 @@ def _reference_table(ctx: _Context) -> list[Problem]:
         return []
     if ctx.table is None:
         return list(ctx.table_problems)
+    problems = reference_table.unit_problems(ref, ctx.table)
     if not ref.periodic and sc.simulation.duration > ctx.table.span:
-        return [Problem(
+        problems.append(Problem(
             "simulation.duration", sc.simulation.duration,
             f"<= {ctx.table.span!r} s, the span of {ctx.table.path}, or reference.periodic "
-            "= true", "a table that is not repeated ends before the run does")]
-    return []
+            "= true", "a table that is not repeated ends before the run does"))
+    return problems
 
 
 def _table_reach(ctx: _Context) -> list[Problem]:
