@@ -37,7 +37,9 @@ def test_controller_step_on_the_plant_reproduces_simulate_bit_for_bit(name, peri
     cfg = apply_overrides(presets.get("retuned"), {"sim.duration": 0.05,
                                                    "controller.sample_period": period})
     X, ctrl = _drive(cfg, name)
-    ref = simulate(cfg, name)
+    # output feedback at 10 kHz is refused by validation ((d + 1) T / eps = 0.39) and
+    # runs for 50 ms: the comparison is of the two paths, whatever the loop does later
+    ref = simulate(cfg, name, validate=False)
     assert not ref.stopped_early
     np.testing.assert_array_equal(X[:4], ref.final_state[:4])
     np.testing.assert_array_equal(ctrl.W_hat, ref.final_state[L.W0:])

@@ -118,7 +118,8 @@ def simulate(scenario: Scenario, controller: str | None = None, *,
         final = result_directory(out, scenario)
         check_writable(final, force)
     name = scenario.controller_name
-    result = run(scenario.config(), None if name == "custom" else name, progress=progress)
+    result = run(scenario.config(), None if name == "custom" else name, progress=progress,
+                 validate=False)  # validated above (validate), or by the caller
     if final is not None:
         write_run(result, scenario, final, force=force)
     if files is not None:

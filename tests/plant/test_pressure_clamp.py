@@ -87,7 +87,9 @@ def test_relief_valve_holds_the_ceiling():
     at 4.5 MPa chamber s never exceeds it (in the log and in the metrics), spends time at
     it, and the rod yields (the relief's flow leaves chamber s)."""
     cfg = _sealed(True, **{"plant.max_pressure": 4.5e6, "disturbance.fe_sin": 150.0})
-    r = simulate(cfg)
+    # validation refuses a relief below the supply (it bleeds the supply); here that is
+    # the point: the sealed cylinder's chamber s must meet the ceiling
+    r = simulate(cfg, validate=False)
     assert not r.stopped_early
     assert r.series["Ps"].max() <= 4.5e6
     assert r.metrics["max_pressure"] <= 4.5e6

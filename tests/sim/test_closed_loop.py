@@ -368,7 +368,8 @@ def test_end_stop_b(retuned):
     """A short b chamber (Vb = 10 cm^3, limit -Vb/Ab = -14.3 mm), rod retracting."""
     cfg = retuned(duration=0.05, log_every=1, plant={"volume_b": 10e-6},
                   initial={"rod_position": -0.014, "rod_velocity": -1.0})
-    r = simulate(cfg, "sf-noblf")
+    # validation refuses the short chamber (the reference leaves its stroke): run anyway
+    r = simulate(cfg, "sf-noblf", validate=False)
     assert r.metrics["event"]["type"] == "end_stop_b"
     assert_series_ends_at_event(r)
     assert_event_is_where_the_rod_went(r, -10e-6 / 7e-4)
@@ -422,7 +423,8 @@ def test_non_finite_from_overflowing_weights(retuned):
     initial state, and no NaN reaches the metrics."""
     r = simulate(retuned(duration=0.01, controller={
         "adaptation_gain": 1e100, "rbf_width": 1e3, "direction_aware_gain": True,
-        "k3": 3000.0, "kd": 50.0, "sample_period": 0.0}), "sf")
+        "k3": 3000.0, "kd": 50.0, "sample_period": 0.0}), "sf",
+        validate=False)  # validation refuses dt against the adaptation rate 1e98 1/s
     ev = r.metrics["event"]
     assert ev["type"] == "non_finite" and ev["time"] == 0.0
     assert ev["state"] == {"rod_position": 0.0, "rod_velocity": 0.0,
@@ -466,7 +468,8 @@ def test_diverging_step_is_integration_unstable_not_an_end_stop(retuned):
     step's start is mid-stroke and nearly at rest, so the event is the integration's,
     not a physical end stop."""
     r = simulate(retuned(duration=0.05, controller={"observer_epsilon": 1e-7,
-                                                    "sample_period": 0.0}), "of")
+                                                    "sample_period": 0.0}), "of",
+                 validate=False)  # validation refuses dt against the observer's 1e7 1/s
     ev = r.metrics["event"]
     assert ev["type"] == "integration_unstable"
     assert abs(ev["state"]["rod_position"]) < 1e-3

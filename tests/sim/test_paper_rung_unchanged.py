@@ -69,7 +69,8 @@ def _digest(series) -> str:
 @pytest.mark.parametrize("name", list(RECORDED))
 def test_paper_rung_matches_the_previous_implementation(name):
     (preset, controller, overrides), digest, rms, max_u, state = RECORDED[name]
-    r = simulate(apply_overrides(get(preset), overrides), controller)
+    # as recorded, whatever validation says (it refuses the 10 kHz output feedback now)
+    r = simulate(apply_overrides(get(preset), overrides), controller, validate=False)
     assert _digest(r.series) == digest
     assert r.metrics["rms_z1"] == float.fromhex(rms)
     assert r.metrics["max_abs_u"] == float.fromhex(max_u)

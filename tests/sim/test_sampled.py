@@ -203,7 +203,7 @@ def test_an_unstable_sample_period_stops_with_an_event_not_nans(retuned):
     run stops at an event and every logged value is finite."""
     cfg = apply_overrides(retuned(duration=0.5, dt=1e-5),
                           {"controller.sample_period": 1e-3})
-    r = simulate(cfg, "sf")
+    r = simulate(cfg, "sf", validate=False)  # validation refuses it: run it anyway
     assert r.stopped_early
     assert r.metrics["event"]["type"] in L.EVENTS.values()
     for name, values in r.series.items():

@@ -60,7 +60,8 @@ def bode(scenario_file, preset, overrides, f0, f1, amplitude, offset, duration, 
     bar = Progress(not quiet)
     try:
         result = run_bode(base, f0=f0, f1=f1, amplitude=amplitude, offset=offset,
-                          duration=duration, progress=lambda d, n: bar("chirp", d, n))
+                          duration=duration, progress=lambda d, n: bar("chirp", d, n),
+                          validate=False)  # the chirp experiment is validated above
         write_bode(result, out_dir, force=force, scenario=scenario)
     except RuntimeError as exc:
         raise InputError(str(exc)) from None

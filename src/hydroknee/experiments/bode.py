@@ -210,18 +210,24 @@ class BodeResult:
 def run_bode(base: Config, *, f0: float = BODE_F0, f1: float = BODE_F1,
              amplitude: float = BODE_AMPLITUDE, offset: float | None = None,
              duration: float = BODE_DURATION,
-             progress: Callable[[int, int], None] | None = None) -> BodeResult:
+             progress: Callable[[int, int], None] | None = None,
+             validate: bool = True) -> BodeResult:
     """Run the chirp of :func:`chirp_config` on ``base`` and estimate the response.
+
+    ``validate``: check the chirp experiment first (:func:`hydroknee.simulate`); ``False``
+    when the caller has (``hydroknee bode``).
 
     Raises
     ------
+    ScenarioError
+        With ``validate``, if the chirp experiment is not valid.
     RuntimeError
         If an event stopped the chirp run (the rod reached a stop: lower the amplitude,
         shorten the sweep or set the offset).
     """
     cfg = chirp_config(base, f0=f0, f1=f1, amplitude=amplitude, offset=offset,
                        duration=duration)
-    run = simulate(cfg, progress=progress)
+    run = simulate(cfg, progress=progress, validate=validate)
     if run.stopped_early:
         ev = run.metrics["event"]
         raise RuntimeError(f"the chirp run stopped at t = {ev['time']:.4g} s ({ev['type']}); "

@@ -80,6 +80,11 @@ def simulate_many(configs: Sequence[Config], names: Sequence[str] | None = None,
                   progress: Callable[[int, int], None] | None = None) -> list[RunResult]:
     """Simulate independent configurations in parallel, one kernel call per chunk.
 
+    The configurations are trusted, not validated (a sweep and ``runner.batch``
+    validate every point first; the ladder and the sample-rate figure run some on
+    purpose where validation refuses them): :func:`hydroknee.validation.validate` checks
+    one.
+
     Parameters
     ----------
     configs : sequence of Config

@@ -18,8 +18,9 @@ CHUNK_STEPS = 50_000
 
 
 def simulate(config: Config | None = None, controller: str | None = None, *,
-             seed: int | None = None, progress=None) -> RunResult:
-    """Simulate one closed-loop run.
+             seed: int | None = None, progress=None, validate: bool = True,
+             strict: bool = False) -> RunResult:
+    """Simulate one closed-loop run, validated first.
 
     Parameters
     ----------
@@ -33,12 +34,28 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
         Seed of the random disturbance term; default ``config.sim.seed``.
     progress : callable, optional
         Called as ``progress(steps_done, steps_total)`` between chunks.
+    validate : bool
+        Check the configuration first for the controller that runs
+        (:func:`hydroknee.validation.validate`): errors raise, warnings are issued as
+        :class:`~hydroknee.validation.ScenarioWarning`. ``False`` trusts it: for inner
+        loops (searches, the step chooser, the runner) that validated it once, and for
+        runs made on purpose where validation would refuse them.
+    strict : bool
+        With ``validate``, treat warnings as errors.
 
     Returns
     -------
     RunResult
         The logged series (every ``config.sim.log_every`` steps and the final state),
         the metrics and, when the run left the physical range, the event.
+
+    Raises
+    ------
+    ScenarioError
+        With ``validate``: every cross-field error, each naming its key, value, range
+        and reason (nothing is simulated).
+    StepError
+        ``simulation.dt = "auto"`` and no plant step meets the tolerance.
 
     Examples
     --------
@@ -51,6 +68,8 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
         config = with_controller(config, controller)
     if seed is not None:
         config = config.model_copy(update={"sim": config.sim.model_copy(update={"seed": seed})})
+    if validate:
+        _validate(config, strict)
     config, step_check = resolve_step(config)  # simulation.dt = "auto": choose it
     name = controller or "custom"
     p = pack(config)
@@ -81,3 +100,14 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
         metrics["dt_check"] = step_check
     return RunResult(config=config, controller=name, series=series, metrics=metrics,
                      final_state=X.copy())
+
+
+def _validate(config: Config, strict: bool) -> None:
+    """Validate ``config`` for its own controller: raise its errors, warn its warnings."""
+    import warnings
+
+    from ..scenario import Scenario
+    from ..validation import ScenarioWarning, validate
+
+    for problem in validate(Scenario.from_config(config), None, strict):
+        warnings.warn(str(problem), ScenarioWarning, stacklevel=3)

@@ -116,7 +116,7 @@ def resolve_step(config: Config) -> tuple[Config, dict | None]:
 def _sample_positions(simulate, config: Config, dt: float, per_sample: int, horizon: float):
     check = config.model_copy(update={"sim": config.sim.model_copy(update={
         "dt": dt, "duration": horizon, "log_every": per_sample})})
-    run = simulate(check)
+    run = simulate(check, validate=False)  # the configuration's own check is the caller's
     if run.stopped_early:
         return None
     return run.series["x1"]

@@ -212,7 +212,9 @@ class RetuneObjective:
             runs[str(seed)] = {}
             for name in CONSTRAINED:
                 try:
-                    result = simulate(config, name, seed=seed)
+                    # validated once above (self.validate), or run on purpose without
+                    # validation: the search judges a point by its runs
+                    result = simulate(config, name, seed=seed, validate=False)
                 except StepError as exc:  # simulation.dt = "auto" found no step for it
                     feasible = False
                     failure = {"seed": seed, "controller": name,
