@@ -920,3 +920,25 @@ def test_a_radian_table_labelled_degrees_is_warned_about_naming_the_unit(tmp_pat
     assert strict.exit_code == 2 and "reference.angle_unit" in strict.stderr
     shipped = _run(["scenario", "check", "scenarios/gait/gait-retuned.toml"])
     assert shipped.exit_code == 0 and "angle_unit" not in shipped.stderr
+
+
+def test_a_laws_warning_appears_where_the_law_runs_and_not_where_it_does_not(tmp_path):
+    """The physical preset's 1 kHz law is close to the sampled loop's bound (k3 T =
+    1180 x 1e-3 = 1.18, 0.59 of 2, warned from 0.3): simulate with that law warns;
+    the open-loop bode (a chirp, no feedback) and kinematics (nothing runs) do not."""
+    warning = "warning: controller.sample_period = 0.001"
+    closed = _run(["simulate", *SHORT, "--preset", "physical", "--controller", "sf"])
+    assert closed.exit_code == 0, closed.output
+    assert warning in closed.stderr and "0.59 of the bound" in closed.stderr
+    bode = _run(["bode", "--quiet", "--preset", "physical", "--duration", "0.3", "--f0", "10",
+                 "--f1", "100", "--out", str(tmp_path / "bode")])
+    assert bode.exit_code == 0, bode.output
+    assert "warning" not in bode.stderr, bode.stderr
+    kin = _run(["kinematics", "--preset", "physical"])
+    assert kin.exit_code == 0, kin.output
+    assert "warning" not in kin.stderr, kin.stderr
+    # the bode's own experiment is still validated: a chirp above half its sampling rate
+    # (applied every plant step, at least T/1024 = 9.8e-7 s: at most 512 kHz) is warned
+    fast = _run(["bode", "--quiet", "--preset", "physical", "--duration", "0.05", "--f0",
+                 "10", "--f1", "1e6", "--out", str(tmp_path / "fast")])
+    assert "input.frequency_end" in fast.stderr, fast.output

@@ -122,8 +122,11 @@ def selected_controllers(scenario: Scenario, controllers=None) -> dict[str, dict
     ``disturbance_observer``, ``barrier``, ``open_loop``).
 
     ``None``: the scenario's own switches; ``"study"``: the six of the study; otherwise
-    an iterable of controller names (:data:`hydroknee.params.ALL_CONTROLLERS`). The
-    open-loop controller uses none of the law's parts: its other switches read false.
+    an iterable of controller names (:data:`hydroknee.params.ALL_CONTROLLERS`), empty
+    (``()``) for a command that runs none of them (``hydroknee bode`` on its base
+    scenario, ``kinematics``, ``reference show``): the checks of a law then run only
+    for the laws that run. The open-loop controller uses none of the law's parts: its
+    other switches read false.
     """
     if controllers is None:
         ct = scenario.controller
@@ -930,7 +933,7 @@ def _friction_smoothing(ctx: _Context) -> list[Problem]:
 
 def _open_loop_input(ctx: _Context) -> list[Problem]:
     sc = ctx.scenario
-    if not sc.controller.open_loop:
+    if not any(s.get("open_loop") for s in ctx.selected.values()):
         return []
     problems = []
     T = sc.controller.sample_period

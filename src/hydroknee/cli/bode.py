@@ -48,7 +48,8 @@ def bode(scenario_file, preset, overrides, f0, f1, amplitude, offset, duration, 
     if not f1 > f0:
         raise InputError(f"--f1 {f1!r}: must exceed --f0 = {f0!r} Hz (the chirp sweeps "
                          "upwards)")
-    scenario = load_scenario(scenario_file, preset, parse_set(overrides), None)
+    # the scenario's own controller does not run, the chirp does (validated below)
+    scenario = load_scenario(scenario_file, preset, parse_set(overrides), ())
     base = scenario.config()
     chirp = chirp_config(base, f0=f0, f1=f1, amplitude=amplitude, offset=offset,
                          duration=duration)

@@ -53,7 +53,8 @@ def kinematics(scenario_file, preset, overrides, from_mounts, thigh, shank, retr
     from ..validation import validate
 
     values = parse_set(overrides)
-    base = load_scenario(scenario_file, preset, values, None) if not from_mounts else None
+    # no controller runs: the checks of a law are not this command's
+    base = load_scenario(scenario_file, preset, values, ()) if not from_mounts else None
     if from_mounts:
         missing = [n for n, v in (("--thigh", thigh), ("--shank", shank),
                                   ("--retracted", retracted), ("--stroke", stroke))
@@ -75,7 +76,7 @@ def kinematics(scenario_file, preset, overrides, from_mounts, thigh, shank, retr
         click.echo(kinematics_toml(linkage), nl=False)
         values.update({f"kinematics.{k}": repr(getattr(linkage, k))
                        for k in ("d1", "d2", "d3", "d4", "d7")})
-        base = load_scenario(scenario_file, preset, values, None)
+        base = load_scenario(scenario_file, preset, values, ())
     else:
         m = mounting_from_linkage(base.kinematics, base.plant)
         click.echo(kinematics_toml(base.kinematics), nl=False)
@@ -83,7 +84,7 @@ def kinematics(scenario_file, preset, overrides, from_mounts, thigh, shank, retr
                    f"{m.shank[0]!r},{m.shank[1]!r} --retracted {m.retracted_length!r} "
                    f"--stroke {m.stroke!r}")
     try:
-        echo_warnings(validate(base))
+        echo_warnings(validate(base, ()))
     except ScenarioError as exc:  # pragma: no cover - load_scenario validated it
         raise InputError(exc.message()) from None
     if out_dir is not None:
