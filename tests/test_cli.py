@@ -107,6 +107,15 @@ BAD_INPUTS = [
      ["simulate", *SHORT, "--set", "controller.sample_period=0.03", "--set", "sim.dt=1e-5"],
      ["controller.sample_period = 0.03", "unstable", "controller.k3 = 100 1/s", "is 3,",
       "< 0.012 s"]),
+    # the retuned gains at 10 kHz with one sample of delay (the sampled-data recipe of the
+    # README before it moved to 25 kHz): k3 = 6073 1/s is the fastest loop; one sample of
+    # delay, bound kT = 2 sin(pi/6) = 1, refused from 0.6: T < 0.6 / 6073 = 9.880e-5 s
+    ("sample-period-10khz-one-sample-late", "args",
+     ["simulate", *SHORT, "--controller", "sf", "--preset", "retuned",
+      "--set", "controller.sample_period=1e-4", "--set", "controller.delay_samples=1",
+      "--set", "sim.dt=auto"],
+     ["controller.sample_period = 0.0001", "unstable", "controller.k3 = 6073 1/s",
+      "1 sample of delay", "< 9.88e-05 s"]),
     ("sample-period-not-a-multiple", "set", ["controller.sample_period=1.5e-5"],
      ["controller.sample_period = 1.5e-05", "whole multiple of simulation.dt = 1e-05 s"]),
     ("delay-negative", "set", ["controller.delay_samples=-1"],
@@ -780,3 +789,165 @@ def test_ladder_runs_the_baselines_too(tmp_path):
     assert len(metrics["rows"]) == 7 * 3
     bad = _run(["ladder", "--quiet", "--controllers", "pid,mpc", "--out", str(tmp_path / "x")])
     assert bad.exit_code == 2 and "'mpc'" in bad.stderr
+
+
+# ---- the README's recipes -------------------------------------------------------------------
+
+def _readme_command(comment: str) -> list[str]:
+    """The README command that follows the comment line starting with ``comment``, its
+    continuation lines joined, as an argument list (without the program name)."""
+    import shlex
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    with open(os.path.join(root, "README.md")) as fh:
+        lines = fh.read().splitlines()
+    i = next(n for n, line in enumerate(lines) if line.startswith(comment))
+    while lines[i].startswith("#"):
+        i += 1
+    text = ""
+    while True:
+        text += lines[i].rstrip().removesuffix("\\") + " "
+        if not lines[i].rstrip().endswith("\\"):
+            break
+        i += 1
+    argv = shlex.split(text)
+    assert argv[0] == "hydroknee"
+    return argv[1:]
+
+
+def test_readme_sampled_data_recipe_runs_and_tracks_as_the_default():
+    """The README's sampled-data recipe runs as written (exit 0, no warning) and shows
+    what its comment says: the law at 25 kHz, one sample late, on a 1 um encoder tracks
+    as the default law sampled at 100 kHz does. Oracle: the limit of a fast sampler, the
+    default run of the same controller, gains and horizon; the comment's 0.072 mm is
+    that run's settled RMS error to its two digits."""
+    args = _readme_command("# sampled-data control")
+    assert "controller.sample_period=4e-5" in args and "controller.delay_samples=1" in args
+    res = _run([*args, "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert "warning" not in res.stderr, res.stderr
+    metrics = json.loads(res.stdout)
+    assert metrics["dt_check"]["error_estimate"] <= 1e-6
+    default = simulate(presets.get("retuned").model_copy(update={
+        "sim": presets.get("retuned").sim.model_copy(update={"duration": 2.0})}), "sf")
+    assert default.metrics["rms_z1_settled"] == pytest.approx(7.2e-5, abs=0.05e-5)
+    assert metrics["rms_z1_settled"] == pytest.approx(default.metrics["rms_z1_settled"],
+                                                      rel=0.01)
+
+
+def test_fidelity_recipe_repeats_a_rung_of_the_ladder(tmp_path):
+    """docs/fidelity.md: "repeat any rung with hydroknee simulate --scenario
+    rungs/3-orifice.toml --controller sf". The rung's scenario, as the ladder writes it
+    (10 s, the physical preset's plant step chosen automatically at T = 1e-5 s), runs
+    (exit 0); the memory check once assumed the smallest automatic step and refused it
+    for 11 GiB."""
+    from hydroknee import provenance as prov
+    from hydroknee.experiments.ladder import LADDER_DURATION, rung_configs
+    from hydroknee.scenario import Scenario
+
+    doc = open(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                            "docs", "fidelity.md")).read()
+    assert "hydroknee simulate --scenario rungs/3-orifice.toml --controller sf" in doc
+    top = presets.get("physical")
+    top = top.model_copy(update={"sim": top.sim.model_copy(update={"duration": LADDER_DURATION})})
+    rung = tmp_path / "rungs" / "3-orifice.toml"
+    rung.parent.mkdir()
+    rung.write_text(prov.scenario_text(Scenario.from_config(rung_configs(top)[2],
+                                                            preset="physical"), "rung 3"))
+    res = _run(["simulate", "--scenario", str(rung), "--controller", "sf", "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert "GiB" not in res.stderr
+    metrics = json.loads(res.stdout)
+    assert metrics["simulated_time"] == pytest.approx(LADDER_DURATION)
+    assert metrics["dt"] == 1e-5
+
+
+def test_reference_show_shows_the_valve_that_simulate_refuses_as_too_small(tmp_path,
+                                                                           repo_cwd):
+    """The orifice valve too small for the gait: simulate refuses it and points to
+    `hydroknee reference show`, which must then show it (that is when it is needed).
+    Oracle: the orifice flow QN x sqrt(dp/dpN) is proportional to the rated flow QN and
+    the steady pressures of the margin do not depend on QN (the drops' ratio is tau^2),
+    so the margin at QN = 2e-4 m^3/s is the shipped valve's (20 L/min) times
+    2e-4 / (20/60000) = 0.6."""
+    gait = "scenarios/gait/gait-physical.toml"
+    small = ["--set", "plant.rated_flow=2e-4"]
+    refused = _run(["simulate", *SHORT, "--scenario", gait, *small])
+    assert refused.exit_code == 2
+    assert "plant.supply_pressure" in refused.stderr and "margin >= 1" in refused.stderr
+    assert "hydroknee reference show" in refused.stderr
+    shown = {}
+    for name, extra in (("shipped", []), ("small", small)):
+        out = tmp_path / name
+        res = _run(["reference", "show", "--scenario", gait, *extra, "--out", str(out)])
+        assert res.exit_code == 0, res.output
+        shown[name] = json.loads((out / "margins.json").read_text())["flow"]
+        shown[name + "-text"] = res.stdout
+    for label in ("extend", "retract"):
+        assert shown["small"][label]["min_margin"] == pytest.approx(
+            shown["shipped"][label]["min_margin"] * 2e-4 / (20 / 60000), rel=1e-9)
+    assert shown["small"]["retract"]["min_margin"] < 1.0 < shown["shipped"]["retract"][
+        "min_margin"]
+    assert "retract: " in shown["small-text"] and "below 1" in shown["small-text"]
+    assert "below 1" not in shown["shipped-text"]
+    # what it evaluates is still checked: a reference beyond the stroke exits 2
+    beyond = _run(["reference", "show", "--scenario", gait, "--set", "reference.offset=120",
+                   "--out", str(tmp_path / "beyond")])
+    assert beyond.exit_code == 2 and "end stop of chamber s" in beyond.stderr
+    assert not (tmp_path / "beyond").exists()
+
+
+def test_a_radian_table_labelled_degrees_is_warned_about_naming_the_unit(tmp_path,
+                                                                         repo_cwd):
+    """The shipped gait's flexion in radians (deg x pi/180: 0.07 to 1.05) labelled
+    "deg", with an offset of 90 deg that brings it into the linkage's reach: read as
+    degrees the knee would move 56 x pi/180 = 0.98 deg. Validation warns naming
+    reference.angle_unit (exit 0 for scenario check, 2 under --strict); the same
+    column in degrees (span 56 deg) gets no such warning."""
+    import math
+
+    rows = [line for line in open("scenarios/gait/synthetic_gait.csv").read().splitlines()
+            if line and not line.startswith("#")]
+    table = tmp_path / "radians.csv"
+    table.write_text("time,knee_flexion\n" + "".join(
+        f"{t},{math.radians(float(q))!r}\n" for t, q in (r.split(",") for r in rows[1:])))
+    scenario = tmp_path / "radians.toml"
+    scenario.write_text('preset = "retuned"\n[reference]\nkind = "table"\n'
+                        'file = "radians.csv"\ntime_column = "time"\n'
+                        'angle_column = "knee_flexion"\nangle_unit = "deg"\noffset = 90.0\n'
+                        'smoothing = 0.0\n[initial]\nrod_position = -0.037\n')
+    res = _run(["scenario", "check", str(scenario)])
+    assert res.exit_code == 0, res.output
+    assert "warning: reference.angle_unit = 'deg'" in res.stderr, res.stderr
+    degrees = [float(r.split(",")[1]) for r in rows[1:]]
+    span = math.radians(max(degrees) - min(degrees))  # 56.03 deg = 0.978 rad
+    assert 0.97 < span < 0.99
+    for text in ("look like radians", f"spans {span:.4g}", f"moves {span:.4g} deg",
+                 "reference.offset = 90.0 deg"):
+        assert text in res.stderr, res.stderr
+    strict = _run(["scenario", "check", str(scenario), "--strict"])
+    assert strict.exit_code == 2 and "reference.angle_unit" in strict.stderr
+    shipped = _run(["scenario", "check", "scenarios/gait/gait-retuned.toml"])
+    assert shipped.exit_code == 0 and "angle_unit" not in shipped.stderr
+
+
+def test_a_laws_warning_appears_where_the_law_runs_and_not_where_it_does_not(tmp_path):
+    """The physical preset's 1 kHz law is close to the sampled loop's bound (k3 T =
+    1180 x 1e-3 = 1.18, 0.59 of 2, warned from 0.3): simulate with that law warns;
+    the open-loop bode (a chirp, no feedback) and kinematics (nothing runs) do not."""
+    warning = "warning: controller.sample_period = 0.001"
+    closed = _run(["simulate", *SHORT, "--preset", "physical", "--controller", "sf"])
+    assert closed.exit_code == 0, closed.output
+    assert warning in closed.stderr and "0.59 of the bound" in closed.stderr
+    bode = _run(["bode", "--quiet", "--preset", "physical", "--duration", "0.3", "--f0", "10",
+                 "--f1", "100", "--out", str(tmp_path / "bode")])
+    assert bode.exit_code == 0, bode.output
+    assert "warning" not in bode.stderr, bode.stderr
+    kin = _run(["kinematics", "--preset", "physical"])
+    assert kin.exit_code == 0, kin.output
+    assert "warning" not in kin.stderr, kin.stderr
+    # the bode's own experiment is still validated: a chirp above half its sampling rate
+    # (applied every plant step, at least T/1024 = 9.8e-7 s: at most 512 kHz) is warned
+    fast = _run(["bode", "--quiet", "--preset", "physical", "--duration", "0.05", "--f0",
+                 "10", "--f1", "1e6", "--out", str(tmp_path / "fast")])
+    assert "input.frequency_end" in fast.stderr, fast.output

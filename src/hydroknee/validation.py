@@ -8,8 +8,9 @@ the allowed range and the reason:
 
 - ``reference_table`` (``reference.kind = "table"``): the table read and checked
   (:func:`hydroknee.reference_table.read_table`: file, columns, numbers, increasing
-  time, enough rows, units, a closed cycle) and a run no longer than a table that is
-  not repeated; the reach and stroke checks then name the table's worst time, angle
+  time, enough rows, units, a closed cycle), a warning for a ``deg`` table that looks
+  like radians (:func:`hydroknee.reference_table.unit_problems`) and a run no longer
+  than a table that is not repeated; the reach and stroke checks then name the table's worst time, angle
   and row;
 - ``reference_reach``: the reference's knee angles strictly inside the linkage's reach
   ``(q1 + q3, q1 + q3 + pi)`` (via :func:`hydroknee.plant.linkage.geometry`);
@@ -30,7 +31,10 @@ the allowed range and the reason:
 - ``step_horizon``: ``dt <= duration``;
 - ``step_time_scale``: ``dt`` against the fastest time scale of the closed loop (see
   :func:`time_scales`), ``dt <= DT_SAFETY / omega_max``;
-- ``run_memory``: the memory the run's arrays would take;
+- ``run_memory``: the memory the run's arrays would take at its plant step; for
+  ``simulation.dt = "auto"`` at the largest step the chooser may take, its first
+  candidate (:func:`memory_problem`; the chooser refuses a smaller step that does not
+  fit);
 - ``random_period_multiple``: ``disturbance.random_period`` a whole multiple of
   ``simulation.dt`` (with ``"auto"``: of some candidate step ``sample_period / N``),
   unless the random term is constant (not drawn, or scaled to 0);
@@ -121,8 +125,11 @@ def selected_controllers(scenario: Scenario, controllers=None) -> dict[str, dict
     ``disturbance_observer``, ``barrier``, ``open_loop``).
 
     ``None``: the scenario's own switches; ``"study"``: the six of the study; otherwise
-    an iterable of controller names (:data:`hydroknee.params.ALL_CONTROLLERS`). The
-    open-loop controller uses none of the law's parts: its other switches read false.
+    an iterable of controller names (:data:`hydroknee.params.ALL_CONTROLLERS`), empty
+    (``()``) for a command that runs none of them (``hydroknee bode`` on its base
+    scenario, ``kinematics``, ``reference show``): the checks of a law then run only
+    for the laws that run. The open-loop controller uses none of the law's parts: its
+    other switches read false.
     """
     if controllers is None:
         ct = scenario.controller
@@ -421,12 +428,13 @@ def _reference_table(ctx: _Context) -> list[Problem]:
         return []
     if ctx.table is None:
         return list(ctx.table_problems)
+    problems = reference_table.unit_problems(ref, ctx.table)
     if not ref.periodic and sc.simulation.duration > ctx.table.span:
-        return [Problem(
+        problems.append(Problem(
             "simulation.duration", sc.simulation.duration,
             f"<= {ctx.table.span!r} s, the span of {ctx.table.path}, or reference.periodic "
-            "= true", "a table that is not repeated ends before the run does")]
-    return []
+            "= true", "a table that is not repeated ends before the run does"))
+    return problems
 
 
 def _table_reach(ctx: _Context) -> list[Problem]:
@@ -791,33 +799,63 @@ def _baseline_sampling(ctx: _Context) -> list[Problem]:
 
 
 def _run_memory(ctx: _Context) -> list[Problem]:
-    from .sim.step import MAX_SUBSTEPS
-
     sc = ctx.scenario
-    sim, period = sc.simulation, sc.disturbance.random_period
-    T = sc.controller.sample_period
+    sim, T = sc.simulation, sc.controller.sample_period
     if sim.dt == "auto" and not T > 0.0:
         return []  # no automatic step under continuous control: auto_step reports it
-    # the automatic step's memory is bounded by its smallest candidate
-    dt = T / MAX_SUBSTEPS if sim.dt == "auto" else sim.dt
+    problem = memory_problem(sc.config(), None if sim.dt == "auto" else sim.dt)
+    return [] if problem is None else [problem]
+
+
+def memory_problem(config, dt: float | None = None) -> Problem | None:
+    """The memory problem of a run at the plant step ``dt``, or ``None`` if it fits.
+
+    Parameters
+    ----------
+    config : Config
+    dt : float, optional
+        The plant step [s]; default: ``simulation.dt``, and for ``"auto"`` the step the
+        chooser tries first (:func:`hydroknee.sim.step.first_candidate`), the largest it
+        may take. Memory grows as the step shrinks, so a run that does not fit at that
+        step fits at none; the chooser itself refuses a smaller step that does not fit
+        (:func:`hydroknee.sim.step.resolve_step`).
+
+    Returns
+    -------
+    Problem or None
+        On ``simulation.duration``: the memory the random samples, the sensor noise
+        and the log of the run would take, against :data:`MAX_RUN_BYTES`.
+    """
+    sim, period = config.sim, config.disturbance.random_period
+    T = config.controller.sample_period
+    first = dt is None and sim.dt == "auto"
+    if first:
+        from .sim.step import first_candidate
+
+        N = first_candidate(config)
+        dt = T / N
+        at = f"dt = {dt!r} s (T/{N}, the automatic step's largest candidate)"
+    else:
+        dt = sim.dt if dt is None else dt
+        at = f"dt = {dt!r} s"
     ratio = np.float64(sim.duration) / np.float64(dt)
     steps = max(1.0, float(np.round(ratio))) if ratio < 1e15 else float(ratio)
     # numpy division, as for ratio: a denormal period underflows dt to 0 without raising
-    noise = 3.0 / max(1.0, float(np.float64(T) / np.float64(dt))) if has_noise(sc.sensor) \
-        else 0.0
+    noise = 3.0 / max(1.0, float(np.float64(T) / np.float64(dt))) \
+        if has_noise(config.sensor) else 0.0
     draws = float(np.float64(sim.duration) / np.float64(period))  # one per random_period
     need = _run_bytes(steps, draws, sim.log_every, noise)
     if need <= MAX_RUN_BYTES:
-        return []
+        return None
     per_second = _run_bytes(max(1.0, float(1.0 / np.float64(dt))),
                             float(1.0 / np.float64(period)), sim.log_every, noise)
-    return [Problem(
+    return Problem(
         "simulation.duration", sim.duration,
-        f"<= {MAX_RUN_BYTES / per_second:.4g} s at dt = {dt!r} s, log_every = "
+        f"<= {MAX_RUN_BYTES / per_second:.4g} s at {at}, log_every = "
         f"{sim.log_every}, random_period = {period!r} s",
         f"{steps:.4g} steps would need about {need / 2 ** 30:.3g} GiB for the random samples, "
         f"the sensor noise and the log (limit {MAX_RUN_BYTES / 2 ** 30:.3g} GiB); raise log_every or "
-        "disturbance.random_period, or shorten the run")]
+        "disturbance.random_period, or shorten the run")
 
 
 def _random_period_multiple(ctx: _Context) -> list[Problem]:
@@ -933,7 +971,7 @@ def _friction_smoothing(ctx: _Context) -> list[Problem]:
 
 def _open_loop_input(ctx: _Context) -> list[Problem]:
     sc = ctx.scenario
-    if not sc.controller.open_loop:
+    if not any(s.get("open_loop") for s in ctx.selected.values()):
         return []
     problems = []
     T = sc.controller.sample_period
@@ -991,8 +1029,8 @@ CHECKS: tuple[Check, ...] = (
     Check("step_horizon", _TIME_KEYS, _step_horizon),
     Check("step_time_scale", ("simulation.dt", "initial.rod_position") + _PLANT_KEYS,
           _step_time_scale),
-    Check("run_memory", _TIME_KEYS + ("simulation.log_every", "disturbance.random_period"),
-          _run_memory),
+    Check("run_memory", _TIME_KEYS + ("simulation.log_every", "disturbance.random_period",
+                                      "controller.sample_period"), _run_memory),
     Check("random_period_multiple", ("disturbance.random_period", "simulation.dt",
                                      "controller.sample_period", "disturbance.random",
                                      "disturbance.scale", "disturbance.fd_random"),
@@ -1023,7 +1061,16 @@ CHECKS: tuple[Check, ...] = (
 )
 
 
-def check(scenario: Scenario, controllers=None, invalid: Iterable[str] = ()) -> list[Problem]:
+#: The checks of what ``hydroknee reference show`` evaluates, which simulates nothing: the
+#: table, the reference's reach and stroke through the linkage and the orifice valve's
+#: own keys (without which its flow is undefined). The reference's flow margin is not
+#: among them: showing it is the command's purpose, also (above all) when it is below 1.
+REFERENCE_CHECKS = ("reference_table", "reference_reach", "reference_stroke",
+                    "valve_orifice")
+
+
+def check(scenario: Scenario, controllers=None, invalid: Iterable[str] = (),
+          only: Iterable[str] | None = None) -> list[Problem]:
     """Cross-field problems of a (field-valid) scenario, errors and warnings.
 
     Parameters
@@ -1036,16 +1083,26 @@ def check(scenario: Scenario, controllers=None, invalid: Iterable[str] = ()) -> 
         Keys already reported invalid at the field level (their base value stands in
         the scenario): checks that read one are skipped, and so are problems whose
         ``depends`` name one.
+    only : iterable of str, optional
+        Names of the checks to run (:data:`CHECKS`), for a command that evaluates part
+        of a scenario and runs nothing (:data:`REFERENCE_CHECKS`); default all.
 
     Returns
     -------
     list of Problem
     """
     invalid = set(invalid)
+    names = {item.name for item in CHECKS}
+    only = None if only is None else set(only)
+    if only is not None and not only <= names:
+        raise ValueError(f"unknown checks {sorted(only - names)}; expected names of "
+                         f"validation.CHECKS: {', '.join(sorted(names))}")
     out: list[Problem] = []
     with np.errstate(all="ignore"):  # extreme values give inf/nan: reported, not raised
         ctx = _Context(scenario, controllers)
         for item in CHECKS:
+            if only is not None and item.name not in only:
+                continue
             if invalid & set(item.reads):
                 continue
             for problem in item.run(ctx):
@@ -1085,8 +1142,8 @@ def split(problems: Iterable[Problem], strict: bool) -> tuple[list[Problem], lis
 
 def load_validated(path: str | os.PathLike | None = None, *, text: str | None = None,
                    preset: str | None = None, overrides: Mapping[str, Any] | None = None,
-                   controllers=None, strict: bool | None = None
-                   ) -> tuple[Scenario, list[Problem]]:
+                   controllers=None, strict: bool | None = None,
+                   only: Iterable[str] | None = None) -> tuple[Scenario, list[Problem]]:
     """Load, resolve and fully validate a scenario: field checks and :func:`check`.
 
     Parameters
@@ -1101,6 +1158,8 @@ def load_validated(path: str | os.PathLike | None = None, *, text: str | None = 
         Controllers the run will use (see :func:`selected_controllers`).
     strict : bool, optional
         Treat warnings as errors; default the scenario's ``validation.strict``.
+    only : iterable of str, optional
+        The cross-field checks to run (see :func:`check`); default all.
 
     Returns
     -------
@@ -1114,7 +1173,7 @@ def load_validated(path: str | os.PathLike | None = None, *, text: str | None = 
     """
     raw = raw_data(path, text, preset)
     res = resolve(raw, overrides, origin=str(path) if path is not None else "scenario")
-    cross = check(res.scenario, controllers, invalid=res.invalid)
+    cross = check(res.scenario, controllers, invalid=res.invalid, only=only)
     strict = bool(strict) or res.scenario.validation.strict
     errors, warnings = split(cross, strict)
     errors = res.problems + errors
@@ -1135,6 +1194,7 @@ def validate(scenario: Scenario, controllers=None, strict: bool | None = None) -
 
 __all__ = ["SAMPLED_ERROR_FRACTION", "SAMPLED_WARNING_FRACTION", "OBSERVER_SAMPLE_LIMIT",
            "CHECKS", "Check", "check", "load_validated", "validate", "time_scales",
+           "memory_problem", "MAX_RUN_BYTES", "REFERENCE_CHECKS",
            "sampled_law_limit", "sampled_stability_bound",
            "selected_controllers", "split", "ScenarioWarning", "DT_SAFETY", "STABILITY_STATE",
            "STABILITY_OUTPUT"]

@@ -120,7 +120,8 @@ def sensitivity(config, controller, run) -> float:
         value = getattr(config.initial, key)
         moved = value * (1.0 + sign * PERTURBATION)
         assert moved != value  # the perturbation is not lost to rounding
-        other = simulate(apply_overrides(config, {f"initial.{key}": moved}), controller)
+        other = simulate(apply_overrides(config, {f"initial.{key}": moved}), controller,
+                         validate=False)
         for name, v in _quantities(other).items():
             if base[name] != 0.0:
                 s = max(s, _relative(v, base[name]))
@@ -136,7 +137,8 @@ def sensitivity(config, controller, run) -> float:
 def test_paper_rung_matches_the_previous_implementation(name):
     (preset, controller, overrides), metrics, state, series = RECORDED[name]
     config = apply_overrides(get(preset), overrides)
-    r = simulate(config, controller)
+    # as recorded, whatever validation says (it refuses the 10 kHz output feedback now)
+    r = simulate(config, controller, validate=False)
     tolerance = TOLERANCE_FACTOR * sensitivity(config, controller, r)
     got = _quantities(r)
     recorded = {**metrics, **state, **{f"rms({k})": v for k, v in series.items()}}
