@@ -579,6 +579,7 @@ def test_output_that_is_a_file_or_unwritable_is_refused_before_running(tmp_path)
 
 def test_out_ending_in_csv_writes_the_series_file_and_its_sidecars(tmp_path):
     target = tmp_path / "runs" / "sf.csv"
+    target.parent.mkdir()  # only the output itself is created
     res = _run(["simulate", *SHORT, "--out", str(target)])
     assert res.exit_code == 0, res.stderr
     names = sorted(p.name for p in target.parent.iterdir())
@@ -771,3 +772,4 @@ def test_ladder_runs_the_baselines_too(tmp_path):
     assert len(metrics["rows"]) == 7 * 3
     bad = _run(["ladder", "--quiet", "--controllers", "pid,mpc", "--out", str(tmp_path / "x")])
     assert bad.exit_code == 2 and "'mpc'" in bad.stderr
+

@@ -134,3 +134,100 @@ def test_sigkill_at_any_step_of_a_forced_replacement_never_pairs_a_csv_with_stal
     # the horizon of a CSV on disk is one of the two runs', never a mixture
     if out.exists():
         assert read_csv(out)["t"][-1] in (pytest.approx(0.05), pytest.approx(0.08))
+
+
+# ---------------------------------------------------------------------------------
+# Only the output itself is created: a missing parent directory is an error naming it.
+# ---------------------------------------------------------------------------------
+
+_SPEC = textwrap.dedent("""\
+    preset = "retuned"
+    controllers = ["sf"]
+    seeds = "0"
+    duration = 0.01
+    """)
+
+# Every command that writes, with its output option; {m} is a missing directory.
+MISSING_PARENT = {
+    "simulate-dir": ["simulate", "--controller", "sf", *SHORT, "--out", "{m}/run"],
+    "simulate-csv": ["simulate", "--controller", "sf", *SHORT, "--out", "{m}/run.csv"],
+    "batch-table": ["batch", "--controller", "sf", *SHORT, "--out", "{m}/t.csv"],
+    "batch-traces": ["batch", "--controller", "sf", *SHORT, "--traces", "{m}/traces"],
+    "reproduce": ["reproduce", "--set", "simulation.duration=0.02", "--no-compare", "--quiet",
+                  "--out", "{m}/study"],
+    "ladder": ["ladder", "--quiet", "--duration", "0.01", "--controllers", "sf",
+               "--out", "{m}/ladder"],
+    "compare": ["compare", "--quiet", "--duration", "0.01", "--controllers", "sf",
+                "--out", "{m}/cmp"],
+    "bode": ["bode", "--quiet", "--preset", "physical", "--duration", "0.05",
+             "--out", "{m}/bode"],
+    "reference-show": ["reference", "show", "--out", "{m}/ref"],
+    "kinematics": ["kinematics", "--out", "{m}/kin"],
+    "sweep-run": ["sweep", "run", "{spec}", "--quiet", "--out", "{m}/s.zarr"],
+    "sweep-export": ["sweep", "export", "{store}", "--to", "{m}/s.nc"],
+    "sweep-report": ["sweep", "report", "{store}", "--out", "{m}/report"],
+}
+
+#: The options through which a command writes.
+_OUTPUT_OPTIONS = {"out_dir", "out_csv", "out", "traces_dir", "target"}
+
+
+def _writing_commands(group=None, prefix=()):
+    import click
+
+    group = main if group is None else group
+    for name, cmd in group.commands.items():
+        if isinstance(cmd, click.Group):
+            yield from _writing_commands(cmd, prefix + (name,))
+        elif any(p.name in _OUTPUT_OPTIONS for p in cmd.params):
+            yield " ".join(prefix + (name,))
+
+
+def test_every_writing_command_is_in_the_missing_parent_table():
+    covered = {" ".join(a for a in args[:2] if not a.startswith("-") and "{" not in a)
+               if args[0] in ("sweep", "reference") else args[0]
+               for args in MISSING_PARENT.values()}
+    assert set(_writing_commands()) <= covered, set(_writing_commands()) - covered
+
+
+@pytest.mark.parametrize("name", list(MISSING_PARENT))
+def test_output_into_a_missing_directory_is_refused_naming_it(name, tmp_path):
+    """A typo in --out (a directory that does not exist) exits 2 naming that directory,
+    and creates nothing: not the directory, not the output, no staging directory."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text(_SPEC)
+    store = tmp_path / "store.zarr"  # never opened: the output is checked first
+    missing = tmp_path / "typo" / "deeper"
+    args = [a.format(m=missing, spec=spec, store=store) for a in MISSING_PARENT[name]]
+    before = sorted(tmp_path.rglob("*"))
+    res = _run(args)
+    assert res.exit_code == 2, res.output
+    assert "Traceback" not in res.output
+    assert f"the directory {missing} does not exist" in res.stderr, res.stderr
+    assert f"{tmp_path / 'typo'} does not exist" in res.stderr  # the first missing one
+    assert any(line.startswith("error: ") for line in res.stderr.splitlines()), res.stderr
+    assert sorted(tmp_path.rglob("*")) == before
+
+
+def test_result_directory_below_a_new_out_is_created_and_only_that(tmp_path):
+    """--out NEW with output.directory = "a/b": NEW is what the user named (its parent
+    exists), so NEW/a/b is created; the same below a missing parent is refused."""
+    res = _run(["simulate", "--controller", "sf", *SHORT, "--set", "output.directory=a/b",
+                "--out", str(tmp_path / "new")])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "new" / "a" / "b" / "timeseries.csv").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new"]
+    res = _run(["simulate", "--controller", "sf", *SHORT, "--set", "output.directory=a/b",
+                "--out", str(tmp_path / "typo" / "new")])
+    assert res.exit_code == 2 and f"the directory {tmp_path / 'typo'} does not" in res.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new"]
+
+
+def test_a_failed_write_removes_the_directories_it_created(tmp_path):
+    from hydroknee.outputs import staged_directory
+
+    with pytest.raises(RuntimeError):
+        with staged_directory(tmp_path / "new" / "a" / "b", root=tmp_path / "new") as stage:
+            (stage / "x").write_text("1")
+            raise RuntimeError("the run failed")
+    assert list(tmp_path.iterdir()) == []

@@ -18,6 +18,14 @@ directory under the final name; ``kill -9`` can leave only the temporaries, whos
 say they are incomplete (and, for a set of files, sidecars without their primary file).
 An existing output is replaced only with ``force=True``, and the checks
 (:func:`check_writable`, :func:`check_file_writable`) run before any work is done.
+
+Only the output itself is created: the directory an output goes into must exist, so a
+mistyped path (``--out /nonexistent/x.csv``) is refused, naming the missing directory,
+instead of creating a tree of directories nobody asked for. A result directory may lie
+inside the directory the user named (``--out DIR`` with a scenario's
+``output.directory = "sub/run"``): ``root`` is then ``DIR``, the part of the path the user
+chose; its parent must exist and the directories from ``root`` down to the result are
+part of the output (created, and removed again if the output is not completed).
 """
 
 from __future__ import annotations
@@ -38,9 +46,26 @@ class OutputPathError(ValueError):
     """A result path that would leave the chosen output directory."""
 
 
-def check_writable(final: Path, force: bool) -> None:
+def check_writable(final: Path, force: bool, root: Path | None = None) -> None:
     """Refuse, before any work is done, an existing ``final`` without ``force``, an
-    existing ``final`` that is not a directory, and a place that cannot be written."""
+    existing ``final`` that is not a directory, a directory to put it in that does not
+    exist, and a place that cannot be written.
+
+    Parameters
+    ----------
+    final : path
+        The result directory.
+    force : bool
+        Allow replacing an existing ``final``.
+    root : path, optional
+        The outermost directory of the output, ``final`` itself or one of its ancestors
+        (default ``final``): its parent must exist; the directories between ``root`` and
+        ``final`` may be created.
+
+    Raises
+    ------
+    OutputExistsError, OutputPathError
+    """
     final = Path(final)
     if final.exists() or final.is_symlink():
         if not final.is_dir():
@@ -51,7 +76,7 @@ def check_writable(final: Path, force: bool) -> None:
             raise OutputExistsError(
                 f"output directory {final} exists; choose another --out or pass --force "
                 "to replace it")
-    _check_parent(final)
+    _check_parent(final, final if root is None else Path(root))
 
 
 def check_file_writable(path: Path, force: bool) -> None:
@@ -64,10 +89,24 @@ def check_file_writable(path: Path, force: bool) -> None:
     if (path.exists() or path.is_symlink()) and not force:
         raise OutputExistsError(f"{path} exists; choose another --out or pass --force to "
                                 "replace it")
-    _check_parent(path)
+    _check_parent(path, path)
 
 
-def _check_parent(final: Path) -> None:
+def _check_parent(final: Path, root: Path) -> None:
+    """``root``'s parent exists and is a writable directory; every existing directory
+    between it and ``final`` is a directory."""
+    if root != final and root not in final.parents:
+        raise ValueError(f"{root} is not {final} or one of its ancestors")
+    outer = root.parent
+    if not outer.exists():
+        missing = outer
+        while not missing.parent.exists():
+            missing = missing.parent
+        raise OutputPathError(
+            f"cannot create {final}: the directory {outer} does not exist"
+            + ("" if missing == outer else f" ({missing} does not exist)")
+            + "; only the output itself is created: correct the path or create the "
+            "directory first")
     parent = final.parent
     while not parent.exists():
         parent = parent.parent
@@ -77,18 +116,47 @@ def _check_parent(final: Path) -> None:
         raise OutputPathError(f"cannot create {final}: no permission to write in {parent}")
 
 
+def _make_parents(final: Path, root: Path) -> list[Path]:
+    """Create the missing directories from ``root`` down to ``final``'s parent (never
+    above ``root``); return those created, outermost first."""
+    created = []
+    for directory in reversed([final.parent, *final.parent.parents]):
+        if directory != root and root not in directory.parents:
+            continue  # above root: must exist (checked)
+        if not directory.exists():
+            directory.mkdir()
+            created.append(directory)
+    return created
+
+
+def _remove_empty(created: list[Path]) -> None:
+    for directory in reversed(created):
+        try:
+            directory.rmdir()
+        except OSError:
+            break
+
+
 @contextmanager
-def staged_directory(final: str | os.PathLike, force: bool = False):
+def staged_directory(final: str | os.PathLike, force: bool = False,
+                     root: str | os.PathLike | None = None):
     """Yield a staging directory that becomes ``final`` when the block completes.
 
     On any exception (including ``KeyboardInterrupt``) the staging directory is
-    removed and ``final`` is untouched.
+    removed and ``final`` is untouched. ``root`` is as for :func:`check_writable`: the
+    directories between it and ``final`` are created, and removed again if the block
+    fails while they are still empty.
     """
     final = Path(final)
-    check_writable(final, force)
-    final.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".partial",
-                                  dir=final.parent))
+    root = final if root is None else Path(root)
+    check_writable(final, force, root)
+    created = _make_parents(final, root)
+    try:
+        stage = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".partial",
+                                      dir=final.parent))
+    except BaseException:
+        _remove_empty(created)
+        raise
     try:
         yield stage
         default_permissions(stage)
@@ -108,6 +176,7 @@ def staged_directory(final: str | os.PathLike, force: bool = False):
         raise
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
+        _remove_empty(created)
         raise
 
 
@@ -141,7 +210,6 @@ def staged_files(paths: Mapping[str, str | os.PathLike], primary: str, force: bo
     for path in final.values():
         check_file_writable(path, force)
     head = final[primary]
-    head.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{head.name}.", suffix=".partial",
                                   dir=head.parent))
     try:
@@ -186,9 +254,13 @@ def default_permissions(root: Path) -> None:
 @contextmanager
 def atomic_file(path: str | os.PathLike, mode: str = "w"):
     """Yield a file object whose content appears at ``path`` only when the block
-    completes; on any exception the temporary file is removed and ``path`` untouched."""
+    completes; on any exception the temporary file is removed and ``path`` untouched.
+
+    The directory of ``path`` must exist (:class:`OutputPathError` otherwise): only the
+    file is created."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    if not path.parent.is_dir():
+        _check_parent(path, path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     try:
         with os.fdopen(fd, mode, newline="" if "b" not in mode else None) as fh:

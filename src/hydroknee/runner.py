@@ -116,11 +116,11 @@ def simulate(scenario: Scenario, controller: str | None = None, *,
             check_file_writable(path, force)
     elif out is not None:
         final = result_directory(out, scenario)
-        check_writable(final, force)
+        check_writable(final, force, root=out)
     name = scenario.controller_name
     result = run(scenario.config(), None if name == "custom" else name, progress=progress)
     if final is not None:
-        write_run(result, scenario, final, force=force)
+        write_run(result, scenario, final, force=force, root=out)
     if files is not None:
         write_run_files(result, scenario, files, force=force)
     return result
@@ -162,13 +162,17 @@ def write_run_files(result, scenario: Scenario, files: dict[str, Path],
         stage["provenance"].write_text(prov.to_json(record))
 
 
-def write_run(result, scenario: Scenario, final: str | os.PathLike, force: bool = False) -> Path:
-    """Write one run's result directory (staged, then moved into place)."""
+def write_run(result, scenario: Scenario, final: str | os.PathLike, force: bool = False,
+              root: str | os.PathLike | None = None) -> Path:
+    """Write one run's result directory (staged, then moved into place); ``root`` as for
+    :func:`hydroknee.outputs.staged_directory` (the ``out`` of :func:`result_directory`)."""
     from .sim.results import write_csv
 
     out = scenario.output
-    with staged_directory(final, force) as stage:
-        write_csv(stage / out.timeseries, result.series)
+    with staged_directory(final, force, root) as stage:
+        series = stage / out.timeseries
+        series.parent.mkdir(parents=True, exist_ok=True)  # inside the staged output
+        write_csv(series, result.series)
         metrics = stage / out.metrics
         metrics.parent.mkdir(parents=True, exist_ok=True)
         metrics.write_text(prov.to_json(result.metrics))
@@ -202,7 +206,7 @@ def reproduce(scenario: Scenario, out: str | os.PathLike = "results", *, force: 
     if validate:
         _warn(validate_scenario(scenario, "study", strict))
     final = result_directory(out, scenario)
-    check_writable(final, force)
+    check_writable(final, force, root=out)
     note = ("reproduce replaces the controller switches (output_feedback, "
             "disturbance_observer, barrier) by those of each study controller.")
     extra = {
@@ -211,7 +215,8 @@ def reproduce(scenario: Scenario, out: str | os.PathLike = "results", *, force: 
                                                   compare=compare)),
     }
     summary = run(final, preset=scenario.preset, config=scenario.config(), seed=None,
-                  compare=compare, force=force, progress=progress, extra_files=extra)
+                  compare=compare, force=force, progress=progress, extra_files=extra,
+                  root=out)
     return summary
 
 

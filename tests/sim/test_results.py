@@ -26,7 +26,7 @@ def sample_series(rng, n=50):
 
 def test_csv_round_trip(tmp_path, rng):
     s = sample_series(rng)
-    path = write_csv(tmp_path / "sub" / "run.csv", s)  # creates the directory
+    path = write_csv(tmp_path / "run.csv", s)
     assert path.exists()
     back = read_csv(path)
     assert list(back) == list(s)  # column order kept
@@ -62,6 +62,15 @@ def test_interrupted_write_keeps_the_old_file_and_removes_the_temporary(tmp_path
         write_csv(target, {k: v * 2 for k, v in s.items()})
     assert target.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["run.csv"]
+
+
+def test_csv_into_a_missing_directory_is_refused_naming_it(tmp_path, rng):
+    """Only the file is created: a mistyped directory is an error, and nothing appears."""
+    from hydroknee.outputs import OutputPathError
+
+    with pytest.raises(OutputPathError, match=f"the directory {tmp_path / 'typo'} does not"):
+        write_csv(tmp_path / "typo" / "run.csv", sample_series(rng))
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_single_row_round_trip(tmp_path):

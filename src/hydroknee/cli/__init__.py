@@ -26,7 +26,8 @@ Exit codes:
 - 1: an unexpected internal error;
 - 2: bad input: a message names each wrong key, its value, the allowed range and the
   reason (all problems at once); nothing is simulated or written; also an existing
-  output (directory or file) without ``--force``;
+  output (directory or file) without ``--force``, or an output whose directory does
+  not exist (only the output itself is created);
 - 3-8: ``simulate`` stopped early at an event; its outputs up to the event are written:
   3 ``end_stop_b`` (chamber b volume reached zero), 4 ``end_stop_s`` (chamber s volume
   reached zero), 5 ``out_of_reach`` (actuator length outside the linkage's triangle),

@@ -31,8 +31,8 @@ DASHES = {"sf": "-", "of": "-", "sf-nodob": "--", "of-nodob": "--", "sf-noblf": 
 
 
 def save(fig, out_dir: Path, stem: str) -> list[Path]:
-    """Save ``fig`` as ``stem.png`` and ``stem.pdf`` in ``out_dir``; close it."""
-    out_dir.mkdir(parents=True, exist_ok=True)
+    """Save ``fig`` as ``stem.png`` and ``stem.pdf`` in ``out_dir`` (which exists); close
+    it."""
     paths = []
     for ext in ("png", "pdf"):
         path = out_dir / f"{stem}.{ext}"

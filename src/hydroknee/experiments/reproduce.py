@@ -34,7 +34,8 @@ def _summary(runs, claims, config: Config, preset: str, seed: int) -> dict:
 def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config | None = None,
               seed: int | None = None, compare: bool = True, force: bool = False,
               progress: Callable[[int, int], None] | None = None,
-              extra_files: Mapping[str, str] | None = None) -> dict:
+              extra_files: Mapping[str, str] | None = None,
+              root: str | os.PathLike | None = None) -> dict:
     """Run the study and write its figures, CSVs, ``metrics.json`` and ``report.md``.
 
     Parameters
@@ -59,6 +60,9 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
     extra_files : mapping, optional
         ``{relative name: text}`` written into the directory with the results (the
         resolved scenario and provenance of :func:`hydroknee.runner.reproduce`).
+    root : path, optional
+        The directory the user named, ``out_dir`` or an ancestor of it (default
+        ``out_dir``): its parent must exist (:func:`hydroknee.outputs.staged_directory`).
 
     Returns
     -------
@@ -67,7 +71,7 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
     """
     config = config if config is not None else preset_module.get(preset)
     seed = config.sim.seed if seed is None else seed
-    with staged_directory(out_dir, force) as stage:
+    with staged_directory(out_dir, force, root) as stage:
         others = [o for o in preset_module.STUDY_PRESETS
                   if compare and not (o == preset and config == preset_module.get(o))]
         studies = run_studies([config] + [preset_module.get(o) for o in others], seed=seed,
@@ -75,6 +79,7 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
         runs = studies[0]
         claims = study_claims(runs)
         summary = _summary(runs, claims, config, preset, seed)
+        (stage / "runs").mkdir()
         for name, run in runs.items():
             run.to_csv(stage / "runs" / f"{name}.csv")
         figures = []

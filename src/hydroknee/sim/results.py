@@ -171,6 +171,7 @@ def write_csv(path: str | os.PathLike, series: dict[str, np.ndarray]) -> Path:
 
     The data go to a temporary file in the target directory, which is renamed into
     place only when complete, so an interrupted write never leaves a truncated file.
+    The directory must exist (:class:`~hydroknee.outputs.OutputPathError` otherwise).
     Numbers are written with 12 significant digits (``%.12g``); the same series give
     the same bytes.
     """

@@ -58,6 +58,7 @@ def save_json(result: SearchResult, path: str | os.PathLike) -> Path:
     """
     path = Path(path)
     data = _jsonable(result.to_dict())
+    path.parent.mkdir(parents=True, exist_ok=True)  # documented: the directory is created
     with atomic_file(path) as fh:  # hydroknee.outputs: complete or not at all
         json.dump(data, fh, indent=INDENT, allow_nan=False)
         fh.write("\n")
