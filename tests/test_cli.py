@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 
 import pytest
 from click.testing import CliRunner
@@ -773,3 +774,69 @@ def test_ladder_runs_the_baselines_too(tmp_path):
     bad = _run(["ladder", "--quiet", "--controllers", "pid,mpc", "--out", str(tmp_path / "x")])
     assert bad.exit_code == 2 and "'mpc'" in bad.stderr
 
+
+# ---------------------------------------------------------------------------------
+# One error style: click's usage errors read like the scenario's, exit 2
+# ---------------------------------------------------------------------------------
+
+#: ``error: invalid WHAT:`` then one ``NAME[ = VALUE]: REASON; allowed: ALLOWED`` line.
+_STYLE = (r"error: invalid (?P<what>command line|scenario):\n"
+          r"  (?P<name>\S+)(?: = (?P<value>.+?))?: (?P<reason>[^;\n]+)(?:; [^\n]*?)?"
+          r"; allowed: (?P<allowed>[^\n]+)\n")
+
+
+@pytest.mark.parametrize("args, what, name, value, reason, allowed", [
+    # the option's declared type, read off its click.option(...) in hydroknee.cli
+    (["simulate", "--duration", "abc"], "command line", "--duration", "'abc'",
+     "not a number", "a number, in s"),
+    (["compare", "--duration", "-1", "--out", "x"], "command line", "--duration", "'-1'",
+     "out of range", "a number > 0 s"),
+    (["batch", "--controller", "sf", "--threads", "0"], "command line", "--threads", "'0'",
+     "out of range", "an integer >= 1"),
+    (["simulate", "--controller", "lqr"], "command line", "--controller", "'lqr'",
+     "unknown value", "one of 'sf', 'of', 'sf-nodob', 'of-nodob', 'sf-noblf', 'of-noblf', "
+     "'pid', 'ladrc', 'sf-dbi', 'smc', 'open-loop'"),
+    (["ladder", "--preset", "paper", "--out", "x"], "command line", "--preset", "'paper'",
+     "unknown value", "one of 'retuned', 'physical'"),
+    (["ladder"], "command line", "--out", None, "required option of hydroknee ladder, "
+     "not given", "a directory"),
+    # a scenario key: the records' range (m > 0 kg)
+    (["simulate", "--set", "plant.mass=-1"], "scenario", "plant.mass", "-1.0",
+     "out of range (m: mass acting on the rod)", "a number > 0 kg"),
+])
+def test_option_and_scenario_errors_share_one_style_and_exit_2(args, what, name, value,
+                                                               reason, allowed, tmp_path):
+    res = CliRunner().invoke(main, args, prog_name="hydroknee")
+    assert res.exit_code == 2, res.output
+    m = re.fullmatch(_STYLE, res.stderr)
+    assert m, res.stderr
+    assert (m["what"], m["name"], m["value"], m["reason"], m["allowed"]) == \
+        (what, name, value, reason, allowed)
+    assert "Usage:" not in res.output and "Traceback" not in res.output
+
+
+def _commands(group=None, path=()):
+    import click
+
+    group = main if group is None else group
+    yield path, group
+    for name, cmd in group.commands.items():
+        if isinstance(cmd, click.Group):
+            yield from _commands(cmd, path + (name,))
+        else:
+            yield path + (name,), cmd
+
+
+@pytest.mark.parametrize("path", [" ".join(p) for p, _ in _commands()])
+def test_every_command_reports_usage_errors_in_the_project_style(path):
+    """Each command and group is of the classes that translate click's usage errors (a new
+    command declared with plain click.command would fail here)."""
+    from hydroknee.cli.common import Command, Group
+
+    cmd = dict((" ".join(p), c) for p, c in _commands())[path]
+    assert isinstance(cmd, Group if hasattr(cmd, "commands") else Command)
+    res = CliRunner().invoke(main, [*path.split(), "--no-such-option"], prog_name="hydroknee")
+    assert res.exit_code == 2, res.output
+    assert res.stderr == ("error: invalid command line:\n  --no-such-option: no such option "
+                          f"of hydroknee{' ' + path if path else ''}; allowed: the options "
+                          f"of `hydroknee{' ' + path if path else ''} --help`\n")

@@ -24,8 +24,9 @@ Exit codes:
 - 0: success (``reproduce`` also when a controller stopped early: the event is part of
   the study's result and recorded in ``metrics.json``);
 - 1: an unexpected internal error;
-- 2: bad input: a message names each wrong key, its value, the allowed range and the
-  reason (all problems at once); nothing is simulated or written; also an existing
+- 2: bad input: a message names each wrong key (or option), its value, the allowed
+  range and the reason (all problems at once; a refused option is reported as
+  ``error: invalid command line:`` in the form of ``error: invalid scenario:``); nothing is simulated or written; also an existing
   output (directory or file) without ``--force``, or an output whose directory does
   not exist (only the output itself is created);
 - 3-8: ``simulate`` stopped early at an event; its outputs up to the event are written:

@@ -8,10 +8,9 @@ import json
 import click
 
 from ..params import ALL_CONTROLLERS
-from .common import (InputError, Progress, controller_switches, echo_warnings, force_option,
-                     load_scenario,
-                     output_error, parse_set, preset_option, quiet_option, scenario_option,
-                     set_option, strict_option)
+from .common import (Command, InputError, Progress, controller_switches, echo_warnings,
+                     force_option, load_scenario, output_error, parse_set, preset_option,
+                     quiet_option, scenario_option, set_option, strict_option)
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -39,7 +38,7 @@ def parse_vary(items: tuple[str, ...]) -> list[dict[str, str]]:
     return [dict(combo) for combo in itertools.product(*axes)] if axes else [{}]
 
 
-@click.command()
+@click.command(cls=Command)
 @click.option("--controller", required=True, type=click.Choice(list(ALL_CONTROLLERS)),
               help="which controller of the study, or open-loop")
 @scenario_option

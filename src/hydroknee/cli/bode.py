@@ -5,14 +5,14 @@ from __future__ import annotations
 import click
 
 from ..experiments.bode import BODE_AMPLITUDE, BODE_DURATION, BODE_F0, BODE_F1
-from .common import (InputError, Progress, check_output, echo_warnings, force_option,
-                     load_scenario, output_error, parse_set, preset_option, quiet_option,
-                     scenario_option, set_option)
+from .common import (Command, InputError, Progress, check_output, echo_warnings,
+                     force_option, load_scenario, output_error, parse_set, preset_option,
+                     quiet_option, scenario_option, set_option)
 
 _POSITIVE = click.FloatRange(min=0, min_open=True)
 
 
-@click.command()
+@click.command(cls=Command)
 @scenario_option
 @preset_option
 @set_option

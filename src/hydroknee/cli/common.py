@@ -1,8 +1,11 @@
-"""What the commands share: the group with its signal handling, input errors, the
-scenario options and their resolution, output errors and the progress bar."""
+"""What the commands share: the command and group classes (usage errors in the
+project's style, signal handling), input errors, the scenario options and their
+resolution, output errors and the progress bar."""
 
 from __future__ import annotations
 
+import math
+import re
 from pathlib import Path
 
 import signal
@@ -49,9 +52,186 @@ class Interrupted(click.ClickException):
         click.echo(f"\n{self.message}", err=True)
 
 
-class SignalGroup(click.Group):
+_UNIT = re.compile(r"\[([^\]\s]{1,12})\]")
+
+
+def _unit(param) -> str:
+    """The unit an option's help states in brackets (``simulated horizon [s]``)."""
+    m = _UNIT.search(getattr(param, "help", None) or "")
+    return f" {m.group(1)}" if m else ""
+
+
+def _bound(lo, lo_open, hi, hi_open, unit: str) -> str:
+    parts = []
+    if lo is not None:
+        parts.append(f"{'>' if lo_open else '>='} {lo:g}{unit}")
+    if hi is not None:
+        parts.append(f"{'<' if hi_open else '<='} {hi:g}{unit}")
+    return " and ".join(parts)
+
+
+def allowed_values(param, ctx) -> str:
+    """What an option accepts, in the words of the scenario checks (``a number > 0 s``,
+    ``one of 'sf', 'of'``)."""
+    kind, unit = param.type, _unit(param)
+    if isinstance(kind, click.Choice):
+        return "one of " + ", ".join(repr(c) for c in kind.choices)
+    if isinstance(kind, (click.FloatRange, click.IntRange)):
+        word = "an integer" if isinstance(kind, click.IntRange) else "a number"
+        bound = _bound(kind.min, kind.min_open, kind.max, kind.max_open, unit)
+        return f"{word} {bound}" if bound else f"{word}{unit and ', in' + unit}"
+    if kind is click.FLOAT:
+        return f"a number{unit and ', in' + unit}"
+    if kind is click.INT:
+        return "an integer"
+    if isinstance(kind, click.Path):
+        metavar = param.make_metavar(ctx)
+        return ("a file" if not kind.dir_okay else "a directory" if not kind.file_okay
+                else "a path") + ("" if metavar in ("FILE", "DIRECTORY", "PATH")
+                                  else f" ({metavar})")
+    return param.make_metavar(ctx)
+
+
+def _name(param) -> str:
+    if isinstance(param, click.Option):
+        return max(param.opts, key=len)
+    return param.make_metavar(click.Context(click.Command("x"))) if param else "argument"
+
+
+def _wrong_value_reason(param, raw, exc) -> tuple[str, str]:
+    """``(reason, allowed)`` of a value click refused."""
+    kind = param.type
+    if isinstance(kind, click.Choice):
+        return "unknown value", None
+    if isinstance(kind, (click.FloatRange, click.IntRange)) or kind in (click.FLOAT, click.INT):
+        integer = isinstance(kind, click.IntRange) or kind is click.INT
+        try:
+            number = int(raw) if integer else float(raw)
+        except (TypeError, ValueError):
+            return ("not an integer" if integer else "not a number"), None
+        if isinstance(number, float) and not math.isfinite(number):
+            return "not finite", None
+        return "out of range", None
+    if param.type.name in ("text", "string") or param.callback is not None:
+        # a callback's own message says what it expects
+        return "not accepted", exc.message
+    return exc.message.rstrip("."), None
+
+
+def usage_problem(exc: click.UsageError, command: click.Command, ctx, raw_args=()):
+    """The :class:`~hydroknee.scenario.problems.Problem` a click usage error stands for:
+    the option or argument, the value given, why it is refused and what is allowed."""
+    from ..scenario.problems import NO_VALUE, Problem
+
+    path = ctx.command_path if ctx is not None else command.name
+    if isinstance(exc, click.NoSuchOption):
+        hint = ("; did you mean " + " or ".join(sorted(exc.possibilities)) + "?"
+                if exc.possibilities else "")
+        return Problem(exc.option_name, NO_VALUE, f"the options of `{path} --help`",
+                       f"no such option of {path}{hint}")
+    if isinstance(exc, click.exceptions.NoSuchCommand):
+        name = re.search(r"'(.*)'", exc.message)
+        return Problem("command", name.group(1) if name else NO_VALUE,
+                       ", ".join(sorted(getattr(command, "commands", {}))),
+                       f"no such command of {path}")
+    param = getattr(exc, "param", None)
+    if isinstance(exc, click.MissingParameter) and param is not None:
+        what = "option" if isinstance(param, click.Option) else "argument"
+        return Problem(_name(param), NO_VALUE, allowed_values(param, ctx),
+                       f"required {what} of {path}, not given")
+    if isinstance(exc, click.BadOptionUsage):
+        opt = command_param(command, exc.option_name)
+        allowed = allowed_values(opt, ctx) if opt is not None else ""
+        return Problem(exc.option_name, NO_VALUE, allowed, "expects a value, none given")
+    if isinstance(exc, click.BadParameter) and param is not None:
+        raw = raw_value(command, ctx, raw_args, param)
+        reason, allowed = _wrong_value_reason(param, raw, exc)
+        return Problem(_name(param), raw if raw is not None else NO_VALUE,
+                       allowed if allowed is not None else allowed_values(param, ctx), reason)
+    message = exc.format_message().rstrip(".")
+    return Problem(path, NO_VALUE, f"see `{path} --help`",
+                   message[:1].lower() + message[1:])
+
+
+def command_param(command: click.Command, opt: str):
+    """The parameter of ``command`` that ``opt`` (``--out``) spells, or ``None``."""
+    for p in command.params:
+        if opt in getattr(p, "opts", ()) or opt in getattr(p, "secondary_opts", ()):
+            return p
+    return None
+
+
+def raw_value(command: click.Command, ctx, raw_args, param):
+    """What the command line gave ``param``, before conversion (``None`` if unknown)."""
+    if ctx is None:
+        return None
+    try:
+        opts, _, _ = command.make_parser(ctx).parse_args(args=list(raw_args))
+    except click.UsageError:
+        return None
+    value = opts.get(param.name)
+    if isinstance(value, (list, tuple)):
+        return value[0] if len(value) == 1 else list(value)
+    return value
+
+
+def usage_input_error(exc: click.UsageError, command: click.Command, ctx, raw_args=()):
+    """A click usage error as an :class:`InputError` in the project's style::
+
+        error: invalid command line:
+          --duration = 'abc': not a number; allowed: a number, in s
+
+    (the same shape as ``error: invalid scenario:`` and its ``key = value: reason;
+    allowed: ...`` lines), exit code 2."""
+    return InputError("invalid command line:\n  " + str(usage_problem(exc, command, ctx,
+                                                                       raw_args)))
+
+
+class Command(click.Command):
+    """A command whose usage errors (a bad option value, a missing or unknown option)
+    are reported like every other input error (:func:`usage_input_error`)."""
+
+    def parse_args(self, ctx, args):  # noqa: D102 - click API
+        raw = list(args)
+        try:
+            return super().parse_args(ctx, args)
+        except click.exceptions.NoArgsIsHelpError:
+            raise
+        except click.UsageError as exc:
+            raise usage_input_error(exc, self, ctx, raw) from None
+
+
+class Group(click.Group):
+    """A group of :class:`Command` (and :class:`Group`) whose usage errors, an unknown
+    command included, are reported in the project's style."""
+
+    command_class = Command
+
+    def parse_args(self, ctx, args):  # noqa: D102 - click API
+        raw = list(args)
+        try:
+            return super().parse_args(ctx, args)
+        except click.exceptions.NoArgsIsHelpError:
+            raise
+        except click.UsageError as exc:
+            raise usage_input_error(exc, self, ctx, raw) from None
+
+    def resolve_command(self, ctx, args):  # noqa: D102 - click API
+        try:
+            return super().resolve_command(ctx, args)
+        except click.UsageError as exc:
+            if isinstance(exc, click.exceptions.NoArgsIsHelpError):
+                raise
+            raise usage_input_error(exc, self, ctx, args) from None
+
+
+Group.group_class = Group
+
+
+class SignalGroup(Group):
     """Turns SIGINT/SIGTERM into an orderly stop: staged outputs are removed, the exit
-    code is ``128 + signal``."""
+    code is ``128 + signal``; a usage error raised while a command runs is reported
+    like the others."""
 
     def invoke(self, ctx):
         received = {}
@@ -70,6 +250,10 @@ class SignalGroup(click.Group):
         except KeyboardInterrupt as exc:  # a command may attach a `note` on what is kept
             raise Interrupted(received.get("signum", signal.SIGINT),
                               getattr(exc, "note", None)) from None
+        except click.exceptions.NoArgsIsHelpError:
+            raise
+        except click.UsageError as exc:  # e.g. ctx.fail() inside a command
+            raise usage_input_error(exc, exc.cmd or self, exc.ctx) from None
         finally:
             if previous is not None:
                 signal.signal(signal.SIGTERM, previous)

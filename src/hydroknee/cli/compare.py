@@ -7,8 +7,9 @@ import click
 
 from ..params import ALL_CONTROLLERS
 from .batch import parse_seeds
-from .common import (InputError, Progress, check_output, force_option, load_scenario,
-                     output_error, parse_set, quiet_option, scenario_option, set_option)
+from .common import (Command, InputError, Progress, check_output, force_option,
+                     load_scenario, output_error, parse_set, quiet_option, scenario_option,
+                     set_option)
 
 _NAMES = [n for n in ALL_CONTROLLERS if n != "open-loop"]
 
@@ -51,7 +52,7 @@ def scenario_overrides(path: str) -> tuple[str, dict]:
     return str(preset), values
 
 
-@click.command()
+@click.command(cls=Command)
 @scenario_option
 @click.option("--preset", default=None,
               help="the plant (and reference, disturbance, sampling): retuned or physical "

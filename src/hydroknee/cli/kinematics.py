@@ -6,8 +6,8 @@ from pathlib import Path
 
 import click
 
-from .common import (InputError, echo_warnings, force_option, load_scenario, output_error,
-                     parse_set, preset_option, scenario_option, set_option)
+from .common import (Command, InputError, echo_warnings, force_option, load_scenario,
+                     output_error, parse_set, preset_option, scenario_option, set_option)
 
 
 def _pair(ctx, param, value):
@@ -17,12 +17,11 @@ def _pair(ctx, param, value):
     try:
         along, off = (float(p) for p in parts)
     except ValueError:
-        raise click.BadParameter(f"{value!r}: expected ALONG,OFF in metres, e.g. 0.25,0.05"
-                                 ) from None
+        raise click.BadParameter("two numbers ALONG,OFF in metres, e.g. 0.25,0.05") from None
     return along, off
 
 
-@click.command()
+@click.command(cls=Command)
 @scenario_option
 @preset_option
 @set_option

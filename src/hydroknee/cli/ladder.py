@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import click
 
-from .common import (InputError, Progress, check_output, force_option, load_scenario,
-                     output_error, parse_set, quiet_option, scenario_option, set_option)
+from .common import (Command, InputError, Progress, check_output, force_option,
+                     load_scenario, output_error, parse_set, quiet_option, scenario_option,
+                     set_option)
 
 
-@click.command()
+@click.command(cls=Command)
 @scenario_option
 @click.option("--preset", type=click.Choice(["retuned", "physical"]), default=None,
               help="whose gains (and reference, disturbance, initial state) the ladder "

@@ -6,11 +6,11 @@ from pathlib import Path
 
 import click
 
-from .common import (force_option, load_scenario, output_error, parse_set, preset_option,
-                     scenario_option, set_option)
+from .common import (Group, force_option, load_scenario, output_error, parse_set,
+                     preset_option, scenario_option, set_option)
 
 
-@click.group()
+@click.group(cls=Group)
 def reference():
     """Look at a scenario's reference (docs/your-exoskeleton.md)."""
 

@@ -8,12 +8,12 @@ import sys
 import click
 
 from ..params import ALL_CONTROLLERS
-from .common import (EVENT_EXIT_CODES, EXIT_EVENT, Progress, controller_switches,
+from .common import (Command, EVENT_EXIT_CODES, EXIT_EVENT, Progress, controller_switches,
                      force_option, load_scenario, output_error, parse_set, preset_option,
                      quiet_option, scenario_option, set_option, strict_option)
 
 
-@click.command()
+@click.command(cls=Command)
 @scenario_option
 @preset_option
 @set_option
@@ -64,7 +64,7 @@ def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compar
         click.echo(f"{cid} {'held' if c['held'] else 'NOT held'}: {c['why']}")
 
 
-@click.command()
+@click.command(cls=Command)
 @scenario_option
 @preset_option
 @click.option("--controller", type=click.Choice(list(ALL_CONTROLLERS)), default=None,

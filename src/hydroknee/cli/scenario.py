@@ -5,11 +5,11 @@ from __future__ import annotations
 import click
 
 from ..params import ALL_CONTROLLERS
-from .common import (InputError, controller_switches, load_scenario, parse_set, preset_option,
-                     scenario_option, set_option, strict_option)
+from .common import (Group, InputError, controller_switches, load_scenario, parse_set,
+                     preset_option, scenario_option, set_option, strict_option)
 
 
-@click.group()
+@click.group(cls=Group)
 def scenario():
     """Show or check scenario files (format: docs/scenarios.md)."""
 

@@ -7,7 +7,7 @@ import re
 
 import click
 
-from .common import (InputError, Progress, echo_warnings, force_option, output_error,
+from .common import (Group, InputError, Progress, echo_warnings, force_option, output_error,
                      quiet_option, strict_option)
 
 _ADDRESS = re.compile(r"^(?:[a-z0-9+]+://)?[^\s/:]+:\d+$|^[a-z0-9+]+://\S+$")
@@ -55,7 +55,7 @@ def _scheduler(value: str) -> str:
                      "Dask scheduler such as tcp://127.0.0.1:8786")
 
 
-@click.group()
+@click.group(cls=Group)
 def sweep():
     """Monte Carlo and parameter sweeps: a TOML spec in, a labelled Zarr store out.
 
