@@ -840,3 +840,59 @@ def test_every_command_reports_usage_errors_in_the_project_style(path):
     assert res.stderr == ("error: invalid command line:\n  --no-such-option: no such option "
                           f"of hydroknee{' ' + path if path else ''}; allowed: the options "
                           f"of `hydroknee{' ' + path if path else ''} --help`\n")
+
+
+# ---------------------------------------------------------------------------------
+# compare and ladder run a scenario's own horizon and seed unless an option is given
+# ---------------------------------------------------------------------------------
+
+def _short_scenario(tmp_path, duration, seed):
+    path = tmp_path / "short.toml"
+    path.write_text(f'preset = "retuned"\n\n[simulation]\nduration = {duration!r}\n'
+                    f'seed = {seed}\nsettle_time = 0.02\n')
+    return path
+
+
+@pytest.mark.parametrize("options, duration, seeds", [
+    ([], 0.04, [5]),                                          # the file's own values
+    (["--duration", "0.03", "--seeds", "1,2"], 0.03, [1, 2]),  # the options replace them
+])
+def test_compare_runs_the_scenarios_horizon_and_seed_unless_given(options, duration, seeds,
+                                                                  tmp_path):
+    scen = _short_scenario(tmp_path, 0.04, 5)
+    out = tmp_path / "compare"
+    res = _run(["compare", "--quiet", "--scenario", str(scen), "--controllers", "sf,pid",
+                *options, "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["seeds"] == seeds and metrics["duration"] == duration
+    for name in ("sf", "pid"):
+        assert [m["simulated_time"] for m in metrics["runs"][name]] == \
+            pytest.approx([duration] * len(seeds))
+    stated = re.search(r"horizon ([0-9.]+) s, .*; seeds ([0-9, ]+)\n",
+                       (out / "report.md").read_text())
+    assert float(stated[1]) == duration and stated[2] == ", ".join(map(str, seeds))
+    assert f"horizon {duration:g} s, seeds {', '.join(map(str, seeds))}" in res.stdout
+    prov = json.loads((out / "provenance.json").read_text())
+    assert f"--duration {duration!r}" in prov["repeat"]
+
+
+@pytest.mark.parametrize("options, duration, seed", [
+    ([], 0.03, 4),
+    (["--duration", "0.02", "--seed", "1"], 0.02, 1),
+])
+def test_ladder_runs_the_scenarios_horizon_and_seed_unless_given(options, duration, seed,
+                                                                 tmp_path):
+    scen = _short_scenario(tmp_path, 0.03, 4)
+    out = tmp_path / "ladder"
+    res = _run(["ladder", "--quiet", "--scenario", str(scen), "--controllers", "sf",
+                *options, "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert (metrics["duration"], metrics["seed"]) == (duration, seed)
+    for i in range(1, 8):
+        rung = load(next((out / "rungs").glob(f"{i}-*.toml")))
+        assert (rung.simulation.duration, rung.simulation.seed) == (duration, seed)
+    stated = re.search(r"every run ([0-9.]+) s, seed (\d+);", (out / "report.md").read_text())
+    assert (float(stated[1]), int(stated[2])) == (duration, seed)
+    assert f"horizon {duration:g} s, seed {seed}" in res.stdout

@@ -65,10 +65,11 @@ def scenario_overrides(path: str) -> tuple[str, dict]:
 @click.option("--gains", type=click.Choice(["tuned", "preset"]), default="tuned",
               show_default=True, help="tuned: each controller's preset PRESET-NAME from the "
               "fair tuning where it exists; preset: the plant preset's gains for all")
-@click.option("--seeds", default="10-19", show_default=True,
-              help="disturbance seeds, e.g. 10-19 (the tuning trained on 1 and 2)")
-@click.option("--duration", type=click.FloatRange(min=0, min_open=True), default=10.0,
-              show_default=True, help="horizon of every run [s]")
+@click.option("--seeds", default=None,
+              help="disturbance seeds, e.g. 10-19 (the held-out seeds of docs/comparison.md; "
+                   "the tuning trained on 1 and 2); default: the scenario's simulation.seed")
+@click.option("--duration", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="horizon of every run [s]; default: the scenario's simulation.duration")
 @set_option
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
               help="output directory: report.md, table.csv, metrics.json, tracking.png/.pdf, "
@@ -83,8 +84,9 @@ def compare(scenario_file, preset, controllers_text, gains, seeds, duration, ove
     rate) and the report.
 
     A run stopped by an event is recorded (exit code 0). With --scenario (a recorded
-    gait, say), every entry runs on that file's keys (reference, plant, sampling) on top
-    of the preset its gains come from.
+    gait, say), every entry runs on that file's keys (reference, plant, sampling, horizon,
+    seed) on top of the preset its gains come from. The horizon and the seed are the
+    scenario's (the preset's without --scenario) unless --duration or --seeds is given.
     """
     from ..experiments.compare import run_compare, write_compare
     from ..outputs import OutputExistsError, OutputPathError
@@ -102,7 +104,7 @@ def compare(scenario_file, preset, controllers_text, gains, seeds, duration, ove
         raise InputError(f"--preset {preset!r}: unknown preset; expected one of "
                          f"{', '.join(PRESETS)}")
     names = parse_controllers(controllers_text)
-    seed_list = parse_seeds(seeds)
+    seed_list = parse_seeds(seeds) if seeds is not None else None
     values = {**from_file, **parse_set(overrides)}
     # bad keys and values: exit 2, all at once
     load_scenario(None, preset, values, list(dict.fromkeys(n.partition("@")[0] for n in names)))
@@ -120,3 +122,5 @@ def compare(scenario_file, preset, controllers_text, gains, seeds, duration, ove
         bar.close()
     click.echo(f"wrote {out_dir}/ (report.md, table.csv, metrics.json, tracking.png/.pdf, "
                "sample_rate.png/.pdf, scenarios/*.toml, scenario.toml, provenance.json)")
+    horizon = result.configs[result.controllers[0]].sim.duration
+    click.echo(f"horizon {horizon:g} s, seeds {', '.join(map(str, result.seeds))}")

@@ -16,9 +16,10 @@ from .common import (Command, InputError, Progress, check_output, force_option,
               "runs when no --scenario is given  [default: physical]")
 @set_option
 @click.option("--duration", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="horizon of every run [s] (default 10)")
+              help="horizon of every run [s]; default: the scenario's simulation.duration")
 @click.option("--seed", type=click.IntRange(min=0), default=None,
-              help="seed of the random disturbance and the sensor noise")
+              help="seed of the random disturbance and the sensor noise; default: the "
+                   "scenario's simulation.seed")
 @click.option("--controllers", "controllers_text", default=None,
               help="comma-separated controllers (default: the six of the study, which the "
                    "claims need), e.g. sf,pid,ladrc,smc,sf-dbi")
@@ -35,9 +36,10 @@ def ladder(scenario_file, preset, overrides, duration, seed, controllers_text, o
 
     Every rung runs even where validation would refuse it (the report lists what it
     says); a run stopped by an event is recorded (exit code 0). A --scenario (e.g. a
-    table reference) is the base of every rung: the rungs change only the plant.
+    table reference) is the base of every rung: the rungs change only the plant; its
+    horizon and seed stand unless --duration or --seed is given.
     """
-    from ..experiments.ladder import LADDER_DURATION, first_failures, run_ladder, write_ladder
+    from ..experiments.ladder import first_failures, run_ladder, write_ladder
     from ..outputs import OutputExistsError, OutputPathError
 
     from ..params import CONTROLLERS
@@ -56,7 +58,7 @@ def ladder(scenario_file, preset, overrides, duration, seed, controllers_text, o
     bar = Progress(not quiet)
     try:
         result = run_ladder(scenario.preset, scenario.config(),
-                            duration=duration if duration is not None else LADDER_DURATION,
+                            duration=duration,
                             controllers=names,
                             progress=lambda d, n: bar("runs", d, n, "run"))
         write_ladder(result, out_dir, force=force, scenario=scenario)
@@ -68,6 +70,8 @@ def ladder(scenario_file, preset, overrides, duration, seed, controllers_text, o
         bar.close()
     click.echo(f"wrote {out_dir}/ (report.md, metrics.json, table.csv, ladder.png/.pdf, "
                "rungs/*.toml, scenario.toml, provenance.json)")
+    sim = result.configs[0].sim
+    click.echo(f"horizon {sim.duration:g} s, seed {sim.seed}")
     for name, f in first_failures(result).items():
         where = "tracks on every rung" if f["rung"] is None else \
             f"stops tracking on rung {f['index'] + 1} ({f['rung']}): {f['why']}"

@@ -39,10 +39,10 @@ from .report import sig
 
 #: The controllers ``hydroknee compare`` runs by default.
 COMPARE_CONTROLLERS = ("sf", "of", "pid", "ladrc", "smc", "sf-dbi")
-#: Default disturbance seeds of the comparison (the fair tuning trains on 1 and 2).
-COMPARE_SEEDS = tuple(range(10, 20))
-#: Default horizon [s].
-COMPARE_DURATION = 10.0
+#: The held-out disturbance seeds of the recorded comparison (docs/comparison.md; the
+#: fair tuning trains on 1 and 2). Not a default: without ``seeds`` a comparison runs
+#: its scenario's own seed.
+HELD_OUT_SEEDS = tuple(range(10, 20))
 
 
 def split_name(entry: str) -> tuple[str, str | None]:
@@ -131,7 +131,7 @@ class CompareResult:
 
 
 def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CONTROLLERS, *,
-                seeds: Sequence[int] = COMPARE_SEEDS, duration: float = COMPARE_DURATION,
+                seeds: Sequence[int] | None = None, duration: float | None = None,
                 gains: str = "tuned", overrides: dict | None = None,
                 sample_periods: Sequence[float] | None = None,
                 progress: Callable[[int, int], None] | None = None) -> CompareResult:
@@ -143,10 +143,11 @@ def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CON
         The plant's preset (``retuned`` or ``physical`` for the recorded comparison).
     controllers : sequence of str
         Named controllers; the first is the reference of the ratios.
-    seeds : sequence of int
-        Disturbance (and sensor noise) seeds.
-    duration : float
-        Horizon of every run [s].
+    seeds : sequence of int, optional
+        Disturbance (and sensor noise) seeds; default the scenario's own
+        ``simulation.seed`` (``plant``'s preset with ``overrides``), one seed.
+    duration : float, optional
+        Horizon of every run [s]; default the scenario's own ``simulation.duration``.
     gains : str
         ``tuned`` or ``preset`` (:func:`controller_config`).
     overrides : dict, optional
@@ -169,10 +170,16 @@ def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CON
         raise ValueError("--controllers: name at least one controller")
     if len(set(controllers)) != len(controllers):
         raise ValueError(f"--controllers {','.join(controllers)}: a controller is repeated")
+    scenario = _with(get_preset(plant), dict(overrides or {}))  # its horizon and seed
+    if seeds is None:
+        seeds = (scenario.sim.seed,)
     seeds = tuple(int(s) for s in seeds)
     if not seeds:
         raise ValueError("--seeds: at least one seed")
+    if duration is None:
+        duration = scenario.sim.duration
     presets, configs = {}, {}
+    # one horizon for every entry, whatever its gains' preset says
     sim = {"simulation.duration": float(duration)}
     for name in controllers:
         presets[name], cfg = controller_config(plant, name, gains, {**(overrides or {}), **sim})
@@ -495,6 +502,7 @@ def summary(result: CompareResult) -> dict:
     return {
         "plant": result.plant, "controllers": list(result.controllers),
         "presets": result.presets, "seeds": list(result.seeds),
+        "duration": result.configs[result.controllers[0]].sim.duration,
         "table": table_rows(result), "sample_rate": rate_rows(result),
         "runs": {n: [r.metrics for r in result.runs[n]] for n in result.controllers},
     }
@@ -533,13 +541,14 @@ def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool 
             scenario, "compare", list(result.controllers),
             repeat=(f"hydroknee compare --preset {result.plant} --controllers "
                     f"{','.join(result.controllers)} --seeds "
-                    f"{','.join(map(str, result.seeds))} --out NEW_DIR"),
+                    f"{','.join(map(str, result.seeds))} --duration "
+                    f"{result.configs[first].sim.duration!r} --out NEW_DIR"),
             seeds=list(result.seeds), presets=result.presets,
             sample_periods=list(result.sample_periods))))
     return Path(out)
 
 
-__all__ = ["COMPARE_CONTROLLERS", "COMPARE_SEEDS", "COMPARE_DURATION", "CompareResult",
+__all__ = ["COMPARE_CONTROLLERS", "HELD_OUT_SEEDS", "CompareResult",
            "split_name", "tuned_preset", "controller_config", "run_compare", "rate_grid", "table_rows",
            "rows_table",
            "rate_rows", "tracking_figure", "rate_figure", "markdown_table", "rate_table",

@@ -86,8 +86,6 @@ RUNGS: tuple[Rung, ...] = (
 LADDER_PRESETS = ("retuned", "physical")
 #: The preset whose plant is the ladder's top rung.
 TOP = "physical"
-#: Horizon of the ladder's runs [s] (the study's).
-LADDER_DURATION = 10.0
 
 _ALL_KEYS = tuple(k for r in RUNGS for k in r.keys)
 
@@ -139,7 +137,7 @@ class LadderResult:
 
 
 def run_ladder(preset: str = "physical", base: Config | None = None, *,
-               duration: float | None = LADDER_DURATION, seed: int | None = None,
+               duration: float | None = None, seed: int | None = None,
                controllers: Sequence[str] = tuple(CONTROLLERS),
                progress: Callable[[int, int], None] | None = None) -> LadderResult:
     """Run ``controllers`` on every rung of the ladder, all runs in one parallel batch.
@@ -504,6 +502,8 @@ def summary(result: LadderResult) -> dict:
     return {
         "preset": result.preset,
         "hydroknee_version": __version__,
+        "duration": result.configs[0].sim.duration,
+        "seed": result.configs[0].sim.seed,
         "rungs": [{"name": r.name, "title": r.title, "keys": list(r.keys)} for r in RUNGS],
         "rows": table_rows(result),
         "claims": {RUNGS[i].name: {c: v["held"] for c, v in cl.items()}
@@ -543,7 +543,9 @@ def write_ladder(result: LadderResult, out: str | os.PathLike, *, force: bool = 
         (stage / SCENARIO_FILE).write_text(prov.scenario_text(scenario, note))
         (stage / PROVENANCE_FILE).write_text(prov.to_json(prov.record(
             scenario, "ladder", list(result.runs[0]),
-            repeat=f"hydroknee ladder --preset {result.preset} --out NEW_DIR",
+            repeat=(f"hydroknee ladder --preset {result.preset} --duration "
+                    f"{result.configs[0].sim.duration!r} --seed {result.configs[0].sim.seed} "
+                    "--out NEW_DIR"),
             rungs=[r.name for r in RUNGS],
             duration=result.configs[0].sim.duration)))
     return Path(out)
@@ -572,7 +574,7 @@ def _jsonable(obj):
     return obj
 
 
-__all__ = ["RUNGS", "Rung", "LADDER_PRESETS", "LADDER_DURATION", "TOP", "LadderResult",
+__all__ = ["RUNGS", "Rung", "LADDER_PRESETS", "TOP", "LadderResult",
            "rung_overrides", "rung_configs", "run_ladder", "table_rows", "first_failures",
            "flow_margin", "ladder_figure", "rung_table", "claims_by_rung", "failures_table",
            "margin_table", "render_report", "summary", "write_ladder", "TABLE_COLUMNS"]
