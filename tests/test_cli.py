@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 
 import pytest
 from click.testing import CliRunner
@@ -597,6 +598,7 @@ def test_output_that_is_a_file_or_unwritable_is_refused_before_running(tmp_path)
 
 def test_out_ending_in_csv_writes_the_series_file_and_its_sidecars(tmp_path):
     target = tmp_path / "runs" / "sf.csv"
+    target.parent.mkdir()  # only the output itself is created
     res = _run(["simulate", *SHORT, "--out", str(target)])
     assert res.exit_code == 0, res.stderr
     names = sorted(p.name for p in target.parent.iterdir())
@@ -951,3 +953,126 @@ def test_a_laws_warning_appears_where_the_law_runs_and_not_where_it_does_not(tmp
     fast = _run(["bode", "--quiet", "--preset", "physical", "--duration", "0.05", "--f0",
                  "10", "--f1", "1e6", "--out", str(tmp_path / "fast")])
     assert "input.frequency_end" in fast.stderr, fast.output
+
+
+# ---------------------------------------------------------------------------------
+# One error style: click's usage errors read like the scenario's, exit 2
+# ---------------------------------------------------------------------------------
+
+#: ``error: invalid WHAT:`` then one ``NAME[ = VALUE]: REASON; allowed: ALLOWED`` line.
+_STYLE = (r"error: invalid (?P<what>command line|scenario):\n"
+          r"  (?P<name>\S+)(?: = (?P<value>.+?))?: (?P<reason>[^;\n]+)(?:; [^\n]*?)?"
+          r"; allowed: (?P<allowed>[^\n]+)\n")
+
+
+@pytest.mark.parametrize("args, what, name, value, reason, allowed", [
+    # the option's declared type, read off its click.option(...) in hydroknee.cli
+    (["simulate", "--duration", "abc"], "command line", "--duration", "'abc'",
+     "not a number", "a number, in s"),
+    (["compare", "--duration", "-1", "--out", "x"], "command line", "--duration", "'-1'",
+     "out of range", "a number > 0 s"),
+    (["batch", "--controller", "sf", "--threads", "0"], "command line", "--threads", "'0'",
+     "out of range", "an integer >= 1"),
+    (["simulate", "--controller", "lqr"], "command line", "--controller", "'lqr'",
+     "unknown value", "one of 'sf', 'of', 'sf-nodob', 'of-nodob', 'sf-noblf', 'of-noblf', "
+     "'pid', 'ladrc', 'sf-dbi', 'smc', 'open-loop'"),
+    (["ladder", "--preset", "paper", "--out", "x"], "command line", "--preset", "'paper'",
+     "unknown value", "one of 'retuned', 'physical'"),
+    (["ladder"], "command line", "--out", None, "required option of hydroknee ladder, "
+     "not given", "a directory"),
+    # a scenario key: the records' range (m > 0 kg)
+    (["simulate", "--set", "plant.mass=-1"], "scenario", "plant.mass", "-1.0",
+     "out of range (m: mass acting on the rod)", "a number > 0 kg"),
+])
+def test_option_and_scenario_errors_share_one_style_and_exit_2(args, what, name, value,
+                                                               reason, allowed, tmp_path):
+    res = CliRunner().invoke(main, args, prog_name="hydroknee")
+    assert res.exit_code == 2, res.output
+    m = re.fullmatch(_STYLE, res.stderr)
+    assert m, res.stderr
+    assert (m["what"], m["name"], m["value"], m["reason"], m["allowed"]) == \
+        (what, name, value, reason, allowed)
+    assert "Usage:" not in res.output and "Traceback" not in res.output
+
+
+def _commands(group=None, path=()):
+    import click
+
+    group = main if group is None else group
+    yield path, group
+    for name, cmd in group.commands.items():
+        if isinstance(cmd, click.Group):
+            yield from _commands(cmd, path + (name,))
+        else:
+            yield path + (name,), cmd
+
+
+@pytest.mark.parametrize("path", [" ".join(p) for p, _ in _commands()])
+def test_every_command_reports_usage_errors_in_the_project_style(path):
+    """Each command and group is of the classes that translate click's usage errors (a new
+    command declared with plain click.command would fail here)."""
+    from hydroknee.cli.common import Command, Group
+
+    cmd = dict((" ".join(p), c) for p, c in _commands())[path]
+    assert isinstance(cmd, Group if hasattr(cmd, "commands") else Command)
+    res = CliRunner().invoke(main, [*path.split(), "--no-such-option"], prog_name="hydroknee")
+    assert res.exit_code == 2, res.output
+    assert res.stderr == ("error: invalid command line:\n  --no-such-option: no such option "
+                          f"of hydroknee{' ' + path if path else ''}; allowed: the options "
+                          f"of `hydroknee{' ' + path if path else ''} --help`\n")
+
+
+# ---------------------------------------------------------------------------------
+# compare and ladder run a scenario's own horizon and seed unless an option is given
+# ---------------------------------------------------------------------------------
+
+def _short_scenario(tmp_path, duration, seed):
+    path = tmp_path / "short.toml"
+    path.write_text(f'preset = "retuned"\n\n[simulation]\nduration = {duration!r}\n'
+                    f'seed = {seed}\nsettle_time = 0.02\n')
+    return path
+
+
+@pytest.mark.parametrize("options, duration, seeds", [
+    ([], 0.04, [5]),                                          # the file's own values
+    (["--duration", "0.03", "--seeds", "1,2"], 0.03, [1, 2]),  # the options replace them
+])
+def test_compare_runs_the_scenarios_horizon_and_seed_unless_given(options, duration, seeds,
+                                                                  tmp_path):
+    scen = _short_scenario(tmp_path, 0.04, 5)
+    out = tmp_path / "compare"
+    res = _run(["compare", "--quiet", "--scenario", str(scen), "--controllers", "sf,pid",
+                *options, "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["seeds"] == seeds and metrics["duration"] == duration
+    for name in ("sf", "pid"):
+        assert [m["simulated_time"] for m in metrics["runs"][name]] == \
+            pytest.approx([duration] * len(seeds))
+    stated = re.search(r"horizon ([0-9.]+) s, .*; seeds ([0-9, ]+)\n",
+                       (out / "report.md").read_text())
+    assert float(stated[1]) == duration and stated[2] == ", ".join(map(str, seeds))
+    assert f"horizon {duration:g} s, seeds {', '.join(map(str, seeds))}" in res.stdout
+    prov = json.loads((out / "provenance.json").read_text())
+    assert f"--duration {duration!r}" in prov["repeat"]
+
+
+@pytest.mark.parametrize("options, duration, seed", [
+    ([], 0.03, 4),
+    (["--duration", "0.02", "--seed", "1"], 0.02, 1),
+])
+def test_ladder_runs_the_scenarios_horizon_and_seed_unless_given(options, duration, seed,
+                                                                 tmp_path):
+    scen = _short_scenario(tmp_path, 0.03, 4)
+    out = tmp_path / "ladder"
+    res = _run(["ladder", "--quiet", "--scenario", str(scen), "--controllers", "sf",
+                *options, "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert (metrics["duration"], metrics["seed"]) == (duration, seed)
+    for i in range(1, 8):
+        rung = load(next((out / "rungs").glob(f"{i}-*.toml")))
+        assert (rung.simulation.duration, rung.simulation.seed) == (duration, seed)
+    stated = re.search(r"every run ([0-9.]+) s, seed (\d+);", (out / "report.md").read_text())
+    assert (float(stated[1]), int(stated[2])) == (duration, seed)
+    assert f"horizon {duration:g} s, seed {seed}" in res.stdout
