@@ -408,14 +408,15 @@ def test_open_loop_needs_no_gains_and_a_sampler():
 
 def test_memory_of_the_automatic_step_is_checked_at_the_step_the_chooser_tries_first():
     """The ladder's rungs 1-6 run the physical preset's plant at the default sample
-    period T = 1e-5 s with simulation.dt = "auto". The chooser's first candidate is T
-    itself (every plant rate is below 0.5 / 1e-5 = 5e4 1/s: the laminar stiffness,
-    the fastest, is 4.18e4 1/s, docs/fidelity.md), so the memory check must be that of a
-    fixed dt = 1e-5 s: 8 bytes x (1e5 random samples + 1 + 3 copies x (1e3 + 2) rows x
-    (N_CHANNELS + 1)) a simulated second, 2 GiB of it in about 1850 s (the hand
-    calculation of the CLI's duration-too-much-memory case). A 10 s rung fits; the
-    smallest candidate T/1024 would have made it 1.024e9 steps and 11 GiB."""
-    from hydroknee.experiments.ladder import LADDER_DURATION, RUNGS, rung_configs
+    period T = 1e-5 s with simulation.dt = "auto" (10 s, the horizon docs/fidelity.md
+    runs them on). The chooser's first candidate is T itself (every plant rate is below
+    0.5 / 1e-5 = 5e4 1/s: the laminar stiffness, the fastest, is 4.18e4 1/s,
+    docs/fidelity.md), so the memory check must be that of a fixed dt = 1e-5 s: 8 bytes x
+    (1e3 random samples, one per disturbance.random_period = 1e-3 s, + 1 + 3 copies x
+    (1e3 + 2) rows x (N_CHANNELS + 1)) a simulated second, 2 GiB of it in about 5824 s.
+    A 10 s rung fits; the smallest candidate T/1024 would have made it 1.024e9 steps,
+    whose log alone takes 3 x 1.024e7 rows x 15 x 8 bytes = 3.4 GiB."""
+    from hydroknee.experiments.ladder import RUNGS, rung_configs
     from hydroknee.params import CONTROLLERS
     from hydroknee.scenario import Scenario
     from hydroknee.sim import layout as L
@@ -423,16 +424,17 @@ def test_memory_of_the_automatic_step_is_checked_at_the_step_the_chooser_tries_f
     from hydroknee.validation import MAX_RUN_BYTES, memory_problem
 
     top = presets.get("physical")
-    top = top.model_copy(update={"sim": top.sim.model_copy(update={"duration": LADDER_DURATION})})
+    top = top.model_copy(update={"sim": top.sim.model_copy(update={"duration": 10.0})})
     for rung, cfg in zip(RUNGS, rung_configs(top)):
         problems = check(Scenario.from_config(cfg, preset="physical"), list(CONTROLLERS))
         assert "simulation.duration" not in _keys(problems), (rung.name, problems)
     orifice = rung_configs(top)[2]
     assert orifice.sim.dt == "auto" and orifice.controller.sample_period == 1e-5
     assert first_candidate(orifice) == 1
-    per_second = 8.0 * (1e5 + 1 + 3 * (1e3 + 2) * (L.N_CHANNELS + 1))
+    assert orifice.disturbance.random_period == 1e-3
+    per_second = 8.0 * (1e3 + 1 + 3 * (1e3 + 2) * (L.N_CHANNELS + 1))
     limit = MAX_RUN_BYTES / per_second
-    assert 1849 < limit < 1851
+    assert 5823 < limit < 5825
     at = lambda duration: memory_problem(orifice.model_copy(update={  # noqa: E731
         "sim": orifice.sim.model_copy(update={"duration": duration})}))
     assert at(limit * 0.999) is None

@@ -830,9 +830,12 @@ def memory_problem(config, dt: float | None = None) -> Problem | None:
     T = config.controller.sample_period
     first = dt is None and sim.dt == "auto"
     if first:
-        from .sim.step import first_candidate
+        from .sim.step import StepError, first_candidate
 
-        N = first_candidate(config)
+        try:
+            N = first_candidate(config)
+        except StepError:
+            return None  # no candidate step at all: random_period_multiple reports it
         dt = T / N
         at = f"dt = {dt!r} s (T/{N}, the automatic step's largest candidate)"
     else:
