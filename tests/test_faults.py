@@ -87,9 +87,10 @@ def test_event_stops_the_run_and_everything_up_to_it_is_written(event, tmp_path)
     if event == "end_stop_b":
         assert xmin < x < xmin + 1e-3
     elif event == "end_stop_s":
-        # 2 mm, not one step's travel: the run diverges short of the stop (see the xfail
-        # test_an_end_stop_is_the_same_event_at_a_smaller_step below)
-        assert xmax - 2e-3 < x < xmax
+        # the step's start, within one step's travel (2.1 m/s * 1e-5 s = 21 um) of the
+        # stop: the run sub-steps the stiffening chamber instead of diverging short of it
+        # (test_an_end_stop_is_the_same_event_at_a_smaller_step below)
+        assert xmax - 1e-4 < x < xmax
     elif event == "out_of_reach":
         assert r_lo < x < r_lo + 1e-3
     elif event == "barrier_violation":
@@ -155,29 +156,41 @@ def test_reproduce_records_events_and_carries_on(tmp_path):
     assert (out / "report.md").is_file()
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "near the s end stop the chamber stiffness grows as 1/(Vs - As x1); fixed-step RK4 "
-    "diverges several steps before the rod reaches Vs/As (Ps ~ 1e11 Pa, Pb ~ -1e8 Pa), "
-    "the diverged states pass state_status (finite, inside the stroke), and "
-    "classify_step_failure then calls the stop physical because the diverging velocity "
-    "inflates its travel bound: the end stop is reported 25 steps early at dt = 1e-5 s"))
-def test_an_end_stop_is_the_same_event_at_a_smaller_step():
-    """The end_stop_s fault (3000 N extending the rod). A physical end stop is reported
-    at the start of the step in which the rod reaches Vs/As, so runs at dt and dt/4 (the
-    same sampled controller, T = 1e-5 s) must report it within dt of each other; if
-    instead a run recognises a diverging integration, it must say so
-    (integration_unstable). Measured: 16.06 ms at dt = 1e-5 s, 16.31 ms at 2.5e-6 s
-    (and the adaptive solver, continuous control, collapses at 16.37 ms), with the
-    reported state at Ps = 3.8e11 Pa, Pb = -2.8e8 Pa, 0.74 mm short of the stop."""
+def test_an_end_stop_is_the_same_event_at_a_smaller_step_and_for_an_adaptive_solver():
+    """The end_stop_s fault (3000 N extending the rod, leakage 5e-11 m^3/(s Pa)). Near
+    the stop the chamber's leakage rate beta_e (Cli + Cle)/(Vs - As x1) grows without
+    bound: at dt = 1e-5 s fixed-step RK4 leaves its stability region 1.5 mm short of the
+    stop, where dt * rate = 2 (0.9e9 * 1e-10 * 1e-5 / 2 = 4.5e-7 m^3 of oil, 1.5 mm of
+    stroke). There the step is cut into sub-steps (sim.closed_loop.halvings_needed),
+    and the stop is met by states that did not diverge.
+
+    Oracles: the same sampled controller (T = 1e-5 s) at dt and at dt/4 and dt/16, and
+    the adaptive stiff solver LSODA (scipy's solve_ivp, rtol 1e-8) on the same plant
+    right-hand side between samples (sim.scipy_path.solve_ivp_sampled). Each reports the
+    start of the step or sample in which the rod reaches Vs/As, so the times must agree
+    within one sample, 1e-5 s. The reported state is physical: pressures of the order of
+    the load's (|P| < 10 MPa; the diverging integration reported Ps = 3.8e11 Pa) and
+    the rod within one step's travel of the stop."""
+    from hydroknee.params import with_controller
+    from hydroknee.sim.scipy_path import solve_ivp_sampled
+
     controller, items = FAULTS["end_stop_s"]
     overrides = dict(item.split("=", 1) for item in items)
     events = []
-    for dt in (1e-5, 2.5e-6):
+    for dt in (1e-5, 2.5e-6, 6.25e-7):
         sc = load(overrides={**overrides, "simulation.duration": "0.02",
                              "simulation.dt": dt, "simulation.log_every": 1000})
         events.append(runner.simulate(sc, controller).metrics["event"])
-    types = {ev["type"] for ev in events}
-    if types == {"end_stop_s"}:
-        assert abs(events[0]["time"] - events[1]["time"]) <= 1e-5 + 1e-12, events
-    else:
-        assert "integration_unstable" in types, events
+    assert [ev["type"] for ev in events] == ["end_stop_s"] * 3, events
+    sc = load(overrides={**overrides, "simulation.duration": "0.02"})
+    ivp = solve_ivp_sampled(with_controller(sc.config(), controller), method="LSODA",
+                            rtol=1e-8)
+    assert ivp.event == "end_stop_s"
+    times = [ev["time"] for ev in events] + [float(ivp.t[-1])]
+    assert max(times) - min(times) <= 1e-5 + 1e-12, times
+    xmax = stroke_limits(sc.plant.area_b, sc.plant.area_s, sc.plant.volume_b,
+                         sc.plant.volume_s)[1]
+    for ev in events:
+        state = ev["state"]
+        assert abs(state["pressure_b"]) < 1e7 and abs(state["pressure_s"]) < 1e7, ev
+        assert xmax - abs(state["rod_velocity"]) * 1e-5 < state["rod_position"] < xmax, ev

@@ -108,6 +108,34 @@ def test_plant_at_rest_with_a_closed_valve_leaks_to_the_tank_pressure(make):
     assert dX[L.PS] == pytest.approx(-6.03e7, rel=1e-7)
 
 
+def test_chamber_rate_and_the_halvings_near_an_end_stop(make):
+    """Hand values, Table 1. At x1 = 0 the hydraulic natural frequency
+    sqrt(9e7 (49e-8/92e-6 + 9e-8/7e-6)) = 1279.25 rad/s dominates the leakage rate
+    0.9e9 * 1.1e-13 (1/92e-6 + 1/7e-6) = 15.2 1/s; dt = 1e-5 s needs no halving. With
+    Cli = Cle = 5e-11 and chamber s at Vs' = 0.09 * 1e-5 / 7 = 1.2857e-7 m^3
+    (x1 = (7e-6 - Vs')/3e-4), dt * rate = 1e-5 * 0.9e9 * 1e-10 (1/Vs' + 1/Vb') = 7.008:
+    two halvings bring it to 1.75 <= 2. At 1e-14 m^3 (0.03 nm from the stop)
+    dt * rate = 9e7 > 2 * 2^24 = 3.4e7: more than MAX_HALVINGS = 24 would be needed (-1:
+    the stop); at 1e-13 m^3, 9e6 / 2^23 = 1.07 needs 23."""
+    from hydroknee.sim.closed_loop import MAX_HALVINGS, chamber_rate, halvings_needed
+
+    p = pack(make())
+    assert chamber_rate(0.0, p) == pytest.approx(1279.25, rel=1e-5)
+    X = np.zeros(L.N_PLANT)
+    assert halvings_needed(X, 1e-5, p) == 0
+    leaky = pack(make(plant={"internal_leakage": 5e-11, "external_leakage": 5e-11}))
+    vs = 0.09 * 1e-5 / 7.0
+    X[L.XP] = (7e-6 - vs) / 3e-4
+    vb = 92e-6 + 7e-4 * X[L.XP]
+    assert 1e-5 * chamber_rate(X[L.XP], leaky) == pytest.approx(
+        1e-5 * 0.9e9 * 1e-10 * (1 / vs + 1 / vb), rel=1e-12)
+    assert halvings_needed(X, 1e-5, leaky) == 2
+    X[L.XP] = (7e-6 - 1e-13) / 3e-4
+    assert halvings_needed(X, 1e-5, leaky) == 23
+    X[L.XP] = (7e-6 - 1e-14) / 3e-4
+    assert MAX_HALVINGS == 24 and halvings_needed(X, 1e-5, leaky) == -1
+
+
 def test_plant_rhs_under_the_laws_command_is_the_closed_loop_plant_part(retuned):
     """The continuous closed loop is the law followed by the plant: plant_rhs under the
     command the law computed gives the same plant rates; another command changes only

@@ -25,7 +25,8 @@ import numpy as np
 from .._jit import kernel
 from ..control.law import law_rates, law_sample
 from ..disturbance import periodic_disturbances_phase, random_disturbance
-from ..plant.cylinder import (chamber_pressure, leakage_flows, pressure_rates, relief_rate,
+from ..plant.cylinder import (chamber_pressure, chamber_volumes, leakage_flows, pressure_rates,
+                              relief_rate,
                               rod_acceleration)
 from ..plant.friction import friction_force
 from ..plant.servo_valve import orifice_flows, spool_opening, spool_rates
@@ -293,6 +294,60 @@ def classify_step_failure(st, X, dX0, Xs, h, p, n):
     return st
 
 
+#: A step of ``dt`` is split into sub-steps (halved until it holds) where ``dt`` times the
+#: stiffness of the chamber pressures at the rod's position (:func:`chamber_rate`)
+#: exceeds this. RK4's stability limit is ``dt rate = 2.78`` on the real axis and 2.83
+#: on the imaginary one; validation keeps ``dt rate <= 0.5`` at the initial position, so
+#: only a chamber compressed to a quarter of its initial volume or less, near an end
+#: stop, triggers it (tests/test_faults.py); over the physical preset's runs ``dt rate``
+#: reaches 0.97 (the orifice valve's laminar stiffness at x1 = +7.7 mm).
+STIFF_STEP = 2.0
+#: Most halvings of one step: a chamber whose volume needs more is, to this resolution,
+#: at its end stop (with Table 1 and dt = 1e-5 s: within a few nanometres of it).
+MAX_HALVINGS = 24
+
+
+@kernel
+def chamber_rate(xp, p):
+    """The fastest rate of the cylinder's pressure dynamics (2) at rod position ``xp``
+    [1/s]: the larger of the hydraulic natural frequency
+    ``sqrt(beta_e/m (Ab^2/Vb' + As^2/Vs'))``, the leakage rate
+    ``beta_e (Cli + Cle) (1/Vb' + 1/Vs')`` and, for the orifice valve, its laminar
+    stiffness ``beta_e/min(Vb', Vs') QN/sqrt(dpN delta)`` (the slope of the flow at
+    ``dp = 0``), with the chamber volumes ``Vb' = Vb + Ab xp``, ``Vs' = Vs - As xp``. Each
+    grows as one over a volume: without bound at an end stop. (The rates the step rule of
+    :func:`hydroknee.validation.time_scales` takes at ``x1(0)``.)"""
+    vb, vs = chamber_volumes(xp, p[L.AB], p[L.AS], p[L.VB], p[L.VS])
+    beta = p[L.BETA_E]
+    rate = np.sqrt(beta / p[L.M] * (p[L.AB] * p[L.AB] / vb + p[L.AS] * p[L.AS] / vs))
+    leak = beta * (p[L.CLI] + p[L.CLE]) * (1.0 / vb + 1.0 / vs)
+    if leak > rate:
+        rate = leak
+    if p[L.VALVE_MODEL] == L.VALVE_ORIFICE:
+        lam = beta / min(vb, vs) * p[L.Q_RATED] * p[L.INV_SQRT_DPN] / np.sqrt(p[L.DP_LAM])
+        if lam > rate:
+            rate = lam
+    return rate
+
+
+@kernel
+def halvings_needed(X, h, p):
+    """How many times the step ``h`` must be halved at state ``X`` for ``h rate <=
+    STIFF_STEP`` (:func:`chamber_rate`): 0 almost everywhere; ``-1`` when more than
+    :data:`MAX_HALVINGS` would be needed (the chamber is at its end stop)."""
+    xp = X[L.XP]
+    if chamber_status(xp, p) != L.OK:
+        return 0  # reported by the step's own checks
+    r = h * chamber_rate(xp, p)
+    k = 0
+    while r > STIFF_STEP:
+        if k == MAX_HALVINGS:
+            return -1
+        r *= 0.5
+        k += 1
+    return k
+
+
 @kernel
 def _log_row(log, row, t, X, u, u_valve, z1, x2c, D_hat, f_total, x1d, dx1d, n_w, p):
     log[row, L.L_T] = t
@@ -330,6 +385,110 @@ def _plant_stages(X, Xs, k1, k2, k3, k4, u, fd_mid, fe_mid, fd_end, fe_end, h, p
     return st
 
 
+@kernel
+def _rk4_stages(X, Xs, k1, k2, k3, k4, h, u_v, fr, sampled, n_int, m_x1d, m_dx1d, m_fd0,
+                m_fe, e_x1d, e_dx1d, e_fd0, e_fe, p):
+    """Stages 2-4 of an RK4 step of ``h`` from ``X`` (rates ``k1`` at ``X`` given) and
+    their combination into ``Xs``, with the relief projection and the validity check.
+
+    Sampled-data control (``sampled``): the plant alone under the valve's held command
+    ``u_v``; otherwise the law at every stage. ``m_*`` and ``e_*`` are the time inputs at
+    the step's middle and end (the reference's unused under sampled-data control);
+    ``fr`` is the random term of the step's draw, read by every stage. Returns the
+    status (``Xs`` holds the failing stage's or end state when it is not OK).
+    """
+    if sampled:  # the plant alone, under the valve's held command
+        st = _plant_stages(X, Xs, k1, k2, k3, k4, u_v, m_fd0 + fr, m_fe, e_fd0 + fr, e_fe,
+                           h, p)
+    else:  # the law at every stage, the whole state integrated
+        rk4_stage(Xs, X, 0.5 * h, k1, n_int)
+        st = closed_loop_rhs(Xs, m_x1d, m_dx1d, m_fd0 + fr, m_fe, p, k2)[0]
+        if st == L.OK:
+            rk4_stage(Xs, X, 0.5 * h, k2, n_int)
+            st = closed_loop_rhs(Xs, m_x1d, m_dx1d, m_fd0 + fr, m_fe, p, k3)[0]
+        if st == L.OK:
+            rk4_stage(Xs, X, h, k3, n_int)
+            st = closed_loop_rhs(Xs, e_x1d, e_dx1d, e_fd0 + fr, e_fe, p, k4)[0]
+    if st == L.OK:
+        for i in range(n_int):
+            Xs[i] = X[i]
+        rk4_combine(Xs, h, k1, k2, k3, k4, n_int)
+        project_plant(Xs, p)
+        st = state_status(Xs, p, n_int)
+    return st
+
+
+@kernel
+def _substepped_step(X, Xs, Xw, k1, k2, k3, k4, t0, h, u_v, fr, sampled, n_int, halvings, p):
+    """One step of ``h`` from ``X`` at ``t0`` in sub-steps, near an end stop.
+
+    The step is cut into sub-steps of ``h / 2^k``, ``k`` from :func:`halvings_needed`
+    at each sub-step's start (``halvings`` at ``X``), never decreased within the step,
+    so the sub-steps tile it exactly (positions counted in units of
+    ``h / 2^MAX_HALVINGS``, integers). Every sub-step is the same RK4 step as a whole
+    one (:func:`_rk4_stages`), with the time inputs at its own stage times and the
+    step's random draw ``fr``. ``k1`` holds the rates at ``X`` on entry.
+
+    Returns
+    -------
+    int
+        ``OK``, with ``Xs`` the step's end state; or the event found in a sub-step,
+        classified against that sub-step's valid start (:func:`classify_step_failure`),
+        or the end stop a sub-step start is at (more than :data:`MAX_HALVINGS` halvings
+        needed). ``Xw`` holds the last valid sub-step start.
+    """
+    for i in range(n_int):
+        Xw[i] = X[i]
+    total = np.int64(1) << MAX_HALVINGS
+    done = np.int64(0)
+    k = halvings
+    first = True
+    while done < total:
+        if not first:
+            need = halvings_needed(Xw, h, p)
+            if need < 0:
+                k = -1
+            elif need > k:
+                k = need
+        if k < 0:  # the chamber volume is below what the step can resolve: the stop
+            if p[L.X_MAX] - Xw[L.XP] < Xw[L.XP] - p[L.X_MIN]:
+                return L.END_STOP_S
+            return L.END_STOP_B
+        size = total >> k
+        hs = h * (size / total)  # a power of two times h: exact
+        ts = t0 + h * (done / total)
+        if not first:  # the rates at the sub-step's start
+            if sampled:
+                fd0, fe = disturbances_at(ts, p)
+                st = plant_rhs(Xw, u_v, fd0 + fr, fe, p, k1)
+            else:
+                x1d, dx1d, fd0, fe = exogenous(ts, p)
+                st, u, _, _, _ = closed_loop_rhs(Xw, x1d, dx1d, fd0 + fr, fe, p, k1)
+                if st == L.OK and not np.isfinite(u):
+                    st = L.NON_FINITE
+            if st != L.OK:
+                return st
+        first = False
+        t_mid = ts + 0.5 * hs
+        t_end = ts + hs
+        if sampled:
+            m_fd0, m_fe = disturbances_at(t_mid, p)
+            e_fd0, e_fe = disturbances_at(t_end, p)
+            st = _rk4_stages(Xw, Xs, k1, k2, k3, k4, hs, u_v, fr, sampled, n_int, 0.0, 0.0,
+                             m_fd0, m_fe, 0.0, 0.0, e_fd0, e_fe, p)
+        else:
+            m_x1d, m_dx1d, m_fd0, m_fe = exogenous(t_mid, p)
+            e_x1d, e_dx1d, e_fd0, e_fe = exogenous(t_end, p)
+            st = _rk4_stages(Xw, Xs, k1, k2, k3, k4, hs, u_v, fr, sampled, n_int, m_x1d,
+                             m_dx1d, m_fd0, m_fe, e_x1d, e_dx1d, e_fd0, e_fe, p)
+        if st != L.OK:
+            return classify_step_failure(st, Xw, k1, Xs, hs, p, n_int)
+        for i in range(n_int):
+            Xw[i] = Xs[i]
+        done += size
+    return L.OK
+
+
 @kernel(allocates=True)
 def plant_steps(X, u, p, rand, step_start, n, n_steps, per_draw):
     """Advance the plant alone by ``n`` RK4 steps of ``p[DT]`` under the held valve
@@ -349,6 +508,7 @@ def plant_steps(X, u, p, rand, step_start, n, n_steps, per_draw):
     k3 = np.empty(m)
     k4 = np.empty(m)
     Xs = np.empty(m)
+    Xw = np.empty(m)
     for step in range(step_start, step_start + n):
         t = step * h
         fr = random_disturbance(rand[min(step, n_steps - 1) // per_draw], p[L.DIST_SCALE],
@@ -357,17 +517,19 @@ def plant_steps(X, u, p, rand, step_start, n, n_steps, per_draw):
         st = plant_rhs(X, u, fd0 + fr, fe, p, k1)
         if st != L.OK:
             return st
-        m_fd0, m_fe = disturbances_at(t + 0.5 * h, p)
-        e_fd0, e_fe = disturbances_at((step + 1) * h, p)
-        st = _plant_stages(X, Xs, k1, k2, k3, k4, u, m_fd0 + fr, m_fe, e_fd0 + fr, e_fe, h, p)
-        if st == L.OK:
-            for i in range(L.N_PLANT):
-                Xs[i] = X[i]
-            rk4_combine(Xs, h, k1, k2, k3, k4, L.N_PLANT)
-            project_plant(Xs, p)
-            st = state_status(Xs, p, L.N_PLANT)
-        if st != L.OK:
-            return classify_step_failure(st, X, k1, Xs, h, p, L.N_PLANT)
+        halvings = halvings_needed(X, h, p)
+        if halvings != 0:  # near an end stop: sub-steps, each event classified there
+            st = _substepped_step(X, Xs, Xw, k1, k2, k3, k4, t, h, u, fr, True, L.N_PLANT,
+                                  halvings, p)
+            if st != L.OK:
+                return st
+        else:
+            m_fd0, m_fe = disturbances_at(t + 0.5 * h, p)
+            e_fd0, e_fe = disturbances_at((step + 1) * h, p)
+            st = _rk4_stages(X, Xs, k1, k2, k3, k4, h, u, fr, True, L.N_PLANT, 0.0, 0.0,
+                             m_fd0, m_fe, 0.0, 0.0, e_fd0, e_fe, p)
+            if st != L.OK:
+                return classify_step_failure(st, X, k1, Xs, h, p, L.N_PLANT)
         for i in range(L.N_PLANT):
             X[i] = Xs[i]
     return L.OK
@@ -511,6 +673,7 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_dr
     k3 = np.empty(n)
     k4 = np.empty(n)
     Xs = np.empty(n)
+    Xw = np.empty(n)
     status = L.OK
     step = step_start
     t = step * h
@@ -555,31 +718,25 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_dr
             row += 1
         # RK4 stages
         e_x1d, e_dx1d, e_fd0, e_fe = exogenous(t_end, p)
-        if sampled:  # the plant alone, under the valve's held command
-            m_fd0, m_fe = disturbances_at(t_mid, p)
-            st = _plant_stages(X, Xs, k1, k2, k3, k4, u_v, m_fd0 + fr, m_fe, e_fd0 + fr, e_fe,
-                               h, p)
-        else:  # the law at every stage, the whole state integrated
-            m_x1d, m_dx1d, m_fd0, m_fe = exogenous(t_mid, p)
-            rk4_stage(Xs, X, 0.5 * h, k1, n_int)
-            st = closed_loop_rhs(Xs, m_x1d, m_dx1d, m_fd0 + fr, m_fe, p, k2)[0]
-            if st == L.OK:
-                rk4_stage(Xs, X, 0.5 * h, k2, n_int)
-                st = closed_loop_rhs(Xs, m_x1d, m_dx1d, m_fd0 + fr, m_fe, p, k3)[0]
-            if st == L.OK:
-                rk4_stage(Xs, X, h, k3, n_int)
-                st = closed_loop_rhs(Xs, e_x1d, e_dx1d, e_fd0 + fr, e_fe, p, k4)[0]
-        if st == L.OK:
-            for i in range(n_int):
-                Xs[i] = X[i]
-            rk4_combine(Xs, h, k1, k2, k3, k4, n_int)
-            project_plant(Xs, p)
-            st = state_status(Xs, p, n_int)
+        halvings = halvings_needed(X, h, p)
+        if halvings != 0:  # near an end stop: sub-steps, each event classified there
+            st = _substepped_step(X, Xs, Xw, k1, k2, k3, k4, t, h, u_v, fr, sampled, n_int,
+                                  halvings, p)
+        else:
+            if sampled:  # the plant alone: its time inputs only
+                m_x1d, m_dx1d = 0.0, 0.0
+                m_fd0, m_fe = disturbances_at(t_mid, p)
+            else:
+                m_x1d, m_dx1d, m_fd0, m_fe = exogenous(t_mid, p)
+            st = _rk4_stages(X, Xs, k1, k2, k3, k4, h, u_v, fr, sampled, n_int, m_x1d,
+                             m_dx1d, m_fd0, m_fe, e_x1d, e_dx1d, e_fd0, e_fe, p)
+            if st != L.OK:
+                st = classify_step_failure(st, X, k1, Xs, h, p, n_int)
         if st == L.OK and sampled and barrier and abs(Xs[L.XP] - e_x1d) >= kb:
             st = L.BARRIER  # the step would end beyond the bound: stop before it
         if st != L.OK:
             # the step cannot be completed: stop at its start, keep the valid state
-            status = classify_step_failure(st, X, k1, Xs, h, p, n_int)
+            status = st
             if row < log.shape[0] and (step % log_every != 0):
                 _log_row(log, row, t, X, u, u_v, z1, x2c, D_hat, fd0 + fr + fe, x1d, dx1d,
                          n_w, p)
