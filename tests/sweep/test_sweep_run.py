@@ -4,6 +4,7 @@ a single simulation of the run's configuration; labelled dimensions; attrs; resu
 from __future__ import annotations
 
 import json
+import textwrap
 import math
 
 import numpy as np
@@ -187,3 +188,45 @@ def test_a_point_without_an_automatic_step_is_a_recorded_event(tmp_path):
     assert res.exit_code == 0, res.output
     events = (report / "events.csv").read_text()
     assert "no_plant_step" in events
+
+
+def test_the_estimate_times_the_steps_a_run_takes_even_when_it_stops_early(tmp_path):
+    """Output feedback from the reference (the kb sweep's base, scenarios/sweeps/
+    robustness-kb.toml) stops at 1.3 ms on the barrier: both horizons of a two-batch
+    fit took the same 130 steps, so their time difference divided by the nominal steps
+    made its step look free (0 to 200 ns against 7 us for state feedback). The per-step
+    cost is now the kernel's time over the steps actually integrated: the stopping
+    controller's must be of the order of the running one's (the two laws differ by one
+    observer update per step; the bound 1/10 is far outside timing noise and far inside
+    the former error, a factor 35 or more)."""
+    from hydroknee import sweep
+
+    text = textwrap.dedent("""\
+        preset = "retuned"
+        controllers = ["sf", "of"]
+        seeds = "0"
+        duration = 0.2
+
+        [initial]
+        rod_position = -0.03750626337718169
+        """)
+    plan, _ = sweep.load(write_spec(tmp_path, text))
+    stops = simulate(plan.base_config("of"))
+    assert stops.stopped_early and stops.metrics["steps"] < 200  # the case in point
+    est = sweep.estimate(plan, threads=1)
+    per_step = est["seconds_per_step"]
+    assert est["no_estimate"] is None and est["seconds"] > 0.0
+    assert per_step["sf"] > 0.0 and per_step["of"] > per_step["sf"] / 10, per_step
+
+
+def test_no_estimate_when_a_base_run_takes_no_step(tmp_path):
+    """The barrier law with |z1(0)| = 37.5 mm >= kb = 0.03 stops before its first step
+    (the run is refused by validation; the estimate's own measurement says why it has
+    no number instead of printing one)."""
+    from hydroknee.scenario import apply_overrides
+    from hydroknee.presets import get
+    from hydroknee.sim.simulate import seconds_per_step
+
+    cfg = apply_overrides(get("retuned"), {"controller.kb": 0.03, "sim.duration": 0.01})
+    assert seconds_per_step(cfg, "sf") is None
+    assert seconds_per_step(cfg, "sf-noblf", min_steps=2000) > 0.0

@@ -89,6 +89,8 @@ def check(spec_file, strict, workers, no_estimate):
         click.echo(f"compute: about {_duration(est['seconds'])} on {est['threads']} threads "
                    f"here (per step and thread: {rates}; runs that stop at an event are "
                    "shorter)")
+    elif est.get("no_estimate"):
+        click.echo(f"compute: no estimate ({est['no_estimate']})")
     click.echo(f"output: {_size(est['bytes'])} of arrays before compression"
                + (" (metrics and traces)" if spec.traces else " (metrics only)"))
 

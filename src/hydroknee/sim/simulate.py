@@ -53,18 +53,7 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
         config = config.model_copy(update={"sim": config.sim.model_copy(update={"seed": seed})})
     config, step_check = resolve_step(config)  # simulation.dt = "auto": choose it
     name = controller or "custom"
-    p = pack(config)
-    X = initial_state(config)
-    S = sampler_state(config)
-    steps = n_steps(config)
-    ds = config.disturbance
-    per_draw = steps_per_draw(ds, config.sim.dt)
-    rand = random_samples(ds, steps, per_draw, config.sim.seed)
-    noise = noise_samples(config.sensor, n_samples(config), config.sim.seed)
-    log_every = config.sim.log_every
-    log = np.zeros((steps // log_every + 2, L.N_CHANNELS))
-    acc = np.zeros(L.N_ACC)
-    init_accumulators(acc)
+    p, X, S, rand, noise, steps, per_draw, log_every, log, acc = _run_arrays(config)
     chunk = steps + 1 if progress is None else CHUNK_STEPS
     step, row, status = 0, 0, L.OK
     while step <= steps:
@@ -82,3 +71,55 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
         metrics["dt_check"] = step_check
     return RunResult(config=config, controller=name, series=series, metrics=metrics,
                      final_state=X.copy())
+
+
+def _run_arrays(config: Config):
+    """The kernel's inputs for a run of ``config`` (its step a number): ``(p, X, S, rand,
+    noise, steps, per_draw, log_every, log, acc)``, the accumulators initialised."""
+    p = pack(config)
+    X = initial_state(config)
+    S = sampler_state(config)
+    steps = n_steps(config)
+    ds = config.disturbance
+    per_draw = steps_per_draw(ds, config.sim.dt)
+    rand = random_samples(ds, steps, per_draw, config.sim.seed)
+    noise = noise_samples(config.sensor, n_samples(config), config.sim.seed)
+    log_every = config.sim.log_every
+    log = np.zeros((steps // log_every + 2, L.N_CHANNELS))
+    acc = np.zeros(L.N_ACC)
+    init_accumulators(acc)
+    return p, X, S, rand, noise, steps, per_draw, log_every, log, acc
+
+
+def seconds_per_step(config: Config, controller: str | None = None, *,
+                     min_steps: int = 20_000) -> float | None:
+    """The compiled kernel's time per integration step on this configuration, measured
+    here on one thread [s].
+
+    The run of ``config`` (its automatic step chosen first) is timed from its initial
+    state, the kernel alone (its inputs prepared beforehand, after a first call that
+    loads the compiled code), and repeated until at least ``min_steps`` steps were
+    taken: a run that stops early at an event is timed over the steps it took, so the
+    cost is per step actually integrated. ``None`` when the run takes no step at all
+    (an event at t = 0): there is nothing to time.
+    """
+    import time
+
+    config = config if controller is None else with_controller(config, controller)
+    config = resolve_step(config)[0]
+    p, X0, S0, rand, noise, steps, per_draw, log_every, log, acc = _run_arrays(config)
+    run_closed_loop(X0.copy(), S0.copy(), p, rand, noise, 0, min(steps, 10) + 1, steps,
+                    per_draw, log_every, log, 0, acc)  # load the compiled code
+    taken, elapsed = 0, 0.0
+    while taken < min_steps:
+        X, S = X0.copy(), S0.copy()
+        init_accumulators(acc)
+        t0 = time.perf_counter()
+        run_closed_loop(X, S, p, rand, noise, 0, steps + 1, steps, per_draw, log_every, log,
+                        0, acc)
+        elapsed += time.perf_counter() - t0
+        n = int(acc[L.A_N])  # the steps integrated (each accumulated at its start)
+        if n == 0:
+            return None
+        taken += n
+    return elapsed / taken

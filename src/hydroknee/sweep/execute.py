@@ -249,19 +249,26 @@ def _run_dask(plan: SweepPlan, pending: list[int], scheduler: str, workers: int 
 def estimate(plan: SweepPlan, threads: int | None = None, calibrate: bool = True) -> dict:
     """Compute time and output size of a sweep on this machine.
 
-    The time of a run is modelled as ``a + b * steps`` per controller: ``a`` (setting up
-    the run: its configuration, random samples, packing) and ``b`` (one step) are
-    measured here on two short batches of the controller's base configuration
-    (``2 * threads`` runs of ``min(duration, 0.1)`` s and of a fifth of that). The sum
-    over the sweep's runs, divided by the threads, is an upper bound when runs stop
-    early at events. The size is that of the uncompressed arrays.
+    The time of a run is modelled as ``a + b * steps`` per controller, both measured
+    here on the controller's base configuration: ``b`` (one step) by timing the compiled
+    kernel alone on one thread over at least 20 000 steps actually integrated
+    (:func:`hydroknee.sim.simulate.seconds_per_step`; a base run that stops early at an
+    event is repeated and timed over the steps it took, so a run that stops makes no
+    step look free), ``a`` (setting up a run: its configuration, random samples,
+    packing) from a batch of ``2 * threads`` runs of ``min(duration, 0.02)`` s, less
+    ``b`` times the steps they took. The sum over the sweep's runs, at their full
+    horizons, divided by the threads, is an upper bound when runs stop early at events.
+    When a controller's base run takes no step (an event at t = 0) there is nothing to
+    time: ``seconds`` is ``None`` and ``no_estimate`` says why. The size is that of the
+    uncompressed arrays.
 
     Returns
     -------
     dict
         ``runs``, ``chunks``, ``steps``, ``threads``, ``seconds`` (``None`` without
-        ``calibrate``), ``seconds_per_step`` and ``seconds_per_run`` (``a``) per
-        controller, ``bytes``.
+        ``calibrate``, or without a measurement), ``seconds_per_step`` and
+        ``seconds_per_run`` (``a``) per controller, ``bytes``, and ``no_estimate`` (a
+        reason, or ``None``).
     """
     import itertools
 
@@ -270,6 +277,7 @@ def estimate(plan: SweepPlan, threads: int | None = None, calibrate: bool = True
     from ..scenario import apply_overrides
     from ..sim.batch import simulate_many
     from ..sim.packing import n_steps
+    from ..sim.simulate import seconds_per_step
 
     spec = plan.spec
     threads = threads or numba.config.NUMBA_NUM_THREADS
@@ -292,26 +300,32 @@ def estimate(plan: SweepPlan, threads: int | None = None, calibrate: bool = True
     out = {"runs": plan.n_runs, "chunks": plan.n_chunks,
            "steps": int(sum(s for _, s in work.values())), "threads": threads,
            "bytes": int(per_run * plan.n_runs), "seconds": None, "seconds_per_step": {},
-           "seconds_per_run": {}}
+           "seconds_per_run": {}, "no_estimate": None}
     if not calibrate:
         return out
 
-    def per_run_time(cfg, c) -> float:
+    def per_run_time(cfg, c) -> tuple[float, float]:
+        """Wall time per run and thread of a batch, and the steps a run took."""
         configs = [cfg] * (2 * threads)
         t0 = time.perf_counter()
-        simulate_many(configs, [c] * len(configs), keep_series=False, threads=threads)
-        return (time.perf_counter() - t0) * threads / len(configs)
+        done = simulate_many(configs, [c] * len(configs), keep_series=False, threads=threads)
+        wall = (time.perf_counter() - t0) * threads / len(configs)
+        return wall, sum(r.metrics["steps"] for r in done) / len(done)
 
     seconds = 0.0
     for c, (runs, steps) in work.items():
         base = plan.base_config(c)
-        long = apply_overrides(base, {"simulation.duration": min(base.sim.duration, 0.1)})
-        short = apply_overrides(base, {"simulation.duration": long.sim.duration / 5})
-        per_run_time(short, c)  # load the kernel, start the threads
-        t_long, t_short = per_run_time(long, c), per_run_time(short, c)
-        n_long, n_short = n_steps(long), n_steps(short)
-        b = max(0.0, (t_long - t_short) / max(1, n_long - n_short))
-        a = max(0.0, t_short - b * n_short)
+        b = seconds_per_step(apply_overrides(
+            base, {"simulation.duration": min(base.sim.duration, 0.1)}))
+        if b is None:
+            out["no_estimate"] = (f"the base run of {c} stops at t = 0, so no step can be "
+                                  "timed")
+            out["seconds_per_step"], out["seconds_per_run"] = {}, {}
+            return out
+        short = apply_overrides(base, {"simulation.duration": min(base.sim.duration, 0.02)})
+        per_run_time(short, c)  # load the batch kernel, start the threads
+        t_short, taken = per_run_time(short, c)
+        a = max(0.0, t_short - b * taken)
         out["seconds_per_step"][c], out["seconds_per_run"][c] = b, a
         seconds += (runs * a + steps * b) / threads
     out["seconds"] = seconds
