@@ -14,6 +14,13 @@ Two modes, chosen by ``controller.sample_period`` (``p[SAMPLE_N]``, the period i
   is the form an adaptive ODE solver needs (:func:`closed_loop_rhs_at`, used by the
   ``solve_ivp`` cross-check).
 
+In both modes every RK4 stage of step ``n`` reads the random disturbance's draw
+``n // per_draw`` (``per_draw = disturbance.random_period / dt``, integers:
+:func:`hydroknee.disturbance.steps_per_draw`), and a step where the chamber pressures
+are too stiff for it, near an end stop (:func:`halvings_needed`), is integrated in
+sub-steps (:func:`_substepped_step`), so that an end stop is met by states that have
+not diverged.
+
 There is no second copy of the dynamics: the plant's right-hand side is
 :func:`plant_rhs` in both modes, the law is :mod:`hydroknee.control.law` in both.
 """
