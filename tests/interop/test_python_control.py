@@ -85,3 +85,88 @@ def test_controller_output_is_the_control_law(config):
     kernel = simulate(apply_overrides(config, {"sim.log_every": 1}), "sf")
     assert u[0] == pytest.approx(kernel.series["u"][0], rel=1e-12)
     assert abs(u[0]) > config.plant.deadband_upper  # the first command opens the valve
+
+
+# ---- every built-in law, in the configuration's time base -----------------------------
+
+#: Every built-in law on the retuned plant, sampled at 10 kHz: the baselines with the
+#: fair tuning's gains, the backstepping laws of the study, and the open-loop controller
+#: driven by a sine.
+SAMPLED = {"sampled": {"sim.duration": 0.02, "controller.sample_period": 1e-4}}
+LAWS = [("retuned-pid", None), ("retuned-ladrc", None), ("retuned-smc", None),
+        ("retuned-sf-dbi", None)] + [("retuned", c) for c in (
+            "sf", "of", "sf-nodob", "of-nodob", "sf-noblf", "of-noblf", "open-loop")]
+
+
+def _sampled_config(preset, controller):
+    from hydroknee.params import with_controller
+
+    cfg = get(preset) if controller is None else with_controller(get(preset), controller)
+    over = {**SAMPLED["sampled"], "sim.log_every": 10}  # one row per sample
+    if controller == "open-loop":
+        over.update({"input.kind": "sine", "input.amplitude": 4.0, "input.frequency": 200.0})
+    return apply_overrides(cfg, over)
+
+
+@pytest.mark.parametrize("preset, controller", LAWS)
+def test_sampled_controller_system_is_the_simulators_law(preset, controller):
+    """The oracle is the simulator: its log at every sample gives the plant's outputs
+    (rod position and velocity, the physical pressures: exact sensors, no delay) and the
+    command the law computed from them. python-control's own simulation of the
+    discrete-time controller system on those outputs gives the same commands, sample
+    by sample, bit for bit (one law, no copy). The system is discrete with the sample
+    period, and the law is the configured one: the comparison fails for a bridge that
+    runs another law (e.g. the backstepping law when asked for the PID)."""
+    from hydroknee.interop.python_control import controller_initial_state
+
+    cfg = _sampled_config(preset, controller)
+    ref = simulate(cfg)
+    assert ref.metrics["event"] is None
+    t = ref.series["t"][:-1]  # the last row is the final state, not a sample
+    y = np.vstack([ref.series[s][:-1] for s in ("x1", "x2", "Pb", "Ps")])
+    ctrl = controller_system(cfg)
+    assert ctrl.dt == cfg.controller.sample_period and ctrl.isdtime(strict=True)
+    resp = ct.input_output_response(ctrl, t, y, controller_initial_state(cfg))
+    u = resp.outputs if resp.outputs.ndim == 1 else resp.outputs[0]
+    np.testing.assert_array_equal(u, ref.series["u"][:-1])
+    assert np.ptp(ref.series["u"]) > 1.0  # the law acts: not a comparison of constants
+
+
+def test_sampled_laws_differ_so_the_comparison_can_fail():
+    """Not vacuous: on the same measurement, the PID's and the backstepping law's first
+    commands differ (the bridge used to return the backstepping law for every kind)."""
+    from hydroknee.interop.python_control import controller_initial_state
+
+    y = [-0.03, 0.0, 3e6, 7e6]
+    u = {}
+    for preset, controller in [("retuned-pid", None), ("retuned", "sf-dbi")]:
+        cfg = _sampled_config(preset, controller)
+        u[preset] = controller_system(cfg).output(0.0, controller_initial_state(cfg), y)[0]
+    assert abs(u["retuned-pid"] - u["retuned"]) > 1e-3
+
+
+@pytest.mark.parametrize("controller", ["pid", "ladrc", "smc", "open-loop"])
+def test_continuous_control_of_a_sampled_only_law_is_refused(controller):
+    from hydroknee.params import with_controller
+
+    cfg = apply_overrides(with_controller(get("retuned"), controller),
+                          {"controller.sample_period": 0.0})
+    name = "open-loop" if controller == "open-loop" else controller
+    with pytest.raises(ValueError, match=rf"controller.sample_period = 0: the {name} "):
+        controller_system(cfg)
+    with pytest.raises(ValueError, match="controller.sample_period = 0"):
+        closed_loop_system(cfg)
+
+
+def test_a_law_that_is_not_built_in_is_refused():
+    cfg = get("retuned")
+    other = cfg.model_copy(update={"controller": cfg.controller.model_copy(
+        update={"kind": "mpc"})})  # unvalidated: a kind the records do not allow
+    with pytest.raises(ValueError, match=r"controller.kind = 'mpc'.*'pid'"):
+        controller_system(other)
+
+
+def test_the_sampled_law_is_not_interconnected_with_the_continuous_plant():
+    cfg = apply_overrides(get("retuned"), SAMPLED["sampled"])
+    with pytest.raises(ValueError, match=r"controller.sample_period = 0.0001 s"):
+        closed_loop_system(cfg)
