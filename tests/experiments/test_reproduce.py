@@ -83,3 +83,90 @@ def test_report_has_tables_figures_and_the_preset_comparison(study):
     assert set(summary["comparison"]) == {"paper", "calibrated", "retuned"}
     for preset in ("paper", "calibrated"):
         assert f"`{preset}`" in report
+
+
+# ---- Fig. 10: the paper's study only; stopped runs at their event's time ---------------
+
+def test_the_papers_study_draws_fig10_and_says_so(study):
+    out, summary = study
+    assert summary["fig10"]["drawn"] is True
+    assert (out / "fig10_sample_rate.png").is_file()
+    assert "fig10_sample_rate.png" in summary["figures"]
+    assert sorted(summary["figures"]) == sorted(p.name for p in out.glob("fig*"))
+
+
+def test_a_scenario_of_its_own_gets_no_fig10_and_the_report_and_command_say_so(tmp_path):
+    """A scenario that is not a preset of the paper's study (here the retuned preset
+    with another valve gain): Fig. 10 is of the retuned preset, so it is not drawn; the
+    report and the command's message say which figures were written and why not 10."""
+    from click.testing import CliRunner
+
+    from hydroknee.cli import main
+
+    out = tmp_path / "mine"
+    res = CliRunner().invoke(main, ["reproduce", "--preset", "retuned", "--no-compare",
+                                    "--quiet", "--set", "simulation.duration=0.05",
+                                    "--set", "plant.valve_gain=2.9e-6", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert not list(out.glob("fig10*"))
+    assert sorted(p.name for p in out.glob("fig*.png")) == [f"{s}.png" for s in FIGURES]
+    assert "fig05-fig09 .png" in res.stdout and "fig10" not in res.stdout
+    assert "Fig. 10" in res.stderr and "paper's study only" in res.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["fig10"]["drawn"] is False and "sampled_rates" not in metrics
+    report = (out / "report.md").read_text()
+    assert "drawn for the paper's study only" in report
+    assert "Sampled-data control at lower rates" not in report
+
+
+def test_the_paper_preset_at_its_own_horizon_and_seed_is_the_papers_study():
+    from hydroknee.experiments.reproduce import is_paper_study
+    from hydroknee.presets import get
+    from hydroknee.scenario import apply_overrides
+
+    for name in ("paper", "calibrated", "retuned"):
+        assert is_paper_study(apply_overrides(get(name), {"simulation.duration": 2.0,
+                                                          "simulation.seed": 7}), name)
+    assert not is_paper_study(get("physical"), "physical")
+    assert not is_paper_study(apply_overrides(get("paper"), {"controller.k3": 3000.0}),
+                              "paper")
+    assert not is_paper_study(get("retuned"), "paper")  # its label is not its content
+
+
+def _metrics(rms=None, event_time=None, horizon=1.0):
+    stopped = event_time is not None
+    return {"stopped_early": stopped, "rms_z1_settled": None if stopped else rms,
+            "simulated_time": event_time if stopped else horizon,
+            "event": {"type": "barrier_violation", "time": event_time} if stopped else None}
+
+
+def test_fig10_marks_a_stopped_run_at_its_events_time_with_a_legend_entry():
+    """Hand-made rows: sf completes at 10 kHz (0.07 mm) and stops at 1 kHz at 7 ms; of
+    stops at both. The bottom panel's crosses sit at the events' times, the circles at
+    the horizon, and both markers have a legend entry; the top panel has sf's error."""
+    from hydroknee.experiments import fig10_sample_rate as f10
+    from matplotlib import pyplot as plt
+
+    rates = {
+        "sf@10000": {"controller": "sf", "rate": 1e4, "metrics": _metrics(rms=0.07e-3)},
+        "sf@1000": {"controller": "sf", "rate": 1e3, "metrics": _metrics(event_time=0.007)},
+        "of@10000": {"controller": "of", "rate": 1e4, "metrics": _metrics(event_time=0.43)},
+        "of@1000": {"controller": "of", "rate": 1e3, "metrics": _metrics(event_time=0.0127)},
+    }
+    fig = f10.figure(rates, {})
+    top, bottom = fig.axes
+    crosses = {(round(x, -1), y) for ln in bottom.lines if ln.get_marker() == "x"
+               for x, y in zip(ln.get_xdata(), ln.get_ydata())}
+    circles = {(round(x, -2), y) for ln in bottom.lines if ln.get_marker() == "o"
+               for x, y in zip(ln.get_xdata(), ln.get_ydata())}
+    # rates shifted side by side by at most 4.5 %: sf (i = 0) by 0.955, of (i = 1) by 0.985
+    assert crosses == {(round(1e3 * 0.955, -1), 0.007), (round(1e3 * 0.985, -1), 0.0127),
+                       (round(1e4 * 0.985, -1), 0.43)}
+    assert circles == {(round(1e4 * 0.955, -2), 1.0)}
+    labels = [t.get_text() for t in bottom.get_legend().get_texts()]
+    assert labels == ["completed (1 s)", "stopped at an event, at its time"]
+    top_points = [(x, y) for ln in top.lines for x, y in zip(ln.get_xdata(), ln.get_ydata())]
+    assert top_points == [(1e4, pytest.approx(0.07))]
+    assert "output feedback (OF) (no run completed)" in \
+        [t.get_text() for t in top.get_legend().get_texts()]
+    plt.close(fig)

@@ -13,6 +13,16 @@ from .common import (Command, EVENT_EXIT_CODES, EXIT_EVENT, Progress, controller
                      quiet_option, scenario_option, set_option, strict_option)
 
 
+def figure_list(names) -> str:
+    """``fig05-fig10 .png/.pdf`` for the figure files ``names`` (first and last stem,
+    the extensions)."""
+    stems = sorted({n.rpartition(".")[0] for n in names})
+    exts = sorted({n.rpartition(".")[2] for n in names}, key=lambda e: e != "png")
+    first, last = stems[0].partition("_")[0], stems[-1].partition("_")[0]
+    span = first if first == last else f"{first}-{last}"
+    return f"{span} .{'/.'.join(exts)}"
+
+
 @click.command(cls=Command)
 @scenario_option
 @preset_option
@@ -29,9 +39,11 @@ from .common import (Command, EVENT_EXIT_CODES, EXIT_EVENT, Progress, controller
 def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compare, force, quiet):
     """Run the paper's study (six controllers) and write figures, CSVs, metrics and report.
 
-    The result directory also carries scenario.toml (the resolved scenario) and
-    provenance.json (version, seed, scenario hash). A controller stopped by an event is
-    recorded and the others still run (exit code 0).
+    Figs 5-9 are drawn for any scenario; Fig. 10 (the retuned preset's controllers at
+    lower sample rates) only for the paper's study (the presets paper, calibrated and
+    retuned, any horizon and seed). The result directory also carries scenario.toml (the
+    resolved scenario) and provenance.json (version, seed, scenario hash). A controller
+    stopped by an event is recorded and the others still run (exit code 0).
     """
     from ..runner import OutputExistsError, OutputPathError, reproduce as run, result_directory
 
@@ -48,8 +60,10 @@ def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compar
         raise output_error(exc) from None
     finally:
         bar.close()
-    click.echo(f"wrote {final}/ (report.md, metrics.json, runs/*.csv, fig05-fig09 .png/.pdf, "
-               "scenario.toml, provenance.json)")
+    click.echo(f"wrote {final}/ (report.md, metrics.json, runs/*.csv, "
+               f"{figure_list(summary['figures'])}, scenario.toml, provenance.json)")
+    if not summary["fig10"]["drawn"]:
+        click.echo(summary["fig10"]["why"], err=True)
     for name, metrics in summary["controllers"].items():
         ev = metrics.get("event")
         if ev:

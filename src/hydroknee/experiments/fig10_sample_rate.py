@@ -61,42 +61,67 @@ def run_rates(seed: int, duration: float | None = None, rates=FIGURE_RATES,
             for (name, rate), c, r in zip(jobs, configs, results)}
 
 
-def make(rates: dict, study: dict, out_dir: Path) -> list[Path]:
-    """Fig. 10: settled RMS error against the sample rate, one line per controller; a
-    run stopped by an event is a cross at the top of the axes."""
-    fig, ax = plt.subplots(figsize=(7.0, 4.2))
-    top = 0.0
+def points(rates: dict, study: dict) -> dict[str, list[tuple[float, dict]]]:
+    """Per constrained controller, ``(sample rate [Hz], metrics)`` of its runs, sorted by
+    rate: the rows of :func:`run_rates` and the study's own run (``study``, sampled every
+    plant step without delay) where there is one."""
+    out = {}
     for name in CONSTRAINED:
         pts = [(e["rate"], e["metrics"]) for e in rates.values() if e["controller"] == name]
         if name in study:
             pts.append((1.0 / study[name].config.controller.sample_period,
                         study[name].metrics))
-        pts.sort(key=lambda p: p[0])
+        out[name] = sorted(pts, key=lambda p: p[0])
+    return out
+
+
+def make(rates: dict, study: dict, out_dir: Path) -> list[Path]:
+    """Draw :func:`figure` and save it as ``fig10_sample_rate``."""
+    return save(figure(rates, study), out_dir, "fig10_sample_rate")
+
+
+def figure(rates: dict, study: dict):
+    """Fig. 10: the settled RMS error against the sample rate, one line per controller
+    (top), and how long each run lasted (bottom): a completed run at its horizon (o), a
+    run stopped by an event at the event's time (x). Runs at one rate are drawn side by
+    side (rates scaled by 0.955 ... 1.045 on the log axis)."""
+    fig, (ax, life) = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True,
+                                   height_ratios=(3, 2))
+    horizon = None
+    for i, (name, pts) in enumerate(points(rates, study).items()):
+        colour, label = STYLE[name]
         ok = [(r, m["rms_z1_settled"] * 1e3) for r, m in pts if not m["stopped_early"]
               and m["rms_z1_settled"] is not None]
-        colour, label = STYLE[name]
         if ok:
             ax.plot(*zip(*ok), "o-", color=colour, label=label)
-            top = max(top, max(v for _, v in ok))
-    ymax = 1.3 * top if top > 0 else 1.0
-    for i, name in enumerate(CONSTRAINED):  # one row of crosses per controller
-        failed = [e["rate"] for e in rates.values() if e["controller"] == name
-                  and e["metrics"]["stopped_early"]]
-        if failed:
-            ax.plot(failed, [ymax * (1.0 - 0.06 * i)] * len(failed), "x",
-                    color=STYLE[name][0], ms=9)
+        else:  # still in the legend: its runs are in the bottom panel
+            ax.plot([], [], "o-", color=colour, label=label + " (no run completed)")
+        shift = 1.0 + 0.03 * (i - 1.5)  # side by side at one rate (log axis)
+        done = [(r * shift, m["simulated_time"]) for r, m in pts if not m["stopped_early"]]
+        stopped = [(r * shift, m["event"]["time"]) for r, m in pts if m["stopped_early"]]
+        if done:
+            life.plot(*zip(*done), "o", color=colour, ms=6, mfc="none")
+            horizon = max(horizon or 0.0, max(t for _, t in done))
+        if stopped:
+            life.plot(*zip(*stopped), "x", color=colour, ms=8, mew=1.8)
     ax.set_xscale("log")
-    ax.set_ylim(0.0, ymax * 1.08)
-    ax.set_xlabel("sample rate [Hz] (one sample of delay; the study's own runs: every "
-                  "step, no delay)")
-    ax.set_ylabel("RMS z1 after 1 s [mm]")
-    ax.set_title("Fig. 10: settled error against the sample rate (retuned preset);\n"
-                 "x: the run stopped at an event")
+    ax.set_ylim(bottom=0.0)
+    ax.set_ylabel("RMS z1 after 1 s [mm]\n(completed runs)")
+    ax.set_title("Fig. 10: settled error against the sample rate (retuned preset)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="center left", fontsize=8)
+    life.set_yscale("log")
+    life.set_ylabel("time reached [s]")
+    life.set_xlabel("sample rate [Hz] (one sample of delay; the study's own runs: every "
+                    "step, no delay)")
+    life.grid(True, which="both", alpha=0.3)
+    life.plot([], [], "o", color="black", mfc="none",
+              label="completed" + (f" ({horizon:g} s)" if horizon else ""))
+    life.plot([], [], "x", color="black", mew=1.8, label="stopped at an event, at its time")
+    life.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
-    return save(fig, out_dir, "fig10_sample_rate")
+    return fig
 
 
-__all__ = ["ROW_RATES", "FIGURE_RATES", "DELAY", "run_rates", "make",
+__all__ = ["ROW_RATES", "FIGURE_RATES", "DELAY", "run_rates", "points", "figure", "make",
            "rate_config", "verdict"]

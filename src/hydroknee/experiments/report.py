@@ -413,6 +413,8 @@ def render_report(summary: dict, figures: list[str]) -> str:
     for name in figures:
         if name.endswith(".png"):
             lines += [f"![{name[:-4]}]({name})", ""]
+    if summary.get("fig10", {}).get("drawn") is False:
+        lines += [summary["fig10"]["why"] + ".", ""]
     if summary.get("sampled_rates"):
         from .fig10_sample_rate import DELAY
 

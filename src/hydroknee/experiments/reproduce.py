@@ -1,4 +1,11 @@
-"""``hydroknee reproduce``: the study of section 4 (Figs 5-9), its claims and its report."""
+"""``hydroknee reproduce``: the study of section 4 (Figs 5-9), its claims and its report.
+
+With the paper's study (:func:`is_paper_study`: one of the presets of the paper's plant,
+whatever its horizon and seed) it also draws Fig. 10, the reconstruction's sampled-data
+study: the ``retuned`` preset's constrained controllers at lower sample rates. That
+figure is of the ``retuned`` preset, not of the scenario, so for any other scenario it
+is not drawn, and the report and the command say so.
+"""
 
 from __future__ import annotations
 
@@ -18,6 +25,24 @@ from .study import run_studies, study_claims
 
 FIGURES = (fig05_reference, fig06_tracking_constrained, fig07_error_constrained,
            fig08_tracking_unconstrained, fig09_error_unconstrained)
+
+
+#: Why Fig. 10 is not drawn for a scenario other than the paper's study.
+NO_FIG10 = ("Fig. 10 (the retuned preset's constrained controllers at 20-1 kHz, the "
+            "reconstruction's sampled-data study) is drawn for the paper's study only (the "
+            "presets paper, calibrated and retuned); this scenario is not one of them. "
+            "To see it at another sample rate: hydroknee simulate --scenario scenario.toml "
+            "--set controller.sample_period=1e-4 --set controller.delay_samples=1")
+
+
+def is_paper_study(config: Config, preset: str) -> bool:
+    """Whether ``config`` is the preset ``preset`` of the paper's plant
+    (:data:`hydroknee.presets.STUDY_PRESETS`), its horizon and seed aside."""
+    if preset not in preset_module.STUDY_PRESETS:
+        return False
+    ref = preset_module.get(preset)
+    sim = {"seed": config.sim.seed, "duration": config.sim.duration}
+    return config == ref.model_copy(update={"sim": ref.sim.model_copy(update=sim)})
 
 
 def _summary(runs, claims, config: Config, preset: str, seed: int) -> dict:
@@ -67,7 +92,8 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
     Returns
     -------
     dict
-        The content of ``metrics.json``.
+        The content of ``metrics.json``; ``figures`` lists the figure files written,
+        ``fig10`` whether Fig. 10 was drawn and why (:func:`is_paper_study`).
     """
     config = config if config is not None else preset_module.get(preset)
     seed = config.sim.seed if seed is None else seed
@@ -85,17 +111,25 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
         figures = []
         for module in FIGURES:
             figures += [p.name for p in module.make(runs, stage, preset)]
-        # the sampled-data rows: the retuned controllers at lower sample rates
-        if preset == "retuned" and config == preset_module.get("retuned"):
-            rt_runs = runs
-        elif "retuned" in others:
-            rt_runs = studies[1 + others.index("retuned")]
+        # the sampled-data rows and Fig. 10: the retuned controllers at lower sample
+        # rates, part of the paper's study only
+        if is_paper_study(config, preset):
+            retuned = preset_module.get("retuned")
+            if preset == "retuned":
+                rt_runs = runs
+            elif "retuned" in others and retuned.sim.duration == config.sim.duration:
+                rt_runs = studies[1 + others.index("retuned")]
+            else:  # the study's own rate at the horizon of the figure's other runs
+                rt_runs = run_studies([retuned.model_copy(update={"sim": retuned.sim.model_copy(
+                    update={"duration": config.sim.duration})})], seed=seed,
+                    controllers=fig10_sample_rate.CONSTRAINED)[0]
+            rates = fig10_sample_rate.run_rates(seed, config.sim.duration)
+            summary["sampled_rates"] = rates
+            figures += [p.name for p in fig10_sample_rate.make(rates, rt_runs, stage)]
+            summary["fig10"] = {"drawn": True, "why": "the paper's study"}
         else:
-            rt_runs = run_studies([preset_module.get("retuned")], seed=seed,
-                                  controllers=fig10_sample_rate.CONSTRAINED)[0]
-        rates = fig10_sample_rate.run_rates(seed, config.sim.duration)
-        summary["sampled_rates"] = rates
-        figures += [p.name for p in fig10_sample_rate.make(rates, rt_runs, stage)]
+            summary["fig10"] = {"drawn": False, "why": NO_FIG10}
+        summary["figures"] = figures
         comparison = {}
         if compare:
             by_name = dict(zip(others, studies[1:]))
@@ -118,4 +152,5 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
     return summary
 
 
-__all__ = ["reproduce", "OutputExistsError", "CONSTRAINED", "UNCONSTRAINED"]
+__all__ = ["reproduce", "is_paper_study", "NO_FIG10", "OutputExistsError", "CONSTRAINED",
+           "UNCONSTRAINED"]
