@@ -896,3 +896,51 @@ def test_ladder_runs_the_scenarios_horizon_and_seed_unless_given(options, durati
     stated = re.search(r"every run ([0-9.]+) s, seed (\d+);", (out / "report.md").read_text())
     assert (float(stated[1]), int(stated[2])) == (duration, seed)
     assert f"horizon {duration:g} s, seed {seed}" in res.stdout
+
+
+# ---------------------------------------------------------------------------------
+# batch: how many runs stopped, and simulate's exit code when every run stopped
+# ---------------------------------------------------------------------------------
+
+def test_batch_where_every_run_stops_exits_with_simulates_code(tmp_path):
+    """The paper preset's published gains drive the rod out of the linkage's reach at
+    0.55 s (README, docs/reproduction.md), whatever the seed: every run of a 0.7 s batch
+    stops there, and the batch exits 5 as simulate does, with the table written."""
+    out = tmp_path / "b.csv"
+    res = _run(["batch", "--controller", "sf", "--quiet", "--duration", "0.7", "--seeds",
+                "0-1", "--out", str(out)])
+    assert res.exit_code == EVENT_EXIT_CODES["out_of_reach"] == 5, res.output
+    summary = json.loads(res.stdout)
+    assert (summary["runs"], summary["completed"], summary["stopped"]) == (2, 0, 2)
+    assert "2 of 2 runs stopped early (out_of_reach 2); every run stopped" in res.stderr
+    assert out.is_file()
+    single = _run(["simulate", "--controller", "sf", "--quiet", "--duration", "0.7"])
+    assert single.exit_code == res.exit_code
+
+
+def test_batch_where_some_runs_stop_says_how_many_and_exits_0(tmp_path):
+    """The retuned gains with the paper's k3 = 100 and the direction-blind gain g (SPEC
+    section 2, fact 2: that law diverges) reach kb at 0.27 s; with the direction-aware
+    gain the same k3 completes 0.7 s. One of two runs stops: exit 0, counted."""
+    res = _run(["batch", "--controller", "sf", "--preset", "retuned", "--quiet", "--duration",
+                "0.7", "--vary", "controller.k3=100", "--vary",
+                "controller.direction_aware_gain=true,false"])
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.stdout)
+    assert (summary["completed"], summary["stopped"]) == (1, 1)
+    assert "1 of 2 runs stopped early (barrier_violation 1)" in res.stderr
+    assert "every run stopped" not in res.stderr
+
+
+@pytest.mark.parametrize("events, completed, code", [
+    ({}, 3, 0),
+    ({"out_of_reach": 1}, 2, 0),                       # some completed: 0
+    ({"end_stop_s": 3}, 0, 4),                         # one event: its code
+    ({"barrier_violation": 2, "out_of_reach": 1}, 0, 6),  # the event of most runs
+    ({"barrier_violation": 1, "out_of_reach": 1}, 0, 5),  # a tie: the lowest code
+])
+def test_batch_exit_code_rule(events, completed, code):
+    from hydroknee.cli.batch import batch_exit_code
+
+    runs = completed + sum(events.values())
+    assert batch_exit_code({"runs": runs, "completed": completed, "events": events}) == code

@@ -278,7 +278,8 @@ def batch_rows(runs, vary_keys) -> tuple[list[str], list[list]]:
 
 
 def batch_summary(runs) -> dict:
-    """Counts, events and the distribution of the RMS errors over a batch [m]."""
+    """Counts (``runs``, ``completed``, ``stopped``), events (type: runs it stopped)
+    and the distribution of the RMS errors over the completed runs of a batch [m]."""
     import numpy as np
 
     completed = [r for r in runs if not r.metrics["stopped_early"]]
@@ -286,7 +287,8 @@ def batch_summary(runs) -> dict:
     for r in runs:
         if r.metrics["event"]:
             events[r.metrics["event"]["type"]] = events.get(r.metrics["event"]["type"], 0) + 1
-    out = {"runs": len(runs), "completed": len(completed), "events": events}
+    out = {"runs": len(runs), "completed": len(completed),
+           "stopped": len(runs) - len(completed), "events": events}
     for key in ("rms_z1", "rms_z1_settled", "max_abs_z1"):
         values = [r.metrics[key] for r in completed if r.metrics[key] is not None]
         if values:

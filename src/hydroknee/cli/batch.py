@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import itertools
 import json
+import sys
 
 import click
 
 from ..params import ALL_CONTROLLERS
-from .common import (Command, InputError, Progress, controller_switches, echo_warnings,
+from .common import (EVENT_EXIT_CODES, Command, InputError, Progress, controller_switches, echo_warnings,
                      force_option, load_scenario, output_error, parse_set, preset_option,
                      quiet_option, scenario_option, set_option, strict_option)
 
@@ -38,6 +39,27 @@ def parse_vary(items: tuple[str, ...]) -> list[dict[str, str]]:
     return [dict(combo) for combo in itertools.product(*axes)] if axes else [{}]
 
 
+def batch_exit_code(summary: dict) -> int:
+    """The exit code of a batch (:func:`hydroknee.runner.batch_summary`): 0 when at least
+    one run completed; when every run stopped early, ``simulate``'s code of the event
+    that stopped them (:data:`~hydroknee.cli.common.EVENT_EXIT_CODES`), or, for several
+    events, of the one that stopped most runs (on a tie, the lowest code)."""
+    if summary["completed"] or not summary["events"]:
+        return 0
+    return min(EVENT_EXIT_CODES[e] for e, n in summary["events"].items()
+               if n == max(summary["events"].values()))
+
+
+def stopped_line(summary: dict) -> str:
+    """``"3 of 10 runs stopped early (out_of_reach 2, barrier_violation 1)"``, or ``""``."""
+    stopped = summary["runs"] - summary["completed"]
+    if not stopped:
+        return ""
+    events = ", ".join(f"{e} {n}" for e, n in sorted(summary["events"].items(),
+                                                     key=lambda kv: (-kv[1], kv[0])))
+    return f"{stopped} of {summary['runs']} runs stopped early ({events})"
+
+
 @click.command(cls=Command)
 @click.option("--controller", required=True, type=click.Choice(list(ALL_CONTROLLERS)),
               help="which controller of the study, or open-loop")
@@ -63,7 +85,12 @@ def batch(controller, scenario_file, preset, seeds, vary, duration, overrides, s
     """Run many simulations in parallel (seeds x variations); print a summary as JSON.
 
     Every variation is validated for the controller that runs, before anything runs.
-    An existing --out table or --traces directory is replaced only with --force.
+    An existing --out table or --traces directory is replaced only with --force. Runs
+    stopped by an event are counted on stderr (and in the summary's `stopped`); the exit
+    code is 0 when at least one run completed, and when every run stopped, simulate's
+    code of the event that stopped most of them (3 end_stop_b, 4 end_stop_s,
+    5 out_of_reach, 6 barrier_violation, 7 non_finite, 8 integration_unstable,
+    9 no_plant_step); the table and traces are written in every case.
     """
     from ..runner import (OutputExistsError, OutputPathError, batch as run, batch_summary,
                           check_variations)
@@ -90,4 +117,12 @@ def batch(controller, scenario_file, preset, seeds, vary, duration, overrides, s
         raise output_error(exc) from None
     finally:
         bar.close()
-    click.echo(json.dumps(batch_summary(runs), indent=2))
+    summary = batch_summary(runs)
+    click.echo(json.dumps(summary, indent=2))
+    line = stopped_line(summary)
+    if line:
+        click.echo(line + ("; every run stopped" if not summary["completed"] else ""),
+                   err=True)
+    code = batch_exit_code(summary)
+    if code:
+        sys.exit(code)
