@@ -57,7 +57,8 @@ by several commands is expanded and checked once (:func:`_each_spec_checked_once
 ``python -m MODULE ...`` and ``python SCRIPT.py ...`` (searches, benchmarks and doc
 generators) are checked the same way: the module or script must exist and compile, and
 its ``argparse`` parser must accept the arguments; it stops there (a script without a
-parser must be shown without arguments). Everything else is **run** to its end. Test
+parser must be shown without arguments; a combination that a module refuses only after
+parsing, such as ``search.fair`` without ``--plant``, is not caught). Everything else is **run** to its end. Test
 ids say which: ``[run]``, ``[checked]``. The first two commands of the README and the
 test-suite command create virtual environments or are the suite itself, ``[not run]``:
 :func:`test_readme_starts_with_the_two_commands` checks them against ``.ci/run``, and
