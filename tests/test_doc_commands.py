@@ -587,16 +587,7 @@ SETUP = {
 
 #: Commands known to fail, by a piece of their text: strict xfails, so that each shows
 #: up when its fix lands.
-BROKEN = {
-    "--set controller.sample_period=1e-4 --set controller.delay_samples=1":
-        "issue 17: README's sampled-data example is refused by validation "
-        "(controller.sample_period = 0.0001: k3 T = 0.607 with 1 sample of delay, refused "
-        "from 0.6)",
-    "--scenario rungs/3-orifice.toml":
-        "issue 17: simulate on the ladder's orifice rung is refused by a false memory error "
-        "(simulation.duration = 10.0: 1.024e+09 steps at dt = 9.765625e-09 s would need "
-        "11.1 GiB)",
-}
+BROKEN: dict[str, str] = {}
 
 
 def _xfail(cmd: DocCommand):
