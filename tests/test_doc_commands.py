@@ -529,12 +529,10 @@ def _ladder_rung(path: str) -> None:
     """``rungs/N-name.toml`` as ``hydroknee ladder --preset physical`` writes it
     (:func:`hydroknee.experiments.ladder.write_ladder`), without running the ladder."""
     from hydroknee import presets, provenance
-    from hydroknee.experiments.ladder import LADDER_DURATION, RUNGS, rung_configs
+    from hydroknee.experiments.ladder import RUNGS, rung_configs
     from hydroknee.scenario import Scenario
 
-    base = presets.get("physical")
-    base = base.model_copy(update={"sim": base.sim.model_copy(
-        update={"duration": LADDER_DURATION})})
+    base = presets.get("physical")  # the ladder runs the preset's own horizon
     for i, (rung, cfg) in enumerate(zip(RUNGS, rung_configs(base))):
         if f"{i + 1}-{rung.name}.toml" == Path(path).name:
             sc = Scenario.from_config(cfg, preset="physical",
@@ -558,7 +556,9 @@ def _sweep_base(path: str) -> None:
 
 
 def _simulate_output(path: str) -> None:
-    """A result directory of a short ``simulate`` run (its ``scenario.toml`` is the input)."""
+    """A result directory of a short ``simulate`` run (its ``scenario.toml`` is the input);
+    the directory it is written into exists, as after the doc's earlier commands."""
+    Path(path).parent.parent.mkdir(parents=True, exist_ok=True)
     out = run_step(Step(("hydroknee", "simulate", "--preset", "retuned", "--controller", "sf",
                          "--duration", "0.2", "--quiet", "--out", str(Path(path).parent))))
     assert out.exit_code == 0, out.describe()
@@ -777,7 +777,11 @@ def test_doc_command(cmd: DocCommand, session: Session):
         assert "Traceback" not in last.stderr + last.stdout, report
         message = last.stderr.strip()
         events = {code: name for name, code in EVENT_EXIT_CODES.items()}
-        if cmd.expect in events:  # stopped at an event: the event named, with its time
+        if cmd.expect in events and last.argv[1:2] == ("batch",):
+            # every run of a batch stopped: the count, and the event among those named
+            assert "runs stopped early (" in message and events[cmd.expect] in message, \
+                report
+        elif cmd.expect in events:  # stopped at an event: the event named, with its time
             assert f"stopped early: {events[cmd.expect]} at t = " in message, report
         else:
             assert message.startswith("error: "), report
