@@ -284,16 +284,41 @@ def test_checks_never_raise_on_field_valid_scenarios(sc):
                 assert p.severity in ("error", "warning")
 
 
-def test_an_absurd_area_on_the_orifice_valve_is_a_problem_not_an_overflow():
-    """A case the property test above once drew: with Ab = 1.3e154 m^2 the valve's
-    (Ab/As)^2 exceeds the largest float. It must be reported, not raise
-    OverflowError."""
+def test_an_absurd_area_is_refused_with_its_range_and_the_bounds_do_not_overflow():
+    """A case the property test above once drew: Ab = 1.3e154 m^2, whose (Ab/As)^2 in the
+    orifice valve's steady pressures exceeds the largest float. The field's physical
+    bound refuses it with its range (a bore of 1.13 m, 1 m^2, is the largest accepted);
+    at the bounds, with the other area as small as a float can be, validation reports
+    problems instead of raising."""
     import numpy as np
 
-    sc = load(preset="physical", overrides={"plant.area_b": 1.3e154})
-    with np.errstate(all="ignore"):
-        problems = check(sc, ["sf"])
-    assert any(p.severity == "error" for p in problems)
+    with pytest.raises(ScenarioError) as exc:
+        load(preset="physical", overrides={"plant.area_b": 1.3e154})
+    (problem,) = exc.value.problems
+    assert problem.key == "plant.area_b" and problem.allowed == "a number > 0 and <= 1 m^2"
+    for extreme in ({"plant.area_b": 1.0, "plant.area_s": 5e-324},
+                    {"plant.area_b": 5e-324, "plant.volume_s": 1.0,
+                     "plant.bulk_modulus": 1e10, "plant.supply_pressure": 1e9}):
+        sc = load(preset="physical", overrides=extreme)
+        with np.errstate(all="ignore"):
+            problems = check(sc, ["sf"])
+        assert any(p.severity == "error" for p in problems)
+
+
+def test_the_flow_check_of_a_table_does_not_pack_the_controller():
+    """The reference's flow margin reads the reference and the linkage only: absurd
+    controller or sampler values (a denormal RBF width, whose 1/c^2 divides by zero; an
+    observer beta1 of 1e308, whose matrix exponential is not finite; a sample period of
+    1e308 steps) once raised inside it, on a table reference; they are reported or
+    irrelevant to it, never raised."""
+    import os
+
+    gait = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                        "scenarios", "gait", "gait-physical.toml")
+    for extreme in ({"controller.rbf_width": 5e-324}, {"controller.observer_beta1": 1e308},
+                    {"controller.observer_epsilon": 5e-324},
+                    {"controller.sample_period": 1e308}, {"simulation.dt": 5e-324}):
+        check(load(gait, overrides=extreme), "study")
 
 
 def test_a_denormal_sample_period_under_the_automatic_step_is_a_problem_not_an_error():

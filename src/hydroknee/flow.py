@@ -41,9 +41,10 @@ def flow_margin(config: Config, samples: int = 2001, series: bool = False) -> di
         the desired rod velocity ``v`` [m/s], the load ``F`` [N], and per direction
         the flow needed and the flow available [m^3/s] at each sample.
     """
-    # the reference's parameters only: any plant step packs them
-    p = pack(config if config.sim.dt != "auto" else
-             config.model_copy(update={"sim": config.sim.model_copy(update={"dt": 1e-5})}))
+    # reference_at reads the reference and the linkage only: pack those alone, so that
+    # the controller's, the sampler's or the step's values (absurd ones included, which
+    # validation reports) do not enter the margin's arithmetic
+    p = pack(Config(reference=config.reference, linkage=config.linkage))
     pl, ds = config.plant, config.disturbance
     period = cycle(config.reference, config.sim.duration)
     t = np.linspace(0.0, period, samples)

@@ -18,6 +18,43 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 
+# ---- upper bounds of the physical quantities ---------------------------------------------
+# Each lies orders of magnitude beyond any hydraulic servo drive, let alone a knee
+# exoskeleton's, and keeps every product validation forms from them (forces, stiffnesses,
+# rates, flows) far from the largest float, so that an absurd value is refused with its
+# range instead of overflowing somewhere downstream.
+
+#: Piston area [m^2]: a bore of 1.13 m, the size of the largest press cylinders built; a
+#: knee actuator's is 7 cm^2 (Table 1).
+MAX_AREA = 1.0
+#: Chamber volume [m^3]: a thousand litres of oil in one chamber (Table 1: 92 and 7 cm^3).
+MAX_VOLUME = 1.0
+#: Absolute pressure [Pa]: 1 GPa (10 kbar); industrial hydraulics run to 70 MPa,
+#: ultra-high-pressure pumps to about 600 MPa.
+MAX_PRESSURE = 1e9
+#: Force [N]: what the largest cylinder makes at the largest pressure.
+MAX_FORCE = MAX_AREA * MAX_PRESSURE
+#: Effective bulk modulus [Pa]: above every hydraulic liquid (mineral oil 1.4-1.8 GPa,
+#: water 2.2 GPa); the effective value of oil, hoses and air lies below the liquid's.
+MAX_BULK_MODULUS = 1e10
+#: Mass on the rod [kg]: ten tonnes; a leg through the knee linkage appears at the rod as
+#: 20-240 kg, the paper's is 10 kg.
+MAX_MASS = 1e4
+#: Viscous damping [N s/m]: the largest force at 1 m/s.
+MAX_DAMPING = MAX_FORCE / 1.0
+#: Flow [m^3/s]: 60 000 L/min; servo valves are rated up to a few thousand L/min.
+MAX_FLOW = 1.0
+#: Valve flow gain [m^3/(s V)]: that flow for one volt of command.
+MAX_VALVE_GAIN = MAX_FLOW
+#: Leakage coefficient [m^3/(s Pa)]: the largest flow through the seals at 1 MPa (the
+#: reconstruction's: 1e-13 and 1e-14).
+MAX_LEAKAGE = MAX_FLOW / 1e6
+#: Spool bandwidth [Hz]: servo valves reach a few hundred Hz, piezo-driven ones 1-2 kHz.
+MAX_SPOOL_BANDWIDTH = 1e4
+#: Linkage length [m]: ten metres, twenty times a human thigh (about 0.25 x height).
+MAX_LENGTH = 10.0
+
+
 class _Record(BaseModel):
     """Base of all parameter records: frozen, strict about unknown keys, finite numbers."""
 
@@ -28,23 +65,32 @@ class _Record(BaseModel):
 class PlantParams(_Record):
     """Hydraulic cylinder and servo valve, eqs (1)-(4) and Table 1."""
 
-    mass: float = Field(10.0, gt=0, description="m: mass acting on the rod [kg]")
-    damping: float = Field(1000.0, ge=0, description="c: viscous damping on the rod [N s/m]")
-    area_b: float = Field(7e-4, gt=0, description="Ab: piston area of chamber b [m^2]")
-    area_s: float = Field(3e-4, gt=0, description="As: piston area of chamber s [m^2]")
-    bulk_modulus: float = Field(0.9e9, gt=0, description="beta_e: effective bulk modulus [Pa]")
-    volume_b: float = Field(92e-6, gt=0, description="Vb: initial volume of chamber b [m^3]")
-    volume_s: float = Field(7e-6, gt=0, description="Vs: initial volume of chamber s [m^3]")
+    mass: float = Field(10.0, gt=0, le=MAX_MASS, description="m: mass acting on the rod [kg]")
+    damping: float = Field(
+        1000.0, ge=0, le=MAX_DAMPING, description="c: viscous damping on the rod [N s/m]")
+    area_b: float = Field(
+        7e-4, gt=0, le=MAX_AREA, description="Ab: piston area of chamber b [m^2]")
+    area_s: float = Field(
+        3e-4, gt=0, le=MAX_AREA, description="As: piston area of chamber s [m^2]")
+    bulk_modulus: float = Field(
+        0.9e9, gt=0, le=MAX_BULK_MODULUS, description="beta_e: effective bulk modulus [Pa]")
+    volume_b: float = Field(
+        92e-6, gt=0, le=MAX_VOLUME, description="Vb: initial volume of chamber b [m^3]")
+    volume_s: float = Field(
+        7e-6, gt=0, le=MAX_VOLUME, description="Vs: initial volume of chamber s [m^3]")
     valve_gain: float = Field(
-        3e-5, gt=0, description="kv: valve flow/signal gain [m^3/(s V)] (not given by the paper)"
+        3e-5, gt=0, le=MAX_VALVE_GAIN,
+        description="kv: valve flow/signal gain [m^3/(s V)] (not given by the paper)"
     )
     deadband_upper: float = Field(1.5, ge=0, description="b-bar: positive deadband width [V]")
     deadband_lower: float = Field(1.5, ge=0, description="b: negative deadband width [V]")
     internal_leakage: float = Field(
-        1e-13, ge=0, description="Cli: internal leakage coefficient, Qli = Cli (Pb - Ps) [m^3/(s Pa)]"
+        1e-13, ge=0, le=MAX_LEAKAGE,
+        description="Cli: internal leakage coefficient, Qli = Cli (Pb - Ps) [m^3/(s Pa)]"
     )
     external_leakage: float = Field(
-        1e-14, ge=0, description="Cle: external leakage coefficient, Qle = Cle P [m^3/(s Pa)]"
+        1e-14, ge=0, le=MAX_LEAKAGE,
+        description="Cle: external leakage coefficient, Qle = Cle P [m^3/(s Pa)]"
     )
     # ---- the fidelity ladder (docs/fidelity.md); the defaults are the paper's plant --------
     valve_model: Literal["paper", "orifice"] = Field(
@@ -55,21 +101,27 @@ class PlantParams(_Record):
         0.0, ge=0, description="rated input of the valve: it receives the command clipped to "
         "+-command_limit; 0: no limit (the paper) [V]")
     supply_pressure: float = Field(
-        0.0, ge=0, description="supply pressure, absolute; the orifice valve needs it above "
+        0.0, ge=0, le=MAX_PRESSURE,
+        description="supply pressure, absolute; the orifice valve needs it above "
         "plant.tank_pressure [Pa]")
-    tank_pressure: float = Field(0.0, ge=0, description="tank (return) pressure, absolute [Pa]")
+    tank_pressure: float = Field(
+        0.0, ge=0, le=MAX_PRESSURE, description="tank (return) pressure, absolute [Pa]")
     rated_flow: float = Field(
-        0.0, ge=0, description="rated flow of one metering land at full opening and "
+        0.0, ge=0, le=MAX_FLOW,
+        description="rated flow of one metering land at full opening and "
         "plant.rated_pressure_drop across it (the datasheet convention); the orifice valve "
         "needs it > 0 [m^3/s]")
     rated_pressure_drop: float = Field(
-        3.5e6, gt=0, description="pressure drop per land at which rated_flow is rated "
+        3.5e6, gt=0, le=MAX_PRESSURE,
+        description="pressure drop per land at which rated_flow is rated "
         "(datasheets: 3.5 MPa per land, 7 MPa across the valve) [Pa]")
     laminar_pressure: float = Field(
-        3e5, gt=0, description="width of the laminar transition of the orifice flow near "
+        3e5, gt=0, le=MAX_PRESSURE,
+        description="width of the laminar transition of the orifice flow near "
         "dp = 0: sign(dp) sqrt(|dp|) is replaced by dp / (dp^2 + laminar_pressure^2)^(1/4) [Pa]")
     spool_bandwidth: float = Field(
-        0.0, ge=0, description="natural (-90 degree) frequency of the spool's second-order lag "
+        0.0, ge=0, le=MAX_SPOOL_BANDWIDTH,
+        description="natural (-90 degree) frequency of the spool's second-order lag "
         "behind the command; 0: the spool follows the command instantly [Hz]")
     spool_damping: float = Field(0.7, gt=0, description="damping ratio of the spool's lag [-]")
     pressure_clamp: bool = Field(
@@ -77,15 +129,19 @@ class PlantParams(_Record):
         "cavitation at the floor (the missing liquid volume is vapour; no liquid is created) "
         "and a relief valve at the ceiling (the excess flows to tank)")
     min_pressure: float = Field(
-        0.0, ge=0, description="cavitation floor of the chamber pressures, absolute [Pa]")
+        0.0, ge=0, le=MAX_PRESSURE,
+        description="cavitation floor of the chamber pressures, absolute [Pa]")
     max_pressure: float = Field(
-        0.0, ge=0, description="relief pressure of the chambers, absolute; 0: 1.1 x "
+        0.0, ge=0, le=MAX_PRESSURE,
+        description="relief pressure of the chambers, absolute; 0: 1.1 x "
         "plant.supply_pressure (plant.servo_valve.relief_pressure) [Pa]")
     coulomb_friction: float = Field(
-        0.0, ge=0, description="Coulomb friction force on the rod, on top of the viscous c of "
+        0.0, ge=0, le=MAX_FORCE,
+        description="Coulomb friction force on the rod, on top of the viscous c of "
         "(1) [N]")
     stribeck_friction: float = Field(
-        0.0, ge=0, description="Stribeck friction: the static (breakaway) force exceeds the "
+        0.0, ge=0, le=MAX_FORCE,
+        description="Stribeck friction: the static (breakaway) force exceeds the "
         "Coulomb force by this much at low speed (plant.friction) [N]")
     stribeck_velocity: float = Field(
         0.01, gt=0, description="velocity over which the Stribeck term decays, "
@@ -98,12 +154,14 @@ class PlantParams(_Record):
 class LinkageParams(_Record):
     """Knee linkage lengths of eqs (11)-(12) (section 4 and the SPEC's reconstruction)."""
 
-    d1: float = Field(0.05, gt=0, description="d1: thigh mount offset [m]")
-    d2: float = Field(0.25, gt=0, description="d2: thigh mount distance along the thigh [m]")
-    d3: float = Field(0.08, gt=0, description="d3: shank mount distance along the shank [m]")
-    d4: float = Field(0.06, gt=0, description="d4: shank mount offset [m]")
+    d1: float = Field(0.05, gt=0, le=MAX_LENGTH, description="d1: thigh mount offset [m]")
+    d2: float = Field(
+        0.25, gt=0, le=MAX_LENGTH, description="d2: thigh mount distance along the thigh [m]")
+    d3: float = Field(
+        0.08, gt=0, le=MAX_LENGTH, description="d3: shank mount distance along the shank [m]")
+    d4: float = Field(0.06, gt=0, le=MAX_LENGTH, description="d4: shank mount offset [m]")
     d7: float = Field(
-        0.22986010399389514, gt=0,
+        0.22986010399389514, gt=0, le=MAX_LENGTH,
         description=(
             "d7: actuator length at x1 = 0, a length of the mechanism; default "
             "L(117 deg) - 8 mm for d1-d4 above (plant.linkage.d7_for_extension) [m]"
@@ -274,14 +332,16 @@ class ControllerParams(_Record):
         0.05, gt=0, description="half-width of the band around 0 V inside which the deadband "
         "inverse is linear (continuous at its edges) [V]")
     valve_gain: float = Field(
-        0.0, ge=0, description="kv of the controller's model (8); 0: plant.valve_gain on the "
+        0.0, ge=0, le=MAX_VALVE_GAIN,
+        description="kv of the controller's model (8); 0: plant.valve_gain on the "
         "paper valve, and on the orifice valve its linearised flow gain at the expected load "
         "(plant.servo_valve.model_valve_gain) [m^3/(s V)]")
-    mass: Annotated[float, Field(gt=0)] | Literal["plant"] = Field(
+    mass: Annotated[float, Field(gt=0, le=MAX_MASS)] | Literal["plant"] = Field(
         "plant", description="m of the controller's model, read by the backstepping law "
         "(19)-(37) and the disturbance observer (27); \"plant\": plant.mass. A Monte Carlo "
         "that draws plant.mass sets it to the nominal value, so the draw is a model error [kg]")
-    bulk_modulus: Annotated[float, Field(gt=0)] | Literal["plant"] = Field(
+    bulk_modulus: (Annotated[float, Field(gt=0, le=MAX_BULK_MODULUS)]
+                   | Literal["plant"]) = Field(
         "plant", description="beta_e of the controller's model, read by the control law "
         "(37); \"plant\": plant.bulk_modulus [Pa]")
     deadband_upper: Annotated[float, Field(ge=0)] | Literal["plant"] = Field(
@@ -338,8 +398,10 @@ class InitialState(_Record):
     rod_position: float = Field(
         0.0, description="x1(0): initial rod displacement (0: actuator length d7) [m]")
     rod_velocity: float = Field(0.0, description="x2(0): initial rod velocity [m/s]")
-    pressure_b: float = Field(3e6, ge=0, description="Pb(0): absolute pressure of chamber b [Pa]")
-    pressure_s: float = Field(7e6, ge=0, description="Ps(0): absolute pressure of chamber s [Pa]")
+    pressure_b: float = Field(
+        3e6, ge=0, le=MAX_PRESSURE, description="Pb(0): absolute pressure of chamber b [Pa]")
+    pressure_s: float = Field(
+        7e6, ge=0, le=MAX_PRESSURE, description="Ps(0): absolute pressure of chamber s [Pa]")
     observer: Literal["zero", "rod"] = Field(
         "zero", description="initial state of the high-gain observer (51): \"zero\" "
         "(w1 = w2 = 0, the paper's) or \"rod\" (w1 = x1(0), the first measurement, "

@@ -117,7 +117,8 @@ def read_table(ref) -> Table:
         Naming the file, the column and the row (with its line) of what is wrong: a
         missing or unreadable file, a missing column, a cell that is not a finite
         number, a time that does not increase, too few rows, angles in ``rad`` that
-        can only be degrees, a periodic table whose last row does not close the cycle.
+        can only be degrees, a smoothing not below the angles' RMS about their mean, a
+        periodic table whose last row does not close the cycle.
     """
     path = str(ref.file)
     key = "reference.file"
@@ -195,6 +196,15 @@ def read_table(ref) -> Table:
                        f"{path}: column {ref.angle_column!r}, row {i + 1} (line {lines[i]}): "
                        f"{float(raw[i])!r} + offset {ref.offset!r} exceeds 2 pi: these are "
                        "degrees")
+    spread = float(np.std(raw))
+    if ref.smoothing > 0.0 and not ref.smoothing < spread:
+        raise _problem(
+            "reference.smoothing", ref.smoothing,
+            f"< {spread:.6g} {ref.angle_unit}, the RMS of column {ref.angle_column!r} about its "
+            "mean (or 0: interpolation)",
+            f"{path}: a departure as large as the angles' own spread lets the smoothest "
+            "spline be a constant (periodic) or a straight line: the reference would not "
+            "follow the table")
     q = _UNIT[ref.angle_unit] * (raw + ref.offset)
     if ref.periodic and abs(q[-1] - q[0]) > CLOSURE_TOLERANCE:
         raise _problem(

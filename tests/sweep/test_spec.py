@@ -35,7 +35,7 @@ BAD_SPECS = [
     ("empty-grid-values", HEAD + '[grid]\n"plant.mass" = []\n',
      ["plant.mass", "at least one value"]),
     ("grid-value-out-of-range", HEAD + '[grid]\n"plant.mass" = [10.0, -1.0]\n',
-     ["plant.mass = -1.0", "> 0 kg", "grid value 2 of plant.mass"]),
+     ["plant.mass = -1.0", "> 0 and <= 10000 kg", "grid value 2 of plant.mass"]),
     ("grid-value-wrong-type", HEAD + '[grid]\n"controller.k1" = [1.0, "fast"]\n',
      ["controller.k1 = 'fast'", "grid value 2 of controller.k1"]),
     ("grid-point-cross-field", HEAD + '[grid]\n"controller.kb" = [0.05, 0.01]\n',
@@ -46,7 +46,8 @@ BAD_SPECS = [
     ("duplicate-by-alias", HEAD + '[grid]\n"sim.dt" = [1e-5]\n"simulation.dt" = [2e-5]\n',
      ["simulation.dt", "given twice"]),
     ("sample-out-of-range", HEAD + '[random]\nsamples = 50\nseed = 3\n"plant.mass" = '
-     '{ dist = "normal", mean = 0.5, std = 1.0 }\n', ["plant.mass = -", "> 0 kg", "sample "]),
+     '{ dist = "normal", mean = 0.5, std = 1.0 }\n',
+     ["plant.mass = -", "> 0 and <= 10000 kg", "sample "]),
     ("controller-switch-in-grid", HEAD + '[grid]\n"controller.barrier" = [true, false]\n',
      ["controller.barrier", "`controllers`"]),
     ("seed-in-section", HEAD + "[simulation]\nseed = 3\n", ["simulation.seed", "`seeds`"]),
