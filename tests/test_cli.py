@@ -197,6 +197,8 @@ BAD_INPUTS = [
     # lower, at -Vb/Ab = -0.1314 m) and below Vs/As = 0.0233333 m
     ("initial-rod-beyond-chamber", "set", ["initial.rod_position=0.03"],
      ["initial.rod_position = 0.03", "(-0.0749091, 0.0233333) m", "chamber range"]),
+    ("initial-rod-misspelt-reference", "set", ["initial.rod_position=referenc"],
+     ["initial.rod_position = 'referenc'", "a number in m or 'reference'"]),
     ("initial-rod-beyond-reach", "set", ["initial.rod_position=-0.1"],
      ["initial.rod_position = -0.1", "(-0.0749091, 0.0233333) m", "reach"]),
     ("unknown-key", "set", ["plant.mas=10"], ["plant.mas", "did you mean plant.mass?",
@@ -970,3 +972,22 @@ def test_a_laws_warning_appears_where_the_law_runs_and_not_where_it_does_not(tmp
     fast = _run(["bode", "--quiet", "--preset", "physical", "--duration", "0.05", "--f0",
                  "10", "--f1", "1e6", "--out", str(tmp_path / "fast")])
     assert "input.frequency_end" in fast.stderr, fast.output
+
+
+
+def test_a_start_on_the_reference_follows_a_new_mounting(tmp_path):
+    """Moving the physical preset's cylinder mount by 60 mm (kinematics.d7 + 0.06 m)
+    moves x1d(0) by -0.06 m, to -0.0975063 m. The preset starts on the reference and
+    runs (z1(0) = 0: the first logged z1 is 0 exactly); the number it once carried,
+    copied from reference show, is now 0.06 m off, beyond kb = 0.05 m, and is refused."""
+    moved = ["--set", "kinematics.d7=0.28986010399389514"]
+    on = _run(["simulate", "--quiet", "--preset", "physical", "--duration", "0.02", *moved,
+               "--out", str(tmp_path / "on")])
+    assert on.exit_code == 0, on.output
+    series = read_csv(tmp_path / "on" / "timeseries.csv")
+    assert series["z1"][0] == 0.0
+    assert series["x1"][0] == pytest.approx(-0.03750626337718169 - 0.06, abs=1e-12)
+    copied = _run(["simulate", *SHORT, "--preset", "physical", *moved,
+                   "--set", "initial.rod_position=-0.03750626337718169"])
+    assert copied.exit_code == 2
+    assert "controller.kb = 0.05" in copied.stderr and "0.06 m" in copied.stderr

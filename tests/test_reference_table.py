@@ -305,3 +305,48 @@ def test_a_degree_table_that_looks_like_radians_is_warned_about(tmp_path, values
     rad = ReferenceParams(kind="table", file=str(path), angle_unit="rad", offset=0.0)
     if max(values) <= 2 * math.pi:
         assert unit_problems(rad, load(rad)[0]) == []
+
+
+# ---- initial.rod_position = "reference" ------------------------------------------------------
+
+def test_starting_on_the_paper_sine_is_its_x1d0_and_its_rod_speed():
+    """The paper's sine starts at qd(0) = 90 deg, where the actuator length is
+    L = sqrt(d5^2 + d6^2 - 2 d5 d6 cos(90 deg - q1 - q3)) = sqrt(0.037) m
+    (tests/plant/test_linkage.py), so x1d(0) = sqrt(0.037) - d7; its speed is the central
+    difference of x1d over +-h (the reach-checked rod_position of qd(+-h)), an oracle
+    independent of the Jacobian initial_rod_state uses."""
+    from hydroknee.params import Config, InitialState
+    from hydroknee.plant.linkage import rod_position
+    from hydroknee.reference_table import initial_rod_state
+
+    cfg = Config()
+    start = InitialState(rod_position="reference", rod_velocity="reference")
+    x0, v0 = initial_rod_state(start, cfg.reference, cfg.linkage)
+    assert x0 == pytest.approx(math.sqrt(0.037) - cfg.linkage.d7, abs=1e-12)
+    g = geometry(cfg.linkage)
+    h = 1e-6
+    q = knee_reference_series(cfg.reference, np.array([-h, h]))[0]
+    speed = (float(rod_position(q[1], g)) - float(rod_position(q[0], g))) / (2 * h)
+    assert v0 == pytest.approx(speed, rel=1e-8)
+    assert v0 > 0.25  # the sine rises at t = 0: 27 deg x 2 pi /s through J ~ 0.056 m/rad
+    # a number stays the number, "reference" for one key leaves the other alone
+    assert initial_rod_state(InitialState(rod_position=-0.01, rod_velocity="reference"),
+                             cfg.reference, cfg.linkage) == (-0.01, v0)
+
+
+@pytest.mark.parametrize("offset", [60.0, 75.0])
+def test_starting_on_a_table_follows_its_offset(offset, tmp_path):
+    """An interpolating spline passes through the table's first row, so x1d(0) is the
+    linkage's rod position at (first angle + offset) deg, for every offset: the start
+    moves with the offset and z1(0) = 0, where a copied number would be stale."""
+    from hydroknee.plant.linkage import rod_position
+    from hydroknee.sim.packing import initial_state
+
+    cfg = _table_config(GAIT, time_column="time", angle_column="knee_flexion",
+                        offset=offset, smoothing=0.0)
+    cfg = cfg.model_copy(update={"initial": cfg.initial.model_copy(
+        update={"rod_position": "reference", "observer": "rod"})})
+    first = float(next(line for line in open(GAIT) if line[0].isdigit()).split(",")[1])
+    x1d0 = float(rod_position(math.radians(first + offset), geometry(cfg.linkage)))
+    X = initial_state(cfg)
+    assert X[L.XP] == pytest.approx(x1d0, abs=1e-15) and X[L.W1] == X[L.XP]

@@ -69,7 +69,8 @@ def value_strategy(section: str, name: str, record=None):
         ge = next((c.ge for c in bounds if isinstance(c, Ge)), None)
         lo = gt if gt is not None else ge
         return st.sampled_from(typing.get_args(choice)) | st.floats(
-            min_value=lo, exclude_min=gt is not None, max_value=1e3, allow_nan=False)
+            min_value=lo, exclude_min=gt is not None, max_value=1e3, allow_nan=False,
+            allow_infinity=False)
     if ann is str:
         if section == "output":
             return st.just("") | _REL if name == "directory" else _REL

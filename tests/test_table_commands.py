@@ -170,7 +170,9 @@ def test_observer_started_at_the_rod_lets_output_feedback_start_off_zero():
 
     rod = load(RETUNED, overrides={"simulation.duration": 0.05})
     zero = load(RETUNED, overrides={"simulation.duration": 0.05, "initial.observer": "zero"})
-    assert initial_state(rod.config())[L.W1] == rod.initial.rod_position
+    X = initial_state(rod.config())
+    assert rod.initial.rod_position == "reference" and X[L.XP] < -0.06
+    assert X[L.W1] == X[L.XP]
     assert initial_state(zero.config())[L.W1] == 0.0
     assert simulate(rod.config(), "of").metrics.get("event") is None
     ev = simulate(zero.config(), "of").metrics["event"]

@@ -483,3 +483,21 @@ def test_only_runs_the_named_checks_and_refuses_unknown_names():
     assert set(_keys(check(beyond, (), only=REFERENCE_CHECKS))) == {"reference.file"}
     with pytest.raises(ValueError, match="unknown checks"):
         check(small, only=["reference_flows"])
+
+
+def test_a_start_on_a_reference_out_of_reach_is_reported_once_by_the_reference():
+    """With initial.rod_position = "reference" there is no x1d(0) when the reference
+    leaves the linkage's reach: the reference check reports it, the initial position
+    check does not repeat it (with a number it would judge the number)."""
+    sc = load(overrides={"reference.mean_angle": 0.5, "initial.rod_position": "reference"})
+    keys = _keys(check(sc, "study"))
+    assert "reference.mean_angle" in keys and "initial.rod_position" not in keys
+
+
+def test_the_report_prints_the_number_a_start_on_the_reference_stands_for():
+    from hydroknee.experiments.report import _initial_text
+
+    cfg = presets.get("physical").model_dump(mode="json")
+    assert _initial_text(cfg) == ('x1 = -37.5063 mm (x1d(0): initial.rod_position = '
+                                  '"reference"), x2 = 0 m/s')
+    assert _initial_text(presets.get("paper").model_dump(mode="json")) == "x1 = 0 mm, x2 = 0 m/s"

@@ -395,9 +395,14 @@ class InputParams(_Record):
 class InitialState(_Record):
     """Initial plant state (not given by the paper)."""
 
-    rod_position: float = Field(
-        0.0, description="x1(0): initial rod displacement (0: actuator length d7) [m]")
-    rod_velocity: float = Field(0.0, description="x2(0): initial rod velocity [m/s]")
+    rod_position: Annotated[float, Field()] | Literal["reference"] = Field(
+        0.0, description="x1(0): initial rod displacement (0: actuator length d7), or "
+        "\"reference\": the desired rod position x1d(0) where the reference starts, "
+        "through the linkage (reference_table.initial_rod_state), whatever the offset or "
+        "the mounting [m]")
+    rod_velocity: Annotated[float, Field()] | Literal["reference"] = Field(
+        0.0, description="x2(0): initial rod velocity, or \"reference\": the desired rod "
+        "velocity dx1d/dt(0) [m/s]")
     pressure_b: float = Field(
         3e6, ge=0, le=MAX_PRESSURE, description="Pb(0): absolute pressure of chamber b [Pa]")
     pressure_s: float = Field(

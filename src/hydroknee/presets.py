@@ -78,9 +78,10 @@ PRESET_OVERRIDES: dict[str, dict[str, object]] = {
         "plant.valve_gain": 3.984e-5,
         "controller.direction_aware_gain": True,
         # the rod starts where the reference does, x1d(0) (qd(0) = 90 deg through the
-        # linkage), as an exoskeleton starts from the wearer's knee: from x1(0) = 0 the
-        # 37.5 mm initial error alone asks any tracking gains for more than 10 V
-        "initial.rod_position": -0.03750626337718169,
+        # linkage: -0.03750626337718169 m), as an exoskeleton starts from the wearer's knee:
+        # from x1(0) = 0 the 37.5 mm initial error alone asks any tracking gains for more
+        # than 10 V
+        "initial.rod_position": "reference",
         # 1 kHz sampled-data control, the plant step chosen automatically (hydroknee.sim.
         # step: within the plant's time scales, checked against simulation.tolerance); a
         # 1 um position encoder (velocity by difference for state feedback) and 10 kPa RMS

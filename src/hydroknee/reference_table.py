@@ -408,6 +408,43 @@ def knee_reference_series(ref, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return out[0], out[1], out[2]
 
 
+def rod_reference_start(ref, linkage) -> tuple[float, float]:
+    """Desired rod position and velocity at run time 0, ``(x1d(0) [m], dx1d/dt(0)
+    [m/s]``), for either kind of reference: ``qd(0)`` and ``dqd/dt(0)``
+    (:func:`knee_reference_series`, the loop's kernels) through the linkage map (11)-(12)
+    and its Jacobian, ``dx1d/dt = J qd'``. NaN outside the linkage's reach (validation
+    refuses such a reference)."""
+    from .plant.linkage import geometry, rod_from_angle
+
+    q, dq, _ = knee_reference_series(ref, 0.0)
+    g = geometry(linkage)
+    with np.errstate(invalid="ignore"):
+        x1d, J, _ = rod_from_angle(q, g.d5, g.d6, g.d7, g.q_offset)
+    return float(x1d[0]), float(J[0] * dq[0])
+
+
+def initial_rod_state(initial, ref, linkage) -> tuple[float, float]:
+    """The initial rod position and velocity ``(x1(0) [m], x2(0) [m/s])``.
+
+    Parameters
+    ----------
+    initial : InitialState
+        ``rod_position`` and ``rod_velocity``, each a number or ``"reference"``: the rod
+        starts on the reference, ``x1(0) = x1d(0)`` (and ``x2(0) = dx1d/dt(0)``), so that
+        ``z1(0) = 0`` whatever the reference's offset or the mounting
+        (:func:`rod_reference_start`).
+    ref : ReferenceParams
+    linkage : LinkageParams
+        A configuration's ``linkage`` (a scenario's ``kinematics``).
+    """
+    x0, v0 = initial.rod_position, initial.rod_velocity
+    if x0 == "reference" or v0 == "reference":
+        x1d0, dx1d0 = rod_reference_start(ref, linkage)
+        x0 = x1d0 if x0 == "reference" else x0
+        v0 = dx1d0 if v0 == "reference" else v0
+    return float(x0), float(v0)
+
+
 def cycle(ref, duration: float) -> float:
     """The time over which a reference shows all it does [s]: one period of the
     sinusoid or of a periodic table, else the run's ``duration``."""
@@ -417,6 +454,6 @@ def cycle(ref, duration: float) -> float:
     return table.span if ref.periodic else float(duration)
 
 
-__all__ = ["knee_reference_series", "cycle", "Table", "read_table", "fit_spline", "load", "spline_array",
+__all__ = ["knee_reference_series", "cycle", "rod_reference_start", "initial_rod_state", "Table", "read_table", "fit_spline", "load", "spline_array",
            "table_knee_reference", "unit_problems", "MIN_ROWS", "CLOSURE_TOLERANCE",
            "RADIAN_LIMIT", "DEGREE_SPAN_LIMIT"]

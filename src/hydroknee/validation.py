@@ -18,7 +18,7 @@ the allowed range and the reason:
   ``kinematics.d7``) strictly inside the chamber range ``(-Vb/Ab, Vs/As)``
   (:func:`~hydroknee.plant.cylinder.stroke_limits`);
 - ``initial_position``: the initial rod position strictly inside the chamber range and
-  the linkage's reach;
+  the linkage's reach (``"reference"``: x1d(0), inside them when the reference is);
 - ``initial_barrier_error``: for a barrier controller, ``|z1(0)| < kb``;
 - ``reference_flow`` (table references): the flow the reference needs against the
   valve's at full command (:func:`hydroknee.flow.flow_margin`): an error on the orifice
@@ -200,7 +200,7 @@ def _time_scales(scenario: Scenario, controllers,
     sel = selected_controllers(scenario, controllers)
     pl = _Floats(scenario.plant)
     ct = _Floats(scenario.controller)
-    x0 = np.float64(scenario.initial.rod_position)
+    x0 = np.float64(initial_rod(scenario))
     vb0, vs0 = chamber_volumes(x0, pl.area_b, pl.area_s, pl.volume_b, pl.volume_s)
     out = []
     if vb0 > 0 and vs0 > 0:
@@ -277,6 +277,18 @@ def _ladder_time_scales(scenario: Scenario, vb0, vs0) -> list:
     return out
 
 
+def initial_rod(scenario: Scenario) -> float:
+    """The initial rod position x1(0) of a scenario [m]: ``initial.rod_position``, or for
+    ``"reference"`` the desired x1d(0) (:func:`hydroknee.reference_table.initial_rod_state`);
+    NaN when the reference cannot give it (a table that does not load, a reference
+    outside the linkage's reach: the reference checks report those)."""
+    try:
+        return reference_table.initial_rod_state(scenario.initial, scenario.reference,
+                                                 scenario.kinematics)[0]
+    except ScenarioError:
+        return math.nan
+
+
 def _fastest_first(rates: list) -> list[tuple[float, str, str, tuple]]:
     # a rate that is not a number (degenerate values) sorts first too
     return [(float(r), *rest) for r, *rest in
@@ -335,6 +347,7 @@ class _Context:
     def __init__(self, scenario: Scenario, controllers):
         self.scenario = scenario
         self.controllers = controllers
+        self.x0 = initial_rod(scenario)
         self.selected = selected_controllers(scenario, controllers)
         pl = scenario.plant
         self.geom = geometry(scenario.kinematics)
@@ -396,7 +409,7 @@ class _Context:
     @property
     def initial_ok(self) -> bool:
         lo, hi = self.initial_range
-        return lo < self.scenario.initial.rod_position < hi
+        return lo < self.x0 < hi
 
 
 @dataclass(frozen=True)
@@ -518,7 +531,10 @@ def _reference_stroke(ctx: _Context) -> list[Problem]:
 def _initial_position(ctx: _Context) -> list[Problem]:
     if ctx.initial_ok:
         return []
-    x0 = ctx.scenario.initial.rod_position
+    x0 = ctx.x0
+    on_reference = ctx.scenario.initial.rod_position == "reference"
+    if on_reference and not math.isfinite(x0):
+        return []  # no x1d(0): the reference checks say why
     xmin, xmax = ctx.stroke
     r_lo, r_hi = ctx.geom.rod_range
     where = []
@@ -528,8 +544,10 @@ def _initial_position(ctx: _Context) -> list[Problem]:
     if not r_lo < x0 < r_hi:
         where.append(f"outside the linkage's reach ({r_lo:.6g}, {r_hi:.6g}) m")
     lo, hi = ctx.initial_range
-    return [Problem("initial.rod_position", x0, f"({lo:.6g}, {hi:.6g}) m",
-                    "the initial rod position is " + " and ".join(where))]
+    what = (f"the reference's x1d(0) = {x0:.6g} m" if on_reference
+            else "the initial rod position")
+    return [Problem("initial.rod_position", ctx.scenario.initial.rod_position,
+                    f"({lo:.6g}, {hi:.6g}) m", f"{what} is " + " and ".join(where))]
 
 
 def _initial_barrier_error(ctx: _Context) -> list[Problem]:
@@ -537,7 +555,7 @@ def _initial_barrier_error(ctx: _Context) -> list[Problem]:
     if not (barrier and ctx.reference_in_reach and ctx.initial_ok):
         return []
     ref, ct = ctx.scenario.reference, ctx.scenario.controller
-    x0 = ctx.scenario.initial.rod_position
+    x0 = ctx.x0
     qd0 = float(reference_table.knee_reference_series(ref, 0.0)[0][0])
     x1d0 = float(rod_position(qd0, ctx.geom)) if math.isfinite(qd0) else math.nan
     z10 = x0 - x1d0  # nan (an absurd frequency) is reported by the step check
@@ -636,7 +654,7 @@ def _step_time_scale(ctx: _Context) -> list[Problem]:
     if sc.simulation.dt == "auto":
         return []  # the automatic step is chosen within the rule
     xmin, xmax = ctx.stroke
-    if not xmin < sc.initial.rod_position < xmax:
+    if not xmin < ctx.x0 < xmax:
         return []  # the hydraulic frequency needs positive chamber volumes
     sampled = sc.controller.sample_period > 0.0
     rate, what, main, keys = time_scales(sc, ctx.controllers, plant_only=sampled)[0]

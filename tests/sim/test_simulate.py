@@ -43,3 +43,16 @@ def test_warnings_concern_the_controller_that_runs_and_strict_makes_them_errors(
         simulate(_physical(**{"input.kind": "step", "input.amplitude": 1.0}), "open-loop")
     with pytest.raises(ScenarioError, match="--strict"):
         simulate(_physical(), "sf", strict=True)
+
+
+def test_the_physical_preset_starts_on_the_reference_where_its_copied_number_did():
+    """The preset carried x1(0) = -0.03750626337718169 m, copied from reference show;
+    "reference" resolves to that number bit for bit (so no result of the preset moved),
+    and its runs start with z1 = 0 exactly."""
+    from hydroknee.sim import layout as L
+    from hydroknee.sim.packing import initial_state
+
+    assert get("physical").initial.rod_position == "reference"
+    assert initial_state(get("physical"))[L.XP] == -0.03750626337718169
+    r = simulate(_physical(), "sf", validate=False)
+    assert r.series["z1"][0] == 0.0

@@ -168,8 +168,10 @@ def model_response(config: Config, f) -> np.ndarray:
 
         G(s) = kv beta (Ab / Vb' + As / (tau Vs')) / (m s^2 + c s + beta (Ab^2/Vb' + As^2/Vs'))
     """
+    from ..reference_table import initial_rod_state
+
     pl = config.plant
-    x0 = config.initial.rod_position
+    x0 = initial_rod_state(config.initial, config.reference, config.linkage)[0]
     Vb, Vs = pl.volume_b + pl.area_b * x0, pl.volume_s - pl.area_s * x0
     tau = pl.area_b / pl.area_s
     kv = model_valve_gain(config)

@@ -371,6 +371,22 @@ def _dt_text(dt) -> str:
     return f"{dt:g} s" if not isinstance(dt, str) else f"{dt} (chosen at the start of each run)"
 
 
+def _initial_text(cfg: dict) -> str:
+    """The initial rod state as the report prints it: ``"reference"`` (the rod starting
+    on the reference) with the numbers it stands for."""
+    from ..params import Config
+    from ..reference_table import initial_rod_state
+
+    config = Config.model_validate(cfg)
+    x0, v0 = initial_rod_state(config.initial, config.reference, config.linkage)
+    init = cfg["initial"]
+    x_note = ' (x1d(0): initial.rod_position = "reference")' \
+        if init["rod_position"] == "reference" else ""
+    v_note = ' (dx1d/dt(0): initial.rod_velocity = "reference")' \
+        if init["rod_velocity"] == "reference" else ""
+    return f"x1 = {x0 * 1e3:g} mm{x_note}, x2 = {v0:g} m/s{v_note}"
+
+
 def reference_note(reference: dict) -> str:
     """For a table reference: that the claims are the paper's, decided on this reference
     (empty for the paper's sinusoid)."""
@@ -437,8 +453,7 @@ def render_report(summary: dict, figures: list[str]) -> str:
         f"- valve gain kv = {cfg['plant']['valve_gain']:g} m³/(s·V)",
         f"- leakage Cli = {cfg['plant']['internal_leakage']:g}, "
         f"Cle = {cfg['plant']['external_leakage']:g} m³/(s·Pa)",
-        f"- initial state x1 = {cfg['initial']['rod_position'] * 1e3:g} mm, "
-        f"x2 = {cfg['initial']['rod_velocity']:g} m/s, Pb = {cfg['initial']['pressure_b']:g} Pa, "
+        f"- initial state {_initial_text(cfg)}, Pb = {cfg['initial']['pressure_b']:g} Pa, "
         f"Ps = {cfg['initial']['pressure_s']:g} Pa",
         f"- RBF width c = {cfg['controller']['rbf_width']:g}, observer β1 = "
         f"{cfg['controller']['observer_beta1']:g}",

@@ -91,7 +91,9 @@ def _number_range(number, unit: str) -> str:
     kind = "an integer" if base is int else "a number"
     u = f" {unit}" if unit else ""
     bounds = _bounds(constraints)
-    return f"{kind} {bounds}{u}" if bounds else f"{kind}{u}"
+    if bounds:
+        return f"{kind} {bounds}{u}"
+    return f"{kind} in {unit}" if unit else kind
 
 
 def section_record(section: str) -> type[BaseModel]:

@@ -13,7 +13,7 @@ from ..params import CONTROLLER_MODEL, Config
 from ..plant.cylinder import flow_factor, stroke_limits
 from ..plant.linkage import geometry
 from ..plant.servo_valve import full_openings, model_valve_gain, relief_pressure
-from ..reference_table import spline_array
+from ..reference_table import initial_rod_state, spline_array
 from . import layout as L
 
 def pack(config: Config) -> np.ndarray:
@@ -151,16 +151,19 @@ def stack_params(vectors) -> np.ndarray:
 
 
 def initial_state(config: Config) -> np.ndarray:
-    """Closed-loop initial state: plant, observers (zero, or the high-gain observer's
-    w1 at the rod with ``initial.observer = "rod"``) and RBF weights."""
+    """Closed-loop initial state: plant (``initial.rod_position = "reference"``: at
+    x1d(0), :func:`hydroknee.reference_table.initial_rod_state`), observers (zero, or the
+    high-gain observer's w1 at the rod with ``initial.observer = "rod"``) and RBF
+    weights."""
     n_w = config.controller.rbf_nodes
     X = np.zeros(L.W0 + n_w)
-    X[L.XP] = config.initial.rod_position
-    X[L.VP] = config.initial.rod_velocity
+    x0, v0 = initial_rod_state(config.initial, config.reference, config.linkage)
+    X[L.XP] = x0
+    X[L.VP] = v0
     X[L.PB] = config.initial.pressure_b
     X[L.PS] = config.initial.pressure_s
     if config.initial.observer == "rod":  # the observer starts at the first measurement
-        X[L.W1] = config.initial.rod_position
+        X[L.W1] = x0
     X[L.W0:] = config.controller.initial_weight
     return X
 
