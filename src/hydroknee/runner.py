@@ -187,7 +187,7 @@ def write_run(result, scenario: Scenario, final: str | os.PathLike, force: bool 
 
 def reproduce(scenario: Scenario, out: str | os.PathLike = "results", *, force: bool = False,
               compare: bool = True, strict: bool | None = None, validate: bool = True,
-              progress: Callable[[int, int], None] | None = None) -> dict:
+              progress: Callable[[int, int], None] | None = None, pdf: bool = False) -> dict:
     """Validate ``scenario`` for the six study controllers and run the study on it.
 
     Writes :func:`hydroknee.experiments.reproduce.reproduce`'s directory (figures,
@@ -195,6 +195,7 @@ def reproduce(scenario: Scenario, out: str | os.PathLike = "results", *, force: 
     ``provenance.json`` to ``out / output.directory``. A controller stopped by an event
     is recorded (its CSV holds the series up to the event, ``metrics.json`` the event)
     and the others still run. ``progress(runs_done, runs_total)`` counts simulations.
+    The figures are PNG, and PDF too with ``pdf=True``.
 
     Returns
     -------
@@ -216,7 +217,7 @@ def reproduce(scenario: Scenario, out: str | os.PathLike = "results", *, force: 
     }
     summary = run(final, preset=scenario.preset, config=scenario.config(), seed=None,
                   compare=compare, force=force, progress=progress, extra_files=extra,
-                  root=out)
+                  root=out, pdf=pdf)
     return summary
 
 

@@ -26,8 +26,8 @@ def study(tmp_path_factory):
 def test_every_output_file_exists(study):
     out, _ = study
     for stem in FIGURES:
-        for ext in ("png", "pdf"):
-            assert (out / f"{stem}.{ext}").stat().st_size > 1000, stem
+        assert (out / f"{stem}.png").stat().st_size > 1000, stem
+    assert not list(out.glob("*.pdf"))  # PDF only with pdf=True (--pdf)
     for name in CONTROLLERS:
         assert (out / "runs" / f"{name}.csv").is_file()
     for name in ("metrics.json", "report.md", "scenario.toml", "provenance.json"):
@@ -170,3 +170,56 @@ def test_fig10_marks_a_stopped_run_at_its_events_time_with_a_legend_entry():
     assert "output feedback (OF) (no run completed)" in \
         [t.get_text() for t in top.get_legend().get_texts()]
     plt.close(fig)
+
+
+# ---- cheap figures: PDF only when asked, series drawn through their envelope ----------
+
+def test_pdf_is_written_only_when_asked(tmp_path):
+    from click.testing import CliRunner
+
+    from hydroknee.cli import main
+
+    args = ["reproduce", "--preset", "retuned", "--no-compare", "--quiet", "--set",
+            "simulation.duration=0.05"]
+    res = CliRunner().invoke(main, [*args, "--pdf", "--out", str(tmp_path / "with")])
+    assert res.exit_code == 0, res.output
+    stems = [*FIGURES, "fig10_sample_rate"]
+    assert sorted(p.name for p in (tmp_path / "with").glob("fig*")) == \
+        sorted(f"{s}.{e}" for s in stems for e in ("png", "pdf"))
+    assert "fig05-fig10 .png/.pdf" in res.stdout
+    res = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "without")])
+    assert sorted(p.name for p in (tmp_path / "without").glob("fig*")) == \
+        sorted(f"{s}.png" for s in stems)
+    assert "fig05-fig10 .png," in res.stdout
+
+
+def test_figures_draw_every_extreme_but_the_csvs_keep_every_sample(study):
+    """The study's 1.5 s runs logged at 1 kHz (1501 rows) are drawn through at most
+    2 * DRAW_BUCKETS + 2 points when longer than that; here the CSVs hold every row, and
+    Fig. 7's line of sf reaches the CSV's largest and smallest error exactly."""
+    from matplotlib import pyplot as plt
+
+    from hydroknee.experiments import plotting
+    from hydroknee.experiments.claims import CONSTRAINED
+
+    out, _ = study
+    s = read_csv(out / "runs" / "sf.csv")
+    assert s["t"].size == 1501 and s["t"][-1] == pytest.approx(1.5)
+    runs = {name: _from_csv(out, name) for name in CONSTRAINED}
+    fig = plotting.error_figure(runs, CONSTRAINED, "test", settle=1.0)
+    top = fig.axes[0]
+    sf = next(ln for ln in top.lines if ln.get_label().startswith("state feedback"))
+    y = np.asarray(sf.get_ydata())
+    assert y.max() == pytest.approx(s["z1"].max() * 1e3, rel=1e-12)
+    assert y.min() == pytest.approx(s["z1"].min() * 1e3, rel=1e-12)
+    plt.close(fig)
+
+
+def _from_csv(out, name):
+    from hydroknee.presets import get
+    from hydroknee.sim.results import RunResult
+
+    metrics = json.loads((out / "metrics.json").read_text())["controllers"][name]
+    return RunResult(config=get("retuned"), controller=name,
+                     series=read_csv(out / "runs" / f"{name}.csv"), metrics=metrics,
+                     final_state=np.zeros(1))

@@ -34,9 +34,11 @@ def figure_list(names) -> str:
               "is a subdirectory of it)")
 @click.option("--no-compare", is_flag=True, help="skip running the other presets for the "
               "side-by-side table")
+@click.option("--pdf", is_flag=True, help="also write each figure as PDF (default: PNG only)")
 @force_option
 @quiet_option
-def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compare, force, quiet):
+def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compare, pdf, force,
+              quiet):
     """Run the paper's study (six controllers) and write figures, CSVs, metrics and report.
 
     Figs 5-9 are drawn for any scenario; Fig. 10 (the retuned preset's controllers at
@@ -55,7 +57,7 @@ def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compar
     try:
         final = result_directory(out_dir, scenario)
         summary = run(scenario, out_dir, force=force, compare=not no_compare, validate=False,
-                      progress=lambda d, n: bar("simulations", d, n, "run"))
+                      progress=lambda d, n: bar("simulations", d, n, "run"), pdf=pdf)
     except (OutputExistsError, OutputPathError) as exc:
         raise output_error(exc) from None
     finally:

@@ -11,7 +11,8 @@ from .plotting import tracking_figure, save
 STEM = "fig06_tracking_constrained"
 
 
-def make(runs: dict[str, RunResult], out_dir: Path, preset: str) -> list[Path]:
-    """Draw the figure from the runs and save it as PNG and PDF."""
+def make(runs: dict[str, RunResult], out_dir: Path, preset: str,
+         formats=("png", "pdf")) -> list[Path]:
+    """Draw the figure from the runs and save it in ``formats``."""
     fig = tracking_figure(runs, CONSTRAINED, f"Fig. 6: position tracking of the constrained controllers ({preset} preset)")
-    return save(fig, out_dir, STEM)
+    return save(fig, out_dir, STEM, formats)

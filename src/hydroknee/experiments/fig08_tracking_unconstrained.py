@@ -11,7 +11,8 @@ from .plotting import tracking_figure, save
 STEM = "fig08_tracking_unconstrained"
 
 
-def make(runs: dict[str, RunResult], out_dir: Path, preset: str) -> list[Path]:
-    """Draw the figure from the runs and save it as PNG and PDF."""
+def make(runs: dict[str, RunResult], out_dir: Path, preset: str,
+         formats=("png", "pdf")) -> list[Path]:
+    """Draw the figure from the runs and save it in ``formats``."""
     fig = tracking_figure(runs, UNCONSTRAINED, f"Fig. 8: position tracking without the BLF ({preset} preset)")
-    return save(fig, out_dir, STEM)
+    return save(fig, out_dir, STEM, formats)

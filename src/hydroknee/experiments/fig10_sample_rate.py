@@ -75,9 +75,9 @@ def points(rates: dict, study: dict) -> dict[str, list[tuple[float, dict]]]:
     return out
 
 
-def make(rates: dict, study: dict, out_dir: Path) -> list[Path]:
-    """Draw :func:`figure` and save it as ``fig10_sample_rate``."""
-    return save(figure(rates, study), out_dir, "fig10_sample_rate")
+def make(rates: dict, study: dict, out_dir: Path, formats=("png", "pdf")) -> list[Path]:
+    """Draw :func:`figure` and save it as ``fig10_sample_rate`` in ``formats``."""
+    return save(figure(rates, study), out_dir, "fig10_sample_rate", formats)
 
 
 def figure(rates: dict, study: dict):
@@ -119,7 +119,7 @@ def figure(rates: dict, study: dict):
               label="completed" + (f" ({horizon:g} s)" if horizon else ""))
     life.plot([], [], "x", color="black", mew=1.8, label="stopped at an event, at its time")
     life.legend(loc="lower right", fontsize=8)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.94, bottom=0.10, hspace=0.08)
     return fig
 
 

@@ -1,10 +1,18 @@
-"""Shared figure style and saving for the study's figures."""
+"""Shared figure style and saving for the study's figures.
+
+Figures are cheap to draw and still faithful: a series is drawn through its envelope
+(:func:`envelope`, the smallest and the largest sample of each of :data:`DRAW_BUCKETS`
+buckets, so that no spike is hidden), a copy made for drawing only (the CSVs and the
+metrics keep every logged sample); the axes sit at fixed positions (no layout engine);
+PDF is written only where asked.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -30,15 +38,61 @@ DASHES = {"sf": "-", "of": "-", "sf-nodob": "--", "of-nodob": "--", "sf-noblf": 
           "smc": "-."}
 
 
-def save(fig, out_dir: Path, stem: str) -> list[Path]:
-    """Save ``fig`` as ``stem.png`` and ``stem.pdf`` in ``out_dir`` (which exists); close
-    it."""
+#: Buckets of a drawn series: about one per pixel column of a 7.5 in figure at 150 dpi.
+DRAW_BUCKETS = 1000
+#: Resolution of the PNG figures [dots per inch].
+DPI = 150
+
+
+def envelope(t, y, buckets: int = DRAW_BUCKETS) -> tuple[np.ndarray, np.ndarray]:
+    """The points of ``(t, y)`` to draw: per bucket of consecutive samples, the one with
+    the smallest and the one with the largest ``y`` (in time order), and the first and
+    last samples.
+
+    Drawn at a resolution of about one bucket per pixel column, the line covers the same
+    pixels as the full series: every bucket's extremes are kept, so a one-sample spike
+    shows. The arguments are not modified; a series of at most ``2 * buckets`` samples
+    is returned as it is.
+
+    Parameters
+    ----------
+    t, y : array_like
+        Equal-length time [s] and value series.
+    buckets : int
+        Number of buckets.
+
+    Returns
+    -------
+    t, y : ndarray
+        At most ``2 * buckets + 2`` samples of the input, in order.
+    """
+    t = np.asarray(t)
+    y = np.asarray(y)
+    n = y.size
+    if n <= 2 * buckets:
+        return t, y
+    size = -(-n // buckets)  # samples per bucket, the last bucket shorter
+    full = n // size
+    blocks = y[:full * size].reshape(full, size)
+    starts = np.arange(full) * size
+    keep = [np.array([0, n - 1]), starts + blocks.argmin(axis=1),
+            starts + blocks.argmax(axis=1)]
+    if full * size < n:  # the remainder is a bucket of its own
+        rest = y[full * size:]
+        keep.append(np.array([full * size + rest.argmin(), full * size + rest.argmax()]))
+    idx = np.unique(np.concatenate(keep))
+    return t[idx], y[idx]
+
+
+def save(fig, out_dir: Path, stem: str, formats=("png", "pdf")) -> list[Path]:
+    """Save ``fig`` as ``stem.<format>`` for each of ``formats`` in ``out_dir`` (which
+    exists); close it."""
     paths = []
-    for ext in ("png", "pdf"):
+    for ext in formats:
         path = out_dir / f"{stem}.{ext}"
-        # deterministic PDF bytes: no creation date
+        # deterministic bytes: no creation date, no software version
         meta = {"CreationDate": None} if ext == "pdf" else {"Software": None}
-        fig.savefig(path, dpi=150, metadata=meta)
+        fig.savefig(path, dpi=DPI, metadata=meta)
         paths.append(path)
     plt.close(fig)
     return paths
@@ -52,40 +106,50 @@ def _mark_stop(ax, run: RunResult, key: str, color: str) -> None:
 
 
 def _plot_runs(ax, runs: dict[str, RunResult], names, key: str) -> None:
-    """One line per named run of ``series[key]`` [mm], with its stopping event marked."""
+    """One line per named run of ``series[key]`` [mm] (its :func:`envelope`), with its
+    stopping event marked."""
     for name in names:
         s = runs[name].series
         color, label = STYLE[name]
         if runs[name].stopped_early:
             ev = runs[name].metrics["event"]
             label += f" (stopped at {ev['time']:.3g} s: {ev['type']})"
-        ax.plot(s["t"], s[key] * 1e3, color=color, lw=1.1, ls=DASHES[name], label=label)
+        t, y = envelope(s["t"], s[key] * 1e3)
+        ax.plot(t, y, color=color, lw=1.1, ls=DASHES[name], label=label)
         _mark_stop(ax, runs[name], key, color)
 
 
 def _finish(ax, ylabel: str, title: str) -> None:
     ax.set_xlabel("time $t$ [s]")
     ax.set_ylabel(ylabel)
-    ax.set_title(title)
+    ax.set_title(title, fontsize=11)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+
+
+def _legend_below(fig, ax, ncol: int = 2) -> None:
+    """The legend of ``ax``'s lines under the figure's axes, never over the data."""
+    fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=ncol, fontsize=8,
+               frameon=False, bbox_to_anchor=(0.5, 0.0))
 
 
 def tracking_figure(runs: dict[str, RunResult], names, title: str):
     """Desired and actual rod displacement of the named runs [mm] over time [s]."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    fig.subplots_adjust(left=0.10, right=0.97, top=0.92, bottom=0.26)
     longest = max((runs[n].series for n in names), key=lambda s: len(s["t"]))
-    ax.plot(longest["t"], longest["x1d"] * 1e3, color="black", lw=2.0, label="desired $x_{1d}$")
+    ax.plot(*envelope(longest["t"], longest["x1d"] * 1e3), color="black", lw=2.0,
+            label="desired $x_{1d}$")
     _plot_runs(ax, runs, names, "x1")
     _finish(ax, "rod displacement $x_1$ [mm]", title)
+    _legend_below(fig, ax)
     return fig
 
 
 def error_figure(runs: dict[str, RunResult], names, title: str, settle: float = 1.0):
     """Tracking error ``z1`` of the named runs [mm] with ``+-kb`` drawn (top), and the
     same after the first ``settle`` seconds on its own scale (bottom)."""
-    fig, (ax, zoom) = plt.subplots(2, 1, figsize=(7.5, 6.4), layout="constrained",
-                                   height_ratios=(3, 2))
+    fig, (ax, zoom) = plt.subplots(2, 1, figsize=(7.5, 7.0), height_ratios=(3, 2))
+    fig.subplots_adjust(left=0.10, right=0.97, top=0.945, bottom=0.165, hspace=0.32)
     kb = runs[names[0]].config.controller.kb
     _plot_runs(ax, runs, names, "z1")
     ax.axhline(kb * 1e3, color="black", ls="--", lw=1.0, label=r"$\pm k_b$")
@@ -97,11 +161,13 @@ def error_figure(runs: dict[str, RunResult], names, title: str, settle: float = 
         s = run.series
         keep = s["t"] >= settle
         color, _ = STYLE[name]
-        zoom.plot(s["t"][keep], s["z1"][keep] * 1e3, color=color, lw=1.0, ls=DASHES[name])
+        zoom.plot(*envelope(s["t"][keep], s["z1"][keep] * 1e3), color=color, lw=1.0,
+                  ls=DASHES[name])
     zoom.set_xlabel("time $t$ [s]")
     zoom.set_ylabel("$z_1$ after %g s [mm]" % settle)
     zoom.grid(alpha=0.3)
     if not settled:
         zoom.text(0.5, 0.5, f"no run lasted beyond {settle:g} s", ha="center", va="center",
                   transform=zoom.transAxes)
+    _legend_below(fig, ax)
     return fig

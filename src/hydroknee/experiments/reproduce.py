@@ -60,7 +60,7 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
               seed: int | None = None, compare: bool = True, force: bool = False,
               progress: Callable[[int, int], None] | None = None,
               extra_files: Mapping[str, str] | None = None,
-              root: str | os.PathLike | None = None) -> dict:
+              root: str | os.PathLike | None = None, pdf: bool = False) -> dict:
     """Run the study and write its figures, CSVs, ``metrics.json`` and ``report.md``.
 
     Parameters
@@ -88,6 +88,8 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
     root : path, optional
         The directory the user named, ``out_dir`` or an ancestor of it (default
         ``out_dir``): its parent must exist (:func:`hydroknee.outputs.staged_directory`).
+    pdf : bool
+        Also write each figure as PDF (default: PNG only).
 
     Returns
     -------
@@ -108,9 +110,10 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
         (stage / "runs").mkdir()
         for name, run in runs.items():
             run.to_csv(stage / "runs" / f"{name}.csv")
+        formats = ("png", "pdf") if pdf else ("png",)
         figures = []
         for module in FIGURES:
-            figures += [p.name for p in module.make(runs, stage, preset)]
+            figures += [p.name for p in module.make(runs, stage, preset, formats)]
         # the sampled-data rows and Fig. 10: the retuned controllers at lower sample
         # rates, part of the paper's study only
         if is_paper_study(config, preset):
@@ -125,7 +128,8 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
                     controllers=fig10_sample_rate.CONSTRAINED)[0]
             rates = fig10_sample_rate.run_rates(seed, config.sim.duration)
             summary["sampled_rates"] = rates
-            figures += [p.name for p in fig10_sample_rate.make(rates, rt_runs, stage)]
+            figures += [p.name for p in fig10_sample_rate.make(rates, rt_runs, stage,
+                                                                formats)]
             summary["fig10"] = {"drawn": True, "why": "the paper's study"}
         else:
             summary["fig10"] = {"drawn": False, "why": NO_FIG10}
