@@ -944,3 +944,61 @@ def test_batch_exit_code_rule(events, completed, code):
 
     runs = completed + sum(events.values())
     assert batch_exit_code({"runs": runs, "completed": completed, "events": events}) == code
+
+
+# ---------------------------------------------------------------------------------
+# simulate --plot
+# ---------------------------------------------------------------------------------
+
+def test_simulate_plot_writes_the_figure_with_the_results(tmp_path):
+    from PIL import Image
+
+    out = tmp_path / "run"
+    res = _run(["simulate", "--controller", "sf", *SHORT, "--plot", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "provenance.json",
+                                                     "run.png", "scenario.toml",
+                                                     "timeseries.csv"]
+    with Image.open(out / "run.png") as im:
+        assert im.size == (1125, 1425)  # 7.5 x 9.5 in at 150 dpi
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["files"]["figure.png"] == "run.png"
+    csv = tmp_path / "sf.csv"
+    res = _run(["simulate", "--controller", "sf", *SHORT, "--plot", "--pdf", "--out",
+                str(csv)])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "sf.png").is_file() and (tmp_path / "sf.pdf").is_file()
+    assert (tmp_path / "sf.pdf").read_bytes().startswith(b"%PDF")
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--plot"], "--plot: the figure is written with the results; give --out"),
+    (["--pdf", "--out", "{o}"], "--pdf: the figure's format; give it with --plot"),
+])
+def test_simulate_plot_needs_an_output(args, expected, tmp_path):
+    res = _run(["simulate", *SHORT, *[a.format(o=tmp_path / "x") for a in args]])
+    assert res.exit_code == 2 and f"error: {expected}" in res.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_run_figure_draws_kb_the_event_and_the_four_panels():
+    """The paper preset's sf leaves the linkage's reach at 0.55 s: the figure's four
+    panels (position, error, command, pressures) each mark the event's time, and the
+    error panel has +-kb = +-50 mm (Table 1: kb = 0.05)."""
+    from matplotlib import pyplot as plt
+
+    from hydroknee.experiments.plotting import run_figure
+    from hydroknee.scenario import apply_overrides
+
+    r = simulate(apply_overrides(presets.get("paper"), {"simulation.duration": 0.7}), "sf")
+    fig = run_figure(r)
+    assert [ax.get_ylabel() for ax in fig.axes] == [
+        "rod position [mm]", "tracking error $z_1$ [mm]", "valve command [V]",
+        "chamber pressure [MPa]"]
+    t_event = r.metrics["event"]["time"]
+    for ax in fig.axes:
+        marks = [ln for ln in ax.lines if ln.get_label().startswith("stopped:")]
+        assert len(marks) == 1 and marks[0].get_xdata()[0] == t_event
+    levels = sorted(ln.get_ydata()[0] for ln in fig.axes[1].lines if ln.get_linestyle() == "--")
+    assert levels == [-50.0, 50.0]
+    plt.close(fig)

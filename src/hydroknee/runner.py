@@ -66,7 +66,8 @@ def _warn(found) -> None:
 def simulate(scenario: Scenario, controller: str | None = None, *,
              out: str | os.PathLike | None = None, force: bool = False,
              strict: bool | None = None, validate: bool = True,
-             progress: Callable[[int, int], None] | None = None):
+             progress: Callable[[int, int], None] | None = None,
+             plot: bool = False, pdf: bool = False):
     """Validate and simulate one scenario; write its result directory if ``out``.
 
     Parameters
@@ -89,6 +90,12 @@ def simulate(scenario: Scenario, controller: str | None = None, *,
         :class:`~hydroknee.validation.ScenarioWarning`).
     progress : callable, optional
         ``progress(steps_done, steps_total)``.
+    plot : bool
+        Also write the run's figure (:func:`hydroknee.experiments.plotting.run_figure`)
+        with the results: ``run.png`` in the result directory, or ``NAME.png`` beside
+        ``NAME.csv`` (needs ``out``).
+    pdf : bool
+        The figure also as PDF (``run.pdf``, ``NAME.pdf``).
 
     Returns
     -------
@@ -109,31 +116,60 @@ def simulate(scenario: Scenario, controller: str | None = None, *,
         scenario = scenario.with_controller(controller)
     if validate:
         _warn(validate_scenario(scenario, None, strict))
+    formats = (("png", "pdf") if pdf else ("png",)) if plot else ()
+    if formats and out is None:
+        raise ValueError("plot: the figure is written with the results; give out")
     final = files = None
     if out is not None and str(out).lower().endswith(".csv"):
-        files = sidecar_paths(out)
+        files = sidecar_paths(out, formats)
         for path in files.values():
             check_file_writable(path, force)
     elif out is not None:
         final = result_directory(out, scenario)
         check_writable(final, force, root=out)
+        clash = {f"{FIGURE_STEM}.{e}" for e in formats} & {scenario.output.timeseries,
+                                                           scenario.output.metrics}
+        if clash:
+            raise OutputPathError(f"output.timeseries / output.metrics = {clash.pop()!r}: "
+                                  "the name of the run's figure (--plot); choose another")
     name = scenario.controller_name
     result = run(scenario.config(), None if name == "custom" else name, progress=progress)
     if final is not None:
-        write_run(result, scenario, final, force=force, root=out)
+        write_run(result, scenario, final, force=force, root=out, formats=formats)
     if files is not None:
         write_run_files(result, scenario, files, force=force)
     return result
 
 
-def sidecar_paths(csv_path: str | os.PathLike) -> dict[str, Path]:
+#: Stem of the run's figure in a result directory (``simulate --plot``).
+FIGURE_STEM = "run"
+
+
+def sidecar_paths(csv_path: str | os.PathLike, figures=()) -> dict[str, Path]:
     """The files of a run written as ``NAME.csv``: the series, ``NAME.metrics.json``,
-    ``NAME.scenario.toml`` and ``NAME.provenance.json``."""
+    ``NAME.scenario.toml`` and ``NAME.provenance.json``, and its figure
+    ``NAME.<format>`` for each of ``figures`` (``"png"``, ``"pdf"``; keys
+    ``figure.png`` ...)."""
     csv_path = Path(csv_path)
     stem = csv_path.with_suffix("")
-    return {"timeseries": csv_path, "metrics": Path(f"{stem}.metrics.json"),
-            "scenario": Path(f"{stem}.{SCENARIO_FILE}"),
-            "provenance": Path(f"{stem}.{PROVENANCE_FILE}")}
+    files = {"timeseries": csv_path, "metrics": Path(f"{stem}.metrics.json"),
+             "scenario": Path(f"{stem}.{SCENARIO_FILE}"),
+             "provenance": Path(f"{stem}.{PROVENANCE_FILE}")}
+    files.update({f"figure.{ext}": Path(f"{stem}.{ext}") for ext in figures})
+    return files
+
+
+def _save_figure(result, paths) -> None:
+    """Draw the run's figure once and write it to each of ``paths``."""
+    from .experiments.plotting import DPI, plt, run_figure
+
+    fig = run_figure(result)
+    try:
+        for path in paths:
+            meta = {"CreationDate": None} if path.suffix == ".pdf" else {"Software": None}
+            fig.savefig(path, dpi=DPI, metadata=meta)
+    finally:
+        plt.close(fig)
 
 
 def _plant_step(result) -> dict:
@@ -160,12 +196,16 @@ def write_run_files(result, scenario: Scenario, files: dict[str, Path],
         stage["metrics"].write_text(prov.to_json(result.metrics))
         stage["scenario"].write_text(prov.scenario_text(scenario))
         stage["provenance"].write_text(prov.to_json(record))
+        figures = [stage[k] for k in files if k.startswith("figure.")]
+        if figures:
+            _save_figure(result, figures)
 
 
 def write_run(result, scenario: Scenario, final: str | os.PathLike, force: bool = False,
-              root: str | os.PathLike | None = None) -> Path:
+              root: str | os.PathLike | None = None, formats=()) -> Path:
     """Write one run's result directory (staged, then moved into place); ``root`` as for
-    :func:`hydroknee.outputs.staged_directory` (the ``out`` of :func:`result_directory`)."""
+    :func:`hydroknee.outputs.staged_directory` (the ``out`` of :func:`result_directory`);
+    the run's figure ``run.<format>`` for each of ``formats``."""
     from .sim.results import write_csv
 
     out = scenario.output
@@ -177,9 +217,12 @@ def write_run(result, scenario: Scenario, final: str | os.PathLike, force: bool 
         metrics.parent.mkdir(parents=True, exist_ok=True)
         metrics.write_text(prov.to_json(result.metrics))
         (stage / SCENARIO_FILE).write_text(prov.scenario_text(scenario))
+        figures = {f"figure.{ext}": f"{FIGURE_STEM}.{ext}" for ext in formats}
+        if figures:
+            _save_figure(result, [stage / name for name in figures.values()])
         (stage / PROVENANCE_FILE).write_text(prov.to_json(prov.record(
             scenario, "simulate", [result.controller],
-            files={"timeseries": out.timeseries, "metrics": out.metrics},
+            files={"timeseries": out.timeseries, "metrics": out.metrics, **figures},
             plant_step=_plant_step(result),
             stopped_early=result.stopped_early, event=result.metrics["event"])))
     return Path(final)

@@ -131,3 +131,80 @@ def test_metrics_from_hand_accumulators():
                           "state": {"rod_position": 0.0, "rod_velocity": 0.0,
                                     "pressure_b": 3e6, "pressure_s": 7e6}}
     assert m["stopped_early"] is True
+
+
+# ---- to_pandas, to_xarray: the same values, a unit per variable -------------------------
+
+def _documented_units() -> dict[str, str]:
+    """The unit of every series as README.md's table of the paper's symbols documents it
+    (its rows naming ``series `NAME```), spelled as the CSV header's units (``m/s^2``,
+    ``-``); ``t`` [s] and ``u_valve`` [V] (docs/fidelity.md: ``u_valve = clip(u, ...)``)
+    are stated here."""
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    units = {"t": "s", "u_valve": "V"}
+    for row in readme.splitlines():
+        if not row.startswith("|") or "series `" not in row:
+            continue
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        part = cells[2].split("series", 1)[1].split(";")[0].split("=")[0]
+        names = re.findall(r"`([^`]+)`", part)
+        given = [u.strip().replace("²", "^2").replace("–", "-")
+                 for u in cells[3].split(",")]
+        for i, name in enumerate(names):
+            units[name] = given[i] if len(given) == len(names) else given[0]
+    return units
+
+
+def test_the_readme_documents_a_unit_for_every_series():
+    assert set(_documented_units()) == set(CSV_COLUMNS)
+
+
+def test_to_pandas_holds_the_series_with_their_documented_units(nominal):
+    r = simulate(nominal(duration=0.02, dt=1e-4, log_every=10), "sf")
+    df = r.to_pandas()
+    assert df.index.name == "t" and np.array_equal(df.index.to_numpy(), r.series["t"])
+    assert list(df.columns) == [k for k in CSV_COLUMNS if k != "t"]
+    for name in df.columns:
+        assert np.array_equal(df[name].to_numpy(), r.series[name]), name
+    assert df.attrs["units"] == _documented_units()
+    assert df.attrs["controller"] == "sf" and df.attrs["stopped_early"] == 0
+    assert df.attrs["simulated_time"] == pytest.approx(0.02)
+
+
+def test_to_xarray_holds_the_series_with_their_documented_units(nominal, tmp_path):
+    import xarray as xr
+
+    r = simulate(nominal(duration=0.02, dt=1e-4, log_every=10), "of")
+    ds = r.to_xarray()
+    assert np.array_equal(ds["t"].to_numpy(), r.series["t"])
+    assert set(ds.data_vars) == set(CSV_COLUMNS) - {"t"}
+    units = _documented_units()
+    for name in CSV_COLUMNS:
+        assert np.array_equal(ds[name].to_numpy(), r.series[name]), name
+        assert ds[name].attrs["units"] == units[name], name
+        assert ds[name].attrs["long_name"]
+    # the attributes are NetCDF's kinds (strings, numbers): it round-trips
+    path = tmp_path / "run.nc"
+    ds.to_netcdf(path, engine="scipy")
+    back = xr.open_dataset(path, engine="scipy").load()
+    assert back["x1"].attrs["units"] == "m" and back.attrs["controller"] == "of"
+    assert np.array_equal(back["z1"].to_numpy(), r.series["z1"])
+
+
+def test_a_stopped_run_says_so_and_a_run_without_series_is_refused():
+    from hydroknee.presets import get
+    from hydroknee.scenario import apply_overrides
+
+    # the paper preset leaves the linkage's reach at 0.55 s (README)
+    r = simulate(apply_overrides(get("paper"), {"simulation.duration": 0.7}), "sf")
+    assert r.to_xarray().attrs["event"] == "out_of_reach"
+    assert r.to_pandas().attrs["stopped_early"] == 1
+    from hydroknee.sim.results import RunResult
+
+    bare = RunResult(config=r.config, controller="sf", series=None, metrics=r.metrics,
+                     final_state=r.final_state)
+    with pytest.raises(ValueError, match="kept no time series"):
+        bare.to_pandas()

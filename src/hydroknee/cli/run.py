@@ -8,7 +8,8 @@ import sys
 import click
 
 from ..params import ALL_CONTROLLERS
-from .common import (Command, EVENT_EXIT_CODES, EXIT_EVENT, Progress, controller_switches,
+from .common import (Command, EVENT_EXIT_CODES, EXIT_EVENT, InputError, Progress,
+                     controller_switches,
                      force_option, load_scenario, output_error, parse_set, preset_option,
                      quiet_option, scenario_option, set_option, strict_option)
 
@@ -96,18 +97,27 @@ def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compar
                    "scenario.toml, provenance.json; or, for a name ending in .csv, the time "
                    "series to that file and NAME.metrics.json, NAME.scenario.toml, "
                    "NAME.provenance.json beside it")
+@click.option("--plot", is_flag=True, help="also write the run's figure (tracking, error "
+              "with +-kb, command, pressures) with the results: run.png in the result "
+              "directory, or NAME.png beside NAME.csv; needs --out")
+@click.option("--pdf", is_flag=True, help="with --plot, the figure as PDF too")
 @force_option
 @quiet_option
 def simulate(scenario_file, preset, controller, duration, seed, overrides, strict, out_dir,
-             force, quiet):
+             plot, pdf, force, quiet):
     """Simulate one controller; print its metrics as JSON.
 
     Exits 3-8 if an event stopped the run (3 end_stop_b, 4 end_stop_s, 5 out_of_reach,
     6 barrier_violation, 7 non_finite, 8 integration_unstable; docs/scenarios.md); the
-    outputs up to the event are written.
+    outputs up to the event are written, the figure of --plot too.
     """
     from ..runner import OutputExistsError, OutputPathError, result_directory, simulate as run
 
+    if plot and out_dir is None:
+        raise InputError("--plot: the figure is written with the results; give --out "
+                         "(a directory, or NAME.csv)")
+    if pdf and not plot:
+        raise InputError("--pdf: the figure's format; give it with --plot")
     values = controller_switches(controller)
     values.update(parse_set(overrides))
     if duration is not None:
@@ -123,17 +133,20 @@ def simulate(scenario_file, preset, controller, duration, seed, overrides, stric
     bar = Progress(not quiet)
     try:
         result = run(scenario, out=out_dir, force=force, validate=False,
-                     progress=lambda d, n: bar(label, d, n))
+                     progress=lambda d, n: bar(label, d, n), plot=plot, pdf=pdf)
     except (OutputExistsError, OutputPathError) as exc:
         raise output_error(exc) from None
     finally:
         bar.close()
     click.echo(json.dumps(result.metrics, indent=2))
+    figures = [e for e, on in (("png", plot), ("pdf", pdf)) if on]
     if out_dir is not None and out_dir.lower().endswith(".csv"):
         click.echo(f"wrote {out_dir} (and its .metrics.json, .scenario.toml, "
-                   ".provenance.json)", err=True)
+                   f"{''.join(f'.{e}, ' for e in figures)}.provenance.json)", err=True)
     elif out_dir is not None:
-        click.echo(f"wrote {result_directory(out_dir, scenario)}/", err=True)
+        click.echo(f"wrote {result_directory(out_dir, scenario)}/"
+                   + (f" (run.{'/.'.join(figures)} with the results)" if figures else ""),
+                   err=True)
     if result.stopped_early:
         ev = result.metrics["event"]
         click.echo(f"stopped early: {ev['type']} at t = {ev['time']:.6g} s", err=True)

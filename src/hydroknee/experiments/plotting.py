@@ -171,3 +171,49 @@ def error_figure(runs: dict[str, RunResult], names, title: str, settle: float = 
                   transform=zoom.transAxes)
     _legend_below(fig, ax)
     return fig
+
+
+def run_figure(run: RunResult):
+    """One run (``hydroknee simulate --plot``), four panels over time [s]: the rod
+    position and its reference [mm], the tracking error ``z1`` with ``+-kb`` [mm], the
+    valve command (the controller's ``u`` and, where a command limit cuts it, the
+    valve's) [V], and the chamber pressures [MPa]. A run stopped by an event has a
+    vertical line at the event's time, in every panel's legend."""
+    s = run.series
+    fig, axes = plt.subplots(4, 1, figsize=(7.5, 9.5), sharex=True)
+    fig.subplots_adjust(left=0.11, right=0.97, top=0.93, bottom=0.06, hspace=0.22)
+    track, error, command, pressure = axes
+    color, label = STYLE.get(run.controller, ("tab:blue", run.controller))
+    track.plot(*envelope(s["t"], s["x1d"] * 1e3), color="black", lw=1.6,
+               label="desired $x_{1d}$")
+    track.plot(*envelope(s["t"], s["x1"] * 1e3), color=color, lw=1.1, label="$x_1$")
+    track.set_ylabel("rod position [mm]")
+    kb = run.config.controller.kb
+    error.plot(*envelope(s["t"], s["z1"] * 1e3), color=color, lw=1.1, label="$z_1$")
+    error.axhline(kb * 1e3, color="black", ls="--", lw=1.0, label=r"$\pm k_b$")
+    error.axhline(-kb * 1e3, color="black", ls="--", lw=1.0)
+    error.set_ylabel("tracking error $z_1$ [mm]")
+    command.plot(*envelope(s["t"], s["u"]), color=color, lw=1.0, label="controller $u$")
+    if not np.array_equal(s["u"], s["u_valve"]):
+        command.plot(*envelope(s["t"], s["u_valve"]), color="black", lw=0.9, ls="--",
+                     label="at the valve (limited)")
+    command.set_ylabel("valve command [V]")
+    pressure.plot(*envelope(s["t"], s["Pb"] / 1e6), color="tab:red", lw=1.0,
+                  label="$P_b$")
+    pressure.plot(*envelope(s["t"], s["Ps"] / 1e6), color="tab:purple", lw=1.0,
+                  label="$P_s$")
+    pressure.set_ylabel("chamber pressure [MPa]")
+    pressure.set_xlabel("time $t$ [s]")
+    event = run.metrics["event"]
+    title = f"{label}: {run.metrics['simulated_time']:g} s, seed {run.config.sim.seed}"
+    if event:
+        title += f"; stopped at {event['time']:.4g} s ({event['type']})"
+        for ax in axes:
+            ax.axvline(event["time"], color="tab:red", lw=1.0, ls=":",
+                       label=f"stopped: {event['type']}")
+    fig.suptitle(title, fontsize=11)
+    for ax in axes:  # above each panel, never over the data
+        ax.grid(alpha=0.3)
+        ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=4, fontsize=8,
+                  frameon=False, borderaxespad=0.1)
+    return fig

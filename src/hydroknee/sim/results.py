@@ -23,6 +23,17 @@ CSV_COLUMNS: dict[str, str] = {
     "x2": "m/s", "x2_hat": "m/s", "Pb": "Pa", "Ps": "Pa", "D_hat": "m/s^2",
     "W_norm": "-", "f_total": "m/s^2",
 }
+#: What each column is (the paper's symbol in brackets).
+DESCRIPTIONS: dict[str, str] = {
+    "t": "time", "q": "knee angle (q)", "qd": "desired knee angle (qd)",
+    "x1": "rod position (x1)", "x1d": "desired rod position (x1d)",
+    "z1": "tracking error x1 - x1d (z1)", "u": "controller's valve command (u)",
+    "u_valve": "command at the valve, after the command limit",
+    "x2": "rod velocity (x2)", "x2_hat": "velocity the controller uses (x2 or its estimate)",
+    "Pb": "pressure of chamber b (Pb)", "Ps": "pressure of chamber s (Ps)",
+    "D_hat": "disturbance estimate (D_hat)", "W_norm": "norm of the RBF weights (|W_hat|)",
+    "f_total": "disturbance and interaction force per unit mass (fd + fe)",
+}
 
 
 @dataclass(frozen=True)
@@ -58,6 +69,66 @@ class RunResult:
     def to_csv(self, path: str | os.PathLike) -> Path:
         """Write the time series as CSV (atomically: temporary file, then rename)."""
         return write_csv(path, self.series)
+
+    def _logged(self) -> dict[str, np.ndarray]:
+        if self.series is None:
+            raise ValueError("this run kept no time series (a batch run with "
+                             "keep_series=False)")
+        return self.series
+
+    def _attrs(self) -> dict:
+        """What a table of the series carries besides the values (strings and numbers
+        only, so that NetCDF can store them)."""
+        event = self.metrics.get("event") or {}
+        return {"controller": self.controller, "stopped_early": int(self.stopped_early),
+                "event": event.get("type", ""),
+                "simulated_time": float(self.metrics["simulated_time"]),
+                "seed": int(self.config.sim.seed)}
+
+    def to_pandas(self):
+        """The time series as a :class:`pandas.DataFrame` indexed by time ``t`` [s].
+
+        Returns
+        -------
+        pandas.DataFrame
+            One column per logged series (:data:`CSV_COLUMNS` but ``t``), the same
+            values as :attr:`series`; ``attrs["units"]`` maps every column, and the
+            index ``t``, to its SI unit, ``attrs["descriptions"]`` to what it is;
+            ``attrs`` also holds ``controller``, ``seed``, ``stopped_early`` (0 or 1),
+            ``event`` (its type, or empty) and ``simulated_time`` [s].
+        """
+        import pandas as pd
+
+        series = self._logged()
+        columns = [k for k in series if k != "t"]
+        df = pd.DataFrame({k: np.asarray(series[k]) for k in columns},
+                          index=pd.Index(np.asarray(series["t"]), name="t"))
+        df.attrs.update(self._attrs())
+        df.attrs["units"] = {k: CSV_COLUMNS[k] for k in ("t", *columns)}
+        df.attrs["descriptions"] = {k: DESCRIPTIONS[k] for k in ("t", *columns)}
+        return df
+
+    def to_xarray(self):
+        """The time series as an :class:`xarray.Dataset` on the coordinate ``t`` [s].
+
+        Returns
+        -------
+        xarray.Dataset
+            One data variable per logged series, the same values as :attr:`series`,
+            each with ``attrs["units"]`` (its SI unit, :data:`CSV_COLUMNS`) and
+            ``attrs["long_name"]``; the coordinate ``t`` likewise; the Dataset's
+            ``attrs`` hold ``controller``, ``seed``, ``stopped_early`` (0 or 1),
+            ``event`` (its type, or empty) and ``simulated_time`` [s].
+        """
+        import xarray as xr
+
+        series = self._logged()
+        t = xr.Variable("t", np.asarray(series["t"]),
+                        {"units": CSV_COLUMNS["t"], "long_name": DESCRIPTIONS["t"]})
+        data = {k: ("t", np.asarray(v), {"units": CSV_COLUMNS[k],
+                                         "long_name": DESCRIPTIONS[k]})
+                for k, v in series.items() if k != "t"}
+        return xr.Dataset(data, coords={"t": t}, attrs=self._attrs())
 
 
 def series_from_log(log: np.ndarray, config: Config) -> dict[str, np.ndarray]:
