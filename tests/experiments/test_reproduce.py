@@ -223,3 +223,13 @@ def _from_csv(out, name):
     return RunResult(config=get("retuned"), controller=name,
                      series=read_csv(out / "runs" / f"{name}.csv"), metrics=metrics,
                      final_state=np.zeros(1))
+
+
+def test_the_presets_side_by_side_run_the_scenarios_horizon_and_seed(study):
+    """The fixture's scenario runs 1.5 s: every preset of the side-by-side table does too
+    (each run's horizon is 1.5 s or its event's time), with the same seed."""
+    _, summary = study
+    for preset, column in summary["comparison"].items():
+        for name, m in column["controllers"].items():
+            end = m["event"]["time"] if m["stopped_early"] else 1.5
+            assert m["simulated_time"] == pytest.approx(end, abs=1e-9), (preset, name)

@@ -76,8 +76,9 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
     seed : int, optional
         Seed of the random disturbance; default the configuration's.
     compare : bool
-        Also run the presets of the paper's plant (:data:`hydroknee.presets.STUDY_PRESETS`)
-        and append the side-by-side table to the report.
+        Also run the presets of the paper's plant (:data:`hydroknee.presets.STUDY_PRESETS`),
+        at the scenario's horizon and seed, and append the side-by-side table to the
+        report.
     force : bool
         Replace an existing ``out_dir``.
     progress : callable, optional
@@ -99,10 +100,16 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
     """
     config = config if config is not None else preset_module.get(preset)
     seed = config.sim.seed if seed is None else seed
+    def same_run(name: str) -> Config:  # a preset at the scenario's horizon and seed
+        other = preset_module.get(name)
+        return other.model_copy(update={"sim": other.sim.model_copy(
+            update={"duration": config.sim.duration, "seed": seed})})
+
     with staged_directory(out_dir, force, root) as stage:
         others = [o for o in preset_module.STUDY_PRESETS
-                  if compare and not (o == preset and config == preset_module.get(o))]
-        studies = run_studies([config] + [preset_module.get(o) for o in others], seed=seed,
+                  if compare and not (o == preset and config.model_copy(update={
+                      "sim": config.sim.model_copy(update={"seed": seed})}) == same_run(o))]
+        studies = run_studies([config] + [same_run(o) for o in others], seed=seed,
                               progress=progress)
         runs = studies[0]
         claims = study_claims(runs)
@@ -117,15 +124,13 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
         # the sampled-data rows and Fig. 10: the retuned controllers at lower sample
         # rates, part of the paper's study only
         if is_paper_study(config, preset):
-            retuned = preset_module.get("retuned")
             if preset == "retuned":
                 rt_runs = runs
-            elif "retuned" in others and retuned.sim.duration == config.sim.duration:
+            elif "retuned" in others:
                 rt_runs = studies[1 + others.index("retuned")]
             else:  # the study's own rate at the horizon of the figure's other runs
-                rt_runs = run_studies([retuned.model_copy(update={"sim": retuned.sim.model_copy(
-                    update={"duration": config.sim.duration})})], seed=seed,
-                    controllers=fig10_sample_rate.CONSTRAINED)[0]
+                rt_runs = run_studies([same_run("retuned")], seed=seed,
+                                      controllers=fig10_sample_rate.CONSTRAINED)[0]
             rates = fig10_sample_rate.run_rates(seed, config.sim.duration)
             summary["sampled_rates"] = rates
             figures += [p.name for p in fig10_sample_rate.make(rates, rt_runs, stage,
