@@ -1,0 +1,6 @@
+"""``python -m hydroknee.cli``: the ``hydroknee`` command."""
+
+from . import main
+
+if __name__ == "__main__":
+    main(prog_name="hydroknee")
