@@ -159,6 +159,9 @@ def main(argv=None) -> int:
             before_src = tree / "src"
         else:
             before_src = args.before_src.resolve()
+            rev = subprocess.run(["git", "-C", str(before_src), "rev-parse", "--short",
+                                  "HEAD"], capture_output=True, text=True)
+            args.before = rev.stdout.strip() or str(before_src)
         trees = {"before": before_src, "after": ROOT / "src"}
         for name, src in trees.items():  # warm: numba's cache, the files read once
             if not args.smoke:
@@ -192,8 +195,8 @@ def main(argv=None) -> int:
             doc = doc[:start].rstrip() + "\n"
         doc += (f"\n{HEADING}\n\nWritten by `python benchmarks/reproduce.py --write`: "
                 f"`hydroknee reproduce --out DIR --force --quiet`, warm, with the code of "
-                f"`{args.before if args.before_src is None else args.before_src}` (before) "
-                f"and of this tree (after), {args.rounds} rounds interleaved, medians; "
+                f"`{args.before}` (before) and of this tree (after), {args.rounds} rounds "
+                f"interleaved, medians; "
                 f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
                 f"load average {load[0]:.1f} at the end.\n\n{text}\n")
         path.write_text(doc + ("\n" + rest if rest else ""))
