@@ -874,14 +874,14 @@ def test_fidelity_recipe_repeats_a_rung_of_the_ladder(tmp_path):
     (exit 0); the memory check once assumed the smallest automatic step and refused it
     for 11 GiB."""
     from hydroknee import provenance as prov
-    from hydroknee.experiments.ladder import LADDER_DURATION, rung_configs
+    from hydroknee.experiments.ladder import rung_configs
     from hydroknee.scenario import Scenario
 
     doc = open(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                             "docs", "fidelity.md")).read()
     assert "hydroknee simulate --scenario rungs/3-orifice.toml --controller sf" in doc
     top = presets.get("physical")
-    top = top.model_copy(update={"sim": top.sim.model_copy(update={"duration": LADDER_DURATION})})
+    top = top.model_copy(update={"sim": top.sim.model_copy(update={"duration": 10.0})})
     rung = tmp_path / "rungs" / "3-orifice.toml"
     rung.parent.mkdir()
     rung.write_text(prov.scenario_text(Scenario.from_config(rung_configs(top)[2],
@@ -890,7 +890,7 @@ def test_fidelity_recipe_repeats_a_rung_of_the_ladder(tmp_path):
     assert res.exit_code == 0, res.output
     assert "GiB" not in res.stderr
     metrics = json.loads(res.stdout)
-    assert metrics["simulated_time"] == pytest.approx(LADDER_DURATION)
+    assert metrics["simulated_time"] == pytest.approx(10.0)
     assert metrics["dt"] == 1e-5
 
 
@@ -1012,7 +1012,7 @@ _STYLE = (r"error: invalid (?P<what>command line|scenario):\n"
      "not given", "a directory"),
     # a scenario key: the records' range (m > 0 kg)
     (["simulate", "--set", "plant.mass=-1"], "scenario", "plant.mass", "-1.0",
-     "out of range (m: mass acting on the rod)", "a number > 0 kg"),
+     "out of range (m: mass acting on the rod)", "a number > 0 and <= 10000 kg"),
 ])
 def test_option_and_scenario_errors_share_one_style_and_exit_2(args, what, name, value,
                                                                reason, allowed, tmp_path):

@@ -463,10 +463,10 @@ def test_memory_of_the_automatic_step_is_checked_at_the_step_the_chooser_tries_f
     at = lambda duration: memory_problem(orifice.model_copy(update={  # noqa: E731
         "sim": orifice.sim.model_copy(update={"duration": duration})}))
     assert at(limit * 0.999) is None
-    problem = at(limit * 1.001)
+    problem = at(limit * 1.05)  # the log's two extra rows and rounding: within 5 %
     assert problem.key == "simulation.duration"
     assert problem.allowed.startswith(f"<= {limit:.4g} s at dt = 1e-05 s (T/1")
-    assert "hold_steps = 1" in problem.allowed
+    assert "random_period = 0.001 s" in problem.allowed
 
 
 def test_only_runs_the_named_checks_and_refuses_unknown_names():

@@ -15,6 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hydroknee.sim import layout as L
+from hydroknee.sim.packing import initial_state
+
 from hydroknee import presets
 from hydroknee.experiments import search
 from hydroknee.experiments.search import common
@@ -353,10 +356,16 @@ def test_physical_search_is_recorded_and_is_the_preset(tmp_path):
     # ran with it)
     assert record.best["overrides"]["sim.dt"] == "auto"
     # the record predates disturbance.random_period (it drew the random term once per
-    # automatic step); the preset draws it once per control period, the only key added
+    # automatic step); the preset draws it once per control period, the only key added.
+    # The record's start is the number x1d(0), which the preset now names "reference"
+    # (the same value, test_the_physical_preset_starts_the_rod_at_the_reference)
     assert "disturbance.random_period" not in record.best["overrides"]
     assert apply_overrides(Config(), {**record.best["overrides"],
-                                      "disturbance.random_period": 1e-3}) == presets.get("physical")
+                                      "disturbance.random_period": 1e-3,
+                                      "initial.rod_position": "reference"}) == \
+        presets.get("physical")
+    assert record.fixed["initial.rod_position"] == initial_state(
+        presets.get("physical"))[L.XP]
     assert record.best["feasible"]
     for runs in record.best["runs"].values():
         for run in runs.values():
@@ -370,10 +379,11 @@ def test_the_physical_preset_starts_the_rod_at_the_reference():
     from hydroknee.plant.linkage import geometry
 
     cfg = presets.get("physical")
+    assert cfg.initial.rod_position == "reference"
     g = geometry(cfg.linkage)
     q2 = cfg.reference.mean_angle - g.q_offset  # sin(0) = 0: qd(0) is the mean angle
     length = math.sqrt(g.d5 ** 2 + g.d6 ** 2 - 2.0 * g.d5 * g.d6 * math.cos(q2))
-    assert cfg.initial.rod_position == pytest.approx(length - g.d7, abs=1e-12)
+    assert initial_state(cfg)[L.XP] == pytest.approx(length - g.d7, abs=1e-12)
 
 
 def test_the_earlier_physical_search_is_recorded_and_is_the_start_point(tmp_path):

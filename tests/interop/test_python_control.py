@@ -120,7 +120,7 @@ def test_sampled_controller_system_is_the_simulators_law(preset, controller):
     from hydroknee.interop.python_control import controller_initial_state
 
     cfg = _sampled_config(preset, controller)
-    ref = simulate(cfg)
+    ref = simulate(cfg, validate=False)  # the law as sampled, whatever validation says of it
     assert ref.metrics["event"] is None
     t = ref.series["t"][:-1]  # the last row is the final state, not a sample
     y = np.vstack([ref.series[s][:-1] for s in ("x1", "x2", "Pb", "Ps")])
