@@ -28,13 +28,12 @@ def test_the_chosen_step_is_the_first_candidate_the_memory_check_assumed():
     assert memory_problem(cfg) is None and memory_problem(chosen) is None
 
 
-@pytest.mark.xfail(strict=True, reason="the run lengths predate disturbance.random_period "
-                   "= 1e-3 s on the physical rung (fewer draws): the chooser no longer "
-                   "meets the memory limit on this case; to be re-derived")
 def test_the_chooser_refuses_to_halve_to_a_step_whose_run_does_not_fit():
-    """4000 s at dt = 1e-5 s fit the 2 GiB limit (about 5824 s do with one draw per
-    1e-3 s, see tests/test_validation.py), 4000 s at 5e-6 s do not (they need about
-    twice the memory: 8 x (1e3 + 3 x 2002 x 15) bytes a second, 2 GiB in 2947 s)."""
+    """4000 s at dt = 1e-5 s fit the 2 GiB limit, 4000 s at 5e-6 s do not. With one
+    random draw per 1e-3 s, log_every = 100 and 15 logged channels, a run of D seconds at
+    dt needs 8 x (1e3 D + 1 + 3 x (D / (100 dt) + 2) x 15) bytes: at dt = 1e-5 s that is
+    8 x (46000 D + 91), 2 GiB in (2**28 - 91) / 46000 = 5835.6 s; at 5e-6 s it is
+    8 x (91000 D + 91), 2 GiB in 2949.8 s."""
     # A tolerance of 1e-15 m, far below RK4's error on a moving rod, makes the chooser
     # reject T; it must stop there, naming the memory, instead of allocating the run.
     cfg = _orifice_rung(duration=4000.0, tolerance=1e-15)
@@ -44,6 +43,11 @@ def test_the_chooser_refuses_to_halve_to_a_step_whose_run_does_not_fit():
         resolve_step(cfg)
     assert "simulation.duration = 4000.0" in str(exc.value)
     assert "against simulation.tolerance = 1e-15 m" in str(exc.value)
-    # within the memory, the same tolerance is the chooser's usual refusal
+    # Within the memory, a tolerance no step can meet is the chooser's usual refusal. The
+    # rod starts on the reference, so over the 50 checked samples RK4's estimate is small
+    # (about 1e-14 m at T, 16-fold less at T/2, the order-4 ratio) and soon meets the
+    # rounding of a 0.0375 m position, 2**-52 x 0.0375 = 8e-18 m a step, which adds up
+    # over the steps: no estimate down to T/1024 falls below 1e-17 m, and 1e-20 m is
+    # three orders below that.
     with pytest.raises(StepError, match="no plant step"):
-        resolve_step(apply_overrides(cfg, {"sim.duration": 0.01}))
+        resolve_step(apply_overrides(cfg, {"sim.duration": 0.01, "sim.tolerance": 1e-20}))
