@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from hydroknee.params import LinkageParams
 from hydroknee.plant.linkage import ReachError, geometry, knee_angle, rod_position
 from hydroknee.scenario import ScenarioError
-from hydroknee.validation import load_validated
+from hydroknee.scenario.loading import load_validated
 
 SETTINGS = settings(max_examples=150, deadline=None)
 

@@ -12,8 +12,8 @@ import pytest
 from hydroknee import presets, runner
 from hydroknee.plant.cylinder import pressure_rates, rod_acceleration
 from hydroknee.scenario import ScenarioError, from_preset, load
-from hydroknee.validation import (DT_SAFETY, ScenarioWarning, check, validate, load_validated,
-                                  time_scales)
+from hydroknee.scenario.loading import load_validated
+from hydroknee.validation import DT_SAFETY, ScenarioWarning, check, time_scales, validate
 
 
 def _keys(problems):

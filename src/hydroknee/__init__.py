@@ -13,7 +13,7 @@ __version__ = "0.1.0"
 from . import presets  # noqa: E402
 from .params import CONTROLLERS, Config, with_controller  # noqa: E402
 from .sim.batch import run_batch, simulate_many  # noqa: E402
-from .sim.simulate import simulate  # noqa: E402
+from .api import simulate  # noqa: E402
 
 __all__ = ["CONTROLLERS", "Config", "presets", "run_batch", "simulate", "simulate_many",
            "with_controller", "__version__"]

@@ -133,8 +133,8 @@ def simulate(scenario: Scenario, controller: str | None = None, *,
             raise OutputPathError(f"output.timeseries / output.metrics = {clash.pop()!r}: "
                                   "the name of the run's figure (--plot); choose another")
     name = scenario.controller_name
-    result = run(scenario.config(), None if name == "custom" else name, progress=progress,
-                 validate=False)  # validated above (validate), or by the caller
+    # validated above (validate), or by the caller
+    result = run(scenario.config(), None if name == "custom" else name, progress=progress)
     if final is not None:
         write_run(result, scenario, final, force=force, root=out, formats=formats)
     if files is not None:

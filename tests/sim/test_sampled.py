@@ -235,7 +235,7 @@ def test_auto_step_is_refused_under_continuous_control_and_recorded_in_provenanc
     import json
 
     from hydroknee.scenario import ScenarioError
-    from hydroknee.validation import load_validated
+    from hydroknee.scenario.loading import load_validated
 
     with pytest.raises(ScenarioError, match="whole fraction of the sample period"):
         load_validated(overrides={"simulation.dt": "auto", "controller.sample_period": 0.0})

@@ -288,7 +288,7 @@ def load_scenario(scenario_file: str | None, preset: str | None, overrides: dict
     only these cross-field checks, :func:`hydroknee.validation.check`);
     :class:`InputError` on any problem. Warnings are printed to stderr."""
     from ..scenario import ScenarioError
-    from ..validation import load_validated
+    from ..scenario.loading import load_validated
 
     if scenario_file is not None and preset is not None:
         raise InputError("--scenario and --preset are exclusive: a scenario file names its "

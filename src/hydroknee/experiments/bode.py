@@ -42,7 +42,7 @@ from ..params import Config
 from ..plant.servo_valve import linearised_flow_gains, model_valve_gain
 from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
 from ..sim.results import RunResult, write_csv
-from ..sim.simulate import simulate
+from ..api import simulate
 from .report import sig
 
 #: Defaults of :func:`chirp_config` (and of ``hydroknee bode``).

@@ -27,19 +27,21 @@ example.
 
 The package is split by job: :mod:`.problems` (what is wrong), :mod:`.records` (the
 record), :mod:`.keys` (key documentation, hints, ``--set`` conversion),
-:mod:`.resolve` (the one override applier) and :mod:`.toml_io` (files).
+:mod:`.resolve` (the one override applier), :mod:`.toml_io` (files) and
+:mod:`.loading` (a file loaded and fully validated in one call, above
+:mod:`hydroknee.validation`; not imported here).
 """
 
 from .keys import (all_keys, canonical_key, coerce, field_doc, field_range, section_record,
                    suggest_key)
-from .problems import NO_VALUE, Problem, ScenarioError
+from .problems import NO_VALUE, Problem, ScenarioError, ScenarioWarning, split
 from .records import (ALIASES, PROVENANCE_FILE, RESERVED_NAMES, SCENARIO_FILE, SECTIONS,
                       TOP_LEVEL, OutputParams, Scenario, ValidationParams, controller_name)
 from .resolve import Resolution, apply_overrides, resolve
 from .toml_io import from_preset, load, parse_toml, raw_data, read_toml, to_toml
 
 __all__ = ["Scenario", "OutputParams", "ValidationParams", "Problem", "ScenarioError",
-           "Resolution", "NO_VALUE", "SECTIONS", "ALIASES", "TOP_LEVEL", "load", "resolve",
+           "ScenarioWarning", "split", "Resolution", "NO_VALUE", "SECTIONS", "ALIASES", "TOP_LEVEL", "load", "resolve",
            "apply_overrides", "from_preset", "to_toml", "read_toml", "parse_toml", "raw_data",
            "controller_name", "all_keys", "canonical_key", "coerce", "section_record",
            "suggest_key", "field_range", "field_doc", "SCENARIO_FILE", "PROVENANCE_FILE",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -90,6 +91,22 @@ class ScenarioError(ValueError):
         head = "invalid scenario" if n == 1 else f"invalid scenario ({n} problems)"
         return head + ":\n  " + "\n  ".join(str(p) for p in self.problems)
 
+
+class ScenarioWarning(UserWarning):
+    """A warning about a scenario (the Python API's form of a CLI warning)."""
+
+
+def split(problems: Iterable[Problem], strict: bool) -> tuple[list[Problem], list[Problem]]:
+    """``(errors, warnings)``; with ``strict`` every warning is an error."""
+    errors, warnings = [], []
+    for p in problems:
+        if p.severity == "error":
+            errors.append(p)
+        elif strict:
+            errors.append(p.as_error("a warning, an error under --strict / validation.strict"))
+        else:
+            warnings.append(p)
+    return errors, warnings
 
 
 def did_you_mean(word: str, candidates) -> str:

@@ -18,9 +18,13 @@ CHUNK_STEPS = 50_000
 
 
 def simulate(config: Config | None = None, controller: str | None = None, *,
-             seed: int | None = None, progress=None, validate: bool = True,
-             strict: bool = False) -> RunResult:
-    """Simulate one closed-loop run, validated first.
+             seed: int | None = None, progress=None) -> RunResult:
+    """Simulate one closed-loop run of a configuration taken as valid.
+
+    The package's :func:`hydroknee.simulate` (:func:`hydroknee.api.simulate`) validates
+    the configuration first and then calls this; called directly, nothing is checked:
+    for inner loops (searches, the step chooser, the runner) that validated it once,
+    and for runs made on purpose where validation would refuse them.
 
     Parameters
     ----------
@@ -34,14 +38,6 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
         Seed of the random disturbance term; default ``config.sim.seed``.
     progress : callable, optional
         Called as ``progress(steps_done, steps_total)`` between chunks.
-    validate : bool
-        Check the configuration first for the controller that runs
-        (:func:`hydroknee.validation.validate`): errors raise, warnings are issued as
-        :class:`~hydroknee.validation.ScenarioWarning`. ``False`` trusts it: for inner
-        loops (searches, the step chooser, the runner) that validated it once, and for
-        runs made on purpose where validation would refuse them.
-    strict : bool
-        With ``validate``, treat warnings as errors.
 
     Returns
     -------
@@ -51,25 +47,17 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
 
     Raises
     ------
-    ScenarioError
-        With ``validate``: every cross-field error, each naming its key, value, range
-        and reason (nothing is simulated).
     StepError
         ``simulation.dt = "auto"`` and no plant step meets the tolerance.
 
     Examples
     --------
-    >>> from hydroknee import simulate, presets
+    >>> from hydroknee import presets
+    >>> from hydroknee.sim.simulate import simulate
     >>> result = simulate(presets.get("calibrated"), "sf", seed=1)  # doctest: +SKIP
     >>> result.metrics["rms_z1"]  # doctest: +SKIP
     """
-    config = config if config is not None else Config()
-    if controller is not None:
-        config = with_controller(config, controller)
-    if seed is not None:
-        config = config.model_copy(update={"sim": config.sim.model_copy(update={"seed": seed})})
-    if validate:
-        _validate(config, strict)
+    config = run_config(config, controller, seed)
     config, step_check = resolve_step(config)  # simulation.dt = "auto": choose it
     name = controller or "custom"
     p, X, S, rand, noise, steps, per_draw, log_every, log, acc = _run_arrays(config)
@@ -92,15 +80,16 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
                      final_state=X.copy())
 
 
-def _validate(config: Config, strict: bool) -> None:
-    """Validate ``config`` for its own controller: raise its errors, warn its warnings."""
-    import warnings
-
-    from ..scenario import Scenario
-    from ..validation import ScenarioWarning, validate
-
-    for problem in validate(Scenario.from_config(config), None, strict):
-        warnings.warn(str(problem), ScenarioWarning, stacklevel=3)
+def run_config(config: Config | None = None, controller: str | None = None,
+               seed: int | None = None) -> Config:
+    """The configuration :func:`simulate` runs: ``config`` (default: the ``paper``
+    preset) with the named controller's switches and the seed, where given."""
+    config = config if config is not None else Config()
+    if controller is not None:
+        config = with_controller(config, controller)
+    if seed is not None:
+        config = config.model_copy(update={"sim": config.sim.model_copy(update={"seed": seed})})
+    return config
 
 
 def _run_arrays(config: Config):

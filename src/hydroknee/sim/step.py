@@ -8,15 +8,14 @@ samples, so ``dt`` is a choice of accuracy, not of the controller. ``"auto"`` pi
    ``disturbance.random_period`` is a whole multiple (:func:`min_substeps`; a period
    that is a whole multiple of ``T``, such as ``T`` itself, admits every candidate);
 2. the largest candidate within the plant's time-scale rule (``dt <= DT_SAFETY /
-   omega``, :func:`hydroknee.validation.time_scales` with ``plant_only``) is tried first;
+   omega``, :func:`hydroknee.analysis.rates.time_scales` with ``plant_only``) is tried
+   first;
 3. it is checked by step doubling over the first :data:`CHECK_SAMPLES` samples (or the
    whole run, if shorter): the run at ``dt`` and at ``dt/2`` are compared at the sample
    times, and twice the largest difference in rod position must not exceed
    ``simulation.tolerance``; otherwise ``dt`` is halved and checked again. A candidate
-   whose whole run would not fit in memory
-   (:func:`hydroknee.validation.memory_problem`) ends the search: smaller ones need
-   more. Twice the
-   difference is the error estimate of a first-order method, and an upper estimate for
+   whose whole run would not fit in memory (:func:`memory_problem`) ends the search:
+   smaller ones need more. Twice the difference is the error estimate of a first-order method, and an upper estimate for
    any higher order: RK4 is fourth order on the plant alone when its right-hand side is
    smooth (tests/sim/test_sampled.py), but the valve's flow branches switch at zero
    velocity and the deadband has corners, where the observed order drops to about one.
@@ -29,12 +28,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..analysis.rates import DT_SAFETY, time_scales
 from ..params import Config
+from ..scenario.problems import Problem
+from ..sensors import has_noise
+from . import layout as L
 
 #: Largest number of plant steps per sample the automatic step may choose.
 MAX_SUBSTEPS = 1024
 #: Samples over which the automatic step is checked.
 CHECK_SAMPLES = 50
+#: Largest memory the arrays of one run may need [bytes].
+MAX_RUN_BYTES = 2 * 1024 ** 3
 
 
 class StepError(ValueError):
@@ -64,11 +69,8 @@ def min_substeps(random_period: float, sample_period: float) -> int | None:
 def first_candidate(config: Config) -> int:
     """Sub-steps per sample of the largest candidate the plant's time scales allow and
     the random disturbance's period admits (:func:`min_substeps`)."""
-    from ..scenario import Scenario
-    from ..validation import DT_SAFETY, time_scales
-
     T = config.controller.sample_period
-    rate = time_scales(Scenario.from_config(config), None, plant_only=True)[0][0]
+    rate = time_scales(config, None, plant_only=True)[0][0]
     bound = DT_SAFETY / rate if np.isfinite(rate) and rate > 0 else T
     from ..disturbance import random_term_varies
 
@@ -105,7 +107,6 @@ def resolve_step(config: Config) -> tuple[Config, dict | None]:
     """
     if config.sim.dt != "auto":
         return config, None
-    from ..validation import memory_problem
     from .simulate import simulate
 
     T = config.controller.sample_period
@@ -144,12 +145,71 @@ def resolve_step(config: Config) -> tuple[Config, dict | None]:
 def _sample_positions(simulate, config: Config, dt: float, per_sample: int, horizon: float):
     check = config.model_copy(update={"sim": config.sim.model_copy(update={
         "dt": dt, "duration": horizon, "log_every": per_sample})})
-    run = simulate(check, validate=False)  # the configuration's own check is the caller's
+    run = simulate(check)  # not validated: the configuration's own check is the caller's
     if run.stopped_early:
         return None
     return run.series["x1"]
 
 
+
+def memory_problem(config: Config, dt: float | None = None) -> Problem | None:
+    """The memory problem of a run at the plant step ``dt``, or ``None`` if it fits.
+
+    Parameters
+    ----------
+    config : Config
+    dt : float, optional
+        The plant step [s]; default: ``simulation.dt``, and for ``"auto"`` the step the
+        chooser tries first (:func:`first_candidate`), the largest it may take. Memory grows as the step shrinks, so a run that does not fit at that
+        step fits at none; the chooser itself refuses a smaller step that does not fit
+        (:func:`resolve_step`).
+
+    Returns
+    -------
+    Problem or None
+        On ``simulation.duration``: the memory the random samples, the sensor noise
+        and the log of the run would take, against :data:`MAX_RUN_BYTES`.
+    """
+    sim, period = config.sim, config.disturbance.random_period
+    T = config.controller.sample_period
+    first = dt is None and sim.dt == "auto"
+    if first:
+        try:
+            N = first_candidate(config)
+        except StepError:
+            return None  # no candidate step at all: random_period_multiple reports it
+        dt = T / N
+        at = f"dt = {dt!r} s (T/{N}, the automatic step's largest candidate)"
+    else:
+        dt = sim.dt if dt is None else dt
+        at = f"dt = {dt!r} s"
+    ratio = np.float64(sim.duration) / np.float64(dt)
+    steps = max(1.0, float(np.round(ratio))) if ratio < 1e15 else float(ratio)
+    # numpy division, as for ratio: a denormal period underflows dt to 0 without raising
+    noise = 3.0 / max(1.0, float(np.float64(T) / np.float64(dt))) \
+        if has_noise(config.sensor) else 0.0
+    draws = float(np.float64(sim.duration) / np.float64(period))  # one per random_period
+    need = _run_bytes(steps, draws, sim.log_every, noise)
+    if need <= MAX_RUN_BYTES:
+        return None
+    per_second = _run_bytes(max(1.0, float(1.0 / np.float64(dt))),
+                            float(1.0 / np.float64(period)), sim.log_every, noise)
+    return Problem(
+        "simulation.duration", sim.duration,
+        f"<= {MAX_RUN_BYTES / per_second:.4g} s at {at}, log_every = "
+        f"{sim.log_every}, random_period = {period!r} s",
+        f"{steps:.4g} steps would need about {need / 2 ** 30:.3g} GiB for the random samples, "
+        f"the sensor noise and the log (limit {MAX_RUN_BYTES / 2 ** 30:.3g} GiB); raise log_every or "
+        "disturbance.random_period, or shorten the run")
+
+
+def _run_bytes(steps: float, draws: float, log_every: int, noise_per_step: float = 0.0) -> float:
+    """Memory of a run's ``draws`` random samples, sensor noise, log and logged series
+    (three copies) over ``steps`` steps [bytes]."""
+    steps = float(steps)
+    return 8.0 * (draws + 1 + noise_per_step * steps
+                  + 3 * (steps / log_every + 2) * (L.N_CHANNELS + 1))
+
+
 __all__ = ["resolve_step", "first_candidate", "min_substeps", "with_step", "StepError",
-           "MAX_SUBSTEPS",
-           "CHECK_SAMPLES"]
+           "memory_problem", "MAX_SUBSTEPS", "MAX_RUN_BYTES", "CHECK_SAMPLES"]

@@ -186,7 +186,7 @@ class FairObjective:
         costs = []
         for i, seed in enumerate(self.seeds):
             try:
-                m = simulate(config, seed=seed, validate=False).metrics  # checked above
+                m = simulate(config, seed=seed).metrics  # checked above
             except StepError as exc:
                 row["failure"] = f"plant step: {exc}"[:200]
                 row["cost"] = INFEASIBLE * (2.0 - i / n)

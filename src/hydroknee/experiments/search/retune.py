@@ -214,7 +214,7 @@ class RetuneObjective:
                 try:
                     # validated once above (self.validate), or run on purpose without
                     # validation: the search judges a point by its runs
-                    result = simulate(config, name, seed=seed, validate=False)
+                    result = simulate(config, name, seed=seed)
                 except StepError as exc:  # simulation.dt = "auto" found no step for it
                     feasible = False
                     failure = {"seed": seed, "controller": name,
