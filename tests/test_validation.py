@@ -438,7 +438,8 @@ def test_memory_of_the_automatic_step_is_checked_at_the_step_the_chooser_tries_f
     0.5 / 1e-5 = 5e4 1/s: the laminar stiffness, the fastest, is 4.18e4 1/s,
     docs/fidelity.md), so the memory check must be that of a fixed dt = 1e-5 s: 8 bytes x
     (1e3 random samples, one per disturbance.random_period = 1e-3 s, + 1 + 3 copies x
-    (1e3 + 2) rows x (N_CHANNELS + 1)) a simulated second, 2 GiB of it in about 5824 s.
+    (1e3 + 2) rows x (N_CHANNELS + 1)) over a run of D s: 8 x (1e3 D + 1 + 3 x (1e3 D + 2)
+    x 15) = 8 x (46000 D + 91) bytes, 2 GiB at D = (2**28 - 91) / 46000 = 5835.55 s.
     A 10 s rung fits; the smallest candidate T/1024 would have made it 1.024e9 steps,
     whose log alone takes 3 x 1.024e7 rows x 15 x 8 bytes = 3.4 GiB."""
     from hydroknee.experiments.ladder import RUNGS, rung_configs
@@ -457,15 +458,15 @@ def test_memory_of_the_automatic_step_is_checked_at_the_step_the_chooser_tries_f
     assert orifice.sim.dt == "auto" and orifice.controller.sample_period == 1e-5
     assert first_candidate(orifice) == 1
     assert orifice.disturbance.random_period == 1e-3
-    per_second = 8.0 * (1e3 + 1 + 3 * (1e3 + 2) * (L.N_CHANNELS + 1))
-    limit = MAX_RUN_BYTES / per_second
-    assert 5823 < limit < 5825
+    assert orifice.sim.log_every == 100 and L.N_CHANNELS + 1 == 15 and MAX_RUN_BYTES == 2 ** 31
+    limit = (2 ** 28 - 91) / 46000
+    assert 5835.5 < limit < 5835.6
     at = lambda duration: memory_problem(orifice.model_copy(update={  # noqa: E731
         "sim": orifice.sim.model_copy(update={"duration": duration})}))
-    assert at(limit * 0.999) is None
-    problem = at(limit * 1.05)  # the log's two extra rows and rounding: within 5 %
+    assert at(limit * (1 - 1e-9)) is None
+    problem = at(limit * (1 + 1e-9))
     assert problem.key == "simulation.duration"
-    assert problem.allowed.startswith(f"<= {limit:.4g} s at dt = 1e-05 s (T/1")
+    assert problem.allowed.startswith("<= 5836 s at dt = 1e-05 s (T/1")
     assert "random_period = 0.001 s" in problem.allowed
 
 

@@ -192,11 +192,15 @@ def memory_problem(config: Config, dt: float | None = None) -> Problem | None:
     need = _run_bytes(steps, draws, sim.log_every, noise)
     if need <= MAX_RUN_BYTES:
         return None
-    per_second = _run_bytes(max(1.0, float(1.0 / np.float64(dt))),
-                            float(1.0 / np.float64(period)), sim.log_every, noise)
+    # need is affine in the duration: a per-run constant (the log's two extra rows and
+    # the one extra sample) plus a slope per simulated second
+    base = _run_bytes(0.0, 0.0, sim.log_every, noise)
+    slope = _run_bytes(float(1.0 / np.float64(dt)), float(1.0 / np.float64(period)),
+                       sim.log_every, noise) - base
+    longest = (MAX_RUN_BYTES - base) / slope
     return Problem(
         "simulation.duration", sim.duration,
-        f"<= {MAX_RUN_BYTES / per_second:.4g} s at {at}, log_every = "
+        f"<= {longest:.4g} s at {at}, log_every = "
         f"{sim.log_every}, random_period = {period!r} s",
         f"{steps:.4g} steps would need about {need / 2 ** 30:.3g} GiB for the random samples, "
         f"the sensor noise and the log (limit {MAX_RUN_BYTES / 2 ** 30:.3g} GiB); raise log_every or "
