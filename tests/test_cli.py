@@ -167,11 +167,11 @@ BAD_INPUTS = [
      ["simulation.duration", "> 0 s"]),
     ("duration-nan", "args", ["simulate", "--set", "simulation.duration=nan"],
      ["simulation.duration", "finite"]),
-    # memory per simulated second at dt = 1e-5 s, log_every = 100: 8 bytes x (1e5 random
-    # samples + 1 + 3 copies x (1e3 + 2) rows x (14 channels + 1)) = 1,160,728 bytes;
-    # 2 GiB / 1,160,728 bytes/s = 1850.1 s
+    # memory of a run of D s at dt = 1e-5 s, log_every = 100: 8 bytes x (1e5 D random
+    # samples + 1 + 3 copies x (1e3 D + 2) rows x (14 channels + 1)) = 8 x (145000 D + 91)
+    # bytes; 2 GiB at D = (2**28 - 91) / 145000 = 1851.3 s
     ("duration-too-much-memory", "args", ["simulate", "--set", "sim.duration=1e5"],
-     ["simulation.duration", "GiB", "<= 1850 s"]),
+     ["simulation.duration", "GiB", "<= 1851 s"]),
     ("log-every-zero", "set", ["simulation.log_every=0"], ["simulation.log_every", ">= 1"]),
     ("seed-negative", "args", ["simulate", *SHORT, "--seed", "-1"], ["simulation.seed", ">= 0"]),
     ("hold-steps-zero", "set", ["disturbance.hold_steps=0"], ["disturbance.hold_steps", ">= 1"]),
