@@ -72,18 +72,18 @@ def _config(horizon, random=True, hold=True):
     from hydroknee.scenario import apply_overrides
 
     return apply_overrides(get(PRESET), {
-        "sim.duration": horizon, "controller.sample_period": 1e-5 if hold else 0.0,
+        "simulation.duration": horizon, "controller.sample_period": 1e-5 if hold else 0.0,
         "disturbance.random": random,
         "controller.output_feedback": False, "controller.disturbance_observer": True,
-        "controller.barrier": True, "sim.log_every": 100})
+        "controller.barrier": True, "simulation.log_every": 100})
 
 
 def _rand_per_step(config):
     from hydroknee.disturbance import random_samples, steps_per_draw
     from hydroknee.sim.packing import n_steps
 
-    per_draw = steps_per_draw(config.disturbance, config.sim.dt)
-    return random_samples(config.disturbance, n_steps(config), per_draw, config.sim.seed)
+    per_draw = steps_per_draw(config.disturbance, config.simulation.dt)
+    return random_samples(config.disturbance, n_steps(config), per_draw, config.simulation.seed)
 
 
 def run_compiled(config):
@@ -110,7 +110,7 @@ def run_solve_ivp(config, method, rtol, atol):
 
     p = pack(config)
     rand = _rand_per_step(config)
-    dt = config.sim.dt
+    dt = config.simulation.dt
     hold = steps_per_draw(config.disturbance, dt)
     n = n_steps(config)
     X0 = initial_state(config)
@@ -121,7 +121,7 @@ def run_solve_ivp(config, method, rtol, atol):
         closed_loop_rhs_at(t, X, rand[k], p, dX)
         return dX.copy()
 
-    t_eval = np.arange(0, n + 1, config.sim.log_every) * dt
+    t_eval = np.arange(0, n + 1, config.simulation.log_every) * dt
     sol = solve_ivp(f, (0.0, n * dt), X0, method=method, t_eval=t_eval, rtol=rtol, atol=atol)
     return sol.t, sol.y[0]
 
@@ -135,14 +135,14 @@ def run_python_control(config):
 
     sys_, x0 = closed_loop_system(config)
     n = n_steps(config)
-    dt = config.sim.dt
+    dt = config.simulation.dt
     T = np.arange(n + 1) * dt
     rand = _rand_per_step(config)
     idx = np.minimum(np.arange(n + 1), n - 1) // steps_per_draw(config.disturbance, dt)
     d = config.disturbance
     fd, fe = disturbances(T, rand[idx], d.scale, d.frequency, d.fd_sin, d.fd_cos, d.fd_random,
                           d.fd_const, d.fe_sin, d.fe_cos, d.fe_const)
-    t_eval = T[::config.sim.log_every]
+    t_eval = T[::config.simulation.log_every]
     resp = ct.input_output_response(sys_, T, [fd, fe], x0, t_eval=t_eval,
                                     solve_ivp_kwargs=dict(rtol=1e-8, atol=1e-10))
     return resp.time, resp.outputs[0]
@@ -239,8 +239,8 @@ def _nominal(horizon, hold, x2_0=0.0):
         "controller.k3": 3000.0, "controller.kd": 50.0, "controller.output_feedback": False,
         "controller.disturbance_observer": True, "controller.barrier": True,
         "initial.rod_velocity": x2_0, "controller.sample_period": 1e-5 if hold else 0.0,
-        "sim.duration": horizon,
-        "sim.log_every": 1})
+        "simulation.duration": horizon,
+        "simulation.log_every": 1})
 
 
 def agreement_table(horizon):
@@ -261,7 +261,7 @@ def agreement_table(horizon):
                   ("nominal, x2(0) = -0.01 m/s", _nominal(horizon, hold=True, x2_0=-0.01)),
                   (f"`{PRESET}` (deadband, leakage, random term per step)",
                    apply_overrides(_config(horizon, random=True, hold=True),
-                                   {"sim.log_every": 1}))]
+                                   {"simulation.log_every": 1}))]
     for name, cfg in held_cases:
         kernel = simulate(cfg)
         _, x1 = sampled_data_ivp(cfg)
@@ -299,7 +299,7 @@ def compile_times():
         import hydroknee; t1 = time.perf_counter()
         from hydroknee.presets import get
         from hydroknee.scenario import apply_overrides
-        cfg = apply_overrides(get('paper'), {'sim.duration': 0.001})
+        cfg = apply_overrides(get('paper'), {'simulation.duration': 0.001})
         hydroknee.simulate(cfg, 'sf'); t2 = time.perf_counter()
         print(t1 - t0, t2 - t1)
     """)
@@ -350,11 +350,11 @@ def study_speed(horizon, repeats):
     from hydroknee.presets import get
     from hydroknee.scenario import apply_overrides
 
-    cfg = apply_overrides(get("paper"), {"sim.duration": horizon})
+    cfg = apply_overrides(get("paper"), {"simulation.duration": horizon})
     run_study(cfg)
     res = {}
     for preset in ("paper", "retuned"):
-        cfg = apply_overrides(get(preset), {"sim.duration": horizon})
+        cfg = apply_overrides(get(preset), {"simulation.duration": horizon})
         res[preset] = _median_time(lambda c=cfg: run_study(c), repeats)[0]
     return res
 
@@ -364,7 +364,7 @@ def batch_speed(n_runs, horizon):
     from hydroknee.scenario import apply_overrides
     from hydroknee.sim.batch import run_batch
 
-    base = apply_overrides(get("retuned"), {"sim.duration": horizon})
+    base = apply_overrides(get("retuned"), {"simulation.duration": horizon})
     run_batch(base, "sf", seeds=range(2), threads=1)  # compile
     res = {}
     for threads in (1, 2):

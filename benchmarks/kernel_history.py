@@ -52,7 +52,7 @@ _TIMER = textwrap.dedent("""
         from hydroknee.scenario import apply_overrides
     except ImportError:
         from hydroknee.presets import apply_overrides
-    cfg = apply_overrides(get("paper"), {{"sim.duration": 1.0, **{overrides!r}}})
+    cfg = apply_overrides(get("paper"), {{"simulation.duration": 1.0, **{overrides!r}}})
     result = simulate(cfg, "sf")  # compile (or load) outside the timing
     best = float("inf")
     for _ in range({repeats}):

@@ -5,7 +5,7 @@ Run ``python benchmarks/plant_ladder.py`` (``--write`` updates its section of
 rung runs). Everything is measured in this one process run: the compiled kernel
 :func:`hydroknee.sim.closed_loop.run_closed_loop` on the arrays of each rung of the ladder
 with the ``physical`` preset's gains (state feedback) and one plant step, ``dt = 1e-5 s``
-(the preset chooses its own, ``sim.dt = "auto"``), the rungs interleaved in every round,
+(the preset chooses its own, ``simulation.dt = "auto"``), the rungs interleaved in every round,
 the median over rounds. Two loops:
 
 - the law sampled every step (``controller.sample_period = dt``, the setting of rungs
@@ -45,13 +45,13 @@ def _arrays(config):
 
     config = resolve_step(with_controller(config, "sf"))[0]  # an automatic dt chosen
     steps = n_steps(config)
-    per_draw = steps_per_draw(config.disturbance, config.sim.dt)
+    per_draw = steps_per_draw(config.disturbance, config.simulation.dt)
     return dict(p=pack(config), X=initial_state(config), S=sampler_state(config),
-                rand=random_samples(config.disturbance, steps, per_draw, config.sim.seed),
-                noise=noise_samples(config.sensor, n_samples(config), config.sim.seed),
+                rand=random_samples(config.disturbance, steps, per_draw, config.simulation.seed),
+                noise=noise_samples(config.sensor, n_samples(config), config.simulation.seed),
                 steps=steps, per_draw=per_draw,
-                log_every=config.sim.log_every,
-                log=np.zeros((steps // config.sim.log_every + 2, L.N_CHANNELS)),
+                log_every=config.simulation.log_every,
+                log=np.zeros((steps // config.simulation.log_every + 2, L.N_CHANNELS)),
                 acc=np.zeros(L.N_ACC))
 
 
@@ -77,14 +77,14 @@ def measure(duration: float, rounds: int) -> dict:
     from hydroknee.scenario import apply_overrides
 
     # one plant step for every rung and loop, so that the rungs' costs per step compare
-    base = apply_overrides(get("physical"), {"sim.duration": duration, "sim.dt": 1e-5})
+    base = apply_overrides(get("physical"), {"simulation.duration": duration, "simulation.dt": 1e-5})
     loops = {}
     for label, period in (("law every step", None), ("law at 1 kHz", 1e-3)):
         cfgs = rung_configs(base)
         if period is not None:
             cfgs = [apply_overrides(c, {"controller.sample_period": period}) for c in cfgs]
         else:
-            cfgs = [apply_overrides(c, {"controller.sample_period": c.sim.dt,
+            cfgs = [apply_overrides(c, {"controller.sample_period": c.simulation.dt,
                                         "sensor.velocity": "exact",
                                         "sensor.position_resolution": 0.0,
                                         "sensor.pressure_noise": 0.0}) for c in cfgs]

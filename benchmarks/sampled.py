@@ -69,13 +69,13 @@ def steps_per_second(horizon, repeats):
 
     rows = {}
     cases = {
-        "default (law every step, dt = 1e-5 s, log every 100)": _cfg(**{"sim.duration": horizon}),
-        "1 kHz control, plant dt = 1e-5 s": _cfg(**{"sim.duration": horizon,
+        "default (law every step, dt = 1e-5 s, log every 100)": _cfg(**{"simulation.duration": horizon}),
+        "1 kHz control, plant dt = 1e-5 s": _cfg(**{"simulation.duration": horizon,
                                                    "controller.sample_period": 1e-3,
                                                    **SLOW_GAINS}),
-        "continuous control (law at every RK4 stage)": _cfg(**{"sim.duration": horizon,
+        "continuous control (law at every RK4 stage)": _cfg(**{"simulation.duration": horizon,
                                                                "controller.sample_period": 0.0}),
-        "default without logging": _cfg(**{"sim.duration": horizon, "sim.log_every": 10**9}),
+        "default without logging": _cfg(**{"simulation.duration": horizon, "simulation.log_every": 10**9}),
     }
     for name, cfg in cases.items():
         simulate(cfg, "sf")  # compile or load
@@ -198,7 +198,7 @@ def marginal_simulate(short=0.1, long=30.0):
     marginal = (t_long - t_short) / steps * 1e9
     code = ("import time; from hydroknee import simulate; from hydroknee.presets import get; "
             "from hydroknee.scenario import apply_overrides; "
-            "c = apply_overrides(get('retuned'), {'sim.duration': 0.005}); simulate(c, 'sf'); "
+            "c = apply_overrides(get('retuned'), {'simulation.duration': 0.005}); simulate(c, 'sf'); "
             "t0 = time.perf_counter(); r = simulate(c, 'sf'); "
             "print((time.perf_counter() - t0) / r.metrics['steps'] * 1e9)")
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
@@ -212,12 +212,12 @@ def auto_at_1khz(repeats):
     from hydroknee import simulate
 
     # the random term drawn once per sample: a period every candidate step divides
-    cfg = _cfg(**{"sim.duration": 1.0, "controller.sample_period": 1e-3, "sim.dt": "auto",
+    cfg = _cfg(**{"simulation.duration": 1.0, "controller.sample_period": 1e-3, "simulation.dt": "auto",
                   "disturbance.random_period": 1e-3, **SLOW_GAINS})
     simulate(cfg, "sf")
     t, r = _best(lambda: simulate(cfg, "sf"), repeats)
-    fixed = _cfg(**{"sim.duration": 1.0, "controller.sample_period": 1e-3,
-                    "sim.dt": r.metrics["dt"], "disturbance.random_period": 1e-3,
+    fixed = _cfg(**{"simulation.duration": 1.0, "controller.sample_period": 1e-3,
+                    "simulation.dt": r.metrics["dt"], "disturbance.random_period": 1e-3,
                     **SLOW_GAINS})
     simulate(fixed, "sf")
     t_fixed, _ = _best(lambda: simulate(fixed, "sf"), repeats)
@@ -233,13 +233,13 @@ def work_precision(horizon, smoke=False):
 
     def cfg(dt):
         n = round(T / dt) if dt != "auto" else 1
-        return _cfg(**{"sim.duration": horizon, "controller.sample_period": T,
-                       "sim.dt": dt, "sim.log_every": n if dt != "auto" else 1,
+        return _cfg(**{"simulation.duration": horizon, "controller.sample_period": T,
+                       "simulation.dt": dt, "simulation.log_every": n if dt != "auto" else 1,
                        "disturbance.random_period": T})
 
     ref_dt = 1e-5 / 16
-    ref = _cfg(**{"sim.duration": horizon, "controller.sample_period": T, "sim.dt": ref_dt,
-                  "sim.log_every": round(T / ref_dt),
+    ref = _cfg(**{"simulation.duration": horizon, "controller.sample_period": T, "simulation.dt": ref_dt,
+                  "simulation.log_every": round(T / ref_dt),
                   "disturbance.random_period": T})
     x_ref = simulate(ref, "sf").series["x1"]
     rows = []
@@ -250,13 +250,13 @@ def work_precision(horizon, smoke=False):
         rows.append(("hydroknee RK4", f"dt = {dt:g} s", t, float(np.max(np.abs(
             r.series["x1"] - x_ref)))))
     # auto: the random term is held over one sample, as in the fixed-step runs
-    c = _cfg(**{"sim.duration": horizon, "controller.sample_period": T, "sim.dt": "auto",
-                "sim.tolerance": 1e-6, "disturbance.random_period": T})
+    c = _cfg(**{"simulation.duration": horizon, "controller.sample_period": T, "simulation.dt": "auto",
+                "simulation.tolerance": 1e-6, "disturbance.random_period": T})
     simulate(c, "sf")
     t, r = _best(lambda: simulate(c, "sf"), 3)
     n = round(T / r.metrics["dt"])
-    exact = _cfg(**{"sim.duration": horizon, "controller.sample_period": T,
-                    "sim.dt": r.metrics["dt"], "sim.log_every": n,
+    exact = _cfg(**{"simulation.duration": horizon, "controller.sample_period": T,
+                    "simulation.dt": r.metrics["dt"], "simulation.log_every": n,
                     "disturbance.random_period": T})
     t_exact, r_exact = _best(lambda: simulate(exact, "sf"), 3)
     rows.append(("hydroknee RK4", f"auto (chose dt = {r.metrics['dt']:g} s, tolerance 1e-6 m; "
@@ -304,10 +304,10 @@ def python_control_sampled(config, rtol):
     p = pack(cfg)
     X, S = initial_state(cfg), sampler_state(cfg)
     noise = np.zeros((1, 3))
-    N, dt, steps = sample_steps(cfg), cfg.sim.dt, n_steps(cfg)
+    N, dt, steps = sample_steps(cfg), cfg.simulation.dt, n_steps(cfg)
     T = N * dt
     per_draw = steps_per_draw(cfg.disturbance, dt)
-    rand = random_samples(cfg.disturbance, steps, per_draw, cfg.sim.seed)
+    rand = random_samples(cfg.disturbance, steps, per_draw, cfg.simulation.seed)
     x1 = [X[0]]
     t0 = time.perf_counter()
     for k in range(steps // N):

@@ -25,7 +25,7 @@ HORIZON = 1.5
 
 
 def _run(name, T, d):
-    cfg = apply_overrides(get("retuned"), {"sim.duration": HORIZON,
+    cfg = apply_overrides(get("retuned"), {"simulation.duration": HORIZON,
                                            "controller.sample_period": T,
                                            "controller.delay_samples": d})
     return simulate(cfg, name)
@@ -33,7 +33,7 @@ def _run(name, T, d):
 
 def main():
     base = get("retuned")
-    k, what, _ = sampled_law_limit(Scenario.from_config(base), ["sf"])
+    k, what, _ = sampled_law_limit(base, ["sf"])
     eps = base.controller.observer_epsilon
     print(f"retuned preset: fastest loop {what} = {k:g} 1/s, epsilon = {eps:g} s, "
           f"{HORIZON:g} s runs, seed 0\n")

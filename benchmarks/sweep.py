@@ -86,7 +86,7 @@ def first_run_seconds(cache_dir: str | None) -> float:
         env["NUMBA_CACHE_DIR"] = cache_dir
     code = ("from hydroknee.sim.batch import simulate_many; from hydroknee.presets import get;"
             "from hydroknee.scenario import apply_overrides;"
-            "c = apply_overrides(get('retuned'), {'sim.duration': 0.001});"
+            "c = apply_overrides(get('retuned'), {'simulation.duration': 0.001});"
             "simulate_many([c], ['custom'], keep_series=False)")
     t0 = time.perf_counter()
     subprocess.run([PY, "-c", code], check=True, env=env)

@@ -19,11 +19,13 @@ from hydroknee.plant.linkage import geometry
 def make_config(base: Config | None = None, **sections) -> Config:
     """``base`` (default: the paper preset) with fields of its sections replaced.
 
-    ``make_config(plant={"valve_gain": 3e-6}, sim={"duration": 0.1})``.
+    ``make_config(plant={"valve_gain": 3e-6}, simulation={"duration": 0.1})``.
     """
     config = base if base is not None else Config()
     update = {}
     for name, fields in sections.items():
+        if name not in Config.model_fields:
+            raise ValueError(f"no section {name!r}; sections: {', '.join(Config.model_fields)}")
         update[name] = getattr(config, name).model_copy(update=fields)
     return config.model_copy(update=update)
 
@@ -44,7 +46,7 @@ def nominal_config(duration=0.2, dt=1e-5, log_every=100, **sections) -> Config:
         disturbance=DisturbanceParams(scale=0.0),
         controller=ControllerParams(direction_aware_gain=True, k3=3000.0, kd=50.0,
                                     sample_period=0.0),
-        sim=SimParams(duration=duration, dt=dt, log_every=log_every),
+        simulation=SimParams(duration=duration, dt=dt, log_every=log_every),
     )
     return make_config(base, **sections)
 
@@ -55,7 +57,7 @@ def retuned_config(duration=0.2, dt=1e-5, log_every=100, **sections) -> Config:
     base = Config(
         plant=PlantParams(valve_gain=3e-6),
         controller=ControllerParams(direction_aware_gain=True, k3=3000.0, kd=50.0),
-        sim=SimParams(duration=duration, dt=dt, log_every=log_every),
+        simulation=SimParams(duration=duration, dt=dt, log_every=log_every),
     )
     return make_config(base, **sections)
 

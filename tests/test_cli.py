@@ -130,7 +130,7 @@ BAD_INPUTS = [
     # paper gains: k3 = 100 1/s is the fastest loop; no delay, bound kT = 2, refused from
     # 0.6 x 2 = 1.2: T < 1.2 / 100 = 0.012 s; T = 0.03 s gives kT = 3
     ("sample-period-unstable", "args",
-     ["simulate", *SHORT, "--set", "controller.sample_period=0.03", "--set", "sim.dt=1e-5"],
+     ["simulate", *SHORT, "--set", "controller.sample_period=0.03", "--set", "simulation.dt=1e-5"],
      ["controller.sample_period = 0.03", "unstable", "controller.k3 = 100 1/s", "is 3,",
       "< 0.012 s"]),
     # the retuned gains at 10 kHz with one sample of delay (the sampled-data recipe of the
@@ -139,7 +139,7 @@ BAD_INPUTS = [
     ("sample-period-10khz-one-sample-late", "args",
      ["simulate", *SHORT, "--controller", "sf", "--preset", "retuned",
       "--set", "controller.sample_period=1e-4", "--set", "controller.delay_samples=1",
-      "--set", "sim.dt=auto"],
+      "--set", "simulation.dt=auto"],
      ["controller.sample_period = 0.0001", "unstable", "controller.k3 = 6073 1/s",
       "1 sample of delay", "< 9.88e-05 s"]),
     ("sample-period-not-a-multiple", "set", ["controller.sample_period=1.5e-5"],
@@ -158,7 +158,7 @@ BAD_INPUTS = [
     ("dt-zero", "set", ["simulation.dt=0"], ["simulation.dt = 0.0", "> 0 s"]),
     # omega_h = sqrt(beta_e/m (Ab^2/Vb + As^2/Vs)) = sqrt(9e7 * (49e-8/92e-6 + 9e-8/7e-6))
     # = sqrt(9e7 * 1.818323e-2) = 1279.25 rad/s; 0.5 / 1279.25 = 3.9085e-4 s
-    ("dt-too-large", "set", ["sim.dt=1e-3"],
+    ("dt-too-large", "set", ["simulation.dt=1e-3"],
      ["simulation.dt = 0.001", "hydraulic natural frequency", "<= 0.000391 s"]),
     ("dt-longer-than-horizon", "args", ["simulate", "--quiet", "--set", "simulation.dt=3e-4",
                                         "--set", "simulation.duration=1e-4"],
@@ -170,7 +170,7 @@ BAD_INPUTS = [
     # memory of a run of D s at dt = 1e-5 s, log_every = 100: 8 bytes x (1e5 D random
     # samples + 1 + 3 copies x (1e3 D + 2) rows x (14 channels + 1)) = 8 x (145000 D + 91)
     # bytes; 2 GiB at D = (2**28 - 91) / 145000 = 1851.3 s
-    ("duration-too-much-memory", "args", ["simulate", "--set", "sim.duration=1e5"],
+    ("duration-too-much-memory", "args", ["simulate", "--set", "simulation.duration=1e5"],
      ["simulation.duration", "GiB", "<= 1851 s"]),
     ("log-every-zero", "set", ["simulation.log_every=0"], ["simulation.log_every", ">= 1"]),
     ("seed-negative", "args", ["simulate", *SHORT, "--seed", "-1"], ["simulation.seed", ">= 0"]),
@@ -443,7 +443,7 @@ def test_show_prints_a_complete_scenario_that_loads_back(name, tmp_path):
     path = tmp_path / f"{name}.toml"
     path.write_text(res.stdout)
     loaded = load(path)
-    assert loaded.config() == presets.get(name)
+    assert loaded.same_configuration(presets.get(name))
     assert loaded.preset == name
     for key in ("[plant]", "[kinematics]", "[reference]", "[disturbance]", "[controller]",
                 "[initial]", "[simulation]", "[output]", "[validation]", "[kg]", "[m^3]"):
@@ -535,11 +535,21 @@ def test_output_directory_cannot_escape_through_a_symlink(tmp_path):
     assert list(outside.iterdir()) == []
 
 
-def test_aliases_of_config_sections_in_set():
-    res = _run(["scenario", "show", "--set", "sim.duration=0.5", "--set", "linkage.d1=0.06",
-                "--no-comments"])
-    assert res.exit_code == 0, res.output
-    assert "duration = 0.5" in res.stdout and "d1 = 0.06" in res.stdout
+def test_former_section_names_in_set_give_the_same_scenario_with_a_warning():
+    new = _run(["scenario", "show", "--set", "simulation.duration=0.5", "--set",
+                "kinematics.d1=0.06", "--no-comments"])
+    assert new.exit_code == 0, new.output
+    assert "duration = 0.5" in new.stdout and "d1 = 0.06" in new.stdout
+    with pytest.warns(FutureWarning) as caught:
+        old = _run(["scenario", "show", "--set", "sim.duration=0.5", "--set", "linkage.d1=0.06",
+                    "--no-comments"])
+    assert old.exit_code == 0, old.output
+    assert old.stdout == new.stdout
+    texts = [str(w.message) for w in caught]
+    assert any("sim.duration is deprecated" in t and "write simulation.duration" in t
+               for t in texts), texts
+    assert any("linkage.d1 is deprecated" in t and "write kinematics.d1" in t
+               for t in texts), texts
 
 
 def test_set_reaches_a_baselines_sub_table(tmp_path):
@@ -550,7 +560,7 @@ def test_set_reaches_a_baselines_sub_table(tmp_path):
     assert res.exit_code == 0, res.output
     path = tmp_path / "pid.toml"
     path.write_text(res.stdout)
-    cfg = load(path).config()
+    cfg = load(path)
     assert cfg.controller.pid.kp == 30.0
     assert cfg.controller.ladrc.observer_bandwidth == 400.0
     assert cfg.controller.pid.ki == presets.get("retuned-pid").controller.pid.ki
@@ -661,7 +671,7 @@ def test_batch_table_carries_its_scenario_and_provenance(tmp_path):
     assert record["scenario"] == "b.scenario.toml"
     from hydroknee.sim.batch import run_batch
 
-    again = run_batch(load(tmp_path / "b.scenario.toml").config(), "of",
+    again = run_batch(load(tmp_path / "b.scenario.toml"), "of",
                       seeds=record["seeds"], variations=record["variations"])
     rows = table.read_text().splitlines()[1:]
     header = table.read_text().splitlines()[0].split(",")
@@ -683,9 +693,10 @@ def test_ladder_writes_its_table_figure_and_report(tmp_path):
     assert len(metrics["rows"]) == 7 * 6
     assert json.loads((out / "provenance.json").read_text())["command"] == "ladder"
     # a rung's scenario repeats its runs: the top rung is the physical preset itself
-    assert load(out / "rungs" / "7-sampled.toml").config() == \
-        presets.get("physical").model_copy(update={"sim": presets.get("physical").sim
-                                                   .model_copy(update={"duration": 0.05})})
+    assert load(out / "rungs" / "7-sampled.toml").same_configuration(
+        presets.get("physical").model_copy(update={"simulation": presets.get("physical")
+                                                   .simulation.model_copy(
+                                                       update={"duration": 0.05})}))
     for line in ("sf:", "of-noblf:"):
         assert line in res.stdout
 
@@ -745,7 +756,7 @@ def test_compare_writes_its_table_figures_and_report(tmp_path):
     # a controller's scenario repeats its first-seed run
     sc = load(out / "scenarios" / "pid.toml")
     assert sc.controller_name == "pid"
-    again = simulate(sc.config(), seed=3)
+    again = simulate(sc, seed=3)
     assert again.metrics["rms_z1"] == metrics["runs"]["pid"][0]["rms_z1"]
 
 
@@ -763,7 +774,7 @@ def test_compare_runs_every_entry_on_a_table_scenario(tmp_path):
     for name in ("sf", "pid"):
         sc = load(out / "scenarios" / f"{name}.toml")
         assert sc.reference.kind == "table" and sc.reference.file.endswith("synthetic_gait.csv")
-        again = simulate(sc.config(), seed=3)
+        again = simulate(sc, seed=3)
         assert again.metrics["rms_z1"] == metrics["runs"][name][0]["rms_z1"]
     both = _run(["compare", "--quiet", "--scenario", gait, "--preset", "retuned",
                  "--out", str(tmp_path / "c2")])
@@ -861,7 +872,7 @@ def test_readme_sampled_data_recipe_runs_and_tracks_as_the_default():
     metrics = json.loads(res.stdout)
     assert metrics["dt_check"]["error_estimate"] <= 1e-6
     default = simulate(presets.get("retuned").model_copy(update={
-        "sim": presets.get("retuned").sim.model_copy(update={"duration": 2.0})}), "sf")
+        "simulation": presets.get("retuned").simulation.model_copy(update={"duration": 2.0})}), "sf")
     assert default.metrics["rms_z1_settled"] == pytest.approx(7.2e-5, abs=0.05e-5)
     assert metrics["rms_z1_settled"] == pytest.approx(default.metrics["rms_z1_settled"],
                                                       rel=0.01)
@@ -881,11 +892,11 @@ def test_fidelity_recipe_repeats_a_rung_of_the_ladder(tmp_path):
                             "docs", "fidelity.md")).read()
     assert "hydroknee simulate --scenario rungs/3-orifice.toml --controller sf" in doc
     top = presets.get("physical")
-    top = top.model_copy(update={"sim": top.sim.model_copy(update={"duration": 10.0})})
+    top = top.model_copy(update={"simulation": top.simulation.model_copy(update={"duration": 10.0})})
     rung = tmp_path / "rungs" / "3-orifice.toml"
     rung.parent.mkdir()
-    rung.write_text(prov.scenario_text(Scenario.from_config(rung_configs(top)[2],
-                                                            preset="physical"), "rung 3"))
+    rung.write_text(prov.scenario_text(Scenario(**dict(rung_configs(top)[2]),
+                                                preset="physical"), "rung 3"))
     res = _run(["simulate", "--scenario", str(rung), "--controller", "sf", "--quiet"])
     assert res.exit_code == 0, res.output
     assert "GiB" not in res.stderr

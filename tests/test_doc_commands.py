@@ -535,8 +535,8 @@ def _ladder_rung(path: str) -> None:
     base = presets.get("physical")  # the ladder runs the preset's own horizon
     for i, (rung, cfg) in enumerate(zip(RUNGS, rung_configs(base))):
         if f"{i + 1}-{rung.name}.toml" == Path(path).name:
-            sc = Scenario.from_config(cfg, preset="physical",
-                                      description=f"fidelity ladder rung {i + 1}: {rung.name}")
+            sc = Scenario(**dict(cfg), preset="physical",
+                          description=f"fidelity ladder rung {i + 1}: {rung.name}")
             Path(path).parent.mkdir(parents=True, exist_ok=True)
             Path(path).write_text(provenance.scenario_text(
                 sc, f"rung {i + 1} ({rung.name}) of hydroknee ladder --preset physical"))

@@ -183,7 +183,7 @@ def test_an_end_stop_is_the_same_event_at_a_smaller_step_and_for_an_adaptive_sol
         events.append(runner.simulate(sc, controller).metrics["event"])
     assert [ev["type"] for ev in events] == ["end_stop_s"] * 3, events
     sc = load(overrides={**overrides, "simulation.duration": "0.02"})
-    ivp = solve_ivp_sampled(with_controller(sc.config(), controller), method="LSODA",
+    ivp = solve_ivp_sampled(with_controller(sc, controller), method="LSODA",
                             rtol=1e-8)
     assert ivp.event == "end_stop_s"
     times = [ev["time"] for ev in events] + [float(ivp.t[-1])]

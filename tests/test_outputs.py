@@ -166,6 +166,7 @@ MISSING_PARENT = {
     "sweep-run": ["sweep", "run", "{spec}", "--quiet", "--out", "{m}/s.zarr"],
     "sweep-export": ["sweep", "export", "{store}", "--to", "{m}/s.nc"],
     "sweep-report": ["sweep", "report", "{store}", "--out", "{m}/report"],
+    "scenario-upgrade": ["scenario", "upgrade", "{spec}", "--out", "{m}/new.toml"],
 }
 
 #: The options through which a command writes.
@@ -185,7 +186,7 @@ def _writing_commands(group=None, prefix=()):
 
 def test_every_writing_command_is_in_the_missing_parent_table():
     covered = {" ".join(a for a in args[:2] if not a.startswith("-") and "{" not in a)
-               if args[0] in ("sweep", "reference") else args[0]
+               if args[0] in ("sweep", "reference", "scenario") else args[0]
                for args in MISSING_PARENT.values()}
     assert set(_writing_commands()) <= covered, set(_writing_commands()) - covered
 

@@ -21,12 +21,12 @@ def _drive(config, name):
     X = initial_state(cfg)
     steps = n_steps(cfg)
     N = sample_steps(cfg)
-    per_draw = steps_per_draw(cfg.disturbance, cfg.sim.dt)
-    rand = random_samples(cfg.disturbance, steps, per_draw, cfg.sim.seed)
+    per_draw = steps_per_draw(cfg.disturbance, cfg.simulation.dt)
+    rand = random_samples(cfg.disturbance, steps, per_draw, cfg.simulation.seed)
     ctrl = Controller(cfg, name)
     ctrl.reset(0.0)
     for k in range(steps // N):
-        t = (k * N) * cfg.sim.dt  # the kernel's own sample times
+        t = (k * N) * cfg.simulation.dt  # the kernel's own sample times
         u = ctrl.step(t, X[:4])
         assert plant_steps(X, u, p, rand, k * N, N, steps, per_draw) == L.OK
     return X, ctrl
@@ -35,7 +35,7 @@ def _drive(config, name):
 @pytest.mark.parametrize("name, period", [("sf", 1e-5), ("of", 1e-5), ("sf-nodob", 1e-4),
                                           ("of", 1e-4), ("sf-dbi", 1e-4)])
 def test_controller_step_on_the_plant_reproduces_simulate_bit_for_bit(name, period):
-    cfg = apply_overrides(presets.get("retuned"), {"sim.duration": 0.05,
+    cfg = apply_overrides(presets.get("retuned"), {"simulation.duration": 0.05,
                                                    "controller.sample_period": period})
     X, ctrl = _drive(cfg, name)
     # output feedback at 10 kHz is refused by validation ((d + 1) T / eps = 0.39) and
@@ -56,7 +56,7 @@ def test_baseline_step_on_the_plant_reproduces_simulate_bit_for_bit(name):
     """The baselines keep their states in X[C0:C2+1] (the PID's integral, filtered rate
     and last error; the LADRC's observer; the sliding mode's integral): the real-time
     object reproduces the simulator's final state, baseline states included."""
-    cfg = apply_overrides(presets.get("retuned"), {"sim.duration": 0.05,
+    cfg = apply_overrides(presets.get("retuned"), {"simulation.duration": 0.05,
                                                    "controller.sample_period": 1e-4,
                                                    "controller.deadband_inverse": True})
     X, ctrl = _drive(cfg, name)
@@ -130,7 +130,7 @@ def test_controller_on_a_table_reference_reproduces_simulate_bit_for_bit():
     gait = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                         "scenarios", "gait", "synthetic_gait.csv")
     cfg = apply_overrides(presets.get("retuned"), {
-        "sim.duration": 0.05, "controller.sample_period": 1e-4, "reference.kind": "table",
+        "simulation.duration": 0.05, "controller.sample_period": 1e-4, "reference.kind": "table",
         "reference.file": gait, "reference.angle_column": "knee_flexion",
         "reference.offset": 60.0, "initial.rod_position": -0.06786})
     X, ctrl = _drive(cfg, "sf")

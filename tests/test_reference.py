@@ -85,7 +85,7 @@ def test_the_mechanism_does_not_move_when_the_reference_changes():
     from hydroknee.presets import get
     from hydroknee.scenario import apply_overrides
 
-    short = {"sim.duration": 0.02, "sim.log_every": 1, "controller.barrier": False}
+    short = {"simulation.duration": 0.02, "simulation.log_every": 1, "controller.barrier": False}
     base = simulate(apply_overrides(get("paper"), short), None)
     still = simulate(apply_overrides(get("paper"), {**short, "reference.amplitude": 0.0}), None)
     assert np.all(np.abs(still.series["x1d"] + 0.0375) < 5e-5)
@@ -93,4 +93,4 @@ def test_the_mechanism_does_not_move_when_the_reference_changes():
     assert still.series["x1d"][0] == base.series["x1d"][0]
     from hydroknee.sim.packing import pack
     from hydroknee.sim import layout as L
-    assert pack(still.config)[L.D7] == pack(base.config)[L.D7] == get("paper").linkage.d7
+    assert pack(still.config)[L.D7] == pack(base.config)[L.D7] == get("paper").kinematics.d7

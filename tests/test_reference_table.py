@@ -38,7 +38,7 @@ def _write_sine_table(path, rows_per_period):
 def _table_config(path, **ref):
     sc = load_scenario(overrides={"reference.kind": "table", "reference.file": str(path),
                                   **{f"reference.{k}": v for k, v in ref.items()}})
-    return sc.config()
+    return sc
 
 
 def test_dense_sine_table_reproduces_the_sine_path(tmp_path):
@@ -57,7 +57,7 @@ def test_dense_sine_table_reproduces_the_sine_path(tmp_path):
     h = _write_sine_table(tmp_path / "sine.csv", 200)
     cfg = _table_config(tmp_path / "sine.csv")
     p = pack(cfg)
-    g = geometry(cfg.linkage)
+    g = geometry(cfg.kinematics)
     A, w = PAPER.amplitude, 2 * math.pi
     M4 = A * w ** 4
     e0, e1, e2 = 5 / 384 * h ** 4 * M4, h ** 3 / 24 * M4, 3 / 8 * h ** 2 * M4
@@ -120,7 +120,7 @@ def test_periodic_table_is_continuous_across_the_wrap(smoothing):
 
 def test_the_sine_path_packs_nothing_more():
     """The sine reference's parameter vector is the layout's, with no spline."""
-    p = pack(load_scenario().config())
+    p = pack(load_scenario())
     assert p.shape == (L.N_PARAMS,) and p[L.REF_KIND] == L.REF_SINE
 
 
@@ -224,11 +224,11 @@ def test_flow_check_on_a_table_reference():
 
     path = os.path.join(ROOT, "scenarios", "gait", "gait-physical.toml")
     sc = load_scenario(path)
-    fm = flow_margin(sc.config())
+    fm = flow_margin(sc)
     assert min(fm["extend"]["min_margin"], fm["retract"]["min_margin"]) > 1.0
     assert "plant.supply_pressure" not in [p.key for p in check(sc, "study")]
     half = load_scenario(path, overrides={"plant.rated_flow": sc.plant.rated_flow / 2})
-    assert flow_margin(half.config())["retract"]["min_margin"] == pytest.approx(
+    assert flow_margin(half)["retract"]["min_margin"] == pytest.approx(
         fm["retract"]["min_margin"] / 2, rel=1e-9)
     errs = [p for p in check(half, "study") if p.key == "plant.supply_pressure"]
     assert errs and all(p.severity == "error" and "L/min" in p.reason for p in errs)
@@ -321,9 +321,9 @@ def test_starting_on_the_paper_sine_is_its_x1d0_and_its_rod_speed():
 
     cfg = Config()
     start = InitialState(rod_position="reference", rod_velocity="reference")
-    x0, v0 = initial_rod_state(start, cfg.reference, cfg.linkage)
-    assert x0 == pytest.approx(math.sqrt(0.037) - cfg.linkage.d7, abs=1e-12)
-    g = geometry(cfg.linkage)
+    x0, v0 = initial_rod_state(start, cfg.reference, cfg.kinematics)
+    assert x0 == pytest.approx(math.sqrt(0.037) - cfg.kinematics.d7, abs=1e-12)
+    g = geometry(cfg.kinematics)
     h = 1e-6
     q = knee_reference_series(cfg.reference, np.array([-h, h]))[0]
     speed = (float(rod_position(q[1], g)) - float(rod_position(q[0], g))) / (2 * h)
@@ -331,7 +331,7 @@ def test_starting_on_the_paper_sine_is_its_x1d0_and_its_rod_speed():
     assert v0 > 0.25  # the sine rises at t = 0: 27 deg x 2 pi /s through J ~ 0.056 m/rad
     # a number stays the number, "reference" for one key leaves the other alone
     assert initial_rod_state(InitialState(rod_position=-0.01, rod_velocity="reference"),
-                             cfg.reference, cfg.linkage) == (-0.01, v0)
+                             cfg.reference, cfg.kinematics) == (-0.01, v0)
 
 
 @pytest.mark.parametrize("offset", [60.0, 75.0])
@@ -347,6 +347,6 @@ def test_starting_on_a_table_follows_its_offset(offset, tmp_path):
     cfg = cfg.model_copy(update={"initial": cfg.initial.model_copy(
         update={"rod_position": "reference", "observer": "rod"})})
     first = float(next(line for line in open(GAIT) if line[0].isdigit()).split(",")[1])
-    x1d0 = float(rod_position(math.radians(first + offset), geometry(cfg.linkage)))
+    x1d0 = float(rod_position(math.radians(first + offset), geometry(cfg.kinematics)))
     X = initial_state(cfg)
     assert X[L.XP] == pytest.approx(x1d0, abs=1e-15) and X[L.W1] == X[L.XP]

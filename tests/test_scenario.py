@@ -17,9 +17,10 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from hydroknee import presets
+from hydroknee.params import Config
 from hydroknee.scenario import (SECTIONS, TOP_LEVEL, OutputParams, Problem, Scenario,
-                                ScenarioError, all_keys, coerce, from_preset, load, parse_toml,
-                                resolve)
+                                ScenarioError, ValidationParams, all_keys, coerce, from_preset,
+                                load, parse_toml, resolve)
 from hydroknee.scenario.keys import key_field, leaf_keys, subrecord
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,7 +53,7 @@ _REL = st.lists(_NAME, min_size=1, max_size=3).map("/".join)
 def value_strategy(section: str, name: str, record=None):
     """Values that pass the field's own validation (``record``: of a sub-table such as
     ``[controller.pid]``, default the section's)."""
-    record = SECTIONS[section][1] if record is None else record
+    record = SECTIONS[section] if record is None else record
     info = record.model_fields[name]
     ann = info.annotation
     if ann is bool:
@@ -103,7 +104,7 @@ def scenarios(draw):
     """Field-valid scenarios (not necessarily physically consistent)."""
     data = {"preset": draw(st.sampled_from(presets.PRESETS)),
             "description": draw(st.text(max_size=30))}
-    for sec, (_, record) in SECTIONS.items():
+    for sec, record in SECTIONS.items():
         data[sec] = draw(table_strategy(sec, record))
     out = data["output"]
     ts = out.get("timeseries", OutputParams().timeseries)
@@ -244,7 +245,7 @@ def test_coerce_rejects_what_does_not_fit():
 
 def test_file_overrides_base_and_set_overrides_file():
     sc = load(text='preset = "retuned"\n[plant]\nvalve_gain = 1e-6\nmass = 12\n',
-              overrides={"plant.mass": "11", "sim.seed": "4"})
+              overrides={"plant.mass": "11", "simulation.seed": "4"})
     base = presets.get("retuned")
     assert sc.controller.k3 == base.controller.k3  # from the preset
     assert sc.plant.valve_gain == 1e-6  # from the file
@@ -282,11 +283,15 @@ def test_the_replaced_hold_steps_is_refused_where_it_cannot_be_converted(text, o
         assert word in message, message
 
 
-def test_from_config_and_back():
+def test_a_scenario_is_its_configuration_plus_its_settings():
     for name in presets.PRESETS:
         sc = from_preset(name)
-        assert sc.config() == presets.get(name)
-        assert Scenario.from_config(sc.config(), preset=name) == sc
+        cfg = presets.get(name)
+        assert isinstance(sc, Config) and sc.same_configuration(cfg)
+        assert all(getattr(sc, s) == getattr(cfg, s) for s in Config.model_fields)
+        assert Scenario(**dict(cfg), preset=name) == sc
+        assert (sc.preset, sc.description, sc.output, sc.validation) == (
+            name, "", OutputParams(), ValidationParams())
     assert from_preset("paper").sha256() != from_preset("retuned").sha256()
 
 
@@ -320,11 +325,11 @@ def test_output_paths_are_confined():
 def test_paper_scenario_file_is_the_paper_preset_complete():
     path = ROOT / "scenarios" / "paper.toml"
     raw = tomllib.loads(path.read_text())
-    for sec, (_, record) in SECTIONS.items():
+    for sec, record in SECTIONS.items():
         assert_complete(raw[sec], record, sec)
     assert set(TOP_LEVEL) <= set(raw)
     sc = load(path)
-    assert sc.config() == presets.get("paper")
+    assert sc.same_configuration(presets.get("paper"))
     assert sc.preset == "paper"
 
 
@@ -342,16 +347,16 @@ def test_docs_example_is_complete_and_loads():
     assert blocks, "docs/scenarios.md has no TOML example"
     full = max(blocks, key=len)
     sc = load(text=full)
-    assert sc.config() == presets.get("paper")
+    assert sc.same_configuration(presets.get("paper"))
     raw = tomllib.loads(full)
-    for sec, (_, record) in SECTIONS.items():
+    for sec, record in SECTIONS.items():
         assert_complete(raw[sec], record, sec)
     for block in blocks:  # every example in the documentation is valid
         load(text=block)
 
 
 def test_every_key_is_documented_with_its_unit():
-    for sec, (_, section_record) in SECTIONS.items():
+    for sec, section_record in SECTIONS.items():
         for key, record, name in leaf_keys(section_record, sec):
             info = record.model_fields[name]
             assert info.description, f"{key} has no description"
@@ -456,7 +461,7 @@ def test_set_reaches_config_controller_pid():
     from hydroknee.scenario import apply_overrides
 
     sc = load(preset="retuned-pid", overrides={"controller.pid.kp": "30"})
-    assert sc.config().controller.pid.kp == 30.0
+    assert sc.controller.pid.kp == 30.0
     cfg = apply_overrides(Config(), {"controller.pid.kp": 30, "controller.ladrc.observer_bandwidth": 90})
     assert cfg.controller.pid.kp == 30.0 and cfg.controller.ladrc.observer_bandwidth == 90.0
     assert cfg.controller.pid.ki == Config().controller.pid.ki

@@ -36,7 +36,7 @@ _SCRIPT = textwrap.dedent("""
     from hydroknee.scenario import load
     from hydroknee.sim.closed_loop import exogenous, rod_reference_table
     from hydroknee.sim.packing import pack
-    p = pack(load({path!r}).config())
+    p = pack(load({path!r}))
     t = np.linspace(0.0, 3.3, 3001)
     out = np.array([[*rod_reference_table(x, p), *exogenous(x, p)] for x in t])
     np.save(sys.argv[1], out)
@@ -170,10 +170,10 @@ def test_observer_started_at_the_rod_lets_output_feedback_start_off_zero():
 
     rod = load(RETUNED, overrides={"simulation.duration": 0.05})
     zero = load(RETUNED, overrides={"simulation.duration": 0.05, "initial.observer": "zero"})
-    X = initial_state(rod.config())
+    X = initial_state(rod)
     assert rod.initial.rod_position == "reference" and X[L.XP] < -0.06
     assert X[L.W1] == X[L.XP]
-    assert initial_state(zero.config())[L.W1] == 0.0
-    assert simulate(rod.config(), "of").metrics.get("event") is None
-    ev = simulate(zero.config(), "of").metrics["event"]
+    assert initial_state(zero)[L.W1] == 0.0
+    assert simulate(rod, "of").metrics.get("event") is None
+    ev = simulate(zero, "of").metrics["event"]
     assert ev["type"] == "barrier_violation" and ev["time"] < 1e-3

@@ -407,7 +407,7 @@ def test_ladder_rates_bound_the_step():
     from hydroknee.sim.step import first_candidate
 
     T = sc.controller.sample_period
-    assert T / first_candidate(sc.config()) <= 0.5 / max(rates.values())
+    assert T / first_candidate(sc) <= 0.5 / max(rates.values())
 
 
 def test_friction_regularisation_wider_than_the_stribeck_peak_is_a_warning():
@@ -450,19 +450,19 @@ def test_memory_of_the_automatic_step_is_checked_at_the_step_the_chooser_tries_f
     from hydroknee.validation import MAX_RUN_BYTES, memory_problem
 
     top = presets.get("physical")
-    top = top.model_copy(update={"sim": top.sim.model_copy(update={"duration": 10.0})})
+    top = top.model_copy(update={"simulation": top.simulation.model_copy(update={"duration": 10.0})})
     for rung, cfg in zip(RUNGS, rung_configs(top)):
-        problems = check(Scenario.from_config(cfg, preset="physical"), list(CONTROLLERS))
+        problems = check(cfg, list(CONTROLLERS))
         assert "simulation.duration" not in _keys(problems), (rung.name, problems)
     orifice = rung_configs(top)[2]
-    assert orifice.sim.dt == "auto" and orifice.controller.sample_period == 1e-5
+    assert orifice.simulation.dt == "auto" and orifice.controller.sample_period == 1e-5
     assert first_candidate(orifice) == 1
     assert orifice.disturbance.random_period == 1e-3
-    assert orifice.sim.log_every == 100 and L.N_CHANNELS + 1 == 15 and MAX_RUN_BYTES == 2 ** 31
+    assert orifice.simulation.log_every == 100 and L.N_CHANNELS + 1 == 15 and MAX_RUN_BYTES == 2 ** 31
     limit = (2 ** 28 - 91) / 46000
     assert 5835.5 < limit < 5835.6
     at = lambda duration: memory_problem(orifice.model_copy(update={  # noqa: E731
-        "sim": orifice.sim.model_copy(update={"duration": duration})}))
+        "simulation": orifice.simulation.model_copy(update={"duration": duration})}))
     assert at(limit * (1 - 1e-9)) is None
     problem = at(limit * (1 + 1e-9))
     assert problem.key == "simulation.duration"

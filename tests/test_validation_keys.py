@@ -120,7 +120,7 @@ def test_every_key_a_check_reports_or_a_rate_names_is_a_scenario_key():
                 for p in validation.check(sc, controllers):
                     reported.update((p.key, *p.depends))
                     named.update(_named_keys(f"{p.allowed} {p.reason}"))
-            for _, _, main, keys in analysis.rates.time_scales(sc.config(), "study"):
+            for _, _, main, keys in analysis.rates.time_scales(sc, "study"):
                 named.update((main, *keys))
                 rates += 1
     assert len(reported) > 40 and len(named) > 40 and rates > 200

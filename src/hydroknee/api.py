@@ -32,7 +32,7 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
         ``of-nodob``, ``sf-noblf``, ``of-noblf``) whose switches replace those in
         ``config.controller``; default: use ``config.controller`` as it is.
     seed : int, optional
-        Seed of the random disturbance term; default ``config.sim.seed``.
+        Seed of the random disturbance term; default ``config.simulation.seed``.
     progress : callable, optional
         Called as ``progress(steps_done, steps_total)`` between chunks.
     validate : bool
@@ -47,7 +47,7 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
     Returns
     -------
     RunResult
-        The logged series (every ``config.sim.log_every`` steps and the final state),
+        The logged series (every ``config.simulation.log_every`` steps and the final state),
         the metrics and, when the run left the physical range, the event.
 
     Raises
@@ -71,7 +71,8 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
 
 def _validate(config: Config, strict: bool) -> None:
     """Validate ``config`` for its own controller: raise its errors, warn its warnings."""
-    for problem in _validate_scenario(Scenario.from_config(config), None, strict):
+    for problem in _validate_scenario(
+            config if isinstance(config, Scenario) else Scenario(**dict(config)), None, strict):
         warnings.warn(str(problem), ScenarioWarning, stacklevel=3)
 
 

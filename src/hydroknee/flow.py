@@ -44,9 +44,9 @@ def flow_margin(config: Config, samples: int = 2001, series: bool = False) -> di
     # reference_at reads the reference and the linkage only: pack those alone, so that
     # the controller's, the sampler's or the step's values (absurd ones included, which
     # validation reports) do not enter the margin's arithmetic
-    p = pack(Config(reference=config.reference, linkage=config.linkage))
+    p = pack(Config(reference=config.reference, kinematics=config.kinematics))
     pl, ds = config.plant, config.disturbance
-    period = cycle(config.reference, config.sim.duration)
+    period = cycle(config.reference, config.simulation.duration)
     t = np.linspace(0.0, period, samples)
     v = np.array([reference_at(tt, p)[1] for tt in t])
     a = np.gradient(v, t)

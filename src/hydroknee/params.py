@@ -15,7 +15,10 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+import warnings
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 
 # ---- upper bounds of the physical quantities ---------------------------------------------
@@ -440,23 +443,102 @@ class SimParams(_Record):
         "max_abs_z1_settled) are accumulated [s]")
 
 
+#: The sections' former names, still read (with a ``FutureWarning`` naming the new one)
+#: in scenario files, ``--set`` keys, override dicts and ``Config(...)`` keywords.
+RENAMED_SECTIONS: dict[str, str] = {"linkage": "kinematics", "sim": "simulation"}
+
+
+def warn_renamed(old: str, new: str, stacklevel: int = 3, hint: str = "") -> None:
+    """Issue the ``FutureWarning`` of a key or section given by its former name."""
+    warnings.warn(f"{old} is deprecated: it is read as {new}; write {new} instead{hint}",
+                  FutureWarning, stacklevel=stacklevel + 1)
+
+
 class Config(_Record):
-    """A complete, resolved description of one closed-loop run."""
+    """A complete, resolved description of one closed-loop run.
+
+    Each section is a record; its attribute is its name in scenario files and dotted
+    keys (``config.simulation.dt`` is ``simulation.dt``).
+    """
 
     plant: PlantParams = PlantParams()
-    linkage: LinkageParams = LinkageParams()
+    kinematics: LinkageParams = LinkageParams()
     reference: ReferenceParams = ReferenceParams()
     disturbance: DisturbanceParams = DisturbanceParams()
     controller: ControllerParams = ControllerParams()
     sensor: SensorParams = SensorParams()
     input: InputParams = InputParams()
     initial: InitialState = InitialState()
-    sim: SimParams = SimParams()
+    simulation: SimParams = SimParams()
 
+    @model_validator(mode="before")
+    @classmethod
+    def _renamed_sections(cls, data: Any) -> Any:
+        """``Config(sim=..., linkage=...)``: the former names, with a warning."""
+        if isinstance(data, dict) and any(old in data for old in RENAMED_SECTIONS):
+            data = dict(data)
+            for old, new in RENAMED_SECTIONS.items():
+                if old in data:
+                    if new in data:
+                        raise ValueError(f"give {new} only ({old} is its former name)")
+                    warn_renamed(old, new, stacklevel=5)
+                    data[new] = data.pop(old)
+        return data
 
-#: Config's section names that scenario files (:mod:`hydroknee.scenario`) spell
-#: differently; dotted keys accept either spelling.
-SCENARIO_SECTION_NAMES: dict[str, str] = {"linkage": "kinematics", "sim": "simulation"}
+    @property
+    def sim(self) -> SimParams:
+        """Deprecated: :attr:`simulation`."""
+        warn_renamed("Config.sim", "Config.simulation")
+        return self.simulation
+
+    @property
+    def linkage(self) -> LinkageParams:
+        """Deprecated: :attr:`kinematics`."""
+        warn_renamed("Config.linkage", "Config.kinematics")
+        return self.kinematics
+
+    def model_copy(self, *, update: dict[str, Any] | None = None, deep: bool = False):
+        """A copy with ``update``'s sections replaced (pydantic's ``model_copy``, which
+        does not validate); the former section names are read as the new ones, with a
+        warning, rather than stored beside them as attributes no code reads."""
+        if update and any(old in update for old in RENAMED_SECTIONS):
+            update = dict(update)
+            for old, new in RENAMED_SECTIONS.items():
+                if old in update:
+                    if new in update:
+                        raise ValueError(f"give {new} only ({old} is its former name)")
+                    warn_renamed(f"model_copy(update={{{old!r}: ...}})", repr(new))
+                    update[new] = update.pop(old)
+        return super().model_copy(update=update, deep=deep)
+
+    def same_configuration(self, other: Config) -> bool:
+        """Whether ``other`` describes the same run: equal sections, whatever else a
+        :class:`~hydroknee.scenario.Scenario` holds (its preset, description, output
+        and validation settings)."""
+        return all(getattr(self, s) == getattr(other, s) for s in Config.model_fields)
+
+    def with_controller(self, name: str):
+        """This configuration (or scenario) with the switches of the named controller set.
+
+        Parameters
+        ----------
+        name : str
+            One of :data:`ALL_CONTROLLERS`: the study's (``sf``, ``of``, ``sf-nodob``,
+            ``of-nodob``, ``sf-noblf``, ``of-noblf``), a baseline (``pid``, ``ladrc``,
+            ``smc``, ``sf-dbi``) or ``open-loop``.
+
+        Returns
+        -------
+        Config
+            Of the same type as ``self`` (a :class:`~hydroknee.scenario.Scenario` keeps
+            its preset, description, output and validation settings).
+        """
+        if name not in ALL_CONTROLLERS:
+            raise ValueError(
+                f"unknown controller {name!r}; expected one of {', '.join(ALL_CONTROLLERS)}"
+            )
+        ctrl = self.controller.model_copy(update=ALL_CONTROLLERS[name])
+        return self.model_copy(update={"controller": ctrl})
 
 
 #: The plant quantities of which the controller keeps its own model value:
@@ -511,21 +593,5 @@ ALL_CONTROLLERS: dict[str, dict[str, object]] = {
 }
 
 
-def with_controller(config: Config, name: str) -> Config:
-    """Return ``config`` with the switches of the named controller set.
-
-    Parameters
-    ----------
-    config : Config
-        Base configuration.
-    name : str
-        One of :data:`ALL_CONTROLLERS`: the study's (``sf``, ``of``, ``sf-nodob``,
-        ``of-nodob``, ``sf-noblf``, ``of-noblf``), a baseline (``pid``, ``ladrc``, ``smc``,
-        ``sf-dbi``) or ``open-loop``.
-    """
-    if name not in ALL_CONTROLLERS:
-        raise ValueError(
-            f"unknown controller {name!r}; expected one of {', '.join(ALL_CONTROLLERS)}"
-        )
-    ctrl = config.controller.model_copy(update=ALL_CONTROLLERS[name])
-    return config.model_copy(update={"controller": ctrl})
+#: ``with_controller(config, name)``: :meth:`Config.with_controller` as a function.
+with_controller = Config.with_controller

@@ -87,14 +87,14 @@ PRESET_OVERRIDES: dict[str, dict[str, object]] = {
         # 1 um position encoder (velocity by difference for state feedback) and 10 kPa RMS
         # pressure noise
         "controller.sample_period": 1e-3,
-        "sim.dt": "auto",
+        "simulation.dt": "auto",
         # the random disturbance is drawn once per control period: a period of its own,
         # independent of the automatic step, and a whole multiple of every candidate
         # step T/N (the default 1e-5 s is a multiple of none of them here)
         "disturbance.random_period": 1e-3,
         # ten counts of the encoder: the step-doubling estimate cannot fall below one count,
         # which a one-count difference between the runs at dt and dt/2 already makes
-        "sim.tolerance": 1e-5,
+        "simulation.tolerance": 1e-5,
         "sensor.position_resolution": 1e-6,
         "sensor.pressure_noise": 1e4,
         "sensor.velocity": "difference",

@@ -15,7 +15,7 @@ import json
 import platform
 
 from . import __version__
-from .scenario import SCENARIO_FILE, Scenario
+from .scenario import SCENARIO_FILE, SCHEMA_VERSION, Scenario
 
 
 def environment() -> dict:
@@ -29,7 +29,8 @@ def environment() -> dict:
 
 def record(scenario: Scenario, command: str, controllers: list[str], *,
            scenario_file: str = SCENARIO_FILE, repeat: str | None = None, **extra) -> dict:
-    """The ``provenance.json`` record of an output.
+    """The ``provenance.json`` record of an output; ``scenario_schema_version`` is the
+    layout of the scenario file written with it (:data:`hydroknee.scenario.SCHEMA_VERSION`).
 
     Parameters
     ----------
@@ -59,6 +60,7 @@ def record(scenario: Scenario, command: str, controllers: list[str], *,
         "controllers": list(controllers),
         "seed": scenario.simulation.seed,
         "scenario": scenario_file,
+        "scenario_schema_version": SCHEMA_VERSION,
         "scenario_sha256": scenario.sha256(),
         **table,
         **extra,

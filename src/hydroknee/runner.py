@@ -134,7 +134,7 @@ def simulate(scenario: Scenario, controller: str | None = None, *,
                                   "the name of the run's figure (--plot); choose another")
     name = scenario.controller_name
     # validated above (validate), or by the caller
-    result = run(scenario.config(), None if name == "custom" else name, progress=progress)
+    result = run(scenario, None if name == "custom" else name, progress=progress)
     if final is not None:
         write_run(result, scenario, final, force=force, root=out, formats=formats)
     if files is not None:
@@ -259,7 +259,7 @@ def reproduce(scenario: Scenario, out: str | os.PathLike = "results", *, force: 
         PROVENANCE_FILE: prov.to_json(prov.record(scenario, "reproduce", list(CONTROLLERS),
                                                   compare=compare)),
     }
-    summary = run(final, preset=scenario.preset, config=scenario.config(), seed=None,
+    summary = run(final, preset=scenario.preset, config=scenario, seed=None,
                   compare=compare, force=force, progress=progress, extra_files=extra,
                   root=out, pdf=pdf)
     return summary
@@ -401,13 +401,13 @@ def batch(scenario: Scenario, controller: str, *, seeds=(0,), variations=None,
         check_file_writable(path, force)
     if traces is not None:
         check_writable(Path(traces), force)
-    runs = run_batch(scenario.config(), controller, seeds=seeds, variations=variations,
+    runs = run_batch(scenario, controller, seeds=seeds, variations=variations,
                      keep_series=traces is not None, threads=threads, progress=progress)
     if files is not None:
         record = prov.record(
             scenario, "batch", [controller], scenario_file=files["scenario"].name,
             repeat=("hydroknee.sim.batch.run_batch(hydroknee.scenario.load("
-                    f"'{files['scenario'].name}').config(), '{controller}', "
+                    f"'{files['scenario'].name}'), '{controller}', "
                     "seeds=<seeds>, variations=<variations>)"),
             seeds=seeds, variations=variations, table=files["table"].name)
         note = ("hydroknee batch runs this scenario for every seed and variation listed in "

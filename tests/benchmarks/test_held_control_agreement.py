@@ -17,12 +17,12 @@ from hydroknee.scenario import apply_overrides  # noqa: E402
 
 
 def _retuned(horizon):
-    return apply_overrides(bench._config(horizon), {"sim.log_every": 1})
+    return apply_overrides(bench._config(horizon), {"simulation.log_every": 1})
 
 
 def test_sampled_data_reference_agrees_and_shows_the_start_at_rest():
     moving = bench._nominal(0.002, hold=True, x2_0=-0.01)
-    assert moving.controller.sample_period == moving.sim.dt
+    assert moving.controller.sample_period == moving.simulation.dt
     _, x1 = bench.sampled_data_ivp(moving)
     assert np.abs(simulate(moving).series["x1"] - x1).max() < 1e-10
     rest = bench._nominal(0.002, hold=True)

@@ -176,7 +176,7 @@ def _pid_on_saturated_integrator(anti_windup):
     the reference for 2 s, then a hold of the reference there: the rod saturates for
     about 2.3 s."""
     cfg = apply_overrides(with_controller(presets.get("paper"), "pid"), {
-        "plant.command_limit": 0.5, "controller.sample_period": 1e-3, "sim.dt": 1e-3,
+        "plant.command_limit": 0.5, "controller.sample_period": 1e-3, "simulation.dt": 1e-3,
         "controller.pid.kp": 20.0, "controller.pid.ki": 100.0, "controller.pid.kd": 0.0,
         "controller.pid.anti_windup": anti_windup})
     p = pack(cfg)

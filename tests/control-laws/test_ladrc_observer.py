@@ -96,8 +96,8 @@ def physical_signals():
     base = presets.get("physical-ladrc")
     T = base.controller.sample_period
     dt = 1e-5
-    cfg = apply_overrides(base, {"sim.dt": dt, "sim.log_every": int(round(T / dt)),
-                                 "sim.duration": 2.0})
+    cfg = apply_overrides(base, {"simulation.dt": dt, "simulation.log_every": int(round(T / dt)),
+                                 "simulation.duration": 2.0})
     r = simulate(cfg)
     assert r.metrics["event"] is None
     p = pack(r.config)
@@ -152,7 +152,7 @@ def test_the_law_commands_on_the_corrected_estimate():
     pyadrc = pytest.importorskip("pyadrc")
     cfg = apply_overrides(with_controller(presets.get("physical"), "ladrc"), {
         "controller.deadband_inverse": False, "controller.ladrc.acceleration_feedforward": 1e-3,
-        "sim.dt": 1e-5})
+        "simulation.dt": 1e-5})
     p = pack(cfg)
     T = cfg.controller.sample_period
     lad = cfg.controller.ladrc

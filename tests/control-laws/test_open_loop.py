@@ -54,7 +54,7 @@ def test_open_loop_run_applies_the_signal_without_feedback():
     barrier event stops the run although |z1| exceeds kb."""
     cfg = apply_overrides(get("paper"), {
         "controller.open_loop": True, "input.kind": "step", "input.amplitude": 3.0,
-        "input.start_time": 0.02, "sim.duration": 0.25, "sim.log_every": 10,
+        "input.start_time": 0.02, "simulation.duration": 0.25, "simulation.log_every": 10,
         "initial.rod_position": -0.06})
     r = simulate(cfg)
     s = r.series

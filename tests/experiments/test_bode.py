@@ -84,10 +84,10 @@ def test_centring_offset_balances_the_mean_flow():
 
 def test_chirp_config_is_an_open_loop_experiment():
     cfg = chirp_config(get("physical"), f0=5.0, f1=300.0)
-    assert cfg.controller.open_loop and cfg.controller.sample_period == cfg.sim.dt
+    assert cfg.controller.open_loop and cfg.controller.sample_period == cfg.simulation.dt
     assert cfg.disturbance.scale == 0.0
     assert cfg.input.kind == "chirp" and cfg.input.frequency_end == 300.0
-    assert 1.0 / (cfg.sim.log_every * cfg.sim.dt) >= 20 * 300.0
+    assert 1.0 / (cfg.simulation.log_every * cfg.simulation.dt) >= 20 * 300.0
 
 
 def test_the_chirp_step_is_chosen_at_the_chirps_own_start():
@@ -102,9 +102,9 @@ def test_the_chirp_step_is_chosen_at_the_chirps_own_start():
     from hydroknee.validation import check
 
     root = __import__("pathlib").Path(__file__).resolve().parents[2]
-    gait = load(root / "scenarios" / "gait" / "gait-physical.toml").config()
+    gait = load(root / "scenarios" / "gait" / "gait-physical.toml")
     cfg = chirp_config(gait)
-    errors = [p for p in check(Scenario.from_config(cfg)) if p.severity == "error"]
+    errors = [p for p in check(cfg) if p.severity == "error"]
     assert errors == [], [str(p) for p in errors]
     assert cfg.initial.rod_position != gait.initial.rod_position
-    assert chirp_config(get("physical")).sim.dt == 1.5625e-05
+    assert chirp_config(get("physical")).simulation.dt == 1.5625e-05

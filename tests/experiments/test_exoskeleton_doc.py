@@ -56,7 +56,7 @@ def _row(preset: str, name: str, m: dict) -> str:
 
 
 def test_gait_runs_table_is_that_of_a_fresh_run():
-    configs = [with_controller(load(os.path.join(GAIT, f"gait-{preset}.toml")).config(), c)
+    configs = [with_controller(load(os.path.join(GAIT, f"gait-{preset}.toml")), c)
                for preset, c in RUNS]
     results = simulate_many(configs, [c for _, c in RUNS], keep_series=False)
     lines = ["| preset | controller | RMS z1 after 1 s [mm] | max abs z1 after 1 s [mm] | "

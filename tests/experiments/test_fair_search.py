@@ -99,7 +99,7 @@ def test_tuned_presets_are_the_recorded_best_points(plant):
         cfg = presets.get(f"{plant}-{name}")
         obj = FairObjective(plant, name, search["duration"], tuple(search["seeds"]))
         expected = obj.config(obj.overrides(best["x"]))
-        got = with_controller(apply_overrides(cfg, {"sim.duration": search["duration"]}),
+        got = with_controller(apply_overrides(cfg, {"simulation.duration": search["duration"]}),
                               name)
         assert got == expected, name
         # and the preset alone (no --controller) is that controller
@@ -184,7 +184,7 @@ def test_the_heldout_draws_are_model_errors_for_every_controller(plant):
         configs = [plan.config(i) for c in range(plan.n_chunks) for i in plan.indices(c)]
         for cfg in configs:
             # the kernel's own parameter vector, at a fixed step (physical's is "auto")
-            p = pack(apply_overrides(cfg, {"sim.dt": cfg.controller.sample_period / 10}))
+            p = pack(apply_overrides(cfg, {"simulation.dt": cfg.controller.sample_period / 10}))
             assert p[L.M_CTRL] == nominal.plant.mass
             assert p[L.BETA_CTRL] == nominal.plant.bulk_modulus
             assert p[L.B_UP_CTRL] == nominal.plant.deadband_upper

@@ -2,6 +2,7 @@
 agrees with the CSVs it sits beside."""
 
 import json
+import tomllib
 
 import numpy as np
 import pytest
@@ -33,6 +34,18 @@ def test_every_output_file_exists(study):
     for name in ("metrics.json", "report.md", "scenario.toml", "provenance.json"):
         assert (out / name).is_file()
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]
+    # the stored results name the layout their scenario is written in, and the
+    # configuration in metrics.json is that scenario's, section for section
+    assert tomllib.loads((out / "scenario.toml").read_text())["schema_version"] == 2
+    assert json.loads((out / "provenance.json").read_text())["scenario_schema_version"] == 2
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["schema_version"] == 2
+    written = scenario.load(out / "scenario.toml")
+    assert metrics["config"] == written.model_dump(mode="json", include=set(
+        metrics["config"]))
+    assert set(metrics["config"]) == {"plant", "kinematics", "reference", "disturbance",
+                                      "controller", "sensor", "input", "initial",
+                                      "simulation"}
 
 
 def test_metrics_json_agrees_with_the_csvs(study):

@@ -354,7 +354,7 @@ def test_physical_search_is_recorded_and_is_the_preset(tmp_path):
     assert record.bounds_log10 == {k: list(v) for k, v in search.PHYSICAL_BOUNDS.items()}
     # the preset is the search's best, its automatic plant step included (the search
     # ran with it)
-    assert record.best["overrides"]["sim.dt"] == "auto"
+    assert record.best["overrides"]["simulation.dt"] == "auto"
     # the record predates disturbance.random_period (it drew the random term once per
     # automatic step); the preset draws it once per control period, the only key added.
     # The record's start is the number x1d(0), which the preset now names "reference"
@@ -380,7 +380,7 @@ def test_the_physical_preset_starts_the_rod_at_the_reference():
 
     cfg = presets.get("physical")
     assert cfg.initial.rod_position == "reference"
-    g = geometry(cfg.linkage)
+    g = geometry(cfg.kinematics)
     q2 = cfg.reference.mean_angle - g.q_offset  # sin(0) = 0: qd(0) is the mean angle
     length = math.sqrt(g.d5 ** 2 + g.d6 ** 2 - 2.0 * g.d5 * g.d6 * math.cos(q2))
     assert initial_state(cfg)[L.XP] == pytest.approx(length - g.d7, abs=1e-12)

@@ -17,7 +17,7 @@ from hydroknee.presets import get  # noqa: E402
 from hydroknee.scenario import apply_overrides  # noqa: E402
 
 #: Continuous control and the random term at its mean: the loop python-control integrates.
-COMPARED = {"sim.duration": 0.05, "disturbance.random": False, "controller.sample_period": 0.0}
+COMPARED = {"simulation.duration": 0.05, "disturbance.random": False, "controller.sample_period": 0.0}
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +29,7 @@ def config():
 
 def _interconnected_response(config):
     system, x0 = closed_loop_system(config)
-    T = np.arange(round(config.sim.duration / 1e-5) + 1) * 1e-5
+    T = np.arange(round(config.simulation.duration / 1e-5) + 1) * 1e-5
     d = config.disturbance
     fd, fe = disturbances(T, 0.5, d.scale, d.frequency, d.fd_sin, d.fd_cos, d.fd_random,
                           d.fd_const, d.fe_sin, d.fe_cos, d.fe_const)
@@ -49,7 +49,7 @@ def test_interconnection_matches_the_compiled_kernel(config, case):
     cfg = config if case == "retuned" else apply_overrides(nominal_config(), COMPARED)
     resp = _interconnected_response(cfg)
     kernel = simulate(cfg, "sf")
-    half = simulate(apply_overrides(cfg, {"sim.dt": 5e-6, "sim.log_every": 200}), "sf")
+    half = simulate(apply_overrides(cfg, {"simulation.dt": 5e-6, "simulation.log_every": 200}), "sf")
     np.testing.assert_allclose(half.series["t"], kernel.series["t"], atol=1e-15)
     u = kernel.series["u"]
     b = cfg.plant.deadband_upper
@@ -82,7 +82,7 @@ def test_controller_output_is_the_control_law(config):
     ctrl = controller_system(config)
     xc = np.zeros(ctrl.nstates)
     u = ctrl.output(0.0, xc, [0.0, 0.0, 3e6, 7e6])
-    kernel = simulate(apply_overrides(config, {"sim.log_every": 1}), "sf")
+    kernel = simulate(apply_overrides(config, {"simulation.log_every": 1}), "sf")
     assert u[0] == pytest.approx(kernel.series["u"][0], rel=1e-12)
     assert abs(u[0]) > config.plant.deadband_upper  # the first command opens the valve
 
@@ -92,7 +92,7 @@ def test_controller_output_is_the_control_law(config):
 #: Every built-in law on the retuned plant, sampled at 10 kHz: the baselines with the
 #: fair tuning's gains, the backstepping laws of the study, and the open-loop controller
 #: driven by a sine.
-SAMPLED = {"sampled": {"sim.duration": 0.02, "controller.sample_period": 1e-4}}
+SAMPLED = {"sampled": {"simulation.duration": 0.02, "controller.sample_period": 1e-4}}
 LAWS = [("retuned-pid", None), ("retuned-ladrc", None), ("retuned-smc", None),
         ("retuned-sf-dbi", None)] + [("retuned", c) for c in (
             "sf", "of", "sf-nodob", "of-nodob", "sf-noblf", "of-noblf", "open-loop")]
@@ -102,7 +102,7 @@ def _sampled_config(preset, controller):
     from hydroknee.params import with_controller
 
     cfg = get(preset) if controller is None else with_controller(get(preset), controller)
-    over = {**SAMPLED["sampled"], "sim.log_every": 10}  # one row per sample
+    over = {**SAMPLED["sampled"], "simulation.log_every": 10}  # one row per sample
     if controller == "open-loop":
         over.update({"input.kind": "sine", "input.amplitude": 4.0, "input.frequency": 200.0})
     return apply_overrides(cfg, over)

@@ -28,7 +28,7 @@ def _sealed(clamp, **extra):
         "disturbance.fe_const": 0.0, "disturbance.frequency": 5.0,
         "initial.pressure_b": 0.5e6, "initial.pressure_s": 0.5e6 * 7.0 / 3.0,
         "controller.open_loop": True, "input.kind": "constant", "input.offset": 0.0,
-        "sim.duration": 0.4, "sim.log_every": 10, **extra})
+        "simulation.duration": 0.4, "simulation.log_every": 10, **extra})
 
 
 def test_sealed_chamber_follows_mass_conservation_and_never_crosses_the_floor():

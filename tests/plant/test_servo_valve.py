@@ -90,7 +90,7 @@ def _open_loop_config(u, x0, **extra):
         "plant.laminar_pressure": 1e4, "plant.internal_leakage": 0.0,
         "plant.external_leakage": 0.0, "disturbance.scale": 0.0,
         "controller.open_loop": True, "input.kind": "constant", "input.offset": u,
-        "initial.rod_position": x0, "sim.duration": 0.05, "sim.log_every": 10, **extra})
+        "initial.rod_position": x0, "simulation.duration": 0.05, "simulation.log_every": 10, **extra})
 
 
 @pytest.mark.parametrize("u, x0", [(10.0, -0.07), (-10.0, 0.015)])
@@ -173,7 +173,7 @@ def test_spool_step_response_is_the_second_order_closed_form(zeta):
     (overdamped); RK4 at dt = 1e-5 s with w = 2 pi 100 Hz is exact to ~1e-9 V."""
     f = 100.0
     cfg = apply_overrides(Config(), {"plant.spool_bandwidth": f, "plant.spool_damping": zeta,
-                                     "disturbance.scale": 0.0, "sim.duration": 0.03,
+                                     "disturbance.scale": 0.0, "simulation.duration": 0.03,
                                      "plant.deadband_upper": 20.0, "plant.deadband_lower": 20.0})
     p = pack(cfg)
     X = initial_state(cfg)

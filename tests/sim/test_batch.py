@@ -16,7 +16,7 @@ from hydroknee.sim.batch import jobs, run_batch, simulate_many
 
 @pytest.fixture(scope="module")
 def base():
-    return apply_overrides(get("retuned"), {"sim.duration": 0.05})
+    return apply_overrides(get("retuned"), {"simulation.duration": 0.05})
 
 
 def test_jobs_are_variations_times_seeds():
@@ -28,7 +28,7 @@ def test_jobs_are_variations_times_seeds():
 @pytest.mark.parametrize("threads", [1, 2])
 def test_batch_runs_equal_single_runs_exactly(base, threads):
     variations = [{}, {"plant.valve_gain": 2e-6}, {"controller.rbf_nodes": 5,
-                                                   "sim.duration": 0.03}]
+                                                   "simulation.duration": 0.03}]
     runs = run_batch(base, "of", seeds=[0, 7], variations=variations, keep_series=True,
                      threads=threads, chunk=3)
     assert len(runs) == 6
@@ -50,15 +50,15 @@ def test_batch_keeps_events_per_run(base):
 
 
 def test_simulate_many_mixed_configurations(base):
-    configs = [apply_overrides(base, {"sim.duration": d}) for d in (0.01, 0.04, 0.02)]
+    configs = [apply_overrides(base, {"simulation.duration": d}) for d in (0.01, 0.04, 0.02)]
     results = simulate_many(configs, ["sf", "sf", "sf"])
     assert [r.metrics["steps"] for r in results] == [1000, 4000, 2000]
 
 
 @pytest.mark.parametrize("k", [7, 100])
 def test_decimated_log_is_every_kth_row_of_the_full_log(base, k):
-    full = simulate(apply_overrides(base, {"sim.log_every": 1}), "sf")
-    dec = simulate(apply_overrides(base, {"sim.log_every": k}), "sf")
+    full = simulate(apply_overrides(base, {"simulation.log_every": 1}), "sf")
+    dec = simulate(apply_overrides(base, {"simulation.log_every": k}), "sf")
     n = len(full.series["t"])
     for key in full.series:
         assert np.array_equal(dec.series[key][:-1], full.series[key][:-1][::k]), key
@@ -73,7 +73,7 @@ def test_a_process_forked_after_a_parallel_batch_still_runs():
         from hydroknee.presets import get
         from hydroknee.scenario import apply_overrides
         from hydroknee.sim.batch import run_batch
-        cfg = apply_overrides(get("retuned"), {"sim.duration": 0.01})
+        cfg = apply_overrides(get("retuned"), {"simulation.duration": 0.01})
         first = run_batch(cfg, "sf", seeds=range(4))[1].metrics
 
         def again(seed):
@@ -97,7 +97,7 @@ def test_a_run_without_an_automatic_step_is_recorded_not_raised():
 
     from hydroknee.params import with_controller
 
-    base = apply_overrides(get("physical"), {"sim.duration": 0.2})
+    base = apply_overrides(get("physical"), {"simulation.duration": 0.2})
     pid, sf = with_controller(base, "pid"), with_controller(base, "sf")
     bad = apply_overrides(pid, {"simulation.tolerance": 1e-15})
     with pytest.raises(StepError, match="no plant step"):

@@ -185,7 +185,7 @@ def test_series_layout_and_log_times(nominal):
                                rtol=0, atol=1e-15)
     assert not r.stopped_early and r.metrics["event"] is None
     assert r.metrics["steps"] == 105
-    geom = geometry(cfg.linkage)
+    geom = geometry(cfg.kinematics)
     np.testing.assert_allclose(r.series["q"], knee_angle(r.series["x1"], geom), rtol=1e-14)
     np.testing.assert_allclose(r.series["z1"], r.series["x1"] - r.series["x1d"], atol=1e-17)
     assert r.series["qd"][0] == pytest.approx(math.pi / 2)
@@ -217,8 +217,8 @@ def test_same_seed_same_run_different_seed_different_run(retuned):
     assert a.metrics == b.metrics
     assert not np.array_equal(a.series["f_total"], c.series["f_total"])
     assert not np.array_equal(a.series["x1"], c.series["x1"])
-    # the seed argument and config.sim.seed are the same thing
-    d = simulate(cfg.model_copy(update={"sim": cfg.sim.model_copy(update={"seed": 11})}), "of")
+    # the seed argument and config.simulation.seed are the same thing
+    d = simulate(cfg.model_copy(update={"simulation": cfg.simulation.model_copy(update={"seed": 11})}), "of")
     assert np.array_equal(a.series["x1"], d.series["x1"])
 
 
@@ -360,7 +360,7 @@ def test_barrier_output_feedback_keeps_bound_where_quadratic_law_does_not(retune
     ev = quad.metrics["event"]
     assert ev is not None and ev["type"] == "end_stop_s"
     assert 0.0 < quad.metrics["first_violation_time"] <= ev["time"]
-    travel = abs(ev["state"]["rod_velocity"]) * 2 * cfg.sim.dt
+    travel = abs(ev["state"]["rod_velocity"]) * 2 * cfg.simulation.dt
     bound = X_MAX - travel - (X1D0 + DX1D_MAX * ev["time"])
     assert bound > KB
     assert quad.metrics["max_abs_z1"] >= bound
@@ -377,7 +377,7 @@ def assert_series_ends_at_event(r):
     assert r.final_state[L.XP] == ev["state"]["rod_position"]
     # the metrics count the start state of the step that failed (valid, but not
     # integrated from), so the reported simulated time can exceed the event time by dt
-    dt = r.config.sim.dt
+    dt = r.config.simulation.dt
     assert ev["time"] - 1e-12 <= r.metrics["simulated_time"] <= ev["time"] + dt + 1e-12
     for k in ("x1", "x2", "Pb", "Ps", "z1"):
         assert np.all(np.isfinite(r.series[k][:-1])), k
@@ -393,7 +393,7 @@ def assert_event_is_where_the_rod_went(r, limit):
       range (widened by the largest velocity change over a step), which brackets
       the event time."""
     ev = r.metrics["event"]
-    dt = r.config.sim.dt
+    dt = r.config.simulation.dt
     x, v = r.series["x1"], r.series["x2"]
     assert np.all(np.sign(v) == np.sign(v[0]))  # the rod moves one way until the event
     dv = np.abs(np.diff(v)).max()

@@ -21,7 +21,7 @@ from hydroknee.sim.packing import initial_state, pack
 
 #: The physical preset's plant, the rod started mid-stroke, the disturbance on, the plant
 #: step 1e-5 s.
-PLANT = apply_overrides(get("physical"), {"initial.rod_position": -0.026, "sim.dt": 1e-5})
+PLANT = apply_overrides(get("physical"), {"initial.rod_position": -0.026, "simulation.dt": 1e-5})
 P = pack(PLANT)
 LO, HI = PLANT.plant.min_pressure, relief_pressure(PLANT.plant)
 
@@ -70,12 +70,12 @@ def test_logged_valve_command_is_saturated_and_the_time_counted():
     """A law that asks for more than 10 V (the retuned gains on the paper's valve with
     a 10 V limit need 65 V): the logged u exceeds the limit, u_valve never does, and the
     saturation time is the time |u_valve before the clip| > 10 V."""
-    cfg = apply_overrides(get("retuned"), {"plant.command_limit": 10.0, "sim.duration": 0.3,
-                                          "sim.log_every": 1})
+    cfg = apply_overrides(get("retuned"), {"plant.command_limit": 10.0, "simulation.duration": 0.3,
+                                          "simulation.log_every": 1})
     r = simulate(cfg, "sf")
     s = r.series
     assert np.max(np.abs(s["u"])) > 10.0
     assert np.max(np.abs(s["u_valve"])) <= 10.0
-    sat = np.sum(np.abs(s["u"][:-1]) > 10.0) * cfg.sim.dt  # no delay: u_valve = u
+    sat = np.sum(np.abs(s["u"][:-1]) > 10.0) * cfg.simulation.dt  # no delay: u_valve = u
     assert sat > 0.0
     assert r.metrics["saturation_time"] == pytest.approx(sat, rel=1e-9)

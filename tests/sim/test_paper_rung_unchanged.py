@@ -49,7 +49,7 @@ from hydroknee.sim import layout as L
 #: another, where its series, metrics and states were bit-identical to this code's.
 RECORDED = {
     "paper-sf": (
-        ("paper", "sf", {"sim.duration": 0.3}),
+        ("paper", "sf", {"simulation.duration": 0.3}),
         {"rms_z1": "0x1.fcd1026743c14p-7", "max_abs_u": "0x1.3fbed3fac6f34p-2"},
         {"XP": "0x1.2182c992790d2p-12", "PB": "0x1.ce802c349b0b4p+20",
          "ZHAT": "-0x1.a894adac8fcf0p+2", "W2": "0x0.0p+0"},
@@ -57,7 +57,7 @@ RECORDED = {
          "Ps": "0x1.49f06dcdd8d6bp+22", "u": "0x1.8751ecb4b40dap-5",
          "u_valve": "0x1.8751ecb4b40dap-5", "z1": "0x1.fe7786526bab4p-7"}),
     "retuned-of": (
-        ("retuned", "of", {"sim.duration": 0.5}),
+        ("retuned", "of", {"simulation.duration": 0.5}),
         {"rms_z1": "0x1.d5ec94823ca0ep-7", "max_abs_u": "0x1.dc0c1d66cbf4dp+4"},
         {"XP": "-0x1.2835beeb5c4d7p-5", "PB": "0x1.11886117b2b0ap+20",
          "ZHAT": "0x1.8f40d4203cf72p+2", "W2": "-0x1.2092ab3529970p-14"},
@@ -65,7 +65,7 @@ RECORDED = {
          "Ps": "0x1.2e86e41ecf602p+22", "u": "0x1.4d1366fd5d8b4p+4",
          "u_valve": "0x1.4d1366fd5d8b4p+4", "z1": "0x1.d70c29decce7fp-7"}),
     "retuned-sf-noblf-continuous": (
-        ("retuned", "sf-noblf", {"sim.duration": 0.3, "controller.sample_period": 0.0}),
+        ("retuned", "sf-noblf", {"simulation.duration": 0.3, "controller.sample_period": 0.0}),
         {"rms_z1": "0x1.2fbdffc034b55p-6", "max_abs_u": "0x1.3d41699d55f89p+5"},
         {"XP": "0x1.63dee57b6de94p-7", "PB": "0x1.c4096d6ffc25dp+20",
          "ZHAT": "-0x1.0c9759e447aedp+1", "W2": "0x0.0p+0"},
@@ -73,7 +73,7 @@ RECORDED = {
          "Ps": "0x1.471250efde82cp+22", "u": "0x1.15c0e6887ec9bp+4",
          "u_valve": "0x1.15c0e6887ec9bp+4", "z1": "0x1.30481406e61c0p-6"}),
     "retuned-of-10khz-delay-noise": (
-        ("retuned", "of", {"sim.duration": 0.5, "controller.sample_period": 1e-4,
+        ("retuned", "of", {"simulation.duration": 0.5, "controller.sample_period": 1e-4,
                            "controller.delay_samples": 1, "sensor.position_noise": 1e-6,
                            "sensor.pressure_noise": 1e4}),
         {"rms_z1": "0x1.46e09d0ebdff2p-6", "max_abs_u": "0x1.ec344be0e4cc3p+14"},
@@ -83,7 +83,7 @@ RECORDED = {
          "Ps": "0x1.287b829641ae8p+28", "u": "0x1.519b82389082bp+11",
          "u_valve": "0x1.2559dd6e6cc64p+11", "z1": "0x1.49b8e9d644d66p-6"}),
     "calibrated-of-nodob": (
-        ("calibrated", "of-nodob", {"sim.duration": 0.5}),
+        ("calibrated", "of-nodob", {"simulation.duration": 0.5}),
         {"rms_z1": "0x1.11ca4f45cd158p-6", "max_abs_u": "0x1.c557d7659c3bbp+0"},
         {"XP": "0x1.11a4a7672b2a4p-19", "PB": "0x1.6941e986381afp+21",
          "ZHAT": "0x0.0p+0", "W2": "-0x1.1b4c8ce6e2852p-22"},
@@ -156,7 +156,7 @@ def test_identity_settings_of_the_new_kernels_take_the_paper_branch():
     """The retuned state-feedback loop (pressures 0.8-14 MPa over this run) with a
     command limit of 1 kV, the pressure clamp at [0, 1 GPa] and zero friction: the same
     bits as with the keys at their paper defaults."""
-    base = apply_overrides(get("retuned"), {"sim.duration": 0.4, "sim.log_every": 10})
+    base = apply_overrides(get("retuned"), {"simulation.duration": 0.4, "simulation.log_every": 10})
     a = simulate(base, "sf")
     b = simulate(apply_overrides(base, {
         "plant.command_limit": 1e3, "plant.pressure_clamp": True, "plant.min_pressure": 0.0,

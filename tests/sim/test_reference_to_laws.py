@@ -57,8 +57,8 @@ def tables(tmp_path_factory):
 def _runs(preset, controller, tables):
     """The sine run at ``FREQ`` and the runs on the tables. The tables' configurations
     keep the preset's ``reference.frequency`` (1 Hz), which a table does not read."""
-    base = apply_overrides(presets.get(preset), {"sim.duration": DURATION,
-                                                 "sim.log_every": 10})
+    base = apply_overrides(presets.get(preset), {"simulation.duration": DURATION,
+                                                 "simulation.log_every": 10})
     assert base.reference.frequency != FREQ
     sine_cfg = apply_overrides(base, {"reference.frequency": FREQ})
     sine = simulate(sine_cfg, controller)

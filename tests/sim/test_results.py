@@ -91,7 +91,7 @@ def test_series_from_log_adds_knee_angles():
     log = np.zeros((3, L.N_CHANNELS))
     log[:, L.L_T] = [0.0, 0.25, 0.75]
     deg = math.pi / 180
-    geom = geometry(cfg.linkage)
+    geom = geometry(cfg.kinematics)
     log[:, L.L_X1] = rod_position(np.array([90.0, 117.0, 63.0]) * deg, geom)
     log[:, L.L_U] = [1.0, 2.0, 3.0]
     s = series_from_log(log, cfg)
@@ -121,7 +121,7 @@ def test_metrics_from_hand_accumulators():
     assert m["rms_z1_settled"] is None and m["max_abs_z1_settled"] is None
     assert m["first_violation_time"] is None
     assert m["rms_u"] == pytest.approx(3.0) and m["max_abs_u"] == 5.0
-    assert m["steps"] == 4 and m["simulated_time"] == pytest.approx(4 * cfg.sim.dt)
+    assert m["steps"] == 4 and m["simulated_time"] == pytest.approx(4 * cfg.simulation.dt)
     assert m["stopped_early"] is False and m["event"] is None
     # a barrier event with no earlier recorded violation reports the event time
     acc[L.A_EVENT_T] = 3e-5

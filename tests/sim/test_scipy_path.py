@@ -62,7 +62,7 @@ def test_output_feedback_kernel_converges_at_first_order(nominal):
     ref = solve_ivp_closed_loop(cfg, rtol=1e-10)
     errs = []
     for dt in (4e-5, 2e-5, 1e-5):
-        c = cfg.model_copy(update={"sim": cfg.sim.model_copy(
+        c = cfg.model_copy(update={"simulation": cfg.simulation.model_copy(
             update={"dt": dt, "log_every": int(round(1e-3 / dt))})})
         r = simulate(c, "of")
         np.testing.assert_allclose(r.series["t"], ref.series["t"], atol=1e-12)
@@ -104,7 +104,7 @@ def test_event_matches_the_kernel(retuned, make):
     h = 1e-6
     ivp = solve_ivp_closed_loop(cfg, max_step=h)
     assert kernel.metrics["event"]["type"] == ivp.event["type"] == "end_stop_s"
-    t_k, t_s, dt = kernel.metrics["event"]["time"], ivp.event["time"], cfg.sim.dt
+    t_k, t_s, dt = kernel.metrics["event"]["time"], ivp.event["time"], cfg.simulation.dt
     assert t_k < t_s + h and t_s < t_k + dt, (t_k, t_s)
     assert ivp.series["t"][-1] == ivp.event["time"]
     assert ivp.stopped_early
@@ -132,7 +132,7 @@ def test_solver_failure_at_the_barrier_singularity(retuned, make):
     t_star = _failure_time(cfg, 1e-8)
     assert _failure_time(cfg, 1e-10) == pytest.approx(t_star, abs=1e-9)
     for dt in (2e-5, 1e-5, 5e-6):
-        r = simulate(make(cfg, sim={"dt": dt}))
+        r = simulate(make(cfg, simulation={"dt": dt}))
         assert r.metrics["event"]["type"] == "barrier_violation"
         t_k = r.metrics["event"]["time"]
         assert t_k < t_star <= t_k + dt, (dt, t_k, t_star)

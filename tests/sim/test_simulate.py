@@ -15,7 +15,7 @@ from hydroknee.validation import ScenarioWarning
 
 
 def _physical(**overrides):
-    return apply_overrides(get("physical"), {"sim.duration": 0.01, **overrides})
+    return apply_overrides(get("physical"), {"simulation.duration": 0.01, **overrides})
 
 
 def test_a_start_outside_the_linkages_reach_is_a_reach_error():

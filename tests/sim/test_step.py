@@ -15,7 +15,7 @@ from hydroknee.validation import memory_problem
 def _orifice_rung(**sim):
     """Rung 3 of the ladder (the physical preset's orifice valve, T = 1e-5 s, dt auto)."""
     cfg = rung_configs(get("physical"))[2]
-    return cfg.model_copy(update={"sim": cfg.sim.model_copy(update=sim)})
+    return cfg.model_copy(update={"simulation": cfg.simulation.model_copy(update=sim)})
 
 
 def test_the_chosen_step_is_the_first_candidate_the_memory_check_assumed():
@@ -24,7 +24,7 @@ def test_the_chosen_step_is_the_first_candidate_the_memory_check_assumed():
     cfg = _orifice_rung(duration=10.0)
     chosen, report = resolve_step(cfg)
     assert report["substeps"] == first_candidate(cfg) == 1
-    assert chosen.sim.dt == cfg.controller.sample_period
+    assert chosen.simulation.dt == cfg.controller.sample_period
     assert memory_problem(cfg) is None and memory_problem(chosen) is None
 
 
@@ -50,4 +50,4 @@ def test_the_chooser_refuses_to_halve_to_a_step_whose_run_does_not_fit():
     # over the steps: no estimate down to T/1024 falls below 1e-17 m, and 1e-20 m is
     # three orders below that.
     with pytest.raises(StepError, match="no plant step"):
-        resolve_step(apply_overrides(cfg, {"sim.duration": 0.01, "sim.tolerance": 1e-20}))
+        resolve_step(apply_overrides(cfg, {"simulation.duration": 0.01, "simulation.tolerance": 1e-20}))

@@ -43,7 +43,7 @@ def test_run_configuration_is_the_point_applied_to_the_base(small_spec):
     base = plan.spec.base
     for index in itertools.product(*(range(n) for n in plan.shape)):
         controller, overrides, seed = plan.point(index)
-        expected = apply_overrides(base.with_controller(controller).config(),
+        expected = apply_overrides(base.with_controller(controller),
                                    {**overrides, "simulation.seed": seed})
         assert plan.config(index) == expected
     controller, overrides, seed = plan.point((1, 0, 2, 1))

@@ -4,6 +4,7 @@ a single simulation of the run's configuration; labelled dimensions; attrs; resu
 from __future__ import annotations
 
 import json
+import tomllib
 import textwrap
 import math
 
@@ -66,6 +67,9 @@ def test_dataset_is_labelled(small_local):
     assert by == {c: plan.spec.base.with_controller(c).sha256() for c in ("sf", "of")}
     prov = json.loads(ds.attrs["provenance"])
     assert prov["command"] == "sweep" and prov["sweep_sha256"] == plan.spec.sha256()
+    # the layout the base scenario is written in, recorded three ways
+    assert ds.attrs["scenario_schema_version"] == prov["scenario_schema_version"] == 2
+    assert tomllib.loads(ds.attrs["scenario"])["schema_version"] == 2
     # the store holds metrics, not time series
     assert not any(v.startswith("series.") for v in ds.data_vars)
 
@@ -180,7 +184,7 @@ def test_a_point_without_an_automatic_step_is_a_recorded_event(tmp_path):
     assert bool(bad["stopped_early"]) and int(bad["steps"]) == 0
     assert float(bad["simulated_time"]) == 0.0 and math.isnan(float(bad["rms_z1"]))
     configs = [plan.config(i) for c in range(plan.n_chunks) for i in plan.indices(c)]
-    r = simulate(next(c for c in configs if c.sim.tolerance == 1e-5))
+    r = simulate(next(c for c in configs if c.simulation.tolerance == 1e-5))
     assert float(good["rms_z1"]) == r.metrics["rms_z1"] and int(good["event"]) == 0
     assert "no_plant_step" in ds["event"].attrs["flag_meanings"].split()
     report = tmp_path / "report"
@@ -227,6 +231,6 @@ def test_no_estimate_when_a_base_run_takes_no_step(tmp_path):
     from hydroknee.presets import get
     from hydroknee.sim.simulate import seconds_per_step
 
-    cfg = apply_overrides(get("retuned"), {"controller.kb": 0.03, "sim.duration": 0.01})
+    cfg = apply_overrides(get("retuned"), {"controller.kb": 0.03, "simulation.duration": 0.01})
     assert seconds_per_step(cfg, "sf") is None
     assert seconds_per_step(cfg, "sf-noblf", min_steps=2000) > 0.0

@@ -39,16 +39,6 @@ TABLE_KEYS = tuple(f"reference.{k}" for k in (
     "offset"))
 
 
-def _kinematics(config: Config):
-    """The linkage's section of ``config`` (the scenario's ``[kinematics]``)."""
-    return config.linkage
-
-
-def _simulation(config: Config):
-    """The simulation's section of ``config`` (the scenario's ``[simulation]``)."""
-    return config.sim
-
-
 def selected_controllers(config: Config, controllers=None) -> dict[str, dict[str, bool]]:
     """The controllers a check is for, name -> switches (``output_feedback``,
     ``disturbance_observer``, ``barrier``, ``open_loop``).
@@ -148,7 +138,7 @@ def _time_scales(config: Config, controllers,
     ref = _Floats(config.reference)
     if config.reference.kind == "table":
         try:
-            span = reference_table.cycle(config.reference, _simulation(config).duration)
+            span = reference_table.cycle(config.reference, config.simulation.duration)
             out.append((2 * np.pi / span, "the angular frequency of the reference's cycle "
                         "2 pi / span", "reference.file", TABLE_KEYS))
         except ScenarioError:  # reported by the reference_table check
@@ -212,7 +202,7 @@ def initial_rod(config: Config) -> float:
     outside the linkage's reach: the reference checks report those)."""
     try:
         return reference_table.initial_rod_state(config.initial, config.reference,
-                                                 _kinematics(config))[0]
+                                                 config.kinematics)[0]
     except ScenarioError:
         return math.nan
 

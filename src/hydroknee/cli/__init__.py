@@ -4,8 +4,8 @@ Commands: ``simulate`` (one controller), ``reproduce`` (the study), ``batch`` (m
 in parallel), ``ladder`` (the study's controllers on every rung of the fidelity ladder),
 ``compare`` (the paper's law against the baselines, each with its tuned gains),
 ``bode`` (the plant's frequency response from an open-loop chirp), ``scenario show``
-(print a complete scenario as TOML) and ``scenario check`` (validate a scenario file
-without running it), ``reference show`` (what a reference asks of the mechanism and the
+(print a complete scenario as TOML), ``scenario check`` (validate a scenario file
+without running it) and ``scenario upgrade`` (rewrite a file of an older layout), ``reference show`` (what a reference asks of the mechanism and the
 valve), ``kinematics`` (the ``[kinematics]`` section of a mounting, and back), and
 ``sweep check``, ``sweep run``, ``sweep export``, ``sweep report`` (Monte Carlo and
 parameter sweeps into a Zarr store, :mod:`hydroknee.sweep`).

@@ -50,17 +50,16 @@ def bode(scenario_file, preset, overrides, f0, f1, amplitude, offset, duration, 
                          "upwards)")
     # the scenario's own controller does not run, the chirp does (validated below)
     scenario = load_scenario(scenario_file, preset, parse_set(overrides), ())
-    base = scenario.config()
-    chirp = chirp_config(base, f0=f0, f1=f1, amplitude=amplitude, offset=offset,
+    chirp = chirp_config(scenario, f0=f0, f1=f1, amplitude=amplitude, offset=offset,
                          duration=duration)
     try:
-        echo_warnings(validate(Scenario.from_config(chirp, preset=scenario.preset)))
+        echo_warnings(validate(chirp))
     except ScenarioError as exc:
         raise InputError("the chirp experiment is not valid: " + exc.message()) from None
     check_output(out_dir, force)
     bar = Progress(not quiet)
     try:
-        result = run_bode(base, f0=f0, f1=f1, amplitude=amplitude, offset=offset,
+        result = run_bode(scenario, f0=f0, f1=f1, amplitude=amplitude, offset=offset,
                           duration=duration, progress=lambda d, n: bar("chirp", d, n),
                           validate=False)  # the chirp experiment is validated above
         write_bode(result, out_dir, force=force, scenario=scenario)

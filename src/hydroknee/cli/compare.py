@@ -122,5 +122,5 @@ def compare(scenario_file, preset, controllers_text, gains, seeds, duration, ove
         bar.close()
     click.echo(f"wrote {out_dir}/ (report.md, table.csv, metrics.json, tracking.png/.pdf, "
                "sample_rate.png/.pdf, scenarios/*.toml, scenario.toml, provenance.json)")
-    horizon = result.configs[result.controllers[0]].sim.duration
+    horizon = result.configs[result.controllers[0]].simulation.duration
     click.echo(f"horizon {horizon:g} s, seeds {', '.join(map(str, result.seeds))}")

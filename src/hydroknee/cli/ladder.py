@@ -57,7 +57,7 @@ def ladder(scenario_file, preset, overrides, duration, seed, controllers_text, o
     check_output(out_dir, force)
     bar = Progress(not quiet)
     try:
-        result = run_ladder(scenario.preset, scenario.config(),
+        result = run_ladder(scenario.preset, scenario,
                             duration=duration,
                             controllers=names,
                             progress=lambda d, n: bar("runs", d, n, "run"))
@@ -70,7 +70,7 @@ def ladder(scenario_file, preset, overrides, duration, seed, controllers_text, o
         bar.close()
     click.echo(f"wrote {out_dir}/ (report.md, metrics.json, table.csv, ladder.png/.pdf, "
                "rungs/*.toml, scenario.toml, provenance.json)")
-    sim = result.configs[0].sim
+    sim = result.configs[0].simulation
     click.echo(f"horizon {sim.duration:g} s, seed {sim.seed}")
     for name, f in first_failures(result).items():
         where = "tracks on every rung" if f["rung"] is None else \

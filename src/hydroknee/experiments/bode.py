@@ -100,9 +100,9 @@ def chirp_config(base: Config, *, f0: float = BODE_F0, f1: float = BODE_F1,
 
     xmin, xmax = stroke_limits(base.plant.area_b, base.plant.area_s, base.plant.volume_b,
                                base.plant.volume_s)
-    r_lo, r_hi = geometry(base.linkage).rod_range
+    r_lo, r_hi = geometry(base.kinematics).rod_range
     x0 = 0.5 * (max(xmin, r_lo) + min(xmax, r_hi))
-    if base.sim.dt == "auto":
+    if base.simulation.dt == "auto":
         # the step the automatic choice makes for base's sampling, from the experiment's
         # own start (a scenario starting near an end of the stroke would choose it for
         # chamber volumes the chirp never sees)
@@ -110,8 +110,8 @@ def chirp_config(base: Config, *, f0: float = BODE_F0, f1: float = BODE_F1,
 
         at_x0 = apply_overrides(base, {"initial.rod_position": x0,
                                        "initial.rod_velocity": 0.0})
-        base = base.model_copy(update={"sim": resolve_step(at_x0)[0].sim})
-    dt = base.sim.dt
+        base = base.model_copy(update={"simulation": resolve_step(at_x0)[0].simulation})
+    dt = base.simulation.dt
     log_every = max(1, int(1.0 / (20.0 * f1 * dt)))
     cfg = apply_overrides(base, {
         "controller.open_loop": True, "controller.output_feedback": False,
@@ -122,7 +122,7 @@ def chirp_config(base: Config, *, f0: float = BODE_F0, f1: float = BODE_F1,
         "disturbance.scale": 0.0, "initial.rod_position": x0, "initial.rod_velocity": 0.0,
         "input.kind": "chirp", "input.frequency": f0, "input.frequency_end": f1,
         "input.amplitude": amplitude, "input.start_time": 0.0, "input.offset": 0.0,
-        "sim.duration": duration, "sim.log_every": log_every})
+        "simulation.duration": duration, "simulation.log_every": log_every})
     u0 = centring_offset(cfg, amplitude) if offset is None else float(offset)
     return apply_overrides(cfg, {"input.offset": u0})
 
@@ -171,7 +171,7 @@ def model_response(config: Config, f) -> np.ndarray:
     from ..reference_table import initial_rod_state
 
     pl = config.plant
-    x0 = initial_rod_state(config.initial, config.reference, config.linkage)[0]
+    x0 = initial_rod_state(config.initial, config.reference, config.kinematics)[0]
     Vb, Vs = pl.volume_b + pl.area_b * x0, pl.volume_s - pl.area_s * x0
     tau = pl.area_b / pl.area_s
     kv = model_valve_gain(config)
@@ -290,8 +290,9 @@ def write_bode(result: BodeResult, out: str | os.PathLike, *, force: bool = Fals
     repeats it) and ``provenance.json``; staged and moved into place when complete."""
     from .plotting import save
 
-    sc = Scenario.from_config(result.config, preset=scenario.preset if scenario else "paper",
-                              description="open-loop chirp of hydroknee bode")
+    sc = Scenario(**{**dict(result.config),
+                     "preset": scenario.preset if scenario else "paper",
+                     "description": "open-loop chirp of hydroknee bode"})
     with staged_directory(out, force) as stage:
         save(bode_figure(result), stage, "bode")
         (stage / "response.csv").write_text(response_csv(result))

@@ -172,19 +172,18 @@ def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CON
         raise ValueError(f"--controllers {','.join(controllers)}: a controller is repeated")
     scenario = _with(get_preset(plant), dict(overrides or {}))  # its horizon and seed
     if seeds is None:
-        seeds = (scenario.sim.seed,)
+        seeds = (scenario.simulation.seed,)
     seeds = tuple(int(s) for s in seeds)
     if not seeds:
         raise ValueError("--seeds: at least one seed")
     if duration is None:
-        duration = scenario.sim.duration
+        duration = scenario.simulation.duration
     presets, configs = {}, {}
     # one horizon for every entry, whatever its gains' preset says
     sim = {"simulation.duration": float(duration)}
     for name in controllers:
         presets[name], cfg = controller_config(plant, name, gains, {**(overrides or {}), **sim})
-        errors = [p for p in check(Scenario.from_config(cfg, preset=presets[name]),
-                                   [split_name(name)[0]]) if p.severity == "error"]
+        errors = [p for p in check(cfg, [split_name(name)[0]]) if p.severity == "error"]
         if errors:
             raise ValueError(f"{name} (preset {presets[name]}): " + "; ".join(map(str, errors)))
         configs[name] = cfg
@@ -205,7 +204,7 @@ def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CON
                                             "controller.sample_period": T})
             except ValueError:
                 continue
-            if cfg.sim.dt != "auto" and abs(T / cfg.sim.dt - round(T / cfg.sim.dt)) > 1e-9:
+            if cfg.simulation.dt != "auto" and abs(T / cfg.simulation.dt - round(T / cfg.simulation.dt)) > 1e-9:
                 continue
             try:
                 cfg, _ = resolve_step(cfg)  # simulation.dt = "auto": choose it now
@@ -238,7 +237,7 @@ def rate_grid(config: Config) -> tuple[float, ...]:
     configuration's own period times 1, 2, 5, 10, 20 and 50 (whole multiples of the
     step); with ``simulation.dt = "auto"``, 0.1, 0.2, 0.5, 1, 2 and 5 times it."""
     T0 = config.controller.sample_period
-    factors = (0.1, 0.2, 0.5, 1, 2, 5) if config.sim.dt == "auto" else (1, 2, 5, 10, 20, 50)
+    factors = (0.1, 0.2, 0.5, 1, 2, 5) if config.simulation.dt == "auto" else (1, 2, 5, 10, 20, 50)
     return tuple(float(f"{T0 * k:.6g}") for k in factors)
 
 
@@ -484,10 +483,10 @@ def render_report(result: CompareResult) -> str:
     lines = [f"# Comparison on the {result.plant} plant", "",
              f"- controllers: {', '.join(result.controllers)}, each with the gains of the "
              f"preset named in the table",
-             f"- horizon {sig(cfg.sim.duration)} s, settled metrics after "
-             f"{sig(cfg.sim.settle_time)} s; seeds {seeds}",
+             f"- horizon {sig(cfg.simulation.duration)} s, settled metrics after "
+             f"{sig(cfg.simulation.settle_time)} s; seeds {seeds}",
              f"- sample period {sig(cfg.controller.sample_period)} s, plant step "
-             f"{cfg.sim.dt if cfg.sim.dt == 'auto' else sig(cfg.sim.dt)} s; kb = "
+             f"{cfg.simulation.dt if cfg.simulation.dt == 'auto' else sig(cfg.simulation.dt)} s; kb = "
              f"{sig(cfg.controller.kb * 1e3)} mm; command limit "
              f"{sig(cfg.plant.command_limit) + ' V' if cfg.plant.command_limit else 'none'}",
              "", "## Table", "", markdown_table(result), winner(result), "",
@@ -502,7 +501,7 @@ def summary(result: CompareResult) -> dict:
     return {
         "plant": result.plant, "controllers": list(result.controllers),
         "presets": result.presets, "seeds": list(result.seeds),
-        "duration": result.configs[result.controllers[0]].sim.duration,
+        "duration": result.configs[result.controllers[0]].simulation.duration,
         "table": table_rows(result), "sample_rate": rate_rows(result),
         "runs": {n: [r.metrics for r in result.runs[n]] for n in result.controllers},
     }
@@ -519,7 +518,7 @@ def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool 
     from .plotting import save
 
     first = result.controllers[0]
-    scenario = Scenario.from_config(result.configs[first], preset=result.presets[first])
+    scenario = Scenario(**{**dict(result.configs[first]), "preset": result.presets[first]})
     with staged_directory(out, force) as stage:
         (stage / "report.md").write_text(render_report(result))
         (stage / "metrics.json").write_text(prov.to_json(_jsonable(summary(result))))
@@ -529,8 +528,8 @@ def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool 
         scen = stage / "scenarios"
         scen.mkdir()
         for name in result.controllers:
-            sc = Scenario.from_config(result.configs[name], preset=result.presets[name],
-                                      description=f"hydroknee compare: {name}")
+            sc = Scenario(**{**dict(result.configs[name]), "preset": result.presets[name],
+                             "description": f"hydroknee compare: {name}"})
             (scen / f"{name.replace('@', '_at_')}.toml").write_text(prov.scenario_text(
                 sc, f"{name} in hydroknee compare --preset {result.plant}; repeat one seed "
                     f"with hydroknee simulate --scenario scenarios/{name}.toml"))
@@ -542,7 +541,7 @@ def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool 
             repeat=(f"hydroknee compare --preset {result.plant} --controllers "
                     f"{','.join(result.controllers)} --seeds "
                     f"{','.join(map(str, result.seeds))} --duration "
-                    f"{result.configs[first].sim.duration!r} --out NEW_DIR"),
+                    f"{result.configs[first].simulation.duration!r} --out NEW_DIR"),
             seeds=list(result.seeds), presets=result.presets,
             sample_periods=list(result.sample_periods))))
     return Path(out)

@@ -39,7 +39,7 @@ def rate_config(config: Config, rate: float, delay: int = DELAY) -> Config:
 def verdict(config: Config, name: str) -> str:
     """Validation's word on a configuration for one controller: ``ok``, ``warning`` or
     ``refused``."""
-    found = check(Scenario.from_config(config), [name])
+    found = check(config, [name])
     if any(p.severity == "error" for p in found):
         return "refused"
     return "warning" if found else "ok"
@@ -52,7 +52,7 @@ def run_rates(seed: int, duration: float | None = None, rates=FIGURE_RATES,
     "validation"}}``, all runs in parallel."""
     base = preset_module.get("retuned")
     sim = {"seed": seed} if duration is None else {"seed": seed, "duration": duration}
-    base = base.model_copy(update={"sim": base.sim.model_copy(update=sim)})
+    base = base.model_copy(update={"simulation": base.simulation.model_copy(update=sim)})
     jobs = [(name, rate) for rate in rates for name in controllers]
     configs = [with_controller(rate_config(base, rate), name) for name, rate in jobs]
     results = simulate_many(configs, [n for n, _ in jobs], keep_series=False, progress=progress)

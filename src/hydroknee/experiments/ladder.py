@@ -43,7 +43,7 @@ from ..params import CONTROLLERS, Config, with_controller
 from ..plant.servo_valve import model_valve_gain
 from ..presets import get as get_preset
 from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
-from ..scenario.keys import config_value
+from ..scenario.keys import key_value
 from ..sim.batch import simulate_many
 from ..flow import flow_margin
 from ..sim.results import RunResult
@@ -96,7 +96,7 @@ def rung_overrides(index: int, top: Config | None = None) -> dict[str, object]:
     top = get_preset(TOP) if top is None else top
     paper = Config()
     on = {k for r in RUNGS[1:index + 1] for k in r.keys}
-    return {k: config_value(top if k in on else paper, k) for k in _ALL_KEYS}
+    return {k: key_value(top if k in on else paper, k) for k in _ALL_KEYS}
 
 
 def rung_configs(base: Config, top: Config | None = None) -> list[Config]:
@@ -171,7 +171,7 @@ def run_ladder(preset: str = "physical", base: Config | None = None, *,
     if seed is not None:
         sim["seed"] = int(seed)
     if sim:
-        base = base.model_copy(update={"sim": base.sim.model_copy(update=sim)})
+        base = base.model_copy(update={"simulation": base.simulation.model_copy(update=sim)})
     configs = rung_configs(base)
     flat, names = [], []
     for cfg in configs:
@@ -191,7 +191,7 @@ def run_ladder(preset: str = "physical", base: Config | None = None, *,
         else:
             claims.append({})
     problems = tuple([f"{p.severity}: {p}"
-                      for p in check(Scenario.from_config(cfg, preset=preset), list(controllers))]
+                      for p in check(cfg, list(controllers))]
                      for cfg in configs)
     return LadderResult(preset=preset, configs=tuple(configs), runs=runs,
                         claims=tuple(claims), problems=problems)
@@ -464,7 +464,7 @@ def doc_tables(summary: dict, num=None) -> dict[str, str]:
 def render_report(result: LadderResult) -> str:
     """``report.md`` of a ladder run."""
     cfg = result.configs[-1]
-    sim = cfg.sim
+    sim = cfg.simulation
     parts = [
         f"# Fidelity ladder: `{result.preset}` gains\n",
         f"hydroknee {__version__}; every run {sig(sim.duration)} s, seed {sim.seed}; "
@@ -502,8 +502,8 @@ def summary(result: LadderResult) -> dict:
     return {
         "preset": result.preset,
         "hydroknee_version": __version__,
-        "duration": result.configs[0].sim.duration,
-        "seed": result.configs[0].sim.seed,
+        "duration": result.configs[0].simulation.duration,
+        "seed": result.configs[0].simulation.seed,
         "rungs": [{"name": r.name, "title": r.title, "keys": list(r.keys)} for r in RUNGS],
         "rows": table_rows(result),
         "claims": {RUNGS[i].name: {c: v["held"] for c, v in cl.items()}
@@ -524,7 +524,7 @@ def write_ladder(result: LadderResult, out: str | os.PathLike, *, force: bool = 
     (:func:`hydroknee.outputs.staged_directory`)."""
     from .plotting import save
 
-    scenario = scenario or Scenario.from_config(result.configs[0], preset=result.preset)
+    scenario = scenario or Scenario(**{**dict(result.configs[0]), "preset": result.preset})
     with staged_directory(out, force) as stage:
         (stage / "report.md").write_text(render_report(result))
         (stage / "metrics.json").write_text(prov.to_json(_jsonable(summary(result))))
@@ -533,8 +533,8 @@ def write_ladder(result: LadderResult, out: str | os.PathLike, *, force: bool = 
         rungs = stage / "rungs"
         rungs.mkdir()
         for i, (rung, cfg) in enumerate(zip(RUNGS, result.configs)):
-            sc = Scenario.from_config(cfg, preset=result.preset,
-                                      description=f"fidelity ladder rung {i + 1}: {rung.name}")
+            sc = Scenario(**{**dict(cfg), "preset": result.preset,
+                             "description": f"fidelity ladder rung {i + 1}: {rung.name}"})
             (rungs / f"{i + 1}-{rung.name}.toml").write_text(prov.scenario_text(
                 sc, f"rung {i + 1} ({rung.name}) of hydroknee ladder --preset "
                     f"{result.preset}"))
@@ -544,10 +544,10 @@ def write_ladder(result: LadderResult, out: str | os.PathLike, *, force: bool = 
         (stage / PROVENANCE_FILE).write_text(prov.to_json(prov.record(
             scenario, "ladder", list(result.runs[0]),
             repeat=(f"hydroknee ladder --preset {result.preset} --duration "
-                    f"{result.configs[0].sim.duration!r} --seed {result.configs[0].sim.seed} "
+                    f"{result.configs[0].simulation.duration!r} --seed {result.configs[0].simulation.seed} "
                     "--out NEW_DIR"),
             rungs=[r.name for r in RUNGS],
-            duration=result.configs[0].sim.duration)))
+            duration=result.configs[0].simulation.duration)))
     return Path(out)
 
 

@@ -205,7 +205,7 @@ def run_figure(run: RunResult):
     pressure.set_ylabel("chamber pressure [MPa]")
     pressure.set_xlabel("time $t$ [s]")
     event = run.metrics["event"]
-    title = f"{label}: {run.metrics['simulated_time']:g} s, seed {run.config.sim.seed}"
+    title = f"{label}: {run.metrics['simulated_time']:g} s, seed {run.config.simulation.seed}"
     if event:
         title += f"; stopped at {event['time']:.4g} s ({event['type']})"
         for ax in axes:

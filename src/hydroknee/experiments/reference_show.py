@@ -43,12 +43,12 @@ def reference_summary(scenario: Scenario, samples: int = SAMPLES) -> dict:
         (:func:`~hydroknee.flow.flow_margin` without its series, flows in m^3/s); and
         ``series``: the sampled signals (not JSON).
     """
-    cfg = scenario.config()
+    cfg = scenario
     fm = flow_margin(cfg, samples, series=True)
     s = fm.pop("series")
     t = s["t"]
     q, dq, ddq = knee_reference_series(cfg.reference, t)
-    g = geometry(cfg.linkage)
+    g = geometry(cfg.kinematics)
     x, J, H = rod_from_angle(q, g.d5, g.d6, g.d7, g.q_offset)
     dx, ddx = J * dq, H * dq * dq + J * ddq
     pl = cfg.plant

@@ -378,7 +378,7 @@ def _initial_text(cfg: dict) -> str:
     from ..reference_table import initial_rod_state
 
     config = Config.model_validate(cfg)
-    x0, v0 = initial_rod_state(config.initial, config.reference, config.linkage)
+    x0, v0 = initial_rod_state(config.initial, config.reference, config.kinematics)
     init = cfg["initial"]
     x_note = ' (x1d(0): initial.rod_position = "reference")' \
         if init["rod_position"] == "reference" else ""
@@ -406,7 +406,7 @@ def render_report(summary: dict, figures: list[str]) -> str:
         f"# Reproduction of the simulation study — `{summary['preset']}` preset",
         "",
         f"hydroknee {summary['hydroknee_version']}, seed {summary['seed']}, "
-        f"{cfg['sim']['duration']:g} s per controller at dt = {_dt_text(cfg['sim']['dt'])} "
+        f"{cfg['simulation']['duration']:g} s per controller at dt = {_dt_text(cfg['simulation']['dt'])} "
         f"(fixed-step RK4), kb = {kb * 1e3:g} mm.",
         "",
         *([reference_note(cfg["reference"]), ""] if reference_note(cfg["reference"]) else []),
@@ -439,7 +439,7 @@ def render_report(summary: dict, figures: list[str]) -> str:
             "",
             "The constrained controllers of the `retuned` preset (whatever the preset above), "
             f"the law sampled at 10, 2 and 1 kHz with {DELAY} sample of delay, "
-            f"{cfg['sim']['duration']:g} s, seed {summary['seed']}; the plant is sub-stepped "
+            f"{cfg['simulation']['duration']:g} s, seed {summary['seed']}; the plant is sub-stepped "
             "at 1e-5 s. 'validation' is what `hydroknee simulate` would say of that sample "
             "period (these runs are not refused: they show where the laws stop working). "
             "Fig. 10 plots the settled error against the rate.",

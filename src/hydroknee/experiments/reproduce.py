@@ -16,6 +16,7 @@ from collections.abc import Callable, Mapping
 from .. import __version__
 from ..outputs import OutputExistsError, staged_directory
 from ..params import Config
+from ..scenario.records import SCHEMA_VERSION
 from .. import presets as preset_module
 from . import (fig05_reference, fig06_tracking_constrained, fig07_error_constrained,
                fig08_tracking_unconstrained, fig09_error_unconstrained, fig10_sample_rate)
@@ -41,8 +42,9 @@ def is_paper_study(config: Config, preset: str) -> bool:
     if preset not in preset_module.STUDY_PRESETS:
         return False
     ref = preset_module.get(preset)
-    sim = {"seed": config.sim.seed, "duration": config.sim.duration}
-    return config == ref.model_copy(update={"sim": ref.sim.model_copy(update=sim)})
+    sim = {"seed": config.simulation.seed, "duration": config.simulation.duration}
+    return config.same_configuration(
+        ref.model_copy(update={"simulation": ref.simulation.model_copy(update=sim)}))
 
 
 def _summary(runs, claims, config: Config, preset: str, seed: int) -> dict:
@@ -52,7 +54,8 @@ def _summary(runs, claims, config: Config, preset: str, seed: int) -> dict:
         "hydroknee_version": __version__,
         "controllers": {name: r.metrics for name, r in runs.items()},
         "claims": claims,
-        "config": config.model_dump(mode="json"),
+        "schema_version": SCHEMA_VERSION,
+        "config": config.model_dump(mode="json", include=set(Config.model_fields)),
     }
 
 
@@ -99,16 +102,17 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
         ``fig10`` whether Fig. 10 was drawn and why (:func:`is_paper_study`).
     """
     config = config if config is not None else preset_module.get(preset)
-    seed = config.sim.seed if seed is None else seed
+    seed = config.simulation.seed if seed is None else seed
     def same_run(name: str) -> Config:  # a preset at the scenario's horizon and seed
         other = preset_module.get(name)
-        return other.model_copy(update={"sim": other.sim.model_copy(
-            update={"duration": config.sim.duration, "seed": seed})})
+        return other.model_copy(update={"simulation": other.simulation.model_copy(
+            update={"duration": config.simulation.duration, "seed": seed})})
 
     with staged_directory(out_dir, force, root) as stage:
         others = [o for o in preset_module.STUDY_PRESETS
                   if compare and not (o == preset and config.model_copy(update={
-                      "sim": config.sim.model_copy(update={"seed": seed})}) == same_run(o))]
+                      "simulation": config.simulation.model_copy(update={"seed": seed})}
+                  ).same_configuration(same_run(o)))]
         studies = run_studies([config] + [same_run(o) for o in others], seed=seed,
                               progress=progress)
         runs = studies[0]
@@ -131,7 +135,7 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
             else:  # the study's own rate at the horizon of the figure's other runs
                 rt_runs = run_studies([same_run("retuned")], seed=seed,
                                       controllers=fig10_sample_rate.CONSTRAINED)[0]
-            rates = fig10_sample_rate.run_rates(seed, config.sim.duration)
+            rates = fig10_sample_rate.run_rates(seed, config.simulation.duration)
             summary["sampled_rates"] = rates
             figures += [p.name for p in fig10_sample_rate.make(rates, rt_runs, stage,
                                                                 formats)]

@@ -14,7 +14,7 @@ def study_configs(config: Config, seed: int | None = None,
                   controllers: Sequence[str] = tuple(CONTROLLERS)) -> list[Config]:
     """The study's configurations: ``config`` with each controller's switches (and seed)."""
     if seed is not None:
-        config = config.model_copy(update={"sim": config.sim.model_copy(update={"seed": seed})})
+        config = config.model_copy(update={"simulation": config.simulation.model_copy(update={"seed": seed})})
     return [with_controller(config, name) for name in controllers]
 
 

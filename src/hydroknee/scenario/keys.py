@@ -13,8 +13,9 @@ import tomli_w
 from annotated_types import Ge, Gt, Le, Lt
 from pydantic import BaseModel
 
+from ..params import RENAMED_SECTIONS
 from .problems import Problem
-from .records import ALIASES, SECTIONS, TOP_LEVEL
+from .records import SECTIONS, TOP_LEVEL
 
 
 _UNIT = re.compile(r"\[([^\[\]]*)\]")
@@ -98,7 +99,7 @@ def _number_range(number, unit: str) -> str:
 
 def section_record(section: str) -> type[BaseModel]:
     """Record class of a scenario section."""
-    return SECTIONS[section][1]
+    return SECTIONS[section]
 
 
 def subrecord(record: type[BaseModel], name: str) -> type[BaseModel] | None:
@@ -130,10 +131,10 @@ def leaf_keys(record: type[BaseModel], prefix: str) -> list[tuple[str, type[Base
 def _lookup(parts: list[str]) -> tuple[type[BaseModel], str | None] | None:
     """What the components of a dotted key name: ``(record, field)`` for a key,
     ``(record, None)`` for a section or sub-table, ``None`` for nothing (the section
-    may be spelt by its alias)."""
+    may be spelt by its former name, :data:`~hydroknee.params.RENAMED_SECTIONS`)."""
     if not parts:
         return None
-    sec = ALIASES.get(parts[0], parts[0])
+    sec = RENAMED_SECTIONS.get(parts[0], parts[0])
     if sec not in SECTIONS:
         return None
     record = section_record(sec)
@@ -169,7 +170,7 @@ def table_of(key: str) -> str | None:
     parts = key.split(".")
     for n in range(len(parts), 0, -1):
         if table_record(".".join(parts[:n])) is not None:
-            return ".".join([ALIASES.get(parts[0], parts[0]), *parts[1:n]])
+            return ".".join([RENAMED_SECTIONS.get(parts[0], parts[0]), *parts[1:n]])
     return None
 
 
@@ -193,25 +194,17 @@ def dotted_items(table: Mapping, prefix: str) -> list[tuple[str, Any]]:
 
 def key_value(scenario, key: str) -> Any:
     """The value of a canonical dotted key (or a section) in a
-    :class:`~hydroknee.scenario.Scenario`."""
+    :class:`~hydroknee.params.Config` or a :class:`~hydroknee.scenario.Scenario`."""
     value = scenario
     for part in key.split("."):
         value = getattr(value, part)
     return value
 
 
-def config_value(config, key: str) -> Any:
-    """The value of a canonical dotted key of a section in a
-    :class:`~hydroknee.params.Config` (whose attributes name ``kinematics`` ``linkage``
-    and ``simulation`` ``sim``)."""
-    sec, _, rest = key.partition(".")
-    return key_value(getattr(config, SECTIONS[sec][0]), rest)
-
-
 def all_keys() -> list[str]:
     """Every dotted key of a scenario, in canonical order."""
     keys = list(TOP_LEVEL)
-    for sec, (_, record) in SECTIONS.items():
+    for sec, record in SECTIONS.items():
         keys += [k for k, _, _ in leaf_keys(record, sec)]
     return keys
 
@@ -230,7 +223,7 @@ def _first_key(table: str) -> str:
 def suggest_key(key: str) -> str:
     """A did-you-mean hint for an unknown dotted key."""
     parts = key.split(".")
-    parts[0] = ALIASES.get(parts[0], parts[0])
+    parts[0] = RENAMED_SECTIONS.get(parts[0], parts[0])
     canon = ".".join(parts)
     keys = all_keys()
     if table_record(canon) is not None:
@@ -355,9 +348,10 @@ def choices(key: str) -> tuple | None:
 
 
 def canonical_key(key: str) -> str | None:
-    """The scenario's spelling of a dotted key (aliases ``sim.``, ``linkage.`` mapped;
-    ``controller.pid.kp``), or ``None`` if there is no such key (a section or a
-    sub-table such as ``controller.pid`` is not a key)."""
+    """The scenario's spelling of a dotted key (``controller.pid.kp``; the sections'
+    former names ``sim.`` and ``linkage.`` mapped to ``simulation.`` and
+    ``kinematics.``, silently: :func:`renamed_key` tells them), or ``None`` if there is
+    no such key (a section or a sub-table such as ``controller.pid`` is not a key)."""
     key = key.strip()
     if key in TOP_LEVEL:
         return key
@@ -365,21 +359,31 @@ def canonical_key(key: str) -> str | None:
     found = _lookup(parts)
     if found is None or found[1] is None:
         return None
-    return ".".join([ALIASES.get(parts[0], parts[0]), *parts[1:]])
+    return ".".join([RENAMED_SECTIONS.get(parts[0], parts[0]), *parts[1:]])
+
+
+def renamed_key(key: str) -> str | None:
+    """The new spelling of a dotted key, section or table given by a section's former
+    name (``sim.dt``: ``simulation.dt``; ``linkage``: ``kinematics``), else ``None``."""
+    sec, dot, rest = key.strip().partition(".")
+    new = RENAMED_SECTIONS.get(sec)
+    return None if new is None else new + dot + rest
 
 
 def key_table() -> str:
     """The Markdown table of every key of a scenario: its default in the ``paper``
     preset, its allowed values and its meaning (``docs/scenarios.md`` shows it, and a
     test keeps the two equal)."""
-    from .records import Scenario
+    from .records import SCHEMA_VERSION, SCHEMA_VERSION_DOC, Scenario
 
     data = Scenario().to_data()
     rows = ["| key | default (`paper`) | allowed | meaning [unit] |", "|---|---|---|---|",
+            f"| `schema_version` | `{SCHEMA_VERSION}` | an integer from 1 to "
+            f"{SCHEMA_VERSION} | {SCHEMA_VERSION_DOC} |",
             f"| `preset` | `{data['preset']!r}` | a preset name | {TOP_LEVEL['preset']} |",
             f"| `description` | `{data['description']!r}` | a string | "
             f"{TOP_LEVEL['description']} |"]
-    for sec, (_, record) in SECTIONS.items():
+    for sec, record in SECTIONS.items():
         for key, rec, name in leaf_keys(record, sec):
             default = tomli_w.dumps({"v": value_at(data, key.split("."))}).partition(" = ")[2].strip()
             meaning = (rec.model_fields[name].description or "").replace("|", "\\|")

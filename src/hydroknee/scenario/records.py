@@ -1,5 +1,6 @@
 """The scenario record: a :class:`~hydroknee.params.Config` plus output and validation
-settings and the name of its base preset, and the sections of a scenario file."""
+settings, a description and the name of its base preset, and the sections of a
+scenario file."""
 
 from __future__ import annotations
 
@@ -9,9 +10,7 @@ from pathlib import PurePosixPath, PureWindowsPath
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
-from ..params import (ALL_CONTROLLERS, SCENARIO_SECTION_NAMES, Config, ControllerParams,
-                      DisturbanceParams, InitialState, InputParams, LinkageParams, PlantParams,
-                      ReferenceParams, SensorParams, SimParams)
+from ..params import ALL_CONTROLLERS, Config, ControllerParams
 from ..presets import PRESETS
 from .problems import did_you_mean
 
@@ -19,6 +18,17 @@ from .problems import did_you_mean
 SCENARIO_FILE = "scenario.toml"
 PROVENANCE_FILE = "provenance.json"
 RESERVED_NAMES = (SCENARIO_FILE, PROVENANCE_FILE)
+
+#: The layout of scenario files this version writes: its top-level ``schema_version``.
+#: 1 (a file without the key): the layout before the key existed; 2: every section by its
+#: one name (``[kinematics]``, ``[simulation]``; the former ``[linkage]`` and ``[sim]``
+#: are read with a warning) and the key itself. ``hydroknee scenario upgrade`` rewrites a
+#: file of an older version.
+SCHEMA_VERSION = 2
+#: Description of the ``schema_version`` key of scenario files.
+SCHEMA_VERSION_DOC = ("layout version of the scenario file; a file without it is version "
+                      f"1; this version of hydroknee writes {SCHEMA_VERSION} and reads 1 to "
+                      f"{SCHEMA_VERSION}")
 
 
 class _Section(BaseModel):
@@ -82,47 +92,15 @@ class ValidationParams(_Section):
         False, description="treat warnings (the paper's stability conditions) as errors")
 
 
-#: Scenario section -> (attribute of Config or None, record class).
-SECTIONS: dict[str, tuple[str | None, type[BaseModel]]] = {
-    "plant": ("plant", PlantParams),
-    "kinematics": ("linkage", LinkageParams),
-    "reference": ("reference", ReferenceParams),
-    "disturbance": ("disturbance", DisturbanceParams),
-    "controller": ("controller", ControllerParams),
-    "sensor": ("sensor", SensorParams),
-    "input": ("input", InputParams),
-    "initial": ("initial", InitialState),
-    "simulation": ("sim", SimParams),
-    "output": (None, OutputParams),
-    "validation": (None, ValidationParams),
-}
+class Scenario(Config):
+    """A complete, resolved scenario: a :class:`~hydroknee.params.Config` (every
+    function that takes a configuration takes a scenario) plus the name of its base
+    preset, a description, and the output and validation settings."""
 
-#: Config's section names, accepted as aliases in ``--set`` keys.
-ALIASES = SCENARIO_SECTION_NAMES
-
-#: Top-level keys and their descriptions.
-TOP_LEVEL = {
-    "preset": "named configuration that supplies every key this file leaves out "
-              f"({', '.join(PRESETS)})",
-    "description": "free text describing the scenario",
-}
-
-
-class Scenario(_Section):
-    """A complete, resolved scenario: a :class:`~hydroknee.params.Config` plus the
-    output and validation settings and the name of the base preset."""
-
-    preset: str = Field("paper", description=TOP_LEVEL["preset"])
-    description: str = Field("", description=TOP_LEVEL["description"])
-    plant: PlantParams = PlantParams()
-    kinematics: LinkageParams = LinkageParams()
-    reference: ReferenceParams = ReferenceParams()
-    disturbance: DisturbanceParams = DisturbanceParams()
-    controller: ControllerParams = ControllerParams()
-    sensor: SensorParams = SensorParams()
-    input: InputParams = InputParams()
-    initial: InitialState = InitialState()
-    simulation: SimParams = SimParams()
+    preset: str = Field(
+        "paper", description="named configuration that supplies every key this file "
+        f"leaves out ({', '.join(PRESETS)})")
+    description: str = Field("", description="free text describing the scenario")
     output: OutputParams = OutputParams()
     validation: ValidationParams = ValidationParams()
 
@@ -133,31 +111,6 @@ class Scenario(_Section):
             raise ValueError(f"unknown preset{did_you_mean(value, PRESETS)}")
         return value
 
-    # ---- conversions --------------------------------------------------------------------
-    def config(self) -> Config:
-        """The :class:`~hydroknee.params.Config` this scenario describes."""
-        return Config(**{attr: getattr(self, sec) for sec, (attr, _) in SECTIONS.items()
-                         if attr is not None})
-
-    @classmethod
-    def from_config(cls, config: Config, *, preset: str = "paper", description: str = "",
-                    output: OutputParams | None = None,
-                    validation: ValidationParams | None = None) -> Scenario:
-        """A scenario running ``config`` (labelled with ``preset``)."""
-        parts = {sec: getattr(config, attr) for sec, (attr, _) in SECTIONS.items()
-                 if attr is not None}
-        return cls(preset=preset, description=description, output=output or OutputParams(),
-                   validation=validation or ValidationParams(), **parts)
-
-    def with_controller(self, name: str) -> Scenario:
-        """This scenario with the switches of the named controller (a study controller
-        or ``open-loop``) set."""
-        if name not in ALL_CONTROLLERS:
-            raise ValueError(f"unknown controller {name!r}; expected one of "
-                             f"{', '.join(ALL_CONTROLLERS)}")
-        return self.model_copy(update={
-            "controller": self.controller.model_copy(update=ALL_CONTROLLERS[name])})
-
     @property
     def controller_name(self) -> str:
         """The named controller whose switches this scenario has, or ``custom``."""
@@ -165,11 +118,16 @@ class Scenario(_Section):
 
     # ---- serialisation ------------------------------------------------------------------
     def to_data(self) -> dict:
-        """Plain nested dict, in the canonical key order."""
-        return self.model_dump(mode="python")
+        """Plain nested dict, in the canonical key order (:data:`TOP_LEVEL`, then
+        :data:`SECTIONS`)."""
+        data = self.model_dump(mode="python")
+        return {key: data[key] for key in (*TOP_LEVEL, *SECTIONS)}
 
     def canonical_toml(self) -> str:
-        """The canonical form: every key, fixed order, no comments (what is hashed)."""
+        """The canonical form: every key, fixed order, no comments (what is hashed).
+
+        It leaves out the file's ``schema_version``: the hash names the run, whatever
+        layout of file described it."""
         return tomli_w.dumps(self.to_data())
 
     def sha256(self) -> str:
@@ -191,3 +149,18 @@ def controller_name(controller: ControllerParams) -> str:
         if all(getattr(controller, k) == v for k, v in switches.items()):
             return name
     return "custom"
+
+
+#: Scenario section -> record class: the sections of :class:`~hydroknee.params.Config`
+#: (:data:`CONFIG_SECTIONS`), then ``output`` and ``validation``.
+SECTIONS: dict[str, type[BaseModel]] = {
+    name: info.annotation for name, info in Scenario.model_fields.items()
+    if isinstance(info.annotation, type) and issubclass(info.annotation, BaseModel)}
+
+#: The sections a :class:`~hydroknee.params.Config` holds (the simulated configuration).
+CONFIG_SECTIONS: tuple[str, ...] = tuple(Config.model_fields)
+
+#: Top-level keys of a scenario and their descriptions (from the fields).
+TOP_LEVEL: dict[str, str] = {
+    name: info.description or "" for name, info in Scenario.model_fields.items()
+    if name not in SECTIONS}

@@ -11,13 +11,13 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from ..params import Config
+from ..params import RENAMED_SECTIONS, Config, warn_renamed
 from ..presets import PRESETS
 from .keys import (canonical_key, choices, coerce, field_doc, field_range, key_annotation,
-                   key_field, key_part, section_record, subrecord, table_record,
-                   unknown_key, value_at)
+                   key_field, key_part, renamed_key, section_record, subrecord,
+                   table_record, unknown_key, value_at)
 from .problems import NO_VALUE, Problem, ScenarioError, did_you_mean
-from .records import ALIASES, SECTIONS, TOP_LEVEL, Scenario
+from .records import CONFIG_SECTIONS, SCHEMA_VERSION, SECTIONS, TOP_LEVEL, Scenario
 
 
 def _field_of(loc: list[str]) -> tuple | None:
@@ -184,7 +184,51 @@ def _convert_hold_steps(data: dict, value: Any, period_given: bool) -> Problem |
 def _base_data(preset: str) -> dict:
     from ..presets import get
 
-    return Scenario.from_config(get(preset), preset=preset).to_data()
+    return Scenario(**dict(get(preset)), preset=preset).to_data()
+
+
+def _schema_version(raw: dict) -> Problem | None:
+    """Take the file's ``schema_version`` out of ``raw``; a problem if it is not a
+    version this package reads."""
+    if "schema_version" not in raw:
+        return None
+    version = raw.pop("schema_version")
+    allowed = f"an integer from 1 to {SCHEMA_VERSION}"
+    if isinstance(version, bool) or not isinstance(version, int):
+        return Problem("schema_version", version, allowed, "expected an integer")
+    if version > SCHEMA_VERSION:
+        return Problem("schema_version", version, allowed,
+                       "written by a newer version of hydroknee (this one reads up to "
+                       f"{SCHEMA_VERSION})")
+    if version < 1:
+        return Problem("schema_version", version, allowed, "no such layout")
+    return None
+
+
+def renamed_tables(raw: dict, problems: list[Problem], invalid: set[str],
+                    origin: str) -> None:
+    """Read the sections given by their former names (``[sim]``, ``[linkage]``) as the
+    new ones, each with a ``FutureWarning``; a key given under both names is a problem."""
+    for old, new in RENAMED_SECTIONS.items():
+        if old not in raw:
+            continue
+        value = raw.pop(old)
+        where = f" in {origin}" if origin != "scenario" else ""
+        warn_renamed(f"[{old}]{where}", f"[{new}]", stacklevel=4,
+                     hint=" (hydroknee scenario upgrade FILE rewrites a file)")
+        if new not in raw:
+            raw[new] = value
+        elif isinstance(value, dict) and isinstance(raw[new], dict):
+            twice = sorted(set(value) & set(raw[new]))
+            for name in twice:
+                problems.append(Problem(f"{new}.{name}", value[name], f"{new}.{name} once",
+                                        f"given as both {old}.{name} and {new}.{name}"))
+                invalid.add(f"{new}.{name}")
+            raw[new] = {**value, **raw[new]}
+        else:
+            problems.append(Problem(new, value, f"one table [{new}]",
+                                    f"given as both [{old}] and [{new}]"))
+            invalid.add(new)
 
 
 @dataclass
@@ -216,8 +260,8 @@ def resolve(raw: Mapping[str, Any] | None = None,
         Parsed TOML (sections as dicts, plus ``preset`` / ``description``).
     overrides : mapping, optional
         ``{"section.key": value}`` applied on top; string values are converted by the
-        key's type (``sim.`` and ``linkage.`` are accepted for ``simulation.`` and
-        ``kinematics.``).
+        key's type (the former ``sim.`` and ``linkage.`` are read as ``simulation.`` and
+        ``kinematics.``, with a ``FutureWarning``).
     base : Scenario or Config, optional
         What the file and the overrides apply to; default the preset that ``raw``
         names (``paper`` when it names none). A ``raw`` with a ``preset`` key and a
@@ -233,13 +277,24 @@ def resolve(raw: Mapping[str, Any] | None = None,
     overrides = dict(overrides or {})
     problems: list[Problem] = []
     invalid: set[str] = set()
+    version_problem = _schema_version(raw)
+    if version_problem is not None:
+        problems.append(version_problem)
+        invalid.add("schema_version")
+    renamed_tables(raw, problems, invalid, origin)
+    for dotted in list(overrides):
+        new = renamed_key(str(dotted))
+        if new is not None and canonical_key(new) is not None:
+            warn_renamed(str(dotted).strip(), new, stacklevel=3)
+            value = overrides.pop(dotted)
+            overrides[new] = value
     hold_given, hold_value, period_given = _pop_hold_steps(raw, overrides)
 
     if base is not None:
         if "preset" in raw:
             raise ValueError("give a base or a raw scenario naming a preset, not both")
-        if isinstance(base, Config):
-            base = Scenario.from_config(base)
+        if not isinstance(base, Scenario):
+            base = Scenario(**dict(base))
         data, base = base.to_data(), base.to_data()
     else:
         preset = raw.get("preset", "paper")
@@ -272,7 +327,7 @@ def resolve(raw: Mapping[str, Any] | None = None,
         key = canonical_key(str(dotted))
         if key is None:
             sec = str(dotted).partition(".")[0]
-            sec = ALIASES.get(sec, sec)
+            sec = RENAMED_SECTIONS.get(sec, sec)
             problems.append(unknown_key(str(dotted).strip() or '""', value,
                                      sec if sec in SECTIONS else None))
             continue
@@ -348,7 +403,7 @@ def not_configuration_keys(overrides: Mapping[str, Any]) -> list[Problem]:
     problems = []
     for key in overrides:
         canon = canonical_key(str(key))
-        if canon is not None and SECTIONS.get(canon.partition(".")[0], (None,))[0] is None:
+        if canon is not None and canon.partition(".")[0] not in CONFIG_SECTIONS:
             problems.append(Problem(
                 str(key), overrides[key], "keys of [plant], [kinematics], [reference], "
                 "[disturbance], [controller], [initial], [simulation]",
@@ -359,27 +414,36 @@ def not_configuration_keys(overrides: Mapping[str, Any]) -> list[Problem]:
 def apply_overrides(config: Config, overrides: Mapping[str, Any]) -> Config:
     """``config`` with dotted-key overrides applied and validated field by field.
 
-    The Python API's face of :func:`resolve`: the same keys, aliases, conversions and
-    messages as scenario files and ``--set``. Cross-field physics checks are
+    The Python API's face of :func:`resolve`: the same keys, conversions and messages
+    as scenario files and ``--set``. Cross-field physics checks are
     :func:`hydroknee.validation.check`.
 
     Parameters
     ----------
-    config : Config
+    config : Config or Scenario
         Base configuration.
     overrides : mapping
-        ``{"section.field": value}`` (``sim.`` and ``linkage.`` are accepted for the
-        scenario files' ``simulation.`` and ``kinematics.``); keys of ``[output]`` and
-        ``[validation]`` are refused, since a configuration does not hold them.
+        ``{"section.field": value}`` (the former ``sim.`` and ``linkage.`` are read as
+        ``simulation.`` and ``kinematics.``, with a ``FutureWarning``); a
+        :class:`~hydroknee.params.Config` refuses keys of ``[output]`` and
+        ``[validation]``, which it does not hold.
+
+    Returns
+    -------
+    Config or Scenario
+        Of the type of ``config``.
 
     Raises
     ------
     ScenarioError
         With every unknown key and invalid value.
     """
-    problems = not_configuration_keys(overrides)
+    scenario = isinstance(config, Scenario)
+    problems = [] if scenario else not_configuration_keys(overrides)
     res = resolve(None, overrides, base=config)
     problems += res.problems
     if problems:
         raise ScenarioError(problems)
-    return res.scenario.config()
+    if scenario:
+        return res.scenario
+    return type(config)(**{sec: getattr(res.scenario, sec) for sec in CONFIG_SECTIONS})

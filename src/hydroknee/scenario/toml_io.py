@@ -13,7 +13,7 @@ import tomli_w
 
 from .keys import field_doc, field_range, plain_fields, sub_tables, subrecord
 from .problems import NO_VALUE, Problem, ScenarioError
-from .records import SECTIONS, TOP_LEVEL, Scenario
+from .records import SCHEMA_VERSION, SCHEMA_VERSION_DOC, SECTIONS, TOP_LEVEL, Scenario
 from .resolve import resolve
 
 
@@ -128,21 +128,22 @@ def _first_line(doc: str | None) -> str:
 
 def to_toml(scenario: Scenario, *, comments: bool = True,
             header: tuple[str, ...] | list[str] = ()) -> str:
-    """The scenario as TOML, optionally with every key documented in a comment."""
+    """The scenario as TOML, optionally with every key documented in a comment; with
+    comments it is a file of the layout :data:`~.records.SCHEMA_VERSION` (its first key
+    says so), without them the canonical form (:meth:`Scenario.canonical_toml`)."""
     if not comments:
         return scenario.canonical_toml()
     data = scenario.to_data()
     lines = [f"# {h}" if h else "#" for h in header]
     if lines:
         lines.append("")
+    lines.append(f"# {SCHEMA_VERSION_DOC}")
+    lines.append(_toml_line("schema_version", SCHEMA_VERSION))
     for key in TOP_LEVEL:
         lines.append(f"# {TOP_LEVEL[key]}")
         lines.append(_toml_line(key, data[key]))
-    for sec, (attr, record) in SECTIONS.items():
-        doc = _first_line(record.__doc__)
-        if attr and attr != sec:
-            doc = f"{doc} (Config.{attr})"
-        _table_lines(lines, sec, doc, record, data[sec])
+    for sec, record in SECTIONS.items():
+        _table_lines(lines, sec, _first_line(record.__doc__), record, data[sec])
     return "\n".join(lines) + "\n"
 
 

@@ -174,9 +174,9 @@ def _chunk_size(configs: Sequence[Config], threads: int, keep_series: bool) -> i
     per_run = 0
     for c in configs:
         steps = n_steps(c)
-        rows = steps // c.sim.log_every + 2 if keep_series else 0
+        rows = steps // c.simulation.log_every + 2 if keep_series else 0
         noise = 3 * n_samples(c) if has_noise(c.sensor) else 3
-        draws = n_random_samples(steps, steps_per_draw(c.disturbance, c.sim.dt))
+        draws = n_random_samples(steps, steps_per_draw(c.disturbance, c.simulation.dt))
         per_run = max(per_run, 8 * (draws + noise
                                     + rows * L.N_CHANNELS))
     return int(min(16 * threads, max(threads, CHUNK_BYTES // max(per_run, 1))))
@@ -212,7 +212,7 @@ def run_batch(base: Config, controller: str | None = None, *, seeds: Iterable[in
     all_jobs = jobs(seeds, variations)
     configs = []
     for overrides, seed in all_jobs:
-        cfg = apply_overrides(base, {**overrides, "sim.seed": seed})
+        cfg = apply_overrides(base, {**overrides, "simulation.seed": seed})
         configs.append(with_controller(cfg, controller) if controller else cfg)
     results = simulate_many(configs, [controller or "custom"] * len(configs),
                             keep_series=keep_series, threads=threads, chunk=chunk,
@@ -229,25 +229,25 @@ def _run_chunk(configs: list[Config], names: list[str], keep_series: bool) -> li
     n_x = np.array([s.size for s in states], dtype=np.int64)
     for r, s in enumerate(states):
         X[r, :s.size] = s
-    per_draw = np.array([steps_per_draw(c.disturbance, c.sim.dt) for c in configs],
+    per_draw = np.array([steps_per_draw(c.disturbance, c.simulation.dt) for c in configs],
                         dtype=np.int64)
     n_rand = np.array([n_random_samples(int(s), int(k)) for s, k in zip(steps, per_draw)],
                       dtype=np.int64)
     rand = np.zeros((R, int(n_rand.max())))
     for r, (c, s) in enumerate(zip(configs, steps)):
-        rand[r, :n_rand[r]] = random_samples(c.disturbance, int(s), int(per_draw[r]), c.sim.seed)
+        rand[r, :n_rand[r]] = random_samples(c.disturbance, int(s), int(per_draw[r]), c.simulation.seed)
     samplers = [sampler_state(c) for c in configs]
     S = np.zeros((R, max(s.size for s in samplers)))
     n_s = np.array([s.size for s in samplers], dtype=np.int64)
     for r, s in enumerate(samplers):
         S[r, :s.size] = s
-    noises = [noise_samples(c.sensor, n_samples(c), c.sim.seed) for c in configs]
+    noises = [noise_samples(c.sensor, n_samples(c), c.simulation.seed) for c in configs]
     noise = np.zeros((R, max(z.shape[0] for z in noises), 3))
     n_noise = np.array([z.shape[0] for z in noises], dtype=np.int64)
     for r, z in enumerate(noises):
         noise[r, :z.shape[0]] = z
     P = stack_params([pack(c) for c in configs])
-    log_every = np.array([c.sim.log_every for c in configs], dtype=np.int64)
+    log_every = np.array([c.simulation.log_every for c in configs], dtype=np.int64)
     n_rows = int(max(steps // log_every + 2)) if keep_series else 0
     logs = np.zeros((R, n_rows, L.N_CHANNELS))
     acc = np.zeros((R, L.N_ACC))

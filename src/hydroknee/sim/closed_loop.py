@@ -7,7 +7,7 @@ Two modes, chosen by ``controller.sample_period`` (``p[SAMPLE_N]``, the period i
   (:func:`hydroknee.control.law.law_sample`) computes the command and advances its own
   states by one period, and the command reaches the valve through a delay line of
   ``controller.delay_samples`` samples; between samples the plant alone,
-  :func:`plant_rhs`, is integrated by RK4 sub-steps of ``sim.dt`` under the held command
+  :func:`plant_rhs`, is integrated by RK4 sub-steps of ``simulation.dt`` under the held command
   (the relief valve acts at the end of each step, :func:`project_plant`).
 - **continuous control** (``sample_period = 0``): :func:`closed_loop_rhs` evaluates the
   law at every RK4 stage and the controller's states are integrated with the plant. This

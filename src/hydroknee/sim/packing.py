@@ -29,17 +29,17 @@ def pack(config: Config) -> np.ndarray:
     ndarray, shape (N_PARAMS,) or (N_PARAMS + 5 n + 1,)
         With a table reference of ``n`` intervals its spline follows the parameters.
     """
-    if config.sim.dt == "auto":
+    if config.simulation.dt == "auto":
         raise ValueError('simulation.dt = "auto" is chosen by hydroknee.sim.step.resolve_step '
                          "before a run (hydroknee.simulate does it)")
     pl, ct, ds, ref = config.plant, config.controller, config.disturbance, config.reference
-    geom = geometry(config.linkage)
+    geom = geometry(config.kinematics)
     x_min, x_max = stroke_limits(pl.area_b, pl.area_s, pl.volume_b, pl.volume_s)
     l_min, l_max = geom.length_range
     v0, dv, inv_c2, decay = rbf_constants(ct.rbf_nodes, ct.rbf_center_min, ct.rbf_center_max,
                                           ct.rbf_width)
     N = sample_steps(config)
-    T = N * config.sim.dt
+    T = N * config.simulation.dt
     if ct.open_loop and N == 0:
         raise ValueError("the open-loop controller needs controller.sample_period > 0: its "
                          "input is applied by the sampler")
@@ -87,8 +87,8 @@ def pack(config: Config) -> np.ndarray:
         L.DOB: ct.disturbance_observer and backstepping,
         L.BLF: ct.barrier and backstepping,
         L.DAG: ct.direction_aware_gain,
-        L.DT: config.sim.dt, L.X_MIN: x_min, L.X_MAX: x_max, L.L_MIN: l_min, L.L_MAX: l_max,
-        L.SETTLE: config.sim.settle_time,
+        L.DT: config.simulation.dt, L.X_MIN: x_min, L.X_MAX: x_max, L.L_MIN: l_min, L.L_MAX: l_max,
+        L.SETTLE: config.simulation.settle_time,
         L.SAMPLE_N: N, L.DELAY: ct.delay_samples, L.E_DOB: e_dob, L.W_A: w_a, L.W_B: w_b,
         L.HGO_F11: F[0, 0], L.HGO_F12: F[0, 1], L.HGO_F21: F[1, 0], L.HGO_F22: F[1, 1],
         L.HGO_G1: G[0], L.HGO_G2: G[1], L.T_S: T,
@@ -106,7 +106,7 @@ def pack(config: Config) -> np.ndarray:
         L.KV_CTRL: model_valve_gain(config), L.OPEN_LOOP: ct.open_loop,
         L.IN_KIND: L.INPUT_KINDS[inp.kind], L.IN_OFFSET: inp.offset, L.IN_AMP: inp.amplitude,
         L.IN_F0: inp.frequency, L.IN_F1: inp.frequency_end, L.IN_T0: inp.start_time,
-        L.IN_T1: config.sim.duration,
+        L.IN_T1: config.simulation.duration,
         L.REF_KIND: L.REFERENCE_KINDS[ref.kind], L.REF_N: 0, L.REF_T0: 0.0, L.REF_PERIOD: 0.0,
         L.CTRL_KIND: L.CONTROLLER_KINDS[ct.kind], L.DBI: ct.deadband_inverse and not ct.open_loop,
         L.DBI_BAND: ct.deadband_band,
@@ -158,7 +158,7 @@ def initial_state(config: Config) -> np.ndarray:
     weights."""
     n_w = config.controller.rbf_nodes
     X = np.zeros(L.W0 + n_w)
-    x0, v0 = initial_rod_state(config.initial, config.reference, config.linkage)
+    x0, v0 = initial_rod_state(config.initial, config.reference, config.kinematics)
     X[L.XP] = x0
     X[L.VP] = v0
     X[L.PB] = config.initial.pressure_b
@@ -173,7 +173,7 @@ def sample_steps(config: Config) -> int:
     """Integration steps per control sample, ``round(sample_period / dt)``; 0 for
     continuous control (validation checks that the period is a whole multiple of dt)."""
     T = config.controller.sample_period
-    return 0 if T == 0.0 else max(1, int(round(T / config.sim.dt)))
+    return 0 if T == 0.0 else max(1, int(round(T / config.simulation.dt)))
 
 
 def n_samples(config: Config) -> int:
@@ -190,4 +190,4 @@ def sampler_state(config: Config) -> np.ndarray:
 
 def n_steps(config: Config) -> int:
     """Number of integration steps of the run, ``round(duration / dt)``."""
-    return max(1, int(round(config.sim.duration / config.sim.dt)))
+    return max(1, int(round(config.simulation.duration / config.simulation.dt)))

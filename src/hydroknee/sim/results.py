@@ -83,7 +83,7 @@ class RunResult:
         return {"controller": self.controller, "stopped_early": int(self.stopped_early),
                 "event": event.get("type", ""),
                 "simulated_time": float(self.metrics["simulated_time"]),
-                "seed": int(self.config.sim.seed)}
+                "seed": int(self.config.simulation.seed)}
 
     def to_pandas(self):
         """The time series as a :class:`pandas.DataFrame` indexed by time ``t`` [s].
@@ -133,7 +133,7 @@ class RunResult:
 
 def series_from_log(log: np.ndarray, config: Config) -> dict[str, np.ndarray]:
     """Named series from the kernel's log array, with the knee angles added."""
-    geom = geometry(config.linkage)
+    geom = geometry(config.kinematics)
     ref = config.reference
     col = {name: log[:, i].copy() for i, name in enumerate(L.LOG_CHANNELS)}
     t = col["t"]
@@ -188,9 +188,9 @@ def metrics_from(acc: np.ndarray, status: int, config: Config, X: np.ndarray) ->
         "relief_time": {"b": float(acc[L.A_RELIEF_B]), "s": float(acc[L.A_RELIEF_S])},
         "steps": int(n),
         "simulated_time": float(acc[L.A_EVENT_T]) if event is not None
-        else float(n * config.sim.dt),
-        "settle_time": config.sim.settle_time,
-        "dt": config.sim.dt,
+        else float(n * config.simulation.dt),
+        "settle_time": config.simulation.settle_time,
+        "dt": config.simulation.dt,
         "kb": config.controller.kb,
         "stopped_early": event is not None,
         "event": None,
@@ -217,7 +217,7 @@ def metrics_before_start(config: Config, status: int = L.OK) -> tuple[dict, np.n
     from .packing import initial_state
     from .step import with_step
 
-    if config.sim.dt == "auto":
+    if config.simulation.dt == "auto":
         config = with_step(config, config.controller.sample_period or 1e-5)
     acc = np.zeros(L.N_ACC)
     getattr(init_accumulators, "py_func", init_accumulators)(acc)

@@ -93,14 +93,14 @@ class IvpRun:
 def log_times(config: Config) -> np.ndarray:
     """Times at which the fixed-step kernel logs a row [s].
 
-    Every ``config.sim.log_every``-th step and the final step of
+    Every ``config.simulation.log_every``-th step and the final step of
     ``round(duration / dt)`` steps, i.e. the ``t`` series of
     :func:`hydroknee.simulate` on a run without event.
     """
     steps = n_steps(config)
-    idx = np.arange(0, steps, config.sim.log_every)
+    idx = np.arange(0, steps, config.simulation.log_every)
     idx = np.append(idx, steps)
-    return idx * config.sim.dt
+    return idx * config.simulation.dt
 
 
 def default_atol(config: Config, rtol: float) -> np.ndarray:
@@ -148,9 +148,9 @@ def solve_ivp_closed_loop(config: Config, t_eval=None, *, method: str = "DOP853"
     Parameters
     ----------
     config : Config
-        The run. ``config.sim.dt`` and ``config.controller.sample_period`` are not used
+        The run. ``config.simulation.dt`` and ``config.controller.sample_period`` are not used
         (the step is adaptive and the control is evaluated at every stage);
-        ``config.sim.duration`` and ``log_every`` only give the default ``t_eval``.
+        ``config.simulation.duration`` and ``log_every`` only give the default ``t_eval``.
     t_eval : array_like, optional
         Increasing output times [s], all ``>= 0``; the integration runs from 0 to
         ``t_eval[-1]``. Default: :func:`log_times` of ``config``.
@@ -337,7 +337,7 @@ def solve_ivp_sampled(config: Config, *, method: str = "DOP853", rtol: float = 1
     disturbance draw changes (every ``disturbance.random_period``, a whole number of
     steps: :func:`hydroknee.disturbance.steps_per_draw`). The same system
     the fixed-step kernel integrates by RK4 sub-steps: the two converge to each other as
-    ``sim.dt`` shrinks and ``rtol`` tightens.
+    ``simulation.dt`` shrinks and ``rtol`` tightens.
 
     Parameters
     ----------
@@ -370,11 +370,11 @@ def solve_ivp_sampled(config: Config, *, method: str = "DOP853", rtol: float = 1
     X = initial_state(config)
     S = sampler_state(config)
     steps = n_steps(config)
-    dt = config.sim.dt
+    dt = config.simulation.dt
     ds = config.disturbance
     per_draw = steps_per_draw(ds, dt)
-    rand = random_samples(ds, steps, per_draw, config.sim.seed)
-    noise = noise_samples(config.sensor, n_samples(config), config.sim.seed)
+    rand = random_samples(ds, steps, per_draw, config.simulation.seed)
+    noise = noise_samples(config.sensor, n_samples(config), config.simulation.seed)
     atol = default_atol(config, rtol)[:L.N_PLANT] if atol is None else atol
     dX = np.empty(L.N_PLANT)
     state = {"u": 0.0, "fr": 0.0}

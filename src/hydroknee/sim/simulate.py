@@ -35,14 +35,14 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
         ``of-nodob``, ``sf-noblf``, ``of-noblf``) whose switches replace those in
         ``config.controller``; default: use ``config.controller`` as it is.
     seed : int, optional
-        Seed of the random disturbance term; default ``config.sim.seed``.
+        Seed of the random disturbance term; default ``config.simulation.seed``.
     progress : callable, optional
         Called as ``progress(steps_done, steps_total)`` between chunks.
 
     Returns
     -------
     RunResult
-        The logged series (every ``config.sim.log_every`` steps and the final state),
+        The logged series (every ``config.simulation.log_every`` steps and the final state),
         the metrics and, when the run left the physical range, the event.
 
     Raises
@@ -88,7 +88,7 @@ def run_config(config: Config | None = None, controller: str | None = None,
     if controller is not None:
         config = with_controller(config, controller)
     if seed is not None:
-        config = config.model_copy(update={"sim": config.sim.model_copy(update={"seed": seed})})
+        config = config.model_copy(update={"simulation": config.simulation.model_copy(update={"seed": seed})})
     return config
 
 
@@ -100,10 +100,10 @@ def _run_arrays(config: Config):
     S = sampler_state(config)
     steps = n_steps(config)
     ds = config.disturbance
-    per_draw = steps_per_draw(ds, config.sim.dt)
-    rand = random_samples(ds, steps, per_draw, config.sim.seed)
-    noise = noise_samples(config.sensor, n_samples(config), config.sim.seed)
-    log_every = config.sim.log_every
+    per_draw = steps_per_draw(ds, config.simulation.dt)
+    rand = random_samples(ds, steps, per_draw, config.simulation.seed)
+    noise = noise_samples(config.sensor, n_samples(config), config.simulation.seed)
+    log_every = config.simulation.log_every
     log = np.zeros((steps // log_every + 2, L.N_CHANNELS))
     acc = np.zeros(L.N_ACC)
     init_accumulators(acc)

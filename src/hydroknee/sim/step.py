@@ -48,7 +48,7 @@ class StepError(ValueError):
 
 def with_step(config: Config, dt: float) -> Config:
     """``config`` with the plant step ``dt`` [s]."""
-    return config.model_copy(update={"sim": config.sim.model_copy(update={"dt": float(dt)})})
+    return config.model_copy(update={"simulation": config.simulation.model_copy(update={"dt": float(dt)})})
 
 
 def min_substeps(random_period: float, sample_period: float) -> int | None:
@@ -105,15 +105,15 @@ def resolve_step(config: Config) -> tuple[Config, dict | None]:
         that would meet it is reached only through one whose run does not fit in memory,
         or the configuration is not sampled-data control.
     """
-    if config.sim.dt != "auto":
+    if config.simulation.dt != "auto":
         return config, None
     from .simulate import simulate
 
     T = config.controller.sample_period
     if not T > 0.0:
         raise StepError('simulation.dt = "auto" needs controller.sample_period > 0')
-    tol = config.sim.tolerance
-    samples = max(1, min(CHECK_SAMPLES, int(round(config.sim.duration / T))))
+    tol = config.simulation.tolerance
+    samples = max(1, min(CHECK_SAMPLES, int(round(config.simulation.duration / T))))
     horizon = samples * T
     N = first_candidate(config)
     tried = []
@@ -143,7 +143,7 @@ def resolve_step(config: Config) -> tuple[Config, dict | None]:
 
 
 def _sample_positions(simulate, config: Config, dt: float, per_sample: int, horizon: float):
-    check = config.model_copy(update={"sim": config.sim.model_copy(update={
+    check = config.model_copy(update={"simulation": config.simulation.model_copy(update={
         "dt": dt, "duration": horizon, "log_every": per_sample})})
     run = simulate(check)  # not validated: the configuration's own check is the caller's
     if run.stopped_early:
@@ -170,7 +170,7 @@ def memory_problem(config: Config, dt: float | None = None) -> Problem | None:
         On ``simulation.duration``: the memory the random samples, the sensor noise
         and the log of the run would take, against :data:`MAX_RUN_BYTES`.
     """
-    sim, period = config.sim, config.disturbance.random_period
+    sim, period = config.simulation, config.disturbance.random_period
     T = config.controller.sample_period
     first = dt is None and sim.dt == "auto"
     if first:

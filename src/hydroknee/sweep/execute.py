@@ -316,13 +316,13 @@ def estimate(plan: SweepPlan, threads: int | None = None, calibrate: bool = True
     for c, (runs, steps) in work.items():
         base = plan.base_config(c)
         b = seconds_per_step(apply_overrides(
-            base, {"simulation.duration": min(base.sim.duration, 0.1)}))
+            base, {"simulation.duration": min(base.simulation.duration, 0.1)}))
         if b is None:
             out["no_estimate"] = (f"the base run of {c} stops at t = 0, so no step can be "
                                   "timed")
             out["seconds_per_step"], out["seconds_per_run"] = {}, {}
             return out
-        short = apply_overrides(base, {"simulation.duration": min(base.sim.duration, 0.02)})
+        short = apply_overrides(base, {"simulation.duration": min(base.simulation.duration, 0.02)})
         per_run_time(short, c)  # load the batch kernel, start the threads
         t_short, taken = per_run_time(short, c)
         a = max(0.0, t_short - b * taken)

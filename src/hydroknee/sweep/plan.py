@@ -132,7 +132,7 @@ class SweepPlan:
     def base_config(self, controller: str) -> Config:
         """The base scenario with ``controller``'s switches, as a configuration."""
         if self._configs is None:
-            self._configs = {c: self.spec.base.with_controller(c).config()
+            self._configs = {c: self.spec.base.with_controller(c)
                              for c in self.spec.controllers}
         return self._configs[controller]
 

@@ -38,11 +38,12 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..params import FEEDBACK_CONTROLLERS as CONTROLLERS
-from ..scenario import (NO_VALUE, SECTIONS, Problem, Scenario, ScenarioError, canonical_key,
-                        parse_toml, read_toml, resolve)
+from ..params import FEEDBACK_CONTROLLERS as CONTROLLERS, warn_renamed
+from ..scenario import (CONFIG_SECTIONS, NO_VALUE, SECTIONS, Problem, Scenario, ScenarioError,
+                        canonical_key, parse_toml, read_toml, resolve)
 from ..scenario.toml_io import anchor_table
-from ..scenario.keys import key_annotation, key_value, unknown_key
+from ..scenario.keys import key_annotation, key_value, renamed_key, unknown_key
+from ..scenario.resolve import renamed_tables
 from . import distributions as D
 
 #: Runs per chunk when the spec does not say.
@@ -218,12 +219,14 @@ def _as_type(value: Any, annotation) -> Any:
 def _sweep_key(raw_key: Any, value: Any, table: str) -> tuple[str | None, list[Problem]]:
     """The canonical key of a [grid] or [random] entry, or the problems with it."""
     key = canonical_key(str(raw_key))
+    if key is not None and renamed_key(str(raw_key)) is not None:
+        warn_renamed(f"{str(raw_key).strip()} (in [{table}])", key, stacklevel=3)
     if key is None:
         sec = str(raw_key).partition(".")[0]
         return None, [unknown_key(str(raw_key), value, sec if sec in SECTIONS else None)
                       .within(f"in [{table}]")]
     sec = key.partition(".")[0]
-    if "." not in key or SECTIONS[sec][0] is None:
+    if "." not in key or sec not in CONFIG_SECTIONS:
         return None, [Problem(str(raw_key), value, "a key of [plant], [kinematics], "
                               "[reference], [disturbance], [controller], [sensor], [initial] "
                               "or [simulation]", f"not a key of the simulated configuration "
@@ -269,6 +272,7 @@ def parse(path: str | os.PathLike | None = None, *, text: str | None = None,
         return None, [Problem(origin, NO_VALUE, "UTF-8 text", f"not UTF-8 text ({exc.reason})")]
     here = Path(path).parent if path is not None else Path(".")
     problems: list[Problem] = []
+    renamed_tables(raw, problems, set(), origin)  # [sim], [linkage]: with a warning
 
     for key, value in raw.items():
         if key not in TOP_KEYS and key not in SECTIONS:

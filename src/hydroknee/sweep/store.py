@@ -11,8 +11,9 @@ Layout of ``DIR.zarr``:
 - one variable per random key over ``sample``: the drawn values;
 - with ``traces = true``, ``series.NAME`` over the run dimensions and ``time``;
 - attributes: the spec as written (``sweep_spec``), its canonical form and hash
-  (``sweep_canonical``, ``sweep_sha256``), the base scenario and its hashes, the
-  hydroknee version and the provenance record, as text;
+  (``sweep_canonical``, ``sweep_sha256``), the base scenario, the layout it is written
+  in (``scenario_schema_version``, :data:`hydroknee.scenario.SCHEMA_VERSION`) and its
+  hashes, the hydroknee version and the provenance record, as text;
 - the group ``sweep_state`` with the array ``chunk_complete`` (one byte per chunk, one
   file per chunk): the record of which chunks are complete.
 
@@ -40,6 +41,7 @@ from .. import __version__
 from .. import provenance as prov
 from ..outputs import OutputExistsError, check_writable, staged_directory
 from ..params import Config
+from ..scenario import SCHEMA_VERSION
 from ..scenario.keys import field_doc, key_field
 from ..sim import layout as L
 from .plan import SweepPlan
@@ -146,9 +148,9 @@ def trace_times(config: Config) -> np.ndarray:
     last step."""
     from ..sim.packing import n_steps
 
-    n, every = n_steps(config), config.sim.log_every
+    n, every = n_steps(config), config.simulation.log_every
     rows = -(-n // every) + 1
-    return np.minimum(np.arange(rows) * every, n) * config.sim.dt
+    return np.minimum(np.arange(rows) * every, n) * config.simulation.dt
 
 
 def _key_doc(key: str) -> tuple[str, str]:
@@ -218,6 +220,7 @@ def template(plan: SweepPlan):
         "sweep_sha256": spec.sha256(),
         "scenario": prov.scenario_text(spec.base, "the base scenario of the sweep: each run "
                                        "applies its controller, grid values, draws and seed"),
+        "scenario_schema_version": SCHEMA_VERSION,
         "scenario_sha256": spec.base.sha256(),
         "scenario_sha256_by_controller": json.dumps(by_controller),
         "provenance": prov.to_json(record),

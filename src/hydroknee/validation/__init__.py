@@ -82,7 +82,7 @@ def time_scales(scenario: Scenario, controllers=None,
                 plant_only: bool = False) -> list[tuple[float, str, str, tuple]]:
     """The rates of a scenario's closed loop that bound the step, fastest first
     (:func:`hydroknee.analysis.rates.time_scales` of its configuration)."""
-    return _config_time_scales(scenario.config(), controllers, plant_only)
+    return _config_time_scales(scenario, controllers, plant_only)
 
 
 def validate(scenario: Scenario, controllers=None, strict: bool | None = None) -> list[Problem]:

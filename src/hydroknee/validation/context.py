@@ -57,7 +57,7 @@ class Context:
 
     def __init__(self, scenario: Scenario, controllers):
         self.scenario = scenario
-        self.config = scenario.config()
+        self.config = scenario
         self.controllers = controllers
         self.x0 = initial_rod(self.config)
         self.selected = selected_controllers(self.config, controllers)

@@ -41,7 +41,7 @@ VERIFY_DURATION = 10.0
 # ---------------------------------------------------------------------------------
 
 def _config(overrides: dict[str, object], duration: float) -> Config:
-    return apply_overrides(Config(), {**overrides, "sim.duration": duration})
+    return apply_overrides(Config(), {**overrides, "simulation.duration": duration})
 
 
 def _run_summary(metrics: dict, final_max: float | None) -> dict:

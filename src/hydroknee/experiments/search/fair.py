@@ -167,7 +167,7 @@ class FairObjective:
 
     def config(self, overrides: dict[str, object]) -> Config:
         """The configuration of a point, the controller's switches set."""
-        cfg = apply_overrides(Config(), {**overrides, "sim.duration": self.duration})
+        cfg = apply_overrides(Config(), {**overrides, "simulation.duration": self.duration})
         return with_controller(cfg, self.controller)
 
     def details(self, x: Sequence[float]) -> dict:

@@ -270,7 +270,7 @@ def _refused(config, controllers, warnings: bool = False) -> str | None:
     from ...scenario import Scenario
     from ...validation import check
 
-    problems = [p for p in check(Scenario.from_config(config), controllers)
+    problems = [p for p in check(config, controllers)
                 if warnings or p.severity == "error"]
     if not problems:
         return None
