@@ -156,16 +156,16 @@ FAIR_GAINS: dict[str, dict[str, dict[str, float]]] = {
             "controller.pid.kd": 0.002639,
             "controller.pid.acceleration_feedforward": 0.0001311,
         },
+        "ladrc": {
+            "controller.ladrc.controller_bandwidth": 33.03,
+            "controller.ladrc.observer_bandwidth": 299.4,
+            "controller.ladrc.acceleration_feedforward": 1.02e-05,
+        },
         "smc": {
             "controller.smc.surface_bandwidth": 29.07,
             "controller.smc.switching_gain": 0.1188,
             "controller.smc.boundary_layer": 0.001938,
             "controller.smc.acceleration_feedforward": 0.0002764,
-        },
-        "ladrc": {
-            "controller.ladrc.controller_bandwidth": 33.03,
-            "controller.ladrc.observer_bandwidth": 299.4,
-            "controller.ladrc.acceleration_feedforward": 1.02e-05,
         },
     },
     "physical": {

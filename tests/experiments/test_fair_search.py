@@ -122,17 +122,7 @@ def test_comparison_page_shows_the_training_costs():
     assert training_table(records) in (ROOT / "docs" / "comparison.md").read_text()
 
 
-#: Records that the current preset's plant has moved away from, until they are re-run
-#: (docs/comparison.md, "How to repeat"): the physical searches drew the random
-#: disturbance once per automatic step, the preset now once per control period
-#: (disturbance.random_period = 1e-3 s).
-STALE_RECORDS = {"physical": "the physical fair searches predate disturbance.random_period "
-                             "= 1e-3 s on the physical preset: re-run pending"}
-
-
-@pytest.mark.parametrize("plant", [
-    pytest.param(p, marks=pytest.mark.xfail(strict=True, reason=STALE_RECORDS[p]))
-    if p in STALE_RECORDS else p for p in FAIR_PLANTS])
+@pytest.mark.parametrize("plant", FAIR_PLANTS)
 def test_each_search_ran_on_the_plant_its_preset_names(plant):
     """The conditions a record says its search held fixed are those the code holds now:
     a change of the plant's preset (such as where the rod starts) that the searches did
