@@ -1,0 +1,226 @@
+"""The hand-written headline of the comparison (docs/comparison.md's opening answer and
+the README's paragraph) quotes the recorded results.
+
+Each number is computed here from the records (docs/figures/comparison/*/metrics.json,
+docs/comparison/heldout-*.json) and looked up in the prose, formatted as the prose
+formats it: lengths in µm to 3 significant digits, "N times lower" to 2, shares of runs
+in whole percent. The winners are the records' lowest means. A change of the records
+that moves a quoted number, a winner or the count of runs reaching kb, or an edit of the
+prose that misquotes them, fails here.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from hydroknee.experiments.report import sig
+
+ROOT = Path(__file__).resolve().parents[2]
+PLANTS = ("retuned", "physical")
+
+#: How the prose names each controller.
+NAMES = {"pid": "PID", "ladrc": "LADRC", "smc": "sliding mode", "sf": "`sf`",
+         "of": "`of`", "sf-noblf": "`sf-noblf`", "sf-dbi": "`sf-dbi`"}
+#: The entries that are no fair-tuned controller (a plant preset's gains).
+PRESET_GAINS = ("sf@retuned", "sf@physical", "sf-dbi@physical")
+
+
+def _flat(text: str) -> str:
+    """``text`` with every run of whitespace one space (the prose wraps its lines)."""
+    return " ".join(text.split())
+
+
+def _between(text: str, start: str, end: str) -> str:
+    i = text.index(start)
+    return _flat(text[i:text.index(end, i)])
+
+
+def um(metres: float) -> str:
+    """A length as the prose prints it: µm, 3 significant digits."""
+    return sig(metres * 1e6, 3)
+
+
+def times(ratio: float) -> str:
+    """A factor as the prose prints it ("14 times lower"): 2 significant digits."""
+    return sig(ratio, 2)
+
+
+def percent(share: float) -> str:
+    return f"{100.0 * share:.0f} %"
+
+
+def _nominal(plant: str) -> dict[str, dict]:
+    d = json.loads((ROOT / "docs" / "figures" / "comparison" / plant
+                    / "metrics.json").read_text())
+    return {r["controller"]: r for r in d["table"]}
+
+
+def _heldout(plant: str) -> dict:
+    return json.loads((ROOT / "docs" / "comparison" / f"heldout-{plant}.json").read_text())
+
+
+def _rows(plant: str) -> dict[str, dict]:
+    return {r["controller"]: r for r in _heldout(plant)["rows"]}
+
+
+def _ranked(rows: dict[str, dict], key: str) -> list[str]:
+    """The fair-tuned controllers, lowest ``key`` first."""
+    return sorted((c for c in rows if c not in PRESET_GAINS), key=lambda c: rows[c][key])
+
+
+@pytest.fixture(scope="module")
+def answer() -> dict[str, str]:
+    """The opening answer's bullets of docs/comparison.md, by their bold lead."""
+    page = (ROOT / "docs" / "comparison.md").read_text()
+    block = page[page.index("**The answer:"):page.index("## The controllers")]
+    bullets = {}
+    for item in block.split("\n- ")[1:]:
+        if not item.startswith("**"):
+            continue
+        lead = item.split("**")[1]
+        bullets[lead] = _flat(item)
+    bullets["head"] = _flat(block.split("\n- ")[0])
+    return bullets
+
+
+@pytest.fixture(scope="module")
+def readme() -> str:
+    text = (ROOT / "README.md").read_text()
+    return _between(text, "### Against the controllers engineers already use",
+                    "<!-- hydroknee:comparison:comparison-summary -->")
+
+
+def test_the_answer_says_the_paper_law_loses_where_the_records_say_it_does(answer, readme):
+    """The headline "no" holds only if on both plants, nominal and held-out, the lowest
+    mean is a standard controller's and not one of the paper's laws."""
+    for plant in PLANTS:
+        assert _ranked(_nominal(plant), "rms_z1_settled_mean")[0] in ("pid", "ladrc", "smc")
+        assert _ranked(_rows(plant), "rms_mean")[0] in ("pid", "ladrc", "smc")
+    assert answer["head"].startswith("**The answer: no. On both plants a standard "
+                                     "controller has a lower settled error")
+    assert "**The paper's law loses on both plants.**" in readme
+
+
+def test_physical_plant_bullet_and_readme_quote_the_records(answer, readme):
+    nom, mc = _nominal("physical"), _rows("physical")
+    win = _ranked(nom, "rms_z1_settled_mean")
+    assert _ranked(mc, "rms_mean")[0] == win[0]          # the same winner both ways
+    w, sf = nom[win[0]], nom["sf"]
+    wm, sfm = mc[win[0]], mc["sf"]
+    nominal = (f"{um(w['rms_z1_settled_mean'])} µm settled RMS against "
+               f"{um(sf['rms_z1_settled_mean'])} µm for the fair-tuned `sf`, "
+               f"{times(sf['rms_z1_settled_mean'] / w['rms_z1_settled_mean'])} times lower")
+    uncertain = (f"{um(wm['rms_mean'])} against {um(sfm['rms_mean'])} µm, "
+                 f"{times(sfm['rms_mean'] / wm['rms_mean'])} times lower")
+    paired = (f"paired ratio {sig(wm['ratio'])} [{sig(wm['ratio_low'])}, "
+              f"{sig(wm['ratio_high'])}]")
+    assert wm["lower_than_first"] == 1.0 and wm["paired_runs"] == wm["runs"]
+    bullet = answer["Physical plant:"]
+    assert f"the **{NAMES[win[0]]}**" in bullet
+    for quote in (nominal, uncertain, paired, f"better in every one of the {wm['runs']} runs"):
+        assert quote in bullet, quote
+    # the next two, nominally (in the order of their means) and under uncertainty
+    second, third = win[1], win[2]
+    assert (f"{NAMES[second]} and the {NAMES[third]} follow, level nominally "
+            f"({um(nom[second]['rms_z1_settled_mean'])} and "
+            f"{um(nom[third]['rms_z1_settled_mean'])} µm)") in bullet
+    m2, m3 = _ranked(mc, "rms_mean")[1:3]
+    assert (f"(the {NAMES[m2]} {um(mc[m2]['rms_mean'])} µm, the {NAMES[m3]} "
+            f"{um(mc[m3]['rms_mean'])} µm, their intervals overlapping)") in bullet
+    assert mc[m2]["rms_high"] > mc[m3]["rms_low"]        # they do overlap
+
+    assert f"**On the physical plant the {NAMES[win[0]]} wins**" in readme
+    for quote in (f"{um(w['rms_z1_settled_mean'])} against {um(sf['rms_z1_settled_mean'])} "
+                  f"µm for `sf`, "
+                  f"{times(sf['rms_z1_settled_mean'] / w['rms_z1_settled_mean'])} times lower",
+                  f"{uncertain} on the means, better in every run"):
+        assert quote in readme, quote
+
+
+def test_retuned_nominal_bullet_and_readme_quote_the_records(answer, readme):
+    nom = _nominal("retuned")
+    win = _ranked(nom, "rms_z1_settled_mean")
+    w, sf = (nom[c]["rms_z1_settled_mean"] for c in (win[0], "sf"))
+    second, third = (nom[c]["rms_z1_settled_mean"] for c in win[1:3])
+    factors = [times(sf / x) for x in sorted((second, third), reverse=True)]
+    bullet = answer["Paper's model (`retuned`), nominal:"]
+    assert (f"the **{NAMES[win[0]]}** wins, {um(w)} µm, {times(sf / w)} times below `sf` "
+            f"({um(sf)} µm)") in bullet
+    assert (f"the {NAMES[win[1]]} and the {NAMES[win[2]]} ({um(second)} and {um(third)} µm) "
+            f"are {factors[0]}-{factors[1]} times below `sf`") in bullet
+    assert f"**On the paper's model the {NAMES[win[0]]} wins**" in readme
+    assert (f"nominally ({um(w)} against {um(sf)} µm, {times(sf / w)} times lower; the "
+            f"{NAMES[win[1]]} and the {NAMES[win[2]]} {factors[0]}-{factors[1]} times)"
+            ) in readme
+
+
+def test_retuned_uncertainty_bullet_and_readme_quote_the_records(answer, readme):
+    mc = _rows("retuned")
+    win = _ranked(mc, "rms_mean")[0]
+    w, sf, noblf = mc[win], mc["sf"], mc["sf-noblf"]
+    bullet = answer["Paper's model under uncertainty:"]
+    quotes = [
+        f"**the {NAMES[win]} has the lowest mean error**, {um(w['rms_mean'])} µm "
+        f"[{um(w['rms_low'])}, {um(w['rms_high'])}] against {um(sf['rms_mean'])} µm "
+        f"[{um(sf['rms_low'])}, {um(sf['rms_high'])}] for `sf` "
+        f"({times(sf['rms_mean'] / w['rms_mean'])} times lower; `sf-noblf` "
+        f"{um(noblf['rms_mean'])} µm)",
+        f"the lowest median ({um(w['rms_q50'])} against {um(sf['rms_q50'])} µm)",
+        f"its paired ratio to `sf` is {sig(w['ratio'])} [{sig(w['ratio_low'])}, "
+        f"{sig(w['ratio_high'])}]",
+        f"better than `sf` in {percent(w['lower_than_first'])} of the {w['runs']} runs",
+        f"the lower error in {percent(1.0 - w['lower_than_first'])}",
+        f"The PID ({um(mc['pid']['rms_mean'])} µm), `sf-dbi` ({um(mc['sf-dbi']['rms_mean'])} "
+        f"µm) and the sliding mode ({um(mc['smc']['rms_mean'])} µm) lose their nominal lead",
+        f"`of` reaches `kb` in {percent(mc['of']['p_violation'])} of the runs",
+    ]
+    for quote in quotes:
+        assert quote in bullet, quote
+    assert min(r["rms_q50"] for r in mc.values()) == w["rms_q50"]   # "the lowest median"
+    assert w["rms_high"] < sf["rms_low"]                              # "lower", not a tie
+    above = [mc[c]["rms_mean"] / sf["rms_mean"] for c in ("pid", "sf-dbi", "smc")]
+    assert (f"under uncertainty on the mean ({um(w['rms_mean'])} against "
+            f"{um(sf['rms_mean'])} µm for `sf`, {times(sf['rms_mean'] / w['rms_mean'])} "
+            f"times lower, better in {percent(w['lower_than_first'])} of the runs)") in readme
+    assert (f"end {min(above):.0f}-{max(above):.0f} times above `sf` (means "
+            f"{um(mc['pid']['rms_mean'])}, {um(mc['sf-dbi']['rms_mean'])} and "
+            f"{um(mc['smc']['rms_mean'])} µm)") in readme
+
+
+def test_only_of_reaches_kb_and_the_count_is_quoted(answer, readme):
+    """At the plants' own sample rates: the nominal tables and the held-out Monte Carlo
+    (the error-against-rate runs are another grid)."""
+    reaching = {(plant, c): r["violations"] for plant in PLANTS
+                for c, r in _rows(plant).items() if r["violations"]}
+    for plant in PLANTS:
+        assert all(r["p_violation"] == 0.0 for r in _nominal(plant).values())
+    assert list(reaching) == [("retuned", "of")]
+    of = _rows("retuned")["of"]
+    quote = f"({of['violations']} of its {of['runs']} runs)"
+    bullet = answer["The BLF changes little once the gains are fixed"]
+    assert f"reaches `kb` except `of`'s under uncertainty {quote}" in bullet
+    assert (f"only `of` reaches `kb` ({of['violations']} of its {of['runs']} uncertain runs "
+            f"on the paper's model)") in readme
+
+
+def test_the_barrier_and_deadband_factors_are_the_records(answer, readme):
+    """"less than 1 %" with the same gains; sf-dbi's factors over sf."""
+    changes = []
+    for plant in PLANTS:
+        rows = _nominal(f"blf-{plant}")
+        sf_gains = rows[f"sf-noblf@{plant}-sf"]["ratio_to_first"]
+        noblf_gains = (rows[f"sf@{plant}-sf-noblf"]["ratio_to_first"]
+                       / rows["sf-noblf"]["ratio_to_first"])
+        changes += [abs(sf_gains - 1.0), abs(noblf_gains - 1.0)]
+    assert max(changes) < 0.01
+    assert "less than 1 % with the same gains" in answer[
+        "The BLF changes little once the gains are fixed"]
+    assert "The BLF changes the error by less than 1 % once the gains are fixed" in readme
+    dbi = answer["Much of the paper's nominal problem is the deadband"]
+    retuned = _nominal("retuned")["sf-dbi"]["ratio_to_first"]
+    physical = _nominal("physical")["sf-dbi@physical"]["ratio_to_first"]
+    assert f"is {times(1.0 / retuned)} times better than `sf` on the nominal" in dbi
+    assert f"it is {sig(1.0 / physical)} times better than `sf` nominally" in dbi
