@@ -194,10 +194,15 @@ def test_current_form_estimates_the_rod_far_better_on_the_same_signals(physical_
     forms: more than a hundred on these signals.
 
     At finite bandwidths the current form's error is the smaller one, and the more so
-    as omega_o T grows (measured on these signals: by 1.4 at the preset's omega_o = 91.6
-    rad/s, omega_o T = 0.09, l1 = 0.17; by 4.4 at 200 rad/s, 11 at 340.8 rad/s (9 um
-    against 101 um RMS) and 110 at 1000 rad/s), the prediction form staying near 0.1 mm,
-    its one-sample lag."""
+    as omega_o T grows (measured on these signals: by 1.6 at the preset's omega_o = 108.2
+    rad/s, omega_o T = 0.11; by 3.1 at 200 rad/s, 5.6 at 340.8 rad/s (19 um against
+    106 um RMS) and 46 at 1000 rad/s), the prediction form staying near 0.1 mm, its
+    one-sample lag: docs/comparison.md states "above 1.5, 5 and 40", checked here.
+
+    The quantisation limit is a sample mean: for a rounding error e uniform over one
+    resolution step q, E e^2 = q^2/12 and Var e^2 = q^4/80 - q^4/144, so the RMS over n
+    samples has a relative standard error of 0.447 / sqrt(n) (1.4 % for the n = 1000
+    samples after the first second); the test allows three of them."""
     s = physical_signals
     after = s["t"] >= 1.0
     x, y, T = s["x"], s["y"], s["T"]
@@ -207,7 +212,9 @@ def test_current_form_estimates_the_rod_far_better_on_the_same_signals(physical_
                 for form in ("current", "prediction")}
 
     limit = errors(8.0 / T)
-    assert limit["current"] == pytest.approx(s["resolution"] / math.sqrt(12), rel=0.02)
+    n = int(after.sum())
+    rel = 3 * math.sqrt(1 / 80 - 1 / 144) * 12 / 2 / math.sqrt(n)  # 3 x 0.447 / sqrt(n)
+    assert limit["current"] == pytest.approx(s["resolution"] / math.sqrt(12), rel=rel)
     y_prev = np.concatenate([[y[0]], y[:-1]])
     assert limit["prediction"] == pytest.approx(_rms(y_prev[after] - x[after]), rel=0.02)
     assert limit["prediction"] > 100 * limit["current"]
@@ -218,7 +225,7 @@ def test_current_form_estimates_the_rod_far_better_on_the_same_signals(physical_
         assert 5e-5 < e["prediction"] < 2e-4, (omega_o, e)  # about 0.1 mm: one sample late
         ratios.append(e["prediction"] / e["current"])
     assert ratios == sorted(ratios)  # the gap grows with the bandwidth
-    assert ratios[0] > 1.2 and ratios[2] > 5.0 and ratios[3] > 50.0, ratios
+    assert ratios[0] > 1.5 and ratios[2] > 5.0 and ratios[3] > 40.0, ratios
 
 
 # ---- the option ------------------------------------------------------------------------
