@@ -1016,7 +1016,7 @@ _STYLE = (r"error: invalid (?P<what>command line|scenario):\n"
      "out of range", "an integer >= 1"),
     (["simulate", "--controller", "lqr"], "command line", "--controller", "'lqr'",
      "unknown value", "one of 'sf', 'of', 'sf-nodob', 'of-nodob', 'sf-noblf', 'of-noblf', "
-     "'pid', 'ladrc', 'sf-dbi', 'smc', 'open-loop'"),
+     "'sf-dbi', 'pid', 'ladrc', 'smc', 'open-loop'"),  # law by law, as the registry lists
     (["ladder", "--preset", "paper", "--out", "x"], "command line", "--preset", "'paper'",
      "unknown value", "one of 'retuned', 'physical'"),
     (["ladder"], "command line", "--out", None, "required option of hydroknee ladder, "

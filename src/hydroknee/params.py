@@ -18,7 +18,11 @@ from typing import Annotated, Literal
 import warnings
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, create_model, model_validator
+
+from .control.registry import (ALL_CONTROLLERS, BASELINES, FEEDBACK_CONTROLLERS, LAWS,
+                               STUDY_CONTROLLERS)
+from .fields import Record as _Record
 
 
 # ---- upper bounds of the physical quantities ---------------------------------------------
@@ -56,13 +60,6 @@ MAX_LEAKAGE = MAX_FLOW / 1e6
 MAX_SPOOL_BANDWIDTH = 1e4
 #: Linkage length [m]: ten metres, twenty times a human thigh (about 0.25 x height).
 MAX_LENGTH = 10.0
-
-
-class _Record(BaseModel):
-    """Base of all parameter records: frozen, strict about unknown keys, finite numbers."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid", validate_default=True,
-                              allow_inf_nan=False)
 
 
 class PlantParams(_Record):
@@ -234,64 +231,12 @@ class DisturbanceParams(_Record):
         "simulation.dt (the default is the reconstruction's step, not a value of the paper) [s]")
 
 
-class PidParams(_Record):
-    """Gains of the PID baseline with feed-forward (controller.kind = "pid", control.pid)."""
-
-    kp: float = Field(20.0, gt=0, description="kp: proportional gain of the PID's "
-                      "velocity demand on the rod position error [1/s]")
-    ki: float = Field(100.0, ge=0, description="ki: integral gain of the PID [1/s^2]")
-    kd: float = Field(0.0, ge=0, description="kd: derivative gain of the PID on the "
-                      "filtered error rate [-]")
-    derivative_filter: float = Field(
-        0.002, gt=0, description="time constant of the first-order filter of the PID's "
-        "error rate [s]")
-    acceleration_feedforward: float = Field(
-        0.0, ge=0, description="ka: the PID's velocity demand leads by ka times the "
-        "reference's rod acceleration (the lag of the valve-cylinder) [s]")
-    anti_windup: bool = Field(
-        True, description="clamping anti-windup: the PID's integrator holds while the "
-        "command is at plant.command_limit and the error pushes it further")
+def _and(words: list[str]) -> str:
+    """``a, b and c``."""
+    return words[0] if len(words) == 1 else ", ".join(words[:-1]) + " and " + words[-1]
 
 
-class LadrcParams(_Record):
-    """Gains of the linear ADRC baseline (controller.kind = "ladrc", control.ladrc)."""
-
-    controller_bandwidth: float = Field(
-        20.0, gt=0, description="omega_c: bandwidth of the LADRC's position loop [rad/s]")
-    observer_bandwidth: float = Field(
-        200.0, gt=0, description="omega_o: bandwidth of the LADRC's extended state observer, "
-        "its double pole [rad/s]")
-    acceleration_feedforward: float = Field(
-        0.0, ge=0, description="ka: the LADRC's velocity demand leads by ka times the "
-        "reference's rod acceleration [s]")
-    observer: Literal["current", "prediction"] = Field(
-        "current", description="sampled form of the extended state observer: \"current\" "
-        "(corrected by the sample's measurement before the command, Miklosovic, Radke & "
-        "Gao 2006) or \"prediction\" (the continuous observer's zero-order hold, updated "
-        "after the command: the command uses an estimate one sample old)")
-
-
-class SmcParams(_Record):
-    """Gains of the sliding-mode baseline (controller.kind = "smc", control.smc)."""
-
-    surface_bandwidth: float = Field(
-        20.0, gt=0, description="lambda: weight of the error's integral in the sliding "
-        "surface s = e + lambda I, the bandwidth of the motion on s = 0 [1/s]")
-    switching_gain: float = Field(
-        0.02, gt=0, description="K: amplitude of the switching velocity demand "
-        "K sat(s/phi); reaching needs K above the unmodelled velocity |f| [m/s]")
-    boundary_layer: float = Field(
-        0.001, gt=0, description="phi: half-width of the boundary layer |s| <= phi inside "
-        "which the switching term is linear, K s/phi [m]")
-    acceleration_feedforward: float = Field(
-        0.0, ge=0, description="ka: the sliding mode's velocity demand leads by ka times "
-        "the reference's rod acceleration [s]")
-    anti_windup: bool = Field(
-        True, description="clamping anti-windup: the integral in the sliding surface holds "
-        "while the command is at plant.command_limit and the error pushes it further")
-
-
-class ControllerParams(_Record):
+class _ControllerKeys(_Record):
     """Backstepping controller of section 3 (state or output feedback) and its switches."""
 
     output_feedback: bool = Field(
@@ -330,11 +275,11 @@ class ControllerParams(_Record):
         False, description="no feedback: the valve command is the signal of the input "
         "section (the open-loop controller; the barrier, the observers and the network are "
         "off)")
-    kind: Literal["backstepping", "pid", "ladrc", "smc"] = Field(
-        "backstepping", description="the law: the backstepping law of section 3 (with the "
-        "switches above), PID with feed-forward (control.pid), linear ADRC "
-        "(control.ladrc) or sliding mode with a boundary layer (control.smc); pid, ladrc "
-        "and smc need controller.sample_period > 0")
+    kind: Literal[tuple(LAWS)] = Field(  # type: ignore[valid-type]
+        "backstepping", description="the law (hydroknee.control.registry): " + "; ".join(
+            f"{k}, {x.summary}" for k, x in LAWS.items()) + "; " + _and(
+            [k for k, x in LAWS.items() if x.sampled_only])
+        + " need controller.sample_period > 0")
     deadband_inverse: bool = Field(
         False, description="add the inverse of the valve's deadband (4) to the command: "
         "+plant.deadband_upper above controller.deadband_band, -plant.deadband_lower below "
@@ -361,11 +306,16 @@ class ControllerParams(_Record):
     deadband_lower: Annotated[float, Field(ge=0)] | Literal["plant"] = Field(
         "plant", description="b of the controller's model, the width the deadband inverse "
         "subtracts below -controller.deadband_band; \"plant\": plant.deadband_lower [V]")
-    # ---- the baselines' gains: the sub-tables [controller.pid], [controller.ladrc] and
-    # [controller.smc] --------------------------------------------------------------------
-    pid: PidParams = PidParams()
-    ladrc: LadrcParams = LadrcParams()
-    smc: SmcParams = SmcParams()
+
+
+#: The controller's record: the backstepping law's keys and switches above, then one
+#: sub-table ``[controller.<kind>]`` per law that declares a record of its own
+#: (:mod:`hydroknee.control.registry`: ``[controller.pid]``, ``[controller.ladrc]``,
+#: ``[controller.smc]``).
+ControllerParams = create_model(
+    "ControllerParams", __base__=_ControllerKeys, __module__=__name__,
+    **{kind: (x.record, x.record()) for kind, x in LAWS.items() if x.record is not None})
+ControllerParams.__doc__ = _ControllerKeys.__doc__
 
 
 class SensorParams(_Record):
@@ -549,48 +499,11 @@ CONTROLLER_MODEL: tuple[str, ...] = ("mass", "bulk_modulus", "deadband_upper",
                                      "deadband_lower")
 
 
-#: The six controllers of the study and the switches that define them.
-CONTROLLERS: dict[str, dict[str, bool]] = {
-    "sf": dict(output_feedback=False, disturbance_observer=True, barrier=True),
-    "of": dict(output_feedback=True, disturbance_observer=True, barrier=True),
-    "sf-nodob": dict(output_feedback=False, disturbance_observer=False, barrier=True),
-    "of-nodob": dict(output_feedback=True, disturbance_observer=False, barrier=True),
-    "sf-noblf": dict(output_feedback=False, disturbance_observer=True, barrier=False),
-    "of-noblf": dict(output_feedback=True, disturbance_observer=True, barrier=False),
-}
-
-
-#: The baseline controllers the paper's law is compared with (docs/comparison.md): PID
-#: with feed-forward, linear ADRC, sliding mode with a boundary layer, and the paper's
-#: state-feedback law with a deadband inverse. ``deadband_inverse`` is left to the
-#: configuration for pid, ladrc and smc.
-BASELINES: dict[str, dict[str, object]] = {
-    "pid": dict(kind="pid", output_feedback=False, disturbance_observer=False, barrier=False),
-    "ladrc": dict(kind="ladrc", output_feedback=False, disturbance_observer=False,
-                  barrier=False),
-    "sf-dbi": dict(kind="backstepping", output_feedback=False, disturbance_observer=True,
-                   barrier=True, deadband_inverse=True),
-    "smc": dict(kind="smc", output_feedback=False, disturbance_observer=False, barrier=False),
-}
-
-#: Every feedback controller: the six of the study and the baselines.
-FEEDBACK_CONTROLLERS: dict[str, dict[str, object]] = {
-    **{name: dict(switches, kind="backstepping", deadband_inverse=False)
-       for name, switches in CONTROLLERS.items()},
-    **BASELINES,
-}
-
-#: The open-loop controller: the valve command is the [input] signal, no feedback.
-OPEN_LOOP: dict[str, dict[str, bool]] = {
-    "open-loop": dict(open_loop=True, output_feedback=False, disturbance_observer=False,
-                      barrier=False, kind="backstepping", deadband_inverse=False),
-}
-
-#: Every named controller: the six of the study, the baselines and the open-loop one.
-ALL_CONTROLLERS: dict[str, dict[str, object]] = {
-    **{name: dict(switches, open_loop=False) for name, switches in FEEDBACK_CONTROLLERS.items()},
-    **OPEN_LOOP,
-}
+#: The named controllers, from the laws' declarations (:mod:`hydroknee.control.registry`):
+#: the six of the study (``CONTROLLERS``), the baselines, every feedback controller and
+#: every named controller with the open-loop one.
+CONTROLLERS = STUDY_CONTROLLERS
+OPEN_LOOP = {name: s for name, s in ALL_CONTROLLERS.items() if s.get("open_loop")}
 
 
 #: ``with_controller(config, name)``: :meth:`Config.with_controller` as a function.

@@ -231,7 +231,7 @@ _SCRIPT = textwrap.dedent(
     sys.path.insert(0, {tests!r})
     from conftest import retuned_config
     from hydroknee import simulate
-    from hydroknee.params import PidParams
+    from hydroknee.control.pid import PidParams
     out, metrics = {{}}, {{}}
     cases = {{
         "sf": (retuned_config(0.01, 1e-5, 10, controller={{"sample_period": 0.0}},

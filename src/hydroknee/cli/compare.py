@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import click
 
-from ..params import ALL_CONTROLLERS
+from ..params import ALL_CONTROLLERS, BASELINES  # the default: COMPARE_CONTROLLERS
 from .batch import parse_seeds
 from .common import (Command, InputError, Progress, check_output, force_option,
                      load_scenario, output_error, parse_set, quiet_option, scenario_option,
@@ -58,7 +58,7 @@ def scenario_overrides(path: str) -> tuple[str, dict]:
               help="the plant (and reference, disturbance, sampling): retuned or physical "
                    "for the recorded comparison, or any preset; with --scenario, the "
                    "file's preset  [default: retuned]")
-@click.option("--controllers", "controllers_text", default="sf,of,pid,ladrc,smc,sf-dbi",
+@click.option("--controllers", "controllers_text", default=",".join(("sf", "of", *BASELINES)),
               show_default=True, help="comma-separated controllers; the first is the "
               "reference of the ratios; NAME@PRESET runs NAME with PRESET's gains (e.g. "
               "sf@retuned beside the tuned sf)")

@@ -44,11 +44,16 @@ acceleration.
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
+from pydantic import Field
 
 from .._jit import kernel
 from ..plant.valve import command_saturation, deadband
 from ..sim import layout as L
+from ..fields import Record
+from .declaration import Law, LoopGain, Style
 from .pid import record_sample
 from .valve_inverse import baseline_command, command_velocity
 
@@ -194,3 +199,61 @@ def ladrc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
 
 __all__ = ["OBSERVER_FORMS", "eso_sample_matrices", "eso_current_gains",
            "eso_sample_constants", "eso_correct", "eso_sample", "ladrc_law_sample"]
+
+
+class LadrcParams(Record):
+    """Gains of the linear ADRC baseline (controller.kind = "ladrc", control.ladrc)."""
+
+    controller_bandwidth: float = Field(
+        20.0, gt=0, description="omega_c: bandwidth of the LADRC's position loop [rad/s]")
+    observer_bandwidth: float = Field(
+        200.0, gt=0, description="omega_o: bandwidth of the LADRC's extended state observer, "
+        "its double pole [rad/s]")
+    acceleration_feedforward: float = Field(
+        0.0, ge=0, description="ka: the LADRC's velocity demand leads by ka times the "
+        "reference's rod acceleration [s]")
+    observer: Literal["current", "prediction"] = Field(
+        "current", description="sampled form of the extended state observer: \"current\" "
+        "(corrected by the sample's measurement before the command, Miklosovic, Radke & "
+        "Gao 2006) or \"prediction\" (the continuous observer's zero-order hold, updated "
+        "after the command: the command uses an estimate one sample old)")
+
+
+def _pack(controller, T: float) -> dict[int, float]:
+    """The LADRC's slots of the parameter vector: its gains and its observer's sampled
+    form (:func:`eso_sample_constants`; zero under continuous control, where the law
+    does not run, and for another law)."""
+    lad = controller.ladrc
+    if T > 0 and controller.kind == "ladrc":
+        F, G, Lc = eso_sample_constants(lad.observer_bandwidth, T, lad.observer)
+    else:
+        F, G, Lc = np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2)
+    return {L.LADRC_WC: lad.controller_bandwidth, L.LADRC_KA: lad.acceleration_feedforward,
+            L.ESO_F11: F[0, 0], L.ESO_F12: F[0, 1], L.ESO_F21: F[1, 0], L.ESO_F22: F[1, 1],
+            L.ESO_GV1: G[0, 0], L.ESO_GV2: G[1, 0], L.ESO_GY1: G[0, 1], L.ESO_GY2: G[1, 1],
+            L.ESO_L1: Lc[0], L.ESO_L2: Lc[1]}
+
+
+#: The LADRC's declaration (:mod:`hydroknee.control.registry`).
+LAW = Law(
+    kind="ladrc", code=L.KIND_LADRC, summary="linear ADRC (control.ladrc)",
+    module=__name__, record=LadrcParams,
+    controllers={"ladrc": dict(kind="ladrc", output_feedback=False,
+                               disturbance_observer=False, barrier=False)},
+    styles={"ladrc": Style("tab:olive", "linear ADRC", "-.")},
+    pack=_pack, sample=ladrc_law_sample,
+    loop_gain=LoopGain("controller.ladrc.controller_bandwidth",
+                       lambda c: c.ladrc.controller_bandwidth,
+                       lambda c: c.ladrc.controller_bandwidth,
+                       "controller.ladrc.controller_bandwidth",
+                       lambda c, limit: f"< {limit:.4g} 1/s"),
+    search_box={
+        "controller.ladrc.controller_bandwidth": (0.0, 3.0),      # 1 ... 1000 rad/s
+        "controller.ladrc.observer_bandwidth": (1.0, 3.7),        # 10 ... 5000 rad/s
+        "controller.ladrc.acceleration_feedforward": (-5.0, -1.0),  # 10 us ... 100 ms
+    },
+    search_start={"controller.ladrc.controller_bandwidth": 20.0,
+                  "controller.ladrc.observer_bandwidth": 200.0,
+                  "controller.ladrc.acceleration_feedforward": 1e-3},
+    fair=("ladrc",),
+)

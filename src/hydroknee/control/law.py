@@ -22,16 +22,19 @@ The simulator (:mod:`hydroknee.sim.closed_loop`), the real-time object
 
 from __future__ import annotations
 
+import numpy as np
+
 from .._jit import kernel
-from ..observers.high_gain import hgo_rates, hgo_sample, hgo_velocity
+from ..observers.high_gain import hgo_rates, hgo_sample, hgo_sample_matrices, hgo_velocity
 from ..plant.cylinder import chamber_pressure, load_acceleration
 from ..sim import layout as L
 from .backstepping import control_voltage, virtual_laws
-from .disturbance_observer import dob_rate, dob_sample
+from .declaration import Law, Style
+from .disturbance_observer import dob_rate, dob_sample, dob_sample_constant
 from .ladrc import ladrc_law_sample
 from .open_loop import open_loop_command
 from .pid import pid_law_sample
-from .rbf import rbf_update
+from .rbf import rbf_constants, rbf_sample_constants, rbf_update
 from .smc import smc_law_sample
 from .valve_inverse import model_deadband_inverse
 
@@ -203,3 +206,70 @@ def law_sample(t, x1d, dx1d, ddx1d, x1m, x2m, Pbm, Psm, X, S, p):
     S[L.S_DHAT] = D_hat
     S[L.S_COUNT] += 1.0
     return L.OK, u, z1
+
+
+def _pack(controller, T: float) -> dict[int, float]:
+    """The backstepping law's slots of the parameter vector: its gains, the network's
+    constants, its switches (off for another law and for the open-loop controller, which
+    have no barrier, observers or network) and, under sampled-data control (``T > 0``
+    [s]), the exact one-sample updates of (27), (38) and (51)."""
+    ct = controller
+    v0, dv, inv_c2, decay = rbf_constants(ct.rbf_nodes, ct.rbf_center_min, ct.rbf_center_max,
+                                          ct.rbf_width)
+    if T > 0:
+        e_dob = dob_sample_constant(ct.kd, T)
+        w_a, w_b = rbf_sample_constants(ct.adaptation_gain, ct.sigma, T)
+        F, G = hgo_sample_matrices(ct.observer_epsilon, ct.observer_beta1, T)
+    else:  # continuous control: the rates of (27), (38), (51) are used instead
+        e_dob, w_a, w_b, F, G = 0.0, 0.0, 0.0, np.zeros((2, 2)), np.zeros(2)
+    on = not ct.open_loop and ct.kind == "backstepping"
+    return {
+        L.K1: ct.k1, L.K2: ct.k2, L.K3: ct.k3, L.KD: ct.kd, L.KB: ct.kb,
+        L.RBF_V0: v0, L.RBF_DV: dv, L.RBF_INV_C2: inv_c2, L.RBF_DECAY: decay,
+        L.PHI: ct.adaptation_gain, L.SIGMA: ct.sigma,
+        L.EPS: ct.observer_epsilon, L.BETA1: ct.observer_beta1,
+        L.OF: ct.output_feedback and on, L.DOB: ct.disturbance_observer and on,
+        L.BLF: ct.barrier and on,
+        L.E_DOB: e_dob, L.W_A: w_a, L.W_B: w_b,
+        L.HGO_F11: F[0, 0], L.HGO_F12: F[0, 1], L.HGO_F21: F[1, 0], L.HGO_F22: F[1, 1],
+        L.HGO_G1: G[0], L.HGO_G2: G[1],
+    }
+
+
+#: The six controllers of the paper's study and the switches that define them.
+STUDY_CONTROLLERS: dict[str, dict[str, bool]] = {
+    "sf": dict(output_feedback=False, disturbance_observer=True, barrier=True),
+    "of": dict(output_feedback=True, disturbance_observer=True, barrier=True),
+    "sf-nodob": dict(output_feedback=False, disturbance_observer=False, barrier=True),
+    "of-nodob": dict(output_feedback=True, disturbance_observer=False, barrier=True),
+    "sf-noblf": dict(output_feedback=False, disturbance_observer=True, barrier=False),
+    "of-noblf": dict(output_feedback=True, disturbance_observer=True, barrier=False),
+}
+
+#: The backstepping law's declaration (:mod:`hydroknee.control.registry`): the study's
+#: six controllers and the state-feedback law with a deadband inverse (``sf-dbi``). Its
+#: parameters are ``[controller]``'s own keys; its fair-search box is the plant presets'
+#: own (:mod:`hydroknee.experiments.search.retune`); its sampled-loop checks are
+#: validation's stability conditions of the paper (:mod:`hydroknee.validation.laws`).
+LAW = Law(
+    kind="backstepping", code=L.KIND_BACKSTEPPING,
+    summary="the backstepping law of section 3 (with the switches above)",
+    module=__name__, record=None,
+    controllers={
+        **{name: dict(switches, kind="backstepping", deadband_inverse=False)
+           for name, switches in STUDY_CONTROLLERS.items()},
+        "sf-dbi": dict(kind="backstepping", output_feedback=False, disturbance_observer=True,
+                       barrier=True, deadband_inverse=True),
+    },
+    styles={
+        "sf": Style("tab:blue", "state feedback (SF)", "-"),
+        "of": Style("tab:orange", "output feedback (OF)", "-"),
+        "sf-nodob": Style("tab:green", "SF without DOB", "--"),
+        "of-nodob": Style("tab:red", "OF without DOB", "--"),
+        "sf-noblf": Style("tab:purple", "SF without BLF", "-"),
+        "of-noblf": Style("tab:brown", "OF without BLF", "--"),
+        "sf-dbi": Style("tab:cyan", "SF with deadband inverse", ":"),
+    },
+    pack=_pack, sample=law_sample, sampled_only=False,
+    fair=("sf", "of", "sf-noblf", "sf-dbi"),
+)

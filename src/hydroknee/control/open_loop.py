@@ -12,6 +12,7 @@ import numpy as np
 
 from .._jit import kernel
 from ..sim import layout as L
+from .declaration import Style
 
 
 @kernel
@@ -65,3 +66,14 @@ def open_loop_command(t, p):
 
 
 __all__ = ["input_command", "open_loop_command"]
+
+
+#: The open-loop controller, named as the laws' controllers are: the valve command is
+#: the ``[input]`` signal, no feedback (the backstepping law's barrier, observers and
+#: network off).
+CONTROLLERS: dict[str, dict[str, object]] = {
+    "open-loop": dict(open_loop=True, output_feedback=False, disturbance_observer=False,
+                      barrier=False, kind="backstepping", deadband_inverse=False),
+}
+#: How it is drawn.
+STYLES = {"open-loop": Style("black", "open loop", "-")}

@@ -17,8 +17,12 @@ from __future__ import annotations
 
 import math
 
+from pydantic import Field
+
 from .._jit import kernel
 from ..sim import layout as L
+from ..fields import Record
+from .declaration import Law, LoopGain, Style
 from .valve_inverse import baseline_command
 
 
@@ -118,3 +122,53 @@ def pid_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
 
 __all__ = ["pid_sample", "integrator_sample", "windup_hold", "pid_law_sample", "record_sample",
            "derivative_filter_coefficient"]
+
+
+class PidParams(Record):
+    """Gains of the PID baseline with feed-forward (controller.kind = "pid", control.pid)."""
+
+    kp: float = Field(20.0, gt=0, description="kp: proportional gain of the PID's "
+                      "velocity demand on the rod position error [1/s]")
+    ki: float = Field(100.0, ge=0, description="ki: integral gain of the PID [1/s^2]")
+    kd: float = Field(0.0, ge=0, description="kd: derivative gain of the PID on the "
+                      "filtered error rate [-]")
+    derivative_filter: float = Field(
+        0.002, gt=0, description="time constant of the first-order filter of the PID's "
+        "error rate [s]")
+    acceleration_feedforward: float = Field(
+        0.0, ge=0, description="ka: the PID's velocity demand leads by ka times the "
+        "reference's rod acceleration (the lag of the valve-cylinder) [s]")
+    anti_windup: bool = Field(
+        True, description="clamping anti-windup: the PID's integrator holds while the "
+        "command is at plant.command_limit and the error pushes it further")
+
+
+def _pack(controller, T: float) -> dict[int, float]:
+    """The PID's slots of the parameter vector (``T``: the sample period [s])."""
+    pid = controller.pid
+    return {L.PID_KP: pid.kp, L.PID_KI: pid.ki, L.PID_KD: pid.kd,
+            L.PID_FA: derivative_filter_coefficient(pid.derivative_filter, T) if T > 0 else 0.0,
+            L.PID_KA: pid.acceleration_feedforward, L.PID_AW: pid.anti_windup}
+
+
+#: The PID's declaration (:mod:`hydroknee.control.registry`).
+LAW = Law(
+    kind="pid", code=L.KIND_PID, summary="PID with feed-forward (control.pid)",
+    module=__name__, record=PidParams,
+    controllers={"pid": dict(kind="pid", output_feedback=False, disturbance_observer=False,
+                             barrier=False)},
+    styles={"pid": Style("tab:gray", "PID with feed-forward", "-.")},
+    pack=_pack, sample=pid_law_sample,
+    loop_gain=LoopGain("controller.pid.kp", lambda c: c.pid.kp, lambda c: c.pid.kp,
+                       "controller.pid.kp", lambda c, limit: f"< {limit:.4g} 1/s"),
+    search_box={
+        "controller.pid.kp": (0.0, 3.0),                        # 1 ... 1000 1/s
+        "controller.pid.ki": (0.0, 5.0),                        # 1 ... 1e5 1/s^2
+        "controller.pid.kd": (-3.0, 0.0),                       # 1e-3 ... 1
+        "controller.pid.acceleration_feedforward": (-5.0, -1.0),  # 10 us ... 100 ms
+    },
+    search_start={"controller.pid.kp": 20.0, "controller.pid.ki": 100.0,
+                  "controller.pid.kd": 0.01,
+                  "controller.pid.acceleration_feedforward": 1e-3},
+    fair=("pid",),
+)

@@ -33,8 +33,12 @@ In the boundary layer the law is a PI on the error with gains ``lambda + K/phi``
 
 from __future__ import annotations
 
+from pydantic import Field
+
 from .._jit import kernel
+from ..fields import Record
 from ..sim import layout as L
+from .declaration import Law, LoopGain, Style
 from .pid import integrator_sample, record_sample, windup_hold
 from .valve_inverse import baseline_command
 
@@ -112,3 +116,63 @@ def smc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
 
 
 __all__ = ["saturation", "smc_sample", "smc_law_sample"]
+
+
+class SmcParams(Record):
+    """Gains of the sliding-mode baseline (controller.kind = "smc", control.smc)."""
+
+    surface_bandwidth: float = Field(
+        20.0, gt=0, description="lambda: weight of the error's integral in the sliding "
+        "surface s = e + lambda I, the bandwidth of the motion on s = 0 [1/s]")
+    switching_gain: float = Field(
+        0.02, gt=0, description="K: amplitude of the switching velocity demand "
+        "K sat(s/phi); reaching needs K above the unmodelled velocity |f| [m/s]")
+    boundary_layer: float = Field(
+        0.001, gt=0, description="phi: half-width of the boundary layer |s| <= phi inside "
+        "which the switching term is linear, K s/phi [m]")
+    acceleration_feedforward: float = Field(
+        0.0, ge=0, description="ka: the sliding mode's velocity demand leads by ka times "
+        "the reference's rod acceleration [s]")
+    anti_windup: bool = Field(
+        True, description="clamping anti-windup: the integral in the sliding surface holds "
+        "while the command is at plant.command_limit and the error pushes it further")
+
+
+def _pack(controller, T: float) -> dict[int, float]:
+    """The sliding mode's slots of the parameter vector."""
+    sm = controller.smc
+    return {L.SMC_LAM: sm.surface_bandwidth, L.SMC_K: sm.switching_gain,
+            L.SMC_PHI: sm.boundary_layer, L.SMC_KA: sm.acceleration_feedforward,
+            L.SMC_AW: sm.anti_windup}
+
+
+#: The sliding mode's declaration (:mod:`hydroknee.control.registry`). Inside the
+#: boundary layer the switching term is linear, K s / phi: the position loop's
+#: proportional gain is lambda + K/phi.
+LAW = Law(
+    kind="smc", code=L.KIND_SMC, summary="sliding mode with a boundary layer (control.smc)",
+    module=__name__, record=SmcParams,
+    controllers={"smc": dict(kind="smc", output_feedback=False, disturbance_observer=False,
+                             barrier=False)},
+    styles={"smc": Style("tab:pink", "sliding mode (boundary layer)", "-.")},
+    pack=_pack, sample=smc_law_sample,
+    loop_gain=LoopGain(
+        "controller.smc.switching_gain", lambda c: c.smc.switching_gain,
+        lambda c: c.smc.surface_bandwidth + c.smc.switching_gain / c.smc.boundary_layer,
+        "the boundary layer's gain controller.smc.surface_bandwidth + "
+        "controller.smc.switching_gain / controller.smc.boundary_layer",
+        lambda c, limit: (f"< {(limit - c.smc.surface_bandwidth) * c.smc.boundary_layer:.4g}"
+                          f" m/s (lambda + K/phi < {limit:.4g} 1/s)"),
+        depends=("controller.smc.surface_bandwidth", "controller.smc.boundary_layer")),
+    search_box={
+        "controller.smc.surface_bandwidth": (0.0, 3.0),          # 1 ... 1000 1/s
+        "controller.smc.switching_gain": (-4.0, 0.0),            # 1e-4 ... 1 m/s
+        "controller.smc.boundary_layer": (-6.0, -2.0),           # 1 um ... 10 mm
+        "controller.smc.acceleration_feedforward": (-5.0, -1.0),  # 10 us ... 100 ms
+    },
+    search_start={"controller.smc.surface_bandwidth": 20.0,
+                  "controller.smc.switching_gain": 0.02,
+                  "controller.smc.boundary_layer": 1e-3,
+                  "controller.smc.acceleration_feedforward": 1e-3},
+    fair=("smc",),
+)

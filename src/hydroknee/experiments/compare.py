@@ -29,7 +29,7 @@ import numpy as np
 
 from .. import provenance as prov
 from ..outputs import staged_directory
-from ..params import ALL_CONTROLLERS, Config, with_controller
+from ..params import ALL_CONTROLLERS, BASELINES, Config, with_controller
 from ..presets import PRESETS, get as get_preset
 from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
 from ..sim.batch import simulate_many
@@ -37,8 +37,9 @@ from ..sim.step import StepError, resolve_step
 from ..sweep.report import wilson_interval
 from .report import sig
 
-#: The controllers ``hydroknee compare`` runs by default.
-COMPARE_CONTROLLERS = ("sf", "of", "pid", "ladrc", "smc", "sf-dbi")
+#: The controllers ``hydroknee compare`` runs by default: the paper's two laws and every
+#: baseline (:data:`hydroknee.control.registry.BASELINES`).
+COMPARE_CONTROLLERS = ("sf", "of", *BASELINES)
 #: The held-out disturbance seeds of the recorded comparison (docs/comparison.md; the
 #: fair tuning trains on 1 and 2). Not a default: without ``seeds`` a comparison runs
 #: its scenario's own seed.

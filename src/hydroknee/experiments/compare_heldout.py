@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..params import CONTROLLER_MODEL
+from .search.fair import FAIR_CONTROLLERS
 from ..plant.servo_valve import model_valve_gain
 from ..presets import get as get_preset
 from ..sweep.report import wilson_interval
@@ -151,7 +152,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(description="held-out Monte Carlo of the comparison")
     ap.add_argument("--plant", required=True, choices=tuple(UNCERTAIN_KEYS))
-    ap.add_argument("--controllers", default="sf,of,sf-noblf,sf-dbi,pid,ladrc,smc")
+    ap.add_argument("--controllers", default=",".join(FAIR_CONTROLLERS))
     ap.add_argument("--samples", type=int, default=100)
     ap.add_argument("--seeds", default="10-11")
     ap.add_argument("--duration", type=float, default=3.0)

@@ -17,25 +17,15 @@ import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from ..control import registry  # noqa: E402
 from ..sim.results import RunResult  # noqa: E402
 
-#: Colour and label of each controller in every figure.
-STYLE = {
-    "sf": ("tab:blue", "state feedback (SF)"),
-    "of": ("tab:orange", "output feedback (OF)"),
-    "sf-nodob": ("tab:green", "SF without DOB"),
-    "of-nodob": ("tab:red", "OF without DOB"),
-    "sf-noblf": ("tab:purple", "SF without BLF"),
-    "of-noblf": ("tab:brown", "OF without BLF"),
-    "pid": ("tab:gray", "PID with feed-forward"),
-    "ladrc": ("tab:olive", "linear ADRC"),
-    "sf-dbi": ("tab:cyan", "SF with deadband inverse"),
-    "smc": ("tab:pink", "sliding mode (boundary layer)"),
-}
+#: Colour and label of each controller in every figure (each law's declaration,
+#: :mod:`hydroknee.control.registry`).
+STYLE = {name: (st.colour, st.label) for name, st in registry.STYLES.items()
+         if name != "open-loop"}
 #: Dashed lines for the ablations, so that a run hidden under another still shows.
-DASHES = {"sf": "-", "of": "-", "sf-nodob": "--", "of-nodob": "--", "sf-noblf": "-",
-          "of-noblf": "--", "pid": "-.", "ladrc": "-.", "sf-dbi": ":",
-          "smc": "-."}
+DASHES = {name: st.dashes for name, st in registry.STYLES.items() if name != "open-loop"}
 
 
 #: Buckets of a drawn series: about one per pixel column of a 7.5 in figure at 150 dpi.

@@ -4,11 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control.disturbance_observer import dob_sample_constant
-from ..control.ladrc import eso_sample_constants
-from ..control.pid import derivative_filter_coefficient
-from ..control.rbf import rbf_constants, rbf_sample_constants
-from ..observers.high_gain import hgo_sample_matrices
+from ..control.registry import LAWS
 from ..params import CONTROLLER_MODEL, Config
 from ..plant.cylinder import flow_factor, stroke_limits
 from ..plant.linkage import geometry
@@ -36,30 +32,14 @@ def pack(config: Config) -> np.ndarray:
     geom = geometry(config.kinematics)
     x_min, x_max = stroke_limits(pl.area_b, pl.area_s, pl.volume_b, pl.volume_s)
     l_min, l_max = geom.length_range
-    v0, dv, inv_c2, decay = rbf_constants(ct.rbf_nodes, ct.rbf_center_min, ct.rbf_center_max,
-                                          ct.rbf_width)
     N = sample_steps(config)
     T = N * config.simulation.dt
     if ct.open_loop and N == 0:
         raise ValueError("the open-loop controller needs controller.sample_period > 0: its "
                          "input is applied by the sampler")
-    baseline = ct.kind != "backstepping" and not ct.open_loop
-    if baseline and N == 0:
+    if LAWS[ct.kind].sampled_only and not ct.open_loop and N == 0:
         raise ValueError(f"the {ct.kind} controller is sampled-data only: it needs "
                          "controller.sample_period > 0")
-    if N > 0:
-        e_dob = dob_sample_constant(ct.kd, T)
-        w_a, w_b = rbf_sample_constants(ct.adaptation_gain, ct.sigma, T)
-        F, G = hgo_sample_matrices(ct.observer_epsilon, ct.observer_beta1, T)
-    else:  # continuous control: the rates of (27), (38), (51) are used instead
-        e_dob, w_a, w_b, F, G = 0.0, 0.0, 0.0, np.zeros((2, 2)), np.zeros(2)
-    if N > 0 and ct.kind == "ladrc":
-        F_eso, G_eso, L_eso = eso_sample_constants(ct.ladrc.observer_bandwidth, T,
-                                                   ct.ladrc.observer)
-    else:
-        F_eso, G_eso, L_eso = np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2)
-    pid_a = derivative_filter_coefficient(ct.pid.derivative_filter, T) if N > 0 else 0.0
-    backstepping = not ct.open_loop and ct.kind == "backstepping"
     sn = config.sensor
     inp = config.input
     e_pos, e_neg = full_openings(pl)
@@ -78,20 +58,10 @@ def pack(config: Config) -> np.ndarray:
         L.FD_SIN: ds.fd_sin, L.FD_COS: ds.fd_cos, L.FD_RAND: ds.fd_random,
         L.FD_CONST: ds.fd_const, L.FE_SIN: ds.fe_sin, L.FE_COS: ds.fe_cos,
         L.FE_CONST: ds.fe_const,
-        L.K1: ct.k1, L.K2: ct.k2, L.K3: ct.k3, L.KD: ct.kd, L.KB: ct.kb,
-        L.RBF_V0: v0, L.RBF_DV: dv, L.RBF_INV_C2: inv_c2,
-        L.RBF_DECAY: decay, L.PHI: ct.adaptation_gain, L.SIGMA: ct.sigma,
-        L.EPS: ct.observer_epsilon, L.BETA1: ct.observer_beta1,
-        # the open-loop controller and the baselines have no barrier, observers or network
-        L.OF: ct.output_feedback and backstepping,
-        L.DOB: ct.disturbance_observer and backstepping,
-        L.BLF: ct.barrier and backstepping,
         L.DAG: ct.direction_aware_gain,
         L.DT: config.simulation.dt, L.X_MIN: x_min, L.X_MAX: x_max, L.L_MIN: l_min, L.L_MAX: l_max,
         L.SETTLE: config.simulation.settle_time,
-        L.SAMPLE_N: N, L.DELAY: ct.delay_samples, L.E_DOB: e_dob, L.W_A: w_a, L.W_B: w_b,
-        L.HGO_F11: F[0, 0], L.HGO_F12: F[0, 1], L.HGO_F21: F[1, 0], L.HGO_F22: F[1, 1],
-        L.HGO_G1: G[0], L.HGO_G2: G[1], L.T_S: T,
+        L.SAMPLE_N: N, L.DELAY: ct.delay_samples, L.T_S: T,
         L.POS_RES: sn.position_resolution, L.POS_NOISE: sn.position_noise,
         L.P_NOISE: sn.pressure_noise, L.VEL_MODE: L.VELOCITY_MODES[sn.velocity],
         L.VALVE_MODEL: L.VALVE_MODELS[pl.valve_model], L.U_LIM: pl.command_limit,
@@ -110,18 +80,14 @@ def pack(config: Config) -> np.ndarray:
         L.REF_KIND: L.REFERENCE_KINDS[ref.kind], L.REF_N: 0, L.REF_T0: 0.0, L.REF_PERIOD: 0.0,
         L.CTRL_KIND: L.CONTROLLER_KINDS[ct.kind], L.DBI: ct.deadband_inverse and not ct.open_loop,
         L.DBI_BAND: ct.deadband_band,
-        L.PID_KP: ct.pid.kp, L.PID_KI: ct.pid.ki, L.PID_KD: ct.pid.kd, L.PID_FA: pid_a,
-        L.PID_KA: ct.pid.acceleration_feedforward, L.PID_AW: ct.pid.anti_windup,
-        L.LADRC_WC: ct.ladrc.controller_bandwidth, L.LADRC_KA: ct.ladrc.acceleration_feedforward,
-        L.ESO_F11: F_eso[0, 0], L.ESO_F12: F_eso[0, 1], L.ESO_F21: F_eso[1, 0],
-        L.ESO_F22: F_eso[1, 1], L.ESO_GV1: G_eso[0, 0], L.ESO_GV2: G_eso[1, 0],
-        L.ESO_GY1: G_eso[0, 1], L.ESO_GY2: G_eso[1, 1], L.ESO_L1: L_eso[0], L.ESO_L2: L_eso[1],
         L.M_CTRL: model["mass"], L.BETA_CTRL: model["bulk_modulus"],
         L.B_UP_CTRL: model["deadband_upper"], L.B_LO_CTRL: model["deadband_lower"],
-        L.SMC_LAM: ct.smc.surface_bandwidth, L.SMC_K: ct.smc.switching_gain,
-        L.SMC_PHI: ct.smc.boundary_layer, L.SMC_KA: ct.smc.acceleration_feedforward,
-        L.SMC_AW: ct.smc.anti_windup,
     }
+    for law in LAWS.values():  # each law's own slots (hydroknee.control.registry)
+        own = law.pack(ct, T if N > 0 else 0.0)
+        if own.keys() & values.keys():
+            raise RuntimeError(f"law {law.kind!r} packs slots another already holds")
+        values.update(own)
     assert len(values) == L.N_PARAMS
     for index, value in values.items():
         p[index] = float(value)

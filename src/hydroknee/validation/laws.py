@@ -14,6 +14,7 @@ import math
 from .. import reference_table
 from ..analysis.rates import baselines, closed_loop_laws, sampled_law_limit, \
     sampled_stability_bound
+from ..control.registry import LAWS
 from ..plant.linkage import rod_position
 from ..scenario import Problem
 from .context import STROKE_KEYS, Check, Context
@@ -152,30 +153,15 @@ def _baseline_sampling(ctx: Context) -> list[Problem]:
     bound = sampled_stability_bound(d)
     kinds = {s["kind"] for s in base.values()}
     limit = SAMPLED_ERROR_FRACTION * bound / T  # the largest loop gain accepted [1/s]
-    loops = []  # (key, its value, the loop gain [1/s], what the gain is, requirement)
-    if "pid" in kinds:
-        loops.append(("controller.pid.kp", ct.pid.kp, ct.pid.kp, "controller.pid.kp",
-                      f"< {limit:.4g} 1/s"))
-    if "ladrc" in kinds:
-        wc = ct.ladrc.controller_bandwidth
-        loops.append(("controller.ladrc.controller_bandwidth", wc, wc,
-                      "controller.ladrc.controller_bandwidth", f"< {limit:.4g} 1/s"))
-    if "smc" in kinds:
-        # inside the boundary layer the switching term is linear, K s / phi: the position
-        # loop's proportional gain is lambda + K/phi
-        sm = ct.smc
-        loops.append(("controller.smc.switching_gain", sm.switching_gain,
-                      sm.surface_bandwidth + sm.switching_gain / sm.boundary_layer,
-                      "the boundary layer's gain controller.smc.surface_bandwidth + "
-                      "controller.smc.switching_gain / controller.smc.boundary_layer",
-                      f"< {(limit - sm.surface_bandwidth) * sm.boundary_layer:.4g} m/s "
-                      f"(lambda + K/phi < {limit:.4g} 1/s)"))
-    for key, value, rate, what, requirement in loops:
+    # each sampled law's position loop gain, as its declaration states it
+    # (hydroknee.control.registry)
+    loops = [(g.key, g.value(ct), g.rate(ct), g.what, g.requirement(ct, limit), g.depends)
+             for kind, law in LAWS.items() if kind in kinds
+             for g in (law.loop_gain,) if g is not None]
+    for key, value, rate, what, requirement, own in loops:
         kT = rate * T
         if kT >= SAMPLED_ERROR_FRACTION * bound:
-            depends = ("controller.sample_period", "controller.delay_samples", key)
-            if key.startswith("controller.smc."):
-                depends += ("controller.smc.surface_bandwidth", "controller.smc.boundary_layer")
+            depends = ("controller.sample_period", "controller.delay_samples", key) + own
             problems.append(Problem(
                 key, value, f"{requirement} at controller.sample_period = {T!r} s",
                 f"the sampled position loop e[n+1] = e[n] - kT e[n-d] of {names} is unstable "

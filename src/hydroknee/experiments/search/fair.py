@@ -43,6 +43,7 @@ import numpy as np
 from scipy.optimize import differential_evolution
 from scipy.stats import qmc
 
+from ...control import registry
 from ...params import ALL_CONTROLLERS, Config, with_controller
 from ...presets import BASELINE_FIXED, PRESET_OVERRIDES
 from ...provenance import environment
@@ -56,8 +57,9 @@ from .retune import (INFEASIBLE, PHYSICAL_BOUNDS, PHYSICAL_MAX_COMMAND, PHYSICAL
 #: The plants of the comparison: the paper's model under the ``retuned`` conditions, and
 #: the ``physical`` preset's plant.
 FAIR_PLANTS = ("retuned", "physical")
-#: The controllers tuned for the comparison.
-FAIR_CONTROLLERS = ("sf", "of", "sf-noblf", "sf-dbi", "pid", "ladrc", "smc")
+#: The controllers tuned for the comparison (each law's ``fair``,
+#: :mod:`hydroknee.control.registry`).
+FAIR_CONTROLLERS = registry.FAIR_CONTROLLERS
 #: Seeds of the training runs (the held-out evaluation uses others).
 TRAINING_SEEDS = (1, 2)
 #: Points per generation of differential evolution.
@@ -71,52 +73,25 @@ FAIR_BUDGET = 798
 #: Random trials before TPE models the costs (Optuna's default, stated).
 TPE_STARTUP = 10
 
-_PID_BOUNDS = {
-    "controller.pid.kp": (0.0, 3.0),                        # 1 ... 1000 1/s
-    "controller.pid.ki": (0.0, 5.0),                        # 1 ... 1e5 1/s^2
-    "controller.pid.kd": (-3.0, 0.0),                       # 1e-3 ... 1
-    "controller.pid.acceleration_feedforward": (-5.0, -1.0),  # 10 us ... 100 ms
-}
-_LADRC_BOUNDS = {
-    "controller.ladrc.controller_bandwidth": (0.0, 3.0),      # 1 ... 1000 rad/s
-    "controller.ladrc.observer_bandwidth": (1.0, 3.7),        # 10 ... 5000 rad/s
-    "controller.ladrc.acceleration_feedforward": (-5.0, -1.0),  # 10 us ... 100 ms
-}
-_SMC_BOUNDS = {
-    "controller.smc.surface_bandwidth": (0.0, 3.0),          # 1 ... 1000 1/s
-    "controller.smc.switching_gain": (-4.0, 0.0),            # 1e-4 ... 1 m/s
-    "controller.smc.boundary_layer": (-6.0, -2.0),           # 1 um ... 10 mm
-    "controller.smc.acceleration_feedforward": (-5.0, -1.0),  # 10 us ... 100 ms
-}
-
-#: Search box of each (plant, controller family), log10 of each dotted key.
+#: Search box of each (plant, controller family), log10 of each dotted key: the law's
+#: declared box, and for the backstepping law the plant presets' own search boxes.
 FAIR_BOUNDS: dict[tuple[str, str], dict[str, tuple[float, float]]] = {
+    **{(plant, kind): dict(law.search_box) for plant in FAIR_PLANTS
+       for kind, law in registry.LAWS.items() if law.search_box is not None},
     ("retuned", "backstepping"): RETUNE_BOUNDS,
     ("physical", "backstepping"): PHYSICAL_BOUNDS,
-    ("retuned", "pid"): _PID_BOUNDS, ("physical", "pid"): _PID_BOUNDS,
-    ("retuned", "ladrc"): _LADRC_BOUNDS, ("physical", "ladrc"): _LADRC_BOUNDS,
-    ("retuned", "smc"): _SMC_BOUNDS, ("physical", "smc"): _SMC_BOUNDS,
 }
 
 #: The starting point placed in each initial population: the retune's own starting
-#: points for the backstepping laws (not their results), the keys' defaults otherwise.
+#: points for the backstepping laws (not their results), the law's declared start
+#: otherwise.
 FAIR_START: dict[tuple[str, str], dict[str, float]] = {
+    **{(plant, kind): dict(law.search_start) for plant in FAIR_PLANTS
+       for kind, law in registry.LAWS.items() if law.search_start is not None},
     ("retuned", "backstepping"): RETUNE_START,
     ("physical", "backstepping"): PHYSICAL_START,
-    ("retuned", "pid"): {"controller.pid.kp": 20.0, "controller.pid.ki": 100.0,
-                         "controller.pid.kd": 0.01,
-                         "controller.pid.acceleration_feedforward": 1e-3},
-    ("retuned", "ladrc"): {"controller.ladrc.controller_bandwidth": 20.0,
-                           "controller.ladrc.observer_bandwidth": 200.0,
-                           "controller.ladrc.acceleration_feedforward": 1e-3},
-    ("retuned", "smc"): {"controller.smc.surface_bandwidth": 20.0,
-                         "controller.smc.switching_gain": 0.02,
-                         "controller.smc.boundary_layer": 1e-3,
-                         "controller.smc.acceleration_feedforward": 1e-3},
 }
-FAIR_START[("physical", "pid")] = FAIR_START[("retuned", "pid")]
-FAIR_START[("physical", "ladrc")] = FAIR_START[("retuned", "ladrc")]
-FAIR_START[("physical", "smc")] = FAIR_START[("retuned", "smc")]
+
 
 def family(controller: str) -> str:
     """The law a named controller runs (``controller.kind``: ``backstepping``, ``pid``,

@@ -1,0 +1,130 @@
+"""What a control law declares about itself, once, in its own module.
+
+Each law module of :mod:`hydroknee.control` ends with one :class:`Law`; the registry
+(:mod:`hydroknee.control.registry`) collects them, and everything that needs to know the
+laws reads the registry: the choices of ``controller.kind`` and the ``[controller.<law>]``
+tables (:mod:`hydroknee.params`), the named controllers, the packing of the law's
+parameters (:mod:`hydroknee.sim.packing`), validation's sampled-loop check
+(:mod:`hydroknee.validation.laws`), the fair search's box (:mod:`hydroknee.experiments.search.fair`)
+and the figures' styles (:mod:`hydroknee.experiments.plotting`).
+
+The compiled dispatch is the one if-chain of :func:`hydroknee.control.law.law_sample`
+on ``p[CTRL_KIND]`` (the law's :attr:`Law.code`): numba compiles a call through a
+branch on a constant into a direct call, and a function table would have to be a
+first-class function type, which numba calls indirectly and cannot inline. The
+parameter slots are the names of :mod:`hydroknee.sim.layout`; a law's
+:attr:`Law.pack` fills its own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+
+@dataclass(frozen=True)
+class LoopGain:
+    """The position loop's gain of a sampled law, checked against the sampled loop
+    ``e[n+1] = e[n] - kT e[n-d]`` by :mod:`hydroknee.validation.laws`.
+
+    Attributes
+    ----------
+    key : str
+        The dotted key the problem names (the gain a user lowers).
+    value : callable
+        ``value(controller) -> float``: that key's value.
+    rate : callable
+        ``rate(controller) -> float``: the loop gain k [1/s].
+    what : str
+        How the loop gain is made of the keys (for the message).
+    requirement : callable
+        ``requirement(controller, limit) -> str``: what ``key`` must satisfy when the
+        loop gain must stay below ``limit`` [1/s].
+    depends : tuple of str
+        Keys besides the sample period, the delay and ``key`` the verdict depends on.
+    """
+
+    key: str
+    value: Callable[[Any], float]
+    rate: Callable[[Any], float]
+    what: str
+    requirement: Callable[[Any, float], str]
+    depends: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Style:
+    """How a named controller is drawn: matplotlib colour, legend label, line style."""
+
+    colour: str
+    label: str
+    dashes: str = "-"
+
+
+@dataclass(frozen=True)
+class Law:
+    """One control law family, as the rest of the package sees it.
+
+    Attributes
+    ----------
+    kind : str
+        Its value of ``controller.kind``.
+    code : int
+        Its value of ``p[CTRL_KIND]`` (:data:`hydroknee.sim.layout.CONTROLLER_KINDS`).
+    summary : str
+        One line for the key table and ``controller.kind``'s description.
+    module : str
+        The module that implements it.
+    record : type or None
+        Its parameter record, the scenario table ``[controller.<kind>]`` (a
+        :class:`hydroknee.fields.Record`); ``None`` for a law whose parameters are
+        ``[controller]``'s own keys (the backstepping law of section 3).
+    controllers : mapping
+        The named controllers it runs, name -> the ``controller.*`` switches that select
+        them (``kind`` included), in the order they are listed everywhere.
+    styles : mapping
+        Name -> :class:`Style` for each of :attr:`controllers`.
+    pack : callable
+        ``pack(controller, T) -> {slot: value}``: its own entries of the parameter
+        vector, from the ``[controller]`` record and the sample period ``T`` [s] (0 under
+        continuous control).
+    sample : callable
+        Its compiled sample function, called by :func:`hydroknee.control.law.law_sample`.
+    sampled_only : bool
+        Whether it runs only under sampled-data control (``controller.sample_period > 0``).
+    loop_gain : LoopGain or None
+        Its position loop's gain for validation's sampled-loop check.
+    search_box : mapping or None
+        The fair search's box: dotted key -> (log10 lower, log10 upper); ``None`` where
+        the box is the plant presets' own search box (the backstepping law).
+    search_start : mapping or None
+        The fair search's starting point, dotted key -> value.
+    fair : tuple of str
+        The named controllers of :attr:`controllers` the fair comparison tunes.
+    """
+
+    kind: str
+    code: int
+    summary: str
+    module: str
+    record: type | None
+    controllers: Mapping[str, Mapping[str, object]]
+    styles: Mapping[str, Style]
+    pack: Callable[[Any, float], Mapping[int, float]]
+    sample: Callable | None = None
+    sampled_only: bool = True
+    loop_gain: LoopGain | None = None
+    search_box: Mapping[str, tuple[float, float]] | None = None
+    search_start: Mapping[str, float] | None = None
+    fair: tuple[str, ...] = field(default=())
+
+    def __post_init__(self):
+        missing = set(self.controllers) - set(self.styles)
+        if missing:
+            raise ValueError(f"law {self.kind!r}: no style for {sorted(missing)}")
+        if not set(self.fair) <= set(self.controllers):
+            raise ValueError(f"law {self.kind!r}: fair names {self.fair} it does not run")
+
+
+__all__ = ["Law", "LoopGain", "Style"]
