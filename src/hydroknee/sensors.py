@@ -47,6 +47,15 @@ def measure(X, noise, k, p):
     return x1m, X[L.VP], Pbm, Psm
 
 
+@kernel
+def difference_velocity(x1m, x1m_last, samples, T):
+    """The rod velocity by difference of two measured positions [m/s]: ``(x1m -
+    x1m_last) / T`` over the sample period ``T`` [s], or 0 at the first sample
+    (``samples = 0`` taken before, no previous position); ``sensor.velocity =
+    "difference"``."""
+    return (x1m - x1m_last) / T if samples > 0.0 else 0.0
+
+
 def has_noise(sensor: SensorParams) -> bool:
     """Whether the sensor model draws noise."""
     return sensor.position_noise > 0.0 or sensor.pressure_noise > 0.0
@@ -60,4 +69,4 @@ def noise_samples(sensor: SensorParams, n_samples: int, seed: int) -> np.ndarray
     return np.random.default_rng([seed, 1]).standard_normal((max(1, n_samples), 3))
 
 
-__all__ = ["quantise", "measure", "has_noise", "noise_samples"]
+__all__ = ["quantise", "measure", "difference_velocity", "has_noise", "noise_samples"]

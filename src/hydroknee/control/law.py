@@ -25,6 +25,7 @@ from __future__ import annotations
 from .._jit import kernel
 from ..observers.high_gain import hgo_rates, hgo_sample, hgo_velocity
 from ..plant.cylinder import chamber_pressure, load_acceleration
+from ..sensors import difference_velocity
 from ..sim import layout as L
 from .backstepping import control_voltage, virtual_laws
 from .disturbance_observer import dob_rate, dob_sample
@@ -181,7 +182,7 @@ def law_sample(t, x1d, dx1d, ddx1d, x1m, x2m, Pbm, Psm, X, S, p):
     if use_hgo:
         x2c = hgo_velocity(X[L.W2], p[L.EPS])  # (51)
     elif p[L.VEL_MODE] == L.VEL_DIFFERENCE:
-        x2c = (x1m - S[L.S_X1M]) / T if S[L.S_COUNT] > 0.0 else 0.0
+        x2c = difference_velocity(x1m, S[L.S_X1M], S[L.S_COUNT], T)
     else:
         x2c = x2m
     x3 = load_acceleration(Pbm, Psm, p[L.AB], p[L.AS], p[L.M_CTRL])  # (5)

@@ -43,6 +43,7 @@ from ..reference import rod_reference_phase
 from ..reference_table import table_knee_reference
 from ..sensors import measure
 from . import layout as L
+from .delay import valve_delay
 from .integrators import rk4_combine, rk4_stage
 
 
@@ -552,9 +553,10 @@ def sample_controller(t, X, S, p, noise):
     """One sample of the sampled-data controller at time ``t``: evaluate the reference
     (:func:`reference_at`, once per sample), measure, evaluate the law and advance its
     states (:func:`hydroknee.control.law.law_sample`), and pass the command through
-    the delay line of ``p[DELAY]`` samples to the valve (``S[S_UVALVE]``; the valve
-    receives 0 V until the first command arrives). Returns the law's status, or
-    ``NON_FINITE`` for a command that is not finite."""
+    the delay line of ``p[DELAY]`` samples to the valve
+    (:func:`~hydroknee.sim.delay.valve_delay`; the valve receives 0 V until the first
+    command arrives). Returns the law's status, or ``NON_FINITE`` for a command that is
+    not finite."""
     k = int(S[L.S_COUNT])
     x1d, dx1d, ddx1d = reference_at(t, p)
     x1m, x2m, Pbm, Psm = measure(X, noise, k, p)
@@ -563,13 +565,7 @@ def sample_controller(t, X, S, p, noise):
         return st
     if not np.isfinite(u):
         return L.NON_FINITE
-    d = int(p[L.DELAY])
-    if d == 0:
-        S[L.S_UVALVE] = u
-    else:
-        i = L.S_DELAY0 + k % d
-        S[L.S_UVALVE] = S[i]
-        S[i] = u
+    valve_delay(S, u, k, p)
     return L.OK
 
 
