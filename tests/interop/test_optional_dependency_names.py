@@ -15,9 +15,9 @@ import pytest
 
 TESTS = Path(__file__).resolve().parents[1]
 
-#: Import names of the optional dependencies (pyproject.toml, [bench] and [test]'s
-#: pyadrc).
-OPTIONAL = ("control", "pyadrc")
+#: Import names of the optional dependencies (pyproject.toml, [bench], [test]'s pyadrc
+#: and [gym]).
+OPTIONAL = ("control", "pyadrc", "gymnasium")
 
 
 @pytest.mark.parametrize("name", OPTIONAL)
