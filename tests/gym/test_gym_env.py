@@ -83,6 +83,11 @@ def test_bad_options_and_arguments_are_clear_errors():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="finite"):
         env.step(np.array([np.nan]))
+    env.step(np.zeros(1))
+    with pytest.raises(ScenarioError):
+        env.reset(options={"set": {"plant.mass": -1.0}})
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(1))  # a failed reset ends the episode that ran before it
     with pytest.raises(ValueError, match="action_cost"):
         KneeExoEnv(overrides=SHORT, action_cost=-1.0)
     with pytest.raises(ValueError, match="render_mode"):

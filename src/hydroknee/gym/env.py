@@ -91,6 +91,7 @@ class KneeExoEnv(gymnasium.Env):
         self._inv = SP.INV_SCALE_ARRAY.copy()
         self._ep: Episode | None = None
         self._done = True
+        self._k = 0
 
     # ---- episodes ---------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None):
@@ -114,6 +115,7 @@ class KneeExoEnv(gymnasium.Env):
             The observation at t = 0 and the info (``docs/gym.md``).
         """
         super().reset(seed=seed)
+        self._done = True  # until the new episode has started
         options = dict(options or {})
         unknown = [k for k in options if k not in OPTIONS]
         if unknown:

@@ -12,10 +12,10 @@ limit that is a power of two (``plant.command_limit = 8``) every command is a fr
 of it exactly, and the policy reproduces the run of ``simulate(config, name)`` bit for
 bit (``tests/gym/test_gym_policies.py``), as long as no channel is clipped at the
 observation's bound. With the ``physical`` preset's 10 V, ``a * 10`` reaches only some
-doubles: where no action gives the law's command, the valve receives one a unit in the
-last place away (relative 1.1e-16), and the rod positions differ from ``simulate``'s in
-the last bits (2.8e-17 m over 0.5 s of the ``physical`` preset's ``sf``; the test allows
-1e-12 m).
+doubles: where no action gives the law's command (199 of ``sf``'s 400 commands over 0.4
+s of the ``physical`` preset), the valve receives one a unit in the last place away
+(relative 1.1e-16), and the rod positions differ from ``simulate``'s in the last bits
+(5.2e-18 m there; the test allows 1e-12 m).
 
 Examples
 --------
@@ -44,8 +44,8 @@ def action_for(u: float, limit: float) -> float:
     """The action ``a`` whose command ``a * limit`` is closest to ``u`` among ``u /
     limit`` and its neighbours within 4 units in the last place: ``u`` exactly where one
     of them gives it (always, for a limit that is a power of two), else a command one
-    unit in the last place of ``u`` away (for ``limit = 10 V``, a few commands in a
-    hundred). The environment clips the action to ``[-1, 1]``.
+    unit in the last place of ``u`` away (for ``limit = 10 V``, many commands: about half
+    of ``sf``'s on the ``physical`` preset). The environment clips the action to ``[-1, 1]``.
 
     Parameters
     ----------
