@@ -820,7 +820,8 @@ def test_readme_starts_with_the_two_commands():
     assert command_words(reproduce[2].argv) == ("reproduce",)
     ci = ci_steps()
     venv = [s.argv for s in ci if s.argv[1:3] == ("-m", "venv")]
-    installs = [s.argv for s in ci if "install" in s.argv and "--upgrade" not in s.argv]
+    installs = [s.argv for s in ci if "install" in s.argv and "--upgrade" not in s.argv
+                and "pip" in s.argv]  # the package's install (apt-get: the browser)
     suites = [ci_test_command()]
     assert [tests[0].argv] == venv, (tests[0], venv)
     assert len(installs) == 1

@@ -67,7 +67,7 @@ def simulate(scenario: Scenario, controller: str | None = None, *,
              out: str | os.PathLike | None = None, force: bool = False,
              strict: bool | None = None, validate: bool = True,
              progress: Callable[[int, int], None] | None = None,
-             plot: bool = False, pdf: bool = False):
+             plot: bool = False, pdf: bool = False, html: bool = False):
     """Validate and simulate one scenario; write its result directory if ``out``.
 
     Parameters
@@ -96,6 +96,9 @@ def simulate(scenario: Scenario, controller: str | None = None, *,
         ``NAME.csv`` (needs ``out``).
     pdf : bool
         The figure also as PDF (``run.pdf``, ``NAME.pdf``).
+    html : bool
+        Also write the interactive page ``report.html`` into the result directory
+        (:mod:`hydroknee.report_html`; needs ``out`` to be a directory).
 
     Returns
     -------
@@ -119,6 +122,9 @@ def simulate(scenario: Scenario, controller: str | None = None, *,
     formats = (("png", "pdf") if pdf else ("png",)) if plot else ()
     if formats and out is None:
         raise ValueError("plot: the figure is written with the results; give out")
+    if html and (out is None or str(out).lower().endswith(".csv")):
+        raise ValueError("html: the page is written into a result directory; give out "
+                         "(a directory, not NAME.csv)")
     final = files = None
     if out is not None and str(out).lower().endswith(".csv"):
         files = sidecar_paths(out, formats)
@@ -136,7 +142,8 @@ def simulate(scenario: Scenario, controller: str | None = None, *,
     result = run(scenario.config(), None if name == "custom" else name, progress=progress,
                  validate=False)  # validated above (validate), or by the caller
     if final is not None:
-        write_run(result, scenario, final, force=force, root=out, formats=formats)
+        write_run(result, scenario, final, force=force, root=out, formats=formats,
+                  html=html)
     if files is not None:
         write_run_files(result, scenario, files, force=force)
     return result
@@ -203,10 +210,11 @@ def write_run_files(result, scenario: Scenario, files: dict[str, Path],
 
 
 def write_run(result, scenario: Scenario, final: str | os.PathLike, force: bool = False,
-              root: str | os.PathLike | None = None, formats=()) -> Path:
+              root: str | os.PathLike | None = None, formats=(), html: bool = False) -> Path:
     """Write one run's result directory (staged, then moved into place); ``root`` as for
     :func:`hydroknee.outputs.staged_directory` (the ``out`` of :func:`result_directory`);
-    the run's figure ``run.<format>`` for each of ``formats``."""
+    the run's figure ``run.<format>`` for each of ``formats``; with ``html``, the page
+    ``report.html`` (:mod:`hydroknee.report_html`)."""
     from .sim.results import write_csv
 
     out = scenario.output
@@ -226,12 +234,17 @@ def write_run(result, scenario: Scenario, final: str | os.PathLike, force: bool 
             files={"timeseries": out.timeseries, "metrics": out.metrics, **figures},
             plant_step=_plant_step(result),
             stopped_early=result.stopped_early, event=result.metrics["event"])))
+        if html:
+            from .report_html import write_page
+
+            write_page(stage)
     return Path(final)
 
 
 def reproduce(scenario: Scenario, out: str | os.PathLike = "results", *, force: bool = False,
               compare: bool = True, strict: bool | None = None, validate: bool = True,
-              progress: Callable[[int, int], None] | None = None, pdf: bool = False) -> dict:
+              progress: Callable[[int, int], None] | None = None, pdf: bool = False,
+              html: bool = False) -> dict:
     """Validate ``scenario`` for the six study controllers and run the study on it.
 
     Writes :func:`hydroknee.experiments.reproduce.reproduce`'s directory (figures,
@@ -239,7 +252,8 @@ def reproduce(scenario: Scenario, out: str | os.PathLike = "results", *, force: 
     ``provenance.json`` to ``out / output.directory``. A controller stopped by an event
     is recorded (its CSV holds the series up to the event, ``metrics.json`` the event)
     and the others still run. ``progress(runs_done, runs_total)`` counts simulations.
-    The figures are PNG, and PDF too with ``pdf=True``.
+    The figures are PNG, and PDF too with ``pdf=True``; ``html=True`` adds the
+    interactive page ``report.html`` (:mod:`hydroknee.report_html`).
 
     Returns
     -------
@@ -261,7 +275,7 @@ def reproduce(scenario: Scenario, out: str | os.PathLike = "results", *, force: 
     }
     summary = run(final, preset=scenario.preset, config=scenario.config(), seed=None,
                   compare=compare, force=force, progress=progress, extra_files=extra,
-                  root=out, pdf=pdf)
+                  root=out, pdf=pdf, html=html)
     return summary
 
 

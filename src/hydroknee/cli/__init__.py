@@ -8,12 +8,15 @@ in parallel), ``ladder`` (the study's controllers on every rung of the fidelity 
 without running it), ``reference show`` (what a reference asks of the mechanism and the
 valve), ``kinematics`` (the ``[kinematics]`` section of a mounting, and back), and
 ``sweep check``, ``sweep run``, ``sweep export``, ``sweep report`` (Monte Carlo and
-parameter sweeps into a Zarr store, :mod:`hydroknee.sweep`).
+parameter sweeps into a Zarr store, :mod:`hydroknee.sweep`), and ``report`` (the
+interactive ``report.html`` of a result directory, :mod:`hydroknee.report_html`; the
+commands that write a result directory take ``--html`` to write it with the results).
 ``simulate``, ``reproduce`` and ``batch`` take ``--scenario FILE.toml`` or ``--preset
 NAME``, then ``--set KEY=VALUE`` overrides on top (format: ``docs/scenarios.md``).
 
 One module per command group (:mod:`.run`, :mod:`.batch`, :mod:`.ladder`, :mod:`.compare`,
-:mod:`.bode`, :mod:`.scenario`, :mod:`.sweep`, :mod:`.reference`, :mod:`.kinematics`), each
+:mod:`.bode`, :mod:`.scenario`, :mod:`.sweep`, :mod:`.reference`, :mod:`.kinematics`,
+:mod:`.report`), each
 a thin layer over :mod:`hydroknee.runner`, :mod:`hydroknee.experiments` and
 :mod:`hydroknee.sweep`; the options, messages and
 signal handling they share are in :mod:`.common`. No module of the library imports from
@@ -51,6 +54,7 @@ from .common import EVENT_EXIT_CODES, EXIT_EVENT, EXIT_USAGE, InputError, main
 from .kinematics import kinematics
 from .ladder import ladder
 from .reference import reference
+from .report import report
 from .run import reproduce, simulate
 from .scenario import scenario
 from .sweep import sweep
@@ -65,5 +69,6 @@ main.add_command(scenario)
 main.add_command(sweep)
 main.add_command(reference)
 main.add_command(kinematics)
+main.add_command(report)
 
 __all__ = ["main", "InputError", "EVENT_EXIT_CODES", "EXIT_EVENT", "EXIT_USAGE"]

@@ -6,7 +6,7 @@ import click
 
 from ..experiments.bode import BODE_AMPLITUDE, BODE_DURATION, BODE_F0, BODE_F1
 from .common import (Command, InputError, Progress, check_output, echo_warnings,
-                     force_option, load_scenario, output_error, parse_set, preset_option,
+                     force_option, html_option, load_scenario, output_error, parse_set, preset_option,
                      quiet_option, scenario_option, set_option)
 
 _POSITIVE = click.FloatRange(min=0, min_open=True)
@@ -30,10 +30,11 @@ _POSITIVE = click.FloatRange(min=0, min_open=True)
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
               help="output directory: bode.png/.pdf, response.csv, timeseries.csv, "
                    "scenario.toml, provenance.json")
+@html_option
 @force_option
 @quiet_option
-def bode(scenario_file, preset, overrides, f0, f1, amplitude, offset, duration, out_dir, force,
-         quiet):
+def bode(scenario_file, preset, overrides, f0, f1, amplitude, offset, duration, out_dir, html,
+         force, quiet):
     """Estimate the plant's frequency response, valve command to rod velocity, from an
     open-loop chirp, and draw it beside the controller's model of the plant.
 
@@ -63,7 +64,7 @@ def bode(scenario_file, preset, overrides, f0, f1, amplitude, offset, duration, 
         result = run_bode(base, f0=f0, f1=f1, amplitude=amplitude, offset=offset,
                           duration=duration, progress=lambda d, n: bar("chirp", d, n),
                           validate=False)  # the chirp experiment is validated above
-        write_bode(result, out_dir, force=force, scenario=scenario)
+        write_bode(result, out_dir, force=force, scenario=scenario, html=html)
     except RuntimeError as exc:
         raise InputError(str(exc)) from None
     except (OutputExistsError, OutputPathError) as exc:
@@ -72,6 +73,6 @@ def bode(scenario_file, preset, overrides, f0, f1, amplitude, offset, duration, 
         bar.close()
     good = result.coherence > 0.9
     click.echo(f"wrote {out_dir}/ (bode.png/.pdf, response.csv, timeseries.csv, "
-               "scenario.toml, provenance.json)")
+               "scenario.toml, provenance.json" + (", report.html)" if html else ")"))
     click.echo(f"offset {result.config.input.offset:.4g} V; coherence > 0.9 in "
                f"{int(good.sum())} of {good.size} bands")

@@ -360,6 +360,8 @@ strict_option = click.option(
     "--strict", is_flag=True, help="treat warnings (the paper's stability conditions) as errors")
 force_option = click.option("--force", is_flag=True, help="replace an existing output")
 quiet_option = click.option("--quiet", is_flag=True, help="no progress bar")
+html_option = click.option("--html", is_flag=True, help="also write report.html, an "
+                           "interactive page that opens offline (docs/html-report.md)")
 
 
 def controller_switches(controller: str | None) -> dict:

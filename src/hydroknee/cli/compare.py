@@ -7,7 +7,7 @@ import click
 
 from ..params import ALL_CONTROLLERS
 from .batch import parse_seeds
-from .common import (Command, InputError, Progress, check_output, force_option,
+from .common import (Command, InputError, Progress, check_output, force_option, html_option,
                      load_scenario, output_error, parse_set, quiet_option, scenario_option,
                      set_option)
 
@@ -73,11 +73,13 @@ def scenario_overrides(path: str) -> tuple[str, dict]:
 @set_option
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
               help="output directory: report.md, table.csv, metrics.json, tracking.png/.pdf, "
-                   "sample_rate.png/.pdf, scenarios/*.toml, scenario.toml, provenance.json")
+                   "sample_rate.png/.pdf, series.parquet, scenarios/*.toml, scenario.toml, "
+                   "provenance.json")
+@html_option
 @force_option
 @quiet_option
 def compare(scenario_file, preset, controllers_text, gains, seeds, duration, overrides, out_dir,
-            force, quiet):
+            html, force, quiet):
     """Run the controllers on the same scenario and seeds, each with its own gains, and
     write the table (settled RMS and max |z1|, P(|z1| >= kb), RMS and max |u|, saturation
     time, control effort), the figures (tracking and error; error against the sample
@@ -113,7 +115,7 @@ def compare(scenario_file, preset, controllers_text, gains, seeds, duration, ove
     try:
         result = run_compare(preset, names, seeds=seed_list, duration=duration, gains=gains,
                              overrides=values, progress=lambda d, n: bar("runs", d, n, "run"))
-        write_compare(result, out_dir, force=force)
+        write_compare(result, out_dir, force=force, html=html)
     except (OutputExistsError, OutputPathError) as exc:
         raise output_error(exc) from None
     except (ValueError, ScenarioError) as exc:
@@ -121,6 +123,7 @@ def compare(scenario_file, preset, controllers_text, gains, seeds, duration, ove
     finally:
         bar.close()
     click.echo(f"wrote {out_dir}/ (report.md, table.csv, metrics.json, tracking.png/.pdf, "
-               "sample_rate.png/.pdf, scenarios/*.toml, scenario.toml, provenance.json)")
+               "sample_rate.png/.pdf, series.parquet, scenarios/*.toml, scenario.toml, "
+               "provenance.json" + (", report.html)" if html else ")"))
     horizon = result.configs[result.controllers[0]].sim.duration
     click.echo(f"horizon {horizon:g} s, seeds {', '.join(map(str, result.seeds))}")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .common import (Command, InputError, Progress, check_output, force_option,
+from .common import (Command, InputError, Progress, check_output, force_option, html_option,
                      load_scenario, output_error, parse_set, quiet_option, scenario_option,
                      set_option)
 
@@ -26,10 +26,11 @@ from .common import (Command, InputError, Progress, check_output, force_option,
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
               help="output directory: report.md, metrics.json, table.csv, ladder.png/.pdf, "
                    "rungs/*.toml, scenario.toml, provenance.json")
+@html_option
 @force_option
 @quiet_option
-def ladder(scenario_file, preset, overrides, duration, seed, controllers_text, out_dir, force,
-           quiet):
+def ladder(scenario_file, preset, overrides, duration, seed, controllers_text, out_dir, html,
+           force, quiet):
     """Run the six controllers of the study on each rung of the fidelity ladder, from the
     paper's valve to the physical plant (docs/fidelity.md), and write the table, the
     figure of the settled error across rungs and the report.
@@ -61,7 +62,7 @@ def ladder(scenario_file, preset, overrides, duration, seed, controllers_text, o
                             duration=duration,
                             controllers=names,
                             progress=lambda d, n: bar("runs", d, n, "run"))
-        write_ladder(result, out_dir, force=force, scenario=scenario)
+        write_ladder(result, out_dir, force=force, scenario=scenario, html=html)
     except (OutputExistsError, OutputPathError) as exc:
         raise output_error(exc) from None
     except ValueError as exc:
@@ -69,7 +70,8 @@ def ladder(scenario_file, preset, overrides, duration, seed, controllers_text, o
     finally:
         bar.close()
     click.echo(f"wrote {out_dir}/ (report.md, metrics.json, table.csv, ladder.png/.pdf, "
-               "rungs/*.toml, scenario.toml, provenance.json)")
+               "rungs/*.toml, scenario.toml, provenance.json"
+               + (", report.html)" if html else ")"))
     sim = result.configs[0].sim
     click.echo(f"horizon {sim.duration:g} s, seed {sim.seed}")
     for name, f in first_failures(result).items():

@@ -9,7 +9,7 @@ import click
 
 from ..params import ALL_CONTROLLERS
 from .common import (Command, EVENT_EXIT_CODES, EXIT_EVENT, InputError, Progress,
-                     controller_switches,
+                     controller_switches, html_option,
                      force_option, load_scenario, output_error, parse_set, preset_option,
                      quiet_option, scenario_option, set_option, strict_option)
 
@@ -36,10 +36,11 @@ def figure_list(names) -> str:
 @click.option("--no-compare", is_flag=True, help="skip running the other presets for the "
               "side-by-side table")
 @click.option("--pdf", is_flag=True, help="also write each figure as PDF (default: PNG only)")
+@html_option
 @force_option
 @quiet_option
-def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compare, pdf, force,
-              quiet):
+def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compare, pdf, html,
+              force, quiet):
     """Run the paper's study (six controllers) and write figures, CSVs, metrics and report.
 
     Figs 5-9 are drawn for any scenario; Fig. 10 (the retuned preset's controllers at
@@ -58,13 +59,15 @@ def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compar
     try:
         final = result_directory(out_dir, scenario)
         summary = run(scenario, out_dir, force=force, compare=not no_compare, validate=False,
-                      progress=lambda d, n: bar("simulations", d, n, "run"), pdf=pdf)
+                      progress=lambda d, n: bar("simulations", d, n, "run"), pdf=pdf,
+                      html=html)
     except (OutputExistsError, OutputPathError) as exc:
         raise output_error(exc) from None
     finally:
         bar.close()
     click.echo(f"wrote {final}/ (report.md, metrics.json, runs/*.csv, "
-               f"{figure_list(summary['figures'])}, scenario.toml, provenance.json)")
+               f"{figure_list(summary['figures'])}, scenario.toml, provenance.json"
+               + (", report.html)" if html else ")"))
     if not summary["fig10"]["drawn"]:
         click.echo(summary["fig10"]["why"], err=True)
     for name, metrics in summary["controllers"].items():
@@ -101,10 +104,11 @@ def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compar
               "with +-kb, command, pressures) with the results: run.png in the result "
               "directory, or NAME.png beside NAME.csv; needs --out")
 @click.option("--pdf", is_flag=True, help="with --plot, the figure as PDF too")
+@html_option
 @force_option
 @quiet_option
 def simulate(scenario_file, preset, controller, duration, seed, overrides, strict, out_dir,
-             plot, pdf, force, quiet):
+             plot, pdf, html, force, quiet):
     """Simulate one controller; print its metrics as JSON.
 
     Exits 3-8 if an event stopped the run (3 end_stop_b, 4 end_stop_s, 5 out_of_reach,
@@ -118,6 +122,9 @@ def simulate(scenario_file, preset, controller, duration, seed, overrides, stric
                          "(a directory, or NAME.csv)")
     if pdf and not plot:
         raise InputError("--pdf: the figure's format; give it with --plot")
+    if html and (out_dir is None or out_dir.lower().endswith(".csv")):
+        raise InputError("--html: the page is written into a result directory; give --out "
+                         "DIR (not NAME.csv)")
     values = controller_switches(controller)
     values.update(parse_set(overrides))
     if duration is not None:
@@ -133,7 +140,7 @@ def simulate(scenario_file, preset, controller, duration, seed, overrides, stric
     bar = Progress(not quiet)
     try:
         result = run(scenario, out=out_dir, force=force, validate=False,
-                     progress=lambda d, n: bar(label, d, n), plot=plot, pdf=pdf)
+                     progress=lambda d, n: bar(label, d, n), plot=plot, pdf=pdf, html=html)
     except (OutputExistsError, OutputPathError) as exc:
         raise output_error(exc) from None
     finally:
@@ -145,7 +152,8 @@ def simulate(scenario_file, preset, controller, duration, seed, overrides, stric
                    f"{''.join(f'.{e}, ' for e in figures)}.provenance.json)", err=True)
     elif out_dir is not None:
         click.echo(f"wrote {result_directory(out_dir, scenario)}/"
-                   + (f" (run.{'/.'.join(figures)} with the results)" if figures else ""),
+                   + (f" (run.{'/.'.join(figures)} with the results)" if figures else "")
+                   + (" (report.html)" if html else ""),
                    err=True)
     if result.stopped_early:
         ev = result.metrics["event"]

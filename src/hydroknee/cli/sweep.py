@@ -7,8 +7,8 @@ import re
 
 import click
 
-from .common import (Group, InputError, Progress, echo_warnings, force_option, output_error,
-                     quiet_option, strict_option)
+from .common import (Group, InputError, Progress, echo_warnings, force_option, html_option,
+                     output_error, quiet_option, strict_option)
 
 _ADDRESS = re.compile(r"^(?:[a-z0-9+]+://)?[^\s/:]+:\d+$|^[a-z0-9+]+://\S+$")
 
@@ -174,8 +174,9 @@ def export(store, target, force):
 @click.argument("store", metavar="DIR.zarr", type=click.Path(file_okay=False))
 @click.option("--out", "out", required=True, type=click.Path(file_okay=False),
               help="the report directory (report.md, figures, tables, scenario.toml)")
+@html_option
 @force_option
-def report(store, out, force):
+def report(store, out, html, force):
     """Write the report of a complete sweep: P(|z1| >= kb) with 95 % Wilson intervals,
     quantiles of the settled RMS error, events, figures across each grid key, the
     sensitivity ranking of the random keys, and the commands that re-create runs."""
@@ -184,12 +185,13 @@ def report(store, out, force):
     from ..sweep.report import write_report
 
     try:
-        summary = write_report(store, out, force=force)
+        summary = write_report(store, out, force=force, html=html)
     except (OutputExistsError, OutputPathError) as exc:
         raise output_error(exc) from None
     except (IncompleteStoreError, FileNotFoundError, ValueError) as exc:
         raise InputError(str(exc)) from None
-    click.echo(f"wrote {out}/ (report.md, summary.json, tables, figures, scenario.toml)")
+    click.echo(f"wrote {out}/ (report.md, summary.json, tables, figures, scenario.toml"
+               + (", report.html)" if html else ")"))
     for line in summary["headline"]:
         click.echo(line)
     click.echo("re-create a run:")

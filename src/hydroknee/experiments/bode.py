@@ -284,10 +284,11 @@ def response_csv(result: BodeResult) -> str:
 
 
 def write_bode(result: BodeResult, out: str | os.PathLike, *, force: bool = False,
-               scenario: Scenario | None = None) -> Path:
+               scenario: Scenario | None = None, html: bool = False) -> Path:
     """Write ``bode.png``/``.pdf``, ``response.csv``, the chirp run's ``timeseries.csv``,
     ``scenario.toml`` (the chirp experiment, so that ``hydroknee simulate --scenario``
-    repeats it) and ``provenance.json``; staged and moved into place when complete."""
+    repeats it), ``provenance.json`` and, with ``html``, ``report.html``
+    (:mod:`hydroknee.report_html`); staged and moved into place when complete."""
     from .plotting import save
 
     sc = Scenario.from_config(result.config, preset=scenario.preset if scenario else "paper",
@@ -304,6 +305,10 @@ def write_bode(result: BodeResult, out: str | os.PathLike, *, force: bool = Fals
             repeat="hydroknee simulate --scenario scenario.toml --out NEW_DIR",
             f0=inp.frequency, f1=inp.frequency_end, amplitude=inp.amplitude,
             offset=inp.offset)))
+        if html:
+            from ..report_html import write_page
+
+            write_page(stage)
     return Path(out)
 
 

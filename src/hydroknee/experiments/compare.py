@@ -35,6 +35,8 @@ from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
 from ..sim.batch import simulate_many
 from ..sim.step import StepError, resolve_step
 from ..sweep.report import wilson_interval
+from .compare_figures import (SERIES_COLUMNS, error_envelope, rate_figure, series_frame,
+                              tracking_figure)
 from .report import sig
 
 #: The controllers ``hydroknee compare`` runs by default.
@@ -323,84 +325,6 @@ def rate_rows(result: CompareResult) -> list[dict]:
     return rows
 
 
-def tracking_figure(result: CompareResult):
-    """Tracking (rod position against its reference) and error ``z1``, side by side, on
-    the first seed."""
-    from .plotting import plt
-
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11.0, 4.2), layout="constrained")
-    first = result.runs[result.controllers[0]][0].series
-    ax1.plot(first["t"], first["x1d"] * 1e3, color="black", lw=2.0, alpha=0.35,
-             label="reference $x_{1d}$")
-    for name in result.controllers:
-        s = result.runs[name][0].series
-        color, ls, label = _line(name, result.controllers)
-        ax1.plot(s["t"], s["x1"] * 1e3, color=color, ls=ls, lw=1.0, label=label)
-        ax2.plot(s["t"], s["z1"] * 1e3, color=color, ls=ls, lw=1.0, label=label)
-    kb = result.configs[result.controllers[0]].controller.kb
-    ax1.set_xlabel("t [s]")
-    ax1.set_ylabel("rod position $x_1$ [mm]")
-    ax1.set_title(f"tracking, {result.plant} plant, seed {result.seeds[0]}")
-    ax1.legend(fontsize=7)
-    ax2.set_xlabel("t [s]")
-    ax2.set_ylabel("error $z_1$ [mm] (symmetric log scale)")
-    ax2.set_yscale("symlog", linthresh=0.01)
-    ax2.axhline(kb * 1e3, color="black", ls="--", lw=0.8)
-    ax2.axhline(-kb * 1e3, color="black", ls="--", lw=0.8)
-    ax2.set_title("tracking error ($\\pm k_b$ dashed)")
-    for ax in (ax1, ax2):
-        ax.grid(alpha=0.3)
-    return fig
-
-
-def rate_figure(result: CompareResult):
-    """Settled RMS error against the sampling rate, log-log (first seed); a run an event
-    stopped is left out."""
-    from .plotting import plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.4), layout="constrained")
-    for name in result.controllers:
-        pts = [(1.0 / r["sample_period"], r["rms_z1_settled"]) for r in rate_rows(result)
-               if r["controller"] == name and r["rms_z1_settled"] is not None]
-        if pts:
-            f, e = zip(*pts)
-            color, ls, label = _line(name, result.controllers)
-            ax.plot(f, np.array(e) * 1e3, marker="o", ms=4, color=color, ls=ls,
-                    label=label)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("sampling rate 1/T [Hz]")
-    ax.set_ylabel("settled RMS error of $z_1$ [mm]")
-    ax.set_title(f"error against the sample rate, {result.plant} plant")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7)
-    return fig
-
-
-#: Dash patterns of the ``NAME@PRESET`` entries (black), in their order in the table.
-_PRESET_DASHES = ((0, (1, 3)), (0, (6, 2, 1, 2)), (0, (3, 1, 1, 1, 1, 1)), (0, (8, 4)))
-
-
-def _line(name: str, names: Sequence[str]) -> tuple[str, object, str]:
-    """Colour, line style and label of an entry of the figures: a named controller in
-    its colour and dashes, each ``NAME@PRESET`` entry in black with its own dashes."""
-    from .plotting import DASHES, STYLE
-
-    color, label = _style(name, STYLE)
-    if "@" not in name:
-        return color, DASHES.get(split_name(name)[0], "-"), label
-    fixed = [n for n in names if "@" in n]
-    return color, _PRESET_DASHES[fixed.index(name) % len(_PRESET_DASHES)], label
-
-
-def _style(name: str, style: dict) -> tuple[str, str]:
-    """Colour and label of an entry; ``NAME@PRESET`` in black, labelled with its preset."""
-    base, preset = split_name(name)
-    if preset is not None:
-        return "black", f"{style.get(base, ('k', base))[1]}, {preset} preset's gains"
-    return style.get(base, ("k", base))
-
-
 def _mm(v) -> str:
     return "-" if v is None else sig(v * 1e3)
 
@@ -492,8 +416,8 @@ def render_report(result: CompareResult) -> str:
              f"{sig(cfg.plant.command_limit) + ' V' if cfg.plant.command_limit else 'none'}",
              "", "## Table", "", markdown_table(result), winner(result), "",
              "## Error against the sample rate (first seed)", "", rate_table(result),
-             "", "Figures: `tracking.png` (tracking and error side by side, first seed) and "
-             "`sample_rate.png`.", ""]
+             "", "Figures: `tracking.png` (the error per controller: first seed, envelope over "
+             "the seeds, whole run and last period) and `sample_rate.png`.", ""]
     return "\n".join(lines)
 
 
@@ -508,13 +432,14 @@ def summary(result: CompareResult) -> dict:
     }
 
 
-def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool = False
-                  ) -> Path:
+def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool = False,
+                  html: bool = False) -> Path:
     """Write ``report.md``, ``table.csv``, ``metrics.json``, ``tracking.png``/``.pdf``,
-    ``sample_rate.png``/``.pdf``, one scenario per controller (``scenarios/NAME.toml``;
-    ``NAME@PRESET`` as ``NAME_at_PRESET.toml``),
-    ``scenario.toml`` (the first controller's) and ``provenance.json``, staged and moved
-    into place when complete (:func:`hydroknee.outputs.staged_directory`)."""
+    ``sample_rate.png``/``.pdf``, ``series.parquet`` (:func:`series_frame`), one scenario
+    per controller (``scenarios/NAME.toml``; ``NAME@PRESET`` as ``NAME_at_PRESET.toml``),
+    ``scenario.toml`` (the first controller's), ``provenance.json`` and, with ``html``,
+    ``report.html`` (:mod:`hydroknee.report_html`); staged and moved into place when
+    complete (:func:`hydroknee.outputs.staged_directory`)."""
     from .ladder import _jsonable, csv_table
     from .plotting import save
 
@@ -526,6 +451,8 @@ def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool 
         (stage / "table.csv").write_text(csv_table(table_rows(result), TABLE_COLUMNS))
         save(tracking_figure(result), stage, "tracking")
         save(rate_figure(result), stage, "sample_rate")
+        series_frame(result).to_parquet(stage / "series.parquet", compression="zstd",
+                                        index=False)
         scen = stage / "scenarios"
         scen.mkdir()
         for name in result.controllers:
@@ -545,11 +472,15 @@ def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool 
                     f"{result.configs[first].sim.duration!r} --out NEW_DIR"),
             seeds=list(result.seeds), presets=result.presets,
             sample_periods=list(result.sample_periods))))
+        if html:
+            from ..report_html import write_page
+
+            write_page(stage)
     return Path(out)
 
 
 __all__ = ["COMPARE_CONTROLLERS", "HELD_OUT_SEEDS", "CompareResult",
-           "split_name", "tuned_preset", "controller_config", "run_compare", "rate_grid", "table_rows",
-           "rows_table",
-           "rate_rows", "tracking_figure", "rate_figure", "markdown_table", "rate_table",
+           "split_name", "tuned_preset", "controller_config", "run_compare", "rate_grid",
+           "table_rows", "rows_table", "rate_rows", "tracking_figure", "error_envelope",
+           "series_frame", "SERIES_COLUMNS", "rate_figure", "markdown_table", "rate_table",
            "winner", "render_report", "summary", "write_compare", "TABLE_COLUMNS"]

@@ -516,12 +516,12 @@ def summary(result: LadderResult) -> dict:
 
 
 def write_ladder(result: LadderResult, out: str | os.PathLike, *, force: bool = False,
-                 scenario: Scenario | None = None) -> Path:
+                 scenario: Scenario | None = None, html: bool = False) -> Path:
     """Write a ladder run's directory: ``report.md``, ``metrics.json``, ``table.csv``,
     ``ladder.png``/``.pdf``, one scenario per rung (``rungs/N-name.toml``, to repeat any
     run with ``hydroknee simulate --scenario``), ``scenario.toml`` and
-    ``provenance.json``; staged and moved into place when complete
-    (:func:`hydroknee.outputs.staged_directory`)."""
+    ``provenance.json`` and, with ``html``, ``report.html`` (:mod:`hydroknee.report_html`);
+    staged and moved into place when complete (:func:`hydroknee.outputs.staged_directory`)."""
     from .plotting import save
 
     scenario = scenario or Scenario.from_config(result.configs[0], preset=result.preset)
@@ -548,6 +548,10 @@ def write_ladder(result: LadderResult, out: str | os.PathLike, *, force: bool = 
                     "--out NEW_DIR"),
             rungs=[r.name for r in RUNGS],
             duration=result.configs[0].sim.duration)))
+        if html:
+            from ..report_html import write_page
+
+            write_page(stage)
     return Path(out)
 
 

@@ -60,7 +60,8 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
               seed: int | None = None, compare: bool = True, force: bool = False,
               progress: Callable[[int, int], None] | None = None,
               extra_files: Mapping[str, str] | None = None,
-              root: str | os.PathLike | None = None, pdf: bool = False) -> dict:
+              root: str | os.PathLike | None = None, pdf: bool = False,
+              html: bool = False) -> dict:
     """Run the study and write its figures, CSVs, ``metrics.json`` and ``report.md``.
 
     Parameters
@@ -91,6 +92,9 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
         ``out_dir``): its parent must exist (:func:`hydroknee.outputs.staged_directory`).
     pdf : bool
         Also write each figure as PDF (default: PNG only).
+    html : bool
+        Also write ``report.html`` (:mod:`hydroknee.report_html`), built from the
+        directory's files once they are all written.
 
     Returns
     -------
@@ -158,6 +162,10 @@ def reproduce(out_dir: str | os.PathLike, preset: str = "paper", config: Config 
         for name, text in (extra_files or {}).items():
             (stage / name).parent.mkdir(parents=True, exist_ok=True)
             (stage / name).write_text(text)
+        if html:
+            from ..report_html import write_page
+
+            write_page(stage)
     return summary
 
 

@@ -468,11 +468,13 @@ def _clean(value):
     return value
 
 
-def write_report(store: str | os.PathLike, out: str | os.PathLike, force: bool = False) -> dict:
+def write_report(store: str | os.PathLike, out: str | os.PathLike, force: bool = False,
+                 html: bool = False) -> dict:
     """Write the report of the complete sweep in ``store`` to the directory ``out``:
     ``report.md``, ``summary.json``, ``violation.csv``, ``quantiles.csv``,
     ``events.csv``, ``sensitivity.csv``, ``figures/*.png``, ``scenario.toml`` (the base
-    scenario the commands use) and ``provenance.json``; staged, then moved into place.
+    scenario the commands use), ``provenance.json`` and, with ``html``, ``report.html``
+    (:mod:`hydroknee.report_html`); staged, then moved into place.
 
     Returns
     -------
@@ -503,6 +505,10 @@ def write_report(store: str | os.PathLike, out: str | os.PathLike, force: bool =
                              store=str(store), sweep_sha256=ds.attrs.get("sweep_sha256"),
                              sweep_provenance=json.loads(ds.attrs["provenance"]))
         (stage / "provenance.json").write_text(prov.to_json(record))
+        if html:
+            from ..report_html import write_page
+
+            write_page(stage)
     return summary
 
 
