@@ -25,7 +25,7 @@ Each command is one test, named ``page:line``. The commands of one fenced block 
 directory and run in their order, as a reader types them; the commands before a test's
 own run first if they have not run yet. That directory is a fresh copy of the
 repository's non-code files (``README.md``, ``docs/``, ``scenarios/``, ``benchmarks/``,
-``.ci/``, ``pyproject.toml``), so the relative paths of the docs (``scenarios/...``,
+``.ci/``, ``tools/``, ``pyproject.toml``), so the relative paths of the docs (``scenarios/...``,
 ``docs/figures/...``) find what they find in a checkout, including outputs that exist
 there already; no ``--out`` is rewritten (every output path in the docs is relative, or
 under ``/tmp``; :func:`split_steps` refuses any other, and ``..``), and nothing is written
@@ -103,7 +103,8 @@ REPO = Path(__file__).resolve().parents[1]
 PAGES = ["README.md", *sorted(p.relative_to(REPO).as_posix()
                                for p in (REPO / "docs").glob("*.md"))]
 #: What each test directory holds: the repository's files, except its code and tests.
-COPIED = ["README.md", "pyproject.toml", "LICENSE", "docs", "scenarios", "benchmarks", ".ci"]
+COPIED = ["README.md", "pyproject.toml", "LICENSE", "docs", "scenarios", "benchmarks", ".ci",
+          "tools"]
 
 COMMAND_TAGS = {"bash", "sh", "shell"}
 PROMPT_TAGS = {"console", ""}

@@ -2,15 +2,15 @@
 browser that loads their pages.
 
 The browser is Debian's ``chromium`` (``/usr/bin/chromium``, or ``HYDROKNEE_CHROMIUM``)
-driven by Playwright with ``executable_path``: no browser is downloaded. Where either is
-missing the browser tests are skipped with the reason. Screenshots go to
+driven by Playwright with ``executable_path`` (:mod:`hydroknee.report_html.browser`): no
+browser is downloaded. Where either is missing the browser tests are skipped with the
+reason. Screenshots go to
 ``HYDROKNEE_ARTIFACTS`` (default: a temporary directory of the session).
 """
 
 from __future__ import annotations
 
 import os
-import shutil
 import textwrap
 from pathlib import Path
 
@@ -18,12 +18,6 @@ import pytest
 from click.testing import CliRunner
 
 from hydroknee.cli import main
-
-#: Chromium's flags for a closed network: without the background-networking ones it
-#: waits on refused connections.
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                 "--no-first-run", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync"]
 
 SWEEP = textwrap.dedent("""\
     preset = "retuned"
@@ -86,28 +80,14 @@ def artifacts(tmp_path_factory) -> Path:
     return path
 
 
-def chromium_path() -> str | None:
-    path = os.environ.get("HYDROKNEE_CHROMIUM", "/usr/bin/chromium")
-    return path if Path(path).is_file() or shutil.which(path) else None
-
-
 @pytest.fixture(scope="session")
 def browser():
-    """One headless Chromium for the session (skipped where there is none)."""
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        pytest.skip("the browser tests need playwright (pip install -e '.[test]')")
-    exe = chromium_path()
-    if exe is None:
-        pytest.skip("no Chromium at /usr/bin/chromium (apt-get install chromium; .ci/run "
-                    "installs it) or at HYDROKNEE_CHROMIUM")
-    pw = sync_playwright().start()
-    try:
-        b = pw.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
-    except Exception as exc:  # pragma: no cover - a broken browser install
-        pw.stop()
-        pytest.skip(f"Chromium at {exe} does not start: {exc}")
-    yield b
-    b.close()
-    pw.stop()
+    """One headless Chromium for the session (:mod:`hydroknee.report_html.browser`;
+    skipped, with the reason, where there is none)."""
+    from hydroknee.report_html.browser import chromium, why_no_browser
+
+    reason = why_no_browser()
+    if reason:
+        pytest.skip(reason)
+    with chromium() as b:
+        yield b

@@ -75,18 +75,12 @@ def same(cell: str, value) -> bool:
 def pages(browser, result_dirs, artifacts):
     """``{kind: (page, console messages, requests)}``, each page loaded from disk once
     and its full-page screenshot saved to the artefacts."""
+    from hydroknee.report_html.browser import open_page
+
     out = {}
     for kind in KINDS:
-        page = browser.new_page(viewport={"width": 1200, "height": 900})
-        messages, requests = [], []
-        page.on("console", lambda m, ms=messages: ms.append((m.type, m.text)))
-        page.on("pageerror", lambda e, ms=messages: ms.append(("pageerror", str(e))))
-        page.on("request", lambda r, rs=requests: rs.append(r.url))
-        page.goto((result_dirs[kind] / PAGE_NAME).as_uri())
-        page.wait_for_function("() => [...document.querySelectorAll('.hk-plot')]"
-                               ".every(d => d._fullLayout)", timeout=60_000)
-        page.screenshot(path=str(artifacts / f"report-{kind}.png"), full_page=True)
-        out[kind] = (page, messages, requests)
+        out[kind] = open_page(browser, result_dirs[kind] / PAGE_NAME)
+        out[kind][0].screenshot(path=str(artifacts / f"report-{kind}.png"), full_page=True)
     yield out
     for page, _, _ in out.values():
         page.close()

@@ -180,3 +180,26 @@ def test_compare_tracking_figure_is_small_multiples(result_dirs):
         assert all(ax.collections for ax in axes.flat)  # the envelope band
     finally:
         plt.close(fig)
+
+
+def test_docs_state_the_size_budget():
+    """docs/html-report.md states the budget the size test checks."""
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "html-report.md").read_text()
+    assert SIZE_BUDGET == 10_000_000
+    assert "within 10 MB for a 10 s study" in doc
+
+
+def test_without_chromium_the_reason_is_given(monkeypatch, tmp_path):
+    """Where the browser is missing, the browser tests are skipped with a reason that
+    says how to install it, and launching it raises that reason."""
+    from hydroknee.report_html import browser
+
+    monkeypatch.setenv("HYDROKNEE_CHROMIUM", str(tmp_path / "no-such-chromium"))
+    assert browser.chromium_path() is None
+    reason = browser.why_no_browser()
+    assert "apt-get install chromium" in reason and "HYDROKNEE_CHROMIUM" in reason
+    with pytest.raises(RuntimeError, match="no Chromium"):
+        with browser.chromium():
+            pass
