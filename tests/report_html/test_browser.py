@@ -270,3 +270,30 @@ def test_zoom_and_legend_change_the_view(pages, kind):
     plot.locator(".legend .traces .legendtoggle").first.click()
     # plotly acts on a legend click after its double-click delay
     page.wait_for_function(f"(i) => ({hidden})(i) >= 1", arg=index, timeout=5_000)
+
+
+def test_compare_small_multiples_share_their_axes(pages):
+    """The comparison's error panels: zooming the whole-run column of one controller
+    zooms that column for every controller and leaves the one-period column alone; all
+    panels show one y range."""
+    page = pages["compare"][0]
+    view = page.evaluate("""async () => {
+        const d = document.querySelector('.hk-plot[data-name="error-panels"]');
+        const period = d._fullLayout.xaxis2.range.slice();
+        await Plotly.relayout(d, {'xaxis3.range': [0.2, 0.4]});
+        const L = d._fullLayout, rows = 3;
+        const whole = [], last = [], ys = [];
+        for (let r = 0; r < rows; r++) {
+            const k = 2 * r + 1;
+            whole.push(L[k === 1 ? 'xaxis' : 'xaxis' + k].range);
+            last.push(L['xaxis' + (k + 1)].range);
+            ys.push(L[k === 1 ? 'yaxis' : 'yaxis' + k].range, L['yaxis' + (k + 1)].range);
+        }
+        return {period, whole, last, ys};
+    }""")
+    for rng in view["whole"]:
+        assert rng == pytest.approx([0.2, 0.4])
+    for rng in view["last"]:
+        assert rng == pytest.approx(view["period"])
+    assert view["period"][1] - view["period"][0] < 1.2  # one period of the 1 Hz reference
+    assert all(y == pytest.approx(view["ys"][0]) for y in view["ys"])
