@@ -6,8 +6,8 @@ import click
 
 from ..experiments.bode import BODE_AMPLITUDE, BODE_DURATION, BODE_F0, BODE_F1
 from .common import (Command, InputError, Progress, check_output, echo_warnings,
-                     force_option, html_option, load_scenario, output_error, parse_set, preset_option,
-                     quiet_option, scenario_option, set_option)
+                     force_option, html_option, load_scenario, output_error, parse_set,
+                     preset_option, quiet_option, scenario_option, set_option)
 
 _POSITIVE = click.FloatRange(min=0, min_open=True)
 

@@ -105,6 +105,7 @@ def run_metrics_table(metrics: dict) -> str:
 
 
 def _page_run(d: Path, scenario: dict, record: dict):
+    """The page of one run (simulate): ``(title, intro, sections, figures)``."""
     metrics = read_json(d / scenario.get("output", {}).get("metrics", "metrics.json")) or {}
     files = record.get("files", {})
     series = read_series(d / files.get("timeseries", "timeseries.csv"))
@@ -126,6 +127,7 @@ _UNCONSTRAINED = ("sf-noblf", "of-noblf")
 
 
 def _page_study(d: Path, scenario: dict, record: dict):
+    """The page of a study (reproduce): ``(title, intro, sections, figures)``."""
     metrics = read_json(d / "metrics.json") or {}
     title, body = split_markdown((d / "report.md").read_text())
     runs = {p.stem: read_series(p) for p in sorted((d / "runs").glob("*.csv"))}
@@ -161,6 +163,7 @@ def _page_study(d: Path, scenario: dict, record: dict):
 
 
 def _sample_rate_study(rates: dict) -> dict:
+    """The largest error against the sample rate of Fig. 10's runs."""
     by: dict[str, list] = {}
     for v in rates.values():
         m = v["metrics"]
@@ -181,6 +184,7 @@ def _sample_rate_study(rates: dict) -> dict:
 
 
 def _page_ladder(d: Path, scenario: dict, record: dict):
+    """The page of a fidelity ladder: ``(title, intro, sections, figures)``."""
     metrics = read_json(d / "metrics.json") or {}
     title, body = split_markdown((d / "report.md").read_text())
     rungs = [r["name"] for r in metrics.get("rungs", [])]
@@ -221,6 +225,7 @@ def _page_ladder(d: Path, scenario: dict, record: dict):
 
 
 def _read_parquet(path: Path) -> dict[str, dict[str, np.ndarray]]:
+    """``series.parquet`` of a comparison as ``{controller: {column: values}}``."""
     import pandas as pd
 
     df = pd.read_parquet(path)
@@ -232,6 +237,7 @@ def _read_parquet(path: Path) -> dict[str, dict[str, np.ndarray]]:
 
 
 def _page_compare(d: Path, scenario: dict, record: dict):
+    """The page of a comparison: ``(title, intro, sections, figures)``."""
     metrics = read_json(d / "metrics.json") or {}
     title, body = split_markdown((d / "report.md").read_text())
     names = metrics.get("controllers", [])

@@ -13,6 +13,8 @@ from .page import arr, markdown_html
 from .util import fmt, read_json, read_series, split_markdown, table
 
 def wilson_bars(name, title, labels, p, lo, hi, xtitle="") -> dict:
+    """A figure of probabilities ``p`` per label, their intervals ``[lo, hi]`` as error
+    bars."""
     return {"name": name, "title": title,
             "data": [{"type": "scatter", "mode": "markers", "name": "P, 95 % Wilson interval",
                       "x": labels, "y": p, "marker": {"size": 9, "color": "#1f77b4"},
@@ -24,6 +26,7 @@ def wilson_bars(name, title, labels, p, lo, hi, xtitle="") -> dict:
 
 
 def page_bode(d: Path, scenario: dict, record: dict):
+    """The bode page of directory ``d``: ``(title, intro, sections, figures)``."""
     with open(d / "response.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     col = {k: np.array([float(r[k]) for r in rows]) for k in (rows[0] if rows else {})}
@@ -78,6 +81,7 @@ def page_bode(d: Path, scenario: dict, record: dict):
 
 
 def page_sweep(d: Path, scenario: dict, record: dict):
+    """The sweep report's page of directory ``d``: ``(title, intro, sections, figures)``."""
     summary = read_json(d / "summary.json") or {}
     title, body = split_markdown((d / "report.md").read_text())
     dims = summary.get("dimensions", [])

@@ -7,8 +7,6 @@ through :func:`hydroknee.envelope.envelope` with :data:`PAGE_BUCKETS` buckets: a
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..envelope import envelope
@@ -74,11 +72,13 @@ def level(t0: float, t1: float, y: float, name: str, color: str = "#000000",
 
 
 def _span(series: dict) -> tuple[float, float]:
+    """First and last time [s] of a series."""
     t = series["t"]
     return (float(t[0]), float(t[-1])) if len(t) else (0.0, 1.0)
 
 
 def _axes(x: str = "time t [s]", y: str = "", **extra) -> dict:
+    """A layout with axis titles ``x`` and ``y``."""
     out = {"xaxis": {"title": {"text": x}}, "yaxis": {"title": {"text": y}}}
     out.update(extra)
     return out
@@ -99,6 +99,7 @@ def plant_levels(scenario: dict) -> dict:
 
 
 def command_limit(scenario: dict) -> float:
+    """The scenario's command limit [V] (``plant.command_limit``; 0: none)."""
     return float(scenario.get("plant", {}).get("command_limit", 0.0) or 0.0)
 
 
@@ -320,14 +321,11 @@ def error_panels(runs: dict[str, dict], names, kb: float, period: float | None,
 
 
 def _alpha(hex_colour: str, a: float) -> str:
+    """A ``#rrggbb`` colour as ``rgba`` with opacity ``a``."""
     h = hex_colour.lstrip("#")
     if len(h) != 6:
         return f"rgba(0,0,0,{a})"
     return f"rgba({int(h[0:2], 16)},{int(h[2:4], 16)},{int(h[4:6], 16)},{a})"
-
-
-def finite(v) -> float | None:
-    return None if v is None or not math.isfinite(float(v)) else float(v)
 
 
 __all__ = ["PAGE_BUCKETS", "STYLE", "style", "line", "level", "series_figures",

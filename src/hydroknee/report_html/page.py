@@ -54,6 +54,7 @@ def arr(values) -> dict | list:
 
 
 def colour(name: str) -> str:
+    """The hex colour of a matplotlib colour name (:data:`TAB`); other names as given."""
     return TAB.get(name, name)
 
 
@@ -62,6 +63,7 @@ _IMAGE_LINE = re.compile(r"^\s*!\[[^\]]*\]\([^)]*\)\s*$")
 
 @lru_cache(maxsize=1)
 def _markdown():
+    """The Markdown renderer (CommonMark and tables, raw HTML off)."""
     from markdown_it import MarkdownIt
 
     return MarkdownIt("commonmark", {"html": False}).enable("table")

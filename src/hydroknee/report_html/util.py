@@ -11,10 +11,12 @@ from pathlib import Path
 import numpy as np
 
 def read_json(path: Path):
+    """The JSON in ``path``; ``None`` if there is no such file."""
     return json.loads(path.read_text()) if path.is_file() else None
 
 
 def read_toml(path: Path) -> dict:
+    """The TOML in ``path``; ``{}`` if there is no such file."""
     if not path.is_file():
         return {}
     with open(path, "rb") as fh:
@@ -22,17 +24,20 @@ def read_toml(path: Path) -> dict:
 
 
 def read_series(path: Path) -> dict[str, np.ndarray]:
+    """The columns of a run's CSV (:func:`hydroknee.sim.results.read_csv`), SI units."""
     from ..sim.results import read_csv
 
     return read_csv(path)
 
 
 def settle_time(scenario: dict) -> float:
+    """The scenario's ``simulation.settle_time`` [s] (default 1 s)."""
     sim = scenario.get("simulation", scenario.get("sim", {}))
     return float(sim.get("settle_time", 1.0))
 
 
 def kb_of(scenario: dict, metrics: dict | None = None) -> float:
+    """The error bound kb [m]: the metrics' ``kb``, else the scenario's ``controller.kb``."""
     if metrics and metrics.get("kb"):
         return float(metrics["kb"])
     return float(scenario.get("controller", {}).get("kb", 0.05))
@@ -47,12 +52,15 @@ def split_markdown(text: str) -> tuple[str, str]:
 
 
 def fmt(x, scale: float = 1.0, digits: int = 3) -> str:
+    """``x * scale`` to ``digits`` significant digits, as the reports print it; a dash
+    for ``None``."""
     from ..experiments.report import sig
 
     return "–" if x is None else sig(x * scale, digits)
 
 
 def table(header: list[str], rows: list[list[str]], cls: str = "") -> str:
+    """An HTML table of ``header`` and ``rows`` (cells escaped), of class ``cls``."""
     head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
     body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>"
                    for r in rows)
