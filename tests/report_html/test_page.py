@@ -203,3 +203,14 @@ def test_without_chromium_the_reason_is_given(monkeypatch, tmp_path):
     with pytest.raises(RuntimeError, match="no Chromium"):
         with browser.chromium():
             pass
+
+
+def test_simulate_html_with_plot_writes_both(tmp_path):
+    """simulate --plot --html: run.png and report.html in the result directory, and the
+    message names both."""
+    out = tmp_path / "run"
+    res = CliRunner().invoke(main, ["simulate", "--preset", "retuned", "--duration", "0.02",
+                                    "--out", str(out), "--plot", "--html", "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert (out / "run.png").is_file() and (out / PAGE_NAME).is_file()
+    assert "(run.png and report.html with the results)" in res.stderr

@@ -151,9 +151,10 @@ def simulate(scenario_file, preset, controller, duration, seed, overrides, stric
         click.echo(f"wrote {out_dir} (and its .metrics.json, .scenario.toml, "
                    f"{''.join(f'.{e}, ' for e in figures)}.provenance.json)", err=True)
     elif out_dir is not None:
+        extra = ([f"run.{'/.'.join(figures)}"] if figures else []) + \
+            (["report.html"] if html else [])
         click.echo(f"wrote {result_directory(out_dir, scenario)}/"
-                   + (f" (run.{'/.'.join(figures)} with the results)" if figures else "")
-                   + (" (report.html)" if html else ""),
+                   + (f" ({' and '.join(extra)} with the results)" if extra else ""),
                    err=True)
     if result.stopped_early:
         ev = result.metrics["event"]
