@@ -25,7 +25,7 @@ Each command is one test, named ``page:line``. The commands of one fenced block 
 directory and run in their order, as a reader types them; the commands before a test's
 own run first if they have not run yet. That directory is a fresh copy of the
 repository's non-code files (``README.md``, ``docs/``, ``scenarios/``, ``benchmarks/``,
-``.ci/``, ``examples/``, ``pyproject.toml``), so the relative paths of the docs (``scenarios/...``,
+``.ci/``, ``examples/``, ``tools/``, ``pyproject.toml``), so the relative paths of the docs (``scenarios/...``,
 ``docs/figures/...``) find what they find in a checkout, including outputs that exist
 there already; no ``--out`` is rewritten (every output path in the docs is relative, or
 under ``/tmp``; :func:`split_steps` refuses any other, and ``..``), and nothing is written
@@ -104,7 +104,7 @@ PAGES = ["README.md", *sorted(p.relative_to(REPO).as_posix()
                                for p in (REPO / "docs").glob("*.md"))]
 #: What each test directory holds: the repository's files, except its code and tests.
 COPIED = ["README.md", "pyproject.toml", "LICENSE", "docs", "scenarios", "benchmarks", ".ci",
-          "examples"]
+          "examples", "tools"]
 
 COMMAND_TAGS = {"bash", "sh", "shell"}
 PROMPT_TAGS = {"console", ""}
@@ -821,7 +821,8 @@ def test_readme_starts_with_the_two_commands():
     assert command_words(reproduce[2].argv) == ("reproduce",)
     ci = ci_steps()
     venv = [s.argv for s in ci if s.argv[1:3] == ("-m", "venv")]
-    installs = [s.argv for s in ci if "install" in s.argv and "--upgrade" not in s.argv]
+    installs = [s.argv for s in ci if "install" in s.argv and "--upgrade" not in s.argv
+                and "pip" in s.argv]  # the package's install (apt-get: the browser)
     suites = [ci_test_command()]
     assert [tests[0].argv] == venv, (tests[0], venv)
     assert len(installs) == 1

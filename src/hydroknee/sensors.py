@@ -10,12 +10,16 @@ seed, same noise, bit for bit. No noise key set: no samples are drawn.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ._jit import kernel
-from .params import SensorParams
 from .plant.cylinder import chamber_pressure
 from .sim import layout as L
+
+if TYPE_CHECKING:  # only for the annotations: params imports the control laws, which
+    from .params import SensorParams  # read this module's kernels
 
 
 @kernel
