@@ -918,7 +918,7 @@ def test_the_extraction_finds_each_form():
         ("hydroknee", "scenario", "show"), ("hydroknee", "scenario", "check", "a.toml")]
     assert split_steps(got[2][1])[0].stdout == "a.toml"
     assert has_placeholder("hydroknee sweep report DIR.zarr --out report/")
-    assert not has_placeholder("python -m hydroknee.experiments.comparison_docs README.md")
+    assert not has_placeholder("python tools/comparison_docs.py README.md")
 
 
 def test_checks_refuse_what_the_command_refuses(tmp_path, monkeypatch):
@@ -933,12 +933,12 @@ def test_checks_refuse_what_the_command_refuses(tmp_path, monkeypatch):
            ("hydroknee", "compare", "--controllers", "sf,nope", "--out", "new"),
            ("hydroknee", "ladder", "--preset", "physical", "--out", "exists"),
            ("hydroknee", "sweep", "export", "missing.zarr", "--to", "results.xlsx"),
-           ("python", "-m", "hydroknee.experiments.search.fair", "--plant", "nowhere")]
+           ("python", str(REPO / "tools" / "fair_search.py"), "--plant", "nowhere")]
     for argv in bad:
         out = run_step(Step(argv))
         assert out.exit_code == 2 and not out.stopped, out.describe()
     for argv in [("hydroknee", "ladder", "--preset", "physical", "--out", "exists", "--force"),
-                 ("python", "-m", "hydroknee.experiments.search.fair", "--plant", "retuned",
+                 ("python", str(REPO / "tools" / "fair_search.py"), "--plant", "retuned",
                   "--out", "x.json")]:
         out = run_step(Step(argv))
         assert out.exit_code == 0 and out.stopped, out.describe()

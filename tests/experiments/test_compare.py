@@ -45,7 +45,7 @@ def test_name_at_preset_runs_that_presets_gains():
 def test_heldout_refuses_a_store_of_another_sweep_without_losing_it(tmp_path, capsys):
     """compare_heldout resumes its own stores; a store written by another spec (here a
     shorter horizon) is an error naming the store, exit 2, and the store is kept."""
-    from hydroknee.experiments.compare_heldout import main
+    from tools.compare_heldout import main
 
     out = tmp_path / "heldout"
     args = ["--plant", "retuned", "--controllers", "pid", "--samples", "2", "--seeds", "10",

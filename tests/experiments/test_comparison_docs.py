@@ -43,8 +43,8 @@ def test_readme_shows_the_comparison():
 def test_every_comparison_block_is_the_one_its_record_generates(page):
     """Rewriting a page's comparison blocks from the records changes nothing, and the
     page has at least one such block."""
-    from hydroknee.experiments.comparison_docs import doc_tables
-    from hydroknee.experiments.report import doc_blocks, update_blocks
+    from tools.comparison_docs import doc_tables
+    from tools.pages import doc_blocks, update_blocks
 
     text = (ROOT / page).read_text()
     tables = doc_tables(ROOT)
@@ -54,8 +54,8 @@ def test_every_comparison_block_is_the_one_its_record_generates(page):
 
 def test_robustness_page_shows_the_reports_tables():
     """docs/robustness.md's tables are those the two sweep reports generate."""
-    from hydroknee.experiments.report import doc_blocks, update_blocks
-    from hydroknee.experiments.robustness_docs import doc_tables
+    from tools.pages import doc_blocks, update_blocks
+    from tools.robustness_docs import doc_tables
 
     text = (ROOT / "docs" / "robustness.md").read_text()
     tables = doc_tables(ROOT)

@@ -12,7 +12,7 @@ table rendered from these runs: the words
 must be the same, and every printed number must equal the run's value to half a unit in
 its last printed digit (``47.7`` stands for a value in [47.65, 47.75]). A change that
 moves a documented number fails here until the pages are regenerated
-(``python -m hydroknee.experiments.report results/metrics.json README.md docs/*.md
+(``python tools/reproduction_docs.py results/metrics.json README.md docs/*.md
 --ladder ladder-physical/metrics.json --ladder ladder-retuned/metrics.json``).
 """
 
@@ -27,7 +27,8 @@ import pytest
 from hydroknee.experiments import ladder
 from hydroknee.experiments.search import load_json
 from hydroknee.experiments.search.tables import doc_tables as search_tables
-from hydroknee.experiments.report import doc_blocks, doc_tables, sig
+from hydroknee.experiments.report import doc_tables, sig
+from tools.pages import doc_blocks
 from hydroknee.experiments.reproduce import reproduce
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -93,7 +94,7 @@ def marked_tables(tmp_path_factory):
     tables.update(search_tables(load_json(record), record.stem))
     # the comparison's and the robustness studies' tables come from their records
     # (checked against them in tests/experiments/test_comparison_docs.py)
-    from hydroknee.experiments import comparison_docs, robustness_docs
+    from tools import comparison_docs, robustness_docs
 
     tables.update(comparison_docs.doc_tables(ROOT))
     tables.update(robustness_docs.doc_tables(ROOT))

@@ -62,7 +62,7 @@ def test_bad_optimiser_settings_are_refused():
 def test_the_preset_block_is_written_from_the_records(tmp_path):
     """hydroknee/presets.py's FAIR_GAINS block is what --presets writes from the
     records: rewriting a copy of the file changes nothing."""
-    from hydroknee.experiments.search.fair import write_presets
+    from tools.fair_search import write_presets
 
     records = [json.loads((ROOT / "docs" / "search" / f"fair-{p}.json").read_text())
                for p in FAIR_PLANTS]

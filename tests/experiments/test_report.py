@@ -5,9 +5,9 @@ import json
 
 import pytest
 
-from hydroknee.experiments import report
-from hydroknee.experiments.report import (claims_summary_table, doc_blocks, doc_tables,
-                                          metrics_table, sig, update_blocks)
+from hydroknee.experiments.report import claims_summary_table, doc_tables, metrics_table, sig
+from tools import reproduction_docs
+from tools.pages import doc_blocks, update_blocks
 
 
 @pytest.mark.parametrize("x, digits, text", [
@@ -88,9 +88,9 @@ def test_command_rewrites_pages_and_check_reports_stale_ones(summary, tmp_path, 
     metrics.write_text(json.dumps(summary, sort_keys=True))
     page = tmp_path / "page.md"
     page.write_text("<!-- hydroknee:claims -->\nold\n<!-- /hydroknee:claims -->\n")
-    assert report.main([str(metrics), str(page), "--check"]) == 1
+    assert reproduction_docs.main([str(metrics), str(page), "--check"]) == 1
     assert "old" in page.read_text()
-    assert report.main([str(metrics), str(page)]) == 0
+    assert reproduction_docs.main([str(metrics), str(page)]) == 0
     assert doc_blocks(page.read_text()) == [("claims", doc_tables(summary)["claims"])]
-    assert report.main([str(metrics), str(page), "--check"]) == 0
+    assert reproduction_docs.main([str(metrics), str(page), "--check"]) == 0
     assert "up to date" in capsys.readouterr().out

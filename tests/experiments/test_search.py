@@ -306,9 +306,10 @@ def test_records_refuse_other_content():
 
 
 def test_command_line_names_both_searches():
-    out = subprocess.run([sys.executable, "-m", "hydroknee.experiments.search", "--help"],
+    script = Path(__file__).resolve().parents[2] / "tools" / "search.py"
+    out = subprocess.run([sys.executable, str(script), "--help"],
                          capture_output=True, text=True, check=True).stdout
-    assert "python -m hydroknee.experiments.search" in out
+    assert "python tools/search.py" in out
     assert "{calibrate,retune,both,physical}" in out
 
 
@@ -399,7 +400,7 @@ def test_the_earlier_physical_search_is_recorded_and_is_the_start_point(tmp_path
 
 
 def test_search_page_shows_the_recorded_physical_search():
-    from hydroknee.experiments.report import doc_blocks
+    from tools.pages import doc_blocks
     from hydroknee.experiments.search.tables import doc_tables
 
     text = (DOCS.parent / "search.md").read_text()

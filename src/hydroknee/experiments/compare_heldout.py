@@ -19,17 +19,14 @@ the mass, the rated flow, both deadband (overlap) widths and the Coulomb frictio
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from ..params import CONTROLLER_MODEL
-from .search.fair import FAIR_CONTROLLERS
 from ..plant.servo_valve import model_valve_gain
 from ..presets import get as get_preset
 from ..sweep.report import wilson_interval
@@ -142,37 +139,6 @@ def summarise(plant: str, controllers: Sequence[str], out_dir: str | os.PathLike
             "rows": rows}
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m hydroknee.experiments.compare_heldout --plant P --out DIR --json FILE``;
-    a store of another sweep in ``DIR`` or a bad controller name is an error (exit 2)."""
-    import argparse
-
-    from ..outputs import OutputExistsError
-    from ..sweep import SweepError
-
-    ap = argparse.ArgumentParser(description="held-out Monte Carlo of the comparison")
-    ap.add_argument("--plant", required=True, choices=tuple(UNCERTAIN_KEYS))
-    ap.add_argument("--controllers", default=",".join(FAIR_CONTROLLERS))
-    ap.add_argument("--samples", type=int, default=100)
-    ap.add_argument("--seeds", default="10-11")
-    ap.add_argument("--duration", type=float, default=3.0)
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--json", required=True)
-    args = ap.parse_args(argv)
-    try:
-        result = run_heldout(args.plant, args.controllers.split(","), args.out,
-                             samples=args.samples, seeds=args.seeds,
-                             duration=args.duration, workers=args.workers,
-                             progress=lambda n: print("done", n, flush=True))
-    except (OutputExistsError, SweepError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    result.update(samples=args.samples, seeds=args.seeds, duration=args.duration)
-    Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
-    return 0
-
-
 def heldout_table(summary: dict) -> str:
     """The held-out table of docs/comparison.md (Markdown, lengths in mm) from a
     :func:`summarise` record."""
@@ -227,7 +193,3 @@ def summary_table(summaries: Sequence[dict]) -> str:
             cells.append(f"{r['violations']}/{r['runs']}")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
-
-
-if __name__ == "__main__":
-    sys.exit(main())

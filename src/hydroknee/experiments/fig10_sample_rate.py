@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt
 
 from .. import presets as preset_module
 from ..params import Config, with_controller
-from ..scenario import Scenario, apply_overrides
+from ..scenario import apply_overrides
 from ..sim.batch import simulate_many
 from ..validation import check
 from .claims import CONSTRAINED

@@ -9,7 +9,7 @@ Every table here is rendered from the summary that
     hydroknee reproduce --out results
     hydroknee ladder --preset physical --out ladder-physical
     hydroknee ladder --preset retuned --out ladder-retuned
-    python -m hydroknee.experiments.report results/metrics.json README.md docs/*.md \
+    python tools/reproduction_docs.py results/metrics.json README.md docs/*.md \
         --ladder ladder-physical/metrics.json --ladder ladder-retuned/metrics.json
 
 rewrites those blocks (``--check`` only reports the pages that differ), and
@@ -21,13 +21,8 @@ keep all their digits: 1796, not 1.80e+03), times with four.
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import re
-import sys
 from collections.abc import Callable, Sequence
-from pathlib import Path
 
 from .claims import CONSTRAINED, DOB_REDUCTION, TRACKING_FRACTION, UNCONSTRAINED
 
@@ -300,72 +295,6 @@ def doc_tables(summary: dict, digits: int = DIGITS,
     return out
 
 
-_BLOCK = re.compile(r"(<!-- hydroknee:(?P<name>[\w:.-]+) -->\n)(?P<body>(?:.*?\n)??)"
-                    r"(<!-- /hydroknee:(?P=name) -->)", re.S)
-
-
-def doc_blocks(text: str) -> list[tuple[str, str]]:
-    """``(name, body)`` of every generated block of a page, in order."""
-    return [(m["name"], m["body"].removesuffix("\n")) for m in _BLOCK.finditer(text)]
-
-
-def update_blocks(text: str, tables: dict[str, str], partial: bool = False) -> str:
-    """``text`` with the body of every generated block replaced by its table; with
-    ``partial``, a block without a table here is left as it is (it comes from another
-    run)."""
-    def repl(m):
-        if m["name"] not in tables:
-            if partial:
-                return m.group(0)
-            raise KeyError(f"no table named {m['name']!r}; known: {', '.join(tables)}")
-        return m.group(1) + tables[m["name"]] + "\n" + m.group(4)
-    return _BLOCK.sub(repl, text)
-
-
-def rewrite_pages(pages, tables: dict[str, str], check: bool = False
-                  ) -> tuple[list[str], list[Path]]:
-    """Rewrite the generated blocks of ``pages`` that ``tables`` has (the others are left
-    as they are; with ``check`` nothing is written): the one page writer of the
-    documentation generators. Returns one line per page (its blocks, whether it was up to
-    date, differs or was rewritten, and the blocks left alone) and the pages that
-    differed."""
-    lines, differ = [], []
-    for page in pages:
-        page = Path(page)
-        text = page.read_text()
-        names = [name for name, _ in doc_blocks(text) if name in tables]
-        others = [name for name, _ in doc_blocks(text) if name not in tables]
-        new = update_blocks(text, tables, partial=True)
-        state = "up to date"
-        if new != text:
-            differ.append(page)
-            state = "differs" if check else "rewritten"
-            if not check:
-                page.write_text(new)
-        left = f"; left as they are: {', '.join(others)}" if others else ""
-        lines.append(f"{page}: {len(names)} block(s) {', '.join(names) or '-'}: "
-                     f"{state}{left}")
-    return lines, differ
-
-
-#: The repository's root: the records the documentation generators read
-#: (``docs/search``, ``docs/comparison``, ``docs/figures``) lie under it.
-REPO_ROOT = Path(__file__).resolve().parents[3]
-
-
-def pages_main(prog: str, description: str, tables: Callable[[], dict[str, str]],
-               argv: Sequence[str] | None = None) -> int:
-    """The command line of a documentation generator whose tables come from records in
-    the repository: ``python -m PROG PAGE...`` rewrites the blocks of ``tables()`` in the
-    pages (:func:`rewrite_pages`) and prints a line per page."""
-    ap = argparse.ArgumentParser(prog=f"python -m {prog}", description=description)
-    ap.add_argument("pages", type=Path, nargs="+")
-    args = ap.parse_args(argv)
-    lines, _ = rewrite_pages(args.pages, tables())
-    print("\n".join(lines))
-    return 0
-
-
 def _dt_text(dt) -> str:
     """The plant step as the report prints it (``"auto"``: chosen at the run's start)."""
     return f"{dt:g} s" if not isinstance(dt, str) else f"{dt} (chosen at the start of each run)"
@@ -471,7 +400,7 @@ def render_report(summary: dict, figures: list[str]) -> str:
             "## All presets side by side",
             "",
             "Every preset run for real with the same seed. These are the tables of the "
-            "documentation (`python -m hydroknee.experiments.report metrics.json PAGE.md` "
+            "documentation (`python tools/reproduction_docs.py metrics.json PAGE.md` "
             "writes them into a page).",
             "",
             tables["claims"],
@@ -492,29 +421,3 @@ def tables_of(summary: dict, digits: int = DIGITS,
 
         return ladder_tables(summary, num)
     return doc_tables(summary, digits, num)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Rewrite (or with ``--check`` compare) the generated blocks of documentation pages."""
-    ap = argparse.ArgumentParser(
-        prog="python -m hydroknee.experiments.report",
-        description="Rewrite the generated tables of documentation pages from the "
-                    "metrics.json of one `hydroknee reproduce` run (and of `hydroknee "
-                    "ladder` runs, --ladder).")
-    ap.add_argument("metrics", type=Path, help="metrics.json of a reproduce run")
-    ap.add_argument("pages", type=Path, nargs="+", help="Markdown pages with generated blocks")
-    ap.add_argument("--ladder", type=Path, action="append", default=[],
-                    help="metrics.json of a `hydroknee ladder` run (repeatable)")
-    ap.add_argument("--check", action="store_true",
-                    help="write nothing; exit 1 if a page differs from the run")
-    args = ap.parse_args(argv)
-    tables = {}
-    for path in (args.metrics, *args.ladder):
-        tables.update(tables_of(json.loads(path.read_text())))
-    lines, differ = rewrite_pages(args.pages, tables, check=args.check)
-    print("\n".join(lines))
-    return 1 if args.check and differ else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -48,9 +48,6 @@ Examples
 
 from __future__ import annotations
 
-import argparse
-from collections.abc import Sequence
-from pathlib import Path
 
 from ..claims import CONSTRAINED, UNCONSTRAINED
 from .calibration import (CALIBRATION_DURATION, CALIBRATION_SPACE, COST_RESOLUTION,
@@ -65,35 +62,6 @@ from .retune import (INFEASIBLE, PHYSICAL_BOUNDS, PHYSICAL_BOUNDS_WARNING_FREE,
                      RETUNE_START, RetuneObjective, physical_fixed, retune, retune_physical)
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-    """Run one or both searches: ``python -m hydroknee.experiments.search``."""
-    parser = argparse.ArgumentParser(prog="python -m hydroknee.experiments.search",
-                                     description=__doc__.split("\n\n")[0])
-    parser.add_argument("which", choices=("calibrate", "retune", "both", "physical"))
-    parser.add_argument("--budget", type=int, default=None,
-                        help="grid points (calibrate) or objective evaluations (retune)")
-    parser.add_argument("--duration", type=float, default=None,
-                        help="search horizon [s] (default 5 s calibrate, 3 s retune)")
-    parser.add_argument("--processes", type=int, default=2)
-    parser.add_argument("--out", default="docs/search")
-    parser.add_argument("--log", default=None)
-    args = parser.parse_args(argv)
-    if args.which in ("calibrate", "both"):
-        res = calibrate(budget=args.budget, duration=args.duration or CALIBRATION_DURATION,
-                        processes=args.processes, log=args.log)
-        save_json(res, Path(args.out) / "calibration.json")
-    if args.which in ("retune", "both"):
-        kwargs = {} if args.budget is None else {"budget": args.budget}
-        res = retune(duration=args.duration or SEARCH_DURATION, processes=args.processes,
-                     log=args.log, **kwargs)
-        save_json(res, Path(args.out) / "retune.json")
-    if args.which == "physical":
-        kwargs = {} if args.budget is None else {"budget": args.budget}
-        res = retune_physical(duration=args.duration or SEARCH_DURATION,
-                              processes=args.processes, log=args.log, **kwargs)
-        save_json(res, Path(args.out) / "retune_physical.json")
-
-
 __all__ = [
     "CALIBRATION_DURATION", "CALIBRATION_SPACE", "CLAIM_RUNS", "CONSTRAINED",
     "COST_RESOLUTION", "INFEASIBLE", "OPEN_QUANTITIES", "PHYSICAL_BOUNDS",
@@ -102,6 +70,6 @@ __all__ = [
     "RETUNE_MAX_FLOW", "RETUNE_ROD_POSITIONS", "RETUNE_START", "SEARCH_DURATION",
     "UNCONSTRAINED", "VERIFY_DURATION", "CalibrationResult", "RetuneObjective",
     "RetuneResult", "SearchResult", "calibrate", "calibration_table",
-    "constrained_cost", "evaluate_setting", "grid", "load_json", "main", "rank_key",
+    "constrained_cost", "evaluate_setting", "grid", "load_json", "rank_key",
     "physical_fixed", "retune", "retune_physical", "save_json",
 ]

@@ -24,20 +24,16 @@ The search spaces (:data:`FAIR_BOUNDS`, log10 of each key) are the retune's for 
 backstepping laws (``sf``, ``of``, ``sf-noblf``, ``sf-dbi``) and ranges of the same
 breadth for the PID, the LADRC and the sliding mode (whose deadband inverse is on, the
 standard practice with a known deadband). Run
-``python -m hydroknee.experiments.search.fair`` to repeat a search; the records are
+``python tools/fair_search.py`` to repeat a search; the records are
 ``docs/search/fair-<plant>.json``, and ``--presets`` writes their best points into
 :data:`hydroknee.presets.FAIR_GAINS`.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import math
 import os
 import time
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 from scipy.optimize import differential_evolution
@@ -46,7 +42,6 @@ from scipy.stats import qmc
 from ...control import registry
 from ...params import ALL_CONTROLLERS, Config, with_controller
 from ...presets import BASELINE_FIXED, PRESET_OVERRIDES
-from ...provenance import environment
 from ...scenario import apply_overrides
 from ...sim.simulate import simulate
 from ...sim.step import StepError
@@ -356,84 +351,3 @@ def training_table(records: Sequence[dict]) -> str:
             cells.append("no feasible point" if best is None else f"{sig(best['cost'] * 1e3)} mm")
         lines.append(f"| {record['plant']} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
-
-
-def preset_block(records: Sequence[dict]) -> str:
-    """The body of :data:`hydroknee.presets.FAIR_GAINS` (Python source) from the
-    records: each controller's best gains, for every search that found a feasible
-    point."""
-    lines = []
-    for record in records:
-        lines.append(f"    {record['plant']!r}: {{".replace("'", '"'))
-        for name, search in record["searches"].items():
-            if search["best"] is None:
-                continue
-            lines.append(f'        "{name}": {{')
-            lines += [f'            "{k}": {v!r},' for k, v in search["best"]["gains"].items()]
-            lines.append("        },")
-        lines.append("    },")
-    return "\n".join(lines) + "\n"
-
-
-def write_presets(records: Sequence[dict], path: str | os.PathLike | None = None) -> None:
-    """Rewrite the ``FAIR_GAINS`` block of ``hydroknee/presets.py`` from the records."""
-    from ... import presets
-
-    path = Path(path or presets.__file__)
-    text = path.read_text()
-    begin = "    # BEGIN FAIR_GAINS (written from the search records)\n"
-    end = "    # END FAIR_GAINS\n"
-    head, _, rest = text.partition(begin)
-    _, _, tail = rest.partition(end)
-    if not tail:
-        raise ValueError(f"{path}: no FAIR_GAINS block")
-    path.write_text(head + begin + preset_block(records) + end + tail)
-
-
-def main(argv: Sequence[str] | None = None) -> None:
-    """``python -m hydroknee.experiments.search.fair --plant P --out FILE.json``, or
-    ``--presets FILE.json ...`` to write the records' best points into the presets."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--plant", choices=FAIR_PLANTS)
-    ap.add_argument("--controllers", default=",".join(FAIR_CONTROLLERS))
-    ap.add_argument("--budget", type=int, default=FAIR_BUDGET)
-    ap.add_argument("--optimiser", choices=OPTIMISERS, default=OPTIMISER)
-    ap.add_argument("--processes", type=int, default=1,
-                    help="worker processes (differential evolution only)")
-    ap.add_argument("--out")
-    ap.add_argument("--log", default=None)
-    ap.add_argument("--presets", nargs="+", metavar="RECORD",
-                    help="write these records' best gains into hydroknee/presets.py")
-    args = ap.parse_args(argv)
-    if args.presets:
-        write_presets([json.loads(Path(f).read_text()) for f in args.presets])
-        return
-    if args.plant is None or args.out is None:
-        ap.error("--plant and --out are required (or --presets)")
-    out = Path(args.out)
-    record = {"plant": args.plant, "objective": "mean settled RMS of z1 over the training "
-              "seeds", "optimiser": args.optimiser, "environment": environment(),
-              "searches": {}}
-    if out.exists():
-        record = json.loads(out.read_text())
-    for name in args.controllers.split(","):
-        if name in record["searches"]:
-            continue
-        record["searches"][name] = fair_tune(args.plant, name, budget=args.budget,
-                                             optimiser=args.optimiser,
-                                             processes=args.processes, log=args.log)
-        tmp = out.with_suffix(".tmp")
-        tmp.write_text(json.dumps(record, indent=1, default=_json_default) + "\n")
-        tmp.replace(out)
-
-
-def _json_default(obj):
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    raise TypeError(type(obj))
-
-
-if __name__ == "__main__":
-    main()

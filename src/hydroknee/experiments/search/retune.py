@@ -267,7 +267,6 @@ def _command(metrics: dict, window: str) -> float:
 def _refused(config, controllers, warnings: bool = False) -> str | None:
     """The first error (with ``warnings``, error or warning) validation finds in
     ``config`` for ``controllers`` (severity, key and reason), or ``None``."""
-    from ...scenario import Scenario
     from ...validation import check
 
     problems = [p for p in check(config, controllers)

@@ -5,18 +5,13 @@
 stem; ``tests/experiments/test_search.py`` checks that the page equals what
 :func:`doc_tables` renders from ``docs/search/NAME.json``::
 
-    python -m hydroknee.experiments.search.tables docs/search/retune_physical.json docs/search.md
+    python tools/search_tables.py docs/search/retune_physical.json docs/search.md
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
-from collections.abc import Sequence
-from pathlib import Path
 
 from ..report import sig
-from .io import load_json
 from .record import RetuneResult
 
 #: Short names of the searched keys, in the tables' column order.
@@ -91,22 +86,3 @@ def doc_tables(record: RetuneResult, name: str) -> dict[str, str]:
     return {f"search-top:{name}": top_table(record),
             f"search-verified:{name}": verified_table(record),
             f"search-claims:{name}": claims_table(record)}
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Rewrite the search blocks of pages from a record:
-    ``python -m hydroknee.experiments.search.tables RECORD.json PAGE...``."""
-    from ..report import rewrite_pages
-
-    ap = argparse.ArgumentParser(prog="python -m hydroknee.experiments.search.tables",
-                                 description=main.__doc__.splitlines()[0])
-    ap.add_argument("record", type=Path)
-    ap.add_argument("pages", type=Path, nargs="+")
-    args = ap.parse_args(argv)
-    lines, _ = rewrite_pages(args.pages, doc_tables(load_json(args.record), args.record.stem))
-    print("\n".join(lines))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,5 +1,5 @@
 """Rewrite the generated blocks of docs/robustness.md from the two studies' sweep reports:
-``python -m hydroknee.experiments.robustness_docs docs/robustness.md``.
+``python tools/robustness_docs.py docs/robustness.md``.
 
 The blocks (``<!-- hydroknee:robustness:NAME -->``) come from
 ``docs/figures/robustness/<study>/summary.json``, written by ``hydroknee sweep report``:
@@ -18,8 +18,11 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .report import REPO_ROOT as ROOT, pages_main, sig
+if __package__ in (None, ""):
+    import _path  # noqa: F401  (run as a script: the repository's root on sys.path)
 
+from hydroknee.experiments.report import sig
+from tools.pages import REPO_ROOT as ROOT, pages_main
 
 
 def _summary(root: Path, study: str) -> dict:
@@ -87,7 +90,7 @@ def doc_tables(root: str | Path = ROOT) -> dict[str, str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Rewrite the robustness blocks of the pages named on the command line."""
-    return pages_main("hydroknee.experiments.robustness_docs", main.__doc__, doc_tables, argv)
+    return pages_main("python tools/robustness_docs.py", main.__doc__, doc_tables, argv)
 
 
 if __name__ == "__main__":

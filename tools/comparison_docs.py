@@ -1,5 +1,5 @@
 """Rewrite the comparison's generated blocks of the documentation from its recorded
-results: ``python -m hydroknee.experiments.comparison_docs PAGE...``.
+results: ``python tools/comparison_docs.py PAGE...``.
 
 The blocks (``<!-- hydroknee:comparison:NAME -->``) and their sources:
 
@@ -20,10 +20,13 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .compare import rows_table
-from .compare_heldout import heldout_table, summary_table
-from .report import REPO_ROOT as ROOT, pages_main
-from .search.fair import FAIR_PLANTS, search_table, training_table
+if __package__ in (None, ""):
+    import _path  # noqa: F401  (run as a script: the repository's root on sys.path)
+
+from hydroknee.experiments.compare import rows_table
+from hydroknee.experiments.compare_heldout import heldout_table, summary_table
+from hydroknee.experiments.search.fair import FAIR_PLANTS, search_table, training_table
+from tools.pages import REPO_ROOT as ROOT, pages_main
 
 
 
@@ -51,7 +54,7 @@ def doc_tables(root: str | Path = ROOT) -> dict[str, str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Rewrite the comparison blocks of the pages named on the command line."""
-    return pages_main("hydroknee.experiments.comparison_docs", main.__doc__, doc_tables, argv)
+    return pages_main("python tools/comparison_docs.py", main.__doc__, doc_tables, argv)
 
 
 if __name__ == "__main__":
