@@ -5,8 +5,8 @@ written from the records.
 ``python tools/fair_search.py --plant physical --out docs/search/fair-physical.json``
 runs the searches a record lacks (one controller after another, the record rewritten
 after each); ``python tools/fair_search.py --presets docs/search/fair-retuned.json
-docs/search/fair-physical.json`` rewrites the ``FAIR_GAINS`` block of
-``src/hydroknee/presets.py`` from the records' best points.
+docs/search/fair-physical.json`` writes the records' compact copies
+(``src/hydroknee/data/fair/<plant>.json``), from which the tuned presets are read.
 """
 
 from __future__ import annotations
@@ -29,34 +29,27 @@ from hydroknee.experiments.search.fair import (FAIR_BUDGET, FAIR_CONTROLLERS, FA
 from hydroknee.provenance import environment
 
 
-def preset_block(records: Sequence[dict]) -> str:
-    """The body of :data:`hydroknee.presets.FAIR_GAINS` (Python source) from the
-    records: each controller's best gains, for every search that found a feasible
-    point."""
-    lines = []
+def compact_record(record: dict) -> dict:
+    """The compact copy of a fair-search record that the package reads its tuned presets
+    from (``hydroknee/data/fair/<plant>.json``): per controller with a feasible point, its
+    best gains, their training cost, the evaluation that found them and the budget."""
+    return {"plant": record["plant"], "record": f"docs/search/fair-{record['plant']}.json",
+            "objective": record["objective"], "optimiser": record["optimiser"],
+            "controllers": {name: {"gains": s["best"]["gains"], "cost": s["best"]["cost"],
+                                   "evaluation": s["best"]["evaluation"],
+                                   "budget": s["budget"]}
+                            for name, s in record["searches"].items()
+                            if s["best"] is not None}}
+
+
+def write_presets(records: Sequence[dict], folder: str | os.PathLike | None = None) -> None:
+    """Write the compact copy of each record (:func:`compact_record`) into the package's
+    data, ``hydroknee/data/fair/<plant>.json`` (or ``folder``)."""
+    folder = Path(folder) if folder is not None else \
+        Path(presets.__file__).parent / "data" / "fair"
     for record in records:
-        lines.append(f"    {record['plant']!r}: {{".replace("'", '"'))
-        for name, search in record["searches"].items():
-            if search["best"] is None:
-                continue
-            lines.append(f'        "{name}": {{')
-            lines += [f'            "{k}": {v!r},' for k, v in search["best"]["gains"].items()]
-            lines.append("        },")
-        lines.append("    },")
-    return "\n".join(lines) + "\n"
-
-
-def write_presets(records: Sequence[dict], path: str | os.PathLike | None = None) -> None:
-    """Rewrite the ``FAIR_GAINS`` block of ``hydroknee/presets.py`` from the records."""
-    path = Path(path or presets.__file__)
-    text = path.read_text()
-    begin = "    # BEGIN FAIR_GAINS (written from the search records)\n"
-    end = "    # END FAIR_GAINS\n"
-    head, _, rest = text.partition(begin)
-    _, _, tail = rest.partition(end)
-    if not tail:
-        raise ValueError(f"{path}: no FAIR_GAINS block")
-    path.write_text(head + begin + preset_block(records) + end + tail)
+        (folder / f"{record['plant']}.json").write_text(
+            json.dumps(compact_record(record), indent=1) + "\n")
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -73,7 +66,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     ap.add_argument("--out")
     ap.add_argument("--log", default=None)
     ap.add_argument("--presets", nargs="+", metavar="RECORD",
-                    help="write these records' best gains into hydroknee/presets.py")
+                    help="write these records' compact copies into hydroknee/data/fair/")
     args = ap.parse_args(argv)
     if args.presets:
         write_presets([json.loads(Path(f).read_text()) for f in args.presets])

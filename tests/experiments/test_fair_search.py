@@ -59,19 +59,18 @@ def test_bad_optimiser_settings_are_refused():
         fair_tune("retuned", "pid", budget=13, optimiser="de")
 
 
-def test_the_preset_block_is_written_from_the_records(tmp_path):
-    """hydroknee/presets.py's FAIR_GAINS block is what --presets writes from the
-    records: rewriting a copy of the file changes nothing."""
+def test_the_tuned_presets_are_read_from_the_records_compact_copies(tmp_path):
+    """hydroknee/data/fair/<plant>.json is what --presets writes from the records:
+    writing them again into another folder gives the same files, and the presets'
+    gains are the records' best points."""
     from tools.fair_search import write_presets
 
     records = [json.loads((ROOT / "docs" / "search" / f"fair-{p}.json").read_text())
                for p in FAIR_PLANTS]
-    source = Path(presets.__file__).read_text()
-    copy = tmp_path / "presets.py"
-    copy.write_text(source)
-    write_presets(records, copy)
-    assert copy.read_text() == source
-    # and the records' best gains are what the block holds
+    write_presets(records, tmp_path)
+    shipped = Path(presets.__file__).parent / "data" / "fair"
+    for p in FAIR_PLANTS:
+        assert (tmp_path / f"{p}.json").read_text() == (shipped / f"{p}.json").read_text()
     for record in records:
         for name, search in record["searches"].items():
             if search["best"] is not None:
