@@ -21,7 +21,7 @@ from pathlib import Path
 if __package__ in (None, ""):
     import _path  # noqa: F401  (run as a script: the repository's root on sys.path)
 
-from hydroknee.experiments.report import sig
+from hydroknee.fmt import sig
 from tools.pages import REPO_ROOT as ROOT, pages_main
 
 

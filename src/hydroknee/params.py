@@ -20,7 +20,7 @@ from typing import Any
 
 from pydantic import Field, create_model, model_validator
 
-from .control.registry import (ALL_CONTROLLERS, BASELINES, FEEDBACK_CONTROLLERS, LAWS,
+from .control.registry import (ALL_CONTROLLERS, BASELINES, FEEDBACK_CONTROLLERS, LAWS,  # noqa: F401
                                STUDY_CONTROLLERS)
 from .fields import Record as _Record
 

@@ -6,7 +6,8 @@ import math
 
 import pytest
 
-from hydroknee.experiments.compare import _mean_interval, controller_config, tuned_preset
+from hydroknee.experiments.compare import controller_config, tuned_preset
+from hydroknee.stats import mean_interval
 from hydroknee import presets
 from hydroknee.presets import PRESETS
 
@@ -15,7 +16,7 @@ def test_mean_interval_of_two_values_is_the_cauchy_quantile():
     """With one degree of freedom Student's t is the Cauchy distribution, whose 97.5 %
     quantile is tan(pi (0.975 - 1/2)) = 12.706; for (1, 3): mean 2, s = sqrt 2, half-width
     12.706 sqrt(2)/sqrt(2)."""
-    m, lo, hi = _mean_interval([1.0, 3.0])
+    m, lo, hi = mean_interval([1.0, 3.0])
     h = math.tan(math.pi * 0.475)
     assert m == 2.0
     assert (lo, hi) == pytest.approx((2.0 - h, 2.0 + h), rel=1e-9)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from hydroknee.experiments.report import sig
+from hydroknee.fmt import sig
 
 ROOT = Path(__file__).resolve().parents[2]
 PLANTS = ("retuned", "physical")

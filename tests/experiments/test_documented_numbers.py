@@ -27,7 +27,8 @@ import pytest
 from hydroknee.experiments import ladder
 from hydroknee.experiments.search import load_json
 from hydroknee.experiments.search.tables import doc_tables as search_tables
-from hydroknee.experiments.report import doc_tables, sig
+from hydroknee.experiments.report import doc_tables
+from hydroknee.fmt import sig
 from tools.pages import doc_blocks
 from hydroknee.experiments.reproduce import reproduce
 

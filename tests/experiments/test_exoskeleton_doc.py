@@ -13,7 +13,7 @@ import math
 import os
 from pathlib import Path
 
-from hydroknee.experiments.report import sig
+from hydroknee.fmt import sig
 from hydroknee.gait import smoothing_effect, smoothing_table
 from hydroknee.params import with_controller
 from hydroknee.scenario import load

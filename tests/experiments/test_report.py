@@ -5,7 +5,8 @@ import json
 
 import pytest
 
-from hydroknee.experiments.report import claims_summary_table, doc_tables, metrics_table, sig
+from hydroknee.experiments.report import claims_summary_table, doc_tables, metrics_table
+from hydroknee.fmt import sig
 from tools import reproduction_docs
 from tools.pages import doc_blocks, update_blocks
 

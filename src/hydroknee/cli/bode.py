@@ -43,7 +43,7 @@ def bode(scenario_file, preset, overrides, f0, f1, amplitude, offset, duration, 
     """
     from ..experiments.bode import chirp_config, run_bode, write_bode
     from ..outputs import OutputExistsError, OutputPathError
-    from ..scenario import ScenarioError, Scenario
+    from ..scenario import ScenarioError
     from ..validation import validate
 
     if not f1 > f0:

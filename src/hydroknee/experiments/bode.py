@@ -43,7 +43,7 @@ from ..plant.servo_valve import linearised_flow_gains, model_valve_gain
 from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
 from ..sim.results import RunResult, write_csv
 from ..api import simulate
-from .report import sig
+from ..fmt import sig
 
 #: Defaults of :func:`chirp_config` (and of ``hydroknee bode``).
 BODE_F0, BODE_F1 = 5.0, 300.0

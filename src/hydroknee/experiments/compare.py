@@ -34,10 +34,10 @@ from ..presets import PRESETS, get as get_preset
 from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
 from ..sim.batch import simulate_many
 from ..sim.step import StepError, resolve_step
-from ..sweep.report import wilson_interval
+from ..stats import mean_interval, wilson_interval
 from .compare_figures import (SERIES_COLUMNS, error_envelope, rate_figure, series_frame,
                               tracking_figure)
-from .report import sig
+from ..fmt import sig
 
 #: The controllers ``hydroknee compare`` runs by default: the paper's two laws and every
 #: baseline (:data:`hydroknee.control.registry.BASELINES`).
@@ -258,18 +258,6 @@ TABLE_COLUMNS = {
 }
 
 
-def _mean_interval(values: Sequence[float]) -> tuple[float, float, float]:
-    """Mean and its 95 % Student interval (``(mean, mean)`` for one value)."""
-    from scipy import stats
-
-    x = np.asarray(values, dtype=float)
-    m = float(np.mean(x))
-    if x.size < 2:
-        return m, m, m
-    h = float(stats.t.ppf(0.975, x.size - 1) * np.std(x, ddof=1) / math.sqrt(x.size))
-    return m, m - h, m + h
-
-
 def _violated(m: dict) -> bool:
     return bool(m["max_abs_z1"] is not None and m["max_abs_z1"] >= m["kb"]) or (
         m["event"] is not None and m["event"]["type"] == "barrier_violation")
@@ -287,7 +275,7 @@ def table_rows(result: CompareResult) -> list[dict]:
         row.update(controller=name, preset=result.presets[name], runs=len(ms),
                    events=sum(m["stopped_early"] for m in ms))
         if done:
-            mean, lo, hi = _mean_interval([m["rms_z1_settled"] for m in done])
+            mean, lo, hi = mean_interval([m["rms_z1_settled"] for m in done])
             row.update(rms_z1_settled_mean=mean, rms_z1_settled_lo=lo, rms_z1_settled_hi=hi,
                        max_abs_z1_settled=max(m["max_abs_z1_settled"] for m in done),
                        rms_u=float(np.mean([m["rms_u"] for m in done])),
@@ -300,7 +288,7 @@ def table_rows(result: CompareResult) -> list[dict]:
                         for m in (a.metrics, b.metrics))]
         if pairs:
             logs = [math.log(a["rms_z1_settled"] / b["rms_z1_settled"]) for a, b in pairs]
-            m, lo, hi = _mean_interval(logs)
+            m, lo, hi = mean_interval(logs)
             row.update(ratio_to_first=math.exp(m), ratio_lo=math.exp(lo), ratio_hi=math.exp(hi))
         k = sum(_violated(m) for m in ms)
         p_lo, p_hi = wilson_interval(k, len(ms))

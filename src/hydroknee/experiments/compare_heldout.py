@@ -29,8 +29,8 @@ import numpy as np
 from ..params import CONTROLLER_MODEL
 from ..plant.servo_valve import model_valve_gain
 from ..presets import get as get_preset
-from ..sweep.report import wilson_interval
-from .compare import _mean_interval, split_name, tuned_preset
+from ..stats import mean_interval, wilson_interval
+from .compare import split_name, tuned_preset
 
 #: Seed of the Monte Carlo draws (the robustness study's).
 HELDOUT_RANDOM_SEED = 2026
@@ -121,7 +121,7 @@ def summarise(plant: str, controllers: Sequence[str], out_dir: str | os.PathLike
                "violations": k, "p_violation": k / n, "p_low": lo, "p_high": hi,
                "stopped": int(d["stopped"].sum())}
         if ok.any():
-            mean, mlo, mhi = _mean_interval(d["rms"][ok])
+            mean, mlo, mhi = mean_interval(d["rms"][ok])
             q5, q50, q95 = np.quantile(d["rms"][ok], [0.05, 0.5, 0.95])
             row.update(rms_mean=mean, rms_low=mlo, rms_high=mhi, rms_q05=float(q5),
                        rms_q50=float(q50), rms_q95=float(q95),
@@ -131,7 +131,7 @@ def summarise(plant: str, controllers: Sequence[str], out_dir: str | os.PathLike
         both = ok & np.isfinite(data[first]["rms"])
         if both.any():
             logs = np.log(d["rms"][both] / data[first]["rms"][both])
-            m, llo, lhi = _mean_interval(logs)
+            m, llo, lhi = mean_interval(logs)
             row.update(ratio=math.exp(m), ratio_low=math.exp(llo), ratio_high=math.exp(lhi),
                        lower_than_first=float(np.mean(logs < 0.0)), paired_runs=int(both.sum()))
         rows.append(row)
@@ -142,7 +142,7 @@ def summarise(plant: str, controllers: Sequence[str], out_dir: str | os.PathLike
 def heldout_table(summary: dict) -> str:
     """The held-out table of docs/comparison.md (Markdown, lengths in mm) from a
     :func:`summarise` record."""
-    from .report import sig
+    from ..fmt import sig
 
     def mm(v):
         return "-" if v is None else sig(v * 1e3)
@@ -173,7 +173,7 @@ def heldout_table(summary: dict) -> str:
 def summary_table(summaries: Sequence[dict]) -> str:
     """The README's table: per controller, on each plant, the held-out settled RMS error
     (mean and its 95 % interval) and P(|z1| >= kb) (Markdown, mm)."""
-    from .report import sig
+    from ..fmt import sig
 
     names = list(dict.fromkeys(n for s in summaries for n in s["controllers"]))
     head = "| controller | " + " | ".join(

@@ -48,7 +48,8 @@ from ..sim.batch import simulate_many
 from ..flow import flow_margin
 from ..sim.results import RunResult
 from .claims import TRACKING_FRACTION, evaluate, final_window_max
-from .report import reference_note, sig
+from ..fmt import sig
+from .report import reference_note
 
 
 @dataclass(frozen=True)

@@ -21,33 +21,17 @@ keep all their digits: 1796, not 1.80e+03), times with four.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 
+from ..fmt import DIGITS, sig
 from .claims import CONSTRAINED, DOB_REDUCTION, TRACKING_FRACTION, UNCONSTRAINED
 
 _CONTROLLERS = CONSTRAINED + UNCONSTRAINED
 
 #: Significant digits of the tables (times get one more).
-DIGITS = 3
 
 #: ``num(value, digits) -> str``, how a table prints a number (default :func:`sig`).
 NumberFormat = Callable[[float, int], str]
-
-
-def sig(x: float, digits: int = DIGITS) -> str:
-    """``x`` rounded to ``digits`` significant digits, in fixed notation.
-
-    An integer part with more digits than that is printed whole (``1796``, not
-    ``1.80e+03``), so that every printed number has an exact last digit.
-    """
-    x = float(x)
-    if x == 0.0 or not math.isfinite(x):
-        return f"{x:g}"
-    e = math.floor(math.log10(abs(float(f"{x:.{digits - 1}e}"))))  # after rounding
-    if e >= digits - 1:
-        return f"{x:.0f}"
-    return f"{x:.{digits - 1 - e}f}"
 
 
 class _Fmt:

@@ -13,7 +13,6 @@ or the reference is written here.
 
 from __future__ import annotations
 
-import numpy as np
 
 from .._jit import kernel
 from ..sensors import difference_velocity, measure

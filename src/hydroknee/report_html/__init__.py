@@ -95,7 +95,7 @@ RUN_METRICS = (("rms_z1", "RMS z1", 1e3, "mm"), ("max_abs_z1", "max |z1|", 1e3, 
 
 def run_metrics_table(metrics: dict) -> str:
     """The metrics of one run as an HTML table (numbers by the reports' formatter,
-    :func:`hydroknee.experiments.report.sig`, 3 significant digits)."""
+    :func:`hydroknee.fmt.sig`, 3 significant digits)."""
     rows = [[label, fmt(metrics.get(key), scale), unit, key]
             for key, label, scale, unit in RUN_METRICS if key in metrics]
     ev = metrics.get("event")

@@ -54,7 +54,7 @@ def split_markdown(text: str) -> tuple[str, str]:
 def fmt(x, scale: float = 1.0, digits: int = 3) -> str:
     """``x * scale`` to ``digits`` significant digits, as the reports print it; a dash
     for ``None``."""
-    from ..experiments.report import sig
+    from ..fmt import sig
 
     return "–" if x is None else sig(x * scale, digits)
 

@@ -32,38 +32,11 @@ import numpy as np
 
 from .. import provenance as prov
 from ..outputs import check_writable, staged_directory
+from ..stats import Z95, wilson_interval  # noqa: F401 - the report's interval
 from .store import EVENT_CODES, open_dataset
 
-#: Two-sided 95 % normal quantile, Phi^-1(0.975).
-Z95 = 1.959963984540054
 #: Quantiles of the settled RMS error in the report.
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
-
-
-def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion.
-
-    ``(p + z^2/(2n) -+ z sqrt(p (1 - p)/n + z^2/(4 n^2))) / (1 + z^2/n)`` with
-    ``p = k/n``; ``(nan, nan)`` for ``n = 0``.
-
-    Parameters
-    ----------
-    k : int
-        Successes (runs with ``|z1| >= kb``).
-    n : int
-        Trials (runs).
-    z : float
-        Normal quantile of the confidence level (default 95 %).
-    """
-    if n <= 0:
-        return math.nan, math.nan
-    p = k / n
-    den = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / den
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    lo = 0.0 if k == 0 else max(0.0, centre - half)  # exact bounds at k = 0 and k = n
-    hi = 1.0 if k == n else min(1.0, centre + half)
-    return lo, hi
 
 
 def _dims(ds) -> list[str]:

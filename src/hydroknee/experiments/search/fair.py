@@ -313,7 +313,7 @@ def search_table(record: dict) -> str:
     """docs/search.md's table of one plant's fair searches (Markdown): per controller the
     budget, the feasible evaluations, the starting point's cost, the best cost and the
     best gains."""
-    from ..report import sig
+    from ...fmt import sig
 
     lines = ["| controller | evaluations | feasible | start [mm] | best [mm] | at evaluation | "
              "best gains |", "|---|---|---|---|---|---|---|"]
@@ -337,7 +337,7 @@ def training_table(records: Sequence[dict]) -> str:
     The columns are the controllers of :data:`FAIR_CONTROLLERS` that some record
     searched (a controller no record has yet is left out); one a record lacks is "not
     tuned" there."""
-    from ..report import sig
+    from ...fmt import sig
 
     names = [n for n in FAIR_CONTROLLERS if any(n in r["searches"] for r in records)]
     lines = ["| plant | " + " | ".join(names) + " |",

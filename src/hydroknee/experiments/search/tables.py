@@ -11,7 +11,7 @@ stem; ``tests/experiments/test_search.py`` checks that the page equals what
 from __future__ import annotations
 
 
-from ..report import sig
+from ...fmt import sig
 from .record import RetuneResult
 
 #: Short names of the searched keys, in the tables' column order.
