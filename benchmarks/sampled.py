@@ -140,7 +140,8 @@ def kernel_profile(n=400_000):
         s = 0
         for k in range(n):
             X[L.XP] = -0.03 + 1e-9 * (k % 7)
-            _accumulate(acc, k * 1e-5, 1e-4, 1.0, 1.0, X, p, 1.0, 0.01, 1e-5)
+            _accumulate(acc, k * 1e-5, 1e-4, 1.0, 1.0, X, p, 1.0, 0.01, 1e-5,
+                        k % 10 == 0, 0.1)
             s += state_status(X, p, L.N_PLANT)
         return s + acc[0]
 

@@ -390,7 +390,11 @@ class SimParams(_Record):
         0, ge=0, description="seed of the random disturbance term and the sensor noise [-]")
     settle_time: float = Field(
         1.0, ge=0, description="time after which the settled metrics (rms_z1_settled, "
-        "max_abs_z1_settled) are accumulated [s]")
+        "max_abs_z1_settled, the chatter and the command's variation) are accumulated [s]")
+    chatter_frequency: float = Field(
+        50.0, gt=0, description="cut-off of the high-pass filter through which the rod "
+        "velocity gives the chatter metrics (chatter_velocity_rms, limit_cycle); below "
+        "the Nyquist frequency 1/(2 simulation.dt) of the plant step [Hz]")
 
 
 #: The sections' former names, still read (with a ``FutureWarning`` naming the new one)

@@ -44,6 +44,7 @@ from ..reference_table import table_knee_reference
 from ..sensors import measure
 from . import layout as L
 from .delay import valve_delay
+from .review import accumulate_review, init_review
 from .integrators import rk4_combine, rk4_stage
 
 
@@ -570,11 +571,13 @@ def sample_controller(t, X, S, p, noise):
 
 
 @kernel
-def _accumulate(acc, t, z1, u, u_v, X, p, settle, kb, h):
+def _accumulate(acc, t, z1, u, u_v, X, p, settle, kb, h, new_sample, dx1d):
     """Add the state at the start of a step (lasting ``h``) to the metric accumulators:
     the error, the controller's command ``u``, the physical pressures, and the time the
     valve's command ``u_v`` is saturated and a chamber is at its cavitation floor or
-    its relief pressure."""
+    its relief pressure; then the reviewer's metrics
+    (:func:`~hydroknee.sim.review.accumulate_review`: ``new_sample``, the controller
+    sampled at ``t``; ``dx1d``, the reference's rod velocity [m/s])."""
     az = abs(z1)
     acc[L.A_N] += 1.0
     acc[L.A_SUM_Z1SQ] += z1 * z1
@@ -617,6 +620,7 @@ def _accumulate(acc, t, z1, u, u_v, X, p, settle, kb, h):
             acc[L.A_RELIEF_B] += h
         if X[L.PS] >= p[L.P_MAX]:
             acc[L.A_RELIEF_S] += h
+    accumulate_review(acc, t, u, new_sample, dx1d, X, Pb, Ps, u_v, p, settle, h)
 
 
 @kernel(allocates=True)
@@ -694,10 +698,12 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_dr
         t_mid = t + 0.5 * h
         t_end = (step + 1) * h
         fr = random_disturbance(rand[min(step, n_steps - 1) // per_draw], scale, fd_rand)
+        new_sample = False
         if sampled:
             st = L.OK
             if step % N == 0 and step < n_steps:
                 st = sample_controller(t, X, S, p, noise)
+                new_sample = True
             u = S[L.S_UCMD]
             u_v = S[L.S_UVALVE]
             x2c = S[L.S_X2C]
@@ -720,7 +726,7 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_dr
             status = st
             step += 1
             break
-        _accumulate(acc, t, z1, u, u_v, X, p, settle, kb, h)
+        _accumulate(acc, t, z1, u, u_v, X, p, settle, kb, h, new_sample, dx1d)
         if step % log_every == 0 and row < log.shape[0]:
             _log_row(log, row, t, X, u, u_v, z1, x2c, D_hat, fd0 + fr + fe, x1d, dx1d, n_w,
                      p)
@@ -770,3 +776,4 @@ def init_accumulators(acc):
     acc[L.A_MIN_P] = np.inf
     acc[L.A_MAX_P] = -np.inf
     acc[L.A_FIRST_CAV] = -1.0
+    init_review(acc)

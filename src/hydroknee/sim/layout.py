@@ -27,7 +27,10 @@ from __future__ import annotations
  M_CTRL, BETA_CTRL, B_UP_CTRL, B_LO_CTRL,
  SMC_LAM, SMC_K, SMC_PHI, SMC_KA, SMC_AW,
  ESO_L1, ESO_L2) = range(130)
-N_PARAMS = 130
+#: ``p[HP_B0]``, ``p[HP_A1]``, ``p[HP_A2]``: the chatter metrics' high-pass filter at the
+#: plant step (:func:`hydroknee.sim.review.highpass_coefficients`).
+HP_B0, HP_A1, HP_A2 = 130, 131, 132
+N_PARAMS = 133
 
 #: ``p[M_CTRL]``, ``p[BETA_CTRL]``, ``p[B_UP_CTRL]``, ``p[B_LO_CTRL]`` and ``p[KV_CTRL]``
 #: are the controller's model of the plant (``controller.mass``, ``bulk_modulus``,
@@ -105,7 +108,16 @@ N_CHANNELS = 14
 (A_N, A_SUM_Z1SQ, A_MAX_Z1, A_N_AFTER, A_SUM_Z1SQ_AFTER, A_MAX_Z1_AFTER,
  A_FIRST_VIOLATION, A_SUM_USQ, A_MAX_U, A_EVENT_T, A_MIN_P, A_MAX_P,
  A_SAT_T, A_CAV_B, A_CAV_S, A_FIRST_CAV, A_RELIEF_B, A_RELIEF_S, A_MAX_U_AFTER) = range(19)
-N_ACC = 19
+# what a reviewer reads (:mod:`hydroknee.sim.review`): the high-pass filter's two states
+# and its last output, the settled sums of its square and of the reference velocity's
+# square, its sign changes; per chamber the time above the cavitation floor since the
+# last step at it and the episodes; the last command, the sum of its changes and their
+# count (settled samples); the supply energy and the positive and negative mechanical
+# work.
+(A_HP_S1, A_HP_S2, A_HP_Y, A_SUM_HPSQ_AFTER, A_SUM_VREFSQ_AFTER, A_HP_CROSS,
+ A_ABOVE_B, A_ABOVE_S, A_EPISODES_B, A_EPISODES_S, A_U_LAST, A_SUM_DU, A_N_DU,
+ A_SUPPLY_E, A_WORK_POS, A_WORK_NEG) = range(19, 35)
+N_ACC = 35
 
 # ---- status codes -------------------------------------------------------------------
 OK = 0

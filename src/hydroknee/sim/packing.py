@@ -11,6 +11,7 @@ from ..plant.linkage import geometry
 from ..plant.servo_valve import full_openings, model_valve_gain, relief_pressure
 from ..reference_table import initial_rod_state, spline_array
 from . import layout as L
+from .review import highpass_coefficients
 
 def pack(config: Config) -> np.ndarray:
     """Parameter vector ``p`` of the kernels for ``config``.
@@ -83,6 +84,11 @@ def pack(config: Config) -> np.ndarray:
         L.M_CTRL: model["mass"], L.BETA_CTRL: model["bulk_modulus"],
         L.B_UP_CTRL: model["deadband_upper"], L.B_LO_CTRL: model["deadband_lower"],
     }
+    fc, dt = config.simulation.chatter_frequency, config.simulation.dt
+    if fc < 0.5 / dt:  # (validation refuses it otherwise; an automatic step may not)
+        values[L.HP_B0], values[L.HP_A1], values[L.HP_A2] = highpass_coefficients(fc, dt)
+    else:  # the step cannot resolve it: no chatter metrics (hydroknee.sim.review)
+        values[L.HP_B0], values[L.HP_A1], values[L.HP_A2] = 0.0, 0.0, 0.0
     for law in LAWS.values():  # each law's own slots (hydroknee.control.registry)
         own = law.pack(ct, T if N > 0 else 0.0)
         if own.keys() & values.keys():

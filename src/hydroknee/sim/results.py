@@ -15,6 +15,7 @@ from ..plant.cylinder import chamber_pressure
 from ..plant.linkage import angle_from_rod, geometry
 from ..reference_table import knee_reference_series
 from . import layout as L
+from .review import review_metrics
 
 #: Columns of a run's CSV, in order, with their SI units.
 CSV_COLUMNS: dict[str, str] = {
@@ -159,8 +160,17 @@ def metrics_from(acc: np.ndarray, status: int, config: Config, X: np.ndarray) ->
         ``plant.command_limit`` [s]; ``cavitation_time`` (``{"b": s, "s": s}``, the time
         each chamber spent at its cavitation floor), ``first_cavitation_time`` [s] or
         ``None``, and ``relief_time`` (the same at the relief pressure), all zero without
-        the pressure clamp; ``stopped_early``, ``event`` (``None`` or type, time and state
-        at the event), ``simulated_time`` [s], ``steps`` and ``dt``, the plant step used
+        the pressure clamp; the reviewer's metrics of :mod:`hydroknee.sim.review`
+        (:func:`~hydroknee.sim.review.review_metrics`): ``chatter_velocity_rms`` [m/s]
+        and ``chatter_peak_frequency`` [Hz] (``None`` without a settled window or when
+        the step cannot resolve ``simulation.chatter_frequency``),
+        ``reference_velocity_rms`` [m/s] (the reference's, over the settled window),
+        ``limit_cycle`` (the chatter exceeds 0.1 times it), ``cavitation_episodes``
+        (``{"b": n, "s": n}``), ``command_variation`` [V] (``None`` under continuous
+        control), ``supply_energy`` [J] (``None`` on the paper's valve),
+        ``mechanical_work_positive``, ``mechanical_work_negative`` [J] and
+        ``efficiency`` [-] (``None`` without a positive supply energy);
+        ``stopped_early``, ``event`` (``None`` or type, time and state at the event), ``simulated_time`` [s], ``steps`` and ``dt``, the plant step used
         [s] (chosen by :mod:`hydroknee.sim.step` for ``simulation.dt = "auto"``, whose
         check is then ``dt_check``).
     """
@@ -186,6 +196,7 @@ def metrics_from(acc: np.ndarray, status: int, config: Config, X: np.ndarray) ->
         "first_cavitation_time": float(acc[L.A_FIRST_CAV]) if acc[L.A_FIRST_CAV] >= 0
         else None,
         "relief_time": {"b": float(acc[L.A_RELIEF_B]), "s": float(acc[L.A_RELIEF_S])},
+        **review_metrics(acc, config),
         "steps": int(n),
         "simulated_time": float(acc[L.A_EVENT_T]) if event is not None
         else float(n * config.simulation.dt),

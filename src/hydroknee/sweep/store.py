@@ -62,6 +62,18 @@ METRIC_DOCS = {
     "max_abs_u": ("V", "largest |u|"),
     "min_pressure": ("Pa", "lowest chamber pressure"),
     "max_pressure": ("Pa", "highest chamber pressure"),
+    "chatter_velocity_rms": ("m/s", "RMS of the rod velocity above "
+                             "simulation.chatter_frequency after simulation.settle_time"),
+    "chatter_peak_frequency": ("Hz", "zero-crossing frequency of that high-passed velocity"),
+    "reference_velocity_rms": ("m/s", "RMS of the reference's rod velocity after "
+                               "simulation.settle_time"),
+    "limit_cycle": ("", "chatter_velocity_rms > 0.1 reference_velocity_rms"),
+    "command_variation": ("V", "mean |u[k] - u[k-1]| per controller sample after "
+                          "simulation.settle_time (NaN: continuous control)"),
+    "supply_energy": ("J", "integral of (Psup - Ptank) Q_supply (NaN: the paper's valve)"),
+    "mechanical_work_positive": ("J", "positive part of the integral of F x2"),
+    "mechanical_work_negative": ("J", "negative part of the integral of F x2"),
+    "efficiency": ("", "mechanical_work_positive / supply_energy"),
     "steps": ("", "integration steps taken"),
     "simulated_time": ("s", "time simulated (up to the event, if any)"),
     "settle_time": ("s", "time after which the settled metrics accumulate"),

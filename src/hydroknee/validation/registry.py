@@ -26,6 +26,7 @@ CHECKS: tuple[Check, ...] = (
     memory.RUN_MEMORY,
     sampling.RANDOM_PERIOD_MULTIPLE,
     sampling.SAMPLE_PERIOD_MULTIPLE,
+    sampling.CHATTER_FREQUENCY,
     sampling.SAMPLING_NEEDS_A_PERIOD,
     laws.SAMPLED_LAW_STABILITY,
     laws.BASELINE_SAMPLING,

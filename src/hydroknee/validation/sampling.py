@@ -132,6 +132,31 @@ def _random_period_multiple(ctx: Context) -> list[Problem]:
         "a whole number of steps")]
 
 
+def _chatter_frequency(ctx: Context) -> list[Problem]:
+    sim, T = ctx.scenario.simulation, ctx.scenario.controller.sample_period
+    fc = sim.chatter_frequency
+    if sim.dt != "auto":
+        if fc < 0.5 / sim.dt:
+            return []
+        return [Problem(
+            "simulation.chatter_frequency", fc,
+            f"< {0.5 / sim.dt:.6g} Hz, the Nyquist frequency 1/(2 simulation.dt) of the "
+            f"plant step {sim.dt!r} s",
+            "the chatter metrics high-pass the rod velocity at every plant step: the "
+            "filter's cut-off must be below the step's Nyquist frequency",
+            depends=("simulation.dt",))]
+    if not T > 0.0 or fc < 0.5 / T:
+        return []  # (no automatic step under continuous control: auto_step reports it)
+    return [Problem(
+        "simulation.chatter_frequency", fc,
+        f"< {0.5 / T:.6g} Hz, the Nyquist frequency of the longest automatic step "
+        f"(controller.sample_period = {T!r} s), or a simulation.dt in seconds",
+        'with simulation.dt = "auto" the plant step may be as long as the sample period; '
+        "if the chosen step's Nyquist frequency is not above the cut-off, the chatter "
+        "metrics are None", severity="warning",
+        depends=("simulation.dt", "controller.sample_period"))]
+
+
 AUTO_STEP = Check("auto_step", ("simulation.dt", "controller.sample_period"), _auto_step)
 STEP_HORIZON = Check("step_horizon", TIME_KEYS, _step_horizon)
 STEP_TIME_SCALE = Check("step_time_scale", ("simulation.dt", "initial.rod_position")
@@ -143,6 +168,9 @@ RANDOM_PERIOD_MULTIPLE = Check("random_period_multiple", (
 SAMPLE_PERIOD_MULTIPLE = Check("sample_period_multiple", ("controller.sample_period",
                                                           "simulation.dt"),
                                _sample_period_multiple)
+CHATTER_FREQUENCY = Check("chatter_frequency", (
+    "simulation.chatter_frequency", "simulation.dt", "controller.sample_period"),
+    _chatter_frequency)
 SAMPLING_NEEDS_A_PERIOD = Check("sampling_needs_a_period", (
     "controller.sample_period", "controller.delay_samples", "sensor.position_resolution",
     "sensor.position_noise", "sensor.pressure_noise", "sensor.velocity"),
