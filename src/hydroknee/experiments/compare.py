@@ -37,6 +37,7 @@ from ..sim.step import StepError, resolve_step
 from ..sweep.report import wilson_interval
 from .compare_figures import (SERIES_COLUMNS, error_envelope, rate_figure, series_frame,
                               tracking_figure)
+from . import review_tables as rt
 from .report import sig
 
 #: The controllers ``hydroknee compare`` runs by default: the paper's two laws and every
@@ -254,7 +255,7 @@ TABLE_COLUMNS = {
     "rms_z1_settled_lo": "m", "rms_z1_settled_hi": "m", "ratio_to_first": "",
     "ratio_lo": "", "ratio_hi": "", "max_abs_z1_settled": "m", "p_violation": "",
     "p_violation_lo": "", "p_violation_hi": "", "rms_u": "V", "max_abs_u": "V",
-    "saturation_time": "s", "effort": "V^2 s", "events": "",
+    "saturation_time": "s", "effort": "V^2 s", "events": "", **rt.COMPARE_COLUMNS,
 }
 
 
@@ -294,7 +295,7 @@ def table_rows(result: CompareResult) -> list[dict]:
                        max_abs_u=max(m["max_abs_u"] for m in done),
                        saturation_time=float(np.mean([m["saturation_time"] for m in done])),
                        effort=float(np.mean([m["rms_u"] ** 2 * m["simulated_time"]
-                                             for m in done])))
+                                             for m in done])), **rt.compare_values(done))
         pairs = [(a.metrics, b.metrics) for a, b in zip(result.runs[name], ref)
                  if all(not m["stopped_early"] and m["rms_z1_settled"]
                         for m in (a.metrics, b.metrics))]
@@ -340,12 +341,15 @@ def markdown_table(result: CompareResult) -> str:
 
 def rows_table(rows: list[dict]) -> str:
     """:func:`markdown_table` from the rows of :func:`table_rows` (as ``metrics.json``
-    stores them)."""
+    stores them), with the reviewer's columns when the rows have them
+    (:mod:`hydroknee.experiments.review_tables`)."""
     first = rows[0]["controller"]
+    review = rt.has_review(rows)
     lines = [f"| controller | gains (preset) | settled RMS [mm], mean [95 % CI] | ratio to "
              f"{first} [95 % CI] | max settled \\|z1\\| [mm] | P(\\|z1\\| >= kb) [95 % CI] | "
              "RMS u [V] | max \\|u\\| [V] | saturated [s] | effort int u^2 dt [V^2 s] | "
-             "events |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "events |" + (rt.HEADER if review else ""),
+             "|---|---|---|---|---|---|---|---|---|---|---|" + (rt.HEADER_RULE if review else "")]
     for r in rows:
         rms = "-" if r["rms_z1_settled_mean"] is None else (
             f"{_mm(r['rms_z1_settled_mean'])} [{_mm(r['rms_z1_settled_lo'])}, "
@@ -356,7 +360,8 @@ def rows_table(rows: list[dict]) -> str:
         lines.append(f"| {r['controller']} | {r['preset']} | {rms} | {ratio} | "
                      f"{_mm(r['max_abs_z1_settled'])} | {pv} | {_num(r['rms_u'])} | "
                      f"{_num(r['max_abs_u'])} | {_num(r['saturation_time'])} | "
-                     f"{_num(r['effort'])} | {r['events']}/{r['runs']} |")
+                     f"{_num(r['effort'])} | {r['events']}/{r['runs']} |"
+                     + (rt.cells(r, "limit_cycle_runs") if review else ""))
     return "\n".join(lines) + "\n"
 
 

@@ -47,6 +47,7 @@ from ..scenario.keys import key_value
 from ..sim.batch import simulate_many
 from ..flow import flow_margin
 from ..sim.results import RunResult
+from . import review_tables as rt
 from .claims import TRACKING_FRACTION, evaluate, final_window_max
 from .report import reference_note, sig
 
@@ -208,7 +209,7 @@ TABLE_COLUMNS = {
     "max_abs_u_settled": "V",
     "saturation_time": "s", "cavitation_time_b": "s", "cavitation_time_s": "s",
     "first_cavitation_time": "s", "min_pressure": "Pa", "max_pressure": "Pa",
-    "event": "", "event_time": "s",
+    "event": "", "event_time": "s", **rt.LADDER_COLUMNS,
 }
 
 
@@ -235,6 +236,7 @@ def run_row(rung: str, name: str, m: dict) -> dict:
         "first_cavitation_time": m["first_cavitation_time"],
         "min_pressure": m["min_pressure"], "max_pressure": m["max_pressure"],
         "event": ev["type"] if ev else None, "event_time": ev["time"] if ev else None,
+        **rt.ladder_values(m),
     }
 
 
@@ -335,7 +337,7 @@ def rung_table(result: LadderResult) -> str:
     """The Markdown table, one row per (rung, controller)."""
     head = ("| rung | controller | settled RMS z1 [mm] | max abs z1 [mm] | abs z1 < kb | "
             "RMS u [V] | max abs u [V] | saturated [s] | cavitating b / s [s] | "
-            "min / max P [MPa] | event |")
+            "min / max P [MPa] | event |" + rt.HEADER)
     lines = [head, "|" + "|".join(["---"] * (head.count("|") - 1)) + "|"]
     for i, (rung, runs) in enumerate(zip(RUNGS, result.runs)):
         for name, r in runs.items():
@@ -347,7 +349,7 @@ def rung_table(result: LadderResult) -> str:
                 f"{_fmt(row['rms_u'])} | {_fmt(row['max_abs_u'])} | "
                 f"{_fmt(row['saturation_time'])} | {_fmt(row['cavitation_time_b'])} / "
                 f"{_fmt(row['cavitation_time_s'])} | {_fmt(row['min_pressure'], 1e-6)} / "
-                f"{_fmt(row['max_pressure'], 1e-6)} | {ev} |")
+                f"{_fmt(row['max_pressure'], 1e-6)} | {ev} |" + rt.cells(row, "limit_cycle"))
     return "\n".join(lines) + "\n"
 
 
@@ -403,12 +405,13 @@ def _span(values, num, digits=3) -> str:
     return f"{lo} to {hi}" if min(values) < 0.0 else f"{lo}–{hi}"
 
 
-def settled_table(summary: dict, num=None) -> str:
+def settled_table(summary: dict, num=None, review: bool = False) -> str:
     """Settled RMS error per rung and controller [mm], or the event that stopped the
     run, and the claims that hold on the rung (Markdown, from ``metrics.json``).
 
     A run that completes but does not track (``tracks`` false: ``max |z1| >= kb`` or a
-    settled error above the C1 criterion) shows its largest error too.
+    settled error above the C1 criterion) shows its largest error too; with ``review``,
+    a run in a limit cycle (:mod:`hydroknee.sim.review`) says so.
     """
     num = sig if num is None else num
     per_rung = _by_rung(summary)
@@ -427,6 +430,8 @@ def settled_table(summary: dict, num=None) -> str:
             cell = num(rms * 1e3, 3)
             if not r["tracks"]:
                 cell += f" (max {num(r['max_abs_z1'] * 1e3, 3)})"
+            if review and r.get("limit_cycle"):
+                cell += " **limit cycle**"
             cells.append(cell)
         held = [c for c, v in summary["claims"].get(rung, {}).items() if v]
         lines.append(f"| {i + 1}. {rung} | " + " | ".join(cells) + " | "
@@ -434,31 +439,41 @@ def settled_table(summary: dict, num=None) -> str:
     return "\n".join(lines)
 
 
-def effort_table(summary: dict, num=None) -> str:
+def effort_table(summary: dict, num=None, review: bool = False) -> str:
     """Per rung, the range over the controllers of what the valve and the chambers go
     through: the largest command over the run and after the settle time, the time the
-    valve is saturated, the time chamber b and s cavitate, and the pressure range."""
+    valve is saturated, the time chamber b and s cavitate, and the pressure range; with
+    ``review`` and the reviewer's metrics in the record (:mod:`hydroknee.experiments.review_tables`),
+    the chatter RMS, the cavitation episodes, the command's variation and the
+    efficiency too."""
     num = sig if num is None else num
+    review = review and rt.has_review(summary["rows"])
     lines = ["| rung | max abs u [V] | max abs u after the settle time [V] | saturated [s] | "
-             "cavitating b [s] | cavitating s [s] | min P [MPa] | max P [MPa] |",
-             "|---|---|---|---|---|---|---|---|"]
+             "cavitating b [s] | cavitating s [s] | min P [MPa] | max P [MPa] |"
+             + (" chatter RMS [mm/s] | cavitation episodes b | cavitation episodes s | "
+                "command variation [V] | efficiency |" if review else ""),
+             "|---|---|---|---|---|---|---|---|" + ("---|" * 5 if review else "")]
     for i, rung, rows in _by_rung(summary):
         def col(key, scale=1.0):
             return _span([None if r[key] is None else r[key] * scale for r in rows], num)
         lines.append(f"| {i + 1}. {rung} | {col('max_abs_u')} | {col('max_abs_u_settled')} | "
                      f"{col('saturation_time')} | {col('cavitation_time_b')} | "
                      f"{col('cavitation_time_s')} | {col('min_pressure', 1e-6)} | "
-                     f"{col('max_pressure', 1e-6)} |")
+                     f"{col('max_pressure', 1e-6)} |"
+                     + (f" {col('chatter_velocity_rms', 1e3)} | {col('cavitation_episodes_b')} "
+                        f"| {col('cavitation_episodes_s')} | {col('command_variation')} | "
+                        f"{col('efficiency')} |" if review else ""))
     return "\n".join(lines)
 
 
-def doc_tables(summary: dict, num=None) -> dict[str, str]:
+def doc_tables(summary: dict, num=None, review: bool = False) -> dict[str, str]:
     """The tables docs/fidelity.md carries for a ladder run (its ``metrics.json``), by
     block name: ``ladder:PRESET`` (:func:`settled_table`) and ``ladder-effort:PRESET``
-    (:func:`effort_table`)."""
+    (:func:`effort_table`); ``review`` adds the reviewer's metrics (off: the pages'
+    tables as they were recorded before these metrics existed)."""
     preset = summary["preset"]
-    return {f"ladder:{preset}": settled_table(summary, num),
-            f"ladder-effort:{preset}": effort_table(summary, num)}
+    return {f"ladder:{preset}": settled_table(summary, num, review),
+            f"ladder-effort:{preset}": effort_table(summary, num, review)}
 
 
 def render_report(result: LadderResult) -> str:

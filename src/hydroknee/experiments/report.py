@@ -79,14 +79,18 @@ class _Fmt:
         return f"{self.num(lo, self.digits + extra)}–{self.num(hi, self.digits + extra)}"
 
 
-def _event(m, f: _Fmt) -> str:
+def _event(m, f: _Fmt, review: bool = False) -> str:
+    """The run's outcome; with ``review``, a limit cycle (:mod:`hydroknee.sim.review`)
+    is named after it."""
     ev = m["event"]
-    return "completed" if ev is None else f"{ev['type']} at {f.time(ev['time'])} s"
+    out = "completed" if ev is None else f"{ev['type']} at {f.time(ev['time'])} s"
+    return out + ", **limit cycle**" if review and m.get("limit_cycle") else out
 
 
 def metrics_table(controllers: dict, digits: int = DIGITS,
-                  num: NumberFormat | None = None) -> str:
-    """Markdown table of the per-controller metrics (lengths in mm, u in V, p in MPa)."""
+                  num: NumberFormat | None = None, review: bool = False) -> str:
+    """Markdown table of the per-controller metrics (lengths in mm, u in V, p in MPa);
+    ``review`` flags the runs in a limit cycle (off: the pages' tables as recorded)."""
     f = _Fmt(digits, num)
     first = next(iter(controllers.values()))
     after = f"after {first['settle_time']:g} s"
@@ -102,7 +106,8 @@ def metrics_table(controllers: dict, digits: int = DIGITS,
             f"| `{name}` | {f.mm(m['rms_z1'])} | {f.mm(m['max_abs_z1'])} | "
             f"{f.mm(m['rms_z1_settled'])} | {f.mm(m['max_abs_z1_settled'])} | "
             f"{f.time(m['first_violation_time'])} | {f(m['rms_u'])} | "
-            f"{f(m['max_abs_u'])} | {f(m['min_pressure'], 1e-6)} | {_event(m, f)} |")
+            f"{f(m['max_abs_u'])} | {f(m['min_pressure'], 1e-6)} | "
+            f"{_event(m, f, review)} |")
     return "\n".join(rows)
 
 
@@ -412,7 +417,7 @@ def render_report(summary: dict, figures: list[str]) -> str:
         *([reference_note(cfg["reference"]), ""] if reference_note(cfg["reference"]) else []),
         "## Metrics",
         "",
-        metrics_table(summary["controllers"]),
+        metrics_table(summary["controllers"], review=True),
         "",
         "## Claims",
         "",

@@ -89,14 +89,34 @@ RUN_METRICS = (("rms_z1", "RMS z1", 1e3, "mm"), ("max_abs_z1", "max |z1|", 1e3, 
                ("saturation_time", "command saturated", 1.0, "s"),
                ("min_pressure", "min pressure", 1e-6, "MPa"),
                ("max_pressure", "max pressure", 1e-6, "MPa"),
+               ("chatter_velocity_rms", "chatter RMS (rod velocity above "
+                "simulation.chatter_frequency, settled)", 1e3, "mm/s"),
+               ("chatter_peak_frequency", "chatter frequency (zero crossings)", 1.0, "Hz"),
+               ("limit_cycle", "limit cycle (chatter > 0.1 x reference velocity RMS)", None,
+                ""),
+               ("cavitation_episodes", "cavitation episodes b / s", None, ""),
+               ("command_variation", "command variation per sample, settled", 1.0, "V"),
+               ("supply_energy", "supply energy", 1.0, "J"),
+               ("mechanical_work_positive", "mechanical work, positive", 1.0, "J"),
+               ("mechanical_work_negative", "mechanical work, negative", 1.0, "J"),
+               ("efficiency", "efficiency (positive work / supply energy)", 1.0, ""),
                ("simulated_time", "simulated time", 1.0, "s"), ("dt", "plant step", 1.0, "s"),
                ("kb", "kb", 1e3, "mm"))
+
+
+def _shown(value, scale):
+    """A metric's cell: a number scaled, a flag as yes/no, a per-chamber record as b / s."""
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, dict):
+        return " / ".join(str(value.get(k)) for k in ("b", "s"))
+    return fmt(value, scale)
 
 
 def run_metrics_table(metrics: dict) -> str:
     """The metrics of one run as an HTML table (numbers by the reports' formatter,
     :func:`hydroknee.experiments.report.sig`, 3 significant digits)."""
-    rows = [[label, fmt(metrics.get(key), scale), unit, key]
+    rows = [[label, _shown(metrics.get(key), scale), unit, key]
             for key, label, scale, unit in RUN_METRICS if key in metrics]
     ev = metrics.get("event")
     rows.append(["run", "completed" if not ev else
