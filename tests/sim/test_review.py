@@ -189,3 +189,17 @@ def test_the_chatter_frequency_must_be_below_the_steps_nyquist_frequency():
     assert m["chatter_velocity_rms"] is None and m["limit_cycle"] is False
     assert any(q.key == "simulation.chatter_frequency"
                for q in resolve(None, {"simulation.chatter_frequency": 0.0}).problems)
+
+
+def test_the_physical_preset_is_flagged_in_its_limit_cycle():
+    """Issue 18: the physical preset oscillates near 165 Hz with a sub-millimetre error.
+    Its 10 s run (seed 0) has 94.7 mm/s RMS of velocity above 50 Hz at a zero-crossing
+    frequency of 168 Hz, against 178 mm/s RMS of reference velocity: a limit cycle; the
+    error the tables showed, 0.74 mm RMS, does not show it. Chamber b cavitates in
+    hundreds of episodes."""
+    m = simulate(get("physical"), validate=False).metrics
+    assert m["limit_cycle"] is True
+    assert 150.0 < m["chatter_peak_frequency"] < 185.0
+    assert m["chatter_velocity_rms"] > 0.3 * m["reference_velocity_rms"]
+    assert m["rms_z1_settled"] < 1e-3
+    assert m["cavitation_episodes"]["b"] > 100
