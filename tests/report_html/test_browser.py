@@ -138,11 +138,19 @@ def _check_columns(table, rows_of, columns):
 def test_run_table_equals_metrics_json(pages, result_dirs):
     metrics = json.loads((result_dirs["run"] / "metrics.json").read_text())
     table = _find(_tables(pages["run"][0]), "metric", "metrics.json key")
-    scale = {"mm": 1e3, "s": 1.0, "V": 1.0, "MPa": 1e-6}
+    scale = {"mm": 1e3, "mm/s": 1e3, "s": 1.0, "V": 1.0, "MPa": 1e-6, "Hz": 1.0, "J": 1.0,
+             "": 1.0}
     rows = [r for r in table["rows"] if r[3] != "event"]
-    assert {r[3] for r in rows} >= {"rms_z1", "max_abs_z1", "rms_u", "min_pressure"}
+    assert {r[3] for r in rows} >= {"rms_z1", "max_abs_z1", "rms_u", "min_pressure",
+                                    "chatter_velocity_rms", "limit_cycle"}
     for label, cell, unit, key in rows:
-        assert same(cell, None if metrics[key] is None else metrics[key] * scale[unit]), key
+        value = metrics[key]
+        if isinstance(value, bool):  # a flag
+            assert cell == ("yes" if value else "no"), key
+        elif isinstance(value, dict):  # per chamber
+            assert cell == f"{value['b']} / {value['s']}", key
+        else:
+            assert same(cell, None if value is None else value * scale[unit]), key
     event = next(r for r in table["rows"] if r[3] == "event")
     assert event[1] == ("completed" if metrics["event"] is None else event[1])
 
