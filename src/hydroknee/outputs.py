@@ -30,6 +30,9 @@ part of the output (created, and removed again if the output is not completed).
 
 from __future__ import annotations
 
+import csv
+import io
+import math
 import os
 import shutil
 import tempfile
@@ -271,3 +274,30 @@ def atomic_file(path: str | os.PathLike, mode: str = "w"):
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def csv_table(rows, columns) -> str:
+    """CSV text of ``rows`` (dicts) with the header ``columns``; ``None`` is an empty
+    cell (the ``table.csv`` of ``ladder`` and ``compare``)."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: "" if v is None else v for k, v in row.items()})
+    return buf.getvalue()
+
+
+def jsonable(obj):
+    """``obj`` with what JSON cannot hold made plain: numpy scalars as Python numbers,
+    non-finite floats as ``None``, tuples as lists, keys as strings."""
+    import numpy as np
+
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    return obj

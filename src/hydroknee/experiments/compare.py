@@ -433,14 +433,14 @@ def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool 
     ``scenario.toml`` (the first controller's), ``provenance.json`` and, with ``html``,
     ``report.html`` (:mod:`hydroknee.report_html`); staged and moved into place when
     complete (:func:`hydroknee.outputs.staged_directory`)."""
-    from .ladder import _jsonable, csv_table
+    from ..outputs import csv_table, jsonable
     from .plotting import save
 
     first = result.controllers[0]
     scenario = Scenario(**{**dict(result.configs[first]), "preset": result.presets[first]})
     with staged_directory(out, force) as stage:
         (stage / "report.md").write_text(render_report(result))
-        (stage / "metrics.json").write_text(prov.to_json(_jsonable(summary(result))))
+        (stage / "metrics.json").write_text(prov.to_json(jsonable(summary(result))))
         (stage / "table.csv").write_text(csv_table(table_rows(result), TABLE_COLUMNS))
         save(tracking_figure(result), stage, "tracking")
         save(rate_figure(result), stage, "sample_rate")

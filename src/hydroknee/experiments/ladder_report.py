@@ -1,0 +1,352 @@
+"""What a ladder run shows: its table (``table.csv``), first failures, figure, the
+report's tables and ``report.md``, the documentation's blocks and the summary
+(``metrics.json``) of a :class:`~hydroknee.experiments.ladder_rungs.LadderResult`."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import __version__
+from ..flow import flow_margin
+from ..fmt import sig
+from ..params import Config
+from ..plant.servo_valve import model_valve_gain
+from . import review_tables as rt
+from .claims import TRACKING_FRACTION
+from .ladder_rungs import RUNGS, LadderResult
+from .report import reference_note
+
+
+#: Columns of the ladder's table (``table.csv``), with their units.
+TABLE_COLUMNS = {
+    "rung": "", "controller": "", "rms_z1_settled": "m", "rms_z1": "m", "max_abs_z1": "m",
+    "constraint_held": "", "tracks": "", "rms_u": "V", "max_abs_u": "V",
+    "max_abs_u_settled": "V",
+    "saturation_time": "s", "cavitation_time_b": "s", "cavitation_time_s": "s",
+    "first_cavitation_time": "s", "min_pressure": "Pa", "max_pressure": "Pa",
+    "event": "", "event_time": "s", **rt.LADDER_COLUMNS,
+}
+
+
+def run_row(rung: str, name: str, m: dict) -> dict:
+    """One row of the table: the metrics the ladder compares.
+
+    ``constraint_held``: the run completed with ``max |z1| < kb``; ``tracks``: besides,
+    its settled RMS error (the whole run's when it ends before the settle time) is below
+    the C1 criterion (``TRACKING_FRACTION kb``).
+    """
+    ev = m["event"]
+    held = not m["stopped_early"] and m["max_abs_z1"] is not None and m["max_abs_z1"] < m["kb"]
+    rms = m["rms_z1_settled"] if m["rms_z1_settled"] is not None else m["rms_z1"]
+    return {
+        "rung": rung, "controller": name, "rms_z1_settled": m["rms_z1_settled"],
+        "rms_z1": m["rms_z1"], "max_abs_z1": m["max_abs_z1"],
+        "constraint_held": held,
+        "tracks": bool(held and rms is not None and rms < TRACKING_FRACTION * m["kb"]),
+        "rms_u": m["rms_u"], "max_abs_u": m["max_abs_u"],
+        "max_abs_u_settled": m["max_abs_u_settled"],
+        "saturation_time": m["saturation_time"],
+        "cavitation_time_b": m["cavitation_time"]["b"],
+        "cavitation_time_s": m["cavitation_time"]["s"],
+        "first_cavitation_time": m["first_cavitation_time"],
+        "min_pressure": m["min_pressure"], "max_pressure": m["max_pressure"],
+        "event": ev["type"] if ev else None, "event_time": ev["time"] if ev else None,
+        **rt.ladder_values(m),
+    }
+
+
+def table_rows(result: LadderResult) -> list[dict]:
+    """Every (rung, controller) row, rungs bottom to top."""
+    return [run_row(rung.name, name, r.metrics)
+            for rung, runs in zip(RUNGS, result.runs) for name, r in runs.items()]
+
+
+def _failure(row: dict, kb: float) -> str:
+    if row["event"]:
+        return f"stops at t = {sig(row['event_time'], 4)} s ({row['event']})"
+    if not row["max_abs_z1"] < kb:
+        return f"max |z1| = {sig(row['max_abs_z1'] * 1e3)} mm reaches kb"
+    settled = row["rms_z1_settled"] is not None
+    rms = row["rms_z1_settled"] if settled else row["rms_z1"]
+    return (f"{'settled ' if settled else ''}RMS {sig(rms * 1e3)} mm >= "
+            f"{sig(TRACKING_FRACTION * kb * 1e3)} mm (does not track)")
+
+
+def first_failures(result: LadderResult) -> dict[str, dict]:
+    """Per controller, the first rung on which it stops meeting its part of the claims.
+
+    A constrained controller's part is C1's: it completes, keeps ``|z1| < kb`` and
+    tracks (settled RMS below ``TRACKING_FRACTION kb``). C4 asks the controllers
+    without the BLF to cross ``kb`` and then settle, which a run that tracks does not
+    do; for them the ladder records where they stop tracking (completing with the
+    settled error below the C1 criterion), and whether C4 held on any rung.
+
+    Returns
+    -------
+    dict
+        Controller to ``{"rung": name or None, "index": i or None, "why": text,
+        "held_below": [rung names below the first failure], "tracks_on": [every rung on
+        which it tracks]}``.
+    """
+    rows = table_rows(result)
+    kb = result.configs[0].controller.kb
+    out = {}
+    for name in result.runs[0]:
+        mine = [r for r in rows if r["controller"] == name]
+        first = next((i for i, r in enumerate(mine) if not r["tracks"]), None)
+        out[name] = {
+            "rung": None if first is None else RUNGS[first].name,
+            "index": first,
+            "why": "tracks on every rung" if first is None else _failure(mine[first], kb),
+            "held_below": [RUNGS[i].name for i in range(first if first is not None
+                                                         else len(mine))],
+            "tracks_on": [RUNGS[i].name for i, r in enumerate(mine) if r["tracks"]],
+        }
+    return out
+
+
+# ---------------------------------------------------------------------------------------
+# figure, table, report
+# ---------------------------------------------------------------------------------------
+
+def ladder_figure(result: LadderResult, title: str | None = None):
+    """Settled RMS error of each controller on each rung [mm], log scale; a run that
+    stopped or reached ``kb`` is marked at the top with its event."""
+    from .plotting import DASHES, STYLE, plt
+
+    rows = table_rows(result)
+    kb = result.configs[0].controller.kb
+    fig, ax = plt.subplots(figsize=(8.0, 4.8), layout="constrained")
+    x = np.arange(len(RUNGS))
+    top = 10 ** math.ceil(math.log10(kb * 1e3)) * 2
+    for name in result.runs[0]:
+        color, label = STYLE[name]
+        mine = [r for r in rows if r["controller"] == name]
+        y = np.array([r["rms_z1_settled"] * 1e3 if r["rms_z1_settled"] is not None
+                      and not r["event"] else np.nan for r in mine])
+        ax.plot(x, y, color=color, ls=DASHES[name], marker="o", ms=4, lw=1.2, label=label)
+        for i, r in enumerate(mine):
+            if r["event"]:
+                ax.plot(i, top, marker="x", ms=9, mew=2, color=color, ls="none")
+    ax.axhline(TRACKING_FRACTION * kb * 1e3, color="grey", ls=":", lw=1.0,
+               label=f"C1 tracking criterion ({sig(TRACKING_FRACTION * kb * 1e3)} mm)")
+    ax.axhline(kb * 1e3, color="black", ls="--", lw=1.0, label=r"$k_b$")
+    ax.set_yscale("log")
+    ax.set_xticks(x, [f"{i + 1}. {r.name}" for i, r in enumerate(RUNGS)], rotation=20)
+    ax.set_ylabel("settled RMS error of $z_1$ after 1 s [mm]")
+    ax.set_title(title or f"fidelity ladder, {result.preset} gains (x: stopped by an event)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, loc="upper left", ncol=2)
+    return fig
+
+
+def _fmt(value, scale=1.0, digits=3) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, bool):
+        return "yes" if value else "**no**"
+    return sig(value * scale, digits)
+
+
+def rung_table(result: LadderResult) -> str:
+    """The Markdown table, one row per (rung, controller)."""
+    head = ("| rung | controller | settled RMS z1 [mm] | max abs z1 [mm] | abs z1 < kb | "
+            "RMS u [V] | max abs u [V] | saturated [s] | cavitating b / s [s] | "
+            "min / max P [MPa] | event |" + rt.HEADER)
+    lines = [head, "|" + "|".join(["---"] * (head.count("|") - 1)) + "|"]
+    for i, (rung, runs) in enumerate(zip(RUNGS, result.runs)):
+        for name, r in runs.items():
+            row = run_row(rung.name, name, r.metrics)
+            ev = f"{row['event']} at {sig(row['event_time'], 4)} s" if row["event"] else "–"
+            lines.append(
+                f"| {i + 1}. {rung.name} | {name} | {_fmt(row['rms_z1_settled'], 1e3)} | "
+                f"{_fmt(row['max_abs_z1'], 1e3)} | {_fmt(row['constraint_held'])} | "
+                f"{_fmt(row['rms_u'])} | {_fmt(row['max_abs_u'])} | "
+                f"{_fmt(row['saturation_time'])} | {_fmt(row['cavitation_time_b'])} / "
+                f"{_fmt(row['cavitation_time_s'])} | {_fmt(row['min_pressure'], 1e-6)} / "
+                f"{_fmt(row['max_pressure'], 1e-6)} | {ev} |" + rt.cells(row, "limit_cycle"))
+    return "\n".join(lines) + "\n"
+
+
+def claims_by_rung(result: LadderResult) -> str:
+    """Which of C1-C4 hold on each rung (Markdown table)."""
+    lines = ["| rung | C1 | C2 | C3 | C4 |", "|---|---|---|---|---|"]
+    for i, (rung, claims) in enumerate(zip(RUNGS, result.claims)):
+        if not claims:
+            continue
+        cells = [("held" if claims[c]["held"] else "no") for c in ("C1", "C2", "C3", "C4")]
+        lines.append(f"| {i + 1}. {rung.name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def failures_table(result: LadderResult) -> str:
+    """Per controller, the first rung on which it stops tracking, and why."""
+    lines = ["| controller | tracks on | first rung where it does not | why |",
+             "|---|---|---|---|"]
+    for name, f in first_failures(result).items():
+        below = ", ".join(f["tracks_on"]) or "no rung"
+        rung = "–" if f["rung"] is None else f"{f['index'] + 1}. {f['rung']}"
+        lines.append(f"| {name} | {below} | {rung} | {f['why']} |")
+    return "\n".join(lines) + "\n"
+
+
+def margin_table(config: Config) -> str:
+    """The flow margin of a configuration's valve at full command (Markdown)."""
+    fm = flow_margin(config)
+    lines = ["| direction | peak speed [m/s] | peak flow needed [L/min] | valve at full "
+             "command [L/min] | margin at the peak | smallest margin over the cycle |",
+             "|---|---|---|---|---|---|"]
+    for label in ("extend", "retract"):
+        d = fm[label]
+        lines.append(f"| {label} | {sig(d['peak_speed'])} | {sig(d['peak_need'] * 6e4)} | "
+                     f"{sig(d['available_at_peak'] * 6e4)} | {sig(d['margin_at_peak'])} | "
+                     f"{sig(d['min_margin'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def _by_rung(summary: dict) -> list[tuple[int, str, list[dict]]]:
+    rows = summary["rows"]
+    names = [r["name"] for r in summary["rungs"]]
+    return [(i, name, [r for r in rows if r["rung"] == name]) for i, name in enumerate(names)]
+
+
+def _span(values, num, digits=3) -> str:
+    values = [v for v in values if v is not None]
+    if not values:
+        return "–"
+    lo, hi = num(min(values), digits), num(max(values), digits)
+    if sig(min(values), digits) == sig(max(values), digits):  # one printed value
+        return lo
+    return f"{lo} to {hi}" if min(values) < 0.0 else f"{lo}–{hi}"
+
+
+def settled_table(summary: dict, num=None, review: bool = False) -> str:
+    """Settled RMS error per rung and controller [mm], or the event that stopped the
+    run, and the claims that hold on the rung (Markdown, from ``metrics.json``).
+
+    A run that completes but does not track (``tracks`` false: ``max |z1| >= kb`` or a
+    settled error above the C1 criterion) shows its largest error too; with ``review``,
+    a run in a limit cycle (:mod:`hydroknee.sim.review`) says so.
+    """
+    num = sig if num is None else num
+    per_rung = _by_rung(summary)
+    controllers = list(dict.fromkeys(r["controller"] for r in summary["rows"]))
+    lines = ["| rung | " + " | ".join(controllers) + " | claims held |",
+             "|" + "---|" * (len(controllers) + 2)]
+    for i, rung, rows in per_rung:
+        by_name = {r["controller"]: r for r in rows}
+        cells = []
+        for name in controllers:
+            r = by_name[name]
+            if r["event"]:
+                cells.append(f"{r['event']} at {num(r['event_time'], 4)} s")
+                continue
+            rms = r["rms_z1_settled"] if r["rms_z1_settled"] is not None else r["rms_z1"]
+            cell = num(rms * 1e3, 3)
+            if not r["tracks"]:
+                cell += f" (max {num(r['max_abs_z1'] * 1e3, 3)})"
+            if review and r.get("limit_cycle"):
+                cell += " **limit cycle**"
+            cells.append(cell)
+        held = [c for c, v in summary["claims"].get(rung, {}).items() if v]
+        lines.append(f"| {i + 1}. {rung} | " + " | ".join(cells) + " | "
+                     + (", ".join(held) or "none") + " |")
+    return "\n".join(lines)
+
+
+def effort_table(summary: dict, num=None, review: bool = False) -> str:
+    """Per rung, the range over the controllers of what the valve and the chambers go
+    through: the largest command over the run and after the settle time, the time the
+    valve is saturated, the time chamber b and s cavitate, and the pressure range; with
+    ``review`` and the reviewer's metrics in the record (:mod:`hydroknee.experiments.review_tables`),
+    the chatter RMS, the cavitation episodes, the command's variation and the
+    efficiency too."""
+    num = sig if num is None else num
+    review = review and rt.has_review(summary["rows"])
+    lines = ["| rung | max abs u [V] | max abs u after the settle time [V] | saturated [s] | "
+             "cavitating b [s] | cavitating s [s] | min P [MPa] | max P [MPa] |"
+             + (" chatter RMS [mm/s] | cavitation episodes b | cavitation episodes s | "
+                "command variation [V] | efficiency |" if review else ""),
+             "|---|---|---|---|---|---|---|---|" + ("---|" * 5 if review else "")]
+    for i, rung, rows in _by_rung(summary):
+        def col(key, scale=1.0):
+            return _span([None if r[key] is None else r[key] * scale for r in rows], num)
+        lines.append(f"| {i + 1}. {rung} | {col('max_abs_u')} | {col('max_abs_u_settled')} | "
+                     f"{col('saturation_time')} | {col('cavitation_time_b')} | "
+                     f"{col('cavitation_time_s')} | {col('min_pressure', 1e-6)} | "
+                     f"{col('max_pressure', 1e-6)} |"
+                     + (f" {col('chatter_velocity_rms', 1e3)} | {col('cavitation_episodes_b')} "
+                        f"| {col('cavitation_episodes_s')} | {col('command_variation')} | "
+                        f"{col('efficiency')} |" if review else ""))
+    return "\n".join(lines)
+
+
+def doc_tables(summary: dict, num=None, review: bool = False) -> dict[str, str]:
+    """The tables docs/fidelity.md carries for a ladder run (its ``metrics.json``), by
+    block name: ``ladder:PRESET`` (:func:`settled_table`) and ``ladder-effort:PRESET``
+    (:func:`effort_table`); ``review`` adds the reviewer's metrics (off: the pages'
+    tables as they were recorded before these metrics existed)."""
+    preset = summary["preset"]
+    return {f"ladder:{preset}": settled_table(summary, num, review),
+            f"ladder-effort:{preset}": effort_table(summary, num, review)}
+
+
+def render_report(result: LadderResult) -> str:
+    """``report.md`` of a ladder run."""
+    cfg = result.configs[-1]
+    sim = cfg.simulation
+    parts = [
+        f"# Fidelity ladder: `{result.preset}` gains\n",
+        f"hydroknee {__version__}; every run {sig(sim.duration)} s, seed {sim.seed}; "
+        "each rung adds the keys of one physical effect, from the `physical` preset, to "
+        "the rungs below it (docs/fidelity.md). The controllers keep the paper's model "
+        f"(7)-(9); their kv is {model_valve_gain(result.configs[0]):.4g} m^3/(s V) on "
+        f"the paper's valve and {model_valve_gain(cfg):.4g} m^3/(s V) (the orifice "
+        "valve's linearised flow gain at the expected load) from the orifice rung on.\n",
+        *([reference_note(cfg.reference.model_dump()) + "\n"]
+          if reference_note(cfg.reference.model_dump()) else []),
+        "## Rungs\n",
+        "\n".join(f"{i + 1}. **{r.name}**: {r.title}" for i, r in enumerate(RUNGS)) + "\n",
+        "## Where each controller stops tracking\n",
+        failures_table(result),
+        "## Claims per rung\n",
+        claims_by_rung(result),
+        "## Every run\n",
+        rung_table(result),
+        "## Flow margin of the top rung's valve\n",
+        margin_table(cfg),
+    ]
+    refused = [(i, probs) for i, probs in enumerate(result.problems) if probs]
+    if refused:
+        parts.append("## What validation says about each rung\n")
+        for i, probs in refused:
+            parts.append(f"- rung {i + 1} ({RUNGS[i].name}): " + "; ".join(probs))
+        parts.append("\nA rung is run even where validation would refuse it, to show "
+                     "what happens there.\n")
+    return "\n".join(parts)
+
+
+def summary(result: LadderResult) -> dict:
+    """The content of ``metrics.json``: the rows, the claims per rung, the first
+    failures, the flow margin and the validation problems."""
+    return {
+        "preset": result.preset,
+        "hydroknee_version": __version__,
+        "duration": result.configs[0].simulation.duration,
+        "seed": result.configs[0].simulation.seed,
+        "rungs": [{"name": r.name, "title": r.title, "keys": list(r.keys)} for r in RUNGS],
+        "rows": table_rows(result),
+        "claims": {RUNGS[i].name: {c: v["held"] for c, v in cl.items()}
+                   for i, cl in enumerate(result.claims) if cl},
+        "first_failures": first_failures(result),
+        "flow_margin": flow_margin(result.configs[-1]),
+        "problems": {RUNGS[i].name: p for i, p in enumerate(result.problems)},
+        "model_kv": [model_valve_gain(c) for c in result.configs],
+    }
+
+
+__all__ = ["TABLE_COLUMNS", "run_row", "table_rows", "first_failures", "ladder_figure",
+           "rung_table", "claims_by_rung", "failures_table", "margin_table",
+           "settled_table", "effort_table", "doc_tables", "render_report", "summary"]
