@@ -1242,3 +1242,60 @@ def test_the_run_figure_draws_kb_the_event_and_the_four_panels():
     levels = sorted(ln.get_ydata()[0] for ln in fig.axes[1].lines if ln.get_linestyle() == "--")
     assert levels == [-50.0, 50.0]
     plt.close(fig)
+
+
+# ---- a law written in Python (docs/your-controller.md) ---------------------------------------
+
+_USER_LAW = '''
+import hashlib
+class Hold:
+    def __init__(self, params, sample_period):
+        self.u = float(params.get("u", 0.0))
+    def reset(self, seed):
+        pass
+    def step(self, t, y):
+        if t >= 0.02 and self.u < 0:
+            raise RuntimeError("negative hold refused")
+        return self.u
+'''
+
+
+def test_simulate_and_batch_take_a_python_law_by_its_import_path(tmp_path, monkeypatch):
+    import hashlib
+
+    (tmp_path / "cli_user_law.py").write_text(_USER_LAW)
+    monkeypatch.chdir(tmp_path)
+    base = ["--preset", "physical", "--duration", "0.05"]
+    res = _run(["simulate", *base, "--controller", "cli_user_law:Hold", "--set",
+                "controller.python.params={u = 2.0}", "--out", "run", "--quiet"])
+    assert res.exit_code == 0, res.output
+    prov = json.loads((tmp_path / "run" / "provenance.json").read_text())
+    assert prov["controllers"] == ["cli_user_law:Hold"]
+    user = prov["user_controller"]
+    assert user["path"] == "cli_user_law:Hold"
+    assert user["sha256"] == hashlib.sha256(_USER_LAW.encode()).hexdigest()
+    again = load(tmp_path / "run" / "scenario.toml")
+    assert again.controller.kind == "python" and again.controller.python.params == {"u": 2.0}
+    # the law's failure: the event controller_error, its exit code, the data up to it
+    res = _run(["simulate", *base, "--controller", "cli_user_law:Hold", "--set",
+                "controller.python.params={u = -1.0}", "--out", "bad.csv", "--quiet"])
+    assert res.exit_code == EVENT_EXIT_CODES["controller_error"] == 10
+    assert "negative hold refused" in res.output and "t = 0.02" in res.output
+    assert read_csv(tmp_path / "bad.csv")["t"][-1] == pytest.approx(0.02)
+    res = _run(["batch", *base, "--controller", "cli_user_law:Hold", "--seeds", "0,1",
+                "--out", "b.csv", "--quiet"])
+    assert res.exit_code == 0, res.output
+    rows = (tmp_path / "b.csv").read_text().splitlines()
+    assert len(rows) == 3 and "seed" in rows[0]  # a header and one row per seed
+
+
+@pytest.mark.parametrize("args, what", [
+    (["--controller", "not-a-path"], "nor an import path"),
+    (["--controller", "a b:C"], "an import path is package.module:Class"),
+    (["--controller", "m:C", "--set", "controller.sample_period=0", "--set",
+      "simulation.dt=1e-5"], "controller.sample_period"),
+    (["--controller", "m:C", "--set", "controller.python.params=3"], "TOML inline table"),
+])
+def test_a_python_law_given_badly_exits_2(args, what):
+    res = _run(["simulate", "--preset", "physical", "--duration", "0.01", *args])
+    assert res.exit_code == 2 and what in res.output, res.output

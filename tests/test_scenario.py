@@ -72,6 +72,11 @@ def value_strategy(section: str, name: str, record=None):
         return st.sampled_from(typing.get_args(choice)) | st.floats(
             min_value=lo, exclude_min=gt is not None, max_value=1e3, allow_nan=False,
             allow_infinity=False)
+    if typing.get_origin(ann) is dict:  # a free table (controller.python.params)
+        return st.dictionaries(st.from_regex(r"[a-z][a-z0-9_]{0,6}", fullmatch=True),
+                               st.floats(allow_nan=False, allow_infinity=False)
+                               | st.integers(-10**6, 10**6) | st.booleans()
+                               | st.text(max_size=5), max_size=3)
     if ann is str:
         if section == "output":
             return st.just("") | _REL if name == "directory" else _REL
@@ -161,12 +166,21 @@ def test_hash_ignores_key_order_comments_and_base(sc, rnd):
         lines.append(f"\n# section {sec}\n[{sec}]")
         lines += [f"{k} = {tomllib_repr(v)}" for k, v in items]
         for name, table in tables:  # a sub-table ([controller.pid]) after the plain keys
-            sub = list(table.items())
-            rnd.shuffle(sub)
-            lines.append(f"[{sec}.{name}]")
-            lines += [f"{k} = {tomllib_repr(v)}" for k, v in sub]
+            _shuffled_table(lines, f"{sec}.{name}", table, rnd)
     again = load(text="\n".join(lines) + "\n")
     assert again.sha256() == sc.sha256()
+
+
+def _shuffled_table(lines, name, table, rnd):
+    """``[name]`` with its keys in a random order, its own tables after them (the free
+    table controller.python.params inside [controller.python])."""
+    sub = [(k, v) for k, v in table.items() if not isinstance(v, dict)]
+    rnd.shuffle(sub)
+    lines.append(f"[{name}]")
+    lines += [f"{k} = {tomllib_repr(v)}" for k, v in sub]
+    for k, v in table.items():
+        if isinstance(v, dict):
+            _shuffled_table(lines, f"{name}.{k}", v, rnd)
 
 
 def tomllib_repr(value) -> str:
@@ -220,7 +234,10 @@ def test_set_strings_convert_like_typed_values(data):
     record, name = key_field(key)
     value = data.draw(value_strategy(key.partition(".")[0], name, record))
     text = (("true" if value else "false") if isinstance(value, bool)
-            else value if isinstance(value, str) else repr(value))
+            else value if isinstance(value, str)
+            else "{" + ", ".join(f"{k} = {tomllib_repr(v)}" for k, v in value.items()) + "}"
+            if isinstance(value, dict)  # a free table: a TOML inline table
+            else repr(value))
     typed = resolve(None, {key: value})
     from_text = resolve(None, {key: text})
     assert typed.problems == from_text.problems == []

@@ -475,7 +475,9 @@ class Config(_Record):
         name : str
             One of :data:`ALL_CONTROLLERS`: the study's (``sf``, ``of``, ``sf-nodob``,
             ``of-nodob``, ``sf-noblf``, ``of-noblf``), a baseline (``pid``, ``ladrc``,
-            ``smc``, ``sf-dbi``) or ``open-loop``.
+            ``smc``, ``sf-dbi``) or ``open-loop``; or a user's law by its import path,
+            ``package.module:Class`` (a name with a colon: ``controller.kind =
+            "python"``, ``controller.python.path``, its ``params`` kept).
 
         Returns
         -------
@@ -483,6 +485,12 @@ class Config(_Record):
             Of the same type as ``self`` (a :class:`~hydroknee.scenario.Scenario` keeps
             its preset, description, output and validation settings).
         """
+        if ":" in str(name):  # a user's law by its import path (docs/your-controller.md)
+            ctrl = self.controller.model_copy(update={
+                "kind": "python", "open_loop": False, "output_feedback": False,
+                "disturbance_observer": False, "barrier": False, "deadband_inverse": False,
+                "python": self.controller.python.model_copy(update={"path": str(name)})})
+            return self.model_copy(update={"controller": ctrl})
         if name not in ALL_CONTROLLERS:
             raise ValueError(
                 f"unknown controller {name!r}; expected one of {', '.join(ALL_CONTROLLERS)}"

@@ -47,6 +47,10 @@ def record(scenario: Scenario, command: str, controllers: list[str], *,
         NEW_DIR``.
     **extra
         Further fields (files, seeds, variations, the event).
+
+    A scenario whose controller is a user's Python law (``controller.kind = "python"``)
+    adds ``user_controller``: its import path, its module's file and that file's
+    SHA-256 (:func:`hydroknee.user_law.source`).
     """
     table = {}
     if scenario.reference.kind == "table":  # the scenario names the file; this its bytes
@@ -54,6 +58,10 @@ def record(scenario: Scenario, command: str, controllers: list[str], *,
 
         table = {"reference_table": {"file": scenario.reference.file,
                                      "sha256": load(scenario.reference)[0].sha256}}
+    if scenario.controller.kind == "python":  # a user's law: its path and its code's hash
+        from .user_law import source
+
+        table["user_controller"] = source(scenario.controller.python.path)
     return {
         "hydroknee_version": __version__,
         "command": command,

@@ -84,6 +84,10 @@ class Controller:
     def __init__(self, config: Config, controller: str | None = None):
         if controller is not None:
             config = with_controller(config, controller)
+        if config.controller.kind == "python":
+            raise ValueError("controller.kind = 'python': a law written in Python is "
+                             "already a Python object to call once per sample; "
+                             "hydroknee.realtime.Controller runs the built-in laws")
         if not config.controller.sample_period > 0.0:
             raise ValueError("controller.sample_period = 0 is continuous control; a "
                              "real-time controller needs the period at which it is "

@@ -18,7 +18,7 @@ from hydroknee.sim.packing import pack
 
 def test_kind_choices_tables_and_codes_come_from_the_declarations():
     kind = ControllerParams.model_fields["kind"].annotation
-    assert typing.get_args(kind) == ("backstepping", "pid", "ladrc", "smc")
+    assert typing.get_args(kind) == ("backstepping", "pid", "ladrc", "smc", "python")
     assert tuple(registry.LAWS) == typing.get_args(kind)
     # one [controller.<kind>] table per law with a record of its own, of that record's type
     for name, law in registry.LAWS.items():

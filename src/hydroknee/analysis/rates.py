@@ -54,6 +54,8 @@ def selected_controllers(config: Config, controllers=None) -> dict[str, dict[str
         ct = config.controller
         if ct.open_loop:
             return {controller_name(ct): dict(ALL_CONTROLLERS["open-loop"])}
+        if ct.kind == "python":
+            return {controller_name(ct): dict(USER_LAW)}
         if ct.kind != "backstepping":
             return {controller_name(ct): dict(ALL_CONTROLLERS[ct.kind],
                                               deadband_inverse=ct.deadband_inverse,
@@ -67,7 +69,14 @@ def selected_controllers(config: Config, controllers=None) -> dict[str, dict[str
         return {name: ALL_CONTROLLERS[name] for name in CONTROLLERS}
     if isinstance(controllers, str):
         controllers = [controllers]
-    return {name: ALL_CONTROLLERS[name] for name in controllers}
+    return {name: dict(USER_LAW) if ":" in name else ALL_CONTROLLERS[name]
+            for name in controllers}
+
+
+#: The switches of a user's Python law (``controller.kind = "python"``, named by its
+#: import path): none of the backstepping law's parts.
+USER_LAW = dict(kind="python", output_feedback=False, disturbance_observer=False,
+                barrier=False, open_loop=False, deadband_inverse=False)
 
 
 def closed_loop_laws(selected: dict) -> dict:
@@ -80,7 +89,13 @@ def closed_loop_laws(selected: dict) -> dict:
 def baselines(selected: dict) -> dict:
     """The selected PID, LADRC and sliding-mode baselines."""
     return {n: s for n, s in selected.items()
-            if not s.get("open_loop") and s.get("kind", "backstepping") != "backstepping"}
+            if not s.get("open_loop")
+            and s.get("kind", "backstepping") not in ("backstepping", "python")}
+
+
+def user_laws(selected: dict) -> dict:
+    """The selected users' Python laws (``controller.kind = "python"``)."""
+    return {n: s for n, s in selected.items() if s.get("kind") == "python"}
 
 
 def time_scales(config: Config, controllers=None,

@@ -9,7 +9,7 @@ import sys
 import click
 
 from ..params import ALL_CONTROLLERS
-from .common import (EVENT_EXIT_CODES, Command, InputError, Progress, controller_switches, echo_warnings,
+from .common import (EVENT_EXIT_CODES, Command, ControllerName, InputError, Progress, controller_switches, echo_warnings,
                      force_option, load_scenario, output_error, parse_set, preset_option,
                      quiet_option, scenario_option, set_option, strict_option)
 
@@ -61,8 +61,10 @@ def stopped_line(summary: dict) -> str:
 
 
 @click.command(cls=Command)
-@click.option("--controller", required=True, type=click.Choice(list(ALL_CONTROLLERS)),
-              help="which controller of the study, or open-loop")
+@click.option("--controller", required=True, type=ControllerName(ALL_CONTROLLERS),
+              help="which controller of the study, or open-loop, or a law written in "
+                   "Python by its import path package.module:Class (run one after another "
+                   "in this process; docs/your-controller.md)")
 @scenario_option
 @preset_option
 @click.option("--seeds", default="0", show_default=True, help="seeds, e.g. 0-99 or 1,2,5")

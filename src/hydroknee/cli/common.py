@@ -365,9 +365,43 @@ html_option = click.option("--html", is_flag=True, help="also write report.html,
 
 
 def controller_switches(controller: str | None) -> dict:
-    """The ``--set`` values that select a named controller's switches."""
+    """The ``--set`` values that select a named controller's switches, or a user's law
+    by its import path (``package.module:Class``, a name with a colon)."""
+    from ..control.registry import is_import_path
     from ..params import ALL_CONTROLLERS
 
     if controller is None:
         return {}
+    if is_import_path(controller):
+        return {"controller.kind": "python", "controller.python.path": controller,
+                "controller.open_loop": False, "controller.output_feedback": False,
+                "controller.disturbance_observer": False, "controller.barrier": False,
+                "controller.deadband_inverse": False}
     return {f"controller.{k}": v for k, v in ALL_CONTROLLERS[controller].items()}
+
+
+class ControllerName(click.ParamType):
+    """``--controller``: a named controller (one of ``choices``) or a user's law's
+    import path, ``package.module:Class`` (a name with a colon)."""
+
+    name = "controller"
+
+    def __init__(self, choices):
+        self.choices = tuple(choices)
+
+    def get_metavar(self, param, *args, **kwargs):  # noqa: D102 - click API
+        return "[" + "|".join(self.choices) + "|package.module:Class]"
+
+    def convert(self, value, param, ctx):  # noqa: D102 - click API
+        value = str(value)
+        if value in self.choices:
+            return value
+        if ":" in value:
+            module, _, cls = value.partition(":")
+            if module and cls and all(part.isidentifier() for part in module.split(".")) \
+                    and cls.isidentifier():
+                return value
+            self.fail(f"{value!r}: an import path is package.module:Class (dotted "
+                      "identifiers, one colon, a class name)", param, ctx)
+        self.fail(f"{value!r} is not one of {', '.join(map(repr, self.choices))}, nor an "
+                  "import path package.module:Class", param, ctx)

@@ -8,7 +8,8 @@ import sys
 import click
 
 from ..params import ALL_CONTROLLERS
-from .common import (Command, EVENT_EXIT_CODES, EXIT_EVENT, InputError, Progress,
+from .common import (Command, ControllerName, EVENT_EXIT_CODES, EXIT_EVENT, InputError,
+                     Progress,
                      controller_switches, html_option,
                      force_option, load_scenario, output_error, parse_set, preset_option,
                      quiet_option, scenario_option, set_option, strict_option)
@@ -87,9 +88,10 @@ def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compar
 @click.command(cls=Command)
 @scenario_option
 @preset_option
-@click.option("--controller", type=click.Choice(list(ALL_CONTROLLERS)), default=None,
+@click.option("--controller", type=ControllerName(ALL_CONTROLLERS), default=None,
               help="a controller of the study, or open-loop (the [input] signal; sets the "
-                   "controller switches); "
+                   "controller switches), or a law written in Python by its import path "
+                   "package.module:Class (docs/your-controller.md); "
                    "default: the scenario's switches")
 @click.option("--duration", type=float, default=None, help="simulated horizon [s]")
 @click.option("--seed", type=int, default=None, help="seed of the random disturbance")
@@ -111,9 +113,10 @@ def simulate(scenario_file, preset, controller, duration, seed, overrides, stric
              plot, pdf, html, force, quiet):
     """Simulate one controller; print its metrics as JSON.
 
-    Exits 3-8 if an event stopped the run (3 end_stop_b, 4 end_stop_s, 5 out_of_reach,
-    6 barrier_violation, 7 non_finite, 8 integration_unstable; docs/scenarios.md); the
-    outputs up to the event are written, the figure of --plot too.
+    Exits 3-8 or 10 if an event stopped the run (3 end_stop_b, 4 end_stop_s, 5
+    out_of_reach, 6 barrier_violation, 7 non_finite, 8 integration_unstable, 10
+    controller_error: a law written in Python failed; docs/scenarios.md); the outputs up to
+    the event are written, the figure of --plot too.
     """
     from ..runner import OutputExistsError, OutputPathError, result_directory, simulate as run
 
@@ -158,5 +161,6 @@ def simulate(scenario_file, preset, controller, duration, seed, overrides, stric
                    err=True)
     if result.stopped_early:
         ev = result.metrics["event"]
-        click.echo(f"stopped early: {ev['type']} at t = {ev['time']:.6g} s", err=True)
+        click.echo(f"stopped early: {ev['type']} at t = {ev['time']:.6g} s"
+                   + (f": {ev['error']}" if ev.get("error") else ""), err=True)
         sys.exit(EVENT_EXIT_CODES.get(ev["type"], EXIT_EVENT))

@@ -35,6 +35,7 @@ from .disturbance_observer import dob_rate, dob_sample, dob_sample_constant
 from .ladrc import ladrc_law_sample
 from .open_loop import open_loop_command
 from .pid import pid_law_sample
+from .python_law import python_law_sample
 from .rbf import rbf_constants, rbf_sample_constants, rbf_update
 from .smc import smc_law_sample
 from .valve_inverse import model_deadband_inverse
@@ -136,7 +137,9 @@ def law_sample(t, x1d, dx1d, ddx1d, x1m, x2m, Pbm, Psm, X, S, p):
     the PID (:func:`~hydroknee.control.pid.pid_law_sample`), the LADRC
     (:func:`~hydroknee.control.ladrc.ladrc_law_sample`) and the sliding mode
     (:func:`~hydroknee.control.smc.smc_law_sample`), whose states are
-    ``X[C0:C2+1]``. With ``p[DBI]`` the backstepping law's command passes through the
+    ``X[C0:C2+1]``, and a user's Python law
+    (:func:`~hydroknee.control.python_law.python_law_sample`: the command it returned
+    outside the kernel). With ``p[DBI]`` the backstepping law's command passes through the
     deadband inverse (``sf-dbi``).
 
     Parameters
@@ -180,6 +183,8 @@ def law_sample(t, x1d, dx1d, ddx1d, x1m, x2m, Pbm, Psm, X, S, p):
         return ladrc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p)
     if kind == L.KIND_SMC:
         return smc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p)
+    if kind == L.KIND_PYTHON:
+        return python_law_sample(t, x1d, x1m, x2m, S, p)
     T = p[L.T_S]
     use_hgo = p[L.OF] != 0.0 or p[L.VEL_MODE] == L.VEL_OBSERVER
     if use_hgo:

@@ -13,12 +13,13 @@ check, the fair search's boxes, and the figures' styles. Adding a law is its mod
 
 from __future__ import annotations
 
-from . import ladrc, law, open_loop, pid, smc
+from . import ladrc, law, open_loop, pid, python_law, smc
 from ..sim import layout as L
 from .declaration import Law, Style
 
 #: Every law, by its ``controller.kind``, in the order they are listed everywhere.
-LAWS: dict[str, Law] = {x.kind: x for x in (law.LAW, pid.LAW, ladrc.LAW, smc.LAW)}
+LAWS: dict[str, Law] = {x.kind: x for x in (law.LAW, pid.LAW, ladrc.LAW, smc.LAW,
+                                              python_law.LAW)}
 
 if {k: x.code for k, x in LAWS.items()} != L.CONTROLLER_KINDS:
     raise ImportError("the laws' codes differ from hydroknee.sim.layout.CONTROLLER_KINDS")
@@ -70,5 +71,11 @@ def sampled_laws() -> tuple[str, ...]:
     return tuple(k for k, x in LAWS.items() if x.sampled_only)
 
 
-__all__ = ["LAWS", "STUDY_CONTROLLERS", "FEEDBACK_CONTROLLERS", "BASELINES",
+def is_import_path(name: str) -> bool:
+    """Whether a controller's name is a user law's import path (``package.module:Class``:
+    a name with a colon), not a named controller."""
+    return ":" in str(name)
+
+
+__all__ = ["is_import_path", "LAWS", "STUDY_CONTROLLERS", "FEEDBACK_CONTROLLERS", "BASELINES",
            "ALL_CONTROLLERS", "STYLES", "FAIR_CONTROLLERS", "law_of", "sampled_laws"]

@@ -93,10 +93,10 @@ def _law_name(config: Config) -> str:
     """The configured law's name for messages, or a ValueError for a law this bridge does
     not know (``controller.kind`` outside :data:`hydroknee.sim.layout.CONTROLLER_KINDS`)."""
     ct = config.controller
-    if ct.kind not in L.CONTROLLER_KINDS:
+    if ct.kind not in L.CONTROLLER_KINDS or ct.kind == "python":
         raise ValueError(f"controller.kind = {ct.kind!r}: the python-control bridge has the "
                          f"built-in laws only, one of "
-                         f"{', '.join(map(repr, L.CONTROLLER_KINDS))}")
+                         f"{', '.join(repr(k) for k in L.CONTROLLER_KINDS if k != 'python')}")
     return "open-loop" if ct.open_loop else ct.kind
 
 

@@ -42,6 +42,8 @@ def field_range(record: type[BaseModel], name: str) -> str:
         return "true or false"
     if ann is str:
         return "a string"
+    if get_origin(ann) is dict:
+        return "a table of names and values (on the command line a TOML inline table, {kp = 30.0})"
     if get_origin(ann) is Literal:
         return "one of " + ", ".join(repr(c) for c in get_args(ann))
     if _numeric_or_choice(ann):
@@ -324,6 +326,16 @@ def coerce(text: str, annotation) -> Any:
             return float(s)
         except ValueError:
             raise ValueError("expected a number") from None
+    if get_origin(annotation) is dict:
+        import tomllib
+
+        try:
+            value = tomllib.loads(f"value = {s}")["value"]
+        except tomllib.TOMLDecodeError:
+            value = None
+        if not isinstance(value, dict):
+            raise ValueError("expected a TOML inline table, e.g. {kp = 30.0, name = \"a\"}")
+        return value
     either = _numeric_or_choice(annotation)
     if either:
         number, choice = either

@@ -144,7 +144,9 @@ class Scenario(Config):
 
 def controller_name(controller: ControllerParams) -> str:
     """Name of the controller (a study controller or ``open-loop``) with the switches of
-    ``controller``, or ``custom``."""
+    ``controller``, a user's law's import path, or ``custom``."""
+    if controller.kind == "python":
+        return controller.python.path or "custom"
     for name, switches in ALL_CONTROLLERS.items():
         if all(getattr(controller, k) == v for k, v in switches.items()):
             return name

@@ -154,12 +154,19 @@ def _table_lines(lines: list[str], table: str, doc: str, record, data: dict) -> 
     lines.append(f"[{table}]")
     if doc:
         lines[-1] += f"  # {doc}"
-    for name in plain_fields(record):
+    free = [n for n in plain_fields(record) if isinstance(data[n], dict)]
+    for name in [n for n in plain_fields(record) if n not in free] + free:
         text, unit = field_doc(record, name)
         rng = field_range(record, name)
         unit_part = f" [{unit}]" if unit else ""
         lines.append(f"# {text}{unit_part}; {rng}")
-        lines.append(_toml_line(name, data[name]))
+        if name in free:  # a free table (controller.python.params): its own [header]
+            nested = data[name]
+            for part in reversed(f"{table}.{name}".split(".")):
+                nested = {part: nested}
+            lines.append(tomli_w.dumps(nested).rstrip("\n"))
+        else:
+            lines.append(_toml_line(name, data[name]))
     for name in sub_tables(record):
         sub = subrecord(record, name)
         _table_lines(lines, f"{table}.{name}", _first_line(sub.__doc__), sub, data[name])

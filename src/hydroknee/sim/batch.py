@@ -112,6 +112,9 @@ def simulate_many(configs: Sequence[Config], names: Sequence[str] | None = None,
         point of a sweep does not stop the others.
     """
     names = list(names) if names is not None else ["custom"] * len(configs)
+    users = [i for i, c in enumerate(configs) if c.controller.kind == "python"]
+    if users:  # a user's Python law cannot enter the parallel kernel: run it here
+        return _with_user_laws(configs, names, users, keep_series, threads, chunk, progress)
     # simulation.dt = "auto": choose it; a run for which no step meets the tolerance is
     # recorded as stopped at t = 0 by the event "no_plant_step" (and not simulated)
     resolved, refused = [], {}
@@ -219,6 +222,37 @@ def run_batch(base: Config, controller: str | None = None, *, seeds: Iterable[in
                             progress=progress)
     return [BatchRun(index=i, seed=seed, overrides=overrides, metrics=r.metrics, series=r.series)
             for i, ((overrides, seed), r) in enumerate(zip(all_jobs, results))]
+
+
+def _with_user_laws(configs, names, users, keep_series, threads, chunk, progress):
+    """:func:`simulate_many` where the runs ``users`` have a user's Python law: those run
+    one after another in this process (:func:`hydroknee.sim.simulate.simulate`, Python
+    once per sample), the others in the parallel kernel; results in the order of
+    ``configs``."""
+    import dataclasses
+
+    from .simulate import simulate
+
+    user_set = set(users)
+    others = [i for i in range(len(configs)) if i not in user_set]
+    total = len(configs)
+    out: dict[int, RunResult] = {}
+    if others:
+        done = simulate_many([configs[i] for i in others], [names[i] for i in others],
+                             keep_series=keep_series, threads=threads, chunk=chunk,
+                             progress=None if progress is None
+                             else (lambda d, n: progress(d, total)))
+        out.update(zip(others, done))
+    for j, i in enumerate(users):
+        try:
+            run = simulate(configs[i])
+        except StepError as exc:
+            run = no_step_result(configs[i], names[i], str(exc), keep_series)
+        out[i] = dataclasses.replace(run, controller=names[i],
+                                     series=run.series if keep_series else None)
+        if progress is not None:
+            progress(len(others) + j + 1, total)
+    return [out[i] for i in range(total)]
 
 
 def _run_chunk(configs: list[Config], names: list[str], keep_series: bool) -> list[RunResult]:

@@ -41,11 +41,12 @@ N_PARAMS = 130
 
 #: ``p[CTRL_KIND]``: the law (``controller.kind``): the backstepping law of section 3,
 #: PID with feed-forward (:mod:`hydroknee.control.pid`), linear ADRC
-#: (:mod:`hydroknee.control.ladrc`) or sliding mode with a boundary layer
-#: (:mod:`hydroknee.control.smc`).
-KIND_BACKSTEPPING, KIND_PID, KIND_LADRC, KIND_SMC = 0, 1, 2, 3
+#: (:mod:`hydroknee.control.ladrc`), sliding mode with a boundary layer
+#: (:mod:`hydroknee.control.smc`), or a user's law written in Python
+#: (:mod:`hydroknee.control.python_law`: its command is computed outside the kernel).
+KIND_BACKSTEPPING, KIND_PID, KIND_LADRC, KIND_SMC, KIND_PYTHON = 0, 1, 2, 3, 4
 CONTROLLER_KINDS = {"backstepping": KIND_BACKSTEPPING, "pid": KIND_PID, "ladrc": KIND_LADRC,
-                    "smc": KIND_SMC}
+                    "smc": KIND_SMC, "python": KIND_PYTHON}
 
 #: A table reference's spline follows the parameters: ``p[N_PARAMS:]`` holds its
 #: ``p[REF_N] + 1`` breaks and ``4 p[REF_N]`` coefficients
@@ -116,6 +117,7 @@ BARRIER = 4  # |z1| >= kb under a barrier law
 NON_FINITE = 5  # non-finite state or control
 UNSTABLE = 6  # a step left the valid range far beyond what the rod could travel in it
 NO_STEP = 7  # simulation.dt = "auto" found no plant step (set by the batch; no kernel run)
+CONTROLLER_ERROR = 8  # a user's Python law failed (import, method, exception, bad command)
 
 EVENTS = {
     OK: None,
@@ -126,4 +128,5 @@ EVENTS = {
     NON_FINITE: "non_finite",
     UNSTABLE: "integration_unstable",
     NO_STEP: "no_plant_step",
+    CONTROLLER_ERROR: "controller_error",
 }

@@ -104,8 +104,8 @@ class RunResult:
         df = pd.DataFrame({k: np.asarray(series[k]) for k in columns},
                           index=pd.Index(np.asarray(series["t"]), name="t"))
         df.attrs.update(self._attrs())
-        df.attrs["units"] = {k: CSV_COLUMNS[k] for k in ("t", *columns)}
-        df.attrs["descriptions"] = {k: DESCRIPTIONS[k] for k in ("t", *columns)}
+        df.attrs["units"] = {k: column_unit(k) for k in ("t", *columns)}
+        df.attrs["descriptions"] = {k: column_description(k) for k in ("t", *columns)}
         return df
 
     def to_xarray(self):
@@ -125,10 +125,22 @@ class RunResult:
         series = self._logged()
         t = xr.Variable("t", np.asarray(series["t"]),
                         {"units": CSV_COLUMNS["t"], "long_name": DESCRIPTIONS["t"]})
-        data = {k: ("t", np.asarray(v), {"units": CSV_COLUMNS[k],
-                                         "long_name": DESCRIPTIONS[k]})
+        data = {k: ("t", np.asarray(v), {"units": column_unit(k),
+                                         "long_name": column_description(k)})
                 for k, v in series.items() if k != "t"}
         return xr.Dataset(data, coords={"t": t}, attrs=self._attrs())
+
+
+def column_unit(name: str) -> str:
+    """A column's SI unit; ``""`` for a user law's ``state.<name>`` (its author's unit)."""
+    return CSV_COLUMNS.get(name, "")
+
+
+def column_description(name: str) -> str:
+    """What a column is; a user law's ``state.<name>`` is a value of its ``state()``."""
+    if name in DESCRIPTIONS:
+        return DESCRIPTIONS[name]
+    return f"the controller's state() value {name.partition('.')[2]!r}"
 
 
 def series_from_log(log: np.ndarray, config: Config) -> dict[str, np.ndarray]:

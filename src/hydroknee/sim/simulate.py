@@ -11,7 +11,7 @@ from .closed_loop import init_accumulators, run_closed_loop
 from ..sensors import noise_samples
 from .packing import initial_state, n_samples, n_steps, pack, sampler_state
 from .results import RunResult, metrics_from, series_from_log
-from .step import resolve_step
+from .step import StepError, first_candidate, resolve_step
 
 #: Steps integrated per kernel call when progress is reported.
 CHUNK_STEPS = 50_000
@@ -31,9 +31,10 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
     config : Config, optional
         Complete configuration; default: the ``paper`` preset.
     controller : str, optional
-        Name of one of the six study controllers (``sf``, ``of``, ``sf-nodob``,
-        ``of-nodob``, ``sf-noblf``, ``of-noblf``) whose switches replace those in
-        ``config.controller``; default: use ``config.controller`` as it is.
+        Name of a named controller (``sf``, ``of``, ..., ``pid``, ``open-loop``) whose
+        switches replace those in ``config.controller``, or a user's law's import path
+        ``package.module:Class`` (docs/your-controller.md); default: use
+        ``config.controller`` as it is.
     seed : int, optional
         Seed of the random disturbance term; default ``config.simulation.seed``.
     progress : callable, optional
@@ -43,7 +44,9 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
     -------
     RunResult
         The logged series (every ``config.simulation.log_every`` steps and the final state),
-        the metrics and, when the run left the physical range, the event.
+        the metrics and, when the run left the physical range, the event. A user's law
+        adds its ``state()`` as columns ``state.<name>``; when it fails, the event is
+        ``controller_error`` with the law's path and the error.
 
     Raises
     ------
@@ -58,9 +61,18 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
     >>> result.metrics["rms_z1"]  # doctest: +SKIP
     """
     config = run_config(config, controller, seed)
-    config, step_check = resolve_step(config)  # simulation.dt = "auto": choose it
+    try:
+        config, step_check = resolve_step(config)  # simulation.dt = "auto": choose it
+    except StepError:
+        failed = _user_law_failure(config, controller)
+        if failed is None:
+            raise
+        return failed
     name = controller or "custom"
     p, X, S, rand, noise, steps, per_draw, log_every, log, acc = _run_arrays(config)
+    if config.controller.kind == "python":  # a user's law: Python once per sample
+        return _run_user_law(config, controller, step_check, p, X, S, rand, noise, steps,
+                             per_draw, log_every, log, acc, progress)
     chunk = steps + 1 if progress is None else CHUNK_STEPS
     step, row, status = 0, 0, L.OK
     while step <= steps:
@@ -78,6 +90,42 @@ def simulate(config: Config | None = None, controller: str | None = None, *,
         metrics["dt_check"] = step_check
     return RunResult(config=config, controller=name, series=series, metrics=metrics,
                      final_state=X.copy())
+
+
+def _run_user_law(config, controller, step_check, p, X, S, rand, noise, steps, per_draw,
+                  log_every, log, acc, progress) -> RunResult:
+    """:func:`simulate` for a user's Python law (:mod:`hydroknee.sim.python_loop`): the
+    same kernel, arrays, metrics and log, with the law's ``state()`` as extra columns
+    ``state.<name>`` and a failure's message in ``metrics["event"]["error"]``."""
+    from .python_loop import run_python_law, state_columns
+
+    status, row, error, states = run_python_law(config, p, X, S, rand, noise, steps,
+                                                per_draw, log_every, log, acc, progress)
+    series = series_from_log(log[:row], config)
+    series.update(state_columns(states, series["t"], int(p[L.SAMPLE_N]),
+                                config.simulation.dt))
+    metrics = metrics_from(acc, status, config, X)
+    if error is not None and metrics["event"] is not None:
+        metrics["event"]["controller"] = config.controller.python.path
+        metrics["event"]["error"] = error
+    if step_check is not None:
+        metrics["dt_check"] = step_check
+    return RunResult(config=config, controller=controller or config.controller.python.path,
+                     series=series, metrics=metrics, final_state=X.copy())
+
+
+def _user_law_failure(config: Config, controller: str | None) -> RunResult | None:
+    """Where the automatic step found no step for a user's law: its run at the first
+    candidate step if the law failed there (the event ``controller_error``), else
+    ``None``."""
+    if config.controller.kind != "python" or not config.controller.sample_period > 0.0:
+        return None
+    from .step import with_step
+
+    run = simulate(with_step(config, config.controller.sample_period
+                             / first_candidate(config)), controller)
+    event = run.metrics["event"] or {}
+    return run if event.get("type") == L.EVENTS[L.CONTROLLER_ERROR] else None
 
 
 def run_config(config: Config | None = None, controller: str | None = None,

@@ -13,7 +13,7 @@ import math
 
 from .. import reference_table
 from ..analysis.rates import baselines, closed_loop_laws, sampled_law_limit, \
-    sampled_stability_bound
+    sampled_stability_bound, user_laws
 from ..control.registry import LAWS
 from ..plant.linkage import rod_position
 from ..scenario import Problem
@@ -171,6 +171,39 @@ def _baseline_sampling(ctx: Context) -> list[Problem]:
     return problems
 
 
+# -- a user's Python law --
+
+
+def _user_law(ctx: Context) -> list[Problem]:
+    """A user's law needs a sample period (it is called once per sample) and an import
+    path of the form package.module:Class (docs/your-controller.md); whether it imports
+    is found when the run starts (the event controller_error)."""
+    sc = ctx.scenario
+    users = user_laws(ctx.selected)
+    if not users:
+        return []
+    problems = []
+    T = sc.controller.sample_period
+    if T == 0.0:
+        problems.append(Problem(
+            "controller.sample_period", T, "> 0 s, a whole multiple of simulation.dt",
+            f"a law written in Python ({', '.join(users)}) is called once per sample; "
+            "continuous control (0) has no sample"))
+    path = sc.controller.python.path if sc.controller.kind == "python" else None
+    if path is not None and not import_path_ok(path):
+        problems.append(Problem(
+            "controller.python.path", path, "package.module:Class (dotted identifiers, "
+            "one colon, a class name)", "the import path of the law's class"))
+    return problems
+
+
+def import_path_ok(path: str) -> bool:
+    """Whether ``path`` has the form ``package.module:Class``."""
+    module, colon, cls = str(path).partition(":")
+    return bool(colon and module and cls.isidentifier()
+                and all(part.isidentifier() for part in module.split(".")))
+
+
 # -- the open-loop controller --
 
 
@@ -220,6 +253,8 @@ BASELINE_SAMPLING = Check("baseline_sampling", (
     "controller.pid.kp", "controller.ladrc.controller_bandwidth",
     "controller.smc.surface_bandwidth", "controller.smc.switching_gain",
     "controller.smc.boundary_layer"), _baseline_sampling)
+USER_LAW = Check("user_law", ("controller.kind", "controller.sample_period",
+                            "controller.python.path"), _user_law)
 OPEN_LOOP_INPUT = Check("open_loop_input", (
     "controller.open_loop", "controller.sample_period", "input.kind", "input.frequency",
     "input.frequency_end", "input.start_time", "simulation.duration"), _open_loop_input)

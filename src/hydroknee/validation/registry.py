@@ -29,6 +29,7 @@ CHECKS: tuple[Check, ...] = (
     sampling.SAMPLING_NEEDS_A_PERIOD,
     laws.SAMPLED_LAW_STABILITY,
     laws.BASELINE_SAMPLING,
+    laws.USER_LAW,
     valve.VALVE_ORIFICE,
     valve.PRESSURE_LIMITS,
     valve.FRICTION_SMOOTHING,

@@ -1,0 +1,127 @@
+"""The cost of a control law written in Python over the built-in loop, per sample.
+
+::
+
+    python benchmarks/python_controller.py [--write] [--smoke]
+
+On the ``physical`` preset (1 kHz control, the automatic plant step) it times, in this
+one process and interleaved, ``hydroknee.sim.simulate.simulate`` with
+
+- the built-in open-loop controller (a constant 0 V command: the compiled loop with a
+  law that costs nothing);
+- a trivial Python law returning 0 V (``Trivial`` below, by its import path
+  ``__main__:Trivial``): the same run, bit for bit, with Python called once per sample;
+- the same with a ``state()`` method (one logged column).
+
+The added cost per sample is the difference of the medians divided by the samples.
+``--write`` replaces the "Python controller" section of benchmarks/RESULTS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SECTION = "## Python controller: the cost per sample"
+#: The target of issue 19: at most this much added per sample [us].
+TARGET_US = 5.0
+
+
+class Trivial:
+    """A law that commands 0 V."""
+
+    def __init__(self, params, sample_period):
+        pass
+
+    def reset(self, seed):
+        pass
+
+    def step(self, t, y):
+        return 0.0
+
+
+class TrivialWithState(Trivial):
+    """The same, with one logged state."""
+
+    def state(self):
+        return {"zero": 0.0}
+
+
+def _time(simulate, cfg, name) -> float:
+    t0 = time.perf_counter()
+    simulate(cfg, name)
+    return time.perf_counter() - t0
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--duration", type=float, default=2.0, help="simulated time [s]")
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--write", action="store_true")
+    ap.add_argument("--smoke", action="store_true", help="a tiny run that checks the paths")
+    args = ap.parse_args(argv)
+    duration, repeats = (0.02, 1) if args.smoke else (args.duration, args.repeats)
+
+    import numpy as np
+
+    from hydroknee import presets
+    from hydroknee.scenario import apply_overrides
+    from hydroknee.sim.simulate import simulate
+    from hydroknee.sim.step import resolve_step
+
+    cfg = apply_overrides(presets.get("physical"), {"simulation.duration": duration})
+    cfg = resolve_step(cfg.with_controller("open-loop"))[0]  # the step chosen once
+    names = ("open-loop", "__main__:Trivial", "__main__:TrivialWithState")
+    a, b = simulate(cfg, names[0]), simulate(cfg, names[1])  # loads the compiled code
+    assert np.array_equal(a.series["x1"], b.series["x1"]), "the runs differ"
+    load = os.getloadavg()[0]
+    times = {n: [] for n in names}
+    for _ in range(repeats):
+        for n in names:
+            times[n].append(_time(simulate, cfg, n))
+    samples = round(duration / cfg.controller.sample_period)
+    N = round(cfg.controller.sample_period / cfg.simulation.dt)
+    us = {n: 1e6 * statistics.median(v) / samples for n, v in times.items()}
+    added = us[names[1]] - us[names[0]]
+    added_state = us[names[2]] - us[names[0]]
+    lines = [
+        SECTION,
+        "",
+        f"Written by `python benchmarks/python_controller.py --write`: `hydroknee.sim."
+        f"simulate.simulate` on the `physical` preset, {duration:g} s at 1 kHz control "
+        f"({samples} samples), plant step {cfg.simulation.dt:g} s ({N} RK4 steps per "
+        f"sample), median of {repeats} interleaved runs; {platform.machine()}, Python "
+        f"{platform.python_version()}, 2 cores shared with other jobs (load average "
+        f"{load:.1f} at the start).",
+        "",
+        "| law | us per sample | added over the built-in loop [us] |",
+        "|---|---|---|",
+        f"| built-in `open-loop` (0 V, compiled) | {us[names[0]]:.2f} | - |",
+        f"| Python `step` returning 0 V | {us[names[1]]:.2f} | {added:.2f} |",
+        f"| the same with `state()` (one column) | {us[names[2]]:.2f} | {added_state:.2f} |",
+        "",
+        f"Target <= {TARGET_US:g} us added per sample by a trivial Python law: "
+        f"{added:.2f} us ({'met' if added <= TARGET_US else 'not met'}). The two runs "
+        "are the same bit for bit; the difference is the Python call, the measurement "
+        "handed to it as a dict, and one kernel call per sample instead of one per run.",
+    ]
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if args.write and not args.smoke:
+        path = HERE / "RESULTS.md"
+        old = path.read_text() if path.exists() else ""
+        if SECTION in old:
+            head, _, rest = old.partition(SECTION)
+            nxt = rest.find("\n## ")
+            old = head + (rest[nxt + 1:] if nxt >= 0 else "")
+        path.write_text(old.rstrip() + "\n\n" + text)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
