@@ -1016,7 +1016,8 @@ _STYLE = (r"error: invalid (?P<what>command line|scenario):\n"
      "out of range", "an integer >= 1"),
     (["simulate", "--controller", "lqr"], "command line", "--controller", "'lqr'",
      "unknown value", "one of 'sf', 'of', 'sf-nodob', 'of-nodob', 'sf-noblf', 'of-noblf', "
-     "'sf-dbi', 'pid', 'ladrc', 'smc', 'open-loop'"),  # law by law, as the registry lists
+     "'sf-dbi', 'pid', 'ladrc', 'smc', 'open-loop', or an import path "
+     "package.module:Class"),  # law by law, as the registry lists
     (["ladder", "--preset", "paper", "--out", "x"], "command line", "--preset", "'paper'",
      "unknown value", "one of 'retuned', 'physical'"),
     (["ladder"], "command line", "--out", None, "required option of hydroknee ladder, "
@@ -1290,8 +1291,8 @@ def test_simulate_and_batch_take_a_python_law_by_its_import_path(tmp_path, monke
 
 
 @pytest.mark.parametrize("args, what", [
-    (["--controller", "not-a-path"], "nor an import path"),
-    (["--controller", "a b:C"], "an import path is package.module:Class"),
+    (["--controller", "not-a-path"], "unknown value"),
+    (["--controller", "a b:C"], "not an import path package.module:Class"),
     (["--controller", "m:C", "--set", "controller.sample_period=0", "--set",
       "simulation.dt=1e-5"], "controller.sample_period"),
     (["--controller", "m:C", "--set", "controller.python.params=3"], "TOML inline table"),

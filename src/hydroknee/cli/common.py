@@ -76,6 +76,9 @@ def allowed_values(param, ctx) -> str:
     kind, unit = param.type, _unit(param)
     if isinstance(kind, click.Choice):
         return "one of " + ", ".join(repr(c) for c in kind.choices)
+    if isinstance(kind, ControllerName):
+        return ("one of " + ", ".join(repr(c) for c in kind.choices)
+                + ", or an import path package.module:Class")
     if isinstance(kind, (click.FloatRange, click.IntRange)):
         word = "an integer" if isinstance(kind, click.IntRange) else "a number"
         bound = _bound(kind.min, kind.min_open, kind.max, kind.max_open, unit)
@@ -103,6 +106,9 @@ def _wrong_value_reason(param, raw, exc) -> tuple[str, str]:
     kind = param.type
     if isinstance(kind, click.Choice):
         return "unknown value", None
+    if isinstance(kind, ControllerName):
+        return ("not an import path package.module:Class (dotted identifiers, a colon, a "
+                "class name)" if ":" in str(raw) else "unknown value"), None
     if isinstance(kind, (click.FloatRange, click.IntRange)) or kind in (click.FLOAT, click.INT):
         integer = isinstance(kind, click.IntRange) or kind is click.INT
         try:

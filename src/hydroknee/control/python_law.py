@@ -30,8 +30,8 @@ class PythonLawParams(Record):
     """A controller written in Python by its user (``controller.kind = "python"``)."""
 
     path: str = Field(
-        "", description="import path of the law's class, package.module:Class "
-        "(docs/your-controller.md); the module is searched on sys.path, the current "
+        "", description="import path of the law's class, package.module:Class (the page "
+        "your-controller of the docs); the module is searched on sys.path, the current "
         "directory first")
     params: dict[str, Any] = Field(
         default_factory=dict, description="free table passed to the class as its params "
@@ -97,8 +97,7 @@ def _pack(controller, T: float) -> dict[int, float]:
 #: controllers (a user's law is named by its import path), sampled-data only.
 LAW = Law(
     kind="python", code=L.KIND_PYTHON,
-    summary="a law written in Python, named by [controller.python] path "
-            "(docs/your-controller.md)",
+    summary="a law written in Python, named by [controller.python] path",
     module=__name__, record=PythonLawParams, controllers={}, styles={},
     pack=_pack, sample=python_law_sample, sampled_only=True,
 )

@@ -176,7 +176,7 @@ def _baseline_sampling(ctx: Context) -> list[Problem]:
 
 def _user_law(ctx: Context) -> list[Problem]:
     """A user's law needs a sample period (it is called once per sample) and an import
-    path of the form package.module:Class (docs/your-controller.md); whether it imports
+    path of the form package.module:Class (the page your-controller); whether it imports
     is found when the run starts (the event controller_error)."""
     sc = ctx.scenario
     users = user_laws(ctx.selected)
