@@ -38,7 +38,7 @@ def _arrays(config):
     from hydroknee.disturbance import random_samples, steps_per_draw
     from hydroknee.params import with_controller
     from hydroknee.sensors import noise_samples
-    from hydroknee.sim import layout as L
+    from hydroknee import layout as L
     from hydroknee.sim.packing import (initial_state, n_samples, n_steps, pack,
                                        sampler_state)
     from hydroknee.sim.step import resolve_step

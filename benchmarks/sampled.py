@@ -93,7 +93,7 @@ def kernel_profile(n=400_000):
     the machine's own speed."""
     import numba
 
-    from hydroknee.sim import layout as L
+    from hydroknee import layout as L
     from hydroknee.sim.closed_loop import (_accumulate, disturbances_at, exogenous,
                                            plant_rhs, sample_controller, state_status)
     from hydroknee.sim.integrators import rk4_combine, rk4_stage
@@ -294,7 +294,7 @@ def python_control_sampled(config, rtol):
     from hydroknee.disturbance import random_disturbance, random_samples, steps_per_draw
     from hydroknee.interop.python_control import plant_system
     from hydroknee.params import with_controller
-    from hydroknee.sim import layout as L
+    from hydroknee import layout as L
     from hydroknee.sim.closed_loop import disturbances_at, sample_controller
     from hydroknee.sim.packing import (initial_state, n_steps, pack, sample_steps,
                                        sampler_state)

@@ -396,7 +396,7 @@ def test_memory_limit_is_the_boundary_the_check_enforces():
     8 (1e5 + 1e3 N_CHANNELS) bytes per simulated second."""
     import re
 
-    from hydroknee.sim import layout as L
+    from hydroknee import layout as L
     from hydroknee.validation import check
 
     def memory_problems(duration):

@@ -87,3 +87,94 @@ def test_sim_does_not_import_validation():
                                        "hydroknee.api", "hydroknee.runner", "hydroknee.cli"])
 def test_analysis_sits_below_sim_and_validation(forbidden):
     assert _offending("hydroknee.analysis", (forbidden,)) == []
+
+
+@pytest.mark.parametrize("low", ["hydroknee.control", "hydroknee.plant",
+                                 "hydroknee.observers", "hydroknee.layout",
+                                 "hydroknee.fields"])
+def test_the_laws_and_the_plant_sit_below_the_simulator(low):
+    """The kernels' array layout is a module of its own below both the control laws
+    and the simulator (hydroknee.layout): the laws, the plant's equations and the
+    observers import nothing of hydroknee.sim."""
+    assert _offending(low, ("hydroknee.sim",)) == []
+
+
+def _module_level_imports(path: Path) -> set[str]:
+    """The hydroknee modules ``path`` imports when it is itself imported: its top-level
+    imports (inside top-level ``if``/``try`` too, but not under ``TYPE_CHECKING``),
+    without those of its own parent packages (Python initialises a package before its
+    modules, so importing a name from a parent is no cycle)."""
+    name = _module_name(path)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    nodes = []
+
+    def visit(body):
+        for node in body:
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                nodes.append(node)
+            elif isinstance(node, ast.If):
+                if not (isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING"):
+                    visit(node.body)
+                    visit(node.orelse)
+            elif isinstance(node, ast.Try):
+                for part in (node.body, node.orelse, node.finalbody,
+                             *(h.body for h in node.handlers)):
+                    visit(part)
+
+    visit(ast.parse(path.read_text(), str(path)).body)
+    modules = {_module_name(p) for p in PACKAGE.rglob("*.py")}
+    found = set()
+    for node in nodes:
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+            continue
+        if node.level:
+            base = package.split(".")
+            base = base[:len(base) - (node.level - 1)]
+            module = ".".join(base + ([node.module] if node.module else []))
+        else:
+            module = node.module
+        found.add(module)
+        found.update(f"{module}.{alias.name}" for alias in node.names)
+    return {m for m in found if m in modules and m != name and not name.startswith(m + ".")}
+
+
+def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """A cycle of ``graph`` as a list of modules, or ``None`` (depth-first search)."""
+    state, stack = {}, []
+
+    def visit(node):
+        state[node] = "open"
+        stack.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == "open":
+                return stack[stack.index(nxt):] + [nxt]
+            if nxt not in state:
+                found = visit(nxt)
+                if found:
+                    return found
+        state[node] = "done"
+        stack.pop()
+        return None
+
+    for node in sorted(graph):
+        if node not in state:
+            found = visit(node)
+            if found:
+                return found
+    return None
+
+
+def test_the_cycle_finder_finds_a_cycle_and_none_in_a_chain():
+    assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert _cycle({"a": {"b"}, "b": {"c"}, "c": set()}) is None
+
+
+def test_no_module_imports_itself_back_at_import_time():
+    """The package's import-time graph has no cycle: no module needs, while it is being
+    imported, a module that needs it (function-level imports, which run later, are not
+    in this graph)."""
+    graph = {_module_name(p): _module_level_imports(p) for p in sorted(PACKAGE.rglob("*.py"))}
+    assert "hydroknee.scenario.records" in graph["hydroknee.sim.step"] or \
+        "hydroknee.scenario.problems" in graph["hydroknee.sim.step"]  # the walk sees edges
+    assert _cycle(graph) is None, _cycle(graph)

@@ -9,7 +9,7 @@ from hydroknee import presets, simulate
 from hydroknee.disturbance import random_samples, steps_per_draw
 from hydroknee.realtime import Controller, ControllerError, step_kernel
 from hydroknee.scenario import apply_overrides
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 from hydroknee.sim.closed_loop import plant_steps
 from hydroknee.sim.packing import initial_state, n_steps, pack, sample_steps
 

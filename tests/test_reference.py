@@ -92,5 +92,5 @@ def test_the_mechanism_does_not_move_when_the_reference_changes():
     # the same knee angle maps to the same rod position in both runs
     assert still.series["x1d"][0] == base.series["x1d"][0]
     from hydroknee.sim.packing import pack
-    from hydroknee.sim import layout as L
+    from hydroknee import layout as L
     assert pack(still.config)[L.D7] == pack(base.config)[L.D7] == get("paper").kinematics.d7

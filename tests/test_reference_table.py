@@ -15,7 +15,7 @@ from hydroknee.plant.linkage import geometry, rod_from_angle
 from hydroknee.reference import rod_reference
 from hydroknee.reference_table import knee_reference_series, load
 from hydroknee.scenario import load as load_scenario
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 from hydroknee.sim.closed_loop import rod_reference_table
 from hydroknee.sim.packing import pack
 

@@ -165,7 +165,7 @@ def test_observer_started_at_the_rod_lets_output_feedback_start_off_zero():
     "rod") it has no initial error and the loop runs. The paper's default, "zero",
     leaves the sine study as it was (tests/sim/test_paper_rung_unchanged.py)."""
     from hydroknee.scenario import load
-    from hydroknee.sim import layout as L
+    from hydroknee import layout as L
     from hydroknee.sim.packing import initial_state
 
     rod = load(RETUNED, overrides={"simulation.duration": 0.05})

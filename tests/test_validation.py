@@ -445,7 +445,7 @@ def test_memory_of_the_automatic_step_is_checked_at_the_step_the_chooser_tries_f
     from hydroknee.experiments.ladder import RUNGS, rung_configs
     from hydroknee.params import CONTROLLERS
     from hydroknee.scenario import Scenario
-    from hydroknee.sim import layout as L
+    from hydroknee import layout as L
     from hydroknee.sim.step import first_candidate
     from hydroknee.validation import MAX_RUN_BYTES, memory_problem
 

@@ -6,7 +6,7 @@ check the compiled path against the interpreted one.
 
 Compiled kernels are cached on disk. numba invalidates a cached function only when
 its own file changes, but the kernels also freeze constants of other modules (the
-array layout of :mod:`hydroknee.sim.layout`) at compile time; :func:`_drop_stale_cache`
+array layout of :mod:`hydroknee.layout`) at compile time; :func:`_drop_stale_cache`
 therefore discards the package's cache whenever any of its source files changed.
 """
 

@@ -29,7 +29,7 @@ import numpy as np
 from ._jit import kernel
 from .control.law import law_sample
 from .params import Config, with_controller
-from .sim import layout as L
+from . import layout as L
 from .sim.closed_loop import reference_at
 from .sim.packing import initial_state, pack, sampler_state
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from ._jit import kernel
 from .plant.cylinder import chamber_pressure
-from .sim import layout as L
+from . import layout as L
 
 if TYPE_CHECKING:  # only for the annotations: params imports the control laws, which
     from .params import SensorParams  # read this module's kernels

@@ -21,7 +21,7 @@ from hydroknee.control.valve_inverse import (command_velocity, deadband_inverse,
 from hydroknee.params import with_controller
 from hydroknee.plant.valve import deadband, valve_flows
 from hydroknee.scenario import apply_overrides
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 from hydroknee.sim.packing import initial_state, pack, sampler_state
 
 

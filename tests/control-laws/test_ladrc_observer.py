@@ -20,7 +20,7 @@ from hydroknee.params import with_controller
 from hydroknee.plant.valve import deadband
 from hydroknee.scenario import ScenarioError, apply_overrides
 from hydroknee.sensors import measure
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 from hydroknee.sim.packing import initial_state, pack, sampler_state
 
 

@@ -9,7 +9,7 @@ from hydroknee import simulate
 from hydroknee.control.open_loop import input_command
 from hydroknee.presets import get
 from hydroknee.scenario import apply_overrides
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 
 
 def test_constant_and_step():

@@ -12,7 +12,7 @@ from hydroknee import presets
 from hydroknee.control import registry
 from hydroknee.control.declaration import Law, Style
 from hydroknee.params import ALL_CONTROLLERS, Config, ControllerParams, with_controller
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 from hydroknee.sim.packing import pack
 
 

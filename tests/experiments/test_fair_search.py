@@ -163,7 +163,7 @@ def test_the_heldout_draws_are_model_errors_for_every_controller(plant):
     from hydroknee.experiments.compare_heldout import heldout_spec
     from hydroknee.params import CONTROLLER_MODEL
     from hydroknee.plant.servo_valve import model_valve_gain
-    from hydroknee.sim import layout as L
+    from hydroknee import layout as L
     from hydroknee.sim.packing import pack
     from hydroknee.sweep import load
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 from hydroknee.sim.packing import initial_state
 
 from hydroknee import presets

@@ -9,7 +9,7 @@ import pytest
 from hydroknee.params import Config
 from hydroknee.plant.friction import friction_force
 from hydroknee.scenario import apply_overrides
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 from hydroknee.sim.closed_loop import plant_rhs
 from hydroknee.sim.packing import initial_state, pack
 

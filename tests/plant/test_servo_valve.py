@@ -16,7 +16,7 @@ from hydroknee.params import Config
 from hydroknee.plant.servo_valve import (linearised_flow_gains, model_valve_gain, orifice_flows,
                                          reg_root, spool_opening, steady_pressures)
 from hydroknee.scenario import apply_overrides
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 from hydroknee.sim.closed_loop import plant_steps
 from hydroknee.sim.packing import initial_state, pack
 

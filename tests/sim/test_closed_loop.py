@@ -17,7 +17,7 @@ from hydroknee import simulate
 from hydroknee.plant.cylinder import f_drift, g_gain, h_leakage, input_map, leakage_flows
 from hydroknee.plant.linkage import geometry, knee_angle
 from hydroknee.plant.valve import deadband
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 from hydroknee.disturbance import random_samples
 from hydroknee.sim.closed_loop import (
     closed_loop_rhs,

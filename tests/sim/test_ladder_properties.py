@@ -15,7 +15,7 @@ from hydroknee.plant.servo_valve import relief_pressure
 from hydroknee.plant.valve import command_saturation
 from hydroknee.presets import get
 from hydroknee.scenario import apply_overrides
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 from hydroknee.sim.closed_loop import plant_rhs, plant_steps
 from hydroknee.sim.packing import initial_state, pack
 

@@ -40,7 +40,7 @@ import pytest
 from hydroknee import simulate
 from hydroknee.presets import get
 from hydroknee.scenario import apply_overrides
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 
 #: Recorded with the implementation of commit 376f18a: (preset, controller, overrides);
 #: rms_z1 and max_abs_u, four final state entries, and the RMS over the log of the series

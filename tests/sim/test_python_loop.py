@@ -18,7 +18,7 @@ from hydroknee.plant.linkage import geometry, knee_angle, rod_position
 from hydroknee.realtime import Controller
 from hydroknee.reference_table import knee_reference_series
 from hydroknee.scenario import ScenarioError, apply_overrides
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 from hydroknee.sim.batch import simulate_many
 
 HERE = __name__  # this module, importable by its name under pytest

@@ -8,7 +8,7 @@ import pytest
 from hydroknee import simulate
 from hydroknee.params import Config
 from hydroknee.plant.linkage import geometry, rod_position
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 from hydroknee.sim import results
 from hydroknee.sim.packing import initial_state
 from hydroknee.sim.results import CSV_COLUMNS, metrics_from, read_csv, series_from_log, write_csv

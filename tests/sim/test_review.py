@@ -12,7 +12,7 @@ from hydroknee import simulate
 from hydroknee.params import Config
 from hydroknee.presets import get
 from hydroknee.scenario import apply_overrides
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 from hydroknee.sim.closed_loop import init_accumulators
 from hydroknee.sim.packing import initial_state, pack
 from hydroknee.sim.results import metrics_from

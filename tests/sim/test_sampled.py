@@ -13,7 +13,7 @@ from hydroknee.control.disturbance_observer import dob_sample, dob_sample_consta
 from hydroknee.observers.high_gain import hgo_sample, hgo_sample_matrices
 from hydroknee.scenario import apply_overrides
 from hydroknee.sensors import measure, noise_samples, quantise
-from hydroknee.sim import layout as L
+from hydroknee import layout as L
 from hydroknee.validation import sampled_stability_bound
 
 

@@ -49,7 +49,7 @@ def test_the_physical_preset_starts_on_the_reference_where_its_copied_number_did
     """The preset carried x1(0) = -0.03750626337718169 m, copied from reference show;
     "reference" resolves to that number bit for bit (so no result of the preset moved),
     and its runs start with z1 = 0 exactly."""
-    from hydroknee.sim import layout as L
+    from hydroknee import layout as L
     from hydroknee.sim.packing import initial_state
 
     assert get("physical").initial.rod_position == "reference"

@@ -37,7 +37,7 @@ Exit codes:
   reached zero), 5 ``out_of_reach`` (actuator length outside the linkage's triangle),
   6 ``barrier_violation`` (``|z1| >= kb`` under a barrier law), 7 ``non_finite``
   (non-finite state or control), 8 ``integration_unstable`` (a step diverged); in
-  general ``2 + `` the event's status code in :mod:`hydroknee.sim.layout`; ``batch``
+  general ``2 + `` the event's status code in :mod:`hydroknee.layout`; ``batch``
   exits 0 when at least one run completed (stderr says how many stopped) and, when
   every run stopped, with the code of the event that stopped most of them (9:
   ``no_plant_step``);

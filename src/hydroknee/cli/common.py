@@ -21,7 +21,7 @@ EXIT_EVENT = 3
 
 
 def _event_exit_codes() -> dict[str, int]:
-    from ..sim import layout as L
+    from .. import layout as L
 
     return {name: 2 + code for code, name in L.EVENTS.items() if name is not None}
 

@@ -12,7 +12,7 @@ The compiled dispatch is the one if-chain of :func:`hydroknee.control.law.law_sa
 on ``p[CTRL_KIND]`` (the law's :attr:`Law.code`): numba compiles a call through a
 branch on a constant into a direct call, and a function table would have to be a
 first-class function type, which numba calls indirectly and cannot inline. The
-parameter slots are the names of :mod:`hydroknee.sim.layout`; a law's
+parameter slots are the names of :mod:`hydroknee.layout`; a law's
 :attr:`Law.pack` fills its own.
 """
 
@@ -71,7 +71,7 @@ class Law:
     kind : str
         Its value of ``controller.kind``.
     code : int
-        Its value of ``p[CTRL_KIND]`` (:data:`hydroknee.sim.layout.CONTROLLER_KINDS`).
+        Its value of ``p[CTRL_KIND]`` (:data:`hydroknee.layout.CONTROLLER_KINDS`).
     summary : str
         One line for the key table and ``controller.kind``'s description.
     module : str

@@ -51,7 +51,7 @@ from pydantic import Field
 
 from .._jit import kernel
 from ..plant.valve import command_saturation, deadband
-from ..sim import layout as L
+from .. import layout as L
 from ..fields import Record
 from .declaration import Law, LoopGain, Style
 from .pid import record_sample

@@ -28,7 +28,7 @@ from .._jit import kernel
 from ..observers.high_gain import hgo_rates, hgo_sample, hgo_sample_matrices, hgo_velocity
 from ..plant.cylinder import chamber_pressure, load_acceleration
 from ..sensors import difference_velocity
-from ..sim import layout as L
+from .. import layout as L
 from .backstepping import control_voltage, virtual_laws
 from .declaration import Law, Style
 from .disturbance_observer import dob_rate, dob_sample, dob_sample_constant
@@ -53,7 +53,7 @@ def control_law(x1, x2c, x3, x1d, dx1d, X, p, W_target, a_w, b_w):
     x1d, dx1d : float
         Desired rod position [m] and velocity [m/s].
     X : ndarray
-        State array holding ``Z_hat`` and the weights (layout :mod:`hydroknee.sim.layout`).
+        State array holding ``Z_hat`` and the weights (layout :mod:`hydroknee.layout`).
     p : ndarray
         Parameter vector.
     W_target : ndarray

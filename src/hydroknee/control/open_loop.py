@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import kernel
-from ..sim import layout as L
+from .. import layout as L
 from .declaration import Style
 
 

@@ -20,7 +20,7 @@ import math
 from pydantic import Field
 
 from .._jit import kernel
-from ..sim import layout as L
+from .. import layout as L
 from ..fields import Record
 from .declaration import Law, LoopGain, Style
 from .valve_inverse import baseline_command

@@ -22,7 +22,7 @@ from pydantic import Field, field_validator
 from .._jit import kernel
 from ..fields import Record
 from ..sensors import difference_velocity
-from ..sim import layout as L
+from .. import layout as L
 from .declaration import Law
 
 

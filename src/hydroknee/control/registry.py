@@ -6,7 +6,7 @@ and the ``[controller.<law>]`` tables (:mod:`hydroknee.params`), the named contr
 the parameter vector's packing (:mod:`hydroknee.sim.packing`), validation's sampled-loop
 check, the fair search's boxes, and the figures' styles. Adding a law is its module
 (ending with its ``LAW``), one line in :data:`LAWS` below, its slots in
-:mod:`hydroknee.sim.layout` and its branch in
+:mod:`hydroknee.layout` and its branch in
 :func:`hydroknee.control.law.law_sample` (the compiled dispatch; see
 :mod:`hydroknee.control.declaration` for why it is an if-chain).
 """
@@ -14,7 +14,7 @@ check, the fair search's boxes, and the figures' styles. Adding a law is its mod
 from __future__ import annotations
 
 from . import ladrc, law, open_loop, pid, python_law, smc
-from ..sim import layout as L
+from .. import layout as L
 from .declaration import Law, Style
 
 #: Every law, by its ``controller.kind``, in the order they are listed everywhere.
@@ -22,7 +22,7 @@ LAWS: dict[str, Law] = {x.kind: x for x in (law.LAW, pid.LAW, ladrc.LAW, smc.LAW
                                               python_law.LAW)}
 
 if {k: x.code for k, x in LAWS.items()} != L.CONTROLLER_KINDS:
-    raise ImportError("the laws' codes differ from hydroknee.sim.layout.CONTROLLER_KINDS")
+    raise ImportError("the laws' codes differ from hydroknee.layout.CONTROLLER_KINDS")
 
 #: The six controllers of the paper's study (the backstepping law's switch sets).
 STUDY_CONTROLLERS: dict[str, dict[str, bool]] = law.STUDY_CONTROLLERS

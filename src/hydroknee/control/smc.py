@@ -37,7 +37,7 @@ from pydantic import Field
 
 from .._jit import kernel
 from ..fields import Record
-from ..sim import layout as L
+from .. import layout as L
 from .declaration import Law, LoopGain, Style
 from .pid import integrator_sample, record_sample, windup_hold
 from .valve_inverse import baseline_command

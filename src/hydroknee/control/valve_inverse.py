@@ -5,7 +5,7 @@ a demanded velocity."""
 from __future__ import annotations
 
 from .._jit import kernel
-from ..sim import layout as L
+from .. import layout as L
 
 
 @kernel

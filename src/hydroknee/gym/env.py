@@ -17,7 +17,7 @@ import gymnasium
 import numpy as np
 
 from ..scenario import Problem, ScenarioError, apply_overrides, canonical_key
-from ..sim import layout as L
+from .. import layout as L
 from . import spaces as SP
 from .episode import Episode, base_scenario, checked
 from .kernel import advance, observe

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from .._jit import kernel
 from ..sensors import difference_velocity, measure
-from ..sim import layout as L
+from .. import layout as L
 from ..sim.closed_loop import plant_steps, reference_at
 from ..sim.delay import valve_delay
 

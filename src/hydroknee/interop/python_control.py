@@ -40,14 +40,14 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Config
-from ..sim import layout as L
+from .. import layout as L
 from ..control.law import law_rates
 from ..plant.cylinder import chamber_pressure
 from ..realtime import step_kernel
 from ..sim.closed_loop import plant_rhs, reference_at
 from ..sim.packing import initial_state, pack, sampler_state
 
-#: The plant's states, in the order of :mod:`hydroknee.sim.layout`.
+#: The plant's states, in the order of :mod:`hydroknee.layout`.
 PLANT_STATES = ("xp", "vp", "Pb", "Ps", "xs", "vs")
 #: The plant's outputs (what the controller reads).
 PLANT_OUTPUTS = ("xp", "vp", "Pb", "Ps")
@@ -91,7 +91,7 @@ def plant_system(config: Config, name: str = "plant"):
 
 def _law_name(config: Config) -> str:
     """The configured law's name for messages, or a ValueError for a law this bridge does
-    not know (``controller.kind`` outside :data:`hydroknee.sim.layout.CONTROLLER_KINDS`)."""
+    not know (``controller.kind`` outside :data:`hydroknee.layout.CONTROLLER_KINDS`)."""
     ct = config.controller
     if ct.kind not in L.CONTROLLER_KINDS or ct.kind == "python":
         raise ValueError(f"controller.kind = {ct.kind!r}: the python-control bridge has the "

@@ -21,7 +21,7 @@ from .._jit import kernel
 from ..disturbance import n_random_samples, random_samples, steps_per_draw
 from ..params import Config, with_controller
 from ..scenario import apply_overrides
-from . import layout as L
+from .. import layout as L
 from .closed_loop import init_accumulators, run_closed_loop
 from ..sensors import has_noise, noise_samples
 from .packing import initial_state, n_samples, n_steps, pack, sampler_state, stack_params

@@ -42,7 +42,7 @@ from ..plant.linkage import rod_from_angle
 from ..reference import rod_reference_phase
 from ..reference_table import table_knee_reference
 from ..sensors import measure
-from . import layout as L
+from .. import layout as L
 from .delay import valve_delay
 from .review import accumulate_review, init_review
 from .integrators import rk4_combine, rk4_stage
@@ -226,7 +226,7 @@ def closed_loop_rhs(X, x1d, dx1d, fd, fe, p, dX):
     Parameters
     ----------
     X : ndarray
-        Closed-loop state (layout in :mod:`hydroknee.sim.layout`).
+        Closed-loop state (layout in :mod:`hydroknee.layout`).
     x1d, dx1d : float
         Desired rod position [m] and velocity [m/s] at this time.
     fd, fe : float

@@ -9,7 +9,7 @@ commands of its own at the sample instants (:mod:`hydroknee.gym`).
 from __future__ import annotations
 
 from .._jit import kernel
-from . import layout as L
+from .. import layout as L
 
 
 @kernel

@@ -10,7 +10,7 @@ from ..plant.cylinder import flow_factor, stroke_limits
 from ..plant.linkage import geometry
 from ..plant.servo_valve import full_openings, model_valve_gain, relief_pressure
 from ..reference_table import initial_rod_state, spline_array
-from . import layout as L
+from .. import layout as L
 from .review import highpass_coefficients
 
 def pack(config: Config) -> np.ndarray:

@@ -38,7 +38,7 @@ from ..reference import knee_reference_phase
 from ..reference_table import table_knee_reference
 from ..sensors import measure
 from ..user_law import STATE_METHOD, UserLawError, load
-from . import layout as L
+from .. import layout as L
 from .closed_loop import reference_at, run_closed_loop
 
 #: The channels of ``y``, in the order of :func:`sample_inputs`'s array, with their SI

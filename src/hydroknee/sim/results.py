@@ -14,7 +14,7 @@ from ..params import Config
 from ..plant.cylinder import chamber_pressure
 from ..plant.linkage import angle_from_rod, geometry
 from ..reference_table import knee_reference_series
-from . import layout as L
+from .. import layout as L
 from .review import review_metrics
 
 #: Columns of a run's CSV, in order, with their SI units.

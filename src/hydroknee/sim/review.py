@@ -41,7 +41,7 @@ from ..plant.cylinder import rod_acceleration
 from ..plant.friction import friction_force
 from ..plant.servo_valve import orifice_flows, spool_opening
 from ..plant.valve import command_saturation
-from . import layout as L
+from .. import layout as L
 
 #: Time above the cavitation floor after which an entry into it is a new episode [s].
 EPISODE_GAP = 1e-3

@@ -33,7 +33,7 @@ from scipy import integrate
 
 from ..disturbance import random_disturbance
 from ..params import Config
-from . import layout as L
+from .. import layout as L
 from .closed_loop import _log_row, closed_loop_rhs_at, exogenous, state_status
 from .packing import initial_state, n_steps, pack
 from .results import series_from_log
@@ -62,7 +62,7 @@ class IvpRun:
         (SI units), at the requested output times (up to the event, if any).
     states : ndarray, shape (n_times, n_state)
         The closed-loop state at each output time (layout of
-        :mod:`hydroknee.sim.layout`).
+        :mod:`hydroknee.layout`).
     final_state : ndarray
         State at the end of the horizon, or the last valid state before an event.
     event : dict or None

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..disturbance import random_samples, steps_per_draw
 from ..params import Config, with_controller
-from . import layout as L
+from .. import layout as L
 from .closed_loop import init_accumulators, run_closed_loop
 from ..sensors import noise_samples
 from .packing import initial_state, n_samples, n_steps, pack, sampler_state

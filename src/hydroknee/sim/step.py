@@ -32,7 +32,7 @@ from ..analysis.rates import DT_SAFETY, time_scales
 from ..params import Config
 from ..scenario.problems import Problem
 from ..sensors import has_noise
-from . import layout as L
+from .. import layout as L
 
 #: Largest number of plant steps per sample the automatic step may choose.
 MAX_SUBSTEPS = 1024

@@ -43,7 +43,7 @@ from ..outputs import OutputExistsError, check_writable, staged_directory
 from ..params import Config
 from ..scenario import SCHEMA_VERSION
 from ..scenario.keys import field_doc, key_field
-from ..sim import layout as L
+from .. import layout as L
 from .plan import SweepPlan
 
 #: Zarr format of the store (format 2 has a stable encoding of text coordinates).
