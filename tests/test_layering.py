@@ -178,3 +178,19 @@ def test_no_module_imports_itself_back_at_import_time():
     assert "hydroknee.scenario.records" in graph["hydroknee.sim.step"] or \
         "hydroknee.scenario.problems" in graph["hydroknee.sim.step"]  # the walk sees edges
     assert _cycle(graph) is None, _cycle(graph)
+
+
+def test_the_scenario_reads_the_presets_data_and_not_the_presets():
+    """presets.get applies a preset's data with the scenario's override applier, and the
+    scenario reads only that data (hydroknee.preset_data): no import either way round
+    closes a circle, at import time or later."""
+    assert _offending("hydroknee.scenario", ("hydroknee.presets",)) == []
+    assert _offending("hydroknee.preset_data", ("hydroknee.scenario", "hydroknee.presets")) == []
+
+
+def test_the_reports_do_not_import_the_ladder():
+    """The ladder's report reads the study's report helpers; the study's report knows
+    nothing of the ladder (the documentation tool picks either's tables)."""
+    assert _offending("hydroknee.experiments.report", (
+        "hydroknee.experiments.ladder", "hydroknee.experiments.ladder_report",
+        "hydroknee.experiments.ladder_rungs")) == []

@@ -8,7 +8,9 @@
         --ladder ladder-physical/metrics.json --ladder ladder-retuned/metrics.json
 
 ``--check`` writes nothing and exits 1 if a page differs from the runs. The tables are
-:func:`hydroknee.experiments.report.tables_of`'s.
+a reproduction's (:func:`hydroknee.experiments.report.doc_tables`) or a ladder run's
+(:func:`hydroknee.experiments.ladder_report.doc_tables`), chosen by the summary's
+content (:func:`tables_of`).
 """
 
 from __future__ import annotations
@@ -22,8 +24,16 @@ from pathlib import Path
 if __package__ in (None, ""):
     import _path  # noqa: F401  (python tools/reproduction_docs.py)
 
-from hydroknee.experiments.report import tables_of
+from hydroknee.experiments import ladder_report, report
 from tools.pages import rewrite_pages
+
+
+def tables_of(summary: dict) -> dict[str, str]:
+    """The generated tables of one ``metrics.json``: a ladder run's (it has ``rungs``)
+    or a reproduction's."""
+    if "rungs" in summary:
+        return ladder_report.doc_tables(summary)
+    return report.doc_tables(summary)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

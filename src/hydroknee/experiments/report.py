@@ -398,15 +398,3 @@ def render_report(summary: dict, figures: list[str]) -> str:
         for name in _ordered(summary["comparison"]):
             lines += [f"### `{name}`", "", tables[f"metrics:{name}"], ""]
     return "\n".join(lines)
-
-
-def tables_of(summary: dict, digits: int = DIGITS,
-              num: NumberFormat | None = None) -> dict[str, str]:
-    """The generated tables of one ``metrics.json``: a reproduction's
-    (:func:`doc_tables`) or a ladder run's
-    (:func:`hydroknee.experiments.ladder.doc_tables`)."""
-    if "rungs" in summary:
-        from .ladder import doc_tables as ladder_tables
-
-        return ladder_tables(summary, num)
-    return doc_tables(summary, digits, num)

@@ -11,7 +11,7 @@ import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
 from ..params import ALL_CONTROLLERS, Config, ControllerParams
-from ..presets import PRESETS
+from ..preset_data import PRESETS
 from .problems import did_you_mean
 
 #: Files every result directory carries besides the results themselves.

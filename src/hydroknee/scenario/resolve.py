@@ -12,7 +12,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from ..params import RENAMED_SECTIONS, Config, warn_renamed
-from ..presets import PRESETS
+from ..preset_data import PRESET_OVERRIDES, PRESETS
 from .keys import (canonical_key, choices, coerce, field_doc, field_range, key_annotation,
                    key_field, key_part, renamed_key, section_record, subrecord,
                    table_record, unknown_key, value_at)
@@ -182,9 +182,9 @@ def _convert_hold_steps(data: dict, value: Any, period_given: bool) -> Problem |
 
 
 def _base_data(preset: str) -> dict:
-    from ..presets import get
-
-    return Scenario(**dict(get(preset)), preset=preset).to_data()
+    """The named preset's data as a scenario's (its overrides on the defaults)."""
+    return Scenario(**dict(apply_overrides(Config(), PRESET_OVERRIDES[preset])),
+                    preset=preset).to_data()
 
 
 def _schema_version(raw: dict) -> Problem | None:
