@@ -58,6 +58,9 @@ MAX_VALVE_GAIN = MAX_FLOW
 MAX_LEAKAGE = MAX_FLOW / 1e6
 #: Spool bandwidth [Hz]: servo valves reach a few hundred Hz, piezo-driven ones 1-2 kHz.
 MAX_SPOOL_BANDWIDTH = 1e4
+#: Entrained air's volume fraction at the atmosphere [-]: beyond it oil is a foam, not the
+#: dispersed bubbles plant.fluid's mixture assumes (docs/fluid.md).
+MAX_AIR_FRACTION = 0.2
 #: Linkage length [m]: ten metres, twenty times a human thigh (about 0.25 x height).
 MAX_LENGTH = 10.0
 
@@ -73,7 +76,18 @@ class PlantParams(_Record):
     area_s: float = Field(
         3e-4, gt=0, le=MAX_AREA, description="As: piston area of chamber s [m^2]")
     bulk_modulus: float = Field(
-        0.9e9, gt=0, le=MAX_BULK_MODULUS, description="beta_e: effective bulk modulus [Pa]")
+        0.9e9, gt=0, le=MAX_BULK_MODULUS, description="beta_e: effective bulk modulus; "
+        "with plant.air_fraction > 0 the liquid's modulus beta_l (plant.fluid) [Pa]")
+    air_fraction: float = Field(
+        0.0, ge=0, le=MAX_AIR_FRACTION,
+        description="x0: volume fraction of undissolved air in the oil at 101325 Pa; the "
+        "effective modulus then falls with the pressure, 1/beta_e = (1 - x)/beta_l + "
+        "x/(n P) (plant.fluid, docs/fluid.md; needs plant.pressure_clamp with "
+        "plant.min_pressure >= 1 kPa); 0: the constant plant.bulk_modulus [-]")
+    polytropic_exponent: float = Field(
+        1.4, ge=1.0, le=1.4,
+        description="n: the entrained air's polytropic exponent, 1 (isothermal, slow "
+        "compression) to 1.4 (adiabatic, fast) [-]")
     volume_b: float = Field(
         92e-6, gt=0, le=MAX_VOLUME, description="Vb: initial volume of chamber b [m^3]")
     volume_s: float = Field(

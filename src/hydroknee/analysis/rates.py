@@ -25,6 +25,7 @@ import numpy as np
 from .. import reference_table
 from ..params import ALL_CONTROLLERS, CONTROLLERS, Config
 from ..plant.cylinder import chamber_volumes
+from ..plant.fluid import effective_bulk_modulus
 from ..scenario.problems import ScenarioError
 from ..scenario.records import controller_name
 
@@ -33,6 +34,9 @@ DT_SAFETY = 0.5
 
 #: The keys of the chamber geometry (areas and dead volumes).
 PLANT_KEYS = tuple(f"plant.{k}" for k in ("area_b", "area_s", "volume_b", "volume_s"))
+#: The keys of the entrained air's modulus at the initial pressures (plant.fluid).
+AIR_KEYS = ("plant.air_fraction", "plant.polytropic_exponent", "initial.pressure_b",
+            "initial.pressure_s")
 #: The keys of a table reference.
 TABLE_KEYS = tuple(f"reference.{k}" for k in (
     "kind", "file", "time_column", "angle_column", "angle_unit", "periodic", "smoothing",
@@ -106,7 +110,9 @@ def time_scales(config: Config, controllers=None,
         spool's fastest rate ``2 pi f_spool max(1, zeta + sqrt(zeta^2 - 1))``, the
         friction's slope at rest ``(Fc + Fs)/(m v_f)`` and the orifice valve's laminar
         stiffness ``beta_e/V QN / sqrt(dpN delta)`` (the slope of the flow at ``dp = 0``
-        on the smaller chamber at x1(0)). The open-loop controller adds no rate of its
+        on the smaller chamber at x1(0)). With entrained air (``plant.air_fraction >
+        0``) each chamber's ``beta_e`` is its effective modulus at its initial pressure
+        (:func:`operating_moduli`), and the laminar stiffness is the stiffer chamber's. The open-loop controller adds no rate of its
         own.
     """
     with np.errstate(all="ignore"):  # extreme values give inf, reported by check()
@@ -121,7 +127,7 @@ def _time_scales(config: Config, controllers,
     x0 = np.float64(initial_rod(config))
     vb0, vs0 = chamber_volumes(x0, pl.area_b, pl.area_s, pl.volume_b, pl.volume_s)
     out = []
-    if vb0 > 0 and vs0 > 0:
+    if vb0 > 0 and vs0 > 0 and config.plant.air_fraction == 0.0:
         w_h = np.sqrt(pl.bulk_modulus / pl.mass
                       * (pl.area_b ** 2 / vb0 + pl.area_s ** 2 / vs0))
         out.append((w_h, "the hydraulic natural frequency sqrt(beta_e/m (Ab^2/Vb + As^2/Vs)) "
@@ -133,6 +139,21 @@ def _time_scales(config: Config, controllers,
                     else "plant.external_leakage",
                     ("plant.internal_leakage", "plant.external_leakage", "plant.bulk_modulus",
                      *PLANT_KEYS, "initial.rod_position")))
+    elif vb0 > 0 and vs0 > 0:  # oil with air: beta_e (F2) at each chamber's initial pressure
+        bb, bs = operating_moduli(config)
+        w_h = np.sqrt((bb * pl.area_b ** 2 / vb0 + bs * pl.area_s ** 2 / vs0) / pl.mass)
+        out.append((w_h, "the hydraulic natural frequency sqrt((beta_e(Pb) Ab^2/Vb + "
+                    "beta_e(Ps) As^2/Vs)/m) at x1(0) and the initial pressures",
+                    "plant.bulk_modulus",
+                    ("plant.bulk_modulus", "plant.mass", *PLANT_KEYS, "initial.rod_position",
+                     *AIR_KEYS)))
+        leak = (pl.internal_leakage + pl.external_leakage) * (bb / vb0 + bs / vs0)
+        out.append((leak, "the leakage rate (Cli + Cle) (beta_e(Pb)/Vb + beta_e(Ps)/Vs) at "
+                    "x1(0) and the initial pressures",
+                    "plant.internal_leakage" if pl.internal_leakage >= pl.external_leakage
+                    else "plant.external_leakage",
+                    ("plant.internal_leakage", "plant.external_leakage", "plant.bulk_modulus",
+                     *PLANT_KEYS, "initial.rod_position", *AIR_KEYS)))
     out.append((pl.damping / pl.mass, "the damping rate c/m", "plant.damping",
                 ("plant.damping", "plant.mass")))
     ref = _Floats(config.reference)
@@ -186,13 +207,29 @@ def _ladder_time_scales(config: Config, vb0, vs0) -> list:
                     ("plant.coulomb_friction", "plant.stribeck_friction", "plant.mass",
                      "plant.friction_velocity")))
     if config.plant.valve_model == "orifice" and pl.rated_flow > 0 and vb0 > 0 and vs0 > 0:
-        rate = (pl.bulk_modulus / min(vb0, vs0) * pl.rated_flow
+        if config.plant.air_fraction == 0.0:
+            stiff, air, which = pl.bulk_modulus / min(vb0, vs0), (), "smaller"
+        else:  # beta_e (F2) of each chamber at its initial pressure
+            bb, bs = operating_moduli(config)
+            stiff, air, which = max(bb / vb0, bs / vs0), AIR_KEYS, "stiffer"
+        rate = (stiff * pl.rated_flow
                 / np.sqrt(pl.rated_pressure_drop * pl.laminar_pressure))
         out.append((rate, "the orifice valve's laminar stiffness beta_e/V QN/sqrt(dpN "
-                    "laminar_pressure) on the smaller chamber at x1(0)", "plant.laminar_pressure",
+                    f"laminar_pressure) on the {which} chamber at x1(0)", "plant.laminar_pressure",
                     ("plant.laminar_pressure", "plant.rated_flow", "plant.rated_pressure_drop",
-                     "plant.bulk_modulus", *PLANT_KEYS, "initial.rod_position")))
+                     "plant.bulk_modulus", *PLANT_KEYS, "initial.rod_position", *air)))
     return out
+
+
+def operating_moduli(config: Config) -> tuple[float, float]:
+    """The effective bulk moduli ``(beta_e(Pb0), beta_e(Ps0))`` [Pa] of the two chambers
+    at their initial pressures ``initial.pressure_b``, ``initial.pressure_s`` (absolute),
+    eq (F2) of :mod:`hydroknee.plant.fluid`: ``plant.bulk_modulus`` for both without air."""
+    pl, ini = config.plant, config.initial
+    return tuple(float(effective_bulk_modulus(np.float64(P), np.float64(pl.bulk_modulus),
+                                              np.float64(pl.air_fraction),
+                                              np.float64(pl.polytropic_exponent)))
+                 for P in (ini.pressure_b, ini.pressure_s))
 
 
 def initial_rod(config: Config) -> float:
@@ -252,6 +289,6 @@ class _Floats:
         return np.float64(value) if isinstance(value, float) else value
 
 
-__all__ = ["DT_SAFETY", "PLANT_KEYS", "TABLE_KEYS", "baselines", "closed_loop_laws",
-           "initial_rod", "sampled_law_limit", "sampled_stability_bound",
+__all__ = ["AIR_KEYS", "DT_SAFETY", "PLANT_KEYS", "TABLE_KEYS", "baselines", "closed_loop_laws",
+           "initial_rod", "operating_moduli", "sampled_law_limit", "sampled_stability_bound",
            "selected_controllers", "time_scales"]

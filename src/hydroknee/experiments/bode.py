@@ -167,7 +167,12 @@ def model_response(config: Config, f) -> np.ndarray:
     leakage::
 
         G(s) = kv beta (Ab / Vb' + As / (tau Vs')) / (m s^2 + c s + beta (Ab^2/Vb' + As^2/Vs'))
+
+    With entrained air (``plant.air_fraction > 0``) each chamber's ``beta`` is its
+    effective modulus at its initial pressure
+    (:func:`hydroknee.analysis.rates.operating_moduli`).
     """
+    from ..analysis.rates import operating_moduli
     from ..reference_table import initial_rod_state
 
     pl = config.plant
@@ -176,9 +181,15 @@ def model_response(config: Config, f) -> np.ndarray:
     tau = pl.area_b / pl.area_s
     kv = model_valve_gain(config)
     s = 2j * np.pi * np.asarray(f, dtype=float)
-    b = pl.bulk_modulus
-    G = kv * b * (pl.area_b / Vb + pl.area_s / (tau * Vs)) / (
-        pl.mass * s ** 2 + pl.damping * s + b * (pl.area_b ** 2 / Vb + pl.area_s ** 2 / Vs))
+    if pl.air_fraction == 0.0:
+        b = pl.bulk_modulus
+        G = kv * b * (pl.area_b / Vb + pl.area_s / (tau * Vs)) / (
+            pl.mass * s ** 2 + pl.damping * s + b * (pl.area_b ** 2 / Vb + pl.area_s ** 2 / Vs))
+    else:  # oil with air: each chamber's beta_e (F2) at its initial pressure
+        bb, bs = operating_moduli(config)
+        G = kv * (bb * pl.area_b / Vb + bs * pl.area_s / (tau * Vs)) / (
+            pl.mass * s ** 2 + pl.damping * s
+            + bb * pl.area_b ** 2 / Vb + bs * pl.area_s ** 2 / Vs)
     if pl.spool_bandwidth > 0:
         w = 2 * np.pi * pl.spool_bandwidth
         G = G * w * w / (s * s + 2 * pl.spool_damping * w * s + w * w)

@@ -35,6 +35,7 @@ from ..disturbance import periodic_disturbances_phase, random_disturbance
 from ..plant.cylinder import (chamber_pressure, chamber_volumes, leakage_flows, pressure_rates,
                               relief_rate,
                               rod_acceleration)
+from ..plant.fluid import mixture_pressure_rate
 from ..plant.friction import friction_force
 from ..plant.servo_valve import orifice_flows, spool_opening, spool_rates
 from ..plant.valve import command_saturation, deadband, valve_flows
@@ -140,6 +141,9 @@ def plant_rhs(X, u, fd, fe, p, dX):
       (:func:`~hydroknee.plant.cylinder.chamber_pressure`,
       :func:`~hydroknee.plant.cylinder.relief_rate`);
     - Coulomb and Stribeck friction (:func:`~hydroknee.plant.friction.friction_force`);
+    - oil with entrained air (``p[AIR_X0] > 0``): the pressure states' rates with the
+      effective modulus of the state's pressure
+      (:func:`~hydroknee.plant.fluid.mixture_pressure_rate`) instead of the constant one;
 
     then the cylinder (1)-(2) with its leakage.
 
@@ -198,8 +202,16 @@ def plant_rhs(X, u, fd, fe, p, dX):
     else:
         dX[L.VP] = rod_acceleration(Pb, Ps, vp, m * fd, m * fe, m, p[L.C], p[L.AB],
                                     p[L.AS])  # (1)
-    dPb, dPs = pressure_rates(xp, vp, Pb, Ps, Qb, Qs, Qli, Qle1, Qle2, p[L.AB], p[L.AS],
-                              p[L.VB], p[L.VS], p[L.BETA_E])
+    if p[L.AIR_X0] == 0.0:  # the constant modulus
+        dPb, dPs = pressure_rates(xp, vp, Pb, Ps, Qb, Qs, Qli, Qle1, Qle2, p[L.AB], p[L.AS],
+                                  p[L.VB], p[L.VS], p[L.BETA_E])
+    else:  # oil with entrained air, beta_e(P) (F2) on the content states (F3)
+        vb, vs = chamber_volumes(xp, p[L.AB], p[L.AS], p[L.VB], p[L.VS])
+        x0, n, beta_l, floor = p[L.AIR_X0], p[L.AIR_N], p[L.BETA_E], p[L.P_MIN]
+        dPb = mixture_pressure_rate(X[L.PB], Qb - Qli - Qle1, p[L.AB] * vp, vb, beta_l, x0,
+                                    n, floor)  # (2), (F3)
+        dPs = mixture_pressure_rate(X[L.PS], Qli - Qs - Qle2, -p[L.AS] * vp, vs, beta_l, x0,
+                                    n, floor)  # (2), (F3)
     dX[L.PB] = relief_rate(X[L.PB], dPb, clamp, p[L.P_MAX])  # (2)
     dX[L.PS] = relief_rate(X[L.PS], dPs, clamp, p[L.P_MAX])  # (2)
     return L.OK

@@ -26,13 +26,17 @@ from __future__ import annotations
  ESO_GY2, REF_KIND, REF_N, REF_T0, REF_PERIOD,
  M_CTRL, BETA_CTRL, B_UP_CTRL, B_LO_CTRL,
  SMC_LAM, SMC_K, SMC_PHI, SMC_KA, SMC_AW,
- ESO_L1, ESO_L2) = range(130)
-N_PARAMS = 130
+ ESO_L1, ESO_L2, AIR_X0, AIR_N) = range(132)
+N_PARAMS = 132
 
 #: ``p[M_CTRL]``, ``p[BETA_CTRL]``, ``p[B_UP_CTRL]``, ``p[B_LO_CTRL]`` and ``p[KV_CTRL]``
 #: are the controller's model of the plant (``controller.mass``, ``bulk_modulus``,
 #: ``deadband_upper``, ``deadband_lower``, ``valve_gain``): the laws read these, the
 #: plant ``M``, ``BETA_E``, ``B_UP``, ``B_LO``, ``KV``. By default they are equal.
+
+#: ``p[AIR_X0]``, ``p[AIR_N]``: the entrained air of :mod:`hydroknee.plant.fluid`
+#: (``plant.air_fraction``, ``plant.polytropic_exponent``); with air ``p[BETA_E]`` is the
+#: liquid's modulus, and ``p[AIR_X0] = 0`` is the constant modulus of (2).
 
 #: ``p[ESO_F11:ESO_GY2+1]``, ``p[ESO_L1]``, ``p[ESO_L2]``: the LADRC's observer in the
 #: form ``controller.ladrc.observer`` chose, as data

@@ -48,7 +48,8 @@ def pack(config: Config) -> np.ndarray:
     p = np.zeros(L.N_PARAMS)
     values = {
         L.M: pl.mass, L.C: pl.damping, L.AB: pl.area_b, L.AS: pl.area_s,
-        L.BETA_E: pl.bulk_modulus, L.VB: pl.volume_b, L.VS: pl.volume_s, L.KV: pl.valve_gain,
+        L.BETA_E: pl.bulk_modulus, L.AIR_X0: pl.air_fraction, L.AIR_N: pl.polytropic_exponent,
+        L.VB: pl.volume_b, L.VS: pl.volume_s, L.KV: pl.valve_gain,
         L.B_UP: pl.deadband_upper, L.B_LO: pl.deadband_lower,
         L.CLI: pl.internal_leakage, L.CLE: pl.external_leakage,
         L.TAU: flow_factor(pl.area_b, pl.area_s),

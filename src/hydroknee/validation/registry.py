@@ -31,6 +31,7 @@ CHECKS: tuple[Check, ...] = (
     laws.BASELINE_SAMPLING,
     valve.VALVE_ORIFICE,
     valve.PRESSURE_LIMITS,
+    valve.AIR_FLOOR,
     valve.FRICTION_SMOOTHING,
     laws.OPEN_LOOP_INPUT,
 )

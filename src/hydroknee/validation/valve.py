@@ -1,5 +1,5 @@
 """Checks of the valve and the pressures: the orifice valve's own keys, the pressure
-clamp and the friction's regularisation."""
+clamp, the entrained air's cavitation floor and the friction's regularisation."""
 
 from __future__ import annotations
 
@@ -74,6 +74,36 @@ def _pressure_limits(ctx: Context) -> list[Problem]:
     return problems
 
 
+#: The lowest cavitation floor with entrained air [Pa]: beta_e (F2) falls to 0 with the
+#: pressure (to about n P / x); at 1 kPa the air of x0 = 0.01 fills 21 % of the volume and
+#: beta_e is about 7 kPa, and below it the mixture approaches a foam (docs/fluid.md).
+AIR_MIN_FLOOR = 1e3
+
+
+def _air_floor(ctx: Context) -> list[Problem]:
+    pl = ctx.scenario.plant
+    if pl.air_fraction == 0.0:
+        return []
+    if not pl.pressure_clamp:
+        return [Problem(
+            "plant.pressure_clamp", pl.pressure_clamp,
+            f"true, with plant.min_pressure >= {AIR_MIN_FLOOR:g} Pa, for plant.air_fraction "
+            f"= {pl.air_fraction!r} > 0",
+            "entrained air's modulus beta_e = (1 - x)/beta_l + x/(n P) falls to 0 with the "
+            "absolute pressure P: without the cavitation floor a chamber's pressure can "
+            "reach 0 Pa, where the mixture has no stiffness (set plant.air_fraction = 0 for "
+            "the constant modulus)")]
+    if not pl.min_pressure >= AIR_MIN_FLOOR:
+        return [Problem(
+            "plant.min_pressure", pl.min_pressure,
+            f">= {AIR_MIN_FLOOR:g} Pa (absolute) for plant.air_fraction = "
+            f"{pl.air_fraction!r} > 0",
+            "with entrained air the effective modulus falls to 0 as the pressure does: the "
+            "cavitation floor must hold the chambers where the mixture keeps a stiffness and "
+            "stays bubbly, not a foam (docs/fluid.md)")]
+    return []
+
+
 def _friction_smoothing(ctx: Context) -> list[Problem]:
     pl = ctx.scenario.plant
     if not (pl.stribeck_friction > 0.0 and pl.friction_velocity >= pl.stribeck_velocity / 3):
@@ -87,6 +117,8 @@ def _friction_smoothing(ctx: Context) -> list[Problem]:
 
 VALVE_ORIFICE = Check("valve_orifice", ORIFICE_KEYS, valve_orifice)
 PRESSURE_LIMITS = Check("pressure_limits", CLAMP_KEYS, _pressure_limits)
+AIR_FLOOR = Check("air_floor", ("plant.air_fraction", "plant.pressure_clamp",
+                                "plant.min_pressure"), _air_floor)
 FRICTION_SMOOTHING = Check("friction_smoothing", ("plant.stribeck_friction",
                                                   "plant.stribeck_velocity",
                                                   "plant.friction_velocity"),

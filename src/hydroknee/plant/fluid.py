@@ -1,0 +1,115 @@
+"""The fluid: oil with entrained air, whose effective bulk modulus falls with the pressure.
+
+SPEC section 6 ("The fluid"); the derivation, the state and its mass balance are in
+docs/fluid.md. ``plant.air_fraction`` ``x0`` is the volume fraction of undissolved air
+in the mixture at the atmospheric pressure ``P0`` (:data:`P_ATMOSPHERE`);
+``plant.polytropic_exponent`` ``n`` (1: isothermal, 1.4: adiabatic) its compression law;
+``plant.bulk_modulus`` the liquid's modulus ``beta_l``. Every pressure is absolute [Pa].
+
+- (F1) the air's volume fraction at ``P``, the air compressed polytropically from ``P0``
+  and the liquid's volume taken at its ``P0`` value::
+
+      x(P) = a(P) / (a(P) + 1 - x0),   a(P) = x0 (P0 / P)^(1/n)
+
+- (F2) the effective modulus, the compliances of the two phases in series::
+
+      1 / beta_e(P) = (1 - x(P)) / beta_l + x(P) / (n P)
+
+- (F3) the rate of a chamber's pressure state ``S``, its content of mixture expressed
+  as a pressure as on the cavitation rung (:func:`hydroknee.plant.cylinder.chamber_pressure`
+  gives the physical pressure ``P = max(S, Pf)`` at the floor ``Pf``), with the net
+  inflow ``q`` at ``P`` and the chamber's volume ``V`` changing at ``dV/dt``::
+
+      dS/dt = beta_e(S) / V (q - dV/dt)                                  S >= Pf
+      dS/dt = beta_f / V (r q - dV/dt),   r = exp((Pf - S) / beta_f)     S <  Pf
+
+  Below the floor the content-pressure law continues with the floor's modulus
+  ``beta_f = beta_e(Pf)``: the state is then ``Pf - beta_f ln(V / V_m)``, ``V_m`` the
+  volume the mixture fills at ``Pf`` (the rest is vapour), and ``r = V / V_m`` counts the
+  inflow at the floor's density.
+
+With ``x0 = 0`` every function returns the liquid's value exactly, and the plant takes
+the constant-modulus code path of (2) (:func:`hydroknee.sim.closed_loop.plant_rhs`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._jit import kernel
+
+#: The pressure at which ``plant.air_fraction`` is given, one standard atmosphere [Pa].
+P_ATMOSPHERE = 101325.0
+LOG_P_ATMOSPHERE = math.log(P_ATMOSPHERE)
+#: The lowest floor (F3) uses [Pa] (validation refuses a lower plant.min_pressure with
+#: air): a configuration run without the clamp still has a finite floor modulus.
+FLOOR_MIN = 1e3
+
+
+@kernel
+def air_volume(P, x0, n):
+    """``a(P) = x0 (P0/P)^(1/n)`` of (F1): the volume of the air that occupies ``x0`` of
+    a unit of mixture at ``P0``, at the absolute pressure ``P`` [Pa] [-]."""
+    if n == 1.0:  # isothermal: no power to take
+        return x0 * P_ATMOSPHERE / P  # (F1)
+    return x0 * np.exp((LOG_P_ATMOSPHERE - np.log(P)) / n)  # (F1); cheaper than a power
+
+
+@kernel
+def air_fraction(P, x0, n):
+    """The air's volume fraction ``x(P)`` of the mixture at the absolute pressure ``P``
+    [Pa], eq (F1) (SPEC section 6) [-]; ``x0`` at ``P0``."""
+    a = air_volume(P, x0, n)
+    return a / (a + 1.0 - x0)  # (F1)
+
+
+@kernel
+def effective_bulk_modulus(P, beta_l, x0, n):
+    """Effective bulk modulus ``beta_e(P)`` [Pa] of oil of modulus ``beta_l`` [Pa] with
+    the air fraction ``x0`` at ``P0``, at the absolute pressure ``P > 0`` [Pa], eq (F2)
+    (SPEC section 6): ``1/beta_e = (1 - x)/beta_l + x/(n P)``. ``beta_l`` exactly when
+    ``x0 = 0``; it tends to ``beta_l`` as ``P`` grows and to 0 as ``P`` falls to 0.
+
+    Evaluated as ``n P beta_l (a + c) / (n P c + a beta_l)``, ``c = 1 - x0``: (F2) with
+    ``x = a / (a + c)`` over one denominator (one division instead of four).
+    """
+    if x0 == 0.0:
+        return beta_l
+    a = air_volume(P, x0, n)
+    c = 1.0 - x0
+    nP = n * P
+    return nP * beta_l * (a + c) / (nP * c + a * beta_l)  # (F2)
+
+
+@kernel
+def mixture_pressure_rate(S, q, dV, V, beta_l, x0, n, p_floor):
+    """Rate of a chamber's pressure state ``S`` [Pa/s], eq (F3) (docs/fluid.md).
+
+    Parameters
+    ----------
+    S : float
+        The pressure state: the chamber's content of mixture expressed as a pressure
+        [Pa]; the physical pressure is ``max(S, p_floor)``.
+    q : float
+        Net volume flow into the chamber at its physical pressure (valve and leakages)
+        [m^3/s].
+    dV, V : float
+        The chamber's volume rate [m^3/s] and volume [m^3].
+    beta_l, x0, n : float
+        The liquid's modulus [Pa], the air fraction at ``P0`` [-], the polytropic
+        exponent [-].
+    p_floor : float
+        The cavitation floor, absolute (``plant.min_pressure``; at least
+        :data:`FLOOR_MIN`) [Pa].
+    """
+    floor = p_floor if p_floor > FLOOR_MIN else FLOOR_MIN
+    if S >= floor:
+        return effective_bulk_modulus(S, beta_l, x0, n) / V * (q - dV)  # (F2), (F3)
+    beta = effective_bulk_modulus(floor, beta_l, x0, n)  # (F2) at the floor
+    return beta / V * (np.exp((floor - S) / beta) * q - dV)  # (F3), vapour in the chamber
+
+
+__all__ = ["FLOOR_MIN", "P_ATMOSPHERE", "air_fraction", "air_volume",
+           "effective_bulk_modulus", "mixture_pressure_rate"]
