@@ -66,21 +66,26 @@ def air_fraction(P, x0, n):
 
 
 @kernel
+def modulus_fraction(P, beta_l, x0, n):
+    """``(num, den)`` with ``beta_e(P) = num / den`` [Pa], eq (F2) over one denominator:
+    ``n P beta_l (a + c) / (n P c + a beta_l)``, ``c = 1 - x0``, ``x = a / (a + c)``
+    (one division instead of four, left to the caller)."""
+    a = air_volume(P, x0, n)
+    c = 1.0 - x0
+    nP = n * P
+    return nP * beta_l * (a + c), nP * c + a * beta_l  # (F2)
+
+
+@kernel
 def effective_bulk_modulus(P, beta_l, x0, n):
     """Effective bulk modulus ``beta_e(P)`` [Pa] of oil of modulus ``beta_l`` [Pa] with
     the air fraction ``x0`` at ``P0``, at the absolute pressure ``P > 0`` [Pa], eq (F2)
     (SPEC section 6): ``1/beta_e = (1 - x)/beta_l + x/(n P)``. ``beta_l`` exactly when
-    ``x0 = 0``; it tends to ``beta_l`` as ``P`` grows and to 0 as ``P`` falls to 0.
-
-    Evaluated as ``n P beta_l (a + c) / (n P c + a beta_l)``, ``c = 1 - x0``: (F2) with
-    ``x = a / (a + c)`` over one denominator (one division instead of four).
-    """
+    ``x0 = 0``; it tends to ``beta_l`` as ``P`` grows and to 0 as ``P`` falls to 0."""
     if x0 == 0.0:
         return beta_l
-    a = air_volume(P, x0, n)
-    c = 1.0 - x0
-    nP = n * P
-    return nP * beta_l * (a + c) / (nP * c + a * beta_l)  # (F2)
+    num, den = modulus_fraction(P, beta_l, x0, n)
+    return num / den  # (F2)
 
 
 @kernel
@@ -106,10 +111,11 @@ def mixture_pressure_rate(S, q, dV, V, beta_l, x0, n, p_floor):
     """
     floor = p_floor if p_floor > FLOOR_MIN else FLOOR_MIN
     if S >= floor:
-        return effective_bulk_modulus(S, beta_l, x0, n) / V * (q - dV)  # (F2), (F3)
+        num, den = modulus_fraction(S, beta_l, x0, n)  # (F2) at the state
+        return num * (q - dV) / (den * V)  # (F3)
     beta = effective_bulk_modulus(floor, beta_l, x0, n)  # (F2) at the floor
     return beta / V * (np.exp((floor - S) / beta) * q - dV)  # (F3), vapour in the chamber
 
 
 __all__ = ["FLOOR_MIN", "P_ATMOSPHERE", "air_fraction", "air_volume",
-           "effective_bulk_modulus", "mixture_pressure_rate"]
+           "effective_bulk_modulus", "mixture_pressure_rate", "modulus_fraction"]
