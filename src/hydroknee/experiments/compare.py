@@ -34,10 +34,11 @@ from ..presets import PRESETS, get as get_preset
 from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
 from ..sim.batch import simulate_many
 from ..sim.step import StepError, resolve_step
-from ..sweep.report import wilson_interval
+from ..stats import mean_interval, wilson_interval
 from .compare_figures import (SERIES_COLUMNS, error_envelope, rate_figure, series_frame,
                               tracking_figure)
-from .report import sig
+from ..fmt import sig
+from . import review_tables as rt
 
 #: The controllers ``hydroknee compare`` runs by default: the paper's two laws and every
 #: baseline (:data:`hydroknee.control.registry.BASELINES`).
@@ -254,20 +255,8 @@ TABLE_COLUMNS = {
     "rms_z1_settled_lo": "m", "rms_z1_settled_hi": "m", "ratio_to_first": "",
     "ratio_lo": "", "ratio_hi": "", "max_abs_z1_settled": "m", "p_violation": "",
     "p_violation_lo": "", "p_violation_hi": "", "rms_u": "V", "max_abs_u": "V",
-    "saturation_time": "s", "effort": "V^2 s", "events": "",
+    "saturation_time": "s", "effort": "V^2 s", "events": "", **rt.COMPARE_COLUMNS,
 }
-
-
-def _mean_interval(values: Sequence[float]) -> tuple[float, float, float]:
-    """Mean and its 95 % Student interval (``(mean, mean)`` for one value)."""
-    from scipy import stats
-
-    x = np.asarray(values, dtype=float)
-    m = float(np.mean(x))
-    if x.size < 2:
-        return m, m, m
-    h = float(stats.t.ppf(0.975, x.size - 1) * np.std(x, ddof=1) / math.sqrt(x.size))
-    return m, m - h, m + h
 
 
 def _violated(m: dict) -> bool:
@@ -287,20 +276,20 @@ def table_rows(result: CompareResult) -> list[dict]:
         row.update(controller=name, preset=result.presets[name], runs=len(ms),
                    events=sum(m["stopped_early"] for m in ms))
         if done:
-            mean, lo, hi = _mean_interval([m["rms_z1_settled"] for m in done])
+            mean, lo, hi = mean_interval([m["rms_z1_settled"] for m in done])
             row.update(rms_z1_settled_mean=mean, rms_z1_settled_lo=lo, rms_z1_settled_hi=hi,
                        max_abs_z1_settled=max(m["max_abs_z1_settled"] for m in done),
                        rms_u=float(np.mean([m["rms_u"] for m in done])),
                        max_abs_u=max(m["max_abs_u"] for m in done),
                        saturation_time=float(np.mean([m["saturation_time"] for m in done])),
                        effort=float(np.mean([m["rms_u"] ** 2 * m["simulated_time"]
-                                             for m in done])))
+                                             for m in done])), **rt.compare_values(done))
         pairs = [(a.metrics, b.metrics) for a, b in zip(result.runs[name], ref)
                  if all(not m["stopped_early"] and m["rms_z1_settled"]
                         for m in (a.metrics, b.metrics))]
         if pairs:
             logs = [math.log(a["rms_z1_settled"] / b["rms_z1_settled"]) for a, b in pairs]
-            m, lo, hi = _mean_interval(logs)
+            m, lo, hi = mean_interval(logs)
             row.update(ratio_to_first=math.exp(m), ratio_lo=math.exp(lo), ratio_hi=math.exp(hi))
         k = sum(_violated(m) for m in ms)
         p_lo, p_hi = wilson_interval(k, len(ms))
@@ -340,12 +329,15 @@ def markdown_table(result: CompareResult) -> str:
 
 def rows_table(rows: list[dict]) -> str:
     """:func:`markdown_table` from the rows of :func:`table_rows` (as ``metrics.json``
-    stores them)."""
+    stores them), with the reviewer's columns when the rows have them
+    (:mod:`hydroknee.experiments.review_tables`)."""
     first = rows[0]["controller"]
+    review = rt.has_review(rows)
     lines = [f"| controller | gains (preset) | settled RMS [mm], mean [95 % CI] | ratio to "
              f"{first} [95 % CI] | max settled \\|z1\\| [mm] | P(\\|z1\\| >= kb) [95 % CI] | "
              "RMS u [V] | max \\|u\\| [V] | saturated [s] | effort int u^2 dt [V^2 s] | "
-             "events |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "events |" + (rt.HEADER if review else ""),
+             "|---|---|---|---|---|---|---|---|---|---|---|" + (rt.HEADER_RULE if review else "")]
     for r in rows:
         rms = "-" if r["rms_z1_settled_mean"] is None else (
             f"{_mm(r['rms_z1_settled_mean'])} [{_mm(r['rms_z1_settled_lo'])}, "
@@ -356,7 +348,8 @@ def rows_table(rows: list[dict]) -> str:
         lines.append(f"| {r['controller']} | {r['preset']} | {rms} | {ratio} | "
                      f"{_mm(r['max_abs_z1_settled'])} | {pv} | {_num(r['rms_u'])} | "
                      f"{_num(r['max_abs_u'])} | {_num(r['saturation_time'])} | "
-                     f"{_num(r['effort'])} | {r['events']}/{r['runs']} |")
+                     f"{_num(r['effort'])} | {r['events']}/{r['runs']} |"
+                     + (rt.cells(r, "limit_cycle_runs") if review else ""))
     return "\n".join(lines) + "\n"
 
 
@@ -440,14 +433,14 @@ def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool 
     ``scenario.toml`` (the first controller's), ``provenance.json`` and, with ``html``,
     ``report.html`` (:mod:`hydroknee.report_html`); staged and moved into place when
     complete (:func:`hydroknee.outputs.staged_directory`)."""
-    from .ladder import _jsonable, csv_table
+    from ..outputs import csv_table, jsonable
     from .plotting import save
 
     first = result.controllers[0]
     scenario = Scenario(**{**dict(result.configs[first]), "preset": result.presets[first]})
     with staged_directory(out, force) as stage:
         (stage / "report.md").write_text(render_report(result))
-        (stage / "metrics.json").write_text(prov.to_json(_jsonable(summary(result))))
+        (stage / "metrics.json").write_text(prov.to_json(jsonable(summary(result))))
         (stage / "table.csv").write_text(csv_table(table_rows(result), TABLE_COLUMNS))
         save(tracking_figure(result), stage, "tracking")
         save(rate_figure(result), stage, "sample_rate")

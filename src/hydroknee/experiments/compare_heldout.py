@@ -19,21 +19,18 @@ the mass, the rated flow, both deadband (overlap) widths and the Coulomb frictio
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from ..params import CONTROLLER_MODEL
-from .search.fair import FAIR_CONTROLLERS
 from ..plant.servo_valve import model_valve_gain
 from ..presets import get as get_preset
-from ..sweep.report import wilson_interval
-from .compare import _mean_interval, split_name, tuned_preset
+from ..stats import mean_interval, wilson_interval
+from .compare import split_name, tuned_preset
 
 #: Seed of the Monte Carlo draws (the robustness study's).
 HELDOUT_RANDOM_SEED = 2026
@@ -124,7 +121,7 @@ def summarise(plant: str, controllers: Sequence[str], out_dir: str | os.PathLike
                "violations": k, "p_violation": k / n, "p_low": lo, "p_high": hi,
                "stopped": int(d["stopped"].sum())}
         if ok.any():
-            mean, mlo, mhi = _mean_interval(d["rms"][ok])
+            mean, mlo, mhi = mean_interval(d["rms"][ok])
             q5, q50, q95 = np.quantile(d["rms"][ok], [0.05, 0.5, 0.95])
             row.update(rms_mean=mean, rms_low=mlo, rms_high=mhi, rms_q05=float(q5),
                        rms_q50=float(q50), rms_q95=float(q95),
@@ -134,7 +131,7 @@ def summarise(plant: str, controllers: Sequence[str], out_dir: str | os.PathLike
         both = ok & np.isfinite(data[first]["rms"])
         if both.any():
             logs = np.log(d["rms"][both] / data[first]["rms"][both])
-            m, llo, lhi = _mean_interval(logs)
+            m, llo, lhi = mean_interval(logs)
             row.update(ratio=math.exp(m), ratio_low=math.exp(llo), ratio_high=math.exp(lhi),
                        lower_than_first=float(np.mean(logs < 0.0)), paired_runs=int(both.sum()))
         rows.append(row)
@@ -142,41 +139,10 @@ def summarise(plant: str, controllers: Sequence[str], out_dir: str | os.PathLike
             "rows": rows}
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m hydroknee.experiments.compare_heldout --plant P --out DIR --json FILE``;
-    a store of another sweep in ``DIR`` or a bad controller name is an error (exit 2)."""
-    import argparse
-
-    from ..outputs import OutputExistsError
-    from ..sweep import SweepError
-
-    ap = argparse.ArgumentParser(description="held-out Monte Carlo of the comparison")
-    ap.add_argument("--plant", required=True, choices=tuple(UNCERTAIN_KEYS))
-    ap.add_argument("--controllers", default=",".join(FAIR_CONTROLLERS))
-    ap.add_argument("--samples", type=int, default=100)
-    ap.add_argument("--seeds", default="10-11")
-    ap.add_argument("--duration", type=float, default=3.0)
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--json", required=True)
-    args = ap.parse_args(argv)
-    try:
-        result = run_heldout(args.plant, args.controllers.split(","), args.out,
-                             samples=args.samples, seeds=args.seeds,
-                             duration=args.duration, workers=args.workers,
-                             progress=lambda n: print("done", n, flush=True))
-    except (OutputExistsError, SweepError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    result.update(samples=args.samples, seeds=args.seeds, duration=args.duration)
-    Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
-    return 0
-
-
 def heldout_table(summary: dict) -> str:
     """The held-out table of docs/comparison.md (Markdown, lengths in mm) from a
     :func:`summarise` record."""
-    from .report import sig
+    from ..fmt import sig
 
     def mm(v):
         return "-" if v is None else sig(v * 1e3)
@@ -207,7 +173,7 @@ def heldout_table(summary: dict) -> str:
 def summary_table(summaries: Sequence[dict]) -> str:
     """The README's table: per controller, on each plant, the held-out settled RMS error
     (mean and its 95 % interval) and P(|z1| >= kb) (Markdown, mm)."""
-    from .report import sig
+    from ..fmt import sig
 
     names = list(dict.fromkeys(n for s in summaries for n in s["controllers"]))
     head = "| controller | " + " | ".join(
@@ -227,7 +193,3 @@ def summary_table(summaries: Sequence[dict]) -> str:
             cells.append(f"{r['violations']}/{r['runs']}")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
-
-
-if __name__ == "__main__":
-    sys.exit(main())
