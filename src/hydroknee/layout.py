@@ -30,12 +30,18 @@ from __future__ import annotations
 #: ``p[HP_B0]``, ``p[HP_A1]``, ``p[HP_A2]``: the chatter metrics' high-pass filter at the
 #: plant step (:func:`hydroknee.sim.review.highpass_coefficients`).
 HP_B0, HP_A1, HP_A2 = 130, 131, 132
-N_PARAMS = 133
+#: ``p[AIR_X0]``, ``p[AIR_N]``: see below (:mod:`hydroknee.plant.fluid`).
+AIR_X0, AIR_N = 133, 134
+N_PARAMS = 135
 
 #: ``p[M_CTRL]``, ``p[BETA_CTRL]``, ``p[B_UP_CTRL]``, ``p[B_LO_CTRL]`` and ``p[KV_CTRL]``
 #: are the controller's model of the plant (``controller.mass``, ``bulk_modulus``,
 #: ``deadband_upper``, ``deadband_lower``, ``valve_gain``): the laws read these, the
 #: plant ``M``, ``BETA_E``, ``B_UP``, ``B_LO``, ``KV``. By default they are equal.
+
+#: ``p[AIR_X0]``, ``p[AIR_N]``: the entrained air of :mod:`hydroknee.plant.fluid`
+#: (``plant.air_fraction``, ``plant.polytropic_exponent``); with air ``p[BETA_E]`` is the
+#: liquid's modulus, and ``p[AIR_X0] = 0`` is the constant modulus of (2).
 
 #: ``p[ESO_F11:ESO_GY2+1]``, ``p[ESO_L1]``, ``p[ESO_L2]``: the LADRC's observer in the
 #: form ``controller.ladrc.observer`` chose, as data

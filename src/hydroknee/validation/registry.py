@@ -33,6 +33,7 @@ CHECKS: tuple[Check, ...] = (
     laws.USER_LAW,
     valve.VALVE_ORIFICE,
     valve.PRESSURE_LIMITS,
+    valve.AIR_FLOOR,
     valve.FRICTION_SMOOTHING,
     laws.OPEN_LOOP_INPUT,
 )
