@@ -23,6 +23,11 @@ not diverged.
 
 There is no second copy of the dynamics: the plant's right-hand side is
 :func:`plant_rhs` in both modes, the law is :mod:`hydroknee.control.law` in both.
+
+The module is split by job: :mod:`.exogenous` (the reference and the disturbances'
+time inputs), :mod:`.rhs` (the right-hand sides and a state's validity),
+:mod:`.accounting` (the log and the metric accumulators) and, here, the steps, the
+sub-steps near an end stop and the two loops; their names are importable from here too.
 """
 
 from __future__ import annotations
@@ -30,267 +35,20 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import kernel
-from ..control.law import law_rates, law_sample
-from ..disturbance import periodic_disturbances_phase, random_disturbance
-from ..plant.cylinder import (chamber_pressure, chamber_volumes, leakage_flows, pressure_rates,
-                              relief_rate,
-                              rod_acceleration)
-from ..plant.fluid import mixture_pressure_rate
-from ..plant.friction import friction_force
-from ..plant.servo_valve import orifice_flows, spool_opening, spool_rates
-from ..plant.valve import command_saturation, deadband, valve_flows
-from ..plant.linkage import rod_from_angle
-from ..reference import rod_reference_phase
-from ..reference_table import table_knee_reference
-from ..sensors import measure
 from .. import layout as L
+from ..control.law import law_sample
+from ..disturbance import random_disturbance
+from ..plant.cylinder import chamber_volumes
+from ..sensors import measure
+from .accounting import accumulate, init_accumulators, log_row
 from .delay import valve_delay
-from .review import accumulate_review, init_review
+from .exogenous import disturbances_at, exogenous, reference_at, rod_reference_table
 from .integrators import rk4_combine, rk4_stage
+from .rhs import (chamber_status, closed_loop_rhs, closed_loop_rhs_at, plant_rhs,
+                  project_plant, state_status)
 
-
-@kernel
-def rod_reference_table(t, p):
-    """Desired rod motion ``(x1d [m], dx1d/dt [m/s], d2x1d/dt2 [m/s^2])`` of a table
-    reference (``p[REF_KIND] = REF_TABLE``): the spline at ``p[REF_BASE:]``
-    (:func:`hydroknee.reference_table.table_knee_reference`) through the linkage map,
-    by the chain rule with its analytic Jacobian and Hessian."""
-    qd, dqd, ddqd = table_knee_reference(t, p, L.REF_BASE, int(p[L.REF_N]), p[L.REF_T0],
-                                         p[L.REF_PERIOD])
-    x1d, J, H = rod_from_angle(qd, p[L.D5], p[L.D6], p[L.D7], p[L.Q_OFF])
-    return x1d, J * dqd, H * dqd * dqd + J * ddqd
-
-
-@kernel
-def disturbances_at(t, p):
-    """The disturbances' periodic parts at time ``t``: ``(fd without its random term, fe)``
-    [m/s^2] (the plant's only time input between samples)."""
-    w = 2.0 * np.pi * p[L.DIST_FREQ]
-    return periodic_disturbances_phase(np.sin(w * t), np.cos(w * t), p[L.DIST_SCALE],
-                                       p[L.FD_SIN], p[L.FD_COS], p[L.FD_CONST], p[L.FE_SIN],
-                                       p[L.FE_COS], p[L.FE_CONST])
-
-
-@kernel
-def exogenous(t, p):
-    """Signals that depend on time only: ``(x1d, dx1d, fd without its random term, fe)``.
-
-    The reference (section 4's sinusoid, or a table) through the linkage map, and the
-    disturbances' periodic parts; the kernel evaluates them once per distinct stage
-    time. When the sinusoid and the disturbances have the same frequency (as in the
-    paper) they share one evaluation of the phase.
-    """
-    if p[L.REF_KIND] == L.REF_TABLE:
-        x1d, dx1d, _ = rod_reference_table(t, p)
-        fd0, fe = disturbances_at(t, p)
-        return x1d, dx1d, fd0, fe
-    w = 2.0 * np.pi * p[L.Q_FREQ]
-    s = np.sin(w * t)
-    c = np.cos(w * t)
-    x1d, dx1d, _ = rod_reference_phase(s, c, w, p[L.Q_MEAN], p[L.Q_AMP],
-                                       p[L.D5], p[L.D6], p[L.D7], p[L.Q_OFF])
-    if p[L.DIST_FREQ] != p[L.Q_FREQ]:
-        w = 2.0 * np.pi * p[L.DIST_FREQ]
-        s = np.sin(w * t)
-        c = np.cos(w * t)
-    fd0, fe = periodic_disturbances_phase(s, c, p[L.DIST_SCALE], p[L.FD_SIN], p[L.FD_COS],
-                                          p[L.FD_CONST], p[L.FE_SIN], p[L.FE_COS],
-                                          p[L.FE_CONST])
-    return x1d, dx1d, fd0, fe
-
-
-@kernel
-def reference_at(t, p):
-    """Desired rod motion ``(x1d [m], dx1d/dt [m/s], d2x1d/dt2 [m/s^2])`` at time ``t``.
-
-    The one evaluation of the reference that every law reads: section 4's sinusoid
-    (``p[REF_KIND] = REF_SINE``) through the linkage map by the chain rule
-    (:func:`hydroknee.reference.rod_reference_phase`), or a table's spline
-    (:func:`rod_reference_table`). :func:`exogenous` evaluates the same functions for
-    the plant's time inputs, sharing the sinusoid's phase with the disturbances.
-    """
-    if p[L.REF_KIND] == L.REF_TABLE:
-        return rod_reference_table(t, p)
-    w = 2.0 * np.pi * p[L.Q_FREQ]
-    return rod_reference_phase(np.sin(w * t), np.cos(w * t), w, p[L.Q_MEAN], p[L.Q_AMP],
-                               p[L.D5], p[L.D6], p[L.D7], p[L.Q_OFF])
-
-
-@kernel
-def chamber_status(xp, p):
-    """``OK``, or the end stop at which a chamber volume of (2) is no longer positive."""
-    if xp <= p[L.X_MIN]:
-        return L.END_STOP_B
-    if xp >= p[L.X_MAX]:
-        return L.END_STOP_S
-    return L.OK
-
-
-@kernel
-def plant_rhs(X, u, fd, fe, p, dX):
-    """Time derivative of the plant under the valve command ``u`` [V].
-
-    The paper's plant (1)-(4) and the rungs of the fidelity ladder, each a kernel chosen
-    by a code in ``p`` (``docs/fidelity.md``):
-
-    - the command saturation (:func:`~hydroknee.plant.valve.command_saturation`);
-    - the spool's second-order lag (:func:`~hydroknee.plant.servo_valve.spool_rates`)
-      or, without it, a spool at the command;
-    - the valve: the paper's deadband (4) and flows (3), or the critically lapped servo
-      valve's orifice flows (:func:`~hydroknee.plant.servo_valve.orifice_flows`);
-    - the pressures' cavitation and relief clamps
-      (:func:`~hydroknee.plant.cylinder.chamber_pressure`,
-      :func:`~hydroknee.plant.cylinder.relief_rate`);
-    - Coulomb and Stribeck friction (:func:`~hydroknee.plant.friction.friction_force`);
-    - oil with entrained air (``p[AIR_X0] > 0``): the pressure states' rates with the
-      effective modulus of the state's pressure
-      (:func:`~hydroknee.plant.fluid.mixture_pressure_rate`) instead of the constant one;
-
-    then the cylinder (1)-(2) with its leakage.
-
-    Parameters
-    ----------
-    X : ndarray
-        State; the plant's entries (rod position and velocity, chamber pressure states,
-        spool position and velocity) are read.
-    u : float
-        Valve command [V].
-    fd, fe : float
-        Disturbance and interaction force per unit mass [m/s^2].
-    p : ndarray
-        Parameter vector (:func:`hydroknee.sim.packing.pack`).
-    dX : ndarray
-        Output: the plant's rates (left as they were when the status is not OK).
-
-    Returns
-    -------
-    int
-        ``OK``, or the end stop at which a chamber volume is no longer positive.
-    """
-    xp = X[L.XP]
-    st = chamber_status(xp, p)
-    if st != L.OK:
-        return st
-    vp = X[L.VP]
-    clamp = p[L.P_CLAMP]
-    Pb = chamber_pressure(X[L.PB], clamp, p[L.P_MIN], p[L.P_MAX])
-    Ps = chamber_pressure(X[L.PS], clamp, p[L.P_MIN], p[L.P_MAX])
-    m = p[L.M]
-    lim = p[L.U_LIM]
-    xs = command_saturation(u, lim)
-    if p[L.SP_W] > 0.0:  # the spool lags behind the command
-        dxs, dvs = spool_rates(X[L.XSP], X[L.VSP], xs, p[L.SP_W], p[L.SP_Z])
-        dX[L.XSP] = dxs
-        dX[L.VSP] = dvs
-        xs = X[L.XSP] if lim == 0.0 else command_saturation(X[L.XSP], lim)
-    else:
-        dX[L.XSP] = 0.0
-        dX[L.VSP] = 0.0
-    if p[L.VALVE_MODEL] == L.VALVE_ORIFICE:
-        x = spool_opening(xs, p[L.B_UP], p[L.B_LO], p[L.E_POS], p[L.E_NEG])
-        Qb, Qs = orifice_flows(x, Pb, Ps, p[L.P_SUP], p[L.P_TANK], p[L.Q_RATED],
-                               p[L.INV_SQRT_DPN], p[L.DP_LAM])
-    else:
-        xn = deadband(xs, p[L.B_UP], p[L.B_LO])  # (4)
-        Qb, Qs = valve_flows(xn, vp, p[L.KV], p[L.TAU])  # (3)
-    Qli, Qle1, Qle2 = leakage_flows(Pb, Ps, p[L.CLI], p[L.CLE], p[L.P_TANK])
-    dX[L.XP] = vp
-    if p[L.FRICTION] != 0.0:
-        Ff = friction_force(vp, p[L.F_COULOMB], p[L.F_STRIBECK], p[L.V_STRIBECK],
-                            p[L.V_FRICTION])
-        dX[L.VP] = rod_acceleration(Pb, Ps, vp, m * fd + Ff, m * fe, m, p[L.C], p[L.AB],
-                                    p[L.AS])  # (1) with seal friction
-    else:
-        dX[L.VP] = rod_acceleration(Pb, Ps, vp, m * fd, m * fe, m, p[L.C], p[L.AB],
-                                    p[L.AS])  # (1)
-    if p[L.AIR_X0] == 0.0:  # the constant modulus
-        dPb, dPs = pressure_rates(xp, vp, Pb, Ps, Qb, Qs, Qli, Qle1, Qle2, p[L.AB], p[L.AS],
-                                  p[L.VB], p[L.VS], p[L.BETA_E])
-    else:  # oil with entrained air, beta_e(P) (F2) on the content states (F3)
-        vb, vs = chamber_volumes(xp, p[L.AB], p[L.AS], p[L.VB], p[L.VS])
-        x0, n, beta_l, floor = p[L.AIR_X0], p[L.AIR_N], p[L.BETA_E], p[L.P_MIN]
-        dPb = mixture_pressure_rate(X[L.PB], Qb - Qli - Qle1, p[L.AB] * vp, vb, beta_l, x0,
-                                    n, floor)  # (2), (F3)
-        dPs = mixture_pressure_rate(X[L.PS], Qli - Qs - Qle2, -p[L.AS] * vp, vs, beta_l, x0,
-                                    n, floor)  # (2), (F3)
-    dX[L.PB] = relief_rate(X[L.PB], dPb, clamp, p[L.P_MAX])  # (2)
-    dX[L.PS] = relief_rate(X[L.PS], dPs, clamp, p[L.P_MAX])  # (2)
-    return L.OK
-
-
-@kernel
-def project_plant(X, p):
-    """The relief valve at the end of a step: pressure states above ``p[P_MAX]`` are set
-    to it (the excess flowed to tank). Nothing happens without the pressure clamp."""
-    if p[L.P_CLAMP] != 0.0:
-        if X[L.PB] > p[L.P_MAX]:
-            X[L.PB] = p[L.P_MAX]
-        if X[L.PS] > p[L.P_MAX]:
-            X[L.PS] = p[L.P_MAX]
-
-
-@kernel
-def closed_loop_rhs(X, x1d, dx1d, fd, fe, p, dX):
-    """Time derivative of the closed-loop state under continuous control: the law of
-    section 3 from the state (:func:`hydroknee.control.law.law_rates`), then the plant
-    (:func:`plant_rhs`) driven by its command.
-
-    Parameters
-    ----------
-    X : ndarray
-        Closed-loop state (layout in :mod:`hydroknee.layout`).
-    x1d, dx1d : float
-        Desired rod position [m] and velocity [m/s] at this time.
-    fd, fe : float
-        Disturbance and interaction force per unit mass at this time [m/s^2].
-    p : ndarray
-        Parameter vector.
-    dX : ndarray
-        Output: the derivative, overwritten (left as it was when the status is not OK).
-
-    Returns
-    -------
-    tuple
-        ``(status, u, z1, x2c, D_hat)``: ``OK``, an end stop (:func:`chamber_status`) or
-        ``BARRIER`` when ``|z1| >= kb`` under a barrier law; the valve command [V], the
-        tracking error [m], the velocity the law used [m/s] and the disturbance
-        estimate [m/s^2].
-    """
-    st = chamber_status(X[L.XP], p)
-    if st != L.OK:
-        return st, 0.0, X[L.XP] - x1d, X[L.VP], 0.0
-    st, u, z1, x2c, D_hat = law_rates(X, x1d, dx1d, p, dX)
-    if st != L.OK:
-        return st, u, z1, x2c, D_hat
-    plant_rhs(X, u, fd, fe, p, dX)
-    return L.OK, u, z1, x2c, D_hat
-
-
-@kernel
-def closed_loop_rhs_at(t, X, rand, p, dX):
-    """:func:`closed_loop_rhs` at time ``t`` with the control evaluated from ``X``
-    (continuous control) and the random sample ``rand``: the form an adaptive ODE
-    solver needs. Returns the same tuple."""
-    x1d, dx1d, fd0, fe = exogenous(t, p)
-    fd = fd0 + random_disturbance(rand, p[L.DIST_SCALE], p[L.FD_RAND])
-    return closed_loop_rhs(X, x1d, dx1d, fd, fe, p, dX)
-
-
-@kernel
-def state_status(X, p, n):
-    """Validity of a state after a step (its first ``n`` entries, the integrated ones):
-    ``OK`` or the event code it triggers."""
-    for i in range(n):
-        if not np.isfinite(X[i]):
-            return L.NON_FINITE
-    xp = X[L.XP]
-    st = chamber_status(xp, p)
-    if st != L.OK:
-        return st
-    length = p[L.D7] + xp
-    if length <= p[L.L_MIN] or length >= p[L.L_MAX]:
-        return L.OUT_OF_REACH
-    return L.OK
+#: The accumulator update under its former name (benchmarks call it directly).
+_accumulate = accumulate
 
 
 @kernel
@@ -327,9 +85,15 @@ def classify_step_failure(st, X, dX0, Xs, h, p, n):
 #: only a chamber compressed to a quarter of its initial volume or less, near an end
 #: stop, triggers it (tests/test_faults.py); over the physical preset's runs ``dt rate``
 #: reaches 0.97 (the orifice valve's laminar stiffness at x1 = +7.7 mm).
+
+
 STIFF_STEP = 2.0
+
+
 #: Most halvings of one step: a chamber whose volume needs more is, to this resolution,
 #: at its end stop (with Table 1 and dt = 1e-5 s: within a few nanometres of it).
+
+
 MAX_HALVINGS = 24
 
 
@@ -372,27 +136,6 @@ def halvings_needed(X, h, p):
         r *= 0.5
         k += 1
     return k
-
-
-@kernel
-def _log_row(log, row, t, X, u, u_valve, z1, x2c, D_hat, f_total, x1d, dx1d, n_w, p):
-    log[row, L.L_T] = t
-    log[row, L.L_X1] = X[L.XP]
-    log[row, L.L_X2] = X[L.VP]
-    log[row, L.L_X2HAT] = x2c
-    log[row, L.L_PB] = chamber_pressure(X[L.PB], p[L.P_CLAMP], p[L.P_MIN], p[L.P_MAX])
-    log[row, L.L_PS] = chamber_pressure(X[L.PS], p[L.P_CLAMP], p[L.P_MIN], p[L.P_MAX])
-    log[row, L.L_X1D] = x1d
-    log[row, L.L_DX1D] = dx1d
-    log[row, L.L_Z1] = z1
-    log[row, L.L_U] = u
-    log[row, L.L_DHAT] = D_hat
-    s = 0.0
-    for i in range(n_w):
-        s += X[L.W0 + i] * X[L.W0 + i]
-    log[row, L.L_WNORM] = np.sqrt(s)
-    log[row, L.L_FTOT] = f_total
-    log[row, L.L_UVALVE] = command_saturation(u_valve, p[L.U_LIM])
 
 
 @kernel
@@ -582,59 +325,6 @@ def sample_controller(t, X, S, p, noise):
     return L.OK
 
 
-@kernel
-def _accumulate(acc, t, z1, u, u_v, X, p, settle, kb, h, new_sample, dx1d):
-    """Add the state at the start of a step (lasting ``h``) to the metric accumulators:
-    the error, the controller's command ``u``, the physical pressures, and the time the
-    valve's command ``u_v`` is saturated and a chamber is at its cavitation floor or
-    its relief pressure; then the reviewer's metrics
-    (:func:`~hydroknee.sim.review.accumulate_review`: ``new_sample``, the controller
-    sampled at ``t``; ``dx1d``, the reference's rod velocity [m/s])."""
-    az = abs(z1)
-    acc[L.A_N] += 1.0
-    acc[L.A_SUM_Z1SQ] += z1 * z1
-    if az > acc[L.A_MAX_Z1]:
-        acc[L.A_MAX_Z1] = az
-    if t >= settle:
-        acc[L.A_N_AFTER] += 1.0
-        acc[L.A_SUM_Z1SQ_AFTER] += z1 * z1
-        if az > acc[L.A_MAX_Z1_AFTER]:
-            acc[L.A_MAX_Z1_AFTER] = az
-        if abs(u) > acc[L.A_MAX_U_AFTER]:
-            acc[L.A_MAX_U_AFTER] = abs(u)
-    if az >= kb and acc[L.A_FIRST_VIOLATION] < 0.0:
-        acc[L.A_FIRST_VIOLATION] = t
-    acc[L.A_SUM_USQ] += u * u
-    if abs(u) > acc[L.A_MAX_U]:
-        acc[L.A_MAX_U] = abs(u)
-    clamp = p[L.P_CLAMP]
-    Pb = chamber_pressure(X[L.PB], clamp, p[L.P_MIN], p[L.P_MAX])
-    Ps = chamber_pressure(X[L.PS], clamp, p[L.P_MIN], p[L.P_MAX])
-    p_lo = min(Pb, Ps)
-    p_hi = max(Pb, Ps)
-    if p_lo < acc[L.A_MIN_P]:
-        acc[L.A_MIN_P] = p_lo
-    if p_hi > acc[L.A_MAX_P]:
-        acc[L.A_MAX_P] = p_hi
-    lim = p[L.U_LIM]
-    if lim > 0.0 and abs(u_v) > lim:
-        acc[L.A_SAT_T] += h
-    if clamp != 0.0:
-        cav_b = X[L.PB] <= p[L.P_MIN]
-        cav_s = X[L.PS] <= p[L.P_MIN]
-        if cav_b:
-            acc[L.A_CAV_B] += h
-        if cav_s:
-            acc[L.A_CAV_S] += h
-        if (cav_b or cav_s) and acc[L.A_FIRST_CAV] < 0.0:
-            acc[L.A_FIRST_CAV] = t
-        if X[L.PB] >= p[L.P_MAX]:
-            acc[L.A_RELIEF_B] += h
-        if X[L.PS] >= p[L.P_MAX]:
-            acc[L.A_RELIEF_S] += h
-    accumulate_review(acc, t, u, new_sample, dx1d, X, Pb, Ps, u_v, p, settle, h)
-
-
 @kernel(allocates=True)
 def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_draw,
                     log_every, log, row, acc):
@@ -732,15 +422,15 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_dr
                 st = L.NON_FINITE
         if st != L.OK or step == n_steps:
             if row < log.shape[0]:
-                _log_row(log, row, t, X, u, u_v, z1, x2c, D_hat, fd0 + fr + fe, x1d, dx1d,
+                log_row(log, row, t, X, u, u_v, z1, x2c, D_hat, fd0 + fr + fe, x1d, dx1d,
                          n_w, p)
                 row += 1
             status = st
             step += 1
             break
-        _accumulate(acc, t, z1, u, u_v, X, p, settle, kb, h, new_sample, dx1d)
+        accumulate(acc, t, z1, u, u_v, X, p, settle, kb, h, new_sample, dx1d)
         if step % log_every == 0 and row < log.shape[0]:
-            _log_row(log, row, t, X, u, u_v, z1, x2c, D_hat, fd0 + fr + fe, x1d, dx1d, n_w,
+            log_row(log, row, t, X, u, u_v, z1, x2c, D_hat, fd0 + fr + fe, x1d, dx1d, n_w,
                      p)
             row += 1
         # RK4 stages
@@ -765,7 +455,7 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_dr
             # the step cannot be completed: stop at its start, keep the valid state
             status = st
             if row < log.shape[0] and (step % log_every != 0):
-                _log_row(log, row, t, X, u, u_v, z1, x2c, D_hat, fd0 + fr + fe, x1d, dx1d,
+                log_row(log, row, t, X, u, u_v, z1, x2c, D_hat, fd0 + fr + fe, x1d, dx1d,
                          n_w, p)
                 row += 1
             break
@@ -778,14 +468,8 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_dr
     return status, step, row
 
 
-@kernel
-def init_accumulators(acc):
-    """Reset the metric accumulators of :func:`run_closed_loop`."""
-    for i in range(L.N_ACC):
-        acc[i] = 0.0
-    acc[L.A_FIRST_VIOLATION] = -1.0
-    acc[L.A_EVENT_T] = -1.0
-    acc[L.A_MIN_P] = np.inf
-    acc[L.A_MAX_P] = -np.inf
-    acc[L.A_FIRST_CAV] = -1.0
-    init_review(acc)
+__all__ = ["rod_reference_table", "disturbances_at", "exogenous", "reference_at",
+           "chamber_status", "plant_rhs", "project_plant", "closed_loop_rhs",
+           "closed_loop_rhs_at", "state_status", "classify_step_failure", "chamber_rate",
+           "halvings_needed", "plant_steps", "sample_controller", "run_closed_loop",
+           "init_accumulators", "STIFF_STEP", "MAX_HALVINGS"]

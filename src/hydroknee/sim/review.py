@@ -1,7 +1,7 @@
 """The metrics a reviewer reads, accumulated at every plant step: chatter, cavitation
 episodes, the command's variation, the supply energy and the mechanical work.
 
-:func:`accumulate_review` is called by :func:`hydroknee.sim.closed_loop._accumulate` at
+:func:`accumulate_review` is called by :func:`hydroknee.sim.accounting.accumulate` at
 the start of every plant step (lasting ``h``), with the state there, so each integral
 is a left Riemann sum over the steps, like the cavitation and saturation times.
 

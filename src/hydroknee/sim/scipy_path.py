@@ -34,7 +34,8 @@ from scipy import integrate
 from ..disturbance import random_disturbance
 from ..params import Config
 from .. import layout as L
-from .closed_loop import _log_row, closed_loop_rhs_at, exogenous, state_status
+from .accounting import log_row as _log_row
+from .closed_loop import closed_loop_rhs_at, exogenous, state_status
 from .packing import initial_state, n_steps, pack
 from .results import series_from_log
 
