@@ -8,6 +8,8 @@ It sits below both, so that a law module declares its record without importing
 
 from __future__ import annotations
 
+import warnings
+
 from pydantic import BaseModel, ConfigDict
 
 
@@ -18,4 +20,15 @@ class Record(BaseModel):
                               allow_inf_nan=False)
 
 
-__all__ = ["Record"]
+#: The sections' former names, still read (with a ``FutureWarning`` naming the new one)
+#: in scenario files, ``--set`` keys, override dicts and ``Config(...)`` keywords.
+RENAMED_SECTIONS: dict[str, str] = {"linkage": "kinematics", "sim": "simulation"}
+
+
+def warn_renamed(old: str, new: str, stacklevel: int = 3, hint: str = "") -> None:
+    """Issue the ``FutureWarning`` of a key or section given by its former name."""
+    warnings.warn(f"{old} is deprecated: it is read as {new}; write {new} instead{hint}",
+                  FutureWarning, stacklevel=stacklevel + 1)
+
+
+__all__ = ["Record", "RENAMED_SECTIONS", "warn_renamed"]

@@ -15,54 +15,15 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-import warnings
 from typing import Any
 
 from pydantic import Field, create_model, model_validator
 
 from .control.registry import (ALL_CONTROLLERS, BASELINES, FEEDBACK_CONTROLLERS, LAWS,  # noqa: F401
                                STUDY_CONTROLLERS)
+from .bounds import (MAX_AREA, MAX_VOLUME, MAX_PRESSURE, MAX_FORCE, MAX_BULK_MODULUS, MAX_MASS, MAX_DAMPING, MAX_FLOW, MAX_VALVE_GAIN, MAX_LEAKAGE, MAX_SPOOL_BANDWIDTH, MAX_AIR_FRACTION, MAX_LENGTH)  # noqa: F401
+from .fields import RENAMED_SECTIONS, warn_renamed  # noqa: F401
 from .fields import Record as _Record
-
-
-# ---- upper bounds of the physical quantities ---------------------------------------------
-# Each lies orders of magnitude beyond any hydraulic servo drive, let alone a knee
-# exoskeleton's, and keeps every product validation forms from them (forces, stiffnesses,
-# rates, flows) far from the largest float, so that an absurd value is refused with its
-# range instead of overflowing somewhere downstream.
-
-#: Piston area [m^2]: a bore of 1.13 m, the size of the largest press cylinders built; a
-#: knee actuator's is 7 cm^2 (Table 1).
-MAX_AREA = 1.0
-#: Chamber volume [m^3]: a thousand litres of oil in one chamber (Table 1: 92 and 7 cm^3).
-MAX_VOLUME = 1.0
-#: Absolute pressure [Pa]: 1 GPa (10 kbar); industrial hydraulics run to 70 MPa,
-#: ultra-high-pressure pumps to about 600 MPa.
-MAX_PRESSURE = 1e9
-#: Force [N]: what the largest cylinder makes at the largest pressure.
-MAX_FORCE = MAX_AREA * MAX_PRESSURE
-#: Effective bulk modulus [Pa]: above every hydraulic liquid (mineral oil 1.4-1.8 GPa,
-#: water 2.2 GPa); the effective value of oil, hoses and air lies below the liquid's.
-MAX_BULK_MODULUS = 1e10
-#: Mass on the rod [kg]: ten tonnes; a leg through the knee linkage appears at the rod as
-#: 20-240 kg, the paper's is 10 kg.
-MAX_MASS = 1e4
-#: Viscous damping [N s/m]: the largest force at 1 m/s.
-MAX_DAMPING = MAX_FORCE / 1.0
-#: Flow [m^3/s]: 60 000 L/min; servo valves are rated up to a few thousand L/min.
-MAX_FLOW = 1.0
-#: Valve flow gain [m^3/(s V)]: that flow for one volt of command.
-MAX_VALVE_GAIN = MAX_FLOW
-#: Leakage coefficient [m^3/(s Pa)]: the largest flow through the seals at 1 MPa (the
-#: reconstruction's: 1e-13 and 1e-14).
-MAX_LEAKAGE = MAX_FLOW / 1e6
-#: Spool bandwidth [Hz]: servo valves reach a few hundred Hz, piezo-driven ones 1-2 kHz.
-MAX_SPOOL_BANDWIDTH = 1e4
-#: Entrained air's volume fraction at the atmosphere [-]: beyond it oil is a foam, not the
-#: dispersed bubbles plant.fluid's mixture assumes (docs/fluid.md).
-MAX_AIR_FRACTION = 0.2
-#: Linkage length [m]: ten metres, twenty times a human thigh (about 0.25 x height).
-MAX_LENGTH = 10.0
 
 
 class PlantParams(_Record):
@@ -409,17 +370,6 @@ class SimParams(_Record):
         50.0, gt=0, description="cut-off of the high-pass filter through which the rod "
         "velocity gives the chatter metrics (chatter_velocity_rms, limit_cycle); below "
         "the Nyquist frequency 1/(2 simulation.dt) of the plant step [Hz]")
-
-
-#: The sections' former names, still read (with a ``FutureWarning`` naming the new one)
-#: in scenario files, ``--set`` keys, override dicts and ``Config(...)`` keywords.
-RENAMED_SECTIONS: dict[str, str] = {"linkage": "kinematics", "sim": "simulation"}
-
-
-def warn_renamed(old: str, new: str, stacklevel: int = 3, hint: str = "") -> None:
-    """Issue the ``FutureWarning`` of a key or section given by its former name."""
-    warnings.warn(f"{old} is deprecated: it is read as {new}; write {new} instead{hint}",
-                  FutureWarning, stacklevel=stacklevel + 1)
 
 
 class Config(_Record):
