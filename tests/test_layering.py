@@ -194,3 +194,11 @@ def test_the_reports_do_not_import_the_ladder():
     assert _offending("hydroknee.experiments.report", (
         "hydroknee.experiments.ladder", "hydroknee.experiments.ladder_report",
         "hydroknee.experiments.ladder_rungs")) == []
+
+
+def test_no_source_file_is_over_500_lines():
+    """Small modules whose layout shows the architecture: a file that grows past 500
+    lines is split by job (CONTRIBUTING.md)."""
+    long = {str(p.relative_to(PACKAGE)): n for p in PACKAGE.rglob("*.py")
+            if (n := len(p.read_text().splitlines())) > 500}
+    assert long == {}
