@@ -19,6 +19,9 @@ import tempfile
 import textwrap
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _results import write_section  # noqa: E402  (the one writer of RESULTS.md)
+
 ROOT = Path(__file__).resolve().parents[1]
 HISTORY_HEADING = "## Kernel optimisation history"
 
@@ -104,18 +107,10 @@ def main(argv=None):
     table = "\n".join(lines)
     print(table)
     if args.write:
-        path = Path(__file__).resolve().parent / "RESULTS.md"
-        text = path.read_text() if path.exists() else "# Benchmark results\n"
-        rest = ""  # the sections after this one (other benchmarks') are kept
-        if HISTORY_HEADING in text:
-            start = text.index(HISTORY_HEADING)
-            nxt = text.find("\n## ", start + len(HISTORY_HEADING))
-            rest = text[nxt + 1:] if nxt >= 0 else ""
-            text = text[:start].rstrip() + "\n"
-        text += (f"\n{HISTORY_HEADING}\n\nWritten by `python benchmarks/kernel_history.py "
+        section = (f"{HISTORY_HEADING}\n\nWritten by `python benchmarks/kernel_history.py "
                  f"--write`: the loop `{LOOP}` (state feedback, 1 s at dt = 1e-5 s) at each "
-                 f"commit, in one run, commits interleaved.\n\n{table}\n")
-        path.write_text(text + ("\n" + rest if rest else ""))
+                   f"commit, in one run, commits interleaved.\n\n{table}\n")
+        write_section(HISTORY_HEADING, section)
 
 
 if __name__ == "__main__":

@@ -15,6 +15,8 @@ within the budget and the median over seeds.
 
 from __future__ import annotations
 
+import sys
+
 import argparse
 import os
 import statistics
@@ -22,6 +24,8 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from _results import write_section  # noqa: E402  (the one writer of RESULTS.md)
 SECTION = "## Optimiser: differential evolution against Optuna TPE"
 CASES = (("retuned", "pid"), ("retuned", "ladrc"), ("physical", "pid"))
 
@@ -77,13 +81,7 @@ def main(argv=None):
     text = "\n".join(out) + "\n"
     print(text)
     if args.write:
-        path = HERE / "RESULTS.md"
-        old = path.read_text()
-        if SECTION in old:
-            head, _, rest = old.partition(SECTION)
-            nxt = rest.find("\n## ")
-            old = head.rstrip("\n") + "\n\n" + (rest[nxt + 1:] if nxt >= 0 else "")
-        path.write_text(old.rstrip("\n") + "\n\n" + text)
+        write_section(SECTION, text)
 
 
 if __name__ == "__main__":

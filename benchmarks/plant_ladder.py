@@ -29,6 +29,8 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from _results import write_section  # noqa: E402  (the one writer of RESULTS.md)
 #: Heading of this script's section of RESULTS.md.
 HEADING = "## Fidelity ladder: cost per step"
 TARGET = 1.5
@@ -137,14 +139,7 @@ def main(argv=None) -> None:
             f"{rounds} rounds; {machine}.\n\n{body}\n")
     print(text)
     if args.write and not args.smoke:
-        path = HERE / "RESULTS.md"
-        old = path.read_text() if path.exists() else "# Benchmark results\n"
-        if HEADING in old:
-            start = old.index(HEADING)
-            nxt = old.find("\n## ", start + len(HEADING))
-            old = old[:start].rstrip() + "\n" + ("" if nxt < 0 else old[nxt:])
-        path.write_text(old.rstrip() + "\n\n" + text)
-        print(f"wrote {path}")
+        print(f"wrote {write_section(HEADING, text)}")
 
 
 if __name__ == "__main__":

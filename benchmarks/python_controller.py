@@ -28,6 +28,8 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from _results import write_section  # noqa: E402  (the one writer of RESULTS.md)
 SECTION = "## Python controller: the cost per sample"
 #: The target of issue 19: at most this much added per sample [us].
 TARGET_US = 5.0
@@ -114,13 +116,7 @@ def main(argv=None) -> None:
     text = "\n".join(lines) + "\n"
     print(text)
     if args.write and not args.smoke:
-        path = HERE / "RESULTS.md"
-        old = path.read_text() if path.exists() else ""
-        if SECTION in old:
-            head, _, rest = old.partition(SECTION)
-            nxt = rest.find("\n## ")
-            old = head + (rest[nxt + 1:] if nxt >= 0 else "")
-        path.write_text(old.rstrip() + "\n\n" + text)
+        write_section(SECTION, text)
 
 
 if __name__ == "__main__":

@@ -48,6 +48,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from _results import write_section  # noqa: E402  (the one writer of RESULTS.md)
 #: Heading of this script's section of RESULTS.md.
 HEADING = "## reproduce: where the time goes"
 #: The commit before the figures were made cheap (decimated series for drawing, fixed
@@ -185,21 +187,13 @@ def main(argv=None) -> int:
     text = "\n".join(lines)
     print(text)
     if args.write:
-        path = HERE / "RESULTS.md"
-        doc = path.read_text() if path.exists() else "# Benchmark results\n"
-        rest = ""
-        if HEADING in doc:
-            start = doc.index(HEADING)
-            nxt = doc.find("\n## ", start + len(HEADING))
-            rest = doc[nxt + 1:] if nxt >= 0 else ""
-            doc = doc[:start].rstrip() + "\n"
-        doc += (f"\n{HEADING}\n\nWritten by `python benchmarks/reproduce.py --write`: "
+        section = (f"{HEADING}\n\nWritten by `python benchmarks/reproduce.py --write`: "
                 f"`hydroknee reproduce --out DIR --force --quiet`, warm, with the code of "
                 f"`{args.before}` (before) and of this tree (after), {args.rounds} rounds "
                 f"interleaved, medians; "
                 f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-                f"load average {load[0]:.1f} at the end.\n\n{text}\n")
-        path.write_text(doc + ("\n" + rest if rest else ""))
+                   f"load average {load[0]:.1f} at the end.\n\n{text}\n")
+        path = write_section(HEADING, section)
         print(f"wrote {path}", file=sys.stderr)
     return 0
 

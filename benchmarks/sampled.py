@@ -41,6 +41,8 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from _results import write_section  # noqa: E402  (the one writer of RESULTS.md)
 ROOT = HERE.parent
 SECTION = "## Sampled-data control"
 
@@ -495,13 +497,7 @@ def main(argv=None):
     print(text)
     if args.write:
         figure(rows, ROOT / "docs" / "figures" / "sampled" / "work_precision.png")
-        path = HERE / "RESULTS.md"
-        old = path.read_text() if path.exists() else ""
-        if SECTION in old:
-            head, _, rest = old.partition(SECTION)
-            nxt = rest.find("\n## ")
-            old = head + (rest[nxt + 1:] if nxt >= 0 else "")
-        path.write_text(old.rstrip() + "\n\n" + text)
+        write_section(SECTION, text)
 
 
 if __name__ == "__main__":

@@ -33,6 +33,8 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from _results import write_section  # noqa: E402  (the one writer of RESULTS.md)
 HEADING = "## Sweeps"
 PY = sys.executable
 
@@ -172,17 +174,9 @@ def main() -> None:
         say("Target: peak RSS <= 1 GB for 1e5 runs (the store holds metrics, not time series; "
             "a chunk's arrays are the only per-run memory)")
     if args.write and not args.smoke:
-        path = HERE / "RESULTS.md"
-        text = path.read_text()
         section = (f"{HEADING}\n\nWritten by `python benchmarks/sweep.py --write`.\n\n"
                    + "\n".join(lines) + "\n")
-        if HEADING in text:
-            start = text.index(HEADING)
-            nxt = text.find("\n## ", start + len(HEADING))
-            text = text[:start] + section + (text[nxt + 1:] if nxt >= 0 else "")
-        else:
-            text = text.rstrip() + "\n\n" + section
-        path.write_text(text)
+        path = write_section(HEADING, section)
         print(f"\nwrote {path}")
 
 

@@ -1,0 +1,27 @@
+"""The one writer of ``benchmarks/RESULTS.md``: each benchmark's ``--write`` replaces its
+own section (from its ``## `` heading to the next one) in place, or appends it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+#: The file every benchmark writes its section into.
+RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
+
+
+def write_section(heading: str, text: str, path: Path = RESULTS) -> Path:
+    """Put ``text`` (which starts with ``heading``, a ``## `` line) in ``path`` in place of
+    the section that starts with ``heading``, or at the end when there is none."""
+    if not text.startswith(heading):
+        raise ValueError(f"the section must start with its heading {heading!r}")
+    doc = path.read_text() if path.exists() else "# Benchmark results\n"
+    section = text.rstrip("\n") + "\n"
+    if heading in doc:
+        start = doc.index(heading)
+        nxt = doc.find("\n## ", start + len(heading))
+        rest = doc[nxt + 1:] if nxt >= 0 else ""
+        doc = doc[:start] + section + ("\n" + rest if rest else "")
+    else:
+        doc = doc.rstrip("\n") + "\n\n" + section
+    path.write_text(doc)
+    return path
