@@ -74,3 +74,36 @@ def test_the_command_line_default_is_the_comparison_default():
     option = next(p for p in compare.params if p.name == "controllers_text")
     assert tuple(option.default.split(",")) == COMPARE_CONTROLLERS
     assert set(BASELINES) <= set(COMPARE_CONTROLLERS)
+
+
+def test_a_users_law_sits_in_the_comparison_table_beside_the_built_ins(monkeypatch):
+    """examples/p_feedforward.py's law, named by its import path, runs in the comparison
+    on the plant preset's scenario; its row is the run hydroknee.simulate makes of that
+    configuration (a second path to the same numbers), beside the tuned PID's."""
+    from pathlib import Path
+
+    from hydroknee.experiments.compare import run_compare, table_rows
+    from hydroknee.sim.simulate import simulate
+
+    monkeypatch.chdir(Path(__file__).resolve().parents[2])  # examples/ is importable
+    law = "examples.p_feedforward:PFeedForward"
+    result = run_compare("physical", ["pid", law], seeds=[10], duration=1.5,
+                         sample_periods=())
+    rows = {r["controller"]: r for r in table_rows(result)}
+    assert set(rows) == {"pid", law} and rows[law]["preset"] == "physical"
+    cfg = result.configs[law]
+    assert cfg.controller.kind == "python" and cfg.controller.python.path == law
+    direct = simulate(cfg.model_copy(update={"simulation": cfg.simulation.model_copy(
+        update={"seed": 10})}))
+    assert rows[law]["rms_z1_settled_mean"] == direct.metrics["rms_z1_settled"]
+    assert rows["pid"]["rms_z1_settled_mean"] is not None
+
+
+def test_compare_refuses_a_malformed_import_path():
+    from hydroknee.cli.common import InputError
+    from hydroknee.cli.compare import parse_controllers
+
+    assert parse_controllers("pid,examples.p_feedforward:PFeedForward") == [
+        "pid", "examples.p_feedforward:PFeedForward"]
+    with pytest.raises(InputError, match="package.module:Class"):
+        parse_controllers("pid,examples.p_feedforward:")

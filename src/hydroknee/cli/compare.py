@@ -14,16 +14,26 @@ from .common import (Command, InputError, Progress, check_output, force_option, 
 _NAMES = [n for n in ALL_CONTROLLERS if n != "open-loop"]
 
 
+def _import_path(name: str) -> bool:
+    """A user's law's import path, ``package.module:Class`` (dotted identifiers, one
+    colon, a class name)."""
+    module, colon, cls = name.partition(":")
+    return bool(colon) and bool(module) and cls.isidentifier() and all(
+        part.isidentifier() for part in module.split("."))
+
+
 def parse_controllers(text: str) -> list[str]:
-    """``"sf,of,pid"`` to a list of named controllers; :class:`InputError` naming an
-    unknown one and the allowed names."""
+    """``"sf,of,pid"`` to a list of named controllers (or users' laws by their import
+    paths); :class:`InputError` naming an unknown one and the allowed names."""
     names = [c.strip() for c in text.split(",") if c.strip()]
     if not names:
         raise InputError(f"--controllers {text!r}: name at least one of {', '.join(_NAMES)}")
-    bad = [c for c in names if c.partition("@")[0] not in _NAMES]
+    bad = [c for c in names if c.partition("@")[0] not in _NAMES
+           and not _import_path(c.partition("@")[0])]
     if bad:
         raise InputError(f"--controllers {', '.join(map(repr, bad))}: unknown controller; "
-                         f"expected names from {', '.join(_NAMES)}")
+                         f"expected names from {', '.join(_NAMES)}, or a user's law as "
+                         "package.module:Class")
     if len(set(names)) != len(names):
         raise InputError(f"--controllers {text!r}: a controller is repeated")
     return names
@@ -61,7 +71,8 @@ def scenario_overrides(path: str) -> tuple[str, dict]:
 @click.option("--controllers", "controllers_text", default=",".join(("sf", "of", *BASELINES)),
               show_default=True, help="comma-separated controllers; the first is the "
               "reference of the ratios; NAME@PRESET runs NAME with PRESET's gains (e.g. "
-              "sf@retuned beside the tuned sf)")
+              "sf@retuned beside the tuned sf); package.module:Class runs a user's law "
+              "(its params with --set controller.python.params={...})")
 @click.option("--gains", type=click.Choice(["tuned", "preset"]), default="tuned",
               show_default=True, help="tuned: each controller's preset PRESET-NAME from the "
               "fair tuning where it exists; preset: the plant preset's gains for all")

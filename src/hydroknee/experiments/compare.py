@@ -29,6 +29,7 @@ import numpy as np
 
 from .. import provenance as prov
 from ..outputs import staged_directory
+from ..control.registry import is_import_path
 from ..params import ALL_CONTROLLERS, BASELINES, Config, with_controller
 from ..presets import PRESETS, get as get_preset
 from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
@@ -79,7 +80,9 @@ def controller_config(plant: str, controller: str, gains: str = "tuned",
     controller : str
         A named controller, or ``NAME@PRESET``: that controller with the gains of
         ``PRESET`` whatever ``gains`` says (``sf@physical``: the ``physical`` preset's own
-        gains beside the fair tuning's).
+        gains beside the fair tuning's); or a user's law by its import path
+        (``package.module:Class``, docs/your-controller.md), on the plant preset's
+        scenario with its ``controller.python.params`` from ``overrides``.
     gains : str
         ``tuned``: the controller's preset from the fair tuning (:func:`tuned_preset`);
         ``preset``: the plant preset's own gains.
@@ -87,6 +90,16 @@ def controller_config(plant: str, controller: str, gains: str = "tuned",
         Dotted keys applied on top (``--set``), by the one override applier.
     """
     base, fixed = split_name(controller)
+    if is_import_path(base):  # a user's law: the plant preset's scenario, the law's path
+        if fixed is not None and fixed not in PRESETS:
+            raise ValueError(f"{controller!r}: unknown preset {fixed!r}; expected one of "
+                             f"{', '.join(PRESETS)}")
+        name = fixed or plant
+        switches = {"controller.kind": "python", "controller.python.path": base,
+                    "controller.open_loop": False, "controller.output_feedback": False,
+                    "controller.disturbance_observer": False, "controller.barrier": False,
+                    "controller.deadband_inverse": False}
+        return name, apply_overrides(get_preset(name), {**switches, **dict(overrides or {})})
     if base not in ALL_CONTROLLERS or base == "open-loop":
         names = [n for n in ALL_CONTROLLERS if n != "open-loop"]
         raise ValueError(f"unknown controller {base!r}; expected one of "
@@ -187,7 +200,9 @@ def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CON
     sim = {"simulation.duration": float(duration)}
     for name in controllers:
         presets[name], cfg = controller_config(plant, name, gains, {**(overrides or {}), **sim})
-        errors = [p for p in check(cfg, [split_name(name)[0]]) if p.severity == "error"]
+        law = split_name(name)[0]
+        errors = [p for p in check(cfg, None if is_import_path(law) else [law])
+                  if p.severity == "error"]
         if errors:
             raise ValueError(f"{name} (preset {presets[name]}): " + "; ".join(map(str, errors)))
         configs[name] = cfg
@@ -429,7 +444,8 @@ def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool 
                   html: bool = False) -> Path:
     """Write ``report.md``, ``table.csv``, ``metrics.json``, ``tracking.png``/``.pdf``,
     ``sample_rate.png``/``.pdf``, ``series.parquet`` (:func:`series_frame`), one scenario
-    per controller (``scenarios/NAME.toml``; ``NAME@PRESET`` as ``NAME_at_PRESET.toml``),
+    per controller (``scenarios/NAME.toml``; ``NAME@PRESET`` as ``NAME_at_PRESET.toml``,
+    a user law's ``package.module:Class`` as ``package.module_Class.toml``),
     ``scenario.toml`` (the first controller's), ``provenance.json`` and, with ``html``,
     ``report.html`` (:mod:`hydroknee.report_html`); staged and moved into place when
     complete (:func:`hydroknee.outputs.staged_directory`)."""
@@ -451,9 +467,10 @@ def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool 
         for name in result.controllers:
             sc = Scenario(**{**dict(result.configs[name]), "preset": result.presets[name],
                              "description": f"hydroknee compare: {name}"})
-            (scen / f"{name.replace('@', '_at_')}.toml").write_text(prov.scenario_text(
+            stem = name.replace("@", "_at_").replace(":", "_")
+            (scen / f"{stem}.toml").write_text(prov.scenario_text(
                 sc, f"{name} in hydroknee compare --preset {result.plant}; repeat one seed "
-                    f"with hydroknee simulate --scenario scenarios/{name}.toml"))
+                    f"with hydroknee simulate --scenario scenarios/{stem}.toml"))
         (stage / SCENARIO_FILE).write_text(prov.scenario_text(
             scenario, f"the first controller's ({first}); scenarios/*.toml are each "
                       "controller's"))
