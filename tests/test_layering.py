@@ -29,21 +29,30 @@ def _module_name(path: Path) -> str:
 def _imports(path: Path) -> set[str]:
     """Every module ``path`` imports anywhere in its source, as absolute names: for
     ``from X import y`` both ``X`` and ``X.y`` (``y`` may be a submodule)."""
+    nodes = [node for node in ast.walk(ast.parse(path.read_text(), str(path)))
+             if isinstance(node, (ast.Import, ast.ImportFrom))]
+    return _targets(path, nodes)
+
+
+def _targets(path: Path, nodes) -> set[str]:
+    """The absolute names the import statements ``nodes`` of ``path`` name: for
+    ``from X import y`` both ``X`` and ``X.y``, relative imports resolved by Python's
+    rules."""
     name = _module_name(path)
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    for node in nodes:
         if isinstance(node, ast.Import):
             found.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")
-                base = base[:len(base) - (node.level - 1)]
-                module = ".".join(base + ([node.module] if node.module else []))
-            else:
-                module = node.module
-            found.add(module)
-            found.update(f"{module}.{alias.name}" for alias in node.names)
+            continue
+        if node.level:
+            base = package.split(".")
+            base = base[:len(base) - (node.level - 1)]
+            module = ".".join(base + ([node.module] if node.module else []))
+        else:
+            module = node.module
+        found.add(module)
+        found.update(f"{module}.{alias.name}" for alias in node.names)
     return found
 
 
@@ -105,7 +114,6 @@ def _module_level_imports(path: Path) -> set[str]:
     without those of its own parent packages (Python initialises a package before its
     modules, so importing a name from a parent is no cycle)."""
     name = _module_name(path)
-    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     nodes = []
 
     def visit(body):
@@ -123,20 +131,8 @@ def _module_level_imports(path: Path) -> set[str]:
 
     visit(ast.parse(path.read_text(), str(path)).body)
     modules = {_module_name(p) for p in PACKAGE.rglob("*.py")}
-    found = set()
-    for node in nodes:
-        if isinstance(node, ast.Import):
-            found.update(alias.name for alias in node.names)
-            continue
-        if node.level:
-            base = package.split(".")
-            base = base[:len(base) - (node.level - 1)]
-            module = ".".join(base + ([node.module] if node.module else []))
-        else:
-            module = node.module
-        found.add(module)
-        found.update(f"{module}.{alias.name}" for alias in node.names)
-    return {m for m in found if m in modules and m != name and not name.startswith(m + ".")}
+    return {m for m in _targets(path, nodes)
+            if m in modules and m != name and not name.startswith(m + ".")}
 
 
 def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
