@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from .. import reference_table
+from ..control.python_law import USER_LAW
 from ..params import ALL_CONTROLLERS, CONTROLLERS, Config
 from ..plant.cylinder import chamber_volumes
 from ..plant.fluid import effective_bulk_modulus
@@ -77,10 +78,6 @@ def selected_controllers(config: Config, controllers=None) -> dict[str, dict[str
             for name in controllers}
 
 
-#: The switches of a user's Python law (``controller.kind = "python"``, named by its
-#: import path): none of the backstepping law's parts.
-USER_LAW = dict(kind="python", output_feedback=False, disturbance_observer=False,
-                barrier=False, open_loop=False, deadband_inverse=False)
 
 
 def closed_loop_laws(selected: dict) -> dict:

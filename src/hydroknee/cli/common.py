@@ -373,16 +373,13 @@ html_option = click.option("--html", is_flag=True, help="also write report.html,
 def controller_switches(controller: str | None) -> dict:
     """The ``--set`` values that select a named controller's switches, or a user's law
     by its import path (``package.module:Class``, a name with a colon)."""
-    from ..control.registry import is_import_path
+    from ..control.registry import is_import_path, user_law_overrides
     from ..params import ALL_CONTROLLERS
 
     if controller is None:
         return {}
     if is_import_path(controller):
-        return {"controller.kind": "python", "controller.python.path": controller,
-                "controller.open_loop": False, "controller.output_feedback": False,
-                "controller.disturbance_observer": False, "controller.barrier": False,
-                "controller.deadband_inverse": False}
+        return user_law_overrides(controller)
     return {f"controller.{k}": v for k, v in ALL_CONTROLLERS[controller].items()}
 
 
@@ -403,9 +400,9 @@ class ControllerName(click.ParamType):
         if value in self.choices:
             return value
         if ":" in value:
-            module, _, cls = value.partition(":")
-            if module and cls and all(part.isidentifier() for part in module.split(".")) \
-                    and cls.isidentifier():
+            from ..control.registry import import_path_ok
+
+            if import_path_ok(value):
                 return value
             self.fail(f"{value!r}: an import path is package.module:Class (dotted "
                       "identifiers, one colon, a class name)", param, ctx)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import click
 
+from ..control.registry import import_path_ok
 from ..params import ALL_CONTROLLERS, BASELINES  # the default: COMPARE_CONTROLLERS
 from .batch import parse_seeds
 from .common import (Command, InputError, Progress, check_output, force_option, html_option,
@@ -14,14 +15,6 @@ from .common import (Command, InputError, Progress, check_output, force_option, 
 _NAMES = [n for n in ALL_CONTROLLERS if n != "open-loop"]
 
 
-def _import_path(name: str) -> bool:
-    """A user's law's import path, ``package.module:Class`` (dotted identifiers, one
-    colon, a class name)."""
-    module, colon, cls = name.partition(":")
-    return bool(colon) and bool(module) and cls.isidentifier() and all(
-        part.isidentifier() for part in module.split("."))
-
-
 def parse_controllers(text: str) -> list[str]:
     """``"sf,of,pid"`` to a list of named controllers (or users' laws by their import
     paths); :class:`InputError` naming an unknown one and the allowed names."""
@@ -29,7 +22,7 @@ def parse_controllers(text: str) -> list[str]:
     if not names:
         raise InputError(f"--controllers {text!r}: name at least one of {', '.join(_NAMES)}")
     bad = [c for c in names if c.partition("@")[0] not in _NAMES
-           and not _import_path(c.partition("@")[0])]
+           and not import_path_ok(c.partition("@")[0])]
     if bad:
         raise InputError(f"--controllers {', '.join(map(repr, bad))}: unknown controller; "
                          f"expected names from {', '.join(_NAMES)}, or a user's law as "

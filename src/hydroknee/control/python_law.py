@@ -93,6 +93,12 @@ def _pack(controller, T: float) -> dict[int, float]:
     return {}
 
 
+#: The switches of a user's Python law (``controller.kind = "python"``, named by its
+#: import path): none of the backstepping law's parts.
+USER_LAW: dict[str, object] = dict(kind="python", output_feedback=False,
+                                   disturbance_observer=False, barrier=False,
+                                   open_loop=False, deadband_inverse=False)
+
 #: The declaration of user laws (:mod:`hydroknee.control.registry`): no named
 #: controllers (a user's law is named by its import path), sampled-data only.
 LAW = Law(
@@ -103,4 +109,4 @@ LAW = Law(
 )
 
 
-__all__ = ["PythonLawParams", "python_law_sample", "sensed_velocity", "LAW"]
+__all__ = ["USER_LAW", "PythonLawParams", "python_law_sample", "sensed_velocity", "LAW"]

@@ -77,5 +77,20 @@ def is_import_path(name: str) -> bool:
     return ":" in str(name)
 
 
-__all__ = ["is_import_path", "LAWS", "STUDY_CONTROLLERS", "FEEDBACK_CONTROLLERS", "BASELINES",
+def import_path_ok(path: str) -> bool:
+    """Whether ``path`` has the form ``package.module:Class`` (dotted identifiers, one
+    colon, a class name)."""
+    module, colon, cls = str(path).partition(":")
+    return bool(colon and module and cls.isidentifier()
+                and all(part.isidentifier() for part in module.split(".")))
+
+
+def user_law_overrides(path: str) -> dict[str, object]:
+    """The ``controller.*`` overrides that run the user's law at ``path``: its kind and
+    path, with the switches of :data:`hydroknee.control.python_law.USER_LAW`."""
+    return {"controller.python.path": path,
+            **{f"controller.{k}": v for k, v in python_law.USER_LAW.items()}}
+
+
+__all__ = ["is_import_path", "import_path_ok", "user_law_overrides", "LAWS", "STUDY_CONTROLLERS", "FEEDBACK_CONTROLLERS", "BASELINES",
            "ALL_CONTROLLERS", "STYLES", "FAIR_CONTROLLERS", "law_of", "sampled_laws"]

@@ -29,7 +29,7 @@ import numpy as np
 
 from .. import provenance as prov
 from ..outputs import staged_directory
-from ..control.registry import is_import_path
+from ..control.registry import is_import_path, user_law_overrides
 from ..params import ALL_CONTROLLERS, BASELINES, Config, with_controller
 from ..presets import PRESETS, get as get_preset
 from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
@@ -95,11 +95,8 @@ def controller_config(plant: str, controller: str, gains: str = "tuned",
             raise ValueError(f"{controller!r}: unknown preset {fixed!r}; expected one of "
                              f"{', '.join(PRESETS)}")
         name = fixed or plant
-        switches = {"controller.kind": "python", "controller.python.path": base,
-                    "controller.open_loop": False, "controller.output_feedback": False,
-                    "controller.disturbance_observer": False, "controller.barrier": False,
-                    "controller.deadband_inverse": False}
-        return name, apply_overrides(get_preset(name), {**switches, **dict(overrides or {})})
+        return name, apply_overrides(get_preset(name), {**user_law_overrides(base),
+                                                        **dict(overrides or {})})
     if base not in ALL_CONTROLLERS or base == "open-loop":
         names = [n for n in ALL_CONTROLLERS if n != "open-loop"]
         raise ValueError(f"unknown controller {base!r}; expected one of "

@@ -14,7 +14,7 @@ import math
 from .. import reference_table
 from ..analysis.rates import baselines, closed_loop_laws, sampled_law_limit, \
     sampled_stability_bound, user_laws
-from ..control.registry import LAWS
+from ..control.registry import LAWS, import_path_ok
 from ..plant.linkage import rod_position
 from ..scenario import Problem
 from .context import STROKE_KEYS, Check, Context
@@ -196,12 +196,6 @@ def _user_law(ctx: Context) -> list[Problem]:
             "one colon, a class name)", "the import path of the law's class"))
     return problems
 
-
-def import_path_ok(path: str) -> bool:
-    """Whether ``path`` has the form ``package.module:Class``."""
-    module, colon, cls = str(path).partition(":")
-    return bool(colon and module and cls.isidentifier()
-                and all(part.isidentifier() for part in module.split(".")))
 
 
 # -- the open-loop controller --
