@@ -336,6 +336,30 @@ BAD_INPUTS = [
      ["--f1 20.0", "must exceed --f0 = 50.0 Hz"]),
     ("bode-bad-set", "args", ["bode", "--quiet", "--set", "plant.rated_flow=-1"],
      ["plant.rated_flow = -1.0", ">= 0 and <= 1 m^3/s"]),
+    # the keys of the reviewer's metrics, the entrained air, the user's law and the layout
+    # version: each refused naming itself and its range
+    ("chatter-frequency-zero", "set", ["simulation.chatter_frequency=0"],
+     ["simulation.chatter_frequency = 0.0", "> 0 Hz"]),
+    # the Nyquist frequency of the plant step: 1 / (2 x 1e-5 s) = 50 000 Hz
+    ("chatter-frequency-above-nyquist", "set", ["simulation.chatter_frequency=1e6"],
+     ["simulation.chatter_frequency = 1000000.0", "< 50000 Hz"]),
+    ("air-fraction-negative", "set", ["plant.air_fraction=-0.1"],
+     ["plant.air_fraction = -0.1", ">= 0 and <= 0.2"]),
+    ("air-fraction-foam", "set", ["plant.air_fraction=0.5"],
+     ["plant.air_fraction = 0.5", ">= 0 and <= 0.2"]),
+    ("polytropic-exponent-low", "set", ["plant.polytropic_exponent=0.5"],
+     ["plant.polytropic_exponent = 0.5", ">= 1 and <= 1.4"]),
+    ("air-with-floor-at-zero", "args", ["simulate", "--quiet", "--preset", "physical",
+                                        "--duration", "0.01", "--set", "plant.air_fraction=0.01"],
+     ["plant.min_pressure = 0.0", ">= 1000 Pa", "plant.air_fraction = 0.01"]),
+    ("user-law-path-malformed", "set", ["controller.kind=python", "controller.python.path=nope"],
+     ["controller.python.path = 'nope'", "package.module:Class"]),
+    ("user-law-continuous", "args", ["simulate", "--quiet", "--duration", "0.01",
+                                     "--controller", "examples.p_feedforward:PFeedForward",
+                                     "--set", "controller.sample_period=0"],
+     ["controller.sample_period = 0.0", "> 0 s"]),
+    ("schema-version-newer", "file", "schema_version = 9\n",
+     ["schema_version = 9", "an integer from 1 to 2"]),
 ]
 
 
