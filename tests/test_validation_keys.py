@@ -23,8 +23,13 @@ from hydroknee.scenario.keys import all_keys
 from hydroknee.scenario.toml_io import raw_data
 
 PACKAGE = Path(hydroknee.__file__).resolve().parent
-SOURCES = sorted([*(PACKAGE / "validation").glob("*.py"), *(PACKAGE / "analysis").glob("*.py")])
+# the checks, the rate analysis, and the laws' declarations (whose loop gains name the
+# keys the sampled-loop check reports on)
+SOURCES = sorted([*(PACKAGE / "validation").glob("*.py"), *(PACKAGE / "analysis").glob("*.py"),
+                  *(PACKAGE / "control").glob("*.py")])
 KEYS = set(all_keys())
+#: The sub-tables (``controller.pid``, ``controller.python``), which a message may name.
+TABLES = {k.rsplit(".", 1)[0] for k in KEYS if k.count(".") >= 2}
 # a dotted name whose first part is a scenario section, not itself part of a longer
 # dotted name (``hydroknee.validation.check`` is a module path, not a key)
 _KEY_LIKE = re.compile(r"(?<![\w.])(?:%s)\.[a-z0-9_]+(?:\.[a-z0-9_]+)*(?![\w.(])"
@@ -32,7 +37,7 @@ _KEY_LIKE = re.compile(r"(?<![\w.])(?:%s)\.[a-z0-9_]+(?:\.[a-z0-9_]+)*(?![\w.(])
 
 
 def _unknown(keys) -> list[str]:
-    return sorted({k for k in keys if k not in KEYS})
+    return sorted({k for k in keys if k not in KEYS and k not in TABLES})
 
 
 def _strings(path: Path) -> list[str]:
@@ -63,7 +68,7 @@ def test_the_source_scan_finds_the_keys_of_the_checks():
     found = {k for path in SOURCES for s in _strings(path) for k in _named_keys(s)}
     # keys spelt out in full in the checks' source (a sample)
     assert {"controller.sample_period", "simulation.dt", "initial.rod_position",
-            "controller.smc.switching_gain", "kinematics.d7"} <= found
+            "controller.smc.switching_gain", "kinematics.d7", "controller.pid.kp"} <= found
 
 
 @pytest.mark.parametrize("path", SOURCES, ids=lambda p: f"{p.parent.name}/{p.name}")

@@ -10,29 +10,33 @@ definition of each position.
 from __future__ import annotations
 
 # ---- parameter vector p -------------------------------------------------------------
+# The slots every run fills: plant, linkage, reference, disturbance, simulation, sampler,
+# sensor, valve, open-loop input, the controller's model of the plant, the constraint
+# bound kb and the barrier switch (which the simulator reads for its events and
+# metrics whatever the law), the reviewer's filter and the fluid.
 (M, C, AB, AS, BETA_E, VB, VS, KV, B_UP, B_LO, CLI, CLE, TAU,
  D5, D6, D7, Q_OFF, Q_MEAN, Q_AMP, Q_FREQ,
  DIST_SCALE, DIST_FREQ, FD_SIN, FD_COS, FD_RAND, FD_CONST, FE_SIN, FE_COS, FE_CONST,
- K1, K2, K3, KD, KB, RBF_V0, RBF_DV, RBF_INV_C2, RBF_DECAY, PHI, SIGMA, EPS, BETA1,
- OF, DOB, BLF, DAG,
+ KB, BLF,
  DT, X_MIN, X_MAX, L_MIN, L_MAX, SETTLE,
- SAMPLE_N, DELAY, E_DOB, W_A, W_B, HGO_F11, HGO_F12, HGO_F21, HGO_F22, HGO_G1, HGO_G2,
- T_S, POS_RES, POS_NOISE, P_NOISE, VEL_MODE,
+ SAMPLE_N, DELAY, T_S, POS_RES, POS_NOISE, P_NOISE, VEL_MODE,
  VALVE_MODEL, U_LIM, P_SUP, P_TANK, Q_RATED, INV_SQRT_DPN, DP_LAM, E_POS, E_NEG,
  SP_W, SP_Z, P_CLAMP, P_MIN, P_MAX, FRICTION, F_COULOMB, F_STRIBECK, V_STRIBECK, V_FRICTION,
  KV_CTRL, OPEN_LOOP, IN_KIND, IN_OFFSET, IN_AMP, IN_F0, IN_F1, IN_T0, IN_T1,
- CTRL_KIND, DBI, DBI_BAND, PID_KP, PID_KI, PID_KD, PID_FA, PID_KA, PID_AW,
- LADRC_WC, LADRC_KA, ESO_F11, ESO_F12, ESO_F21, ESO_F22, ESO_GV1, ESO_GV2, ESO_GY1,
- ESO_GY2, REF_KIND, REF_N, REF_T0, REF_PERIOD,
+ CTRL_KIND, DBI, DBI_BAND, REF_KIND, REF_N, REF_T0, REF_PERIOD,
  M_CTRL, BETA_CTRL, B_UP_CTRL, B_LO_CTRL,
- SMC_LAM, SMC_K, SMC_PHI, SMC_KA, SMC_AW,
- ESO_L1, ESO_L2) = range(130)
+ HP_B0, HP_A1, HP_A2, AIR_X0, AIR_N) = range(88)
+#: ``p[LAW0:LAW0 + LAW_WIDTH]``: the law's own slice. Each law module names its own
+#: slots from ``LAW0`` on (``hydroknee.control.pid.PID_KP`` is ``LAW0``) and its
+#: declaration says how many it uses (:attr:`hydroknee.control.declaration.Law.slots`);
+#: only one law runs in a run, so every law's slice starts here and no law's positions
+#: depend on which other laws exist. The registry checks that each fits.
+LAW0 = 88
+LAW_WIDTH = 32
+N_PARAMS = LAW0 + LAW_WIDTH
+
 #: ``p[HP_B0]``, ``p[HP_A1]``, ``p[HP_A2]``: the chatter metrics' high-pass filter at the
 #: plant step (:func:`hydroknee.sim.review.highpass_coefficients`).
-HP_B0, HP_A1, HP_A2 = 130, 131, 132
-#: ``p[AIR_X0]``, ``p[AIR_N]``: see below (:mod:`hydroknee.plant.fluid`).
-AIR_X0, AIR_N = 133, 134
-N_PARAMS = 135
 
 #: ``p[M_CTRL]``, ``p[BETA_CTRL]``, ``p[B_UP_CTRL]``, ``p[B_LO_CTRL]`` and ``p[KV_CTRL]``
 #: are the controller's model of the plant (``controller.mass``, ``bulk_modulus``,
@@ -43,19 +47,9 @@ N_PARAMS = 135
 #: (``plant.air_fraction``, ``plant.polytropic_exponent``); with air ``p[BETA_E]`` is the
 #: liquid's modulus, and ``p[AIR_X0] = 0`` is the constant modulus of (2).
 
-#: ``p[ESO_F11:ESO_GY2+1]``, ``p[ESO_L1]``, ``p[ESO_L2]``: the LADRC's observer in the
-#: form ``controller.ladrc.observer`` chose, as data
-#: (:func:`hydroknee.control.ladrc.eso_sample_constants`): the correction gains (zero in
-#: the prediction form) and the update after the command.
-
-#: ``p[CTRL_KIND]``: the law (``controller.kind``): the backstepping law of section 3,
-#: PID with feed-forward (:mod:`hydroknee.control.pid`), linear ADRC
-#: (:mod:`hydroknee.control.ladrc`), sliding mode with a boundary layer
-#: (:mod:`hydroknee.control.smc`), or a user's law written in Python
-#: (:mod:`hydroknee.control.python_law`: its command is computed outside the kernel).
-KIND_BACKSTEPPING, KIND_PID, KIND_LADRC, KIND_SMC, KIND_PYTHON = 0, 1, 2, 3, 4
-CONTROLLER_KINDS = {"backstepping": KIND_BACKSTEPPING, "pid": KIND_PID, "ladrc": KIND_LADRC,
-                    "smc": KIND_SMC, "python": KIND_PYTHON}
+#: ``p[CTRL_KIND]``: the law (``controller.kind``), by its declared code
+#: (:attr:`hydroknee.control.declaration.Law.code`; the kinds and codes are
+#: :data:`hydroknee.control.registry.CONTROLLER_KINDS`).
 
 #: A table reference's spline follows the parameters: ``p[N_PARAMS:]`` holds its
 #: ``p[REF_N] + 1`` breaks and ``4 p[REF_N]`` coefficients

@@ -285,8 +285,7 @@ class _ControllerKeys(_Record):
 
 #: The controller's record: the backstepping law's keys and switches above, then one
 #: sub-table ``[controller.<kind>]`` per law that declares a record of its own
-#: (:mod:`hydroknee.control.registry`: ``[controller.pid]``, ``[controller.ladrc]``,
-#: ``[controller.smc]``).
+#: (:data:`hydroknee.control.registry.LAWS`).
 ControllerParams = create_model(
     "ControllerParams", __base__=_ControllerKeys, __module__=__name__,
     **{kind: (x.record, x.record()) for kind, x in LAWS.items() if x.record is not None})
@@ -441,9 +440,9 @@ class Config(_Record):
         Parameters
         ----------
         name : str
-            One of :data:`ALL_CONTROLLERS`: the study's (``sf``, ``of``, ``sf-nodob``,
-            ``of-nodob``, ``sf-noblf``, ``of-noblf``), a baseline (``pid``, ``ladrc``,
-            ``smc``, ``sf-dbi``) or ``open-loop``; or a user's law by its import path,
+            One of :data:`ALL_CONTROLLERS` (the laws' named controllers, declared by
+            each law, :mod:`hydroknee.control.registry`) or ``open-loop``; or a user's
+            law by its import path,
             ``package.module:Class`` (a name with a colon: ``controller.kind =
             "python"``, ``controller.python.path``, its ``params`` kept).
 

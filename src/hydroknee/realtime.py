@@ -1,7 +1,7 @@
 """The controller as hardware runs it: a sampled-data law to call once per sample.
 
 :class:`Controller` wraps the same compiled functions the simulator runs
-(:func:`hydroknee.control.law.law_sample`, with the reference of
+(:func:`hydroknee.control.dispatch.law_sample`, with the reference of
 :func:`hydroknee.sim.closed_loop.reference_at`), not a second copy: driving the
 simulator's plant with :meth:`Controller.step` at the sample period reproduces
 :func:`hydroknee.simulate` bit for bit (``tests/test_realtime.py``). It is the object to
@@ -27,7 +27,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from ._jit import kernel
-from .control.law import law_sample
+from .control.dispatch import law_sample
 from .params import Config, with_controller
 from . import layout as L
 from .sim.closed_loop import reference_at
@@ -51,7 +51,7 @@ def step_kernel(t, x1, x2, Pb, Ps, X, S, p):
     """One sample of the law at time ``t`` [s] on the measurement ``x1`` [m], ``x2``
     [m/s] (read by state feedback with exact velocity only), ``Pb``, ``Ps`` [Pa]:
     ``(status, u [V], z1 [m])``, with the controller's states ``X`` and sampler state
-    ``S`` advanced by one period (:func:`hydroknee.control.law.law_sample`)."""
+    ``S`` advanced by one period (:func:`hydroknee.control.dispatch.law_sample`)."""
     x1d, dx1d, ddx1d = reference_at(t, p)
     st, u, z1 = law_sample(t, x1d, dx1d, ddx1d, x1, x2, Pb, Ps, X, S, p)
     if st == L.OK and not np.isfinite(u):
@@ -69,8 +69,8 @@ class Controller:
         which :meth:`step` will be called) and the configuration should pass
         :func:`hydroknee.validation.validate` (``Controller`` checks the period only).
     controller : str, optional
-        A named controller (``sf``, ``of``, ``sf-nodob``, ..., or a baseline: ``pid``,
-        ``ladrc``, ``smc``, ``sf-dbi``) whose switches replace the configuration's;
+        A named controller (:data:`hydroknee.control.registry.ALL_CONTROLLERS`) whose
+        switches replace the configuration's;
         default: the configuration's own switches.
 
     Notes

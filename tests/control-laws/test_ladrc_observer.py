@@ -15,6 +15,7 @@ import pytest
 from hydroknee import presets, simulate
 from hydroknee.control.ladrc import (eso_correct, eso_current_gains, eso_sample,
                                      eso_sample_constants, ladrc_law_sample)
+from hydroknee.control import ladrc
 from hydroknee.control.valve_inverse import command_velocity, velocity_command
 from hydroknee.params import with_controller
 from hydroknee.plant.valve import deadband
@@ -236,10 +237,10 @@ def test_the_current_form_is_the_default_and_the_prediction_form_an_option():
     T = base.controller.sample_period
     w = base.controller.ladrc.observer_bandwidth
     p = pack(base)
-    assert [p[L.ESO_L1], p[L.ESO_L2]] == list(eso_current_gains(w, T))
+    assert [p[ladrc.ESO_L1], p[ladrc.ESO_L2]] == list(eso_current_gains(w, T))
     q = pack(apply_overrides(base, {"controller.ladrc.observer": "prediction"}))
-    assert q[L.ESO_L1] == 0.0 and q[L.ESO_L2] == 0.0
-    assert q[L.ESO_GY1] != 0.0  # the prediction form reads y after the command
+    assert q[ladrc.ESO_L1] == 0.0 and q[ladrc.ESO_L2] == 0.0
+    assert q[ladrc.ESO_GY1] != 0.0  # the prediction form reads y after the command
 
 
 def test_a_bad_observer_form_is_refused_by_name():

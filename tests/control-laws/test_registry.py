@@ -26,7 +26,26 @@ def test_kind_choices_tables_and_codes_come_from_the_declarations():
             assert name not in ControllerParams.model_fields
         else:
             assert ControllerParams.model_fields[name].annotation is law.record
-    assert {k: x.code for k, x in registry.LAWS.items()} == L.CONTROLLER_KINDS
+    assert registry.CONTROLLER_KINDS == {"backstepping": 0, "pid": 1, "ladrc": 2, "smc": 3,
+                                         "python": 4}
+
+
+def test_every_module_with_a_declaration_is_a_law_and_nothing_else_is():
+    """The registry finds the laws by their modules: the modules of hydroknee.control
+    that end with a LAW, listed here by hand, each once."""
+    import importlib
+    import pkgutil
+
+    import hydroknee.control as control
+    declared = {}
+    for info in pkgutil.iter_modules(control.__path__):
+        module = importlib.import_module(f"hydroknee.control.{info.name}")
+        if isinstance(getattr(module, "LAW", None), Law):
+            declared[module.LAW.kind] = info.name
+    assert declared == {"backstepping": "law", "pid": "pid", "ladrc": "ladrc", "smc": "smc",
+                        "python": "python_law"}
+    assert {k: x.module for k, x in registry.LAWS.items()} == {
+        k: f"hydroknee.control.{m}" for k, m in declared.items()}
 
 
 def test_every_named_controller_runs_the_law_that_declares_it():
@@ -41,14 +60,15 @@ def test_every_named_controller_runs_the_law_that_declares_it():
                                          "smc")
 
 
-def test_the_laws_pack_disjoint_slots_that_complete_the_vector():
-    """Each law fills its own slots; with the shared ones every slot is written once
-    (pack asserts the count). A slot a law writes is read from its own record: doubling
-    the PID's kp moves p[PID_KP] alone."""
-    own = [set(law.pack(Config().controller, 1e-5)) for law in registry.LAWS.values()]
-    for i, a in enumerate(own):
-        for b in own[i + 1:]:
-            assert not a & b
+def test_each_law_packs_its_own_slice_and_nothing_past_it():
+    """Each law's slots are its slice from layout.LAW0, as many as it declares, each
+    filled by its pack (the shared slots are below LAW0). A slot a law writes is read
+    from its own record: doubling the PID's kp moves p[PID_KP] alone."""
+    from hydroknee.control import pid
+    for law in registry.LAWS.values():
+        own = set(law.pack(Config().controller, 1e-5))
+        assert own == set(range(L.LAW0, L.LAW0 + law.slots)), law.kind
+    assert pid.PID_KP == L.LAW0 and L.N_PARAMS == L.LAW0 + L.LAW_WIDTH
     cfg = with_controller(presets.get("physical-pid"), "pid")
     p = pack(cfg.model_copy(update={"simulation": cfg.simulation.model_copy(
         update={"dt": 1e-5})}))
@@ -56,8 +76,8 @@ def test_the_laws_pack_disjoint_slots_that_complete_the_vector():
         "pid": cfg.controller.pid.model_copy(update={"kp": 2 * cfg.controller.pid.kp})})})
     q = pack(doubled.model_copy(update={"simulation": doubled.simulation.model_copy(
         update={"dt": 1e-5})}))
-    assert np.flatnonzero(p != q).tolist() == [L.PID_KP]
-    assert q[L.PID_KP] == 2 * p[L.PID_KP]
+    assert np.flatnonzero(p != q).tolist() == [pid.PID_KP]
+    assert q[pid.PID_KP] == 2 * p[pid.PID_KP]
 
 
 def test_the_sliding_modes_loop_gain_is_lambda_plus_k_over_phi():
@@ -71,9 +91,47 @@ def test_the_sliding_modes_loop_gain_is_lambda_plus_k_over_phi():
 
 
 def test_a_declaration_names_a_style_for_each_controller_and_fair_ones_it_runs():
-    kw = dict(kind="x", code=9, summary="", module="m", record=None,
+    kw = dict(kind="x", code=9, slots=0, summary="", module="m", record=None,
               controllers={"x1": {"kind": "x"}}, pack=lambda c, T: {})
     with pytest.raises(ValueError, match="no style for"):
         Law(styles={}, **kw)
     with pytest.raises(ValueError, match="fair names"):
         Law(styles={"x1": Style("k", "x")}, fair=("x2",), **kw)
+
+
+def test_a_declaration_that_needs_more_slots_than_the_slice_holds_is_refused():
+    kw = dict(kind="x", code=9, summary="", module="m", record=None,
+              controllers={}, styles={}, pack=lambda c, T: {})
+    Law(slots=L.LAW_WIDTH, **kw)
+    with pytest.raises(ValueError, match=f"0 to {L.LAW_WIDTH}"):
+        Law(slots=L.LAW_WIDTH + 1, **kw)
+
+
+def test_a_pack_outside_its_declared_slots_is_refused():
+    """A law whose pack writes past the slots it declared would overwrite another
+    quantity: pack refuses it (the declaration of the PID is changed for this test)."""
+    import dataclasses
+    from unittest import mock
+    cfg = with_controller(presets.get("physical-pid"), "pid")
+    cfg = cfg.model_copy(update={"simulation": cfg.simulation.model_copy(update={"dt": 1e-5})})
+    narrow = dataclasses.replace(registry.LAWS["pid"], slots=5)
+    with mock.patch.dict(registry.LAWS, {"pid": narrow}):
+        with pytest.raises(RuntimeError, match="outside its 5"):
+            pack(cfg)
+
+
+@pytest.mark.parametrize("kind", ["smc", "ladrc"])
+def test_no_code_outside_a_laws_module_names_it(kind):
+    """Adding a law touches its module, its tests, its docs and the dispatch that
+    ``python tools/dispatch.py`` writes: no other source file of the package names it
+    (its tuned gains are data, src/hydroknee/data). The sliding mode's addition touched
+    11 source files before the laws declared themselves (CONTRIBUTING.md)."""
+    import re
+    from pathlib import Path
+
+    import hydroknee
+    root = Path(hydroknee.__file__).parent
+    word = re.compile(rf"\b{kind}\b")
+    naming = sorted(p.relative_to(root).as_posix() for p in root.rglob("*.py")
+                    if word.search(p.read_text()))
+    assert naming == ["control/dispatch.py", f"control/{kind}.py"]

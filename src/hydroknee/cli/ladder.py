@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import click
 
+from ..control.registry import ALL_CONTROLLERS
+
 from .common import (Command, InputError, Progress, check_output, force_option, html_option,
                      load_scenario, output_error, parse_set, quiet_option, scenario_option,
                      set_option)
@@ -22,7 +24,7 @@ from .common import (Command, InputError, Progress, check_output, force_option, 
                    "scenario's simulation.seed")
 @click.option("--controllers", "controllers_text", default=None,
               help="comma-separated controllers (default: the six of the study, which the "
-                   "claims need), e.g. sf,pid,ladrc,smc,sf-dbi")
+                   "claims need), of " + ", ".join(ALL_CONTROLLERS))
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
               help="output directory: report.md, metrics.json, table.csv, ladder.png/.pdf, "
                    "rungs/*.toml, scenario.toml, provenance.json")

@@ -8,12 +8,12 @@ parameters (:mod:`hydroknee.sim.packing`), validation's sampled-loop check
 (:mod:`hydroknee.validation.laws`), the fair search's box (:mod:`hydroknee.experiments.search.fair`)
 and the figures' styles (:mod:`hydroknee.experiments.plotting`).
 
-The compiled dispatch is the one if-chain of :func:`hydroknee.control.law.law_sample`
-on ``p[CTRL_KIND]`` (the law's :attr:`Law.code`): numba compiles a call through a
-branch on a constant into a direct call, and a function table would have to be a
-first-class function type, which numba calls indirectly and cannot inline. The
-parameter slots are the names of :mod:`hydroknee.layout`; a law's
-:attr:`Law.pack` fills its own.
+The compiled dispatch, :func:`hydroknee.control.dispatch.law_sample`, is an if-chain on
+``p[CTRL_KIND]`` (the law's :attr:`Law.code`) written from the declarations by
+``python tools/dispatch.py``: numba compiles a call through a branch on a constant into
+a direct call, and a function table would have to be a first-class function type, which
+numba calls indirectly and cannot inline. A law's own slots are its module's names from
+:data:`hydroknee.layout.LAW0` on; :attr:`Law.pack` fills them.
 """
 
 from __future__ import annotations
@@ -21,6 +21,8 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
+
+from ..layout import LAW_WIDTH
 
 
 @dataclass(frozen=True)
@@ -71,7 +73,12 @@ class Law:
     kind : str
         Its value of ``controller.kind``.
     code : int
-        Its value of ``p[CTRL_KIND]`` (:data:`hydroknee.layout.CONTROLLER_KINDS`).
+        Its value of ``p[CTRL_KIND]``, unique among the laws; the laws are listed in the
+        order of their codes (:data:`hydroknee.control.registry.CONTROLLER_KINDS`).
+    slots : int
+        How many slots of the parameter vector it uses, from
+        :data:`hydroknee.layout.LAW0` on (its module names them); at most
+        :data:`hydroknee.layout.LAW_WIDTH`.
     summary : str
         One line for the key table and ``controller.kind``'s description.
     module : str
@@ -87,10 +94,16 @@ class Law:
         Name -> :class:`Style` for each of :attr:`controllers`.
     pack : callable
         ``pack(controller, T) -> {slot: value}``: its own entries of the parameter
-        vector, from the ``[controller]`` record and the sample period ``T`` [s] (0 under
+        vector (slots ``LAW0`` to ``LAW0 + slots - 1``), from the ``[controller]`` record and the sample period ``T`` [s] (0 under
         continuous control).
     sample : callable
-        Its compiled sample function, called by :func:`hydroknee.control.law.law_sample`.
+        Its compiled sample function, called by the compiled dispatch
+        :func:`hydroknee.control.dispatch.law_sample` with the arguments its parameter
+        names ask for, among ``t, x1d, dx1d, ddx1d, x1m, x2m, Pbm, Psm, X, S, p``.
+    barrier : bool
+        Whether it has the barrier Lyapunov function: ``controller.barrier`` then sets
+        the shared switch :data:`hydroknee.layout.BLF`, and the run stops at
+        ``|z1| >= kb``.
     sampled_only : bool
         Whether it runs only under sampled-data control (``controller.sample_period > 0``).
     loop_gain : LoopGain or None
@@ -106,6 +119,7 @@ class Law:
 
     kind: str
     code: int
+    slots: int
     summary: str
     module: str
     record: type | None
@@ -114,12 +128,16 @@ class Law:
     pack: Callable[[Any, float], Mapping[int, float]]
     sample: Callable | None = None
     sampled_only: bool = True
+    barrier: bool = False
     loop_gain: LoopGain | None = None
     search_box: Mapping[str, tuple[float, float]] | None = None
     search_start: Mapping[str, float] | None = None
     fair: tuple[str, ...] = field(default=())
 
     def __post_init__(self):
+        if not 0 <= self.slots <= LAW_WIDTH:
+            raise ValueError(f"law {self.kind!r}: {self.slots} slots, the law's slice holds "
+                             f"0 to {LAW_WIDTH} (hydroknee.layout.LAW_WIDTH)")
         missing = set(self.controllers) - set(self.styles)
         if missing:
             raise ValueError(f"law {self.kind!r}: no style for {sorted(missing)}")

@@ -57,6 +57,12 @@ from .declaration import Law, LoopGain, Style
 from .pid import record_sample
 from .valve_inverse import baseline_command, command_velocity
 
+#: The LADRC's slots of the parameter vector: its own slice from
+#: :data:`hydroknee.layout.LAW0`, filled by its declaration's ``pack``.
+(LADRC_WC, LADRC_KA, ESO_F11, ESO_F12, ESO_F21, ESO_F22, ESO_GV1, ESO_GV2, ESO_GY1,
+ ESO_GY2, ESO_L1, ESO_L2) = range(
+    L.LAW0, L.LAW0 + 12)
+
 #: The ESO's sampled forms (``controller.ladrc.observer``).
 OBSERVER_FORMS = ("current", "prediction")
 
@@ -177,9 +183,9 @@ def ladrc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
     if S[L.S_COUNT] == 0.0:
         X[L.C0] = x1m
         X[L.C1] = 0.0
-    z1, z2 = eso_correct(X[L.C0], X[L.C1], x1m, p[L.ESO_L1], p[L.ESO_L2])
+    z1, z2 = eso_correct(X[L.C0], X[L.C1], x1m, p[ESO_L1], p[ESO_L2])
     kv = p[L.KV_CTRL]
-    v = dx1d + p[L.LADRC_KA] * ddx1d + p[L.LADRC_WC] * (x1d - z1) - z2
+    v = dx1d + p[LADRC_KA] * ddx1d + p[LADRC_WC] * (x1d - z1) - z2
     u = baseline_command(v, p)  # (3), (4) inverted
     dbi = p[L.DBI] != 0.0
     lim = p[L.U_LIM]
@@ -188,9 +194,9 @@ def ladrc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
         if dbi:
             u_open = deadband(u_open, p[L.B_UP_CTRL], p[L.B_LO_CTRL])  # (4)
         v = command_velocity(u_open, kv, p[L.AB], p[L.AS])
-    z1n, z2n = eso_sample(z1, z2, v, x1m, p[L.ESO_F11], p[L.ESO_F12], p[L.ESO_F21],
-                          p[L.ESO_F22], p[L.ESO_GV1], p[L.ESO_GV2], p[L.ESO_GY1],
-                          p[L.ESO_GY2])
+    z1n, z2n = eso_sample(z1, z2, v, x1m, p[ESO_F11], p[ESO_F12], p[ESO_F21],
+                          p[ESO_F22], p[ESO_GV1], p[ESO_GV2], p[ESO_GY1],
+                          p[ESO_GY2])
     X[L.C0] = z1n
     X[L.C1] = z2n
     record_sample(S, x1m, u, v + z2)  # the ESO's velocity estimate
@@ -228,15 +234,15 @@ def _pack(controller, T: float) -> dict[int, float]:
         F, G, Lc = eso_sample_constants(lad.observer_bandwidth, T, lad.observer)
     else:
         F, G, Lc = np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2)
-    return {L.LADRC_WC: lad.controller_bandwidth, L.LADRC_KA: lad.acceleration_feedforward,
-            L.ESO_F11: F[0, 0], L.ESO_F12: F[0, 1], L.ESO_F21: F[1, 0], L.ESO_F22: F[1, 1],
-            L.ESO_GV1: G[0, 0], L.ESO_GV2: G[1, 0], L.ESO_GY1: G[0, 1], L.ESO_GY2: G[1, 1],
-            L.ESO_L1: Lc[0], L.ESO_L2: Lc[1]}
+    return {LADRC_WC: lad.controller_bandwidth, LADRC_KA: lad.acceleration_feedforward,
+            ESO_F11: F[0, 0], ESO_F12: F[0, 1], ESO_F21: F[1, 0], ESO_F22: F[1, 1],
+            ESO_GV1: G[0, 0], ESO_GV2: G[1, 0], ESO_GY1: G[0, 1], ESO_GY2: G[1, 1],
+            ESO_L1: Lc[0], ESO_L2: Lc[1]}
 
 
 #: The LADRC's declaration (:mod:`hydroknee.control.registry`).
 LAW = Law(
-    kind="ladrc", code=L.KIND_LADRC, summary="linear ADRC (control.ladrc)",
+    kind="ladrc", code=2, slots=12, summary="linear ADRC (control.ladrc)",
     module=__name__, record=LadrcParams,
     controllers={"ladrc": dict(kind="ladrc", output_feedback=False,
                                disturbance_observer=False, barrier=False)},

@@ -6,7 +6,7 @@ own state in, command and its state update out.
 - :func:`law_rates`: continuous control, the rates of the controller's states (27),
   (38), (51), integrated with the plant by RK4 at every stage (the ``solve_ivp``
   cross-check's form).
-- :func:`law_sample`: sampled-data control, one evaluation per sample period ``T``
+- :func:`backstepping_law_sample`: sampled-data control, one evaluation per sample period ``T``
   and the exact update of the controller's states over the period with the
   measurements frozen (zero-order hold): the disturbance observer (27) by
   :func:`~hydroknee.control.disturbance_observer.dob_sample`, the high-gain observer
@@ -17,7 +17,8 @@ own state in, command and its state update out.
 
 The simulator (:mod:`hydroknee.sim.closed_loop`), the real-time object
 (:class:`hydroknee.realtime.Controller`) and python-control's system
-(:mod:`hydroknee.interop.python_control`) call these functions; there is no second copy.
+(:mod:`hydroknee.interop.python_control`) call these functions (the sampled one through
+:func:`hydroknee.control.dispatch.law_sample`); there is no second copy.
 """
 
 from __future__ import annotations
@@ -32,13 +33,14 @@ from .. import layout as L
 from .backstepping import control_voltage, virtual_laws
 from .declaration import Law, Style
 from .disturbance_observer import dob_rate, dob_sample, dob_sample_constant
-from .ladrc import ladrc_law_sample
-from .open_loop import open_loop_command
-from .pid import pid_law_sample
-from .python_law import python_law_sample
 from .rbf import rbf_constants, rbf_sample_constants, rbf_update
-from .smc import smc_law_sample
 from .valve_inverse import model_deadband_inverse
+
+#: The backstepping law's slots of the parameter vector: its own slice from
+#: :data:`hydroknee.layout.LAW0`, filled by its declaration's ``pack``.
+(K1, K2, K3, KD, RBF_V0, RBF_DV, RBF_INV_C2, RBF_DECAY, PHI, SIGMA, EPS, BETA1, OF,
+ DOB, DAG, E_DOB, W_A, W_B, HGO_F11, HGO_F12, HGO_F21, HGO_F22, HGO_G1, HGO_G2) = range(
+    L.LAW0, L.LAW0 + 24)
 
 
 @kernel
@@ -73,16 +75,16 @@ def control_law(x1, x2c, x3, x1d, dx1d, X, p, W_target, a_w, b_w):
     c = p[L.C]
     use_barrier = p[L.BLF] != 0.0
     z1, dz1, alpha1, z2, D_hat, alpha2 = virtual_laws(
-        x1, x2c, x1d, dx1d, X[L.ZHAT], m, c, p[L.K1], p[L.K2], p[L.KD], p[L.KB],
-        p[L.DOB] != 0.0, use_barrier)
+        x1, x2c, x1d, dx1d, X[L.ZHAT], m, c, p[K1], p[K2], p[KD], p[L.KB],
+        p[DOB] != 0.0, use_barrier)
     if use_barrier and abs(z1) >= p[L.KB]:
         return L.BARRIER, 0.0, z1, z2, D_hat
     z3 = x3 - alpha2  # (15)
     W_Pi = rbf_update(x1, x2c, z1, dz1, alpha1, alpha2, X, W_target, L.W0,
-                      X.shape[0] - L.W0, p[L.RBF_V0], p[L.RBF_DV], p[L.RBF_INV_C2],
-                      p[L.RBF_DECAY], z3, a_w, b_w)  # Lemma 3, (38)
-    u = control_voltage(x1, x2c, z3, W_Pi, p[L.K3], m, p[L.AB], p[L.AS], p[L.VB], p[L.VS],
-                        p[L.BETA_CTRL], p[L.KV_CTRL], p[L.TAU], p[L.DAG] != 0.0)  # (37)
+                      X.shape[0] - L.W0, p[RBF_V0], p[RBF_DV], p[RBF_INV_C2],
+                      p[RBF_DECAY], z3, a_w, b_w)  # Lemma 3, (38)
+    u = control_voltage(x1, x2c, z3, W_Pi, p[K3], m, p[L.AB], p[L.AS], p[L.VB], p[L.VS],
+                        p[L.BETA_CTRL], p[L.KV_CTRL], p[L.TAU], p[DAG] != 0.0)  # (37)
     return L.OK, u, z1, z2, D_hat
 
 
@@ -100,24 +102,24 @@ def law_rates(X, x1d, dx1d, p, dX):
         ``(status, u, z1, x2c, D_hat)`` as :func:`control_law`, with the velocity the
         law used.
     """
-    output_feedback = p[L.OF] != 0.0
+    output_feedback = p[OF] != 0.0
     x1 = X[L.XP]
-    x2c = hgo_velocity(X[L.W2], p[L.EPS]) if output_feedback else X[L.VP]  # (51)
+    x2c = hgo_velocity(X[L.W2], p[EPS]) if output_feedback else X[L.VP]  # (51)
     Pb = chamber_pressure(X[L.PB], p[L.P_CLAMP], p[L.P_MIN], p[L.P_MAX])
     Ps = chamber_pressure(X[L.PS], p[L.P_CLAMP], p[L.P_MIN], p[L.P_MAX])
     x3 = load_acceleration(Pb, Ps, p[L.AB], p[L.AS], p[L.M_CTRL])  # (5)
     st, u, z1, z2, D_hat = control_law(x1, x2c, x3, x1d, dx1d, X, p, dX,
-                                       -p[L.PHI] * p[L.SIGMA], p[L.PHI])
+                                       -p[PHI] * p[SIGMA], p[PHI])
     if st != L.OK:
         return st, u, z1, x2c, D_hat
     u = model_deadband_inverse(u, p)  # (4) inverted (sf-dbi)
     dX[L.C0] = 0.0  # the baselines' states (sampled-data only)
     dX[L.C1] = 0.0
     dX[L.C2] = 0.0
-    dX[L.ZHAT] = dob_rate(x3, x2c, D_hat, p[L.C] / p[L.M_CTRL], p[L.KD]) if p[L.DOB] != 0.0 \
+    dX[L.ZHAT] = dob_rate(x3, x2c, D_hat, p[L.C] / p[L.M_CTRL], p[KD]) if p[DOB] != 0.0 \
         else 0.0  # (27)
     if output_feedback:
-        dw1, dw2 = hgo_rates(X[L.W1], X[L.W2], x1, p[L.EPS], p[L.BETA1])  # (51)
+        dw1, dw2 = hgo_rates(X[L.W1], X[L.W2], x1, p[EPS], p[BETA1])  # (51)
         dX[L.W1] = dw1
         dX[L.W2] = dw2
     else:
@@ -127,20 +129,12 @@ def law_rates(X, x1d, dx1d, p, dX):
 
 
 @kernel
-def law_sample(t, x1d, dx1d, ddx1d, x1m, x2m, Pbm, Psm, X, S, p):
+def backstepping_law_sample(t, x1d, dx1d, ddx1d, x1m, x2m, Pbm, Psm, X, S, p):
     """Sampled-data control: one sample of the law at the measurement, and the exact
-    update of the controller's states over the sample period ``p[T_S]``.
-
-    The open-loop controller (``p[OPEN_LOOP]``) takes the same place: its command is the
-    ``[input]`` signal at ``t`` (:func:`~hydroknee.control.open_loop.open_loop_command`)
-    and it has no states to advance. So do the baselines chosen by ``p[CTRL_KIND]``:
-    the PID (:func:`~hydroknee.control.pid.pid_law_sample`), the LADRC
-    (:func:`~hydroknee.control.ladrc.ladrc_law_sample`) and the sliding mode
-    (:func:`~hydroknee.control.smc.smc_law_sample`), whose states are
-    ``X[C0:C2+1]``, and a user's Python law
-    (:func:`~hydroknee.control.python_law.python_law_sample`: the command it returned
-    outside the kernel). With ``p[DBI]`` the backstepping law's command passes through the
-    deadband inverse (``sf-dbi``).
+    update of the controller's states over the sample period ``p[T_S]``. With ``p[DBI]``
+    the command passes through the deadband inverse (``sf-dbi``). The compiled dispatch
+    (:func:`hydroknee.control.dispatch.law_sample`) calls it for
+    ``controller.kind = "backstepping"``.
 
     Parameters
     ----------
@@ -168,42 +162,25 @@ def law_sample(t, x1d, dx1d, ddx1d, x1m, x2m, Pbm, Psm, X, S, p):
         ``(status, u [V], z1 [m])``; status ``BARRIER`` when ``|z1| >= kb`` under the
         barrier law (the states are then left as they were).
     """
-    if p[L.OPEN_LOOP] != 0.0:
-        u = open_loop_command(t, p)
-        S[L.S_X1M] = x1m
-        S[L.S_UCMD] = u
-        S[L.S_X2C] = x2m
-        S[L.S_DHAT] = 0.0
-        S[L.S_COUNT] += 1.0
-        return L.OK, u, x1m - x1d
-    kind = p[L.CTRL_KIND]
-    if kind == L.KIND_PID:
-        return pid_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p)
-    if kind == L.KIND_LADRC:
-        return ladrc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p)
-    if kind == L.KIND_SMC:
-        return smc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p)
-    if kind == L.KIND_PYTHON:
-        return python_law_sample(t, x1d, x1m, x2m, S, p)
     T = p[L.T_S]
-    use_hgo = p[L.OF] != 0.0 or p[L.VEL_MODE] == L.VEL_OBSERVER
+    use_hgo = p[OF] != 0.0 or p[L.VEL_MODE] == L.VEL_OBSERVER
     if use_hgo:
-        x2c = hgo_velocity(X[L.W2], p[L.EPS])  # (51)
+        x2c = hgo_velocity(X[L.W2], p[EPS])  # (51)
     elif p[L.VEL_MODE] == L.VEL_DIFFERENCE:
         x2c = difference_velocity(x1m, S[L.S_X1M], S[L.S_COUNT], T)
     else:
         x2c = x2m
     x3 = load_acceleration(Pbm, Psm, p[L.AB], p[L.AS], p[L.M_CTRL])  # (5)
     Z_hat = X[L.ZHAT]
-    st, u, z1, z2, D_hat = control_law(x1m, x2c, x3, x1d, dx1d, X, p, X, p[L.W_A], p[L.W_B])
+    st, u, z1, z2, D_hat = control_law(x1m, x2c, x3, x1d, dx1d, X, p, X, p[W_A], p[W_B])
     if st != L.OK:
         return st, u, z1
     u = model_deadband_inverse(u, p)  # (4) inverted (sf-dbi)
-    if p[L.DOB] != 0.0:
-        X[L.ZHAT] = dob_sample(Z_hat, x3, x2c, z2, p[L.C] / p[L.M_CTRL], p[L.KD], p[L.E_DOB])
+    if p[DOB] != 0.0:
+        X[L.ZHAT] = dob_sample(Z_hat, x3, x2c, z2, p[L.C] / p[L.M_CTRL], p[KD], p[E_DOB])
     if use_hgo:
-        w1, w2 = hgo_sample(X[L.W1], X[L.W2], x1m, p[L.HGO_F11], p[L.HGO_F12], p[L.HGO_F21],
-                            p[L.HGO_F22], p[L.HGO_G1], p[L.HGO_G2])
+        w1, w2 = hgo_sample(X[L.W1], X[L.W2], x1m, p[HGO_F11], p[HGO_F12], p[HGO_F21],
+                            p[HGO_F22], p[HGO_G1], p[HGO_G2])
         X[L.W1] = w1
         X[L.W2] = w2
     S[L.S_X1M] = x1m
@@ -216,8 +193,8 @@ def law_sample(t, x1d, dx1d, ddx1d, x1m, x2m, Pbm, Psm, X, S, p):
 
 def _pack(controller, T: float) -> dict[int, float]:
     """The backstepping law's slots of the parameter vector: its gains, the network's
-    constants, its switches (off for another law and for the open-loop controller, which
-    have no barrier, observers or network) and, under sampled-data control (``T > 0``
+    constants, its observers' switches (off for the open-loop controller, which has no
+    observers or network; the barrier's switch is shared, :data:`hydroknee.layout.BLF`) and, under sampled-data control (``T > 0``
     [s]), the exact one-sample updates of (27), (38) and (51)."""
     ct = controller
     v0, dv, inv_c2, decay = rbf_constants(ct.rbf_nodes, ct.rbf_center_min, ct.rbf_center_max,
@@ -228,17 +205,16 @@ def _pack(controller, T: float) -> dict[int, float]:
         F, G = hgo_sample_matrices(ct.observer_epsilon, ct.observer_beta1, T)
     else:  # continuous control: the rates of (27), (38), (51) are used instead
         e_dob, w_a, w_b, F, G = 0.0, 0.0, 0.0, np.zeros((2, 2)), np.zeros(2)
-    on = not ct.open_loop and ct.kind == "backstepping"
+    on = not ct.open_loop
     return {
-        L.K1: ct.k1, L.K2: ct.k2, L.K3: ct.k3, L.KD: ct.kd, L.KB: ct.kb,
-        L.RBF_V0: v0, L.RBF_DV: dv, L.RBF_INV_C2: inv_c2, L.RBF_DECAY: decay,
-        L.PHI: ct.adaptation_gain, L.SIGMA: ct.sigma,
-        L.EPS: ct.observer_epsilon, L.BETA1: ct.observer_beta1,
-        L.OF: ct.output_feedback and on, L.DOB: ct.disturbance_observer and on,
-        L.BLF: ct.barrier and on,
-        L.E_DOB: e_dob, L.W_A: w_a, L.W_B: w_b,
-        L.HGO_F11: F[0, 0], L.HGO_F12: F[0, 1], L.HGO_F21: F[1, 0], L.HGO_F22: F[1, 1],
-        L.HGO_G1: G[0], L.HGO_G2: G[1],
+        K1: ct.k1, K2: ct.k2, K3: ct.k3, KD: ct.kd, DAG: ct.direction_aware_gain,
+        RBF_V0: v0, RBF_DV: dv, RBF_INV_C2: inv_c2, RBF_DECAY: decay,
+        PHI: ct.adaptation_gain, SIGMA: ct.sigma,
+        EPS: ct.observer_epsilon, BETA1: ct.observer_beta1,
+        OF: ct.output_feedback and on, DOB: ct.disturbance_observer and on,
+        E_DOB: e_dob, W_A: w_a, W_B: w_b,
+        HGO_F11: F[0, 0], HGO_F12: F[0, 1], HGO_F21: F[1, 0], HGO_F22: F[1, 1],
+        HGO_G1: G[0], HGO_G2: G[1],
     }
 
 
@@ -258,7 +234,7 @@ STUDY_CONTROLLERS: dict[str, dict[str, bool]] = {
 #: own (:mod:`hydroknee.experiments.search.retune`); its sampled-loop checks are
 #: validation's stability conditions of the paper (:mod:`hydroknee.validation.laws`).
 LAW = Law(
-    kind="backstepping", code=L.KIND_BACKSTEPPING,
+    kind="backstepping", code=0, slots=24, barrier=True,
     summary="the backstepping law of section 3 (with the switches above)",
     module=__name__, record=None,
     controllers={
@@ -276,6 +252,6 @@ LAW = Law(
         "of-noblf": Style("tab:brown", "OF without BLF", "--"),
         "sf-dbi": Style("tab:cyan", "SF with deadband inverse", ":"),
     },
-    pack=_pack, sample=law_sample, sampled_only=False,
+    pack=_pack, sample=backstepping_law_sample, sampled_only=False,
     fair=("sf", "of", "sf-noblf", "sf-dbi"),
 )

@@ -65,7 +65,30 @@ def open_loop_command(t, p):
                          p[L.IN_F1], p[L.IN_T0], p[L.IN_T1])
 
 
-__all__ = ["input_command", "open_loop_command"]
+@kernel
+def open_loop_sample(t, x1d, x1m, x2m, S, p):
+    """One sample of the open-loop controller: the ``[input]`` signal at ``t`` [s]
+    (:func:`open_loop_command`), no states to advance, and the sampler's bookkeeping
+    (``S_X1M``, ``S_UCMD``, ``S_X2C``: the plant's velocity ``x2m``, ``S_DHAT = 0``,
+    ``S_COUNT``). The compiled dispatch
+    (:func:`hydroknee.control.dispatch.law_sample`) calls it whatever the law when
+    ``controller.open_loop`` is set.
+
+    Returns
+    -------
+    tuple
+        ``(OK, u [V], z1 [m])`` with ``z1 = x1m - x1d``.
+    """
+    u = open_loop_command(t, p)
+    S[L.S_X1M] = x1m
+    S[L.S_UCMD] = u
+    S[L.S_X2C] = x2m
+    S[L.S_DHAT] = 0.0
+    S[L.S_COUNT] += 1.0
+    return L.OK, u, x1m - x1d
+
+
+__all__ = ["input_command", "open_loop_command", "open_loop_sample"]
 
 
 #: The open-loop controller, named as the laws' controllers are: the valve command is

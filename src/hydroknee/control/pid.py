@@ -25,6 +25,11 @@ from ..fields import Record
 from .declaration import Law, LoopGain, Style
 from .valve_inverse import baseline_command
 
+#: The PID's slots of the parameter vector: its own slice from
+#: :data:`hydroknee.layout.LAW0`, filled by its declaration's ``pack``.
+(PID_KP, PID_KI, PID_KD, PID_FA, PID_KA, PID_AW) = range(
+    L.LAW0, L.LAW0 + 6)
+
 
 def derivative_filter_coefficient(time_constant: float, T: float) -> float:
     """``a = exp(-T / time_constant)``: the filter ``tau dD/dt = r - D`` with its input
@@ -108,11 +113,11 @@ def pid_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
     T = p[L.T_S]
     e = x1d - x1m
     started = S[L.S_COUNT] > 0.0
-    v_pid, D_new = pid_sample(e, X[L.C0], X[L.C1], X[L.C2], started, p[L.PID_KP],
-                              p[L.PID_KI], p[L.PID_KD], p[L.PID_FA], T)
-    v = dx1d + p[L.PID_KA] * ddx1d + v_pid
+    v_pid, D_new = pid_sample(e, X[L.C0], X[L.C1], X[L.C2], started, p[PID_KP],
+                              p[PID_KI], p[PID_KD], p[PID_FA], T)
+    v = dx1d + p[PID_KA] * ddx1d + v_pid
     u = baseline_command(v, p)  # (3), (4) inverted
-    hold = windup_hold(e, u, p[L.U_LIM], p[L.PID_AW] != 0.0)
+    hold = windup_hold(e, u, p[L.U_LIM], p[PID_AW] != 0.0)
     X[L.C0] = integrator_sample(X[L.C0], e, T, hold)
     X[L.C1] = D_new
     X[L.C2] = e
@@ -146,14 +151,14 @@ class PidParams(Record):
 def _pack(controller, T: float) -> dict[int, float]:
     """The PID's slots of the parameter vector (``T``: the sample period [s])."""
     pid = controller.pid
-    return {L.PID_KP: pid.kp, L.PID_KI: pid.ki, L.PID_KD: pid.kd,
-            L.PID_FA: derivative_filter_coefficient(pid.derivative_filter, T) if T > 0 else 0.0,
-            L.PID_KA: pid.acceleration_feedforward, L.PID_AW: pid.anti_windup}
+    return {PID_KP: pid.kp, PID_KI: pid.ki, PID_KD: pid.kd,
+            PID_FA: derivative_filter_coefficient(pid.derivative_filter, T) if T > 0 else 0.0,
+            PID_KA: pid.acceleration_feedforward, PID_AW: pid.anti_windup}
 
 
 #: The PID's declaration (:mod:`hydroknee.control.registry`).
 LAW = Law(
-    kind="pid", code=L.KIND_PID, summary="PID with feed-forward (control.pid)",
+    kind="pid", code=1, slots=6, summary="PID with feed-forward (control.pid)",
     module=__name__, record=PidParams,
     controllers={"pid": dict(kind="pid", output_feedback=False, disturbance_observer=False,
                              barrier=False)},

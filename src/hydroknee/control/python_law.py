@@ -102,7 +102,7 @@ USER_LAW: dict[str, object] = dict(kind="python", output_feedback=False,
 #: The declaration of user laws (:mod:`hydroknee.control.registry`): no named
 #: controllers (a user's law is named by its import path), sampled-data only.
 LAW = Law(
-    kind="python", code=L.KIND_PYTHON,
+    kind="python", code=4, slots=0,
     summary="a law written in Python, named by [controller.python] path",
     module=__name__, record=PythonLawParams, controllers={}, styles={},
     pack=_pack, sample=python_law_sample, sampled_only=True,

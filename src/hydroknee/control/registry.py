@@ -2,29 +2,55 @@
 (:class:`~hydroknee.control.declaration.Law`), collected here.
 
 Everything that needs to know the laws reads this module: ``controller.kind``'s choices
-and the ``[controller.<law>]`` tables (:mod:`hydroknee.params`), the named controllers,
-the parameter vector's packing (:mod:`hydroknee.sim.packing`), validation's sampled-loop
-check, the fair search's boxes, and the figures' styles. Adding a law is its module
-(ending with its ``LAW``), one line in :data:`LAWS` below, its slots in
-:mod:`hydroknee.layout` and its branch in
-:func:`hydroknee.control.law.law_sample` (the compiled dispatch; see
-:mod:`hydroknee.control.declaration` for why it is an if-chain).
+and codes and the ``[controller.<law>]`` tables (:mod:`hydroknee.params`), the named
+controllers, the parameter vector's packing (:mod:`hydroknee.sim.packing`), validation's
+sampled-loop check, the fair search's boxes, the figures' styles, and the compiled
+dispatch (:mod:`hydroknee.control.dispatch`, written from here by
+``python tools/dispatch.py``). A law is found by its module: every module of
+:mod:`hydroknee.control` that defines ``LAW`` is one, listed in the order of the laws'
+codes. Adding a law is its module, its test and a run of that script.
 """
 
 from __future__ import annotations
 
-from . import ladrc, law, open_loop, pid, python_law, smc
-from .. import layout as L
+import importlib
+import pkgutil
+
+from . import law, open_loop, python_law
 from .declaration import Law, Style
 
-#: Every law, by its ``controller.kind``, in the order they are listed everywhere.
-LAWS: dict[str, Law] = {x.kind: x for x in (law.LAW, pid.LAW, ladrc.LAW, smc.LAW,
-                                              python_law.LAW)}
+#: The modules of the package that are not laws (the dispatch is written from the laws,
+#: so it cannot be read to find them).
+_NOT_LAWS = frozenset({"declaration", "dispatch", "registry"})
 
-if {k: x.code for k, x in LAWS.items()} != L.CONTROLLER_KINDS:
-    raise ImportError("the laws' codes differ from hydroknee.layout.CONTROLLER_KINDS")
 
-#: The six controllers of the paper's study (the backstepping law's switch sets).
+def _declared_laws() -> list[Law]:
+    """Every module's ``LAW``, in the order of their codes; codes are unique."""
+    laws = []
+    for info in pkgutil.iter_modules(importlib.import_module(__package__).__path__):
+        if info.name in _NOT_LAWS:
+            continue
+        found = getattr(importlib.import_module(f"{__package__}.{info.name}"), "LAW", None)
+        if isinstance(found, Law):
+            laws.append(found)
+    laws.sort(key=lambda x: x.code)
+    codes = [x.code for x in laws]
+    if len(set(codes)) != len(codes) or len({x.kind for x in laws}) != len(laws):
+        raise ImportError("two laws declare one code or kind: "
+                          + ", ".join(f"{x.kind}={x.code}" for x in laws))
+    if codes[:1] != [0]:
+        raise ImportError("no law declares code 0, the law a zero parameter vector selects")
+    return laws
+
+
+#: Every law, by its ``controller.kind``, in the order of their codes.
+LAWS: dict[str, Law] = {x.kind: x for x in _declared_laws()}
+
+#: ``controller.kind`` -> the law's value of ``p[CTRL_KIND]``.
+CONTROLLER_KINDS: dict[str, int] = {k: x.code for k, x in LAWS.items()}
+
+#: The six controllers of the paper's study (the backstepping law's switch sets, which
+#: the study's figures and claims name).
 STUDY_CONTROLLERS: dict[str, dict[str, bool]] = law.STUDY_CONTROLLERS
 
 #: Every named feedback controller, name -> its ``controller.*`` switches (``kind``
@@ -92,5 +118,5 @@ def user_law_overrides(path: str) -> dict[str, object]:
             **{f"controller.{k}": v for k, v in python_law.USER_LAW.items()}}
 
 
-__all__ = ["is_import_path", "import_path_ok", "user_law_overrides", "LAWS", "STUDY_CONTROLLERS", "FEEDBACK_CONTROLLERS", "BASELINES",
+__all__ = ["CONTROLLER_KINDS", "is_import_path", "import_path_ok", "user_law_overrides", "LAWS", "STUDY_CONTROLLERS", "FEEDBACK_CONTROLLERS", "BASELINES",
            "ALL_CONTROLLERS", "STYLES", "FAIR_CONTROLLERS", "law_of", "sampled_laws"]

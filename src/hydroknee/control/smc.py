@@ -42,6 +42,11 @@ from .declaration import Law, LoopGain, Style
 from .pid import integrator_sample, record_sample, windup_hold
 from .valve_inverse import baseline_command
 
+#: The sliding mode's slots of the parameter vector: its own slice from
+#: :data:`hydroknee.layout.LAW0`, filled by its declaration's ``pack``.
+(SMC_LAM, SMC_K, SMC_PHI, SMC_KA, SMC_AW) = range(
+    L.LAW0, L.LAW0 + 5)
+
 
 @kernel
 def saturation(y):
@@ -106,10 +111,10 @@ def smc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
     T = p[L.T_S]
     e = x1d - x1m
     I = X[L.C0]
-    v, s, I_free = smc_sample(e, I, dx1d, ddx1d, p[L.SMC_KA],
-                              p[L.SMC_LAM], p[L.SMC_K], p[L.SMC_PHI], T, False)
+    v, s, I_free = smc_sample(e, I, dx1d, ddx1d, p[SMC_KA],
+                              p[SMC_LAM], p[SMC_K], p[SMC_PHI], T, False)
     u = baseline_command(v, p)  # (3), (4) inverted
-    hold = windup_hold(e, u, p[L.U_LIM], p[L.SMC_AW] != 0.0)
+    hold = windup_hold(e, u, p[L.U_LIM], p[SMC_AW] != 0.0)
     X[L.C0] = I if hold else I_free
     record_sample(S, x1m, u, v)  # the velocity the demand implies
     return L.OK, u, -e
@@ -141,16 +146,16 @@ class SmcParams(Record):
 def _pack(controller, T: float) -> dict[int, float]:
     """The sliding mode's slots of the parameter vector."""
     sm = controller.smc
-    return {L.SMC_LAM: sm.surface_bandwidth, L.SMC_K: sm.switching_gain,
-            L.SMC_PHI: sm.boundary_layer, L.SMC_KA: sm.acceleration_feedforward,
-            L.SMC_AW: sm.anti_windup}
+    return {SMC_LAM: sm.surface_bandwidth, SMC_K: sm.switching_gain,
+            SMC_PHI: sm.boundary_layer, SMC_KA: sm.acceleration_feedforward,
+            SMC_AW: sm.anti_windup}
 
 
 #: The sliding mode's declaration (:mod:`hydroknee.control.registry`). Inside the
 #: boundary layer the switching term is linear, K s / phi: the position loop's
 #: proportional gain is lambda + K/phi.
 LAW = Law(
-    kind="smc", code=L.KIND_SMC, summary="sliding mode with a boundary layer (control.smc)",
+    kind="smc", code=3, slots=5, summary="sliding mode with a boundary layer (control.smc)",
     module=__name__, record=SmcParams,
     controllers={"smc": dict(kind="smc", output_feedback=False, disturbance_observer=False,
                              barrier=False)},

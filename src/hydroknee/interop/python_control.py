@@ -13,7 +13,7 @@ base of the configuration:
 - **sampled-data control** (``controller.sample_period = T > 0``, the default): a
   discrete-time system of period ``T`` (``dt = T``) whose output and update are one
   sample of the law, :func:`hydroknee.realtime.step_kernel` (the reference at the
-  sample's time, then :func:`~hydroknee.control.law.law_sample`): every built-in law,
+  sample's time, then :func:`~hydroknee.control.dispatch.law_sample`): every built-in law,
   the backstepping laws of section 3 (``sf``, ``of``, ..., ``sf-dbi``), the PID, the
   LADRC, the sliding mode and the open-loop controller. The sensor's noise and the
   valve's delay line are the simulator's, not the law's, and are not part of it.
@@ -42,6 +42,7 @@ import numpy as np
 from ..params import Config
 from .. import layout as L
 from ..control.law import law_rates
+from ..control.registry import CONTROLLER_KINDS
 from ..plant.cylinder import chamber_pressure
 from ..realtime import step_kernel
 from ..sim.closed_loop import plant_rhs, reference_at
@@ -91,12 +92,12 @@ def plant_system(config: Config, name: str = "plant"):
 
 def _law_name(config: Config) -> str:
     """The configured law's name for messages, or a ValueError for a law this bridge does
-    not know (``controller.kind`` outside :data:`hydroknee.layout.CONTROLLER_KINDS`)."""
+    not know (``controller.kind`` outside :data:`hydroknee.control.registry.CONTROLLER_KINDS`)."""
     ct = config.controller
-    if ct.kind not in L.CONTROLLER_KINDS or ct.kind == "python":
+    if ct.kind not in CONTROLLER_KINDS or ct.kind == "python":
         raise ValueError(f"controller.kind = {ct.kind!r}: the python-control bridge has the "
                          f"built-in laws only, one of "
-                         f"{', '.join(repr(k) for k in L.CONTROLLER_KINDS if k != 'python')}")
+                         f"{', '.join(repr(k) for k in CONTROLLER_KINDS if k != 'python')}")
     return "open-loop" if ct.open_loop else ct.kind
 
 

@@ -4,7 +4,7 @@ Two modes, chosen by ``controller.sample_period`` (``p[SAMPLE_N]``, the period i
 
 - **sampled-data control** (the default, a period of ``N >= 1`` steps): at every sample
   the sensor model (:func:`hydroknee.sensors.measure`) gives the measurement, the law
-  (:func:`hydroknee.control.law.law_sample`) computes the command and advances its own
+  (:func:`hydroknee.control.dispatch.law_sample`) computes the command and advances its own
   states by one period, and the command reaches the valve through a delay line of
   ``controller.delay_samples`` samples; between samples the plant alone,
   :func:`plant_rhs`, is integrated by RK4 sub-steps of ``simulation.dt`` under the held command
@@ -36,7 +36,7 @@ import numpy as np
 
 from .._jit import kernel
 from .. import layout as L
-from ..control.law import law_sample
+from ..control.dispatch import law_sample
 from ..disturbance import random_disturbance
 from ..plant.cylinder import chamber_volumes
 from ..sensors import measure
@@ -308,7 +308,7 @@ def plant_steps(X, u, p, rand, step_start, n, n_steps, per_draw):
 def sample_controller(t, X, S, p, noise):
     """One sample of the sampled-data controller at time ``t``: evaluate the reference
     (:func:`reference_at`, once per sample), measure, evaluate the law and advance its
-    states (:func:`hydroknee.control.law.law_sample`), and pass the command through
+    states (:func:`hydroknee.control.dispatch.law_sample`), and pass the command through
     the delay line of ``p[DELAY]`` samples to the valve
     (:func:`~hydroknee.sim.delay.valve_delay`; the valve receives 0 V until the first
     command arrives). Returns the law's status, or ``NON_FINITE`` for a command that is

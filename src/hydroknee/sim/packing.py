@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control.registry import LAWS
+from ..control.registry import CONTROLLER_KINDS, LAWS
 from ..params import CONTROLLER_MODEL, Config
 from ..plant.cylinder import flow_factor, stroke_limits
 from ..plant.linkage import geometry
@@ -60,7 +60,7 @@ def pack(config: Config) -> np.ndarray:
         L.FD_SIN: ds.fd_sin, L.FD_COS: ds.fd_cos, L.FD_RAND: ds.fd_random,
         L.FD_CONST: ds.fd_const, L.FE_SIN: ds.fe_sin, L.FE_COS: ds.fe_cos,
         L.FE_CONST: ds.fe_const,
-        L.DAG: ct.direction_aware_gain,
+        L.KB: ct.kb, L.BLF: ct.barrier and LAWS[ct.kind].barrier and not ct.open_loop,
         L.DT: config.simulation.dt, L.X_MIN: x_min, L.X_MAX: x_max, L.L_MIN: l_min, L.L_MAX: l_max,
         L.SETTLE: config.simulation.settle_time,
         L.SAMPLE_N: N, L.DELAY: ct.delay_samples, L.T_S: T,
@@ -80,7 +80,7 @@ def pack(config: Config) -> np.ndarray:
         L.IN_F0: inp.frequency, L.IN_F1: inp.frequency_end, L.IN_T0: inp.start_time,
         L.IN_T1: config.simulation.duration,
         L.REF_KIND: L.REFERENCE_KINDS[ref.kind], L.REF_N: 0, L.REF_T0: 0.0, L.REF_PERIOD: 0.0,
-        L.CTRL_KIND: L.CONTROLLER_KINDS[ct.kind], L.DBI: ct.deadband_inverse and not ct.open_loop,
+        L.CTRL_KIND: CONTROLLER_KINDS[ct.kind], L.DBI: ct.deadband_inverse and not ct.open_loop,
         L.DBI_BAND: ct.deadband_band,
         L.M_CTRL: model["mass"], L.BETA_CTRL: model["bulk_modulus"],
         L.B_UP_CTRL: model["deadband_upper"], L.B_LO_CTRL: model["deadband_lower"],
@@ -90,12 +90,13 @@ def pack(config: Config) -> np.ndarray:
         values[L.HP_B0], values[L.HP_A1], values[L.HP_A2] = highpass_coefficients(fc, dt)
     else:  # the step cannot resolve it: no chatter metrics (hydroknee.sim.review)
         values[L.HP_B0], values[L.HP_A1], values[L.HP_A2] = 0.0, 0.0, 0.0
-    for law in LAWS.values():  # each law's own slots (hydroknee.control.registry)
-        own = law.pack(ct, T if N > 0 else 0.0)
-        if own.keys() & values.keys():
-            raise RuntimeError(f"law {law.kind!r} packs slots another already holds")
-        values.update(own)
-    assert len(values) == L.N_PARAMS
+    assert len(values) == L.LAW0
+    law = LAWS[ct.kind]  # the law's own slice (hydroknee.layout.LAW0)
+    own = law.pack(ct, T if N > 0 else 0.0)
+    if not all(L.LAW0 <= index < L.LAW0 + law.slots for index in own):
+        raise RuntimeError(f"law {law.kind!r} packs slots outside its {law.slots} from "
+                           f"hydroknee.layout.LAW0")
+    values.update(own)
     for index, value in values.items():
         p[index] = float(value)
     if ref.kind == "table":

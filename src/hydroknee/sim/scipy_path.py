@@ -331,7 +331,7 @@ def solve_ivp_sampled(config: Config, *, method: str = "DOP853", rtol: float = 1
     """The sampled-data loop with the plant integrated by an adaptive solver.
 
     At every sample the kernel's own sampler runs (the sensor model, the law
-    :func:`hydroknee.control.law.law_sample` and the delay line:
+    :func:`hydroknee.control.dispatch.law_sample` and the delay line:
     :func:`hydroknee.sim.closed_loop.sample_controller`); between samples the plant's
     right-hand side :func:`hydroknee.sim.closed_loop.plant_rhs` under the held command is
     integrated by ``method`` from ``scipy.integrate``, restarted wherever the held random

@@ -244,9 +244,8 @@ SAMPLED_LAW_STABILITY = Check("sampled_law_stability", (
     _sampled_law_stability)
 BASELINE_SAMPLING = Check("baseline_sampling", (
     "controller.kind", "controller.sample_period", "controller.delay_samples",
-    "controller.pid.kp", "controller.ladrc.controller_bandwidth",
-    "controller.smc.surface_bandwidth", "controller.smc.switching_gain",
-    "controller.smc.boundary_layer"), _baseline_sampling)
+    *(key for law in LAWS.values() if law.loop_gain is not None
+      for key in (law.loop_gain.key, *law.loop_gain.depends))), _baseline_sampling)
 USER_LAW = Check("user_law", ("controller.kind", "controller.sample_period",
                             "controller.python.path"), _user_law)
 OPEN_LOOP_INPUT = Check("open_loop_input", (

@@ -90,8 +90,8 @@ FAIR_START: dict[tuple[str, str], dict[str, float]] = {
 
 
 def family(controller: str) -> str:
-    """The law a named controller runs (``controller.kind``: ``backstepping``, ``pid``,
-    ``ladrc`` or ``smc``): which search box it uses."""
+    """The law a named controller runs (its ``controller.kind``,
+    :data:`hydroknee.control.registry.LAWS`): which search box it uses."""
     return str(ALL_CONTROLLERS[controller]["kind"])
 
 
