@@ -1314,6 +1314,54 @@ def test_simulate_and_batch_take_a_python_law_by_its_import_path(tmp_path, monke
     assert len(rows) == 3 and "seed" in rows[0]  # a header and one row per seed
 
 
+def test_one_entry_of_a_python_laws_params_is_set_by_its_dotted_key(tmp_path, monkeypatch):
+    """``--set controller.python.params.u=2.0`` sets the entry u of the free table, as
+    the inline table {u = 2.0} does; the other entries stay; the value is read as TOML
+    (a number here, a string where it is not TOML)."""
+    (tmp_path / "cli_user_law.py").write_text(_USER_LAW)
+    monkeypatch.chdir(tmp_path)
+    base = ["simulate", "--preset", "physical", "--duration", "0.05", "--controller",
+            "cli_user_law:Hold", "--quiet"]
+    res = _run([*base, "--set", "controller.python.params={u = 1.0, note = 'x'}", "--set",
+                "controller.python.params.u=2.0", "--set", "controller.python.params.tag=fast",
+                "--out", "dotted"])
+    assert res.exit_code == 0, res.output
+    assert load(tmp_path / "dotted" / "scenario.toml").controller.python.params == {
+        "note": "x", "tag": "fast", "u": 2.0}
+    res = _run([*base, "--set", "controller.python.params={u = 2.0}", "--out", "inline"])
+    assert res.exit_code == 0, res.output
+    dotted = json.loads((tmp_path / "dotted" / "metrics.json").read_text())
+    inline = json.loads((tmp_path / "inline" / "metrics.json").read_text())
+    assert dotted["rms_u"] == inline["rms_u"] == pytest.approx(2.0)  # the law holds u
+    # a key into a table that is not free stays refused by name
+    bad = _run([*base, "--set", "controller.pid.kp.x=1", "--out", "no"])
+    assert bad.exit_code == 2 and "controller.pid.kp.x" in bad.stderr
+
+
+def test_ladder_runs_a_users_law_beside_the_built_ins(tmp_path, monkeypatch):
+    """A user's law by its import path climbs the ladder with sf; its row on each rung
+    is hydroknee.simulate of that rung's configuration (the rung files the ladder
+    writes), and the provenance names its module and hash."""
+    from hydroknee.scenario import load as load_scenario_file
+
+    (tmp_path / "cli_user_law.py").write_text(_USER_LAW)
+    monkeypatch.chdir(tmp_path)
+    res = _run(["ladder", "--quiet", "--duration", "0.03", "--controllers",
+                "sf,cli_user_law:Hold", "--set", "controller.python.params.u=0.5",
+                "--out", "lad"])
+    assert res.exit_code == 0, res.output
+    metrics = json.loads((tmp_path / "lad" / "metrics.json").read_text())
+    rows = [r for r in metrics["rows"] if r["controller"] == "cli_user_law:Hold"]
+    assert len(rows) == 7 and (tmp_path / "lad" / "ladder.png").stat().st_size > 0
+    last = sorted((tmp_path / "lad" / "rungs").glob("*.toml"))[-1]
+    cfg = load_scenario_file(last).with_controller("cli_user_law:Hold")
+    direct = simulate(cfg.model_copy(update={"simulation": cfg.simulation.model_copy(
+        update={"duration": 0.03})}))
+    assert rows[-1]["rms_u"] == direct.metrics["rms_u"] == pytest.approx(0.5)
+    prov = json.loads((tmp_path / "lad" / "provenance.json").read_text())
+    assert [u["path"] for u in prov["user_controllers"]] == ["cli_user_law:Hold"]
+
+
 @pytest.mark.parametrize("args, what", [
     (["--controller", "not-a-path"], "unknown value"),
     (["--controller", "a b:C"], "not an import path package.module:Class"),

@@ -50,7 +50,9 @@ def record(scenario: Scenario, command: str, controllers: list[str], *,
 
     A scenario whose controller is a user's Python law (``controller.kind = "python"``)
     adds ``user_controller``: its import path, its module's file and that file's
-    SHA-256 (:func:`hydroknee.user_law.source`).
+    SHA-256 (:func:`hydroknee.user_law.source`); users' laws among ``controllers``
+    (named by their import paths, as ``sweep``, ``compare`` and ``ladder`` run them) add
+    ``user_controllers``, one such record each.
     """
     table = {}
     if scenario.reference.kind == "table":  # the scenario names the file; this its bytes
@@ -58,10 +60,17 @@ def record(scenario: Scenario, command: str, controllers: list[str], *,
 
         table = {"reference_table": {"file": scenario.reference.file,
                                      "sha256": load(scenario.reference)[0].sha256}}
+    from .control.registry import import_path_ok
+
+    users = [c.partition("@")[0] for c in controllers if import_path_ok(c.partition("@")[0])]
     if scenario.controller.kind == "python":  # a user's law: its path and its code's hash
         from .user_law import source
 
         table["user_controller"] = source(scenario.controller.python.path)
+    if users:  # users' laws among the controllers that ran (sweep, compare, ladder)
+        from .user_law import source
+
+        table["user_controllers"] = [source(path) for path in dict.fromkeys(users)]
     return {
         "hydroknee_version": __version__,
         "command": command,

@@ -135,3 +135,22 @@ def test_no_code_outside_a_laws_module_names_it(kind):
     naming = sorted(p.relative_to(root).as_posix() for p in root.rglob("*.py")
                     if word.search(p.read_text()))
     assert naming == ["control/dispatch.py", f"control/{kind}.py"]
+
+
+def test_a_users_law_is_drawn_in_a_colour_of_its_own_that_its_path_fixes():
+    """A user's law gets a colour none of the built-in controllers has, the same one
+    each time for one path (a figure and the next agree), labelled with its class."""
+    from hydroknee.experiments.plotting import DASHES, STYLE
+
+    a = registry.style_of("my_pkg.laws:Fancy")
+    assert a == registry.style_of("my_pkg.laws:Fancy")
+    assert a.colour in registry.USER_COLOURS
+    assert a.colour not in {st.colour for st in registry.STYLES.values()}
+    assert a.label == "Fancy (my_pkg.laws)" and a.dashes == "-"
+    assert STYLE["my_pkg.laws:Fancy"] == (a.colour, a.label)
+    assert DASHES["my_pkg.laws:Fancy"] == "-"
+    assert registry.style_of("pid") == registry.STYLES["pid"]
+    with pytest.raises(KeyError):
+        registry.style_of("mpc")
+    with pytest.raises(KeyError):
+        STYLE["mpc"]

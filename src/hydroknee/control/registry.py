@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
+import zlib
 
 from . import law, open_loop, python_law
 from .declaration import Law, Style
@@ -81,6 +82,30 @@ STYLES: dict[str, Style] = {
 FAIR_CONTROLLERS: tuple[str, ...] = tuple(name for x in LAWS.values() for name in x.fair)
 
 
+#: Colours of users' laws (named by their import paths), none of them a built-in's.
+USER_COLOURS: tuple[str, ...] = ("#393b79", "#637939", "#8c6d31", "#843c39", "#7b4173",
+                                 "#3182bd")
+
+
+def style_of(name: str) -> Style:
+    """How a controller is drawn: a named controller's declared :class:`Style`; a user's
+    law, named by its import path, in a colour of :data:`USER_COLOURS` that depends on
+    the path alone (its CRC-32), solid, labelled with its class and module.
+
+    Raises
+    ------
+    KeyError
+        For a name that is neither a named controller nor an import path.
+    """
+    if name in STYLES:
+        return STYLES[name]
+    if not is_import_path(name):
+        raise KeyError(name)
+    module, _, cls = name.partition(":")
+    return Style(USER_COLOURS[zlib.crc32(name.encode()) % len(USER_COLOURS)],
+                 f"{cls} ({module})", "-")
+
+
 def law_of(name: str) -> Law:
     """The law a named controller runs.
 
@@ -118,5 +143,6 @@ def user_law_overrides(path: str) -> dict[str, object]:
             **{f"controller.{k}": v for k, v in python_law.USER_LAW.items()}}
 
 
-__all__ = ["CONTROLLER_KINDS", "is_import_path", "import_path_ok", "user_law_overrides", "LAWS", "STUDY_CONTROLLERS", "FEEDBACK_CONTROLLERS", "BASELINES",
+__all__ = ["CONTROLLER_KINDS", "USER_COLOURS", "style_of", "is_import_path", "import_path_ok",
+           "user_law_overrides", "LAWS", "STUDY_CONTROLLERS", "FEEDBACK_CONTROLLERS", "BASELINES",
            "ALL_CONTROLLERS", "STYLES", "FAIR_CONTROLLERS", "law_of", "sampled_laws"]

@@ -21,12 +21,32 @@ from ..control import registry  # noqa: E402
 from ..envelope import DRAW_BUCKETS, envelope  # noqa: E402,F401 - the figures' decimation
 from ..sim.results import RunResult  # noqa: E402
 
+class _ByController(dict):
+    """A controller's entry of each law's declared style; a user's law, named by its
+    import path, gets its own (:func:`hydroknee.control.registry.style_of`)."""
+
+    def __init__(self, part):
+        super().__init__({name: part(st) for name, st in registry.STYLES.items()
+                          if name != "open-loop"})
+        self._part = part
+
+    def __missing__(self, name):
+        if not registry.is_import_path(name):
+            raise KeyError(name)
+        return self._part(registry.style_of(name))
+
+    def get(self, name, default=None):
+        try:
+            return self[name]
+        except KeyError:
+            return default
+
+
 #: Colour and label of each controller in every figure (each law's declaration,
-#: :mod:`hydroknee.control.registry`).
-STYLE = {name: (st.colour, st.label) for name, st in registry.STYLES.items()
-         if name != "open-loop"}
+#: :mod:`hydroknee.control.registry`; a user's law its own).
+STYLE = _ByController(lambda st: (st.colour, st.label))
 #: Dashed lines for the ablations, so that a run hidden under another still shows.
-DASHES = {name: st.dashes for name, st in registry.STYLES.items() if name != "open-loop"}
+DASHES = _ByController(lambda st: st.dashes)
 
 
 #: Resolution of the PNG figures [dots per inch].

@@ -293,9 +293,12 @@ _FALSE = {"false", "no", "off", "0"}
 
 
 def key_annotation(key: str):
-    """The type of a canonical dotted key (``str`` for the top-level keys)."""
+    """The type of a canonical dotted key (``str`` for the top-level keys; ``object``
+    for an entry of a free table, :func:`free_entry`)."""
     if "." not in key:
         return str
+    if canonical_key(key) is None and free_entry(key) is not None:
+        return object
     record, name = key_field(key)
     return record.model_fields[name].annotation
 
@@ -372,6 +375,31 @@ def canonical_key(key: str) -> str | None:
     if found is None or found[1] is None:
         return None
     return ".".join([RENAMED_SECTIONS.get(parts[0], parts[0]), *parts[1:]])
+
+
+def free_entry(key: str) -> tuple[str, str] | None:
+    """``(table key, entry)`` of a dotted key into a free table (a field whose value is
+    a table of any keys, such as ``controller.python.params``): ``--set
+    controller.python.params.kp=2000`` sets the entry ``kp`` of that table; ``None`` for
+    any other key."""
+    table, dot, entry = key.strip().rpartition(".")
+    if not dot or not entry.isidentifier():
+        return None
+    found = canonical_key(table)
+    if found is None or get_origin(key_annotation(found)) is not dict:
+        return None
+    return found, entry
+
+
+def free_value(text: str) -> Any:
+    """A ``--set`` string for an entry of a free table: its TOML value where it is one
+    (``2000``, ``true``, ``"a"``, ``[1, 2]``), else the text itself."""
+    import tomllib
+
+    try:
+        return tomllib.loads(f"value = {text.strip()}")["value"]
+    except tomllib.TOMLDecodeError:
+        return text
 
 
 def renamed_key(key: str) -> str | None:

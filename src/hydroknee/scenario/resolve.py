@@ -13,7 +13,8 @@ from pydantic import ValidationError
 
 from ..params import RENAMED_SECTIONS, Config, warn_renamed
 from ..preset_data import PRESET_OVERRIDES, PRESETS
-from .keys import (canonical_key, choices, coerce, field_doc, field_range, key_annotation,
+from .keys import (canonical_key, choices, coerce, field_doc, field_range, free_entry,
+                   free_value, key_annotation,
                    key_field, key_part, renamed_key, section_record, subrecord,
                    table_record, unknown_key, value_at)
 from .problems import NO_VALUE, Problem, ScenarioError, did_you_mean
@@ -324,6 +325,18 @@ def resolve(raw: Mapping[str, Any] | None = None,
             problems.append(unknown_key(key_part(str(key)), value))
 
     for dotted, value in overrides.items():
+        free = free_entry(str(dotted))
+        if free is not None:  # an entry of a free table: controller.python.params.kp
+            table, entry = free
+            parts = table.split(".")
+            node, base_node = data, base
+            for part in parts[:-1]:
+                if not isinstance(node.get(part), dict):
+                    node[part] = copy.deepcopy(base_node[part])
+                node, base_node = node[part], base_node[part]
+            node[parts[-1]] = {**(node.get(parts[-1]) or {}),
+                               entry: free_value(value) if isinstance(value, str) else value}
+            continue
         key = canonical_key(str(dotted))
         if key is None:
             sec = str(dotted).partition(".")[0]

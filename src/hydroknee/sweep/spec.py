@@ -16,7 +16,8 @@
     "plant.mass" = { dist = "uniform", relative = 0.2 }
 
 Top-level keys: ``preset`` or ``scenario`` (a scenario file, relative to the spec),
-``description``, ``controllers`` (study controllers, required), ``seeds`` (``"0-99"``,
+``description``, ``controllers`` (named controllers or users' laws by their import
+paths, required), ``seeds`` (``"0-99"``,
 ``"1,2,5"``, an integer or a list; default ``0``), ``duration`` [s], ``chunk`` (runs per
 chunk, the unit of work and of storage; default :data:`DEFAULT_CHUNK`), ``traces``
 (store every run's time series too; small sweeps only). Sections ``[plant]`` ...
@@ -38,11 +39,13 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
+from ..control.registry import import_path_ok
 from ..params import FEEDBACK_CONTROLLERS as CONTROLLERS, warn_renamed
 from ..scenario import (CONFIG_SECTIONS, NO_VALUE, SECTIONS, Problem, Scenario, ScenarioError,
                         canonical_key, parse_toml, read_toml, resolve)
 from ..scenario.toml_io import anchor_table
-from ..scenario.keys import key_annotation, key_value, renamed_key, unknown_key
+from ..scenario.keys import (free_entry, key_annotation, key_value, renamed_key,
+                             unknown_key)
 from ..scenario.resolve import renamed_tables
 from . import distributions as D
 
@@ -58,7 +61,8 @@ RESERVED_KEYS = {
 #: Top-level keys of a spec besides the scenario sections.
 TOP_KEYS = {
     "preset": "base preset", "scenario": "base scenario file, relative to the spec",
-    "description": "free text", "controllers": "list of study controllers",
+    "description": "free text",
+    "controllers": "list of named controllers or users' laws (package.module:Class)",
     "seeds": "disturbance seeds", "duration": "simulation.duration [s]",
     "chunk": "runs per chunk", "traces": "store the time series of every run",
     "grid": "[grid] table", "random": "[random] table",
@@ -217,7 +221,12 @@ def _as_type(value: Any, annotation) -> Any:
 
 
 def _sweep_key(raw_key: Any, value: Any, table: str) -> tuple[str | None, list[Problem]]:
-    """The canonical key of a [grid] or [random] entry, or the problems with it."""
+    """The canonical key of a [grid] or [random] entry, or the problems with it; an
+    entry of a free table (``controller.python.params.kp``, a user's law's gain) is one
+    too."""
+    free = free_entry(str(raw_key))
+    if free is not None:
+        return ".".join(free), []
     key = canonical_key(str(raw_key))
     if key is not None and renamed_key(str(raw_key)) is not None:
         warn_renamed(f"{str(raw_key).strip()} (in [{table}])", key, stacklevel=3)
@@ -342,14 +351,16 @@ def parse(path: str | os.PathLike | None = None, *, text: str | None = None,
         problems.append(Problem("controllers", controllers, "a non-empty list of "
                                 + ", ".join(CONTROLLERS), "expected a list of controller names"))
     else:
+        known = [c for c in controllers if c in CONTROLLERS or import_path_ok(c)]
         for c in controllers:
-            if c not in CONTROLLERS:
-                problems.append(Problem("controllers", c, "one of " + ", ".join(CONTROLLERS),
+            if c not in known:
+                problems.append(Problem("controllers", c, "one of " + ", ".join(CONTROLLERS)
+                                        + ", or a user's law as package.module:Class",
                                         "unknown controller"))
         if len(set(controllers)) != len(controllers):
             problems.append(Problem("controllers", controllers, "distinct names",
                                     "a controller is repeated"))
-        names = [c for c in dict.fromkeys(controllers) if c in CONTROLLERS]
+        names = list(dict.fromkeys(known))
     try:
         seeds = parse_seeds(raw.get("seeds", 0))
     except ValueError as exc:
