@@ -234,3 +234,35 @@ def test_simulate_many_runs_a_user_law_beside_builtin_ones():
     assert b.controller == "mine"
     np.testing.assert_array_equal(a.series["x1"], b.series["x1"])
     assert c.metrics["rms_z1"] == b.metrics["rms_z1"]
+
+
+def test_users_laws_on_threads_equal_them_one_after_another():
+    """simulate_many runs users' laws on a pool of threads: each run equals the same run
+    alone (threads=1), bit for bit, in the order of the configurations, whatever order
+    the threads finish in."""
+    cfg = physical(**{"simulation.duration": 0.05})
+    runs = [apply_overrides(cfg, {"controller.python.params": {"u": u},
+                                  "simulation.seed": s}).with_controller(path("Constant"))
+            for s, u in enumerate((1.0, -2.0, 0.5, 3.0))]
+    alone = simulate_many(runs, [f"r{i}" for i in range(4)], threads=1)
+    pooled = simulate_many(runs, [f"r{i}" for i in range(4)], threads=2)
+    for a, b in zip(alone, pooled):
+        assert a.controller == b.controller
+        np.testing.assert_array_equal(a.series["x1"], b.series["x1"])
+        assert a.metrics == b.metrics
+    assert [r.metrics["rms_u"] for r in pooled] == pytest.approx([1.0, 2.0, 0.5, 3.0])
+
+
+def test_the_user_law_batch_benchmark_runs_in_its_smoke_mode():
+    """benchmarks/user_law_batch.py end to end on tiny runs (no timing is asserted): the
+    three ways give the same metrics, which it checks itself."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "user_law_batch.py"
+    out = subprocess.run([sys.executable, str(script), "--smoke"], capture_output=True,
+                         text=True, timeout=900)
+    assert out.returncode == 0, out.stderr
+    for how in ("one after another", "threads", "processes"):
+        assert f"| {how} |" in out.stdout

@@ -225,11 +225,14 @@ def run_batch(base: Config, controller: str | None = None, *, seeds: Iterable[in
 
 
 def _with_user_laws(configs, names, users, keep_series, threads, chunk, progress):
-    """:func:`simulate_many` where the runs ``users`` have a user's Python law: those run
-    one after another in this process (:func:`hydroknee.sim.simulate.simulate`, Python
-    once per sample), the others in the parallel kernel; results in the order of
-    ``configs``."""
+    """:func:`simulate_many` where the runs ``users`` have a user's Python law: the
+    others in the parallel kernel, then the users' runs on a pool of ``threads`` threads
+    in this process (:func:`hydroknee.sim.simulate.simulate`, Python once per sample):
+    the compiled plant segments release the GIL, so one run's plant integrates while
+    another's law runs (``benchmarks/user_law_batch.py`` measured this against worker
+    processes and one run after another); results in the order of ``configs``."""
     import dataclasses
+    from concurrent.futures import ThreadPoolExecutor, as_completed
 
     from .simulate import simulate
 
@@ -243,15 +246,22 @@ def _with_user_laws(configs, names, users, keep_series, threads, chunk, progress
                              progress=None if progress is None
                              else (lambda d, n: progress(d, total)))
         out.update(zip(others, done))
-    for j, i in enumerate(users):
+    def one(i: int) -> RunResult:
         try:
             run = simulate(configs[i])
         except StepError as exc:
             run = no_step_result(configs[i], names[i], str(exc), keep_series)
-        out[i] = dataclasses.replace(run, controller=names[i],
-                                     series=run.series if keep_series else None)
-        if progress is not None:
-            progress(len(others) + j + 1, total)
+        return dataclasses.replace(run, controller=names[i],
+                                   series=run.series if keep_series else None)
+
+    n_max = numba.config.NUMBA_NUM_THREADS
+    workers = n_max if threads is None else max(1, min(int(threads), n_max))
+    with ThreadPoolExecutor(max_workers=min(workers, len(users))) as pool:
+        futures = {pool.submit(one, i): i for i in users}
+        for j, future in enumerate(as_completed(futures)):
+            out[futures[future]] = future.result()
+            if progress is not None:
+                progress(len(others) + j + 1, total)
     return [out[i] for i in range(total)]
 
 
