@@ -19,8 +19,9 @@ from typing import Any
 
 from pydantic import Field, create_model, model_validator
 
+from .control.python_law import USER_LAW
 from .control.registry import (ALL_CONTROLLERS, BASELINES, FEEDBACK_CONTROLLERS, LAWS,  # noqa: F401
-                               STUDY_CONTROLLERS)
+                               STUDY_CONTROLLERS, user_law_path)
 from .bounds import (MAX_AREA, MAX_VOLUME, MAX_PRESSURE, MAX_FORCE, MAX_BULK_MODULUS, MAX_MASS, MAX_DAMPING, MAX_FLOW, MAX_VALVE_GAIN, MAX_LEAKAGE, MAX_SPOOL_BANDWIDTH, MAX_AIR_FRACTION, MAX_LENGTH)  # noqa: F401
 from .fields import RENAMED_SECTIONS, warn_renamed  # noqa: F401
 from .fields import Record as _Record
@@ -443,8 +444,10 @@ class Config(_Record):
             One of :data:`ALL_CONTROLLERS` (the laws' named controllers, declared by
             each law, :mod:`hydroknee.control.registry`) or ``open-loop``; or a user's
             law by its import path,
-            ``package.module:Class`` (a name with a colon: ``controller.kind =
-            "python"``, ``controller.python.path``, its ``params`` kept).
+            ``package.module:Class`` (a name with a colon), or by the name a plugin
+            registers (:func:`hydroknee.control.registry.plugin_laws`):
+            ``controller.kind = "python"``, ``controller.python.path``, its ``params``
+            kept.
 
         Returns
         -------
@@ -452,11 +455,10 @@ class Config(_Record):
             Of the same type as ``self`` (a :class:`~hydroknee.scenario.Scenario` keeps
             its preset, description, output and validation settings).
         """
-        if ":" in str(name):  # a user's law by its import path (docs/your-controller.md)
+        path = user_law_path(name)
+        if path is not None:  # a user's law (docs/your-controller.md)
             ctrl = self.controller.model_copy(update={
-                "kind": "python", "open_loop": False, "output_feedback": False,
-                "disturbance_observer": False, "barrier": False, "deadband_inverse": False,
-                "python": self.controller.python.model_copy(update={"path": str(name)})})
+                **USER_LAW, "python": self.controller.python.model_copy(update={"path": path})})
             return self.model_copy(update={"controller": ctrl})
         if name not in ALL_CONTROLLERS:
             raise ValueError(

@@ -60,9 +60,9 @@ def record(scenario: Scenario, command: str, controllers: list[str], *,
 
         table = {"reference_table": {"file": scenario.reference.file,
                                      "sha256": load(scenario.reference)[0].sha256}}
-    from .control.registry import import_path_ok
+    from .control.registry import user_law_path
 
-    users = [c.partition("@")[0] for c in controllers if import_path_ok(c.partition("@")[0])]
+    users = [p for p in (user_law_path(c.partition("@")[0]) for c in controllers) if p]
     if scenario.controller.kind == "python":  # a user's law: its path and its code's hash
         from .user_law import source
 

@@ -77,7 +77,9 @@ def allowed_values(param, ctx) -> str:
     if isinstance(kind, click.Choice):
         return "one of " + ", ".join(repr(c) for c in kind.choices)
     if isinstance(kind, ControllerName):
-        return ("one of " + ", ".join(repr(c) for c in kind.choices)
+        from ..control.registry import plugin_laws
+
+        return ("one of " + ", ".join(repr(c) for c in (*kind.choices, *plugin_laws()))
                 + ", or an import path package.module:Class")
     if isinstance(kind, (click.FloatRange, click.IntRange)):
         word = "an integer" if isinstance(kind, click.IntRange) else "a number"
@@ -373,19 +375,20 @@ html_option = click.option("--html", is_flag=True, help="also write report.html,
 def controller_switches(controller: str | None) -> dict:
     """The ``--set`` values that select a named controller's switches, or a user's law
     by its import path (``package.module:Class``, a name with a colon)."""
-    from ..control.registry import is_import_path, user_law_overrides
+    from ..control.registry import is_user_law, user_law_overrides
     from ..params import ALL_CONTROLLERS
 
     if controller is None:
         return {}
-    if is_import_path(controller):
+    if is_user_law(controller):
         return user_law_overrides(controller)
     return {f"controller.{k}": v for k, v in ALL_CONTROLLERS[controller].items()}
 
 
 class ControllerName(click.ParamType):
-    """``--controller``: a named controller (one of ``choices``) or a user's law's
-    import path, ``package.module:Class`` (a name with a colon)."""
+    """``--controller``: a named controller (one of ``choices``), a user's law's
+    import path, ``package.module:Class`` (a name with a colon), or the name a plugin
+    registers for one (:func:`hydroknee.control.registry.plugin_laws`)."""
 
     name = "controller"
 
@@ -396,8 +399,10 @@ class ControllerName(click.ParamType):
         return "[" + "|".join(self.choices) + "|package.module:Class]"
 
     def convert(self, value, param, ctx):  # noqa: D102 - click API
+        from ..control.registry import plugin_laws
+
         value = str(value)
-        if value in self.choices:
+        if value in self.choices or value in plugin_laws():
             return value
         if ":" in value:
             from ..control.registry import import_path_ok
@@ -406,5 +411,6 @@ class ControllerName(click.ParamType):
                 return value
             self.fail(f"{value!r}: an import path is package.module:Class (dotted "
                       "identifiers, one colon, a class name)", param, ctx)
-        self.fail(f"{value!r} is not one of {', '.join(map(repr, self.choices))}, nor an "
-                  "import path package.module:Class", param, ctx)
+        plugins = "".join(f", {name!r}" for name in plugin_laws())
+        self.fail(f"{value!r} is not one of {', '.join(map(repr, self.choices))}{plugins}, "
+                  "nor an import path package.module:Class", param, ctx)

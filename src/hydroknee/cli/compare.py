@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import click
 
-from ..control.registry import import_path_ok
+from ..control.registry import import_path_ok, plugin_laws
 from ..params import ALL_CONTROLLERS, BASELINES  # the default: COMPARE_CONTROLLERS
 from .batch import parse_seeds
 from .common import (Command, InputError, Progress, check_output, force_option, html_option,
@@ -17,12 +17,14 @@ _NAMES = [n for n in ALL_CONTROLLERS if n != "open-loop"]
 
 def parse_controllers(text: str) -> list[str]:
     """``"sf,of,pid"`` to a list of named controllers (or users' laws by their import
-    paths); :class:`InputError` naming an unknown one and the allowed names."""
+    paths or their plugins' names); :class:`InputError` naming an unknown one and the
+    allowed names."""
     names = [c.strip() for c in text.split(",") if c.strip()]
     if not names:
         raise InputError(f"--controllers {text!r}: name at least one of {', '.join(_NAMES)}")
     bad = [c for c in names if c.partition("@")[0] not in _NAMES
-           and not import_path_ok(c.partition("@")[0])]
+           and not import_path_ok(c.partition("@")[0])
+           and c.partition("@")[0] not in plugin_laws()]
     if bad:
         raise InputError(f"--controllers {', '.join(map(repr, bad))}: unknown controller; "
                          f"expected names from {', '.join(_NAMES)}, or a user's law as "

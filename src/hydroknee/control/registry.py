@@ -13,6 +13,7 @@ codes. Adding a law is its module, its test and a run of that script.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import pkgutil
 import zlib
@@ -89,8 +90,8 @@ USER_COLOURS: tuple[str, ...] = ("#393b79", "#637939", "#8c6d31", "#843c39", "#7
 
 def style_of(name: str) -> Style:
     """How a controller is drawn: a named controller's declared :class:`Style`; a user's
-    law, named by its import path, in a colour of :data:`USER_COLOURS` that depends on
-    the path alone (its CRC-32), solid, labelled with its class and module.
+    law in a colour of :data:`USER_COLOURS` that depends on its name alone (its
+    CRC-32), solid, labelled with its class and module (a plugin's law: its name).
 
     Raises
     ------
@@ -99,11 +100,13 @@ def style_of(name: str) -> Style:
     """
     if name in STYLES:
         return STYLES[name]
-    if not is_import_path(name):
+    if not is_user_law(name):
         raise KeyError(name)
+    colour = USER_COLOURS[zlib.crc32(name.encode()) % len(USER_COLOURS)]
+    if not is_import_path(name):  # a plugin's law: its registered name
+        return Style(colour, name, "-")
     module, _, cls = name.partition(":")
-    return Style(USER_COLOURS[zlib.crc32(name.encode()) % len(USER_COLOURS)],
-                 f"{cls} ({module})", "-")
+    return Style(colour, f"{cls} ({module})", "-")
 
 
 def law_of(name: str) -> Law:
@@ -122,6 +125,41 @@ def sampled_laws() -> tuple[str, ...]:
     return tuple(k for k, x in LAWS.items() if x.sampled_only)
 
 
+#: The entry-point group under which an installed package registers its laws by plain
+#: names (``[project.entry-points."hydroknee.controllers"] mylaw = "pkg.mod:MyLaw"``).
+ENTRY_POINT_GROUP = "hydroknee.controllers"
+
+
+@functools.cache
+def plugin_laws() -> dict[str, str]:
+    """Name -> import path of each law an installed package registers under
+    :data:`ENTRY_POINT_GROUP`, read once per process (``plugin_laws.cache_clear()``
+    reads them again). A name a built-in controller has, or a value that is not of the
+    form ``package.module:Class``, is left out: the built-in name runs the built-in law."""
+    from importlib.metadata import entry_points
+
+    out: dict[str, str] = {}
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name not in ALL_CONTROLLERS and import_path_ok(ep.value):
+            out.setdefault(ep.name, ep.value)
+    return out
+
+
+def is_user_law(name: str) -> bool:
+    """Whether a controller's name runs a user's law: an import path
+    (:func:`is_import_path`) or a plain name registered by a plugin
+    (:func:`plugin_laws`)."""
+    return is_import_path(name) or str(name) in plugin_laws()
+
+
+def user_law_path(name: str) -> str | None:
+    """The import path a controller's name runs: the name itself where it is an import
+    path, a plugin's registered path for its name, else ``None`` (a built-in
+    controller or an unknown name)."""
+    name = str(name)
+    return name if is_import_path(name) else plugin_laws().get(name)
+
+
 def is_import_path(name: str) -> bool:
     """Whether a controller's name is a user law's import path (``package.module:Class``:
     a name with a colon), not a named controller."""
@@ -136,13 +174,16 @@ def import_path_ok(path: str) -> bool:
                 and all(part.isidentifier() for part in module.split(".")))
 
 
-def user_law_overrides(path: str) -> dict[str, object]:
-    """The ``controller.*`` overrides that run the user's law at ``path``: its kind and
-    path, with the switches of :data:`hydroknee.control.python_law.USER_LAW`."""
+def user_law_overrides(name: str) -> dict[str, object]:
+    """The ``controller.*`` overrides that run the user's law ``name`` (an import path,
+    or a plugin's name, :func:`user_law_path`): its kind and path, with the switches of
+    :data:`hydroknee.control.python_law.USER_LAW`."""
+    path = user_law_path(name) or name
     return {"controller.python.path": path,
             **{f"controller.{k}": v for k, v in python_law.USER_LAW.items()}}
 
 
-__all__ = ["CONTROLLER_KINDS", "USER_COLOURS", "style_of", "is_import_path", "import_path_ok",
+__all__ = ["CONTROLLER_KINDS", "USER_COLOURS", "style_of", "ENTRY_POINT_GROUP", "plugin_laws",
+           "is_user_law", "user_law_path", "is_import_path", "import_path_ok",
            "user_law_overrides", "LAWS", "STUDY_CONTROLLERS", "FEEDBACK_CONTROLLERS", "BASELINES",
            "ALL_CONTROLLERS", "STYLES", "FAIR_CONTROLLERS", "law_of", "sampled_laws"]

@@ -29,7 +29,7 @@ import numpy as np
 
 from .. import provenance as prov
 from ..outputs import staged_directory
-from ..control.registry import is_import_path, user_law_overrides
+from ..control.registry import is_user_law, user_law_overrides
 from ..params import ALL_CONTROLLERS, BASELINES, Config, with_controller
 from ..presets import PRESETS, get as get_preset
 from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
@@ -90,7 +90,7 @@ def controller_config(plant: str, controller: str, gains: str = "tuned",
         Dotted keys applied on top (``--set``), by the one override applier.
     """
     base, fixed = split_name(controller)
-    if is_import_path(base):  # a user's law: the plant preset's scenario, the law's path
+    if is_user_law(base):  # a user's law: the plant preset's scenario, the law's path
         if fixed is not None and fixed not in PRESETS:
             raise ValueError(f"{controller!r}: unknown preset {fixed!r}; expected one of "
                              f"{', '.join(PRESETS)}")
@@ -198,7 +198,7 @@ def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CON
     for name in controllers:
         presets[name], cfg = controller_config(plant, name, gains, {**(overrides or {}), **sim})
         law = split_name(name)[0]
-        errors = [p for p in check(cfg, None if is_import_path(law) else [law])
+        errors = [p for p in check(cfg, None if is_user_law(law) else [law])
                   if p.severity == "error"]
         if errors:
             raise ValueError(f"{name} (preset {presets[name]}): " + "; ".join(map(str, errors)))

@@ -31,7 +31,7 @@ class _ByController(dict):
         self._part = part
 
     def __missing__(self, name):
-        if not registry.is_import_path(name):
+        if not registry.is_user_law(name):
             raise KeyError(name)
         return self._part(registry.style_of(name))
 

@@ -33,7 +33,7 @@ def style(name: str, names=()) -> tuple[str, str, str]:
         i = fixed.index(name) if name in fixed else 0
         return (_EXTRA[i % len(_EXTRA)], "dot",
                 f"{STYLE.get(base, ('k', base))[1]}, {preset} preset's gains")
-    if registry.is_import_path(base):  # a user's law: its own colour
+    if registry.is_user_law(base):  # a user's law: its own colour
         st = registry.style_of(base)
         return colour(st.colour), _PLOTLY_DASH[st.dashes], st.label
     c, label = STYLE.get(base, ("tab:blue", base))
