@@ -38,3 +38,15 @@ MAX_SPOOL_BANDWIDTH = 1e4
 MAX_AIR_FRACTION = 0.2
 #: Linkage length [m]: ten metres, twenty times a human thigh (about 0.25 x height).
 MAX_LENGTH = 10.0
+#: Inertia about the knee [kg m^2]: the largest mass at the largest length; a shank and
+#: foot is about 0.4 kg m^2 (SPEC section 6).
+MAX_INERTIA = MAX_MASS * MAX_LENGTH ** 2
+#: Joint torque [N m]: the largest force at the largest arm; a knee's is 100 N m or less.
+MAX_TORQUE = MAX_FORCE * MAX_LENGTH
+#: Rotational damping [N m s/rad]: the largest torque at 1 rad/s.
+MAX_ROTARY_DAMPING = MAX_TORQUE / 1.0
+#: Rate of a passive elastic moment's exponential [1/rad]: the fits of the knee's passive
+#: moment have 5-30 /rad; at 50 /rad the exponential stays finite over a whole turn.
+MAX_ELASTIC_RATE = 50.0
+#: Gravity [m/s^2]: ten times the Earth's.
+MAX_GRAVITY = 100.0

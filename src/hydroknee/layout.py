@@ -148,3 +148,25 @@ EVENTS = {
     NO_STEP: "no_plant_step",
     CONTROLLER_ERROR: "controller_error",
 }
+
+# ---- the leg as the load (plant.load, [leg], [human]; hydroknee.plant.leg) -------------
+#: ``p[LOAD]``: the paper's constant mass at the rod or the leg about the knee
+#: (``plant.load``, :data:`LOADS`); ``p[LEG_M]`` ... ``p[LEG_EXT_ANGLE]``: the ``[leg]``
+#: section (``LEG_SIN_A``, ``LEG_COS_A``: the sine and cosine of ``thigh_pitch + q1 +
+#: q3 - pi``, so that the shank's angle is ``phi = alpha + q2``); ``p[HUMAN_KIND]``,
+#: ``p[HUMAN_BASE]``, ``p[HUMAN_N]``, ``p[HUMAN_T0]``, ``p[HUMAN_PERIOD]``: the human's
+#: torque table, a spline at ``p[HUMAN_BASE:]`` after the reference's (:data:`HUMANS`).
+(LOAD, LEG_M, LEG_D, LEG_J, LEG_G, LEG_B, LEG_SIN_A, LEG_COS_A, LEG_ELASTIC,
+ LEG_FLEX_M, LEG_FLEX_RATE, LEG_FLEX_ANGLE, LEG_EXT_M, LEG_EXT_RATE, LEG_EXT_ANGLE,
+ HUMAN_KIND, HUMAN_BASE, HUMAN_N, HUMAN_T0, HUMAN_PERIOD) = range(N_PARAMS, N_PARAMS + 20)
+N_PARAMS += 20
+REF_BASE = N_PARAMS
+LOAD_PAPER, LOAD_LEG = 0, 1
+LOADS = {"paper": LOAD_PAPER, "leg": LOAD_LEG}
+HUMAN_NONE, HUMAN_TABLE = 0, 1
+HUMANS = {"none": HUMAN_NONE, "table": HUMAN_TABLE}
+#: the leg's accumulators: the largest knee speed [rad/s], the smallest and largest knee
+#: angle [rad], the sum of the human's torque squared [N^2 m^2] and its largest magnitude
+#: [N m] (:func:`hydroknee.sim.review.accumulate_leg`).
+A_LEG_SPEED, A_LEG_QMIN, A_LEG_QMAX, A_HUMAN_SQ, A_HUMAN_MAX = range(N_ACC, N_ACC + 5)
+N_ACC += 5

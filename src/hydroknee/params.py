@@ -24,12 +24,18 @@ from .control.registry import (ALL_CONTROLLERS, BASELINES, FEEDBACK_CONTROLLERS,
 from .bounds import (MAX_AREA, MAX_VOLUME, MAX_PRESSURE, MAX_FORCE, MAX_BULK_MODULUS, MAX_MASS, MAX_DAMPING, MAX_FLOW, MAX_VALVE_GAIN, MAX_LEAKAGE, MAX_SPOOL_BANDWIDTH, MAX_AIR_FRACTION, MAX_LENGTH)  # noqa: F401
 from .fields import RENAMED_SECTIONS, warn_renamed  # noqa: F401
 from .fields import Record as _Record
+from .leg_params import HumanParams, LegParams
 
 
 class PlantParams(_Record):
     """Hydraulic cylinder and servo valve, eqs (1)-(4) and Table 1."""
 
-    mass: float = Field(10.0, gt=0, le=MAX_MASS, description="m: mass acting on the rod [kg]")
+    mass: float = Field(10.0, gt=0, le=MAX_MASS, description="m: mass acting on the rod; "
+                        "with plant.load = \"leg\" the rod's own moving mass m_rod [kg]")
+    load: Literal["paper", "leg"] = Field(
+        "paper", description="the load: the paper's constant plant.mass at the rod (1), or "
+        "the leg of [leg] about the knee through the linkage, with plant.mass at the rod "
+        "(plant.leg, docs/exoskeleton.md)")
     damping: float = Field(
         1000.0, ge=0, le=MAX_DAMPING, description="c: viscous damping on the rod [N s/m]")
     area_b: float = Field(
@@ -267,10 +273,12 @@ class _ControllerKeys(_Record):
         description="kv of the controller's model (8); 0: plant.valve_gain on the "
         "paper valve, and on the orifice valve its linearised flow gain at the expected load "
         "(plant.servo_valve.model_valve_gain) [m^3/(s V)]")
-    mass: Annotated[float, Field(gt=0, le=MAX_MASS)] | Literal["plant"] = Field(
+    mass: Annotated[float, Field(gt=0, le=MAX_MASS)] | Literal["plant", "leg"] = Field(
         "plant", description="m of the controller's model, read by the backstepping law "
-        "(19)-(37) and the disturbance observer (27); \"plant\": plant.mass. A Monte Carlo "
-        "that draws plant.mass sets it to the nominal value, so the draw is a model error [kg]")
+        "(19)-(37) and the disturbance observer (27); \"plant\": plant.mass; \"leg\": "
+        "J/r(q_mean)^2 + plant.mass, the leg's equivalent mass at the reference's mean "
+        "angle (plant.leg.model_mass). A Monte Carlo that draws plant.mass sets it to the "
+        "nominal value, so the draw is a model error [kg]")
     bulk_modulus: (Annotated[float, Field(gt=0, le=MAX_BULK_MODULUS)]
                    | Literal["plant"]) = Field(
         "plant", description="beta_e of the controller's model, read by the control law "
@@ -388,6 +396,8 @@ class Config(_Record):
     input: InputParams = InputParams()
     initial: InitialState = InitialState()
     simulation: SimParams = SimParams()
+    leg: LegParams = LegParams()
+    human: HumanParams = HumanParams()
 
     @model_validator(mode="before")
     @classmethod

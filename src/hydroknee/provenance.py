@@ -58,6 +58,11 @@ def record(scenario: Scenario, command: str, controllers: list[str], *,
 
         table = {"reference_table": {"file": scenario.reference.file,
                                      "sha256": load(scenario.reference)[0].sha256}}
+    if scenario.human.kind == "table":  # the human's torque table: its bytes too
+        from .human_table import load_human
+
+        table["human_table"] = {"file": scenario.human.file,
+                                "sha256": load_human(scenario.human)[0].sha256}
     if scenario.controller.kind == "python":  # a user's law: its path and its code's hash
         from .user_law import source
 

@@ -44,7 +44,7 @@ from .. import layout as L
 from ..control.law import law_rates
 from ..plant.cylinder import chamber_pressure
 from ..realtime import step_kernel
-from ..sim.closed_loop import plant_rhs, reference_at
+from ..sim.closed_loop import human_torque, plant_rhs, reference_at
 from ..sim.packing import initial_state, pack, sampler_state
 
 #: The plant's states, in the order of :mod:`hydroknee.layout`.
@@ -77,7 +77,7 @@ def plant_system(config: Config, name: str = "plant"):
     def update(t, x, u, params):
         X[:] = x
         dX[:] = np.nan  # an end stop leaves them so: the solver then stops loudly
-        plant_rhs(X, u[0], u[1], u[2], p, dX)
+        plant_rhs(X, u[0], u[1], u[2], p, dX, human_torque(t, p))  # [human]: of t
         return dX.copy()
 
     def output(t, x, u, params):

@@ -78,6 +78,14 @@ def rod_acceleration(Pb, Ps, vp, Fd, Fe, m, c, Ab, As):
 
 
 @kernel
+def cylinder_force(Pb, Ps, vp, Fd, Fe, c, Ab, As):
+    """The net force on the rod of (1) [N]: the pressures, the viscous damping ``c``
+    [N s/m] at the velocity ``vp`` [m/s] and the forces ``Fd``, ``Fe`` [N] (the
+    disturbances and the seal friction), as ``m`` times the acceleration of (1)."""
+    return Pb * Ab - Ps * As - c * vp - Fd - Fe  # (1)
+
+
+@kernel
 def pressure_rates(xp, vp, Pb, Ps, Qb, Qs, Qli, Qle1, Qle2, Ab, As, Vb, Vs, beta_e):
     """Chamber pressure rates ``(dPb/dt, dPs/dt)`` [Pa/s], eq (2)."""
     dPb = beta_e / (Vb + Ab * xp) * (Qb - Ab * vp - Qli - Qle1)  # (2)

@@ -110,6 +110,28 @@ def angle_from_rod(x1, d5, d6, d7, q_offset):
     return q_offset + np.arccos(np.minimum(np.maximum(arg, -1.0), 1.0))  # (11), (12)
 
 
+@kernel
+def linkage_arm(x1, d5, d6, d7):
+    """The linkage's moment arm at the rod displacement ``x1`` [m], eqs (11)-(12).
+
+    From the actuator length ``L = d7 + x1`` alone (no arccos):
+    ``cos q2 = (d5^2 + d6^2 - L^2) / (2 d5 d6)``, ``sin q2 >= 0`` (``q2`` in
+    ``[0, pi]``), ``r = dx1/dq = dL/dq = d5 d6 sin q2 / L`` and
+    ``r' = d2x1/dq2 = (d5 d6 cos q2 - r^2) / L``, as in :func:`rod_from_angle`.
+    The caller guarantees the reach (``|d5 - d6| < L < d5 + d6``).
+
+    Returns
+    -------
+    tuple of float
+        ``(cos q2 [-], sin q2 [-], r [m/rad], r' [m/rad^2])``.
+    """
+    L = d7 + x1
+    c = (d5 * d5 + d6 * d6 - L * L) / (2.0 * d5 * d6)  # (12)
+    s = np.sqrt(max(1.0 - c * c, 0.0))
+    r = d5 * d6 * s / L
+    return c, s, r, (d5 * d6 * c - r * r) / L
+
+
 def _triangle(linkage: LinkageParams) -> tuple[float, float, float, float]:
     """``(d5, d6, q1, q3)`` from the lengths d1-d4 (the reconstruction of (11)-(12))."""
     d5 = float(np.hypot(linkage.d1, linkage.d2))

@@ -10,7 +10,7 @@ from .._jit import kernel
 from .. import layout as L
 from ..plant.cylinder import chamber_pressure
 from ..plant.valve import command_saturation
-from .review import accumulate_review, init_review
+from .review import accumulate_leg, accumulate_review, init_review
 
 
 @kernel
@@ -35,13 +35,15 @@ def log_row(log, row, t, X, u, u_valve, z1, x2c, D_hat, f_total, x1d, dx1d, n_w,
 
 
 @kernel
-def accumulate(acc, t, z1, u, u_v, X, p, settle, kb, h, new_sample, dx1d):
+def accumulate(acc, t, z1, u, u_v, X, p, settle, kb, h, new_sample, dx1d, th=0.0):
     """Add the state at the start of a step (lasting ``h``) to the metric accumulators:
     the error, the controller's command ``u``, the physical pressures, and the time the
     valve's command ``u_v`` is saturated and a chamber is at its cavitation floor or
     its relief pressure; then the reviewer's metrics
     (:func:`~hydroknee.sim.review.accumulate_review`: ``new_sample``, the controller
-    sampled at ``t``; ``dx1d``, the reference's rod velocity [m/s])."""
+    sampled at ``t``; ``dx1d``, the reference's rod velocity [m/s]) and, with the leg
+    as the load, the knee's (:func:`~hydroknee.sim.review.accumulate_leg`; ``th``, the
+    human's torque [N m])."""
     az = abs(z1)
     acc[L.A_N] += 1.0
     acc[L.A_SUM_Z1SQ] += z1 * z1
@@ -85,6 +87,8 @@ def accumulate(acc, t, z1, u, u_v, X, p, settle, kb, h, new_sample, dx1d):
         if X[L.PS] >= p[L.P_MAX]:
             acc[L.A_RELIEF_S] += h
     accumulate_review(acc, t, u, new_sample, dx1d, X, Pb, Ps, u_v, p, settle, h)
+    if p[L.LOAD] == L.LOAD_LEG:
+        accumulate_leg(acc, X, th, p)
 
 
 @kernel

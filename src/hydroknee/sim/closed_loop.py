@@ -42,7 +42,8 @@ from ..plant.cylinder import chamber_volumes
 from ..sensors import measure
 from .accounting import accumulate, init_accumulators, log_row
 from .delay import valve_delay
-from .exogenous import disturbances_at, exogenous, reference_at, rod_reference_table
+from .exogenous import (disturbances_at, exogenous, human_torque, reference_at,
+                        rod_reference_table)
 from .integrators import rk4_combine, rk4_stage
 from .rhs import (chamber_status, closed_loop_rhs, closed_loop_rhs_at, plant_rhs,
                   project_plant, state_status)
@@ -139,45 +140,48 @@ def halvings_needed(X, h, p):
 
 
 @kernel
-def _plant_stages(X, Xs, k1, k2, k3, k4, u, fd_mid, fe_mid, fd_end, fe_end, h, p):
+def _plant_stages(X, Xs, k1, k2, k3, k4, u, fd_mid, fe_mid, fd_end, fe_end, h, p, th_mid,
+                  th_end):
     """Stages 2-4 of an RK4 step of the plant alone under the held command ``u``, from
-    the start rates ``k1``; ``Xs`` holds the last stage's state. Returns the status."""
+    the start rates ``k1``; ``Xs`` holds the last stage's state; ``th_*``, the human's
+    torque. Returns the status."""
     n = L.N_PLANT
     rk4_stage(Xs, X, 0.5 * h, k1, n)
-    st = plant_rhs(Xs, u, fd_mid, fe_mid, p, k2)
+    st = plant_rhs(Xs, u, fd_mid, fe_mid, p, k2, th_mid)
     if st == L.OK:
         rk4_stage(Xs, X, 0.5 * h, k2, n)
-        st = plant_rhs(Xs, u, fd_mid, fe_mid, p, k3)
+        st = plant_rhs(Xs, u, fd_mid, fe_mid, p, k3, th_mid)
     if st == L.OK:
         rk4_stage(Xs, X, h, k3, n)
-        st = plant_rhs(Xs, u, fd_end, fe_end, p, k4)
+        st = plant_rhs(Xs, u, fd_end, fe_end, p, k4, th_end)
     return st
 
 
 @kernel
 def _rk4_stages(X, Xs, k1, k2, k3, k4, h, u_v, fr, sampled, n_int, m_x1d, m_dx1d, m_fd0,
-                m_fe, e_x1d, e_dx1d, e_fd0, e_fe, p):
+                m_fe, e_x1d, e_dx1d, e_fd0, e_fe, p, m_th, e_th):
     """Stages 2-4 of an RK4 step of ``h`` from ``X`` (rates ``k1`` at ``X`` given) and
     their combination into ``Xs``, with the relief projection and the validity check.
 
     Sampled-data control (``sampled``): the plant alone under the valve's held command
     ``u_v``; otherwise the law at every stage. ``m_*`` and ``e_*`` are the time inputs at
     the step's middle and end (the reference's unused under sampled-data control);
-    ``fr`` is the random term of the step's draw, read by every stage. Returns the
+    ``fr`` is the random term of the step's draw, read by every stage; ``m_th``,
+    ``e_th`` the human's torque at the middle and the end. Returns the
     status (``Xs`` holds the failing stage's or end state when it is not OK).
     """
     if sampled:  # the plant alone, under the valve's held command
         st = _plant_stages(X, Xs, k1, k2, k3, k4, u_v, m_fd0 + fr, m_fe, e_fd0 + fr, e_fe,
-                           h, p)
+                           h, p, m_th, e_th)
     else:  # the law at every stage, the whole state integrated
         rk4_stage(Xs, X, 0.5 * h, k1, n_int)
-        st = closed_loop_rhs(Xs, m_x1d, m_dx1d, m_fd0 + fr, m_fe, p, k2)[0]
+        st = closed_loop_rhs(Xs, m_x1d, m_dx1d, m_fd0 + fr, m_fe, p, k2, m_th)[0]
         if st == L.OK:
             rk4_stage(Xs, X, 0.5 * h, k2, n_int)
-            st = closed_loop_rhs(Xs, m_x1d, m_dx1d, m_fd0 + fr, m_fe, p, k3)[0]
+            st = closed_loop_rhs(Xs, m_x1d, m_dx1d, m_fd0 + fr, m_fe, p, k3, m_th)[0]
         if st == L.OK:
             rk4_stage(Xs, X, h, k3, n_int)
-            st = closed_loop_rhs(Xs, e_x1d, e_dx1d, e_fd0 + fr, e_fe, p, k4)[0]
+            st = closed_loop_rhs(Xs, e_x1d, e_dx1d, e_fd0 + fr, e_fe, p, k4, e_th)[0]
     if st == L.OK:
         for i in range(n_int):
             Xs[i] = X[i]
@@ -229,10 +233,11 @@ def _substepped_step(X, Xs, Xw, k1, k2, k3, k4, t0, h, u_v, fr, sampled, n_int, 
         if not first:  # the rates at the sub-step's start
             if sampled:
                 fd0, fe = disturbances_at(ts, p)
-                st = plant_rhs(Xw, u_v, fd0 + fr, fe, p, k1)
+                st = plant_rhs(Xw, u_v, fd0 + fr, fe, p, k1, human_torque(ts, p))
             else:
                 x1d, dx1d, fd0, fe = exogenous(ts, p)
-                st, u, _, _, _ = closed_loop_rhs(Xw, x1d, dx1d, fd0 + fr, fe, p, k1)
+                st, u, _, _, _ = closed_loop_rhs(Xw, x1d, dx1d, fd0 + fr, fe, p, k1,
+                                                 human_torque(ts, p))
                 if st == L.OK and not np.isfinite(u):
                     st = L.NON_FINITE
             if st != L.OK:
@@ -240,16 +245,17 @@ def _substepped_step(X, Xs, Xw, k1, k2, k3, k4, t0, h, u_v, fr, sampled, n_int, 
         first = False
         t_mid = ts + 0.5 * hs
         t_end = ts + hs
+        m_th, e_th = human_torque(t_mid, p), human_torque(t_end, p)
         if sampled:
             m_fd0, m_fe = disturbances_at(t_mid, p)
             e_fd0, e_fe = disturbances_at(t_end, p)
             st = _rk4_stages(Xw, Xs, k1, k2, k3, k4, hs, u_v, fr, sampled, n_int, 0.0, 0.0,
-                             m_fd0, m_fe, 0.0, 0.0, e_fd0, e_fe, p)
+                             m_fd0, m_fe, 0.0, 0.0, e_fd0, e_fe, p, m_th, e_th)
         else:
             m_x1d, m_dx1d, m_fd0, m_fe = exogenous(t_mid, p)
             e_x1d, e_dx1d, e_fd0, e_fe = exogenous(t_end, p)
             st = _rk4_stages(Xw, Xs, k1, k2, k3, k4, hs, u_v, fr, sampled, n_int, m_x1d,
-                             m_dx1d, m_fd0, m_fe, e_x1d, e_dx1d, e_fd0, e_fe, p)
+                             m_dx1d, m_fd0, m_fe, e_x1d, e_dx1d, e_fd0, e_fe, p, m_th, e_th)
         if st != L.OK:
             return classify_step_failure(st, Xw, k1, Xs, hs, p, n_int)
         for i in range(n_int):
@@ -283,7 +289,7 @@ def plant_steps(X, u, p, rand, step_start, n, n_steps, per_draw):
         fr = random_disturbance(rand[min(step, n_steps - 1) // per_draw], p[L.DIST_SCALE],
                                 p[L.FD_RAND])
         fd0, fe = disturbances_at(t, p)
-        st = plant_rhs(X, u, fd0 + fr, fe, p, k1)
+        st = plant_rhs(X, u, fd0 + fr, fe, p, k1, human_torque(t, p))
         if st != L.OK:
             return st
         halvings = halvings_needed(X, h, p)
@@ -296,7 +302,8 @@ def plant_steps(X, u, p, rand, step_start, n, n_steps, per_draw):
             m_fd0, m_fe = disturbances_at(t + 0.5 * h, p)
             e_fd0, e_fe = disturbances_at((step + 1) * h, p)
             st = _rk4_stages(X, Xs, k1, k2, k3, k4, h, u, fr, True, L.N_PLANT, 0.0, 0.0,
-                             m_fd0, m_fe, 0.0, 0.0, e_fd0, e_fe, p)
+                             m_fd0, m_fe, 0.0, 0.0, e_fd0, e_fe, p,
+                             human_torque(t + 0.5 * h, p), human_torque((step + 1) * h, p))
             if st != L.OK:
                 return classify_step_failure(st, X, k1, Xs, h, p, L.N_PLANT)
         for i in range(L.N_PLANT):
@@ -393,6 +400,7 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_dr
     step = step_start
     t = step * h
     x1d, dx1d, fd0, fe = exogenous(t, p)
+    th = human_torque(t, p)
     u = S[L.S_UCMD]
     u_v = S[L.S_UVALVE]
     while step < step_stop:
@@ -412,11 +420,11 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_dr
             D_hat = S[L.S_DHAT]
             z1 = X[L.XP] - x1d
             if st == L.OK:
-                st = plant_rhs(X, u_v, fd0 + fr, fe, p, k1)
+                st = plant_rhs(X, u_v, fd0 + fr, fe, p, k1, th)
             if st == L.OK and barrier and abs(z1) >= kb:
                 st = L.BARRIER
         else:
-            st, u, z1, x2c, D_hat = closed_loop_rhs(X, x1d, dx1d, fd0 + fr, fe, p, k1)
+            st, u, z1, x2c, D_hat = closed_loop_rhs(X, x1d, dx1d, fd0 + fr, fe, p, k1, th)
             u_v = u
             if st == L.OK and not np.isfinite(u):
                 st = L.NON_FINITE
@@ -428,13 +436,14 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_dr
             status = st
             step += 1
             break
-        accumulate(acc, t, z1, u, u_v, X, p, settle, kb, h, new_sample, dx1d)
+        accumulate(acc, t, z1, u, u_v, X, p, settle, kb, h, new_sample, dx1d, th)
         if step % log_every == 0 and row < log.shape[0]:
             log_row(log, row, t, X, u, u_v, z1, x2c, D_hat, fd0 + fr + fe, x1d, dx1d, n_w,
                      p)
             row += 1
         # RK4 stages
         e_x1d, e_dx1d, e_fd0, e_fe = exogenous(t_end, p)
+        e_th = human_torque(t_end, p)
         halvings = halvings_needed(X, h, p)
         if halvings != 0:  # near an end stop: sub-steps, each event classified there
             st = _substepped_step(X, Xs, Xw, k1, k2, k3, k4, t, h, u_v, fr, sampled, n_int,
@@ -446,7 +455,8 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_dr
             else:
                 m_x1d, m_dx1d, m_fd0, m_fe = exogenous(t_mid, p)
             st = _rk4_stages(X, Xs, k1, k2, k3, k4, h, u_v, fr, sampled, n_int, m_x1d,
-                             m_dx1d, m_fd0, m_fe, e_x1d, e_dx1d, e_fd0, e_fe, p)
+                             m_dx1d, m_fd0, m_fe, e_x1d, e_dx1d, e_fd0, e_fe, p,
+                             human_torque(t_mid, p), e_th)
             if st != L.OK:
                 st = classify_step_failure(st, X, k1, Xs, h, p, n_int)
         if st == L.OK and sampled and barrier and abs(Xs[L.XP] - e_x1d) >= kb:
@@ -461,7 +471,7 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_dr
             break
         for i in range(n_int):
             X[i] = Xs[i]
-        x1d, dx1d, fd0, fe = e_x1d, e_dx1d, e_fd0, e_fe
+        x1d, dx1d, fd0, fe, th = e_x1d, e_dx1d, e_fd0, e_fe, e_th
         step += 1
     if status != L.OK:
         acc[L.A_EVENT_T] = t

@@ -37,6 +37,18 @@ def disturbances_at(t, p):
 
 
 @kernel
+def human_torque(t, p):
+    """The human's knee torque at time ``t`` [N m]: 0 without a table
+    (``p[HUMAN_KIND] = HUMAN_NONE``), else its spline at ``p[HUMAN_BASE:]``
+    (:mod:`hydroknee.human_table`)."""
+    if p[L.HUMAN_KIND] != L.HUMAN_TABLE:
+        return 0.0
+    th, _, _ = table_knee_reference(t, p, int(p[L.HUMAN_BASE]), int(p[L.HUMAN_N]),
+                                    p[L.HUMAN_T0], p[L.HUMAN_PERIOD])
+    return th
+
+
+@kernel
 def exogenous(t, p):
     """Signals that depend on time only: ``(x1d, dx1d, fd without its random term, fe)``.
 
@@ -81,4 +93,4 @@ def reference_at(t, p):
                                p[L.D5], p[L.D6], p[L.D7], p[L.Q_OFF])
 
 
-__all__ = ["rod_reference_table", "disturbances_at", "exogenous", "reference_at"]
+__all__ = ["rod_reference_table", "disturbances_at", "human_torque", "exogenous", "reference_at"]

@@ -7,8 +7,10 @@ import numpy as np
 from ..control.registry import LAWS
 from ..params import CONTROLLER_MODEL, Config
 from ..plant.cylinder import flow_factor, stroke_limits
+from ..plant.leg import model_mass
 from ..plant.linkage import geometry
 from ..plant.servo_valve import full_openings, model_valve_gain, relief_pressure
+from ..human_table import human_spline
 from ..reference_table import initial_rod_state, spline_array
 from .. import layout as L
 from .review import highpass_coefficients
@@ -45,7 +47,10 @@ def pack(config: Config) -> np.ndarray:
     inp = config.input
     e_pos, e_neg = full_openings(pl)
     friction = pl.coulomb_friction > 0.0 or pl.stribeck_friction > 0.0
-    model = {n: model_value(getattr(ct, n), getattr(pl, n)) for n in CONTROLLER_MODEL}
+    model = {n: model_value(getattr(ct, n), getattr(pl, n)) for n in CONTROLLER_MODEL
+             if not (n == "mass" and ct.mass == "leg")}
+    if ct.mass == "leg":  # the leg's equivalent mass at the reference's mean angle
+        model["mass"] = model_mass(config)
     p = np.zeros(L.N_PARAMS)
     values = {
         L.M: pl.mass, L.C: pl.damping, L.AB: pl.area_b, L.AS: pl.area_s,
@@ -90,6 +95,7 @@ def pack(config: Config) -> np.ndarray:
         values[L.HP_B0], values[L.HP_A1], values[L.HP_A2] = highpass_coefficients(fc, dt)
     else:  # the step cannot resolve it: no chatter metrics (hydroknee.sim.review)
         values[L.HP_B0], values[L.HP_A1], values[L.HP_A2] = 0.0, 0.0, 0.0
+    values.update(leg_slots(config, geom.q_offset))
     for law in LAWS.values():  # each law's own slots (hydroknee.control.registry)
         own = law.pack(ct, T if N > 0 else 0.0)
         if own.keys() & values.keys():
@@ -104,7 +110,33 @@ def pack(config: Config) -> np.ndarray:
         p[L.REF_T0] = t0
         p[L.REF_PERIOD] = period
         p = np.concatenate([p, spline])
+    if config.human.kind == "table":  # the human's torque, after the reference's spline
+        spline, t0, period = human_spline(config.human)
+        p[L.HUMAN_BASE] = len(p)
+        p[L.HUMAN_N] = (len(spline) - 1) // 5
+        p[L.HUMAN_T0] = t0
+        p[L.HUMAN_PERIOD] = period
+        p = np.concatenate([p, spline])
     return p
+
+
+def leg_slots(config: Config, q_offset: float) -> dict:
+    """The slots of ``plant.load``, ``[leg]`` and ``[human]`` (:mod:`hydroknee.plant.leg`;
+    the human's table is placed by :func:`pack`)."""
+    leg = config.leg
+    alpha = leg.thigh_pitch + q_offset - np.pi  # phi = alpha + q2 (G1)
+    elastic = leg.elastic_flexion_moment > 0.0 or leg.elastic_extension_moment > 0.0
+    return {
+        L.LOAD: L.LOADS[config.plant.load], L.LEG_M: leg.mass, L.LEG_D: leg.com_distance,
+        L.LEG_J: leg.inertia, L.LEG_G: leg.gravity, L.LEG_B: leg.passive_damping,
+        L.LEG_SIN_A: np.sin(alpha), L.LEG_COS_A: np.cos(alpha), L.LEG_ELASTIC: elastic,
+        L.LEG_FLEX_M: leg.elastic_flexion_moment, L.LEG_FLEX_RATE: leg.elastic_flexion_rate,
+        L.LEG_FLEX_ANGLE: leg.elastic_flexion_angle,
+        L.LEG_EXT_M: leg.elastic_extension_moment, L.LEG_EXT_RATE: leg.elastic_extension_rate,
+        L.LEG_EXT_ANGLE: leg.elastic_extension_angle,
+        L.HUMAN_KIND: L.HUMANS[config.human.kind], L.HUMAN_BASE: 0, L.HUMAN_N: 0,
+        L.HUMAN_T0: 0.0, L.HUMAN_PERIOD: 0.0,
+    }
 
 
 def model_value(controller_value: float | str, plant_value: float) -> float:

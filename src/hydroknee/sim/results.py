@@ -15,7 +15,7 @@ from ..plant.cylinder import chamber_pressure
 from ..plant.linkage import angle_from_rod, geometry
 from ..reference_table import knee_reference_series
 from .. import layout as L
-from .review import review_metrics
+from .review import leg_metrics, review_metrics
 
 #: Columns of a run's CSV, in order, with their SI units.
 CSV_COLUMNS: dict[str, str] = {
@@ -181,7 +181,11 @@ def metrics_from(acc: np.ndarray, status: int, config: Config, X: np.ndarray) ->
         (``{"b": n, "s": n}``), ``command_variation`` [V] (``None`` under continuous
         control), ``supply_energy`` [J] (``None`` on the paper's valve),
         ``mechanical_work_positive``, ``mechanical_work_negative`` [J] and
-        ``efficiency`` [-] (``None`` without a positive supply energy);
+        ``efficiency`` [-] (``None`` without a positive supply energy); with the leg
+        as the load (:func:`~hydroknee.sim.review.leg_metrics`) ``knee_speed_peak``
+        [rad/s], ``knee_angle_min``, ``knee_angle_max`` [rad], ``knee_limits_exceeded``
+        and, with a ``[human]`` table, ``interaction_torque_rms`` and
+        ``interaction_torque_peak`` [N m];
         ``stopped_early``, ``event`` (``None`` or type, time and state at the event), ``simulated_time`` [s], ``steps`` and ``dt``, the plant step used
         [s] (chosen by :mod:`hydroknee.sim.step` for ``simulation.dt = "auto"``, whose
         check is then ``dt_check``).
@@ -209,6 +213,7 @@ def metrics_from(acc: np.ndarray, status: int, config: Config, X: np.ndarray) ->
         else None,
         "relief_time": {"b": float(acc[L.A_RELIEF_B]), "s": float(acc[L.A_RELIEF_S])},
         **review_metrics(acc, config),
+        **leg_metrics(acc, config),
         "steps": int(n),
         "simulated_time": float(acc[L.A_EVENT_T]) if event is not None
         else float(n * config.simulation.dt),

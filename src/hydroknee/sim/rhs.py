@@ -10,14 +10,15 @@ from .._jit import kernel
 from .. import layout as L
 from ..control.law import law_rates
 from ..disturbance import random_disturbance
-from ..plant.cylinder import (chamber_pressure, chamber_volumes, leakage_flows, pressure_rates,
-                              relief_rate,
-                              rod_acceleration)
+from ..plant.cylinder import (chamber_pressure, chamber_volumes, cylinder_force, leakage_flows,
+                              pressure_rates, relief_rate, rod_acceleration)
 from ..plant.fluid import mixture_pressure_rate
 from ..plant.friction import friction_force
+from ..plant.leg import elastic_torque, gravity_torque, leg_acceleration, shank_angle_sin
+from ..plant.linkage import linkage_arm
 from ..plant.servo_valve import orifice_flows, spool_opening, spool_rates
 from ..plant.valve import command_saturation, deadband, valve_flows
-from .exogenous import exogenous
+from .exogenous import exogenous, human_torque
 
 
 @kernel
@@ -31,7 +32,25 @@ def chamber_status(xp, p):
 
 
 @kernel
-def plant_rhs(X, u, fd, fe, p, dX):
+def leg_rod_acceleration(xp, vp, F, th, p):
+    """The rod's acceleration with the leg as the load (``p[LOAD] = LOAD_LEG``) [m/s^2]:
+    the knee's torques at the state (:mod:`hydroknee.plant.leg`: gravity (G2), the
+    passive elastic moment (G3) and damping, the human's ``th`` [N m]) and the
+    equivalent mass of (G5), under the cylinder's net force ``F`` [N] at the rod
+    position ``xp`` [m] and velocity ``vp`` [m/s]."""
+    cq2, sq2, r, dr = linkage_arm(xp, p[L.D5], p[L.D6], p[L.D7])  # (11)-(12)
+    sin_phi = shank_angle_sin(cq2, sq2, p[L.LEG_SIN_A], p[L.LEG_COS_A])  # (G1)
+    tau = gravity_torque(sin_phi, p[L.LEG_M], p[L.LEG_G], p[L.LEG_D])  # (G2)
+    tau += th - p[L.LEG_B] * vp / r  # -b q' + tau_h of (G4)
+    if p[L.LEG_ELASTIC] != 0.0:
+        q = p[L.Q_OFF] + np.arccos(min(max(cq2, -1.0), 1.0))  # (11)
+        tau += elastic_torque(q, p[L.LEG_FLEX_M], p[L.LEG_FLEX_RATE], p[L.LEG_FLEX_ANGLE],
+                              p[L.LEG_EXT_M], p[L.LEG_EXT_RATE], p[L.LEG_EXT_ANGLE])  # (G3)
+    return leg_acceleration(F, tau, vp, r, dr, p[L.LEG_J], p[L.M])  # (G5)
+
+
+@kernel
+def plant_rhs(X, u, fd, fe, p, dX, th=0.0):
     """Time derivative of the plant under the valve command ``u`` [V].
 
     The paper's plant (1)-(4) and the rungs of the fidelity ladder, each a kernel chosen
@@ -49,6 +68,8 @@ def plant_rhs(X, u, fd, fe, p, dX):
     - oil with entrained air (``p[AIR_X0] > 0``): the pressure states' rates with the
       effective modulus of the state's pressure
       (:func:`~hydroknee.plant.fluid.mixture_pressure_rate`) instead of the constant one;
+    - the leg as the load (``p[LOAD] = LOAD_LEG``, :func:`leg_rod_acceleration`): the
+      rod's acceleration of (G5) under the same net force, ``plant.mass`` the rod's;
 
     then the cylinder (1)-(2) with its leakage.
 
@@ -60,11 +81,14 @@ def plant_rhs(X, u, fd, fe, p, dX):
     u : float
         Valve command [V].
     fd, fe : float
-        Disturbance and interaction force per unit mass [m/s^2].
+        Disturbance and interaction force per unit mass [m/s^2]; the force ``m (fd +
+        fe)`` with ``m = plant.mass`` acts on the rod, with either load.
     p : ndarray
         Parameter vector (:func:`hydroknee.sim.packing.pack`).
     dX : ndarray
         Output: the plant's rates (left as they were when the status is not OK).
+    th : float
+        The human's knee torque [N m] (read with the leg only).
 
     Returns
     -------
@@ -99,7 +123,14 @@ def plant_rhs(X, u, fd, fe, p, dX):
         Qb, Qs = valve_flows(xn, vp, p[L.KV], p[L.TAU])  # (3)
     Qli, Qle1, Qle2 = leakage_flows(Pb, Ps, p[L.CLI], p[L.CLE], p[L.P_TANK])
     dX[L.XP] = vp
-    if p[L.FRICTION] != 0.0:
+    if p[L.LOAD] == L.LOAD_LEG:  # the leg about the knee through the linkage
+        Ff = 0.0
+        if p[L.FRICTION] != 0.0:
+            Ff = friction_force(vp, p[L.F_COULOMB], p[L.F_STRIBECK], p[L.V_STRIBECK],
+                                p[L.V_FRICTION])
+        F = cylinder_force(Pb, Ps, vp, m * fd + Ff, m * fe, p[L.C], p[L.AB], p[L.AS])  # (1)
+        dX[L.VP] = leg_rod_acceleration(xp, vp, F, th, p)  # (G5)
+    elif p[L.FRICTION] != 0.0:
         Ff = friction_force(vp, p[L.F_COULOMB], p[L.F_STRIBECK], p[L.V_STRIBECK],
                             p[L.V_FRICTION])
         dX[L.VP] = rod_acceleration(Pb, Ps, vp, m * fd + Ff, m * fe, m, p[L.C], p[L.AB],
@@ -134,7 +165,7 @@ def project_plant(X, p):
 
 
 @kernel
-def closed_loop_rhs(X, x1d, dx1d, fd, fe, p, dX):
+def closed_loop_rhs(X, x1d, dx1d, fd, fe, p, dX, th=0.0):
     """Time derivative of the closed-loop state under continuous control: the law of
     section 3 from the state (:func:`hydroknee.control.law.law_rates`), then the plant
     (:func:`plant_rhs`) driven by its command.
@@ -151,6 +182,8 @@ def closed_loop_rhs(X, x1d, dx1d, fd, fe, p, dX):
         Parameter vector.
     dX : ndarray
         Output: the derivative, overwritten (left as it was when the status is not OK).
+    th : float
+        The human's knee torque at this time [N m] (the leg only).
 
     Returns
     -------
@@ -166,7 +199,7 @@ def closed_loop_rhs(X, x1d, dx1d, fd, fe, p, dX):
     st, u, z1, x2c, D_hat = law_rates(X, x1d, dx1d, p, dX)
     if st != L.OK:
         return st, u, z1, x2c, D_hat
-    plant_rhs(X, u, fd, fe, p, dX)
+    plant_rhs(X, u, fd, fe, p, dX, th)
     return L.OK, u, z1, x2c, D_hat
 
 
@@ -177,7 +210,7 @@ def closed_loop_rhs_at(t, X, rand, p, dX):
     solver needs. Returns the same tuple."""
     x1d, dx1d, fd0, fe = exogenous(t, p)
     fd = fd0 + random_disturbance(rand, p[L.DIST_SCALE], p[L.FD_RAND])
-    return closed_loop_rhs(X, x1d, dx1d, fd, fe, p, dX)
+    return closed_loop_rhs(X, x1d, dx1d, fd, fe, p, dX, human_torque(t, p))
 
 
 @kernel
@@ -197,5 +230,5 @@ def state_status(X, p, n):
     return L.OK
 
 
-__all__ = ["chamber_status", "plant_rhs", "project_plant", "closed_loop_rhs",
+__all__ = ["chamber_status", "leg_rod_acceleration", "plant_rhs", "project_plant", "closed_loop_rhs",
            "closed_loop_rhs_at", "state_status"]

@@ -358,7 +358,7 @@ def solve_ivp_sampled(config: Config, *, method: str = "DOP853", rtol: float = 1
     """
     from ..disturbance import random_samples, steps_per_draw
     from ..sensors import noise_samples
-    from .closed_loop import disturbances_at, plant_rhs, sample_controller
+    from .closed_loop import disturbances_at, human_torque, plant_rhs, sample_controller
     from .packing import n_samples, sample_steps, sampler_state
 
     N = sample_steps(config)
@@ -382,7 +382,8 @@ def solve_ivp_sampled(config: Config, *, method: str = "DOP853", rtol: float = 1
 
     def fun(t, y):
         fd0, fe = disturbances_at(t, p)
-        st = plant_rhs(np.ascontiguousarray(y), state["u"], fd0 + state["fr"], fe, p, dX)
+        st = plant_rhs(np.ascontiguousarray(y), state["u"], fd0 + state["fr"], fe, p, dX,
+                       human_torque(t, p))
         if st != L.OK:
             raise _InvalidState(int(st), t)
         return dX.copy()

@@ -19,6 +19,11 @@ the allowed range and the reason:
   (:func:`~hydroknee.plant.cylinder.stroke_limits`);
 - ``initial_position``: the initial rod position strictly inside the chamber range and
   the linkage's reach (``"reference"``: x1d(0), inside them when the reference is);
+- ``leg_arm`` (``plant.load = "leg"``): the linkage's moment arm ``r = dx1/dq`` at
+  least :data:`hydroknee.plant.leg.MIN_ARM` over the reference and at the start, where
+  the leg's terms in ``1/r`` stay bounded;
+- ``leg_keys``: ``controller.mass = "leg"`` and a ``[human]`` table need the leg; the
+  human's table read and checked (:mod:`hydroknee.human_table`);
 - ``initial_barrier_error``: for a barrier controller, ``|z1(0)| < kb``;
 - ``reference_flow`` (table references): the flow the reference needs against the
   valve's at full command (:func:`hydroknee.flow.flow_margin`): an error on the orifice

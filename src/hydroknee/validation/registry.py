@@ -8,7 +8,7 @@ from collections.abc import Iterable
 import numpy as np
 
 from ..scenario import Problem, Scenario
-from . import laws, memory, reference, sampling, valve
+from . import laws, leg, memory, reference, sampling, valve
 from .context import Check, Context
 
 #: The cross-field checks, in the order their problems are reported.
@@ -17,6 +17,8 @@ CHECKS: tuple[Check, ...] = (
     reference.REFERENCE_REACH,
     reference.REFERENCE_STROKE,
     reference.INITIAL_POSITION,
+    leg.LEG_ARM,
+    leg.LEG_KEYS,
     laws.INITIAL_BARRIER_ERROR,
     reference.REFERENCE_FLOW,
     laws.STABILITY_CONDITIONS,
