@@ -77,4 +77,10 @@ def main(base: str, new: str) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1], sys.argv[2]))
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("base", help="the base tree's src directory (PYTHONPATH)")
+    parser.add_argument("new", help="the changed tree's src directory")
+    args = parser.parse_args()
+    sys.exit(main(args.base, args.new))

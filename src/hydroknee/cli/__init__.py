@@ -53,6 +53,7 @@ from .bode import bode
 from .common import EVENT_EXIT_CODES, EXIT_EVENT, EXIT_USAGE, InputError, main
 from .kinematics import kinematics
 from .ladder import ladder
+from .leg import leg
 from .reference import reference
 from .report import report
 from .run import reproduce, simulate
@@ -70,5 +71,6 @@ main.add_command(sweep)
 main.add_command(reference)
 main.add_command(kinematics)
 main.add_command(report)
+main.add_command(leg)
 
 __all__ = ["main", "InputError", "EVENT_EXIT_CODES", "EXIT_EVENT", "EXIT_USAGE"]
