@@ -34,6 +34,11 @@ from _results import write_section  # noqa: E402  (the one writer of RESULTS.md)
 #: Heading of this script's section of RESULTS.md.
 HEADING = "## Fidelity ladder: cost per step"
 TARGET = 1.5
+#: The leg as the load on the top rung (docs/exoskeleton.md): the default [leg], a 1 kg
+#: rod, the law's model mass the leg's at the reference's mean angle. Target: at most
+#: LEG_TARGET times the top rung per step (issue 18, section 7).
+LEG = {"plant.load": "leg", "plant.mass": 1.0, "controller.mass": "leg"}
+LEG_TARGET = 1.3
 
 
 def _arrays(config):
@@ -83,6 +88,7 @@ def measure(duration: float, rounds: int) -> dict:
     loops = {}
     for label, period in (("law every step", None), ("law at 1 kHz", 1e-3)):
         cfgs = rung_configs(base)
+        cfgs.append(apply_overrides(cfgs[-1], LEG))  # the top rung with the leg
         if period is not None:
             cfgs = [apply_overrides(c, {"controller.sample_period": period}) for c in cfgs]
         else:
@@ -98,7 +104,8 @@ def measure(duration: float, rounds: int) -> dict:
             for i, a in enumerate(arrays):
                 wall, steps = _time_one(a)
                 times[i].append(wall / steps * 1e9)
-        loops[label] = {r.name: statistics.median(t) for r, t in zip(RUNGS, times)}
+        names = [r.name for r in RUNGS] + ["leg"]
+        loops[label] = {n: statistics.median(t) for n, t in zip(names, times)}
     return loops
 
 
@@ -114,12 +121,22 @@ def table(loops: dict) -> str:
             ns = loops[lab][r.name]
             cells += [f"{ns:.0f}", f"{ns / loops[lab]['paper']:.2f}x"]
         lines.append(f"| {i + 1}. {r.name} | " + " | ".join(cells) + " |")
-    verdicts = []
+    top = RUNGS[-1].name
+    cells = []
+    for lab in labels:
+        ns = loops[lab]["leg"]
+        cells += [f"{ns:.0f}", f"{ns / loops[lab]['paper']:.2f}x"]
+    lines.append(f"| top rung with plant.load = \"leg\" | " + " | ".join(cells) + " |")
+    verdicts, legs = [], []
     for lab in labels:
         ratio = loops[lab]["friction"] / loops[lab]["paper"]
         verdicts.append(f"{lab}: {ratio:.2f}x ({'met' if ratio <= TARGET else 'NOT met'})")
+        leg = loops[lab]["leg"] / loops[lab][top]
+        legs.append(f"{lab}: {leg:.2f}x ({'met' if leg <= LEG_TARGET else 'NOT met'})")
     return ("\n".join(lines) + "\n\norifice + spool + clamps + friction (rung 6) / paper "
-            f"(rung 1), target <= {TARGET}x: " + "; ".join(verdicts))
+            f"(rung 1), target <= {TARGET}x: " + "; ".join(verdicts)
+            + f"\n\nthe leg on the top rung / the top rung ({top}), target <= "
+            f"{LEG_TARGET}x: " + "; ".join(legs))
 
 
 def main(argv=None) -> None:

@@ -165,8 +165,8 @@ LOAD_PAPER, LOAD_LEG = 0, 1
 LOADS = {"paper": LOAD_PAPER, "leg": LOAD_LEG}
 HUMAN_NONE, HUMAN_TABLE = 0, 1
 HUMANS = {"none": HUMAN_NONE, "table": HUMAN_TABLE}
-#: the leg's accumulators: the largest knee speed [rad/s], the smallest and largest knee
-#: angle [rad], the sum of the human's torque squared [N^2 m^2] and its largest magnitude
+#: the leg's accumulators: the largest knee speed [rad/s], the smallest and largest rod
+#: position [m] (the knee angle's, through (11)), the sum of the human's torque squared [N^2 m^2] and its largest magnitude
 #: [N m] (:func:`hydroknee.sim.review.accumulate_leg`).
 A_LEG_SPEED, A_LEG_QMIN, A_LEG_QMAX, A_HUMAN_SQ, A_HUMAN_MAX = range(N_ACC, N_ACC + 5)
 N_ACC += 5

@@ -65,7 +65,7 @@ def elastic_torque(q, Af, Bf, Qf, Ae, Be, Qe):
 
 
 @kernel
-def leg_acceleration(F, tau, x2, r, dr, J, m_rod):
+def leg_acceleration(F, tau, x2, r, dr, J, m_rod, b):
     """The rod's acceleration with the leg as the load [m/s^2], eq (G5).
 
     Parameters
@@ -73,17 +73,21 @@ def leg_acceleration(F, tau, x2, r, dr, J, m_rod):
     F : float
         The cylinder's net force on the rod [N].
     tau : float
-        The knee's torques besides the rod's, ``tau_g + tau_el - b q' + tau_h`` [N m].
+        The knee's torques besides the rod's and the damping, ``tau_g + tau_el +
+        tau_h`` [N m].
     x2 : float
         Rod velocity [m/s].
     r, dr : float
         The moment arm ``dx1/dq`` [m/rad] and its derivative ``d2x1/dq2`` [m/rad^2].
     J, m_rod : float
         The leg's inertia about the knee [kg m^2] and the rod's moving mass [kg].
+    b : float
+        The knee's passive damping [N m s/rad].
     """
-    qd = x2 / r  # x1' = r q'
-    m_eq = J / (r * r) + m_rod  # (G5)
-    return (F + tau / r + J * dr * qd * qd / (r * r)) / m_eq  # (G5)
+    ir = 1.0 / r
+    qd = x2 * ir  # x1' = r q'
+    m_eq = J * ir * ir + m_rod  # (G5)
+    return (F + (tau - b * qd) * ir + J * dr * qd * qd * ir * ir) / m_eq  # (G5)
 
 
 def arm_at(q, geom) -> np.ndarray:

@@ -198,18 +198,17 @@ def accumulate_review(acc, t, u, new_sample, dx1d, X, Pb, Ps, u_v, p, settle, h)
 @kernel
 def accumulate_leg(acc, X, th, p):
     """The knee's accumulators at the state ``X`` with the leg as the load: its largest
-    speed ``|q'| = |x2 / r|`` [rad/s], its smallest and largest angle [rad] (eq (11)
-    from the rod), and the human's torque ``th`` [N m], its square summed and its
-    largest magnitude."""
-    cq2, _, r, _ = linkage_arm(X[L.XP], p[L.D5], p[L.D6], p[L.D7])
+    speed ``|q'| = |x2 / r|`` [rad/s], the smallest and largest rod position [m] (the
+    knee angle grows with it, ``r > 0``: :func:`leg_metrics` maps them through (11)),
+    and the human's torque ``th`` [N m], its square summed and its largest magnitude."""
+    _, _, r, _ = linkage_arm(X[L.XP], p[L.D5], p[L.D6], p[L.D7])
     speed = abs(X[L.VP] / r)
     if speed > acc[L.A_LEG_SPEED]:
         acc[L.A_LEG_SPEED] = speed
-    q = p[L.Q_OFF] + np.arccos(min(max(cq2, -1.0), 1.0))  # (11)
-    if q < acc[L.A_LEG_QMIN]:
-        acc[L.A_LEG_QMIN] = q
-    if q > acc[L.A_LEG_QMAX]:
-        acc[L.A_LEG_QMAX] = q
+    if X[L.XP] < acc[L.A_LEG_QMIN]:
+        acc[L.A_LEG_QMIN] = X[L.XP]
+    if X[L.XP] > acc[L.A_LEG_QMAX]:
+        acc[L.A_LEG_QMAX] = X[L.XP]
     acc[L.A_HUMAN_SQ] += th * th
     if abs(th) > acc[L.A_HUMAN_MAX]:
         acc[L.A_HUMAN_MAX] = abs(th)
@@ -231,18 +230,22 @@ def leg_metrics(acc: np.ndarray, config) -> dict:
     safe limits of :mod:`hydroknee.plant.leg`; ``{}`` for the paper's load. The human's
     torque's RMS and peak need a ``[human]`` table (None without)."""
     from ..plant.leg import SAFE_ANGLES, SAFE_SPEED
+    from ..plant.linkage import angle_from_rod, geometry
 
     if config.plant.load != "leg":
         return {}
     n = acc[L.A_N]
-    speed, q_lo, q_hi = (float(acc[i]) for i in (L.A_LEG_SPEED, L.A_LEG_QMIN, L.A_LEG_QMAX))
+    g = geometry(config.kinematics)
+    speed = float(acc[L.A_LEG_SPEED])
+    q_lo, q_hi = (float(angle_from_rod(acc[i], g.d5, g.d6, g.d7, g.q_offset)) if n else None
+                  for i in (L.A_LEG_QMIN, L.A_LEG_QMAX))
     human = config.human.kind == "table" and n > 0
     return {
         "knee_speed_peak": speed,
         "knee_angle_min": q_lo,
         "knee_angle_max": q_hi,
-        "knee_limits_exceeded": bool(speed > SAFE_SPEED or q_lo < SAFE_ANGLES[0]
-                                     or q_hi > SAFE_ANGLES[1]),
+        "knee_limits_exceeded": bool(n and (speed > SAFE_SPEED or q_lo < SAFE_ANGLES[0]
+                                            or q_hi > SAFE_ANGLES[1])),
         "interaction_torque_rms": math.sqrt(acc[L.A_HUMAN_SQ] / n) if human else None,
         "interaction_torque_peak": float(acc[L.A_HUMAN_MAX]) if human else None,
     }

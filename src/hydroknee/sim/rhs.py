@@ -41,12 +41,12 @@ def leg_rod_acceleration(xp, vp, F, th, p):
     cq2, sq2, r, dr = linkage_arm(xp, p[L.D5], p[L.D6], p[L.D7])  # (11)-(12)
     sin_phi = shank_angle_sin(cq2, sq2, p[L.LEG_SIN_A], p[L.LEG_COS_A])  # (G1)
     tau = gravity_torque(sin_phi, p[L.LEG_M], p[L.LEG_G], p[L.LEG_D])  # (G2)
-    tau += th - p[L.LEG_B] * vp / r  # -b q' + tau_h of (G4)
+    tau += th  # tau_h of (G4)
     if p[L.LEG_ELASTIC] != 0.0:
         q = p[L.Q_OFF] + np.arccos(min(max(cq2, -1.0), 1.0))  # (11)
         tau += elastic_torque(q, p[L.LEG_FLEX_M], p[L.LEG_FLEX_RATE], p[L.LEG_FLEX_ANGLE],
                               p[L.LEG_EXT_M], p[L.LEG_EXT_RATE], p[L.LEG_EXT_ANGLE])  # (G3)
-    return leg_acceleration(F, tau, vp, r, dr, p[L.LEG_J], p[L.M])  # (G5)
+    return leg_acceleration(F, tau, vp, r, dr, p[L.LEG_J], p[L.M], p[L.LEG_B])  # (G5)
 
 
 @kernel
