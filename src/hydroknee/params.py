@@ -30,12 +30,11 @@ from .leg_params import HumanParams, LegParams
 class PlantParams(_Record):
     """Hydraulic cylinder and servo valve, eqs (1)-(4) and Table 1."""
 
-    mass: float = Field(10.0, gt=0, le=MAX_MASS, description="m: mass acting on the rod; "
-                        "with plant.load = \"leg\" the rod's own moving mass m_rod [kg]")
+    mass: float = Field(10.0, gt=0, le=MAX_MASS, description="m: mass acting on the rod [kg]")
     load: Literal["paper", "leg"] = Field(
         "paper", description="the load: the paper's constant plant.mass at the rod (1), or "
-        "the leg of [leg] about the knee through the linkage, with plant.mass at the rod "
-        "(plant.leg, docs/exoskeleton.md)")
+        "the leg of [leg] about the knee through the linkage, plant.mass then the rod's own "
+        "moving mass m_rod (plant.leg, docs/exoskeleton.md)")
     damping: float = Field(
         1000.0, ge=0, le=MAX_DAMPING, description="c: viscous damping on the rod [N s/m]")
     area_b: float = Field(

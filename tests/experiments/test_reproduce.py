@@ -45,7 +45,7 @@ def test_every_output_file_exists(study):
         metrics["config"]))
     assert set(metrics["config"]) == {"plant", "kinematics", "reference", "disturbance",
                                       "controller", "sensor", "input", "initial",
-                                      "simulation"}
+                                      "simulation", "leg", "human"}
 
 
 def test_metrics_json_agrees_with_the_csvs(study):
