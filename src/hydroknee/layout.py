@@ -26,12 +26,27 @@ from __future__ import annotations
  CTRL_KIND, DBI, DBI_BAND, REF_KIND, REF_N, REF_T0, REF_PERIOD,
  M_CTRL, BETA_CTRL, B_UP_CTRL, B_LO_CTRL,
  HP_B0, HP_A1, HP_A2, AIR_X0, AIR_N) = range(88)
+# ---- the leg as the load (plant.load, [leg], [human]; hydroknee.plant.leg) -------------
+#: ``p[LOAD]``: the paper's constant mass at the rod or the leg about the knee
+#: (``plant.load``, :data:`LOADS`); ``p[LEG_M]`` ... ``p[LEG_EXT_ANGLE]``: the ``[leg]``
+#: section (``LEG_SIN_A``, ``LEG_COS_A``: the sine and cosine of ``thigh_pitch + q1 +
+#: q3 - pi``, so that the shank's angle is ``phi = alpha + q2``); ``p[HUMAN_KIND]``,
+#: ``p[HUMAN_BASE]``, ``p[HUMAN_N]``, ``p[HUMAN_T0]``, ``p[HUMAN_PERIOD]``: the human's
+#: torque table, a spline at ``p[HUMAN_BASE:]`` after the reference's (:data:`HUMANS`).
+(LOAD, LEG_M, LEG_D, LEG_J, LEG_G, LEG_B, LEG_SIN_A, LEG_COS_A, LEG_ELASTIC,
+ LEG_FLEX_M, LEG_FLEX_RATE, LEG_FLEX_ANGLE, LEG_EXT_M, LEG_EXT_RATE, LEG_EXT_ANGLE,
+ HUMAN_KIND, HUMAN_BASE, HUMAN_N, HUMAN_T0, HUMAN_PERIOD) = range(88, 108)
+LOAD_PAPER, LOAD_LEG = 0, 1
+LOADS = {"paper": LOAD_PAPER, "leg": LOAD_LEG}
+HUMAN_NONE, HUMAN_TABLE = 0, 1
+HUMANS = {"none": HUMAN_NONE, "table": HUMAN_TABLE}
+
 #: ``p[LAW0:LAW0 + LAW_WIDTH]``: the law's own slice. Each law module names its own
 #: slots from ``LAW0`` on (``hydroknee.control.pid.PID_KP`` is ``LAW0``) and its
 #: declaration says how many it uses (:attr:`hydroknee.control.declaration.Law.slots`);
 #: only one law runs in a run, so every law's slice starts here and no law's positions
 #: depend on which other laws exist. The registry checks that each fits.
-LAW0 = 88
+LAW0 = 108
 LAW_WIDTH = 32
 N_PARAMS = LAW0 + LAW_WIDTH
 
@@ -118,7 +133,11 @@ N_CHANNELS = 14
 (A_HP_S1, A_HP_S2, A_HP_Y, A_SUM_HPSQ_AFTER, A_SUM_VREFSQ_AFTER, A_HP_CROSS,
  A_ABOVE_B, A_ABOVE_S, A_EPISODES_B, A_EPISODES_S, A_U_LAST, A_SUM_DU, A_N_DU,
  A_SUPPLY_E, A_WORK_POS, A_WORK_NEG) = range(19, 35)
-N_ACC = 35
+# the leg's (hydroknee.sim.review.accumulate_leg): the largest knee speed [rad/s], the
+# smallest and largest rod position [m] (the knee angle's, through (11)), the sum of the
+# human's torque squared [N^2 m^2] and its largest magnitude [N m].
+A_LEG_SPEED, A_LEG_QMIN, A_LEG_QMAX, A_HUMAN_SQ, A_HUMAN_MAX = range(35, 40)
+N_ACC = 40
 
 # ---- status codes -------------------------------------------------------------------
 OK = 0

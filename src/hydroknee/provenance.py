@@ -60,6 +60,11 @@ def record(scenario: Scenario, command: str, controllers: list[str], *,
 
         table = {"reference_table": {"file": scenario.reference.file,
                                      "sha256": load(scenario.reference)[0].sha256}}
+    if scenario.human.kind == "table":  # the human's torque table: its bytes too
+        from .human_table import load_human
+
+        table["human_table"] = {"file": scenario.human.file,
+                                "sha256": load_human(scenario.human)[0].sha256}
     from .control.registry import user_law_path
 
     users = [p for p in (user_law_path(c.partition("@")[0]) for c in controllers) if p]
