@@ -17,7 +17,8 @@ the process by wrapping the functions that do the work:
 - ``imports``: ``import hydroknee.cli`` and the modules ``reproduce`` uses;
 - ``simulations``: :func:`hydroknee.sim.batch.simulate_many` (every run of the study, the
   presets' comparison and Fig. 10's rates);
-- ``figures``: the figure modules' ``make`` (drawing and saving), of which ``savefig``:
+- ``figures``: drawing and saving the figures (the figure modules' ``make``, or their
+  ``figure`` and :func:`hydroknee.result.save_figure`), of which ``savefig``:
   ``matplotlib.figure.Figure.savefig``;
 - ``csv``: :func:`hydroknee.sim.results.write_csv` (``runs/*.csv``);
 - ``total``: the process's wall time, from its start (the interpreter's own start-up
@@ -88,10 +89,17 @@ _TIMER = textwrap.dedent("""
             module.simulate_many = timed(original, "simulations")
     results.write_csv = timed(results.write_csv, "csv")
     matplotlib.figure.Figure.savefig = timed(matplotlib.figure.Figure.savefig, "savefig")
+    drawn = hasattr(reproduce, "reproduction_result")  # the one result writer saves
+    if drawn:
+        import hydroknee.result as result
+        result.save_figure = timed(result.save_figure, "figures")
     for name in list(sys.modules):
         module = sys.modules[name]
         if name.startswith("hydroknee.experiments.fig") and hasattr(module, "make"):
-            module.make = timed(module.make, "figures")
+            if drawn:
+                module.figure = timed(module.figure, "figures")
+            else:
+                module.make = timed(module.make, "figures")
     try:
         hydroknee.cli.main(["reproduce", "--out", {out!r}, "--force", "--quiet", *{extra!r}],
                            standalone_mode=False)

@@ -135,13 +135,26 @@ def test_sigkill_while_writing_leaves_only_a_staging_name(tmp_path):
     assert (tmp_path / names[0] / "timeseries.csv").read_text().endswith("1.5")
 
 
+@pytest.mark.parametrize("phase", ["simulating", "writing"])
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGKILL, -9)])
-def test_signal_during_reproduce_leaves_no_final_name(tmp_path, signum, code):
-    run = _Run(["reproduce", "--no-compare", "--quiet", "--out", "study",
-                "--set", "simulation.duration=30", "--set", "disturbance.random_period=0.01",
+def test_signal_during_reproduce_leaves_no_final_name(tmp_path, signum, code, phase):
+    """The study is simulated first (nothing on disk), then
+    written into a staging directory (hydroknee.result.write_result); a signal in either
+    phase leaves no directory under the final name."""
+    # the retuned preset's runs last the whole horizon; the paper's stop within seconds
+    preset = ["--preset", "retuned"] if phase == "simulating" else []
+    duration = 300 if phase == "simulating" else 30
+    run = _Run(["reproduce", *preset, "--no-compare", "--out", "study",
+                "--set", f"simulation.duration={duration}",
+                "--set", "disturbance.random_period=0.01",
                 "--set", "simulation.log_every=1000"], tmp_path)
-    run.wait_until(run.staging("study"))  # the study is being simulated
-    time.sleep(0.5)
+    if phase == "simulating":
+        time.sleep(2.0)  # imported and simulating (the runs take several seconds)
+        run.wait_until(lambda: True)
+        assert not list(tmp_path.iterdir())  # nothing is written while it simulates
+    else:
+        run.wait_until(run.staging("study"), timeout=300)
+        time.sleep(0.1)
     rc, err = run.interrupt(signum)
     assert rc == code, err
     left = _leftovers(tmp_path, "study")

@@ -9,7 +9,7 @@ import warnings
 import numpy as np
 import pytest
 
-from hydroknee import presets, runner
+from hydroknee import outputs, presets, runner
 from hydroknee.plant.cylinder import pressure_rates, rod_acceleration
 from hydroknee.scenario import ScenarioError, from_preset, load
 from hydroknee.scenario.loading import load_validated
@@ -244,7 +244,7 @@ def test_runner_refuses_existing_output_before_running(tmp_path):
 def test_staged_directory_leaves_nothing_on_error(tmp_path):
     final = tmp_path / "final"
     with pytest.raises(RuntimeError):
-        with runner.staged_directory(final) as stage:
+        with outputs.staged_directory(final) as stage:
             (stage / "half.csv").write_text("t,x\n0,")
             raise RuntimeError("interrupted")
     assert list(tmp_path.iterdir()) == []
@@ -255,11 +255,11 @@ def test_staged_directory_keeps_the_old_result_until_the_new_one_is_complete(tmp
     final.mkdir()
     (final / "old.csv").write_text("old")
     with pytest.raises(KeyboardInterrupt):
-        with runner.staged_directory(final, force=True) as stage:
+        with outputs.staged_directory(final, force=True) as stage:
             (stage / "new.csv").write_text("new")
             raise KeyboardInterrupt
     assert (final / "old.csv").read_text() == "old"
-    with runner.staged_directory(final, force=True) as stage:
+    with outputs.staged_directory(final, force=True) as stage:
         (stage / "new.csv").write_text("new")
     assert sorted(p.name for p in final.iterdir()) == ["new.csv"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["final"]
@@ -499,8 +499,13 @@ def test_a_start_on_a_reference_out_of_reach_is_reported_once_by_the_reference()
 
 def test_the_report_prints_the_number_a_start_on_the_reference_stands_for():
     from hydroknee.experiments.report import _initial_text
+    from hydroknee.reference_table import initial_rod_state
 
-    cfg = presets.get("physical").model_dump(mode="json")
-    assert _initial_text(cfg) == ('x1 = -37.5063 mm (x1d(0): initial.rod_position = '
-                                  '"reference"), x2 = 0 m/s')
-    assert _initial_text(presets.get("paper").model_dump(mode="json")) == "x1 = 0 mm, x2 = 0 m/s"
+    def text(name):  # the analysis resolves the state, the report prints it
+        config = presets.get(name)
+        state = initial_rod_state(config.initial, config.reference, config.kinematics)
+        return _initial_text(config.model_dump(mode="json"), state)
+
+    assert text("physical") == ('x1 = -37.5063 mm (x1d(0): initial.rod_position = '
+                                '"reference"), x2 = 0 m/s')
+    assert text("paper") == "x1 = 0 mm, x2 = 0 m/s"

@@ -276,6 +276,14 @@ def atomic_file(path: str | os.PathLike, mode: str = "w"):
         raise
 
 
+def csv_text(rows) -> str:
+    """CSV text of ``rows`` (sequences, the first the header), ``\n`` line ends (a
+    batch's table)."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(rows)
+    return buf.getvalue()
+
+
 def csv_table(rows, columns) -> str:
     """CSV text of ``rows`` (dicts) with the header ``columns``; ``None`` is an empty
     cell (the ``table.csv`` of ``ladder`` and ``compare``)."""

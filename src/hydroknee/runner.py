@@ -28,10 +28,9 @@ import warnings
 from collections.abc import Callable
 from pathlib import Path
 
-from . import provenance as prov
 from .outputs import (OutputExistsError, OutputPathError, check_file_writable, check_writable,
-                      staged_directory, staged_files)
-from .params import CONTROLLERS
+                      csv_text)
+from .result import ExperimentResult, write_result
 from .scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario
 from .validation import ScenarioWarning, validate as validate_scenario
 
@@ -167,78 +166,83 @@ def sidecar_paths(csv_path: str | os.PathLike, figures=()) -> dict[str, Path]:
     return files
 
 
-def _save_figure(result, paths) -> None:
-    """Draw the run's figure once and write it to each of ``paths``."""
-    from .experiments.plotting import DPI, plt, run_figure
-
-    fig = run_figure(result)
-    try:
-        for path in paths:
-            meta = {"CreationDate": None} if path.suffix == ".pdf" else {"Software": None}
-            fig.savefig(path, dpi=DPI, metadata=meta)
-    finally:
-        plt.close(fig)
-
-
 def _plant_step(result) -> dict:
     """The plant step a run used, and the check that chose it for ``dt = "auto"``."""
     return {"dt": result.metrics["dt"], "check": result.metrics.get("dt_check")}
 
 
+def _series_writer(series):
+    """Write ``series`` as a run's CSV (:func:`hydroknee.sim.results.write_csv`, looked
+    up when the file is written)."""
+    def write(path):
+        from .sim import results
+
+        results.write_csv(path, series)
+    return write
+
+
+def _run_figure(result):
+    """A function drawing the run's figure (:func:`hydroknee.experiments.plotting.run_figure`)."""
+    def draw():
+        from .experiments.plotting import run_figure
+
+        return run_figure(result)
+    return draw
+
+
+def run_files_result(result, scenario: Scenario, files: dict[str, Path]) -> ExperimentResult:
+    """One run as the files of :func:`sidecar_paths`: a set whose time series is moved
+    into place last (:func:`hydroknee.result.write_result`), so that a time series on
+    disk always has its own metrics, scenario and provenance beside it."""
+    figures = [k for k in files if k.startswith("figure.")]
+    return ExperimentResult(
+        command="simulate", scenario=scenario, controllers=(result.controller,),
+        rows={files["timeseries"].name: _series_writer(result.series)},
+        metrics=result.metrics, metrics_file=files["metrics"].name,
+        figures={files["timeseries"].stem: _run_figure(result)} if figures else {},
+        formats=tuple(k.partition(".")[2] for k in figures),
+        scenario_file=files["scenario"].name, provenance_file=files["provenance"].name,
+        repeat=f"hydroknee simulate --scenario {files['scenario'].name} --out NEW.csv",
+        provenance={"files": {k: p.name for k, p in files.items()},
+                    "plant_step": _plant_step(result),
+                    "stopped_early": result.stopped_early,
+                    "event": result.metrics["event"]},
+        primary=files["timeseries"].name)
+
+
 def write_run_files(result, scenario: Scenario, files: dict[str, Path],
                     force: bool = False) -> None:
-    """Write one run as the files of :func:`sidecar_paths`, as one set: the sidecars
-    first, the time series last (:func:`hydroknee.outputs.staged_files`), so that a
-    time series on disk always has its own metrics, scenario and provenance beside it."""
-    from .sim.results import write_csv
+    """Write one run as the files of :func:`sidecar_paths` (:func:`run_files_result`)."""
+    write_result(run_files_result(result, scenario, files), files["timeseries"].parent,
+                 force=force)
 
-    record = prov.record(scenario, "simulate", [result.controller],
-                         scenario_file=files["scenario"].name,
-                         repeat=f"hydroknee simulate --scenario {files['scenario'].name} "
-                                "--out NEW.csv",
-                         files={k: p.name for k, p in files.items()},
-                         plant_step=_plant_step(result),
-                         stopped_early=result.stopped_early, event=result.metrics["event"])
-    with staged_files(files, "timeseries", force) as stage:
-        write_csv(stage["timeseries"], result.series)
-        stage["metrics"].write_text(prov.to_json(result.metrics))
-        stage["scenario"].write_text(prov.scenario_text(scenario))
-        stage["provenance"].write_text(prov.to_json(record))
-        figures = [stage[k] for k in files if k.startswith("figure.")]
-        if figures:
-            _save_figure(result, figures)
+
+def run_result(result, scenario: Scenario, formats=()) -> ExperimentResult:
+    """One run's result directory: the time series (``output.timeseries``), the metrics
+    (``output.metrics``) and the run's figure ``run.<format>`` for each of ``formats``."""
+    out = scenario.output
+    figures = {f"figure.{ext}": f"{FIGURE_STEM}.{ext}" for ext in formats}
+    return ExperimentResult(
+        command="simulate", scenario=scenario, controllers=(result.controller,),
+        rows={out.timeseries: _series_writer(result.series)},
+        metrics=result.metrics, metrics_file=out.metrics,
+        figures={FIGURE_STEM: _run_figure(result)} if formats else {},
+        formats=tuple(formats),
+        provenance={"files": {"timeseries": out.timeseries, "metrics": out.metrics,
+                              **figures},
+                    "plant_step": _plant_step(result),
+                    "stopped_early": result.stopped_early,
+                    "event": result.metrics["event"]})
 
 
 def write_run(result, scenario: Scenario, final: str | os.PathLike, force: bool = False,
               root: str | os.PathLike | None = None, formats=(), html: bool = False) -> Path:
-    """Write one run's result directory (staged, then moved into place); ``root`` as for
-    :func:`hydroknee.outputs.staged_directory` (the ``out`` of :func:`result_directory`);
-    the run's figure ``run.<format>`` for each of ``formats``; with ``html``, the page
-    ``report.html`` (:mod:`hydroknee.report_html`)."""
-    from .sim.results import write_csv
-
-    out = scenario.output
-    with staged_directory(final, force, root) as stage:
-        series = stage / out.timeseries
-        series.parent.mkdir(parents=True, exist_ok=True)  # inside the staged output
-        write_csv(series, result.series)
-        metrics = stage / out.metrics
-        metrics.parent.mkdir(parents=True, exist_ok=True)
-        metrics.write_text(prov.to_json(result.metrics))
-        (stage / SCENARIO_FILE).write_text(prov.scenario_text(scenario))
-        figures = {f"figure.{ext}": f"{FIGURE_STEM}.{ext}" for ext in formats}
-        if figures:
-            _save_figure(result, [stage / name for name in figures.values()])
-        (stage / PROVENANCE_FILE).write_text(prov.to_json(prov.record(
-            scenario, "simulate", [result.controller],
-            files={"timeseries": out.timeseries, "metrics": out.metrics, **figures},
-            plant_step=_plant_step(result),
-            stopped_early=result.stopped_early, event=result.metrics["event"])))
-        if html:
-            from .report_html import write_page
-
-            write_page(stage)
-    return Path(final)
+    """Write one run's result directory (:func:`run_result`, staged, then moved into
+    place); ``root`` as for :func:`hydroknee.outputs.staged_directory` (the ``out`` of
+    :func:`result_directory`); with ``html``, the page ``report.html``
+    (:mod:`hydroknee.report_html`)."""
+    return write_result(run_result(result, scenario, formats), final, force=force, root=root,
+                        html=html)
 
 
 def reproduce(scenario: Scenario, out: str | os.PathLike = "results", *, force: bool = False,
@@ -266,16 +270,9 @@ def reproduce(scenario: Scenario, out: str | os.PathLike = "results", *, force: 
         _warn(validate_scenario(scenario, "study", strict))
     final = result_directory(out, scenario)
     check_writable(final, force, root=out)
-    note = ("reproduce replaces the controller switches (output_feedback, "
-            "disturbance_observer, barrier) by those of each study controller.")
-    extra = {
-        SCENARIO_FILE: prov.scenario_text(scenario, note),
-        PROVENANCE_FILE: prov.to_json(prov.record(scenario, "reproduce", list(CONTROLLERS),
-                                                  compare=compare)),
-    }
     summary = run(final, preset=scenario.preset, config=scenario, seed=None,
-                  compare=compare, force=force, progress=progress, extra_files=extra,
-                  root=out, pdf=pdf, html=html)
+                  compare=compare, force=force, progress=progress, root=out, pdf=pdf,
+                  html=html, scenario=scenario)
     return summary
 
 
@@ -357,6 +354,25 @@ def batch_summary(runs) -> dict:
     return out
 
 
+def batch_result(scenario: Scenario, controller: str, runs, seeds, variations,
+                 files: dict[str, Path]) -> ExperimentResult:
+    """A batch as the files of :func:`batch_paths`: the table (moved into place last),
+    the base scenario and the provenance with the seeds and the variations."""
+    header, rows = batch_rows(runs, list(variations[0]))
+    return ExperimentResult(
+        command="batch", scenario=scenario, controllers=(controller,),
+        rows={files["table"].name: csv_text([header, *rows])},
+        scenario_note=("hydroknee batch runs this scenario for every seed and variation "
+                       f"listed in {files['provenance'].name}"),
+        scenario_file=files["scenario"].name, provenance_file=files["provenance"].name,
+        repeat=("hydroknee.sim.batch.run_batch(hydroknee.scenario.load("
+                f"'{files['scenario'].name}'), '{controller}', "
+                "seeds=<seeds>, variations=<variations>)"),
+        provenance={"seeds": seeds, "variations": variations,
+                    "table": files["table"].name},
+        primary=files["table"].name)
+
+
 def batch(scenario: Scenario, controller: str, *, seeds=(0,), variations=None,
           out: str | os.PathLike | None = None, traces: str | os.PathLike | None = None,
           force: bool = False, strict: bool | None = None, validate: bool = True,
@@ -399,10 +415,7 @@ def batch(scenario: Scenario, controller: str, *, seeds=(0,), variations=None,
     OutputExistsError, OutputPathError
         Before anything is run.
     """
-    import csv
-
     from .sim.batch import run_batch
-    from .sim.results import write_csv
 
     scenario = scenario.with_controller(controller)
     variations = [dict(v) for v in variations] if variations else [{}]
@@ -418,26 +431,13 @@ def batch(scenario: Scenario, controller: str, *, seeds=(0,), variations=None,
     runs = run_batch(scenario, controller, seeds=seeds, variations=variations,
                      keep_series=traces is not None, threads=threads, progress=progress)
     if files is not None:
-        record = prov.record(
-            scenario, "batch", [controller], scenario_file=files["scenario"].name,
-            repeat=("hydroknee.sim.batch.run_batch(hydroknee.scenario.load("
-                    f"'{files['scenario'].name}'), '{controller}', "
-                    "seeds=<seeds>, variations=<variations>)"),
-            seeds=seeds, variations=variations, table=files["table"].name)
-        note = ("hydroknee batch runs this scenario for every seed and variation listed in "
-                f"{files['provenance'].name}")
-        with staged_files(files, "table", force) as stage:
-            with open(stage["table"], "w", newline="") as fh:
-                writer = csv.writer(fh, lineterminator="\n")
-                header, rows = batch_rows(runs, list(variations[0]))
-                writer.writerow(header)
-                writer.writerows(rows)
-            stage["scenario"].write_text(prov.scenario_text(scenario, note))
-            stage["provenance"].write_text(prov.to_json(record))
+        write_result(batch_result(scenario, controller, runs, seeds, variations, files),
+                     files["table"].parent, force=force)
     if traces is not None:
-        with staged_directory(traces, force) as stage:
-            for r in runs:
-                write_csv(stage / f"run_{r.index:05d}.csv", r.series)
+        write_result(ExperimentResult(
+            command="batch", scenario=None,
+            rows={f"run_{r.index:05d}.csv": _series_writer(r.series) for r in runs}),
+            traces, force=force)
     return runs
 
 

@@ -36,11 +36,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import provenance as prov
-from ..outputs import staged_directory
 from ..params import Config
 from ..plant.servo_valve import linearised_flow_gains, model_valve_gain
-from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
+from ..result import ExperimentResult, write_result
+from ..scenario import Scenario, apply_overrides
 from ..sim.results import RunResult, write_csv
 from ..api import simulate
 from ..fmt import sig
@@ -294,36 +293,37 @@ def response_csv(result: BodeResult) -> str:
     return buf.getvalue()
 
 
-def write_bode(result: BodeResult, out: str | os.PathLike, *, force: bool = False,
-               scenario: Scenario | None = None, html: bool = False) -> Path:
-    """Write ``bode.png``/``.pdf``, ``response.csv``, the chirp run's ``timeseries.csv``,
-    ``scenario.toml`` (the chirp experiment, so that ``hydroknee simulate --scenario``
-    repeats it), ``provenance.json`` and, with ``html``, ``report.html``
-    (:mod:`hydroknee.report_html`); staged and moved into place when complete."""
-    from .plotting import save
-
+def bode_result(result: BodeResult, scenario: Scenario | None = None) -> ExperimentResult:
+    """A Bode run as it is written: ``response.csv``, the chirp run's ``timeseries.csv``,
+    ``bode.png``/``.pdf``, ``scenario.toml`` (the chirp experiment, so that ``hydroknee
+    simulate --scenario`` repeats it; ``scenario`` gives the preset's name) and
+    ``provenance.json``."""
     sc = Scenario(**{**dict(result.config),
                      "preset": scenario.preset if scenario else "paper",
                      "description": "open-loop chirp of hydroknee bode"})
-    with staged_directory(out, force) as stage:
-        save(bode_figure(result), stage, "bode")
-        (stage / "response.csv").write_text(response_csv(result))
-        write_csv(stage / "timeseries.csv", result.run.series)
-        (stage / SCENARIO_FILE).write_text(prov.scenario_text(
-            sc, "hydroknee bode: the open-loop chirp experiment it ran"))
-        inp = result.config.input
-        (stage / PROVENANCE_FILE).write_text(prov.to_json(prov.record(
-            sc, "bode", ["open-loop"],
-            repeat="hydroknee simulate --scenario scenario.toml --out NEW_DIR",
-            f0=inp.frequency, f1=inp.frequency_end, amplitude=inp.amplitude,
-            offset=inp.offset)))
-        if html:
-            from ..report_html import write_page
+    inp = result.config.input
 
-            write_page(stage)
-    return Path(out)
+    def series(path):
+        write_csv(path, result.run.series)
+
+    return ExperimentResult(
+        command="bode", scenario=sc, controllers=("open-loop",),
+        rows={"response.csv": response_csv(result), "timeseries.csv": series},
+        figures={"bode": lambda: bode_figure(result)},
+        scenario_note="hydroknee bode: the open-loop chirp experiment it ran",
+        repeat="hydroknee simulate --scenario scenario.toml --out NEW_DIR",
+        provenance={"f0": inp.frequency, "f1": inp.frequency_end,
+                    "amplitude": inp.amplitude, "offset": inp.offset})
+
+
+def write_bode(result: BodeResult, out: str | os.PathLike, *, force: bool = False,
+               scenario: Scenario | None = None, html: bool = False) -> Path:
+    """Write a Bode run's directory (:func:`bode_result`) and, with ``html``,
+    ``report.html`` (:mod:`hydroknee.report_html`); staged and moved into place when
+    complete (:func:`hydroknee.result.write_result`)."""
+    return write_result(bode_result(result, scenario), out, force=force, html=html)
 
 
 __all__ = ["BODE_F0", "BODE_F1", "BODE_AMPLITUDE", "BODE_DURATION", "BodeResult",
            "centring_offset", "chirp_config", "estimate_response", "model_response",
-           "run_bode", "bode_figure", "response_csv", "write_bode"]
+           "run_bode", "bode_figure", "response_csv", "bode_result", "write_bode"]

@@ -22,17 +22,17 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from .. import provenance as prov
-from ..outputs import staged_directory
 from ..control.registry import is_import_path, user_law_overrides
 from ..params import ALL_CONTROLLERS, BASELINES, Config, with_controller
 from ..presets import PRESETS, get as get_preset
-from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario, apply_overrides
+from ..result import ExperimentResult, write_result
+from ..scenario import Scenario, apply_overrides
 from ..sim.batch import simulate_many
 from ..sim.step import StepError, resolve_step
 from ..stats import mean_interval, wilson_interval
@@ -132,6 +132,10 @@ class CompareResult:
         Controller to its runs at each sample period (first seed); ``None`` where the
         automatic plant step (``simulation.dt = "auto"``) found no step meeting the
         tolerance.
+    table : list of dict
+        The table's rows (:func:`table_rows`), computed once when the runs are done.
+    rates : list of dict
+        The error against the sample period (:func:`rate_rows`), likewise.
     """
 
     plant: str
@@ -142,6 +146,8 @@ class CompareResult:
     runs: dict
     sample_periods: tuple[float, ...]
     rate_runs: dict
+    table: list = field(default_factory=list, repr=False)
+    rates: list = field(default_factory=list, repr=False)
 
 
 def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CONTROLLERS, *,
@@ -239,9 +245,10 @@ def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CON
         rate_runs[name][T] = r
     for (name, T) in no_step:
         rate_runs[name][T] = None
-    return CompareResult(plant=plant, controllers=controllers, presets=presets,
+    done = CompareResult(plant=plant, controllers=controllers, presets=presets,
                          configs=configs, seeds=seeds, runs=runs,
                          sample_periods=periods, rate_runs=rate_runs)
+    return replace(done, table=table_rows(done), rates=rate_rows(done))
 
 
 def _with(config: Config, overrides: dict) -> Config:
@@ -335,8 +342,8 @@ def _num(v) -> str:
 
 
 def markdown_table(result: CompareResult) -> str:
-    """The comparison's table in Markdown (lengths in mm)."""
-    return rows_table(table_rows(result))
+    """The comparison's table in Markdown (lengths in mm), from ``result.table``."""
+    return rows_table(result.table)
 
 
 def rows_table(rows: list[dict]) -> str:
@@ -366,14 +373,15 @@ def rows_table(rows: list[dict]) -> str:
 
 
 def rate_table(result: CompareResult) -> str:
-    """Settled RMS error [mm] of each controller at each sample period, Markdown."""
-    periods = sorted({r["sample_period"] for r in rate_rows(result)})
+    """Settled RMS error [mm] of each controller at each sample period, Markdown, from
+    ``result.rates``."""
+    periods = sorted({r["sample_period"] for r in result.rates})
     lines = ["| controller | " + " | ".join(f"{sig(1.0 / T)} Hz" for T in periods) + " |",
              "|---|" + "---|" * len(periods)]
     for name in result.controllers:
         cells = []
         for T in periods:
-            r = next((x for x in rate_rows(result)
+            r = next((x for x in result.rates
                       if x["controller"] == name and x["sample_period"] == T), None)
             if r is None:
                 cells.append("n/a")
@@ -388,7 +396,7 @@ def rate_table(result: CompareResult) -> str:
 def winner(result: CompareResult) -> str:
     """One sentence: the controller with the lowest mean settled RMS among those that
     completed every run, and its margin over the runner-up."""
-    rows = [r for r in table_rows(result)
+    rows = [r for r in result.table
             if r["events"] == 0 and r["rms_z1_settled_mean"] is not None]
     if not rows:
         return "No controller completed every run."
@@ -432,62 +440,60 @@ def summary(result: CompareResult) -> dict:
         "plant": result.plant, "controllers": list(result.controllers),
         "presets": result.presets, "seeds": list(result.seeds),
         "duration": result.configs[result.controllers[0]].simulation.duration,
-        "table": table_rows(result), "sample_rate": rate_rows(result),
+        "table": result.table, "sample_rate": result.rates,
         "runs": {n: [r.metrics for r in result.runs[n]] for n in result.controllers},
     }
 
 
-def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool = False,
-                  html: bool = False) -> Path:
-    """Write ``report.md``, ``table.csv``, ``metrics.json``, ``tracking.png``/``.pdf``,
-    ``sample_rate.png``/``.pdf``, ``series.parquet`` (:func:`series_frame`), one scenario
-    per controller (``scenarios/NAME.toml``; ``NAME@PRESET`` as ``NAME_at_PRESET.toml``,
-    a user law's ``package.module:Class`` as ``package.module_Class.toml``),
-    ``scenario.toml`` (the first controller's), ``provenance.json`` and, with ``html``,
-    ``report.html`` (:mod:`hydroknee.report_html`); staged and moved into place when
-    complete (:func:`hydroknee.outputs.staged_directory`)."""
+def compare_result(result: CompareResult) -> ExperimentResult:
+    """A comparison as it is written: ``table.csv``, ``series.parquet``
+    (:func:`series_frame`), one scenario per controller (``scenarios/NAME.toml``;
+    ``NAME@PRESET`` as ``NAME_at_PRESET.toml``, a user law's ``package.module:Class`` as
+    ``package.module_Class.toml``), ``metrics.json``, ``report.md``,
+    ``tracking.png``/``.pdf``, ``sample_rate.png``/``.pdf``, ``scenario.toml`` (the first
+    controller's) and ``provenance.json``; formatting only of what ``result`` holds."""
     from ..outputs import csv_table, jsonable
-    from .plotting import save
 
     first = result.controllers[0]
     scenario = Scenario(**{**dict(result.configs[first]), "preset": result.presets[first]})
-    with staged_directory(out, force) as stage:
-        (stage / "report.md").write_text(render_report(result))
-        (stage / "metrics.json").write_text(prov.to_json(jsonable(summary(result))))
-        (stage / "table.csv").write_text(csv_table(table_rows(result), TABLE_COLUMNS))
-        save(tracking_figure(result), stage, "tracking")
-        save(rate_figure(result), stage, "sample_rate")
-        series_frame(result).to_parquet(stage / "series.parquet", compression="zstd",
-                                        index=False)
-        scen = stage / "scenarios"
-        scen.mkdir()
-        for name in result.controllers:
-            sc = Scenario(**{**dict(result.configs[name]), "preset": result.presets[name],
-                             "description": f"hydroknee compare: {name}"})
-            stem = name.replace("@", "_at_").replace(":", "_")
-            (scen / f"{stem}.toml").write_text(prov.scenario_text(
-                sc, f"{name} in hydroknee compare --preset {result.plant}; repeat one seed "
-                    f"with hydroknee simulate --scenario scenarios/{stem}.toml"))
-        (stage / SCENARIO_FILE).write_text(prov.scenario_text(
-            scenario, f"the first controller's ({first}); scenarios/*.toml are each "
-                      "controller's"))
-        (stage / PROVENANCE_FILE).write_text(prov.to_json(prov.record(
-            scenario, "compare", list(result.controllers),
-            repeat=(f"hydroknee compare --preset {result.plant} --controllers "
-                    f"{','.join(result.controllers)} --seeds "
-                    f"{','.join(map(str, result.seeds))} --duration "
-                    f"{result.configs[first].simulation.duration!r} --out NEW_DIR"),
-            seeds=list(result.seeds), presets=result.presets,
-            sample_periods=list(result.sample_periods))))
-        if html:
-            from ..report_html import write_page
+    scenarios = {}
+    for name in result.controllers:
+        sc = Scenario(**{**dict(result.configs[name]), "preset": result.presets[name],
+                         "description": f"hydroknee compare: {name}"})
+        stem = name.replace("@", "_at_").replace(":", "_")
+        scenarios[f"scenarios/{stem}.toml"] = prov.scenario_text(
+            sc, f"{name} in hydroknee compare --preset {result.plant}; repeat one seed "
+                f"with hydroknee simulate --scenario scenarios/{stem}.toml")
+    return ExperimentResult(
+        command="compare", scenario=scenario, controllers=tuple(result.controllers),
+        rows={"table.csv": csv_table(result.table, TABLE_COLUMNS),
+              "series.parquet": lambda path: series_frame(result).to_parquet(
+                  path, compression="zstd", index=False)},
+        metrics=jsonable(summary(result)), report=render_report(result),
+        figures={"tracking": lambda: tracking_figure(result),
+                 "sample_rate": lambda: rate_figure(result)},
+        files=scenarios,
+        scenario_note=(f"the first controller's ({first}); scenarios/*.toml are each "
+                       "controller's"),
+        repeat=(f"hydroknee compare --preset {result.plant} --controllers "
+                f"{','.join(result.controllers)} --seeds "
+                f"{','.join(map(str, result.seeds))} --duration "
+                f"{result.configs[first].simulation.duration!r} --out NEW_DIR"),
+        provenance={"seeds": list(result.seeds), "presets": result.presets,
+                    "sample_periods": list(result.sample_periods)})
 
-            write_page(stage)
-    return Path(out)
+
+def write_compare(result: CompareResult, out: str | os.PathLike, *, force: bool = False,
+                  html: bool = False) -> Path:
+    """Write a comparison's directory (:func:`compare_result`) and, with ``html``,
+    ``report.html`` (:mod:`hydroknee.report_html`); staged and moved into place when
+    complete (:func:`hydroknee.result.write_result`)."""
+    return write_result(compare_result(result), out, force=force, html=html)
 
 
 __all__ = ["COMPARE_CONTROLLERS", "HELD_OUT_SEEDS", "CompareResult",
            "split_name", "tuned_preset", "controller_config", "run_compare", "rate_grid",
            "table_rows", "rows_table", "rate_rows", "tracking_figure", "error_envelope",
            "series_frame", "SERIES_COLUMNS", "rate_figure", "markdown_table", "rate_table",
-           "winner", "render_report", "summary", "write_compare", "TABLE_COLUMNS"]
+           "winner", "render_report", "summary", "write_compare", "compare_result",
+           "TABLE_COLUMNS"]

@@ -107,13 +107,12 @@ def tracking_figure(result: CompareResult):
 
 def rate_figure(result: CompareResult):
     """Settled RMS error against the sampling rate, log-log (first seed); a run an event
-    stopped is left out."""
-    from .compare import rate_rows
+    stopped is left out (``result.rates``)."""
     from .plotting import plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.4), layout="constrained")
     for name in result.controllers:
-        pts = [(1.0 / r["sample_period"], r["rms_z1_settled"]) for r in rate_rows(result)
+        pts = [(1.0 / r["sample_period"], r["rms_z1_settled"]) for r in result.rates
                if r["controller"] == name and r["rms_z1_settled"] is not None]
         if pts:
             f, e = zip(*pts)

@@ -15,9 +15,13 @@ STEM = "fig05_reference"
 
 def make(runs: dict[str, RunResult], out_dir: Path, preset: str,
          formats=("png", "pdf")) -> list[Path]:
+    """Draw :func:`figure` and save it in ``formats``."""
+    return save(figure(runs, preset), out_dir, STEM, formats)
+
+
+def figure(runs: dict[str, RunResult], preset: str):
     """Plot ``qd`` [deg] and ``x1d`` [mm] as logged by the longest run (the reference is
-    the same in every run; a run stopped by an event logged it only up to the event),
-    and save it in ``formats``."""
+    the same in every run; a run stopped by an event logged it only up to the event)."""
     s = max((r.series for r in runs.values()), key=lambda series: len(series["t"]))
     fig, ax1 = plt.subplots(figsize=(7.5, 4.2))
     fig.subplots_adjust(left=0.10, right=0.89, top=0.92, bottom=0.21)
@@ -34,4 +38,4 @@ def make(runs: dict[str, RunResult], out_dir: Path, preset: str,
     lines = ax1.get_lines() + ax2.get_lines()
     ax1.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="upper center",
                bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False)
-    return save(fig, out_dir, STEM, formats)
+    return fig

@@ -11,8 +11,12 @@ from .plotting import tracking_figure, save
 STEM = "fig06_tracking_constrained"
 
 
+def figure(runs: dict[str, RunResult], preset: str):
+    """Draw the figure from the runs."""
+    return tracking_figure(runs, CONSTRAINED, f"Fig. 6: position tracking of the constrained controllers ({preset} preset)")
+
+
 def make(runs: dict[str, RunResult], out_dir: Path, preset: str,
          formats=("png", "pdf")) -> list[Path]:
-    """Draw the figure from the runs and save it in ``formats``."""
-    fig = tracking_figure(runs, CONSTRAINED, f"Fig. 6: position tracking of the constrained controllers ({preset} preset)")
-    return save(fig, out_dir, STEM, formats)
+    """Draw :func:`figure` and save it in ``formats``."""
+    return save(figure(runs, preset), out_dir, STEM, formats)

@@ -11,8 +11,12 @@ from .plotting import tracking_figure, save
 STEM = "fig08_tracking_unconstrained"
 
 
+def figure(runs: dict[str, RunResult], preset: str):
+    """Draw the figure from the runs."""
+    return tracking_figure(runs, UNCONSTRAINED, f"Fig. 8: position tracking without the BLF ({preset} preset)")
+
+
 def make(runs: dict[str, RunResult], out_dir: Path, preset: str,
          formats=("png", "pdf")) -> list[Path]:
-    """Draw the figure from the runs and save it in ``formats``."""
-    fig = tracking_figure(runs, UNCONSTRAINED, f"Fig. 8: position tracking without the BLF ({preset} preset)")
-    return save(fig, out_dir, STEM, formats)
+    """Draw :func:`figure` and save it in ``formats``."""
+    return save(figure(runs, preset), out_dir, STEM, formats)

@@ -32,10 +32,12 @@ from pathlib import Path
 
 from .. import provenance as prov
 from ..flow import flow_margin
-from ..outputs import csv_table, jsonable, staged_directory
+from ..outputs import csv_table, jsonable
 from ..params import CONTROLLERS, Config, with_controller
+from ..plant.servo_valve import model_valve_gain
 from ..presets import get as get_preset
-from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario
+from ..result import ExperimentResult, write_result
+from ..scenario import Scenario
 from ..sim.batch import simulate_many
 from .claims import evaluate, final_window_max
 from .ladder_report import (TABLE_COLUMNS, claims_by_rung, doc_tables,
@@ -104,51 +106,47 @@ def run_ladder(preset: str = "physical", base: Config | None = None, *,
                       for p in check(cfg, list(controllers))]
                      for cfg in configs)
     return LadderResult(preset=preset, configs=tuple(configs), runs=runs,
-                        claims=tuple(claims), problems=problems)
+                        claims=tuple(claims), problems=problems,
+                        flow_margin=flow_margin(configs[-1]),
+                        model_kv=tuple(model_valve_gain(c) for c in configs))
+
+
+def ladder_result(result: LadderResult, scenario: Scenario | None = None) -> ExperimentResult:
+    """A ladder run as it is written: ``table.csv``, one scenario per rung
+    (``rungs/N-name.toml``, to repeat any run with ``hydroknee simulate --scenario``),
+    ``metrics.json``, ``report.md``, ``ladder.png``/``.pdf``, ``scenario.toml`` (default:
+    the bottom rung's configuration) and ``provenance.json``; formatting only of what
+    ``result`` holds (:mod:`hydroknee.experiments.ladder_report`)."""
+    scenario = scenario or Scenario(**{**dict(result.configs[0]), "preset": result.preset})
+    rungs = {}
+    for i, (rung, cfg) in enumerate(zip(RUNGS, result.configs)):
+        sc = Scenario(**{**dict(cfg), "preset": result.preset,
+                         "description": f"fidelity ladder rung {i + 1}: {rung.name}"})
+        rungs[f"rungs/{i + 1}-{rung.name}.toml"] = prov.scenario_text(
+            sc, f"rung {i + 1} ({rung.name}) of hydroknee ladder --preset {result.preset}")
+    sim = result.configs[0].simulation
+    return ExperimentResult(
+        command="ladder", scenario=scenario, controllers=tuple(result.runs[0]),
+        rows={"table.csv": csv_table(table_rows(result), TABLE_COLUMNS)},
+        metrics=jsonable(summary(result)), report=render_report(result),
+        figures={"ladder": lambda: ladder_figure(result)}, files=rungs,
+        scenario_note=("hydroknee ladder runs this scenario's gains on every rung of the "
+                       "ladder; rungs/*.toml are the rungs' scenarios"),
+        repeat=(f"hydroknee ladder --preset {result.preset} --duration "
+                f"{sim.duration!r} --seed {sim.seed} --out NEW_DIR"),
+        provenance={"rungs": [r.name for r in RUNGS], "duration": sim.duration})
 
 
 def write_ladder(result: LadderResult, out: str | os.PathLike, *, force: bool = False,
                  scenario: Scenario | None = None, html: bool = False) -> Path:
-    """Write a ladder run's directory: ``report.md``, ``metrics.json``, ``table.csv``,
-    ``ladder.png``/``.pdf``, one scenario per rung (``rungs/N-name.toml``, to repeat any
-    run with ``hydroknee simulate --scenario``), ``scenario.toml`` and
-    ``provenance.json`` and, with ``html``, ``report.html`` (:mod:`hydroknee.report_html`);
-    staged and moved into place when complete (:func:`hydroknee.outputs.staged_directory`)."""
-    from .plotting import save
-
-    scenario = scenario or Scenario(**{**dict(result.configs[0]), "preset": result.preset})
-    with staged_directory(out, force) as stage:
-        (stage / "report.md").write_text(render_report(result))
-        (stage / "metrics.json").write_text(prov.to_json(jsonable(summary(result))))
-        (stage / "table.csv").write_text(csv_table(table_rows(result), TABLE_COLUMNS))
-        save(ladder_figure(result), stage, "ladder")
-        rungs = stage / "rungs"
-        rungs.mkdir()
-        for i, (rung, cfg) in enumerate(zip(RUNGS, result.configs)):
-            sc = Scenario(**{**dict(cfg), "preset": result.preset,
-                             "description": f"fidelity ladder rung {i + 1}: {rung.name}"})
-            (rungs / f"{i + 1}-{rung.name}.toml").write_text(prov.scenario_text(
-                sc, f"rung {i + 1} ({rung.name}) of hydroknee ladder --preset "
-                    f"{result.preset}"))
-        note = ("hydroknee ladder runs this scenario's gains on every rung of the ladder; "
-                "rungs/*.toml are the rungs' scenarios")
-        (stage / SCENARIO_FILE).write_text(prov.scenario_text(scenario, note))
-        (stage / PROVENANCE_FILE).write_text(prov.to_json(prov.record(
-            scenario, "ladder", list(result.runs[0]),
-            repeat=(f"hydroknee ladder --preset {result.preset} --duration "
-                    f"{result.configs[0].simulation.duration!r} --seed {result.configs[0].simulation.seed} "
-                    "--out NEW_DIR"),
-            rungs=[r.name for r in RUNGS],
-            duration=result.configs[0].simulation.duration)))
-        if html:
-            from ..report_html import write_page
-
-            write_page(stage)
-    return Path(out)
+    """Write a ladder run's directory (:func:`ladder_result`) and, with ``html``,
+    ``report.html`` (:mod:`hydroknee.report_html`); staged and moved into place when
+    complete (:func:`hydroknee.result.write_result`)."""
+    return write_result(ladder_result(result, scenario), out, force=force, html=html)
 
 
 __all__ = ["RUNGS", "Rung", "LADDER_PRESETS", "TOP", "LadderResult",
            "rung_overrides", "rung_configs", "run_ladder", "table_rows", "first_failures",
            "flow_margin", "ladder_figure", "rung_table", "claims_by_rung", "failures_table",
            "margin_table", "render_report", "summary", "write_ladder", "TABLE_COLUMNS",
-           "doc_tables", "settled_table", "effort_table", "run_row"]
+           "doc_tables", "settled_table", "effort_table", "run_row", "ladder_result"]

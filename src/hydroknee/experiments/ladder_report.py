@@ -1,6 +1,11 @@
 """What a ladder run shows: its table (``table.csv``), first failures, figure, the
 report's tables and ``report.md``, the documentation's blocks and the summary
-(``metrics.json``) of a :class:`~hydroknee.experiments.ladder_rungs.LadderResult`."""
+(``metrics.json``) of a :class:`~hydroknee.experiments.ladder_rungs.LadderResult`.
+
+Formatting only: the flow margin, the model's ``kv``, the claims and validation's
+verdicts are computed by :func:`hydroknee.experiments.ladder.run_ladder` and read here
+from the result (``tests/experiments/test_result_writer.py`` checks that no physics
+is imported or called)."""
 
 from __future__ import annotations
 
@@ -9,10 +14,7 @@ import math
 import numpy as np
 
 from .. import __version__
-from ..flow import flow_margin
 from ..fmt import sig
-from ..params import Config
-from ..plant.servo_valve import model_valve_gain
 from . import review_tables as rt
 from .claims import TRACKING_FRACTION
 from .ladder_rungs import RUNGS, LadderResult
@@ -192,9 +194,9 @@ def failures_table(result: LadderResult) -> str:
     return "\n".join(lines) + "\n"
 
 
-def margin_table(config: Config) -> str:
-    """The flow margin of a configuration's valve at full command (Markdown)."""
-    fm = flow_margin(config)
+def margin_table(fm: dict) -> str:
+    """The flow margin of a valve at full command (Markdown), from
+    :func:`hydroknee.flow.flow_margin`'s record ``fm``."""
     lines = ["| direction | peak speed [m/s] | peak flow needed [L/min] | valve at full "
              "command [L/min] | margin at the peak | smallest margin over the cycle |",
              "|---|---|---|---|---|---|"]
@@ -302,8 +304,8 @@ def render_report(result: LadderResult) -> str:
         f"hydroknee {__version__}; every run {sig(sim.duration)} s, seed {sim.seed}; "
         "each rung adds the keys of one physical effect, from the `physical` preset, to "
         "the rungs below it (docs/fidelity.md). The controllers keep the paper's model "
-        f"(7)-(9); their kv is {model_valve_gain(result.configs[0]):.4g} m^3/(s V) on "
-        f"the paper's valve and {model_valve_gain(cfg):.4g} m^3/(s V) (the orifice "
+        f"(7)-(9); their kv is {result.model_kv[0]:.4g} m^3/(s V) on "
+        f"the paper's valve and {result.model_kv[-1]:.4g} m^3/(s V) (the orifice "
         "valve's linearised flow gain at the expected load) from the orifice rung on.\n",
         *([reference_note(cfg.reference.model_dump()) + "\n"]
           if reference_note(cfg.reference.model_dump()) else []),
@@ -316,7 +318,7 @@ def render_report(result: LadderResult) -> str:
         "## Every run\n",
         rung_table(result),
         "## Flow margin of the top rung's valve\n",
-        margin_table(cfg),
+        margin_table(result.flow_margin),
     ]
     refused = [(i, probs) for i, probs in enumerate(result.problems) if probs]
     if refused:
@@ -341,9 +343,9 @@ def summary(result: LadderResult) -> dict:
         "claims": {RUNGS[i].name: {c: v["held"] for c, v in cl.items()}
                    for i, cl in enumerate(result.claims) if cl},
         "first_failures": first_failures(result),
-        "flow_margin": flow_margin(result.configs[-1]),
+        "flow_margin": result.flow_margin,
         "problems": {RUNGS[i].name: p for i, p in enumerate(result.problems)},
-        "model_kv": [model_valve_gain(c) for c in result.configs],
+        "model_kv": list(result.model_kv),
     }
 
 

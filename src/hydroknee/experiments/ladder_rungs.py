@@ -86,6 +86,12 @@ class LadderResult:
         Per rung, what :func:`hydroknee.validation.check` reports for the six
         controllers (``"severity: problem"`` lines): a rung is run even when validation
         would refuse it, so that the ladder shows what happens there.
+    flow_margin : dict
+        The top rung's valve at full command against the reference's demand
+        (:func:`hydroknee.flow.flow_margin`).
+    model_kv : tuple of float
+        Per rung, the ``kv`` of the controllers' model [m^3/(s V)]
+        (:func:`hydroknee.plant.servo_valve.model_valve_gain`).
     """
 
     preset: str
@@ -93,6 +99,8 @@ class LadderResult:
     runs: tuple[dict[str, RunResult], ...] = field(repr=False)
     claims: tuple[dict, ...] = field(repr=False)
     problems: tuple[list[str], ...]
+    flow_margin: dict = field(repr=False)
+    model_kv: tuple[float, ...]
 
 
 __all__ = ["Rung", "RUNGS", "LADDER_PRESETS", "TOP", "rung_overrides", "rung_configs",

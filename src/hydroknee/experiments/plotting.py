@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from ..control import registry  # noqa: E402
 from ..envelope import DRAW_BUCKETS, envelope  # noqa: E402,F401 - the figures' decimation
+from ..result import DPI as _DPI, save_figure  # noqa: E402
 from ..sim.results import RunResult  # noqa: E402
 
 #: Colour and label of each controller in every figure (each law's declaration,
@@ -29,22 +30,14 @@ STYLE = {name: (st.colour, st.label) for name, st in registry.STYLES.items()
 DASHES = {name: st.dashes for name, st in registry.STYLES.items() if name != "open-loop"}
 
 
-#: Resolution of the PNG figures [dots per inch].
-DPI = 150
+#: Resolution of the PNG figures [dots per inch] (:data:`hydroknee.result.DPI`).
+DPI = _DPI
 
 
 def save(fig, out_dir: Path, stem: str, formats=("png", "pdf")) -> list[Path]:
     """Save ``fig`` as ``stem.<format>`` for each of ``formats`` in ``out_dir`` (which
-    exists); close it."""
-    paths = []
-    for ext in formats:
-        path = out_dir / f"{stem}.{ext}"
-        # deterministic bytes: no creation date, no software version
-        meta = {"CreationDate": None} if ext == "pdf" else {"Software": None}
-        fig.savefig(path, dpi=DPI, metadata=meta)
-        paths.append(path)
-    plt.close(fig)
-    return paths
+    exists) and close it: :func:`hydroknee.result.save_figure`, the one figure saver."""
+    return save_figure(fig, out_dir, stem, formats)
 
 
 def _mark_stop(ax, run: RunResult, key: str, color: str) -> None:

@@ -17,13 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import provenance as prov
 from ..flow import flow_margin
-from ..outputs import staged_directory
 from ..plant.cylinder import stroke_limits
 from ..plant.linkage import geometry, rod_from_angle
 from ..reference_table import knee_reference_series
-from ..scenario import PROVENANCE_FILE, SCENARIO_FILE, Scenario
+from ..result import ExperimentResult, write_result
+from ..scenario import Scenario
 
 #: Samples over the cycle.
 SAMPLES = 2001
@@ -41,7 +40,8 @@ def reference_summary(scenario: Scenario, samples: int = SAMPLES) -> dict:
         ``initial.rod_position``; min, max; the chamber range ``stroke``) [m];
         ``peak_rod_speed`` and ``peak_rod_acceleration`` [m/s, m/s^2]; ``flow``
         (:func:`~hydroknee.flow.flow_margin` without its series, flows in m^3/s); and
-        ``series``: the sampled signals (not JSON).
+        ``series``: the sampled signals (not JSON), with the linkage over its whole
+        reach (``reach_q`` [rad], ``reach_x1`` [m]; ``reach_range``, its ends [rad]).
     """
     cfg = scenario
     fm = flow_margin(cfg, samples, series=True)
@@ -54,6 +54,9 @@ def reference_summary(scenario: Scenario, samples: int = SAMPLES) -> dict:
     pl = cfg.plant
     lo, hi = stroke_limits(pl.area_b, pl.area_s, pl.volume_b, pl.volume_s)
     i, j = int(np.argmin(q)), int(np.argmax(q))
+    a_lo, a_hi = g.angle_range
+    reach_q = np.linspace(a_lo, a_hi, 1001)[1:-1]
+    reach_x = rod_from_angle(reach_q, g.d5, g.d6, g.d7, g.q_offset)[0]
     return {
         "cycle": float(t[-1]),
         "knee_angle": {"min": math.degrees(q[i]), "t_min": float(t[i]),
@@ -66,7 +69,8 @@ def reference_summary(scenario: Scenario, samples: int = SAMPLES) -> dict:
         "peak_rod_acceleration": float(np.max(np.abs(ddx))),
         "flow": fm,
         "series": {"t": t, "qd": q, "dqd": dq, "ddqd": ddq, "x1d": x, "dx1d": dx,
-                   "ddx1d": ddx, **{k: v for k, v in s.items() if k != "t"}},
+                   "ddx1d": ddx, **{k: v for k, v in s.items() if k != "t"},
+                   "reach_q": reach_q, "reach_x1": reach_x, "reach_range": (a_lo, a_hi)},
     }
 
 
@@ -149,14 +153,12 @@ def reference_figure(scenario: Scenario, summary: dict):
 
 def kinematics_figure(scenario: Scenario, summary: dict):
     """x1 against the knee angle: the linkage over its reach, the part the reference
-    uses, and the stroke limits of the chambers."""
+    uses, and the stroke limits of the chambers (all from :func:`reference_summary`)."""
     from .plotting import plt
 
     s, rod = summary["series"], summary["rod"]
-    g = geometry(scenario.kinematics)
-    a_lo, a_hi = g.angle_range
-    q = np.linspace(a_lo, a_hi, 1001)[1:-1]
-    x = rod_from_angle(q, g.d5, g.d6, g.d7, g.q_offset)[0]
+    a_lo = s["reach_range"][0]
+    q, x = s["reach_q"], s["reach_x1"]
     fig, ax = plt.subplots(figsize=(6.4, 4.4), layout="constrained")
     ax.plot(np.degrees(q), x * 1e3, color="0.6", lw=1.0, label="linkage over its reach")
     ax.plot(np.degrees(s["qd"]), s["x1d"] * 1e3, color="tab:blue", lw=2.5,
@@ -175,22 +177,23 @@ def kinematics_figure(scenario: Scenario, summary: dict):
     return fig
 
 
+def kinematics_result(scenario: Scenario, summary: dict) -> ExperimentResult:
+    """``hydroknee kinematics --out``'s result: ``kinematics.png``/``.pdf``,
+    ``scenario.toml`` and ``provenance.json``, from :func:`reference_summary`'s
+    ``summary``."""
+    return ExperimentResult(
+        command="kinematics", scenario=scenario,
+        figures={"kinematics": lambda: kinematics_figure(scenario, summary)},
+        scenario_note="hydroknee kinematics: the scenario with the mounting's kinematics",
+        repeat="hydroknee reference show --scenario scenario.toml --out NEW_DIR",
+        provenance={"files": ["kinematics.png", "kinematics.pdf"]})
+
+
 def write_kinematics_figure(scenario: Scenario, out: str | os.PathLike, *,
                             force: bool = False) -> Path:
-    """Write ``kinematics.png``/``.pdf``, ``scenario.toml`` and ``provenance.json``
-    (staged; an existing ``out`` needs ``force``)."""
-    from .plotting import save
-
-    summary = reference_summary(scenario)
-    with staged_directory(out, force) as stage:
-        save(kinematics_figure(scenario, summary), stage, "kinematics")
-        (stage / SCENARIO_FILE).write_text(prov.scenario_text(
-            scenario, "hydroknee kinematics: the scenario with the mounting's kinematics"))
-        (stage / PROVENANCE_FILE).write_text(prov.to_json(prov.record(
-            scenario, "kinematics", [],
-            repeat="hydroknee reference show --scenario scenario.toml --out NEW_DIR",
-            files=["kinematics.png", "kinematics.pdf"])))
-    return Path(out)
+    """Write :func:`kinematics_result` (staged; an existing ``out`` needs ``force``)."""
+    return write_result(kinematics_result(scenario, reference_summary(scenario)), out,
+                        force=force)
 
 
 def series_csv(summary: dict) -> str:
@@ -216,27 +219,30 @@ def _json_safe(obj):
     return obj
 
 
+def reference_result(scenario: Scenario, summary: dict) -> ExperimentResult:
+    """``hydroknee reference show``'s result: ``reference.csv``, ``margins.json`` (its
+    summary), ``reference.png``/``.pdf``, ``scenario.toml`` and ``provenance.json``, from
+    :func:`reference_summary`'s ``summary``."""
+    return ExperimentResult(
+        command="reference show", scenario=scenario,
+        rows={"reference.csv": series_csv(summary)},
+        metrics=_json_safe(summary), metrics_file="margins.json",
+        figures={"reference": lambda: reference_figure(scenario, summary)},
+        scenario_note="hydroknee reference show: the scenario whose reference it shows",
+        repeat="hydroknee reference show --scenario scenario.toml --out NEW_DIR",
+        provenance={"files": ["reference.png", "reference.pdf", "reference.csv",
+                              "margins.json"]})
+
+
 def write_reference_show(scenario: Scenario, out: str | os.PathLike, *,
                          force: bool = False) -> dict:
-    """Write ``reference.png``/``.pdf``, ``reference.csv``, ``margins.json``,
-    ``scenario.toml`` and ``provenance.json`` into ``out`` (staged, moved into place
-    when complete; an existing ``out`` needs ``force``). Returns the summary."""
-    from .plotting import save
-
+    """Write :func:`reference_result` into ``out`` (staged, moved into place when
+    complete; an existing ``out`` needs ``force``). Returns the summary."""
     summary = reference_summary(scenario)
-    with staged_directory(out, force) as stage:
-        save(reference_figure(scenario, summary), stage, "reference")
-        (stage / "reference.csv").write_text(series_csv(summary))
-        (stage / "margins.json").write_text(prov.to_json(_json_safe(summary)))
-        (stage / SCENARIO_FILE).write_text(prov.scenario_text(
-            scenario, "hydroknee reference show: the scenario whose reference it shows"))
-        (stage / PROVENANCE_FILE).write_text(prov.to_json(prov.record(
-            scenario, "reference show", [],
-            repeat="hydroknee reference show --scenario scenario.toml --out NEW_DIR",
-            files=["reference.png", "reference.pdf", "reference.csv", "margins.json"])))
+    write_result(reference_result(scenario, summary), out, force=force)
     return summary
 
 
 __all__ = ["reference_summary", "summary_text", "reference_figure", "kinematics_figure",
-           "write_kinematics_figure", "series_csv",
-           "write_reference_show", "SAMPLES"]
+           "write_kinematics_figure", "kinematics_result", "series_csv",
+           "reference_result", "write_reference_show", "SAMPLES"]

@@ -289,14 +289,11 @@ def _dt_text(dt) -> str:
     return f"{dt:g} s" if not isinstance(dt, str) else f"{dt} (chosen at the start of each run)"
 
 
-def _initial_text(cfg: dict) -> str:
-    """The initial rod state as the report prints it: ``"reference"`` (the rod starting
-    on the reference) with the numbers it stands for."""
-    from ..params import Config
-    from ..reference_table import initial_rod_state
-
-    config = Config.model_validate(cfg)
-    x0, v0 = initial_rod_state(config.initial, config.reference, config.kinematics)
+def _initial_text(cfg: dict, initial: tuple[float, float]) -> str:
+    """The initial rod state as the report prints it: ``initial`` (x1 [m], x2 [m/s], as
+    the analysis resolved them), with ``"reference"`` (the rod starting on the
+    reference) named where the configuration ``cfg`` says so."""
+    x0, v0 = initial
     init = cfg["initial"]
     x_note = ' (x1d(0): initial.rod_position = "reference")' \
         if init["rod_position"] == "reference" else ""
@@ -316,8 +313,11 @@ def reference_note(reference: dict) -> str:
             "study.")
 
 
-def render_report(summary: dict, figures: list[str]) -> str:
-    """The whole ``report.md`` for a reproduction summary (``metrics.json`` content)."""
+def render_report(summary: dict, figures: list[str], initial: tuple[float, float]) -> str:
+    """The whole ``report.md`` for a reproduction summary (``metrics.json`` content):
+    formatting only, of the summary, the figure files and the initial rod state
+    (x1 [m], x2 [m/s]) the analysis resolved
+    (:attr:`hydroknee.experiments.reproduce.Reproduction.initial`)."""
     cfg = summary["config"]
     kb = cfg["controller"]["kb"]
     lines = [
@@ -373,7 +373,7 @@ def render_report(summary: dict, figures: list[str]) -> str:
         f"- valve gain kv = {cfg['plant']['valve_gain']:g} m³/(s·V)",
         f"- leakage Cli = {cfg['plant']['internal_leakage']:g}, "
         f"Cle = {cfg['plant']['external_leakage']:g} m³/(s·Pa)",
-        f"- initial state {_initial_text(cfg)}, Pb = {cfg['initial']['pressure_b']:g} Pa, "
+        f"- initial state {_initial_text(cfg, initial)}, Pb = {cfg['initial']['pressure_b']:g} Pa, "
         f"Ps = {cfg['initial']['pressure_s']:g} Pa",
         f"- RBF width c = {cfg['controller']['rbf_width']:g}, observer β1 = "
         f"{cfg['controller']['observer_beta1']:g}",
