@@ -95,6 +95,10 @@ class ExperimentResult:
         Further files (the rungs' or the controllers' scenarios), as ``rows``.
     scenario_note : str
         A line for ``scenario.toml``'s header.
+    scenario_text : str, optional
+        ``scenario.toml``'s text when it is recorded already (a sweep store's record of
+        its base scenario); default: written from ``scenario``
+        (:func:`hydroknee.provenance.scenario_text`).
     provenance : mapping
         The fields the command adds to ``provenance.json`` (:func:`hydroknee.provenance.record`).
     repeat : str, optional
@@ -119,6 +123,7 @@ class ExperimentResult:
     formats: tuple[str, ...] = ("png", "pdf")
     files: Mapping[str, Content] = field(default_factory=dict)
     scenario_note: str = ""
+    scenario_text: str | None = None
     provenance: Mapping[str, Any] = field(default_factory=dict)
     repeat: str | None = None
     sort_keys: bool = False
@@ -172,8 +177,9 @@ def _write_files(result: ExperimentResult, place: Callable[[str], Path],
     for stem, draw in result.figures.items():
         save_figure(draw(), directory, stem, result.formats)
     if result.scenario is not None:
-        _put(place(result.scenario_file),
-             prov.scenario_text(result.scenario, result.scenario_note))
+        _put(place(result.scenario_file), result.scenario_text
+             if result.scenario_text is not None
+             else prov.scenario_text(result.scenario, result.scenario_note))
         extra = dict(result.provenance)
         record = prov.record(result.scenario, result.command, list(result.controllers),
                              scenario_file=result.scenario_file, repeat=result.repeat,

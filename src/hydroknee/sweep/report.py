@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import provenance as prov
-from ..outputs import check_writable, staged_directory
+from ..outputs import check_writable
 from ..stats import Z95, wilson_interval  # noqa: F401 - the report's interval
 from .store import EVENT_CODES, open_dataset
 
@@ -246,6 +246,12 @@ def notable_runs(ds) -> list[tuple[str, dict]]:
 
 # ---- figures ----------------------------------------------------------------------------
 
+def _figure_names(ds) -> list[str]:
+    """The files :func:`_figures` writes, in order."""
+    return ([f"across_{key}.png" for key in grid_keys(ds)] or ["by_controller.png"]) + (
+        ["sensitivity.png"] if random_keys(ds) else [])
+
+
 def _figures(ds, folder: Path) -> list[str]:
     import matplotlib
 
@@ -454,6 +460,7 @@ def write_report(store: str | os.PathLike, out: str | os.PathLike, force: bool =
     dict
         :func:`summarize`'s record.
     """
+    from ..result import ExperimentResult, write_result
     from ..scenario import load
 
     out = Path(out)
@@ -462,26 +469,26 @@ def write_report(store: str | os.PathLike, out: str | os.PathLike, force: bool =
     scenario_text = ds.attrs["scenario"]
     base = load(text=scenario_text)
     summary = summarize(ds, out / "scenario.toml")
-    with staged_directory(out, force) as stage:
-        figures = _figures(ds, stage / "figures")
-        _csv(summary["violation"], stage / "violation.csv")
-        _csv(summary["quantiles"], stage / "quantiles.csv")
-        _csv(summary["events"], stage / "events.csv")
-        _csv([{"rank": r["rank"], "key": r["key"], "mean_abs_rho": r["mean_abs_rho"],
-               **{f"rho_{c}": v["rho"] for c, v in r["controllers"].items()}}
-              for r in summary["sensitivity"]], stage / "sensitivity.csv")
-        (stage / "summary.json").write_text(prov.to_json(_clean(summary)))
-        (stage / "report.md").write_text(_markdown(ds, summary, figures, str(store)))
-        (stage / "scenario.toml").write_text(scenario_text)
-        record = prov.record(base, "sweep report", [str(c) for c in ds["controller"].values],
-                             repeat=f"hydroknee sweep report {store} --out NEW_DIR",
-                             store=str(store), sweep_sha256=ds.attrs.get("sweep_sha256"),
-                             sweep_provenance=json.loads(ds.attrs["provenance"]))
-        (stage / "provenance.json").write_text(prov.to_json(record))
-        if html:
-            from ..report_html import write_page
-
-            write_page(stage)
+    figures = _figure_names(ds)
+    sensitivity = [{"rank": r["rank"], "key": r["key"], "mean_abs_rho": r["mean_abs_rho"],
+                    **{f"rho_{c}": v["rho"] for c, v in r["controllers"].items()}}
+                   for r in summary["sensitivity"]]
+    result = ExperimentResult(
+        command="sweep report", scenario=base,
+        controllers=tuple(str(c) for c in ds["controller"].values),
+        rows={"violation.csv": lambda p: _csv(summary["violation"], p),
+              "quantiles.csv": lambda p: _csv(summary["quantiles"], p),
+              "events.csv": lambda p: _csv(summary["events"], p),
+              "sensitivity.csv": lambda p: _csv(sensitivity, p)},
+        # the figures as the store's report draws them (110 dpi), into figures/
+        files={"figures": lambda p: _figures(ds, p)},
+        metrics=_clean(summary), metrics_file="summary.json",
+        report=_markdown(ds, summary, figures, str(store)),
+        scenario_text=scenario_text,  # the store's own record of its base scenario
+        repeat=f"hydroknee sweep report {store} --out NEW_DIR",
+        provenance={"store": str(store), "sweep_sha256": ds.attrs.get("sweep_sha256"),
+                    "sweep_provenance": json.loads(ds.attrs["provenance"])})
+    write_result(result, out, force=force, html=html)
     return summary
 
 
