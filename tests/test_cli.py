@@ -725,14 +725,6 @@ def test_ladder_writes_its_table_figure_and_report(tmp_path):
         assert line in res.stdout
 
 
-def test_ladder_refuses_an_existing_output(tmp_path):
-    out = tmp_path / "ladder"
-    out.mkdir()
-    res = _run(["ladder", "--quiet", "--duration", "0.01", "--out", str(out)])
-    assert res.exit_code == 2 and "exists" in res.stderr and "--force" in res.stderr
-    assert list(out.iterdir()) == []
-
-
 def test_bode_writes_the_response(tmp_path):
     out = tmp_path / "bode"
     res = _run(["bode", "--quiet", "--preset", "physical", "--duration", "0.3", "--f0", "10",
@@ -747,15 +739,6 @@ def test_bode_writes_the_response(tmp_path):
                  str(again)])
     assert res2.exit_code == 0, res2.output
     assert (again / "timeseries.csv").read_bytes() == (out / "timeseries.csv").read_bytes()
-
-
-def test_bode_refuses_an_existing_output(tmp_path):
-    out = tmp_path / "bode"
-    out.mkdir()
-    (out / "keep.txt").write_text("precious")
-    res = _run(["bode", "--quiet", "--duration", "0.05", "--out", str(out)])
-    assert res.exit_code == 2 and "exists" in res.stderr
-    assert (out / "keep.txt").read_text() == "precious"
 
 
 # ---- compare ------------------------------------------------------------------------------
@@ -817,14 +800,6 @@ def test_compare_applies_a_scenario_files_sub_tables(tmp_path):
     assert res.exit_code == 0, res.output
     assert load(out / "scenarios" / "pid.toml").controller.pid.kp == 25.0
     assert presets.get("retuned-pid").controller.pid.kp != 25.0
-
-
-def test_compare_refuses_an_existing_output(tmp_path):
-    out = tmp_path / "compare"
-    out.mkdir()
-    res = _run(["compare", "--quiet", "--duration", "0.01", "--out", str(out)])
-    assert res.exit_code == 2 and "exists" in res.stderr and "--force" in res.stderr
-    assert list(out.iterdir()) == []
 
 
 @pytest.mark.parametrize("args, expected", [

@@ -198,3 +198,18 @@ def test_no_source_file_is_over_500_lines():
     long = {str(p.relative_to(PACKAGE)): n for p in PACKAGE.rglob("*.py")
             if (n := len(p.read_text().splitlines())) > 500}
     assert long == {}
+
+
+@pytest.mark.parametrize("report", ["hydroknee.experiments.ladder_report",
+                                    "hydroknee.experiments.report",
+                                    "hydroknee.experiments.review_tables",
+                                    "hydroknee.result"])
+def test_the_reports_and_the_writer_import_no_physics(report):
+    """The reports format what an analysis stored and the writer writes it
+    (hydroknee.result): neither imports the plant, the flow margin, the reference, the
+    simulator, the rates or validation (tests/experiments/test_result_writer.py checks
+    that writing calls none of them)."""
+    assert _offending(report, ("hydroknee.plant", "hydroknee.flow", "hydroknee.sim",
+                               "hydroknee.analysis", "hydroknee.reference_table",
+                               "hydroknee.validation", "hydroknee.observers",
+                               "hydroknee.control", "hydroknee.api")) == []

@@ -44,13 +44,55 @@ COMMANDS = {
     "reproduce": (["reproduce", "--set", "simulation.duration=0.02", "--no-compare",
                    "--quiet", "--out", "{o}/study"], ["study/metrics.json",
                                                       "study/provenance.json"]),
+    "ladder": (["ladder", "--quiet", "--duration", "0.01", "--controllers", "sf",
+                "--out", "{o}/ladder"], ["ladder/report.md", "ladder/metrics.json",
+                                         "ladder/rungs/7-sampled.toml"]),
+    "compare": (["compare", "--quiet", "--duration", "0.01", "--controllers", "sf",
+                 "--out", "{o}/cmp"], ["cmp/report.md", "cmp/table.csv",
+                                       "cmp/scenarios/sf.toml"]),
+    "bode": (["bode", "--quiet", "--preset", "physical", "--duration", "0.3", "--f0", "10",
+              "--f1", "100", "--out", "{o}/bode"], ["bode/response.csv", "bode/bode.png"]),
+    "reference-show": (["reference", "show", "--out", "{o}/ref"],
+                       ["ref/margins.json", "ref/reference.csv", "ref/provenance.json"]),
+    "kinematics": (["kinematics", "--out", "{o}/kin"],
+                   ["kin/kinematics.png", "kin/scenario.toml"]),
+    "sweep-report": (["sweep", "report", "{store}", "--out", "{o}/report"],
+                     ["report/summary.json", "report/report.md"]),
 }
+
+#: Commands that write something other than an experiment's result: a sweep's store,
+#: its export and a rewritten scenario file (each with its own tests of --force).
+NOT_RESULTS = {"sweep run", "sweep export", "scenario upgrade"}
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    """A complete sweep store, outside the directories the tests snapshot."""
+    folder = tmp_path_factory.mktemp("store")
+    spec = folder / "spec.toml"
+    spec.write_text(_SPEC)
+    res = _run(["sweep", "run", str(spec), "--quiet", "--out", str(folder / "s.zarr")])
+    assert res.exit_code == 0, res.output
+    return folder / "s.zarr"
+
+
+def _args(name, out, store):
+    return [a.format(o=out, store=store) for a in COMMANDS[name][0]]
+
+
+def test_every_command_that_writes_a_result_is_in_the_table():
+    names = {" ".join(a for a in args[:2] if not a.startswith("-") and "{" not in a)
+             if args[0] in ("sweep", "reference") else args[0]
+             for args, _ in COMMANDS.values()}
+    assert set(_writing_commands()) - NOT_RESULTS <= names, \
+        set(_writing_commands()) - NOT_RESULTS - names
 
 
 @pytest.mark.parametrize("name", list(COMMANDS))
-def test_existing_output_is_refused_without_force_and_replaced_with_it(name, tmp_path):
+def test_existing_output_is_refused_without_force_and_replaced_with_it(name, tmp_path,
+                                                                      store):
     args, created = COMMANDS[name]
-    args = [a.format(o=tmp_path) for a in args]
+    args = _args(name, tmp_path, store)
     first = _run(args)
     assert first.exit_code == 0, first.output
     for rel in created:
@@ -65,6 +107,54 @@ def test_existing_output_is_refused_without_force_and_replaced_with_it(name, tmp
     for rel in created:
         assert (tmp_path / rel).is_file(), rel
     assert not [p for p in tmp_path.rglob(".*") if "partial" in p.name]
+
+
+class _Crash(Exception):
+    """Raised by the writer in the middle of writing a result."""
+
+
+def _crash_before_provenance(monkeypatch):
+    """hydroknee.result writes every file through ``_put``; make it fail when it comes to
+    the provenance (the last file; a batch's traces have none: their second run), after
+    the tables, the summary, the report and the figures are staged."""
+    from hydroknee import result
+
+    put, seen = result._put, []
+
+    def failing(path, content):
+        seen.append(path)
+        if path.name.endswith("provenance.json") or path.name == "run_00001.csv":
+            raise _Crash(f"failed while writing {path.name}")
+        put(path, content)
+
+    monkeypatch.setattr(result, "_put", failing)
+    return seen
+
+
+@pytest.mark.parametrize("name", list(COMMANDS))
+def test_an_exception_while_writing_leaves_no_result_and_keeps_the_old_one(
+        name, tmp_path, store, monkeypatch):
+    """A failure half-way through writing (files staged, the provenance not yet): no
+    directory or file under the final name, no staging left behind; over an existing
+    result with --force, the old one is untouched."""
+    args = _args(name, tmp_path, store)
+    fresh = tmp_path / "fresh"
+    fresh.mkdir()
+    with monkeypatch.context() as m:
+        seen = _crash_before_provenance(m)
+        res = _run(_args(name, fresh, store))
+        assert res.exit_code != 0 and isinstance(res.exception, _Crash), res.output
+        assert len(seen) > 1  # something was staged before the failure
+    assert list(fresh.iterdir()) == []
+    first = _run(args)
+    assert first.exit_code == 0, first.output
+    before = _snapshot(tmp_path)
+    with monkeypatch.context() as m:
+        _crash_before_provenance(m)
+        res = _run(args + ["--force"])
+        assert isinstance(res.exception, _Crash), res.output
+    assert _snapshot(tmp_path) == before
+    assert not [p for p in tmp_path.rglob(".*") if "partial" in p.name or ".old" in p.name]
 
 
 def test_batch_refuses_before_running_when_a_sidecar_exists(tmp_path):
