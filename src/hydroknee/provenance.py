@@ -1,8 +1,8 @@
 """Provenance of every output: the resolved scenario as ``scenario.toml`` and the
 ``provenance.json`` record beside it.
 
-This is the one writer of both, used by every command (``simulate``, ``reproduce``,
-``batch``): the package version, the command and its controllers, the seed, the SHA-256
+This is the one writer of both, used by every command through
+:func:`hydroknee.result.write_result`: the package version, the command and its controllers, the seed, the SHA-256
 of the scenario's canonical form (:meth:`hydroknee.scenario.Scenario.sha256`), for a
 table reference the file and the SHA-256 of its bytes, the command that repeats the
 run, the interpreter and library versions, and whatever the command adds (files, seeds,

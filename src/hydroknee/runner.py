@@ -1,7 +1,10 @@
 """Run scenarios: validate, simulate, and write result directories that are never
 half-written. The Python API behind ``hydroknee simulate`` and ``hydroknee reproduce``.
 
-A result directory is assembled in a hidden staging directory beside it
+Each run, study and batch is described as an experiment's result
+(:func:`run_result`, :func:`run_files_result`, :func:`batch_result`) and written by
+:func:`hydroknee.result.write_result`, the one writer of every command: a result
+directory is assembled in a hidden staging directory beside it
 (``.NAME.XXXXXXXX.partial``) and renamed into place only when every file is written,
 so an interrupted run (Ctrl-C, ``kill``) never leaves a directory under the final name;
 ``kill -9`` can leave the staging directory, whose name says it is incomplete. An
@@ -441,6 +444,7 @@ def batch(scenario: Scenario, controller: str, *, seeds=(0,), variations=None,
     return runs
 
 
-__all__ = ["simulate", "reproduce", "batch", "write_run", "result_directory",
+__all__ = ["simulate", "reproduce", "batch", "write_run", "run_result", "run_files_result",
+           "batch_result", "result_directory",
            "sidecar_paths", "batch_paths", "batch_rows", "batch_summary",
            "check_variations", "OutputExistsError", "OutputPathError"]
