@@ -135,26 +135,41 @@ def test_sigkill_while_writing_leaves_only_a_staging_name(tmp_path):
     assert (tmp_path / names[0] / "timeseries.csv").read_text().endswith("1.5")
 
 
+#: The CLI with the study's simulations held in a long, interruptible sleep after
+#: saying so on stderr: a signal that arrives while the study is simulated.
+SLOW_STUDY = [sys.executable, "-c", textwrap.dedent("""
+    import sys, time
+    import hydroknee.experiments.study as study
+    from hydroknee.cli import main
+
+    def simulating(*args, **kwargs):
+        sys.stderr.write("simulating\\n")
+        sys.stderr.flush()
+        time.sleep(600)
+
+    study.simulate_many = simulating
+    main()
+""")]
+
+
 @pytest.mark.parametrize("phase", ["simulating", "writing"])
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGKILL, -9)])
-def test_signal_during_reproduce_leaves_no_final_name(tmp_path, signum, code, phase):
-    """The study is simulated first (nothing on disk), then
-    written into a staging directory (hydroknee.result.write_result); a signal in either
-    phase leaves no directory under the final name."""
-    # the retuned preset's runs last the whole horizon; the paper's stop within seconds
-    preset = ["--preset", "retuned"] if phase == "simulating" else []
-    duration = 300 if phase == "simulating" else 30
-    run = _Run(["reproduce", *preset, "--no-compare", "--out", "study",
-                "--set", f"simulation.duration={duration}",
-                "--set", "disturbance.random_period=0.01",
-                "--set", "simulation.log_every=1000"], tmp_path)
+def test_signal_during_reproduce_leaves_no_final_name(tmp_path, signum, code, phase,
+                                                      monkeypatch):
+    """The study is simulated first, with nothing on disk, then written into a staging
+    directory (hydroknee.result.write_result); a signal in either phase leaves no
+    directory under the final name."""
+    args = ["reproduce", "--no-compare", "--quiet", "--out", "study",
+            "--set", "simulation.duration=30", "--set", "disturbance.random_period=0.01",
+            "--set", "simulation.log_every=1000"]
     if phase == "simulating":
-        time.sleep(2.0)  # imported and simulating (the runs take several seconds)
-        run.wait_until(lambda: True)
-        assert not list(tmp_path.iterdir())  # nothing is written while it simulates
+        monkeypatch.setattr(sys.modules[__name__], "CLI", SLOW_STUDY)
+        run = _Run(args, tmp_path)
+        run.wait_until(lambda: b"simulating" in run.err)
+        assert list(tmp_path.iterdir()) == []  # nothing is written while it simulates
     else:
-        run.wait_until(run.staging("study"), timeout=300)
-        time.sleep(0.1)
+        run = _Run(args, tmp_path)
+        run.wait_until(run.staging("study"))  # the study is being written
     rc, err = run.interrupt(signum)
     assert rc == code, err
     left = _leftovers(tmp_path, "study")
