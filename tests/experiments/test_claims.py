@@ -82,3 +82,32 @@ def test_c2_is_not_held_when_a_constrained_run_stopped(all_hold):
     m["of"] = run(None, 0.049, event="barrier_violation")
     c2 = evaluate(m, final)["C2"]
     assert not c2["held"] and "of stopped early" in c2["why"]
+
+
+def test_a_horizon_shorter_than_the_settle_time_holds_no_claim_and_says_why(all_hold):
+    """No settled window (rms_z1_settled None, a 0.5 s run with a 1 s settle time) and no
+    last second after the violation (final window None): C1-C4 are not held, each
+    saying that, instead of failing on the missing numbers."""
+    metrics, _ = all_hold
+    short = {name: dict(m, rms_z1_settled=None, simulated_time=0.5, settle_time=1.0)
+             for name, m in metrics.items()}
+    claims = evaluate(short, {name: None for name in short})
+    assert [claims[c]["held"] for c in ("C1", "C2", "C3", "C4")] == [False] * 4
+    assert "sf has no settled error: the run ends at t = 0.5 s" in claims["C1"]["why"]
+    assert "no settled error" in claims["C2"]["why"]
+    assert "n/a" in claims["C3"]["why"]
+    assert "sf-noblf: no last second after the violation" in claims["C4"]["why"]
+
+
+def test_reproduce_on_a_horizon_shorter_than_the_settle_time_writes_its_report(tmp_path):
+    """hydroknee reproduce with simulation.duration = 0.5 s (the settle time is 1 s)
+    completes and its report says why no claim holds."""
+    from click.testing import CliRunner
+
+    from hydroknee.cli import main
+
+    res = CliRunner().invoke(main, ["reproduce", "--set", "simulation.duration=0.5",
+                                    "--no-compare", "--quiet", "--out", str(tmp_path / "r")])
+    assert res.exit_code == 0, res.output
+    report = (tmp_path / "r" / "report.md").read_text()
+    assert "sf has no settled error: the run ends at t = 0.5 s" in report

@@ -86,6 +86,10 @@ def evaluate(metrics: dict[str, dict], final_max: dict[str, float | None]) -> di
                          f"({m['event']['type']})")
         elif m["max_abs_z1"] >= kb:
             fails.append(f"{name} reached max|z1| = {m['max_abs_z1']:.4g} m >= kb")
+        elif m["rms_z1_settled"] is None:
+            fails.append(f"{name} has no settled error: the run ends at t = "
+                         f"{m['simulated_time']:.4g} s, not after simulation.settle_time = "
+                         f"{m['settle_time']:g} s")
         elif _rms(m) >= TRACKING_FRACTION * kb:
             fails.append(f"{name} settled RMS {_rms(m) * 1e3:.3g} mm >= "
                          f"{TRACKING_FRACTION * kb * 1e3:.3g} mm (does not track)")
@@ -101,8 +105,13 @@ def evaluate(metrics: dict[str, dict], final_max: dict[str, float | None]) -> di
     sf_smallest = all(rms["sf"] <= rms[n] for n in CONSTRAINED)
     of_larger = rms["of"] > rms["sf"]
     held = bool(not stopped and sf_smallest and of_larger)
+    unsettled = [name for name in CONSTRAINED if metrics[name]["rms_z1_settled"] is None]
     if stopped:
         why = f"{', '.join(stopped)} stopped early: no settled errors to compare"
+    elif unsettled:
+        held = False
+        why = (f"{', '.join(unsettled)}: no settled error (the run ends before "
+               "simulation.settle_time): nothing to compare")
     else:
         why = ("sf smallest and of larger" if held else
                f"sf smallest: {sf_smallest}, of > sf: {of_larger}")
@@ -137,7 +146,9 @@ def evaluate(metrics: dict[str, dict], final_max: dict[str, float | None]) -> di
             fails.append(f"{name} stopped at t = {m['event']['time']:.4g} s")
         elif fv is None:
             fails.append(f"{name} never reached kb (max|z1| = {m['max_abs_z1']:.4g} m)")
-        elif fin is None or fin >= kb:
+        elif fin is None:
+            fails.append(f"{name}: no last second after the violation to settle in")
+        elif fin >= kb:
             fails.append(f"{name} did not settle (last-second max|z1| = {fin:.4g} m)")
     out["C4"] = {
         "statement": "without the BLF the error exceeds kb before settling",

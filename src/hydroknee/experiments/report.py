@@ -144,8 +144,10 @@ def _verb(plural: bool, singular: str, plural_form: str) -> str:
 def _c1(ctrl: dict, claim: dict, kb: float, f: _Fmt) -> str:
     stopped = [n for n in CONSTRAINED if ctrl[n]["stopped_early"]]
     over = [n for n in CONSTRAINED if n not in stopped and ctrl[n]["max_abs_z1"] >= kb]
+    unsettled = [n for n in CONSTRAINED if n not in stopped and n not in over
+                 and ctrl[n]["rms_z1_settled"] is None]
     loose = [n for n in CONSTRAINED if n not in stopped and n not in over
-             and ctrl[n]["rms_z1_settled"] >= TRACKING_FRACTION * kb]
+             and n not in unsettled and ctrl[n]["rms_z1_settled"] >= TRACKING_FRACTION * kb]
     if claim["held"]:
         return (f"**held**: {f.span([ctrl[n]['rms_z1_settled'] for n in CONSTRAINED], 1e3)} mm "
                 f"RMS after {ctrl['sf']['settle_time']:g} s, max abs z1 "
@@ -159,6 +161,10 @@ def _c1(ctrl: dict, claim: dict, kb: float, f: _Fmt) -> str:
     if over:
         who, pl = _group(over, CONSTRAINED)
         parts.append(f"{who} {_verb(pl, 'reaches', 'reach')} kb")
+    if unsettled:
+        who, pl = _group(unsettled, CONSTRAINED)
+        parts.append(f"{who} {_verb(pl, 'has', 'have')} no settled error: the run ends "
+                     f"before {ctrl['sf']['settle_time']:g} s")
     if loose:
         who, pl = _group(loose, CONSTRAINED)
         parts.append(f"{who} {_verb(pl, 'has', 'have')} "
@@ -174,6 +180,9 @@ def _c2(ctrl: dict, claim: dict, f: _Fmt) -> str:
         who, pl = _group(stopped, CONSTRAINED)
         return f"not held: {who} {_verb(pl, 'stops', 'stop')}, no settled errors to compare"
     rms = {n: ctrl[n]["rms_z1_settled"] for n in CONSTRAINED}
+    if any(v is None for v in rms.values()):
+        return (f"not held: no settled error, the run ends before "
+                f"{ctrl['sf']['settle_time']:g} s")
     sf, of = f.mm(rms["sf"]), f.mm(rms["of"])
     if claim["held"]:
         return f"**held**: sf {sf} mm < of {of} mm"
@@ -187,6 +196,9 @@ def _c3(ctrl: dict, claim: dict, f: _Fmt) -> str:
     ratios = claim["numbers"]["rms_ratio_dob_over_nodob"]
     if any(r is None for r in ratios.values()):
         stopped = [n for n in CONSTRAINED if ctrl[n]["stopped_early"]]
+        if not stopped:  # no settled window: the horizon ends before the settle time
+            return (f"not held: no settled error, the run ends before "
+                    f"{ctrl['sf']['settle_time']:g} s")
         who, pl = _group(stopped, CONSTRAINED)
         return f"not held: {who} {_verb(pl, 'stops', 'stop')}, no ratios"
     held = "**held**" if claim["held"] else "not held"
