@@ -32,7 +32,12 @@ from __future__ import annotations
 HP_B0, HP_A1, HP_A2 = 130, 131, 132
 #: ``p[AIR_X0]``, ``p[AIR_N]``: see below (:mod:`hydroknee.plant.fluid`).
 AIR_X0, AIR_N = 133, 134
-N_PARAMS = 135
+#: ``p[IN_N]``, ``p[IN_BASE]``, ``p[IN_TOL]``: a recorded open-loop input
+#: (``input.kind = "table"``, :mod:`hydroknee.input_table`): its number of rows, where its
+#: times [s] and then its values [V] start in ``p`` (after a table reference's spline),
+#: and how early a row counts as reached [s].
+IN_N, IN_BASE, IN_TOL = 135, 136, 137
+N_PARAMS = 138
 
 #: ``p[M_CTRL]``, ``p[BETA_CTRL]``, ``p[B_UP_CTRL]``, ``p[B_LO_CTRL]`` and ``p[KV_CTRL]``
 #: are the controller's model of the plant (``controller.mass``, ``bulk_modulus``,
@@ -77,8 +82,9 @@ VALVE_MODELS = {"paper": VALVE_PAPER, "orifice": VALVE_ORIFICE}
 
 #: ``p[IN_KIND]``: the open-loop input signal (``input.kind``;
 #: :mod:`hydroknee.control.open_loop`).
-IN_CONSTANT, IN_STEP, IN_SINE, IN_CHIRP = 0, 1, 2, 3
-INPUT_KINDS = {"constant": IN_CONSTANT, "step": IN_STEP, "sine": IN_SINE, "chirp": IN_CHIRP}
+IN_CONSTANT, IN_STEP, IN_SINE, IN_CHIRP, IN_TABLE = 0, 1, 2, 3, 4
+INPUT_KINDS = {"constant": IN_CONSTANT, "step": IN_STEP, "sine": IN_SINE, "chirp": IN_CHIRP,
+               "table": IN_TABLE}
 
 # ---- state vector X -----------------------------------------------------------------
 # plant (xp, vp, Pb, Ps, spool position xs, spool velocity), disturbance observer Z_hat,

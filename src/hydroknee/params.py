@@ -19,6 +19,7 @@ from typing import Any
 
 from pydantic import Field, create_model, model_validator
 
+from .control.open_loop import InputParams  # noqa: F401  (the [input] section)
 from .control.registry import (ALL_CONTROLLERS, BASELINES, FEEDBACK_CONTROLLERS, LAWS,  # noqa: F401
                                STUDY_CONTROLLERS)
 from .bounds import (MAX_AREA, MAX_VOLUME, MAX_PRESSURE, MAX_FORCE, MAX_BULK_MODULUS, MAX_MASS, MAX_DAMPING, MAX_FLOW, MAX_VALVE_GAIN, MAX_LEAKAGE, MAX_SPOOL_BANDWIDTH, MAX_AIR_FRACTION, MAX_LENGTH)  # noqa: F401
@@ -304,28 +305,6 @@ class SensorParams(_Record):
         "exact", description="how state feedback gets x2: the plant's velocity (exact, the "
         "paper), the difference of successive measured positions, or the high-gain "
         "observer (51) (which makes state feedback the output-feedback law)")
-
-
-class InputParams(_Record):
-    """The open-loop controller's valve command (controller.open_loop = true).
-
-    Before ``start_time`` the command is ``offset``; from it on ``constant`` stays at
-    ``offset``, ``step`` is ``offset + amplitude``, ``sine`` is ``offset + amplitude
-    sin(2 pi frequency (t - start_time))`` and ``chirp`` a linear sweep from
-    ``frequency`` at ``start_time`` to ``frequency_end`` at the end of the run
-    (:func:`hydroknee.control.open_loop.input_command`).
-    """
-
-    kind: Literal["constant", "step", "sine", "chirp"] = Field(
-        "constant", description="the signal: constant, step, sine or a linear chirp")
-    offset: float = Field(0.0, description="command before start_time and mean of the signal [V]")
-    amplitude: float = Field(0.0, description="step height, or amplitude of the sine and chirp [V]")
-    frequency: float = Field(1.0, gt=0, description="frequency of the sine; start frequency of "
-                             "the chirp [Hz]")
-    frequency_end: float = Field(100.0, gt=0, description="frequency of the chirp at the end "
-                                 "of the run [Hz]")
-    start_time: float = Field(0.0, ge=0, description="time at which the step, sine or chirp "
-                              "starts [s]")
 
 
 class InitialState(_Record):

@@ -48,7 +48,8 @@ def record(scenario: Scenario, command: str, controllers: list[str], *,
     **extra
         Further fields (files, seeds, variations, the event).
 
-    A scenario whose controller is a user's Python law (``controller.kind = "python"``)
+    A recorded open-loop command (``input.kind = "table"``) adds ``input_table``: its
+    file and the SHA-256 of its bytes. A scenario whose controller is a user's Python law (``controller.kind = "python"``)
     adds ``user_controller``: its import path, its module's file and that file's
     SHA-256 (:func:`hydroknee.user_law.source`).
     """
@@ -58,6 +59,11 @@ def record(scenario: Scenario, command: str, controllers: list[str], *,
 
         table = {"reference_table": {"file": scenario.reference.file,
                                      "sha256": load(scenario.reference)[0].sha256}}
+    if scenario.input.kind == "table" and scenario.controller.open_loop:  # a recorded command
+        from .input_table import load as load_input
+
+        table["input_table"] = {"file": scenario.input.file,
+                                "sha256": load_input(scenario.input).sha256}
     if scenario.controller.kind == "python":  # a user's law: its path and its code's hash
         from .user_law import source
 

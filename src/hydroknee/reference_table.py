@@ -32,18 +32,16 @@ The spline's piecewise polynomials are packed into the kernels' parameter vector
 
 from __future__ import annotations
 
-import csv
 import functools
-import hashlib
 import math
 import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from ._jit import kernel
-from .scenario import Problem, ScenarioError
+from .csv_columns import problem as _problem, read_columns
+from .scenario import Problem
 
 #: The fewest rows a table may have: a cubic spline needs four points.
 MIN_ROWS = 4
@@ -94,10 +92,6 @@ class Table:
         return float(self.times[-1] - self.times[0])
 
 
-def _problem(key: str, value, allowed: str, reason: str) -> ScenarioError:
-    return ScenarioError([Problem(key, value, allowed, reason)])
-
-
 def read_table(ref) -> Table:
     """Read and check the table of a ``reference`` section.
 
@@ -121,74 +115,17 @@ def read_table(ref) -> Table:
         periodic table whose last row does not close the cycle.
     """
     path = str(ref.file)
-    key = "reference.file"
     if not path:
-        raise _problem(key, path, "a CSV file with a header row",
+        raise _problem("reference.file", path, "a CSV file with a header row",
                        'reference.kind = "table" needs a file')
-    if "\x00" in path:
-        raise _problem(key, path, "a file path", "a path cannot contain a NUL character")
-    try:
-        data = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise _problem(key, path, "an existing CSV file (a relative path is read from the "
-                       "scenario file's directory)", "reference table not found") from None
-    except IsADirectoryError:
-        raise _problem(key, path, "a CSV file", "is a directory, not a table") from None
-    except OSError as exc:
-        raise _problem(key, path, "a readable CSV file",
-                       f"cannot be read ({exc.strerror})") from None
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise _problem(key, path, "UTF-8 text",
-                       f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    rows = [(i + 1, line) for i, line in enumerate(text.splitlines())
-            if line.strip() and not line.lstrip().startswith("#")]
-    if not rows:
-        raise _problem(key, path, "a header row naming the columns, then one row per sample",
-                       "the table is empty")
-    header_line, header = rows[0]
-    names = [c.strip() for c in next(csv.reader([header]))]
-    cols = {}
-    for ck in ("time_column", "angle_column"):
-        name = getattr(ref, ck)
-        if name not in names:
-            raise _problem(f"reference.{ck}", name,
-                           "one of the columns of " + path + ": " + ", ".join(map(repr, names)),
-                           f"{path}: no column {name!r} in the header row (line {header_line})")
-        cols[ck] = names.index(name)
-    times, angles, lines = [], [], []
-    for row, (line, text_row) in enumerate(rows[1:], start=1):
-        cells = next(csv.reader([text_row]))
-        values = []
-        for ck in ("time_column", "angle_column"):
-            name = getattr(ref, ck)
-            j = cols[ck]
-            cell = cells[j].strip() if j < len(cells) else ""
-            try:
-                v = float(cell)
-            except ValueError:
-                v = math.nan
-            if not math.isfinite(v):
-                raise _problem(key, path, "finite numbers in every row of the two columns",
-                               f"{path}: column {name!r}, row {row} (line {line}): "
-                               f"{cell!r} is not a finite number")
-            values.append(v)
-        times.append(values[0])
-        angles.append(values[1])
-        lines.append(line)
-    t = np.array(times)
-    if len(t) < MIN_ROWS:
-        raise _problem(key, path, f"at least {MIN_ROWS} rows (a cubic spline's points)",
-                       f"{path}: {len(t)} row(s) below the header (line {header_line})")
-    dt = np.diff(t)
-    if np.any(dt <= 0):
-        i = int(np.argmax(dt <= 0)) + 1
-        raise _problem(key, path, f"strictly increasing values of column {ref.time_column!r}",
-                       f"{path}: column {ref.time_column!r}, row {i + 1} (line {lines[i]}): "
-                       f"the time {float(t[i])!r} s does not increase from row {i} "
-                       f"({float(t[i - 1])!r} s)")
-    raw = np.array(angles)
+    cols = read_columns(path, "reference.file",
+                        [("reference.time_column", ref.time_column),
+                         ("reference.angle_column", ref.angle_column)],
+                        time=ref.time_column, min_rows=MIN_ROWS,
+                        min_rows_reason="a cubic spline's points")
+    t = cols.values[ref.time_column]
+    lines = cols.lines
+    raw = cols.values[ref.angle_column]
     if ref.angle_unit == "rad" and np.max(np.abs(raw + ref.offset)) > RADIAN_LIMIT:
         i = int(np.argmax(np.abs(raw + ref.offset)))
         raise _problem("reference.angle_unit", ref.angle_unit,
@@ -214,8 +151,7 @@ def read_table(ref) -> Table:
             f"{path}: column {ref.angle_column!r}, row {len(q)} (line {lines[-1]}): a periodic "
             f"table's last row closes the cycle, but its angle differs from row 1's by "
             f"{math.degrees(abs(q[-1] - q[0])):.4g} deg")
-    return Table(path=path, times=t, angles=q, lines=np.array(lines),
-                 sha256=hashlib.sha256(data).hexdigest(), column=raw)
+    return Table(path=path, times=t, angles=q, lines=lines, sha256=cols.sha256, column=raw)
 
 
 def unit_problems(ref, table: Table) -> list[Problem]:

@@ -101,14 +101,15 @@ def raw_data(path: str | os.PathLike | None = None, text: str | None = None,
 
 
 def anchor_table(raw: dict, path: Path) -> None:
-    """A relative ``reference.file`` in the data ``raw`` of the file ``path`` names a
-    file beside it: make it absolute (the resolved scenario then runs from any working
-    directory)."""
-    ref = raw.get("reference")
-    if isinstance(ref, dict) and isinstance(ref.get("file"), str) and ref["file"]:
-        f = Path(ref["file"])
-        if not f.is_absolute():
-            ref["file"] = os.path.abspath(path.parent / f)
+    """A relative ``reference.file`` or ``input.file`` in the data ``raw`` of the file
+    ``path`` names a file beside it: make it absolute (the resolved scenario then runs
+    from any working directory)."""
+    for section in ("reference", "input"):
+        ref = raw.get(section)
+        if isinstance(ref, dict) and isinstance(ref.get("file"), str) and ref["file"]:
+            f = Path(ref["file"])
+            if not f.is_absolute():
+                ref["file"] = os.path.abspath(path.parent / f)
 
 
 def from_preset(name: str = "paper") -> Scenario:

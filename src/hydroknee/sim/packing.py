@@ -9,6 +9,7 @@ from ..params import CONTROLLER_MODEL, Config
 from ..plant.cylinder import flow_factor, stroke_limits
 from ..plant.linkage import geometry
 from ..plant.servo_valve import full_openings, model_valve_gain, relief_pressure
+from ..input_table import input_array
 from ..reference_table import initial_rod_state, spline_array
 from .. import layout as L
 from .review import highpass_coefficients
@@ -23,8 +24,10 @@ def pack(config: Config) -> np.ndarray:
 
     Returns
     -------
-    ndarray, shape (N_PARAMS,) or (N_PARAMS + 5 n + 1,)
-        With a table reference of ``n`` intervals its spline follows the parameters.
+    ndarray, shape (N_PARAMS,) or longer
+        With a table reference of ``n`` intervals its spline (``5 n + 1`` values) follows
+        the parameters; with a recorded open-loop command of ``m`` rows
+        (``input.kind = "table"``) its ``2 m`` values follow them.
     """
     if config.simulation.dt == "auto":
         raise ValueError('simulation.dt = "auto" is chosen by hydroknee.sim.step.resolve_step '
@@ -78,7 +81,7 @@ def pack(config: Config) -> np.ndarray:
         L.KV_CTRL: model_valve_gain(config), L.OPEN_LOOP: ct.open_loop,
         L.IN_KIND: L.INPUT_KINDS[inp.kind], L.IN_OFFSET: inp.offset, L.IN_AMP: inp.amplitude,
         L.IN_F0: inp.frequency, L.IN_F1: inp.frequency_end, L.IN_T0: inp.start_time,
-        L.IN_T1: config.simulation.duration,
+        L.IN_T1: config.simulation.duration, L.IN_N: 0, L.IN_BASE: 0, L.IN_TOL: 0.0,
         L.REF_KIND: L.REFERENCE_KINDS[ref.kind], L.REF_N: 0, L.REF_T0: 0.0, L.REF_PERIOD: 0.0,
         L.CTRL_KIND: L.CONTROLLER_KINDS[ct.kind], L.DBI: ct.deadband_inverse and not ct.open_loop,
         L.DBI_BAND: ct.deadband_band,
@@ -104,6 +107,10 @@ def pack(config: Config) -> np.ndarray:
         p[L.REF_T0] = t0
         p[L.REF_PERIOD] = period
         p = np.concatenate([p, spline])
+    if inp.kind == "table" and ct.open_loop:  # a recorded command after them
+        rows, n, tol = input_array(inp)
+        p[L.IN_N], p[L.IN_BASE], p[L.IN_TOL] = n, len(p), tol
+        p = np.concatenate([p, rows])
     return p
 
 

@@ -15,6 +15,7 @@ from .. import reference_table
 from ..analysis.rates import baselines, closed_loop_laws, sampled_law_limit, \
     sampled_stability_bound, user_laws
 from ..control.registry import LAWS, import_path_ok
+from ..input_table import input_problems
 from ..plant.linkage import rod_position
 from ..scenario import Problem
 from .context import STROKE_KEYS, Check, Context
@@ -229,7 +230,7 @@ def _open_loop_input(ctx: Context) -> list[Problem]:
             "input.start_time", inp.start_time,
             f"< simulation.duration = {sc.simulation.duration!r} s",
             "the chirp sweeps from start_time to the end of the run"))
-    return problems
+    return problems + input_problems(sc)
 
 
 INITIAL_BARRIER_ERROR = Check("initial_barrier_error", ("controller.kb", "initial.rod_position",
@@ -251,4 +252,5 @@ USER_LAW = Check("user_law", ("controller.kind", "controller.sample_period",
                             "controller.python.path"), _user_law)
 OPEN_LOOP_INPUT = Check("open_loop_input", (
     "controller.open_loop", "controller.sample_period", "input.kind", "input.frequency",
-    "input.frequency_end", "input.start_time", "simulation.duration"), _open_loop_input)
+    "input.frequency_end", "input.start_time", "simulation.duration", "input.file",
+    "input.time_column", "input.value_column", "input.table_start"), _open_loop_input)
