@@ -3,7 +3,8 @@
 Commands: ``simulate`` (one controller), ``reproduce`` (the study), ``batch`` (many runs
 in parallel), ``ladder`` (the study's controllers on every rung of the fidelity ladder),
 ``compare`` (the paper's law against the baselines, each with its tuned gains),
-``bode`` (the plant's frequency response from an open-loop chirp), ``scenario show``
+``bode`` (the plant's frequency response from an open-loop chirp), ``experiment`` (an
+identification experiment: a rig's input file and its scenario), ``scenario show``
 (print a complete scenario as TOML), ``scenario check`` (validate a scenario file
 without running it) and ``scenario upgrade`` (rewrite a file of an older layout), ``reference show`` (what a reference asks of the mechanism and the
 valve), ``kinematics`` (the ``[kinematics]`` section of a mounting, and back), and
@@ -50,6 +51,7 @@ from __future__ import annotations
 from .batch import batch
 from .compare import compare
 from .bode import bode
+from .experiment import experiment
 from .common import EVENT_EXIT_CODES, EXIT_EVENT, EXIT_USAGE, InputError, main
 from .kinematics import kinematics
 from .ladder import ladder
@@ -65,6 +67,7 @@ main.add_command(batch)
 main.add_command(ladder)
 main.add_command(compare)
 main.add_command(bode)
+main.add_command(experiment)
 main.add_command(scenario)
 main.add_command(sweep)
 main.add_command(reference)

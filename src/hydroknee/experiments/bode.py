@@ -52,29 +52,38 @@ BODE_DURATION = 2.0
 
 
 def centring_offset(config: Config, amplitude: float) -> float:
-    """The chirp offset [V] at which a slow sine of ``amplitude`` drives no mean flow.
+    """The chirp offset [V] at which a slow sine of ``amplitude`` drives no mean flow
+    (:func:`zero_flow_offset` of one period of the sine)."""
+    theta = np.linspace(0.0, 2 * np.pi, 4001)[:-1]
+    return zero_flow_offset(config, amplitude * np.sin(theta))
+
+
+def zero_flow_offset(config: Config, signal) -> float:
+    """The offset [V] that, added to ``signal`` [V], drives no mean flow.
 
     Quasi-statically the rod velocity follows the opening: extending at
     ``kv_ext E(u) / Ab`` and retracting at ``kv_ret E(u) / As`` (the orifice valve's
     linearised gains at no load, :func:`~hydroknee.plant.servo_valve.linearised_flow_gains`;
     for the paper's valve ``kv E(u)/Ab`` and ``kv E(u)/As`` of (3)). The offset solves
-    ``mean over a period of v(offset + amplitude sin) = 0`` (bisection).
+    ``mean over the signal of v(offset + signal) = 0`` (bisection); 0 when no offset
+    in the signal's range does.
     """
     pl = config.plant
     if pl.valve_model == "orifice":
         kv_ext, kv_ret = linearised_flow_gains(pl, 0.0)
     else:
         kv_ext = kv_ret = pl.valve_gain
-    theta = np.linspace(0.0, 2 * np.pi, 4001)[:-1]
+    signal = np.asarray(signal, dtype=float)
 
     def mean_speed(u0):
-        u = u0 + amplitude * np.sin(theta)
+        u = u0 + signal
         if pl.command_limit > 0:
             u = np.clip(u, -pl.command_limit, pl.command_limit)
         up = np.maximum(u - pl.deadband_upper, 0.0)
         down = np.minimum(u + pl.deadband_lower, 0.0)
         return float(np.mean(kv_ext * up / pl.area_b + kv_ret * down / pl.area_s))
 
+    amplitude = float(np.max(np.abs(signal))) if signal.size else 0.0
     lo, hi = -amplitude - pl.deadband_lower, amplitude + pl.deadband_upper
     if mean_speed(lo) * mean_speed(hi) > 0:
         return 0.0
@@ -325,5 +334,5 @@ def write_bode(result: BodeResult, out: str | os.PathLike, *, force: bool = Fals
 
 
 __all__ = ["BODE_F0", "BODE_F1", "BODE_AMPLITUDE", "BODE_DURATION", "BodeResult",
-           "centring_offset", "chirp_config", "estimate_response", "model_response",
+           "centring_offset", "zero_flow_offset", "chirp_config", "estimate_response", "model_response",
            "run_bode", "bode_figure", "response_csv", "write_bode"]
