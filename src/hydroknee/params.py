@@ -326,6 +326,10 @@ class InitialState(_Record):
         "zero", description="initial state of the high-gain observer (51): \"zero\" "
         "(w1 = w2 = 0, the paper's) or \"rod\" (w1 = x1(0), the first measurement, "
         "w2 = 0), for a rod that does not start at 0")
+    spool_position: float = Field(
+        0.0, description="xs(0): the spool's initial position, as the command that holds it "
+        "there (a replay that starts part way through a record, hydroknee identify); "
+        "read only with plant.spool_bandwidth > 0 [V]")
 
 
 class SimParams(_Record):

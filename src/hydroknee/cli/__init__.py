@@ -4,7 +4,8 @@ Commands: ``simulate`` (one controller), ``reproduce`` (the study), ``batch`` (m
 in parallel), ``ladder`` (the study's controllers on every rung of the fidelity ladder),
 ``compare`` (the paper's law against the baselines, each with its tuned gains),
 ``bode`` (the plant's frequency response from an open-loop chirp), ``experiment`` (an
-identification experiment: a rig's input file and its scenario), ``scenario show``
+identification experiment: a rig's input file and its scenario), ``identify`` (fit the
+plant to a record and validate it), ``scenario show``
 (print a complete scenario as TOML), ``scenario check`` (validate a scenario file
 without running it) and ``scenario upgrade`` (rewrite a file of an older layout), ``reference show`` (what a reference asks of the mechanism and the
 valve), ``kinematics`` (the ``[kinematics]`` section of a mounting, and back), and
@@ -42,6 +43,8 @@ Exit codes:
   exits 0 when at least one run completed (stderr says how many stopped) and, when
   every run stopped, with the code of the event that stopped most of them (9:
   ``no_plant_step``);
+- ``identify`` exits 3 when a fitted parameter does not move the output of the record
+  (a zero Jacobian column: named, with an excitation that would move it);
 - 130 / 143: interrupted by SIGINT (Ctrl-C) / SIGTERM; no result directory is left
   under its final name.
 """
@@ -52,6 +55,7 @@ from .batch import batch
 from .compare import compare
 from .bode import bode
 from .experiment import experiment
+from .identify import identify
 from .common import EVENT_EXIT_CODES, EXIT_EVENT, EXIT_USAGE, InputError, main
 from .kinematics import kinematics
 from .ladder import ladder
@@ -68,6 +72,7 @@ main.add_command(ladder)
 main.add_command(compare)
 main.add_command(bode)
 main.add_command(experiment)
+main.add_command(identify)
 main.add_command(scenario)
 main.add_command(sweep)
 main.add_command(reference)

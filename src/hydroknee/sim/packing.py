@@ -133,7 +133,8 @@ def stack_params(vectors) -> np.ndarray:
 
 def initial_state(config: Config) -> np.ndarray:
     """Closed-loop initial state: plant (``initial.rod_position = "reference"``: at
-    x1d(0), :func:`hydroknee.reference_table.initial_rod_state`), observers (zero, or the
+    x1d(0), :func:`hydroknee.reference_table.initial_rod_state`; the spool at
+    ``initial.spool_position`` when it has dynamics), observers (zero, or the
     high-gain observer's w1 at the rod with ``initial.observer = "rod"``) and RBF
     weights."""
     n_w = config.controller.rbf_nodes
@@ -143,6 +144,8 @@ def initial_state(config: Config) -> np.ndarray:
     X[L.VP] = v0
     X[L.PB] = config.initial.pressure_b
     X[L.PS] = config.initial.pressure_s
+    if config.plant.spool_bandwidth > 0:  # spool dynamics: the spool starts where it is
+        X[L.XSP] = config.initial.spool_position
     if config.initial.observer == "rod":  # the observer starts at the first measurement
         X[L.W1] = x0
     X[L.W0:] = config.controller.initial_weight
