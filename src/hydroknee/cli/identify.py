@@ -92,7 +92,7 @@ def identify(data, scenario_file, preset, overrides, fit_items, channel_items, t
             validate_file, channels or None, time_column, "--validate")
         boxes = parse_fit(fit_items, scenario)
     except ScenarioError as exc:
-        raise InputError(exc.message()) from None
+        raise InputError("invalid input:\n  " + "\n  ".join(map(str, exc.problems))) from None
     if shooting != "single" and not {"x1", "Pb", "Ps"} <= set(record.y):
         raise InputError(f"--shooting {shooting}: each segment starts from the measured "
                          f"state: the record needs x1, Pb and Ps (it has "

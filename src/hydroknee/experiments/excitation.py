@@ -191,11 +191,13 @@ def design(base: Config, kind: str, amplitude: float, band, duration: float, rat
         The simulated experiment stopped at an event (naming it, its time and what to
         change).
     """
+    from ..scenario import Scenario
     from ..sim.simulate import simulate
     from ..validation import validate as validate_scenario
     from .bode import zero_flow_offset
 
-    validate = validate or validate_scenario
+    validate = validate or (lambda c: validate_scenario(
+        c if isinstance(c, Scenario) else Scenario(**dict(c))))
     t, s = signal(kind, amplitude, band, duration, rate, seed)
     cfg = experiment_config(base, str(input_path), duration, rate)
     u0 = zero_flow_offset(cfg, s) if offset is None else float(offset)

@@ -226,7 +226,7 @@ def replay_scenario(scenario, record: Record):
     record, the rod and the chambers starting where the record does (where measured),
     at rest; the plant step fixed (an automatic one chosen here, once); one logged row
     per sample. Validated as any run (:class:`~hydroknee.scenario.ScenarioError`)."""
-    from ..scenario import apply_overrides
+    from ..scenario import Scenario, apply_overrides
     from ..sim.step import resolve_step
     from ..validation import validate
 
@@ -240,7 +240,7 @@ def replay_scenario(scenario, record: Record):
             "simulation.duration": len(record.t) * T, "initial.rod_velocity": 0.0,
             **start_overrides(record, 0)}
     cfg = apply_overrides(scenario, over)
-    validate(cfg)
+    validate(cfg if isinstance(cfg, Scenario) else Scenario(**dict(cfg)))
     if cfg.simulation.dt == "auto":
         cfg = resolve_step(cfg)[0]
     return apply_overrides(cfg, {"simulation.log_every":
@@ -278,6 +278,26 @@ def nrmse_fit(y, yhat) -> float:
     return 100.0 * (1.0 - float(np.linalg.norm(y - yhat)) / den) if den > 0 else math.nan
 
 
-__all__ = ["CHANNELS", "UNITS", "FALLBACK_FRACTION", "Channel", "parse_channel", "Record",
+def synthetic_record(series: dict, path, *, position_resolution: float = 0.0,
+                     position_noise: float = 0.0, pressure_noise: float = 0.0,
+                     seed: int = 0) -> None:
+    """Write a simulated run as a rig would have recorded it: ``t``, ``u`` and the
+    measured ``x1`` (Gaussian noise of ``position_noise`` [m] RMS, then quantised to
+    ``position_resolution`` [m]), ``Pb`` and ``Ps`` (Gaussian noise of
+    ``pressure_noise`` [Pa] RMS), one row per logged sample of ``series`` but the last
+    (the final state, logged after the last sample); seeded."""
+    from ..sim.results import write_csv
+
+    rng = np.random.default_rng(seed)
+    n = len(series["t"]) - 1
+    x1 = series["x1"][:n] + position_noise * rng.standard_normal(n)
+    if position_resolution > 0:
+        x1 = position_resolution * np.round(x1 / position_resolution)
+    write_csv(path, {"t": series["t"][:n], "u": series["u"][:n], "x1": x1,
+                     "Pb": series["Pb"][:n] + pressure_noise * rng.standard_normal(n),
+                     "Ps": series["Ps"][:n] + pressure_noise * rng.standard_normal(n)})
+
+
+__all__ = ["synthetic_record", "CHANNELS", "UNITS", "FALLBACK_FRACTION", "Channel", "parse_channel", "Record",
            "default_channels", "read_record", "sigmas", "replay_scenario",
            "start_overrides", "velocity_at", "nrmse_fit"]
