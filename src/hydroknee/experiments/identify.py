@@ -26,6 +26,11 @@ from .identify_data import Record, nrmse_fit, replay_scenario, sigmas
 from .identify_fit import (Fit, Objective, fit as run_fit, lead_in, nuisance_boxes,
                            segments)
 
+#: A record longer than twice this is fitted on its first PREFIX_SECONDS first (every
+#: start), and the whole record from that fit: a plant that integrates the command drifts
+#: far from a long record at the scenario's values, where the fit's steps are small [s].
+PREFIX_SECONDS = 1.0
+
 #: The channels' units in the report and the figures: (factor from SI, unit).
 SHOWN = {"x1": (1e3, "mm"), "q": (180.0 / math.pi, "deg"), "Pb": (1e-6, "MPa"),
          "Ps": (1e-6, "MPa")}
@@ -85,8 +90,9 @@ def identify(scenario: Scenario, record: Record, boxes, *, shooting: str = "sing
              starts: int = 1, seed: int = 0, max_nfev: int = 30,
              validate: Record | None = None, threads: int | None = None,
              progress=None) -> Identification:
-    """Fit ``boxes`` of ``scenario`` to ``record`` (:mod:`.identify_fit`), then replay
-    the fitted scenario on ``validate``.
+    """Fit ``boxes`` of ``scenario`` to ``record`` (:mod:`.identify_fit`; a long record
+    after a fit on its first :data:`PREFIX_SECONDS`, where the ``starts`` are tried),
+    then replay the fitted scenario on ``validate``.
 
     Raises
     ------
@@ -98,10 +104,22 @@ def identify(scenario: Scenario, record: Record, boxes, *, shooting: str = "sing
     rep = replay_scenario(scenario, record)
     sig = sigmas(record, scenario)
     weights = {n: v[0] for n, v in sig.items()}
-    segs = segments(record, shooting, lead_in(rep, record.period))
-    obj = Objective(rep, list(boxes), record, weights, segs,
-                    nuisance_boxes(record, weights, segs), threads=threads)
-    res = run_fit(obj, scenario, starts=starts, seed=seed, max_nfev=max_nfev,
+    lead = lead_in(rep, record.period)
+
+    def objective(rec):
+        segs = segments(rec, shooting, lead)
+        return Objective(rep, list(boxes), rec, weights, segs,
+                         nuisance_boxes(rec, weights, segs), threads=threads)
+
+    start = scenario
+    n_pre = int(round(PREFIX_SECONDS / record.period))
+    if len(record.t) > 2 * n_pre:  # warm start: the starts on a prefix, then the whole
+        pre = run_fit(objective(prefix(record, n_pre)), scenario, starts=starts, seed=seed,
+                      max_nfev=max_nfev, progress=progress)
+        start = apply_overrides(scenario, {b.key: float(v)
+                                           for b, v in zip(pre.boxes, pre.values)})
+        starts = 1
+    res = run_fit(objective(record), start, starts=starts, seed=seed, max_nfev=max_nfev,
                   progress=progress)
     fitted = apply_overrides(scenario, {b.key: float(v) for b, v in zip(res.boxes, res.values)})
     own = {n: nrmse_fit(record.y[n], res.simulated[n]) for n in record.y}
@@ -111,6 +129,14 @@ def identify(scenario: Scenario, record: Record, boxes, *, shooting: str = "sing
         val = Validation(validate, sim, {n: nrmse_fit(validate.y[n], sim[n])
                                          for n in validate.y})
     return Identification(scenario, fitted, record, sig, res, own, shooting, val)
+
+
+def prefix(record: Record, n: int) -> Record:
+    """The first ``n`` samples of ``record``."""
+    from dataclasses import replace
+
+    return replace(record, t=record.t[:n], u=record.u[:n],
+                   y={k: v[:n] for k, v in record.y.items()})
 
 
 def _fmt(x: float) -> str:
@@ -258,5 +284,5 @@ def write_identify(ident: Identification, out: str | os.PathLike, *, force: bool
     return Path(out)
 
 
-__all__ = ["SHOWN", "Validation", "Identification", "replay", "identify", "summary",
+__all__ = ["PREFIX_SECONDS", "prefix", "SHOWN", "Validation", "Identification", "replay", "identify", "summary",
            "report_text", "residual_figure", "validation_figure", "write_identify"]

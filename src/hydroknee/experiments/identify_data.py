@@ -224,7 +224,8 @@ def replay_scenario(scenario, record: Record):
     """``scenario`` replaying ``record`` with the open-loop controller: its command as
     ``input.kind = "table"`` every sample period (the record's), the run as long as the
     record, the rod and the chambers starting where the record does (where measured),
-    at rest; the plant step fixed (an automatic one chosen here, once); one logged row
+    at rest, without the scenario's disturbance (the wearer's and the task's, which a
+    rig's test does not have: a closed-loop scenario is the model as it stands); the plant step fixed (an automatic one chosen here, once); one logged row
     per sample. Validated as any run (:class:`~hydroknee.scenario.ScenarioError`)."""
     from ..scenario import Scenario, apply_overrides
     from ..sim.step import resolve_step
@@ -238,7 +239,7 @@ def replay_scenario(scenario, record: Record):
             "input.file": record.path, "input.time_column": record.time_column,
             "input.value_column": record.channels["u"].column, "input.table_start": 0.0,
             "simulation.duration": len(record.t) * T, "initial.rod_velocity": 0.0,
-            **start_overrides(record, 0)}
+            "disturbance.scale": 0.0, **start_overrides(record, 0)}
     cfg = apply_overrides(scenario, over)
     validate(cfg if isinstance(cfg, Scenario) else Scenario(**dict(cfg)))
     if cfg.simulation.dt == "auto":

@@ -39,6 +39,10 @@ from .identify_data import Record, start_overrides, velocity_at
 
 #: Forward-difference step of the Jacobian, in the unit box [-].
 FD_STEP = 1e-4
+#: least_squares' tolerances on the cost's relative change and the step [-]: a change
+#: of 1e-8 of a cost of m / 2 (m residuals at their noise) is far below the change of 0.5
+#: that one standard error of a parameter makes.
+FTOL, XTOL = 1e-8, 1e-8
 #: A Jacobian column below this fraction of the largest column's norm is zero [-].
 ZERO_COLUMN = 1e-9
 #: A pair of parameters correlated beyond this is not separately identifiable [-].
@@ -243,6 +247,7 @@ class Objective:
     threads: int | None = None
     runs: int = 0
     _cache: dict = field(default_factory=dict, repr=False)
+    _jac: tuple | None = field(default=None, repr=False)
 
     @property
     def size(self) -> int:
@@ -303,8 +308,11 @@ class Objective:
 
     def jac(self, z) -> np.ndarray:
         """Forward differences: a fitted value's column re-runs every segment, a
-        nuisance's only its own segment."""
+        nuisance's only its own segment (the last one kept: the identifiability check
+        and the first iteration share it)."""
         z = np.asarray(z, dtype=float)
+        if self._jac is not None and self._jac[0] == z.tobytes():
+            return self._jac[1]
         r0 = self.fun(z)
         base = self._cache[z.tobytes()][0]
         n = len(self.boxes)
@@ -323,6 +331,7 @@ class Objective:
             col = list(base)
             col[k] = sm
             J[:, j] = (self.residual_of(self.simulated(col)) - r0) / h
+        self._jac = (z.tobytes(), J)
         return J
 
 
@@ -389,7 +398,8 @@ def zero_columns(J, boxes) -> list[str]:
 
 def fit(problem: Objective, scenario, starts: int = 1, seed: int = 0, max_nfev: int = 30,
         progress=None) -> Fit:
-    """Fit ``problem``'s boxes (module docstring).
+    """Fit ``problem``'s boxes (module docstring), the first start at ``scenario``'s
+    values.
 
     Raises
     ------
@@ -413,8 +423,8 @@ def fit(problem: Objective, scenario, starts: int = 1, seed: int = 0, max_nfev: 
     for i, z in enumerate(points):
         before = problem.runs
         res = least_squares(problem.fun, z, jac=problem.jac, bounds=(0.0, 1.0), method="trf",
-                            x_scale=1.0, max_nfev=max_nfev, xtol=1e-10, ftol=1e-10,
-                            gtol=1e-10)
+                            x_scale=1.0, max_nfev=max_nfev, xtol=XTOL, ftol=FTOL,
+                            gtol=1e-8)
         tried.append({"start": [float(b.value(zi)) for b, zi in zip(boxes, z)],
                       "cost": float(res.cost), "runs": problem.runs - before,
                       "status": int(res.status)})
@@ -423,11 +433,11 @@ def fit(problem: Objective, scenario, starts: int = 1, seed: int = 0, max_nfev: 
         if progress is not None:
             progress(i + 1, len(points))
     z = best.x
-    J = problem.jac(z)
+    J = best.jac  # at the optimum
     zero = zero_columns(J[:, :n], boxes)
     if zero:
         raise NotIdentifiable(zero, {k: hint(k, scenario) for k in zero})
-    r = problem.fun(z)
+    r = best.fun
     dof = max(1, r.size - problem.size)
     s2 = float(r @ r) / dof
     cov = s2 * np.linalg.pinv(J.T @ J)[:n, :n]
@@ -444,6 +454,7 @@ def fit(problem: Objective, scenario, starts: int = 1, seed: int = 0, max_nfev: 
             w = q * std[j] * (b.hi - b.lo)
             intervals[j] = values[j] - w, values[j] + w
     at_bound = [b.key for b, zi in zip(boxes, z) if zi < 1e-6 or zi > 1 - 1e-6]
+    problem.fun(z)
     sim = problem.simulated(problem._cache[z.tobytes()][0])
     states = [{"segment": k, "key": b.key, "value": float(b.value(zi))}
               for (k, b), zi in zip(problem.nuisance, z[n:])]
