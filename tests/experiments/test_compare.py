@@ -107,3 +107,20 @@ def test_compare_refuses_a_malformed_import_path():
         "pid", "examples.p_feedforward:PFeedForward"]
     with pytest.raises(InputError, match="package.module:Class"):
         parse_controllers("pid,examples.p_feedforward:")
+
+
+def test_compare_reads_a_resolved_scenario_file_with_its_schema_version(tmp_path):
+    """A scenario written by hydroknee (scenario.toml, fitted.toml: a top-level
+    schema_version) is read by compare --scenario; its values become dotted keys."""
+    from hydroknee import presets, provenance
+    from hydroknee.cli.compare import scenario_overrides
+    from hydroknee.scenario import Scenario, apply_overrides
+
+    sc = Scenario(**dict(apply_overrides(presets.get("physical"),
+                                         {"plant.bulk_modulus": 1.25e9})), preset="physical")
+    path = tmp_path / "fitted.toml"
+    path.write_text(provenance.scenario_text(sc))
+    assert "schema_version" in path.read_text()
+    preset, values = scenario_overrides(str(path))
+    assert preset == "physical" and values["plant.bulk_modulus"] == 1.25e9
+    assert "schema_version" not in values

@@ -46,6 +46,7 @@ def scenario_overrides(path: str) -> tuple[str, dict]:
         raise InputError(exc.message()) from None
     preset = raw.pop("preset", "paper")
     raw.pop("description", None)
+    raw.pop("schema_version", None)  # a resolved scenario.toml's layout (read by raw_data)
     values = {}
     for section, table in raw.items():
         if not isinstance(table, dict):
