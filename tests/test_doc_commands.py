@@ -573,8 +573,22 @@ def _study_scenario(path: str) -> None:
     Path(path).write_text(out.stdout)
 
 
+def _rig_record(run: str, seed: str):
+    """A record made by ``python examples/rig_record.py RUN PATH --seed SEED`` (a checked
+    command, docs/identify.md) from the run the page's previous command wrote."""
+    def make(path: str) -> None:
+        spec = importlib.util.spec_from_file_location(
+            "rig_record", Path("examples") / "rig_record.py")
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        assert mod.main([run, path, "--seed", seed]) == 0
+    return make
+
+
 #: Inputs a command reads that the docs take from an earlier run, and how they are made.
 SETUP = {
+    "rig.csv": _rig_record("truth.csv", "1"),
+    "val.csv": _rig_record("truth-val.csv", "2"),
     "rungs/3-orifice.toml": _ladder_rung,
     "results/run/scenario.toml": _simulate_output,
     "results/study/scenario.toml": _study_scenario,
