@@ -73,6 +73,22 @@ def test_recovery_of_four_non_default_values_under_noise_and_quantisation(tmp_pa
     assert all(p > 99.0 for p in ident.fit_percent.values())
 
 
+def test_multiple_shooting_recovers_the_truth_from_segments(tmp_path):
+    """Four segments of 0.25 s, each started from the measured state (fitted alongside,
+    after a lead-in for the spool): the same truth within 1 %, the residuals at the
+    noise, and several starts tried."""
+    sc = sensed(experiment(tmp_path))
+    truth = {"plant.bulk_modulus": 1.25e9, "plant.rated_flow": 1.15 * RATED}
+    rec = record(tmp_path, sc, truth)
+    ident = identify(sc, rec, parse_fit([",".join(truth)], sc), shooting="multiple:0.25",
+                     starts=2)
+    r = ident.result
+    for b, v in zip(r.boxes, r.values):
+        assert v == pytest.approx(truth[b.key], rel=0.01), b.key
+    assert 0.7 < r.scale < 1.5 and len(r.starts) == 2
+    assert {s["segment"] for s in r.states} == {0, 1, 2, 3}
+
+
 def test_the_intervals_cover_the_truth_in_at_least_16_of_20_noise_draws(tmp_path):
     """A 95 % interval holds the truth in 19 of 20 draws on average; at least 16 of 20
     (P(X <= 15) = 0.3 % for X ~ B(20, 0.95)). Two parameters, a 0.4 s record, the
