@@ -1081,9 +1081,10 @@ def test_every_command_reports_usage_errors_in_the_project_style(path):
 
     cmd = dict((" ".join(p), c) for p, c in _commands())[path]
     assert isinstance(cmd, Group if hasattr(cmd, "commands") else Command)
-    res = CliRunner().invoke(main, [*path.split(), "--no-such-option"], prog_name="hydroknee")
+    # an option no command's resembles (click would suggest --shooting for --no-such-option)
+    res = CliRunner().invoke(main, [*path.split(), "--xyzzy"], prog_name="hydroknee")
     assert res.exit_code == 2, res.output
-    assert res.stderr == ("error: invalid command line:\n  --no-such-option: no such option "
+    assert res.stderr == ("error: invalid command line:\n  --xyzzy: no such option "
                           f"of hydroknee{' ' + path if path else ''}; allowed: the options "
                           f"of `hydroknee{' ' + path if path else ''} --help`\n")
 
