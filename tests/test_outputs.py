@@ -167,6 +167,11 @@ MISSING_PARENT = {
     "sweep-export": ["sweep", "export", "{store}", "--to", "{m}/s.nc"],
     "sweep-report": ["sweep", "report", "{store}", "--out", "{m}/report"],
     "scenario-upgrade": ["scenario", "upgrade", "{spec}", "--out", "{m}/new.toml"],
+    "experiment": ["experiment", "--preset", "physical", "--duration", "1", "--band", "2:40",
+                   "--out", "{m}/exp"],
+    # the output is checked before the record is read (here any file)
+    "identify": ["identify", "--data", "{spec}", "--preset", "physical", "--fit",
+                 "plant.mass", "--quiet", "--out", "{m}/fit"],
 }
 
 #: The options through which a command writes.
