@@ -1,6 +1,6 @@
 """The wearer's knee torque from a table (``[human] kind = "table"``).
 
-A CSV table as the reference's (:mod:`hydroknee.csv_table`): the time
+A CSV table as the reference's (:mod:`hydroknee.csv_columns`): the time
 ``human.time_column`` [s] and the torque ``human.torque_column`` [N m], > 0 extending
 the knee. Run time 0 is the table's first row; the torque is the cubic spline through
 (``human.smoothing = 0``) or near (the smoothest within that RMS departure) the rows,
@@ -17,8 +17,8 @@ import os
 
 import numpy as np
 
-from .csv_table import read_columns
-from .reference_table import Table, fit_spline
+from .csv_columns import read_columns
+from .reference_table import MIN_ROWS, Table, fit_spline
 from .scenario import Problem, ScenarioError
 
 #: Largest gap between a periodic table's last and first torque [N m].
@@ -32,12 +32,16 @@ def read_human(human) -> Table:
     Raises
     ------
     ScenarioError
-        As :func:`hydroknee.csv_table.read_columns`, and for a smoothing not below the
+        As :func:`hydroknee.csv_columns.read_columns`, and for a smoothing not below the
         torques' RMS about their mean or a periodic table that does not close its cycle.
     """
-    path, t, tau, lines, sha = read_columns(
-        "human", human.file, (("time_column", human.time_column),
-                              ("torque_column", human.torque_column)))
+    path = str(human.file)
+    cols = read_columns(path, "human.file", [("human.time_column", human.time_column),
+                                             ("human.torque_column", human.torque_column)],
+                        time=human.time_column, min_rows=MIN_ROWS,
+                        min_rows_reason="a cubic spline's points")
+    t, tau, lines, sha = (cols.values[human.time_column], cols.values[human.torque_column],
+                          cols.lines, cols.sha256)
     spread = float(np.std(tau))
     if human.smoothing > 0.0 and not human.smoothing < spread:
         raise ScenarioError([Problem(

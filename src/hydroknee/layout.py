@@ -40,13 +40,18 @@ LOAD_PAPER, LOAD_LEG = 0, 1
 LOADS = {"paper": LOAD_PAPER, "leg": LOAD_LEG}
 HUMAN_NONE, HUMAN_TABLE = 0, 1
 HUMANS = {"none": HUMAN_NONE, "table": HUMAN_TABLE}
+#: ``p[IN_N]``, ``p[IN_BASE]``, ``p[IN_TOL]``: a recorded open-loop input
+#: (``input.kind = "table"``, :mod:`hydroknee.input_table`): its number of rows, where its
+#: times [s] and then its values [V] start in ``p`` (after a table reference's spline),
+#: and how early a row counts as reached [s].
+IN_N, IN_BASE, IN_TOL = 108, 109, 110
 
 #: ``p[LAW0:LAW0 + LAW_WIDTH]``: the law's own slice. Each law module names its own
 #: slots from ``LAW0`` on (``hydroknee.control.pid.PID_KP`` is ``LAW0``) and its
 #: declaration says how many it uses (:attr:`hydroknee.control.declaration.Law.slots`);
 #: only one law runs in a run, so every law's slice starts here and no law's positions
 #: depend on which other laws exist. The registry checks that each fits.
-LAW0 = 108
+LAW0 = 111
 LAW_WIDTH = 32
 N_PARAMS = LAW0 + LAW_WIDTH
 
@@ -86,8 +91,9 @@ VALVE_MODELS = {"paper": VALVE_PAPER, "orifice": VALVE_ORIFICE}
 
 #: ``p[IN_KIND]``: the open-loop input signal (``input.kind``;
 #: :mod:`hydroknee.control.open_loop`).
-IN_CONSTANT, IN_STEP, IN_SINE, IN_CHIRP = 0, 1, 2, 3
-INPUT_KINDS = {"constant": IN_CONSTANT, "step": IN_STEP, "sine": IN_SINE, "chirp": IN_CHIRP}
+IN_CONSTANT, IN_STEP, IN_SINE, IN_CHIRP, IN_TABLE = 0, 1, 2, 3, 4
+INPUT_KINDS = {"constant": IN_CONSTANT, "step": IN_STEP, "sine": IN_SINE, "chirp": IN_CHIRP,
+               "table": IN_TABLE}
 
 # ---- state vector X -----------------------------------------------------------------
 # plant (xp, vp, Pb, Ps, spool position xs, spool velocity), disturbance observer Z_hat,

@@ -19,6 +19,7 @@ from typing import Any
 
 from pydantic import Field, create_model, model_validator
 
+from .control.open_loop import InputParams  # noqa: F401  (the [input] section)
 from .control.python_law import USER_LAW
 from .control.registry import (ALL_CONTROLLERS, BASELINES, FEEDBACK_CONTROLLERS, LAWS,  # noqa: F401
                                STUDY_CONTROLLERS, user_law_path)
@@ -313,28 +314,6 @@ class SensorParams(_Record):
         "observer (51) (which makes state feedback the output-feedback law)")
 
 
-class InputParams(_Record):
-    """The open-loop controller's valve command (controller.open_loop = true).
-
-    Before ``start_time`` the command is ``offset``; from it on ``constant`` stays at
-    ``offset``, ``step`` is ``offset + amplitude``, ``sine`` is ``offset + amplitude
-    sin(2 pi frequency (t - start_time))`` and ``chirp`` a linear sweep from
-    ``frequency`` at ``start_time`` to ``frequency_end`` at the end of the run
-    (:func:`hydroknee.control.open_loop.input_command`).
-    """
-
-    kind: Literal["constant", "step", "sine", "chirp"] = Field(
-        "constant", description="the signal: constant, step, sine or a linear chirp")
-    offset: float = Field(0.0, description="command before start_time and mean of the signal [V]")
-    amplitude: float = Field(0.0, description="step height, or amplitude of the sine and chirp [V]")
-    frequency: float = Field(1.0, gt=0, description="frequency of the sine; start frequency of "
-                             "the chirp [Hz]")
-    frequency_end: float = Field(100.0, gt=0, description="frequency of the chirp at the end "
-                                 "of the run [Hz]")
-    start_time: float = Field(0.0, ge=0, description="time at which the step, sine or chirp "
-                              "starts [s]")
-
-
 class InitialState(_Record):
     """Initial plant state (not given by the paper)."""
 
@@ -354,6 +333,10 @@ class InitialState(_Record):
         "zero", description="initial state of the high-gain observer (51): \"zero\" "
         "(w1 = w2 = 0, the paper's) or \"rod\" (w1 = x1(0), the first measurement, "
         "w2 = 0), for a rod that does not start at 0")
+    spool_position: float = Field(
+        0.0, description="xs(0): the spool's initial position, as the command that holds it "
+        "there (a replay that starts part way through a record, hydroknee identify); "
+        "read only with plant.spool_bandwidth > 0 [V]")
 
 
 class SimParams(_Record):

@@ -48,8 +48,9 @@ def record(scenario: Scenario, command: str, controllers: list[str], *,
     **extra
         Further fields (files, seeds, variations, the event).
 
-    A scenario whose controller is a user's Python law (``controller.kind = "python"``)
-    adds ``user_controller``: its import path, its module's file and that file's
+    A recorded open-loop command (``input.kind = "table"``) adds ``input_table``: its
+    file and the SHA-256 of its bytes. A scenario whose controller is a user's Python law
+    (``controller.kind = "python"``) adds ``user_controller``: its import path, its module's file and that file's
     SHA-256 (:func:`hydroknee.user_law.source`); users' laws among ``controllers``
     (named by their import paths, as ``sweep``, ``compare`` and ``ladder`` run them) add
     ``user_controllers``, one such record each.
@@ -65,6 +66,11 @@ def record(scenario: Scenario, command: str, controllers: list[str], *,
 
         table["human_table"] = {"file": scenario.human.file,
                                 "sha256": load_human(scenario.human)[0].sha256}
+    if scenario.input.kind == "table" and scenario.controller.open_loop:  # a recorded command
+        from .input_table import load as load_input
+
+        table["input_table"] = {"file": scenario.input.file,
+                                "sha256": load_input(scenario.input).sha256}
     from .control.registry import user_law_path
 
     users = [p for p in (user_law_path(c.partition("@")[0]) for c in controllers) if p]

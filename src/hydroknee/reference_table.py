@@ -40,9 +40,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import kernel
-from .csv_table import MIN_ROWS, read_columns
-from .scenario import Problem, ScenarioError
+from .csv_columns import problem as _problem, read_columns
+from .scenario import Problem
 
+#: The fewest rows a table may have: a cubic spline needs four points.
+MIN_ROWS = 4
 #: Largest gap between a periodic table's last and first angle [rad] (0.5 deg): the last
 #: row closes the cycle.
 CLOSURE_TOLERANCE = math.radians(0.5)
@@ -90,10 +92,6 @@ class Table:
         return float(self.times[-1] - self.times[0])
 
 
-def _problem(key: str, value, allowed: str, reason: str) -> ScenarioError:
-    return ScenarioError([Problem(key, value, allowed, reason)])
-
-
 def read_table(ref) -> Table:
     """Read and check the table of a ``reference`` section.
 
@@ -116,9 +114,18 @@ def read_table(ref) -> Table:
         can only be degrees, a smoothing not below the angles' RMS about their mean, a
         periodic table whose last row does not close the cycle.
     """
-    path, t, raw, lines, sha = read_columns(
-        "reference", ref.file, (("time_column", ref.time_column),
-                                ("angle_column", ref.angle_column)))
+    path = str(ref.file)
+    if not path:
+        raise _problem("reference.file", path, "a CSV file with a header row",
+                       'reference.kind = "table" needs a file')
+    cols = read_columns(path, "reference.file",
+                        [("reference.time_column", ref.time_column),
+                         ("reference.angle_column", ref.angle_column)],
+                        time=ref.time_column, min_rows=MIN_ROWS,
+                        min_rows_reason="a cubic spline's points")
+    t = cols.values[ref.time_column]
+    lines = cols.lines
+    raw = cols.values[ref.angle_column]
     if ref.angle_unit == "rad" and np.max(np.abs(raw + ref.offset)) > RADIAN_LIMIT:
         i = int(np.argmax(np.abs(raw + ref.offset)))
         raise _problem("reference.angle_unit", ref.angle_unit,
@@ -144,8 +151,7 @@ def read_table(ref) -> Table:
             f"{path}: column {ref.angle_column!r}, row {len(q)} (line {lines[-1]}): a periodic "
             f"table's last row closes the cycle, but its angle differs from row 1's by "
             f"{math.degrees(abs(q[-1] - q[0])):.4g} deg")
-    return Table(path=path, times=t, angles=q, lines=np.array(lines), sha256=sha,
-                 column=raw)
+    return Table(path=path, times=t, angles=q, lines=lines, sha256=cols.sha256, column=raw)
 
 
 def unit_problems(ref, table: Table) -> list[Problem]:

@@ -101,10 +101,10 @@ def raw_data(path: str | os.PathLike | None = None, text: str | None = None,
 
 
 def anchor_table(raw: dict, path: Path) -> None:
-    """A relative ``reference.file`` or ``human.file`` in the data ``raw`` of the file
-    ``path`` names a file beside it: make it absolute (the resolved scenario then runs
-    from any working directory)."""
-    for section in ("reference", "human"):
+    """A relative ``reference.file``, ``human.file`` or ``input.file`` in the data ``raw``
+    of the file ``path`` names a file beside it: make it absolute (the resolved scenario
+    then runs from any working directory)."""
+    for section in ("reference", "human", "input"):
         ref = raw.get(section)
         if isinstance(ref, dict) and isinstance(ref.get("file"), str) and ref["file"]:
             f = Path(ref["file"])

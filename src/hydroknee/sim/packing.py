@@ -11,6 +11,7 @@ from ..plant.leg import model_mass
 from ..plant.linkage import geometry
 from ..plant.servo_valve import full_openings, model_valve_gain, relief_pressure
 from ..human_table import human_spline
+from ..input_table import input_array
 from ..reference_table import initial_rod_state, spline_array
 from .. import layout as L
 from .review import highpass_coefficients
@@ -25,8 +26,10 @@ def pack(config: Config) -> np.ndarray:
 
     Returns
     -------
-    ndarray, shape (N_PARAMS,) or (N_PARAMS + 5 n + 1,)
-        With a table reference of ``n`` intervals its spline follows the parameters.
+    ndarray, shape (N_PARAMS,) or longer
+        With a table reference of ``n`` intervals its spline (``5 n + 1`` values) follows
+        the parameters; with a recorded open-loop command of ``m`` rows
+        (``input.kind = "table"``) its ``2 m`` values follow them.
     """
     if config.simulation.dt == "auto":
         raise ValueError('simulation.dt = "auto" is chosen by hydroknee.sim.step.resolve_step '
@@ -83,7 +86,7 @@ def pack(config: Config) -> np.ndarray:
         L.KV_CTRL: model_valve_gain(config), L.OPEN_LOOP: ct.open_loop,
         L.IN_KIND: L.INPUT_KINDS[inp.kind], L.IN_OFFSET: inp.offset, L.IN_AMP: inp.amplitude,
         L.IN_F0: inp.frequency, L.IN_F1: inp.frequency_end, L.IN_T0: inp.start_time,
-        L.IN_T1: config.simulation.duration,
+        L.IN_T1: config.simulation.duration, L.IN_N: 0, L.IN_BASE: 0, L.IN_TOL: 0.0,
         L.REF_KIND: L.REFERENCE_KINDS[ref.kind], L.REF_N: 0, L.REF_T0: 0.0, L.REF_PERIOD: 0.0,
         L.CTRL_KIND: CONTROLLER_KINDS[ct.kind], L.DBI: ct.deadband_inverse and not ct.open_loop,
         L.DBI_BAND: ct.deadband_band,
@@ -118,6 +121,10 @@ def pack(config: Config) -> np.ndarray:
         p[L.HUMAN_T0] = t0
         p[L.HUMAN_PERIOD] = period
         p = np.concatenate([p, spline])
+    if inp.kind == "table" and ct.open_loop:  # a recorded command after them
+        rows, n, tol = input_array(inp)
+        p[L.IN_N], p[L.IN_BASE], p[L.IN_TOL] = n, len(p), tol
+        p = np.concatenate([p, rows])
     return p
 
 
@@ -159,7 +166,8 @@ def stack_params(vectors) -> np.ndarray:
 
 def initial_state(config: Config) -> np.ndarray:
     """Closed-loop initial state: plant (``initial.rod_position = "reference"``: at
-    x1d(0), :func:`hydroknee.reference_table.initial_rod_state`), observers (zero, or the
+    x1d(0), :func:`hydroknee.reference_table.initial_rod_state`; the spool at
+    ``initial.spool_position`` when it has dynamics), observers (zero, or the
     high-gain observer's w1 at the rod with ``initial.observer = "rod"``) and RBF
     weights."""
     n_w = config.controller.rbf_nodes
@@ -169,6 +177,8 @@ def initial_state(config: Config) -> np.ndarray:
     X[L.VP] = v0
     X[L.PB] = config.initial.pressure_b
     X[L.PS] = config.initial.pressure_s
+    if config.plant.spool_bandwidth > 0:  # spool dynamics: the spool starts where it is
+        X[L.XSP] = config.initial.spool_position
     if config.initial.observer == "rod":  # the observer starts at the first measurement
         X[L.W1] = x0
     X[L.W0:] = config.controller.initial_weight
