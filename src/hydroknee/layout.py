@@ -32,10 +32,14 @@ from __future__ import annotations
 #: section (``LEG_SIN_A``, ``LEG_COS_A``: the sine and cosine of ``thigh_pitch + q1 +
 #: q3 - pi``, so that the shank's angle is ``phi = alpha + q2``); ``p[HUMAN_KIND]``,
 #: ``p[HUMAN_BASE]``, ``p[HUMAN_N]``, ``p[HUMAN_T0]``, ``p[HUMAN_PERIOD]``: the human's
-#: torque table, a spline at ``p[HUMAN_BASE:]`` after the reference's (:data:`HUMANS`).
+#: torque table, a spline at ``p[HUMAN_BASE:]`` after the reference's (:data:`HUMANS`);
+#: ``p[LINK_K]``, ``p[LINK_INV_2K]``, ``p[LINK_SQ]``: the linkage's ``d5 d6``,
+#: ``1 / (2 d5 d6)`` and ``d5^2 + d6^2``, packed once for the moment arm of every step
+#: (:func:`hydroknee.plant.linkage.arm_terms`).
 (LOAD, LEG_M, LEG_D, LEG_J, LEG_G, LEG_B, LEG_SIN_A, LEG_COS_A, LEG_ELASTIC,
  LEG_FLEX_M, LEG_FLEX_RATE, LEG_FLEX_ANGLE, LEG_EXT_M, LEG_EXT_RATE, LEG_EXT_ANGLE,
- HUMAN_KIND, HUMAN_BASE, HUMAN_N, HUMAN_T0, HUMAN_PERIOD) = range(88, 108)
+ HUMAN_KIND, HUMAN_BASE, HUMAN_N, HUMAN_T0, HUMAN_PERIOD,
+ LINK_K, LINK_INV_2K, LINK_SQ) = range(88, 111)
 LOAD_PAPER, LOAD_LEG = 0, 1
 LOADS = {"paper": LOAD_PAPER, "leg": LOAD_LEG}
 HUMAN_NONE, HUMAN_TABLE = 0, 1
@@ -46,7 +50,7 @@ HUMANS = {"none": HUMAN_NONE, "table": HUMAN_TABLE}
 #: declaration says how many it uses (:attr:`hydroknee.control.declaration.Law.slots`);
 #: only one law runs in a run, so every law's slice starts here and no law's positions
 #: depend on which other laws exist. The registry checks that each fits.
-LAW0 = 108
+LAW0 = 111
 LAW_WIDTH = 32
 N_PARAMS = LAW0 + LAW_WIDTH
 

@@ -15,6 +15,8 @@ within the reach; the human's torque ``> 0`` extends.
 - (G5) the same in the rod's coordinate, with ``x1' = r q'`` and
   ``x1'' = r q'' + r' q'^2``: ``m_eq x1'' = F + (tau_g + tau_el - b q' + tau_h) / r
   + J r' q'^2 / r^2``, ``m_eq = J / r^2 + m_rod``
+- (G5') (G5) times ``r^4``, the form the kernel solves: ``r^2 (J + m_rod r^2) x1'' =
+  (r^2 F - b x2) r^2 + J r' x2^2 + r^3 (tau_g + tau_el + tau_h)``
 
 ``J``, ``m``, ``d`` are the leg's ``inertia``, ``mass`` and ``com_distance``, ``m_rod``
 is ``plant.mass`` and ``F`` the cylinder's net force on the rod
@@ -65,8 +67,15 @@ def elastic_torque(q, Af, Bf, Qf, Ae, Be, Qe):
 
 
 @kernel
-def leg_acceleration(F, tau, x2, r, dr, J, m_rod, b):
+def leg_acceleration(F, tau, x2, r, r2, dr, J, m_rod, b):
     """The rod's acceleration with the leg as the load [m/s^2], eq (G5).
+
+    (G5) times ``r^4``, with ``q' = x2 / r``: ``r^2 (J + m_rod r^2) x1'' = (r^2 F -
+    b x2) r^2 + J r' x2^2 + r^3 tau`` (G5'). The factor on the left does not involve
+    ``tau`` and ``r`` alone, only ``r^2``: its inverse is computed while ``r`` and
+    ``tau`` are (:func:`hydroknee.plant.linkage.arm_terms`). Without inertia (``J =
+    0``) it is ``m_rod x1'' = F + (tau - b q') / r``, the form of (1) (the same numbers
+    with ``tau = b = 0``).
 
     Parameters
     ----------
@@ -77,17 +86,18 @@ def leg_acceleration(F, tau, x2, r, dr, J, m_rod, b):
         tau_h`` [N m].
     x2 : float
         Rod velocity [m/s].
-    r, dr : float
-        The moment arm ``dx1/dq`` [m/rad] and its derivative ``d2x1/dq2`` [m/rad^2].
+    r, r2, dr : float
+        The moment arm ``dx1/dq`` [m/rad], its square [m^2/rad^2] and its derivative
+        ``d2x1/dq2`` [m/rad^2].
     J, m_rod : float
         The leg's inertia about the knee [kg m^2] and the rod's moving mass [kg].
     b : float
         The knee's passive damping [N m s/rad].
     """
-    ir = 1.0 / r
-    qd = x2 * ir  # x1' = r q'
-    m_eq = J * ir * ir + m_rod  # (G5)
-    return (F + (tau - b * qd) * ir + J * dr * qd * qd * ir * ir) / m_eq  # (G5)
+    if J == 0.0:  # m_eq = m_rod
+        return (F + (tau - b * x2 / r) / r) / m_rod  # (G5)
+    inv = 1.0 / (r2 * (J + m_rod * r2))
+    return ((r2 * F - b * x2) * r2 + J * dr * x2 * x2 + (r2 * r) * tau) * inv  # (G5')
 
 
 def arm_at(q, geom) -> np.ndarray:

@@ -111,25 +111,46 @@ def angle_from_rod(x1, d5, d6, d7, q_offset):
 
 
 @kernel
-def linkage_arm(x1, d5, d6, d7):
-    """The linkage's moment arm at the rod displacement ``x1`` [m], eqs (11)-(12).
+def arm_terms(L, k, inv_2k, sq):
+    """The linkage's moment arm at the actuator length ``L = d7 + x1`` [m], eqs (11)-(12),
+    from the packed constants ``k = d5 d6`` [m^2], ``inv_2k = 1 / (2 d5 d6)`` [1/m^2] and
+    ``sq = d5^2 + d6^2`` [m^2] (``p[LINK_K]``, ``p[LINK_INV_2K]``, ``p[LINK_SQ]``).
 
-    From the actuator length ``L = d7 + x1`` alone (no arccos):
     ``cos q2 = (d5^2 + d6^2 - L^2) / (2 d5 d6)``, ``sin q2 >= 0`` (``q2`` in
     ``[0, pi]``), ``r = dx1/dq = dL/dq = d5 d6 sin q2 / L`` and
-    ``r' = d2x1/dq2 = (d5 d6 cos q2 - r^2) / L``, as in :func:`rod_from_angle`.
-    The caller guarantees the reach (``|d5 - d6| < L < d5 + d6``).
+    ``r' = d2x1/dq2 = (d5 d6 cos q2 - r^2) / L``, as in :func:`rod_from_angle`: one
+    division (``1 / L``), one square root, no arccos. ``r^2 = (d5 d6 / L)^2 sin^2 q2``
+    and ``r'`` are taken from ``sin^2 q2 = 1 - cos^2 q2``, so that they do not wait for
+    the root. The caller guarantees the reach (``|d5 - d6| < L < d5 + d6``).
+
+    Returns
+    -------
+    tuple of float
+        ``(cos q2 [-], sin q2 [-], r [m/rad], r^2 [m^2/rad^2], r' [m/rad^2])``.
+    """
+    inv_L = 1.0 / L
+    c = (sq - L * L) * inv_2k  # (12)
+    s2 = max(1.0 - c * c, 0.0)
+    s = np.sqrt(s2)
+    k_L = k * inv_L
+    r2 = k_L * k_L * s2
+    return c, s, k_L * s, r2, (k * c - r2) * inv_L
+
+
+@kernel
+def linkage_arm(x1, d5, d6, d7):
+    """The linkage's moment arm at the rod displacement ``x1`` [m], eqs (11)-(12):
+    :func:`arm_terms` at ``L = d7 + x1`` with the constants of the lengths ``d5``,
+    ``d6``, ``d7`` [m] (the kernels read them packed).
 
     Returns
     -------
     tuple of float
         ``(cos q2 [-], sin q2 [-], r [m/rad], r' [m/rad^2])``.
     """
-    L = d7 + x1
-    c = (d5 * d5 + d6 * d6 - L * L) / (2.0 * d5 * d6)  # (12)
-    s = np.sqrt(max(1.0 - c * c, 0.0))
-    r = d5 * d6 * s / L
-    return c, s, r, (d5 * d6 * c - r * r) / L
+    k = d5 * d6
+    c, s, r, _, dr = arm_terms(d7 + x1, k, 0.5 / k, d5 * d5 + d6 * d6)
+    return c, s, r, dr
 
 
 def _triangle(linkage: LinkageParams) -> tuple[float, float, float, float]:

@@ -95,7 +95,7 @@ def pack(config: Config) -> np.ndarray:
         values[L.HP_B0], values[L.HP_A1], values[L.HP_A2] = highpass_coefficients(fc, dt)
     else:  # the step cannot resolve it: no chatter metrics (hydroknee.sim.review)
         values[L.HP_B0], values[L.HP_A1], values[L.HP_A2] = 0.0, 0.0, 0.0
-    values.update(leg_slots(config, geom.q_offset))
+    values.update(leg_slots(config, geom))
     assert len(values) == L.LAW0
     law = LAWS[ct.kind]  # the law's own slice (hydroknee.layout.LAW0)
     own = law.pack(ct, T if N > 0 else 0.0)
@@ -121,11 +121,14 @@ def pack(config: Config) -> np.ndarray:
     return p
 
 
-def leg_slots(config: Config, q_offset: float) -> dict:
+def leg_slots(config: Config, geom) -> dict:
     """The slots of ``plant.load``, ``[leg]`` and ``[human]`` (:mod:`hydroknee.plant.leg`;
-    the human's table is placed by :func:`pack`)."""
+    the human's table is placed by :func:`pack`), and the linkage's constants of the
+    moment arm (:func:`hydroknee.plant.linkage.arm_terms`) for the linkage ``geom``
+    (:class:`hydroknee.plant.linkage.Geometry`)."""
     leg = config.leg
-    alpha = leg.thigh_pitch + q_offset - np.pi  # phi = alpha + q2 (G1)
+    alpha = leg.thigh_pitch + geom.q_offset - np.pi  # phi = alpha + q2 (G1)
+    k = geom.d5 * geom.d6
     elastic = leg.elastic_flexion_moment > 0.0 or leg.elastic_extension_moment > 0.0
     return {
         L.LOAD: L.LOADS[config.plant.load], L.LEG_M: leg.mass, L.LEG_D: leg.com_distance,
@@ -137,6 +140,7 @@ def leg_slots(config: Config, q_offset: float) -> dict:
         L.LEG_EXT_ANGLE: leg.elastic_extension_angle,
         L.HUMAN_KIND: L.HUMANS[config.human.kind], L.HUMAN_BASE: 0, L.HUMAN_N: 0,
         L.HUMAN_T0: 0.0, L.HUMAN_PERIOD: 0.0,
+        L.LINK_K: k, L.LINK_INV_2K: 0.5 / k, L.LINK_SQ: geom.d5 * geom.d5 + geom.d6 * geom.d6,
     }
 
 

@@ -39,7 +39,7 @@ import numpy as np
 from .._jit import kernel
 from ..plant.cylinder import rod_acceleration
 from ..plant.friction import friction_force
-from ..plant.linkage import linkage_arm
+from ..plant.linkage import arm_terms
 from ..plant.servo_valve import orifice_flows, spool_opening
 from ..plant.valve import command_saturation
 from .. import layout as L
@@ -201,7 +201,8 @@ def accumulate_leg(acc, X, th, p):
     speed ``|q'| = |x2 / r|`` [rad/s], the smallest and largest rod position [m] (the
     knee angle grows with it, ``r > 0``: :func:`leg_metrics` maps them through (11)),
     and the human's torque ``th`` [N m], its square summed and its largest magnitude."""
-    _, _, r, _ = linkage_arm(X[L.XP], p[L.D5], p[L.D6], p[L.D7])
+    _, _, r, _, _ = arm_terms(p[L.D7] + X[L.XP], p[L.LINK_K], p[L.LINK_INV_2K],
+                              p[L.LINK_SQ])
     speed = abs(X[L.VP] / r)
     if speed > acc[L.A_LEG_SPEED]:
         acc[L.A_LEG_SPEED] = speed

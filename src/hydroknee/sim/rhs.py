@@ -15,7 +15,7 @@ from ..plant.cylinder import (chamber_pressure, chamber_volumes, cylinder_force,
 from ..plant.fluid import mixture_pressure_rate
 from ..plant.friction import friction_force
 from ..plant.leg import elastic_torque, gravity_torque, leg_acceleration, shank_angle_sin
-from ..plant.linkage import linkage_arm
+from ..plant.linkage import arm_terms
 from ..plant.servo_valve import orifice_flows, spool_opening, spool_rates
 from ..plant.valve import command_saturation, deadband, valve_flows
 from .exogenous import exogenous, human_torque
@@ -38,15 +38,17 @@ def leg_rod_acceleration(xp, vp, F, th, p):
     passive elastic moment (G3) and damping, the human's ``th`` [N m]) and the
     equivalent mass of (G5), under the cylinder's net force ``F`` [N] at the rod
     position ``xp`` [m] and velocity ``vp`` [m/s]."""
-    cq2, sq2, r, dr = linkage_arm(xp, p[L.D5], p[L.D6], p[L.D7])  # (11)-(12)
-    sin_phi = shank_angle_sin(cq2, sq2, p[L.LEG_SIN_A], p[L.LEG_COS_A])  # (G1)
-    tau = gravity_torque(sin_phi, p[L.LEG_M], p[L.LEG_G], p[L.LEG_D])  # (G2)
-    tau += th  # tau_h of (G4)
+    cq2, sq2, r, r2, dr = arm_terms(p[L.D7] + xp, p[L.LINK_K], p[L.LINK_INV_2K],
+                                    p[L.LINK_SQ])  # (11)-(12)
+    tau = th  # tau_h of (G4)
     if p[L.LEG_ELASTIC] != 0.0:
         q = p[L.Q_OFF] + np.arccos(min(max(cq2, -1.0), 1.0))  # (11)
         tau += elastic_torque(q, p[L.LEG_FLEX_M], p[L.LEG_FLEX_RATE], p[L.LEG_FLEX_ANGLE],
                               p[L.LEG_EXT_M], p[L.LEG_EXT_RATE], p[L.LEG_EXT_ANGLE])  # (G3)
-    return leg_acceleration(F, tau, vp, r, dr, p[L.LEG_J], p[L.M], p[L.LEG_B])  # (G5)
+    sin_phi = shank_angle_sin(cq2, sq2, p[L.LEG_SIN_A], p[L.LEG_COS_A])  # (G1)
+    tau += gravity_torque(sin_phi, p[L.LEG_M], p[L.LEG_G], p[L.LEG_D])  # (G2), last: it
+    # is the one torque that waits for the square root of sin q2
+    return leg_acceleration(F, tau, vp, r, r2, dr, p[L.LEG_J], p[L.M], p[L.LEG_B])  # (G5)
 
 
 @kernel
