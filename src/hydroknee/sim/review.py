@@ -200,12 +200,20 @@ def accumulate_leg(acc, X, th, p):
     """The knee's accumulators at the state ``X`` with the leg as the load: its largest
     speed ``|q'| = |x2 / r|`` [rad/s], the smallest and largest rod position [m] (the
     knee angle grows with it, ``r > 0``: :func:`leg_metrics` maps them through (11)),
-    and the human's torque ``th`` [N m], its square summed and its largest magnitude."""
-    _, _, r, _, _ = arm_terms(p[L.D7] + X[L.XP], p[L.LINK_K], p[L.LINK_INV_2K],
-                              p[L.LINK_SQ])
-    speed = abs(X[L.VP] / r)
-    if speed > acc[L.A_LEG_SPEED]:
-        acc[L.A_LEG_SPEED] = speed
+    and the human's torque ``th`` [N m], its square summed and its largest magnitude.
+
+    The speed is compared on squares first, ``x2^2 L^2 > (|q'|_max d5 d6)^2 sin^2 q2``
+    with ``r = d5 d6 sin q2 / L`` (12): no square root and no division at a step that
+    sets no new largest speed, which is nearly every step."""
+    x, v = X[L.XP], X[L.VP]
+    length = p[L.D7] + x
+    c = (p[L.LINK_SQ] - length * length) * p[L.LINK_INV_2K]  # cos q2 (12)
+    bound = acc[L.A_LEG_SPEED] * p[L.LINK_K]
+    if v * v * length * length > bound * bound * (1.0 - c * c):
+        _, _, r, _, _ = arm_terms(length, p[L.LINK_K], p[L.LINK_INV_2K], p[L.LINK_SQ])
+        speed = abs(v / r)
+        if speed > acc[L.A_LEG_SPEED]:
+            acc[L.A_LEG_SPEED] = speed
     if X[L.XP] < acc[L.A_LEG_QMIN]:
         acc[L.A_LEG_QMIN] = X[L.XP]
     if X[L.XP] > acc[L.A_LEG_QMAX]:
