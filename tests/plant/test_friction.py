@@ -24,6 +24,20 @@ def test_sliding_limit_is_the_coulomb_force():
         assert friction_force(-v, FC, FS, VS, VF) == pytest.approx(-FC, rel=1e-12)
 
 
+@pytest.mark.parametrize("fc", [FC, 0.0])
+def test_the_stribeck_terms_zero_is_exps_own(fc):
+    """Where (v/vs)^2 passes 1075 ln 2 = 745.13 the Stribeck term exp(-(v/vs)^2)
+    underflows to 0.0; the kernel gives that 0.0 without calling exp from
+    STRIBECK_ZERO = 746 on. Across the switch the force is the formula with Python's
+    exp, bit for bit, also without Coulomb friction (where the subnormal Stribeck
+    term below the switch is the whole force's difference from 0)."""
+    for r2 in np.concatenate([np.linspace(700.0, 760.0, 241), [745.13, 746.0, 1e4, 1e8]]):
+        for v in (VS * math.sqrt(r2), -VS * math.sqrt(r2)):
+            r = v / VS
+            expected = (fc + FS * math.exp(-r * r)) * math.tanh(v / VF)
+            assert friction_force(v, fc, FS, VS, VF) == expected, r2
+
+
 def test_static_limit_is_the_breakaway_force():
     """Just above the regularisation velocity and well below the Stribeck velocity
     (v = 20 vf = 2e-3 m/s: tanh(20) = 1 - 8e-18, exp(-(0.2)^2) = 0.96079) the force is

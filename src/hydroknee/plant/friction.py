@@ -23,12 +23,21 @@ import numpy as np
 from .._jit import kernel
 
 
+#: ``(v / vs)^2`` from which the Stribeck term's ``exp(-(v/vs)^2)`` is exactly 0.0 in
+#: double precision (it underflows below 2^-1075 from 1075 ln 2 = 745.13 on).
+STRIBECK_ZERO = 746.0
+
+
 @kernel
 def friction_force(v, f_coulomb, f_stribeck, v_stribeck, v_friction):
     """Coulomb + Stribeck friction force [N] at rod velocity ``v`` [m/s] (it opposes
     ``v``; add it to the loads of (1))."""
     r = v / v_stribeck
-    return (f_coulomb + f_stribeck * np.exp(-r * r)) * np.tanh(v / v_friction)
+    r2 = r * r
+    # exp(-r2) is 0.0 beyond r2 = 1075 ln 2 = 745.13 (below half the smallest subnormal),
+    # where the library's exp takes its slow underflow path: the same 0.0, given directly
+    stribeck = np.exp(-r2) if r2 < STRIBECK_ZERO else 0.0
+    return (f_coulomb + f_stribeck * stribeck) * np.tanh(v / v_friction)
 
 
-__all__ = ["friction_force"]
+__all__ = ["STRIBECK_ZERO", "friction_force"]
