@@ -13,13 +13,18 @@ the median over rounds. Two loops:
 - the law sampled at 1 kHz on every rung, where the plant is nearly all of the cost.
 
 Target: the orifice rung with spool dynamics and friction (rung 6, which also has the
-clamps) costs at most 1.5 times the paper's rung per step. No number here is asserted by
-a test: the machines are shared and noisy; the ratios are measured in the same run.
+clamps) costs at most 1.5 times the paper's rung per step. Two rows more: the top rung
+with the leg as the load (:data:`LEG`; target: at most 1.3 times the top rung per step,
+issue 18, section 7), and the leg's code on the top rung's own trajectory
+(:data:`LEG_CODE`), which tells the cost of the leg's kernels from that of the leg's
+different trajectory. No number here is asserted by a test: the machines are shared and
+noisy; the ratios are measured in the same run.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import statistics
 import sys
@@ -39,6 +44,12 @@ TARGET = 1.5
 #: LEG_TARGET times the top rung per step (issue 18, section 7).
 LEG = {"plant.load": "leg", "plant.mass": 1.0, "controller.mass": "leg"}
 LEG_TARGET = 1.3
+#: The leg's kernels on the top rung's trajectory: (G5') with J = 1e-7 kg m^2, no leg
+#: mass and the preset's rod mass moves the rod as the paper's load does (within 1e-8 m,
+#: tests/plant/test_leg.py), so the rung's saturation, cavitation and rod speed, and
+#: with them the data-dependent costs (the library's exp and tanh by their argument),
+#: are the top rung's: the difference is the cost of the leg's code alone.
+LEG_CODE = {"plant.load": "leg", "leg.inertia": 1e-7, "leg.mass": 0.0}
 
 
 def _arrays(config):
@@ -88,7 +99,8 @@ def measure(duration: float, rounds: int) -> dict:
     loops = {}
     for label, period in (("law every step", None), ("law at 1 kHz", 1e-3)):
         cfgs = rung_configs(base)
-        cfgs.append(apply_overrides(cfgs[-1], LEG))  # the top rung with the leg
+        top = cfgs[-1]
+        cfgs += [apply_overrides(top, LEG), apply_overrides(top, LEG_CODE)]  # with the leg
         if period is not None:
             cfgs = [apply_overrides(c, {"controller.sample_period": period}) for c in cfgs]
         else:
@@ -104,7 +116,7 @@ def measure(duration: float, rounds: int) -> dict:
             for i, a in enumerate(arrays):
                 wall, steps = _time_one(a)
                 times[i].append(wall / steps * 1e9)
-        names = [r.name for r in RUNGS] + ["leg"]
+        names = [r.name for r in RUNGS] + ["leg", "leg code"]
         loops[label] = {n: statistics.median(t) for n, t in zip(names, times)}
     return loops
 
@@ -122,21 +134,27 @@ def table(loops: dict) -> str:
             cells += [f"{ns:.0f}", f"{ns / loops[lab]['paper']:.2f}x"]
         lines.append(f"| {i + 1}. {r.name} | " + " | ".join(cells) + " |")
     top = RUNGS[-1].name
-    cells = []
-    for lab in labels:
-        ns = loops[lab]["leg"]
-        cells += [f"{ns:.0f}", f"{ns / loops[lab]['paper']:.2f}x"]
-    lines.append(f"| top rung with plant.load = \"leg\" | " + " | ".join(cells) + " |")
-    verdicts, legs = [], []
+    for name, label in (("leg", 'top rung with plant.load = "leg"'),
+                        ("leg code", "the leg's code on the top rung's trajectory "
+                                     "(J = 1e-7 kg m², no leg mass)")):
+        cells = []
+        for lab in labels:
+            ns = loops[lab][name]
+            cells += [f"{ns:.0f}", f"{ns / loops[lab]['paper']:.2f}x"]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    verdicts, legs, code = [], [], []
     for lab in labels:
         ratio = loops[lab]["friction"] / loops[lab]["paper"]
         verdicts.append(f"{lab}: {ratio:.2f}x ({'met' if ratio <= TARGET else 'NOT met'})")
         leg = loops[lab]["leg"] / loops[lab][top]
         legs.append(f"{lab}: {leg:.2f}x ({'met' if leg <= LEG_TARGET else 'NOT met'})")
+        code.append(f"{lab}: {loops[lab]['leg code'] / loops[lab][top]:.2f}x")
     return ("\n".join(lines) + "\n\norifice + spool + clamps + friction (rung 6) / paper "
             f"(rung 1), target <= {TARGET}x: " + "; ".join(verdicts)
             + f"\n\nthe leg on the top rung / the top rung ({top}), target <= "
-            f"{LEG_TARGET}x: " + "; ".join(legs))
+            f"{LEG_TARGET}x: " + "; ".join(legs)
+            + "\n\nthe leg's code alone, on the top rung's trajectory / the top rung: "
+            + "; ".join(code))
 
 
 def main(argv=None) -> None:
@@ -147,9 +165,11 @@ def main(argv=None) -> None:
     ap.add_argument("--write", action="store_true", help="update benchmarks/RESULTS.md")
     args = ap.parse_args(argv)
     duration, rounds = (0.02, 1) if args.smoke else (args.duration, args.rounds)
+    load = os.getloadavg()[0]  # the machine is shared: what else ran at the start
     loops = measure(duration, rounds)
     body = table(loops)
-    machine = f"{platform.machine()}, Python {platform.python_version()}"
+    machine = (f"{platform.machine()}, {os.cpu_count()} cores, Python "
+               f"{platform.python_version()}, load average {load:.1f} at the start")
     text = (f"{HEADING}\n\nWritten by `python benchmarks/plant_ladder.py --write`: the "
             f"compiled loop with the `physical` preset's gains (sf, {duration:g} s at "
             f"dt = 1e-5 s) on every rung of the ladder, the rungs interleaved, median of "
