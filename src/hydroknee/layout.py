@@ -10,6 +10,19 @@ definition of each position.
 from __future__ import annotations
 
 # ---- parameter vector p -------------------------------------------------------------
+_taken = 0
+
+
+def _take(n: int) -> range:
+    """The next ``n`` slots of the shared block, after those already named: blocks
+    added by different changes cannot overlap, and a block whose names do not number
+    ``n`` fails at import."""
+    global _taken
+    block = range(_taken, _taken + n)
+    _taken += n
+    return block
+
+
 # The slots every run fills: plant, linkage, reference, disturbance, simulation, sampler,
 # sensor, valve, open-loop input, the controller's model of the plant, the constraint
 # bound kb and the barrier switch (which the simulator reads for its events and
@@ -25,7 +38,7 @@ from __future__ import annotations
  KV_CTRL, OPEN_LOOP, IN_KIND, IN_OFFSET, IN_AMP, IN_F0, IN_F1, IN_T0, IN_T1,
  CTRL_KIND, DBI, DBI_BAND, REF_KIND, REF_N, REF_T0, REF_PERIOD,
  M_CTRL, BETA_CTRL, B_UP_CTRL, B_LO_CTRL,
- HP_B0, HP_A1, HP_A2, AIR_X0, AIR_N) = range(88)
+ HP_B0, HP_A1, HP_A2, AIR_X0, AIR_N) = _take(88)
 # ---- the leg as the load (plant.load, [leg], [human]; hydroknee.plant.leg) -------------
 #: ``p[LOAD]``: the paper's constant mass at the rod or the leg about the knee
 #: (``plant.load``, :data:`LOADS`); ``p[LEG_M]`` ... ``p[LEG_EXT_ANGLE]``: the ``[leg]``
@@ -39,7 +52,7 @@ from __future__ import annotations
 (LOAD, LEG_M, LEG_D, LEG_J, LEG_G, LEG_B, LEG_SIN_A, LEG_COS_A, LEG_ELASTIC,
  LEG_FLEX_M, LEG_FLEX_RATE, LEG_FLEX_ANGLE, LEG_EXT_M, LEG_EXT_RATE, LEG_EXT_ANGLE,
  HUMAN_KIND, HUMAN_BASE, HUMAN_N, HUMAN_T0, HUMAN_PERIOD,
- LINK_K, LINK_INV_2K, LINK_SQ) = range(88, 111)
+ LINK_K, LINK_INV_2K, LINK_SQ) = _take(23)
 LOAD_PAPER, LOAD_LEG = 0, 1
 LOADS = {"paper": LOAD_PAPER, "leg": LOAD_LEG}
 HUMAN_NONE, HUMAN_TABLE = 0, 1
@@ -48,14 +61,14 @@ HUMANS = {"none": HUMAN_NONE, "table": HUMAN_TABLE}
 #: (``input.kind = "table"``, :mod:`hydroknee.input_table`): its number of rows, where its
 #: times [s] and then its values [V] start in ``p`` (after a table reference's spline),
 #: and how early a row counts as reached [s].
-IN_N, IN_BASE, IN_TOL = 108, 109, 110
+IN_N, IN_BASE, IN_TOL = _take(3)
 
 #: ``p[LAW0:LAW0 + LAW_WIDTH]``: the law's own slice. Each law module names its own
 #: slots from ``LAW0`` on (``hydroknee.control.pid.PID_KP`` is ``LAW0``) and its
 #: declaration says how many it uses (:attr:`hydroknee.control.declaration.Law.slots`);
 #: only one law runs in a run, so every law's slice starts here and no law's positions
 #: depend on which other laws exist. The registry checks that each fits.
-LAW0 = 111
+LAW0 = _taken
 LAW_WIDTH = 32
 N_PARAMS = LAW0 + LAW_WIDTH
 
