@@ -20,11 +20,11 @@ def _keys(problems):
     return [p.key for p in problems]
 
 
-_TUNED = tuple(presets.PRESETS[len(presets.STUDY_PRESETS) + 1:])
+_TUNED = tuple(presets.PRESETS[len(presets.PLANT_PRESETS):])
 
 
-def test_tuned_presets_come_after_the_four_base_presets():
-    assert presets.PRESETS[:4] == ("paper", "calibrated", "retuned", "physical")
+def test_tuned_presets_come_after_the_five_base_presets():
+    assert presets.PRESETS[:5] == ("paper", "calibrated", "retuned", "physical", "exo")
     assert _TUNED and all(n.split("-", 1)[0] in ("retuned", "physical") for n in _TUNED)
 
 
@@ -38,15 +38,20 @@ def test_tuned_presets_have_no_error_for_their_controller(name):
     assert [p for p in check(sc, [controller]) if p.severity == "error"] == []
 
 
-@pytest.mark.parametrize("name", presets.PRESETS[:4])
+@pytest.mark.parametrize("name", presets.PLANT_PRESETS)
 def test_presets_are_clean_for_the_whole_study(name):
-    """No problem, but for the physical preset's documented one: its gains sit near the
+    """No problem, but for the physical preset's documented ones: its gains sit near the
     1 kHz sampled law's bound (docs/search.md: below the warning threshold no gains keep
-    the rod tracking within 10 V), which validation warns about."""
+    the rod tracking within 10 V), which validation warns about, and its actuator is not
+    sized for its load (a 100 Hz spool below its 237 Hz resonance, a stall force 20 times
+    the load; docs/exoskeleton.md)."""
     problems = check(from_preset(name), "study")
-    if name == "physical":
-        assert problems and all(p.severity == "warning" and p.key == "controller.sample_period"
-                                and "close to" in p.reason for p in problems)
+    if name == "physical":  # and the sizing rules' warnings (issue 18: not sized for a leg)
+        sizing = [p for p in problems if p.key in ("plant.spool_bandwidth", "plant.area_b")]
+        assert [p.key for p in sizing] == ["plant.spool_bandwidth", "plant.area_b"]
+        assert all(p.severity == "warning" for p in problems)
+        assert all(p.key == "controller.sample_period" and "close to" in p.reason
+                   for p in problems if p not in sizing)
     else:
         assert problems == []
 
@@ -362,7 +367,8 @@ def test_orifice_valve_needs_supply_above_tank_a_rated_flow_and_a_full_opening()
     assert {"plant.supply_pressure", "plant.rated_flow", "plant.command_limit"} <= set(problems)
     assert "> plant.tank_pressure = 0.0 Pa" in problems["plant.supply_pressure"].allowed
     ok = load(preset="physical")
-    assert not [p for p in check(ok, "study") if p.key.startswith("plant.")]
+    assert not [p for p in check(ok, "study") if p.key.startswith("plant.")
+                and p.severity == "error"]
 
 
 def test_orifice_valve_that_cannot_move_its_load_is_refused():

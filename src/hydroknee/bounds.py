@@ -33,6 +33,9 @@ MAX_VALVE_GAIN = MAX_FLOW
 MAX_LEAKAGE = MAX_FLOW / 1e6
 #: Spool bandwidth [Hz]: servo valves reach a few hundred Hz, piezo-driven ones 1-2 kHz.
 MAX_SPOOL_BANDWIDTH = 1e4
+#: Spool slew rate [V/s]: a full 10 V stroke in 1 us; servo valves' pilot stages limit
+#: the spool to a full stroke in a few milliseconds (a few kV/s).
+MAX_SLEW_RATE = 1e7
 #: Entrained air's volume fraction at the atmosphere [-]: beyond it oil is a foam, not the
 #: dispersed bubbles plant.fluid's mixture assumes (docs/fluid.md).
 MAX_AIR_FRACTION = 0.2

@@ -36,6 +36,11 @@ from __future__ import annotations
 (LOAD, LEG_M, LEG_D, LEG_J, LEG_G, LEG_B, LEG_SIN_A, LEG_COS_A, LEG_ELASTIC,
  LEG_FLEX_M, LEG_FLEX_RATE, LEG_FLEX_ANGLE, LEG_EXT_M, LEG_EXT_RATE, LEG_EXT_ANGLE,
  HUMAN_KIND, HUMAN_BASE, HUMAN_N, HUMAN_T0, HUMAN_PERIOD) = range(88, 108)
+# ---- the sized valve (hydroknee.plant.servo_valve) ----------------------------------------
+#: ``p[UNDERLAP]``: the orifice valve's equivalent underlap, a normalised opening of each
+#: land at null (``plant.null_leakage``; 0: critically lapped); ``p[SP_SLEW]``: the spool's
+#: largest speed [V/s] (``plant.spool_slew_rate``; 0: no limit).
+UNDERLAP, SP_SLEW = range(108, 110)
 LOAD_PAPER, LOAD_LEG = 0, 1
 LOADS = {"paper": LOAD_PAPER, "leg": LOAD_LEG}
 HUMAN_NONE, HUMAN_TABLE = 0, 1
@@ -46,7 +51,7 @@ HUMANS = {"none": HUMAN_NONE, "table": HUMAN_TABLE}
 #: declaration says how many it uses (:attr:`hydroknee.control.declaration.Law.slots`);
 #: only one law runs in a run, so every law's slice starts here and no law's positions
 #: depend on which other laws exist. The registry checks that each fits.
-LAW0 = 108
+LAW0 = 110
 LAW_WIDTH = 32
 N_PARAMS = LAW0 + LAW_WIDTH
 

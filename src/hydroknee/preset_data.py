@@ -24,7 +24,7 @@ from .params import ALL_CONTROLLERS
 #: the ``physical`` preset's plant is another one, climbed to by ``hydroknee ladder``.
 STUDY_PRESETS = ("paper", "calibrated", "retuned")
 #: The plant presets, each a file ``hydroknee/data/presets/<name>.toml``.
-PLANT_PRESETS = (*STUDY_PRESETS, "physical")
+PLANT_PRESETS = (*STUDY_PRESETS, "physical", "exo")
 #: The plants of the fair tuning, each a file ``hydroknee/data/fair/<plant>.json``.
 FAIR_PLANTS = ("retuned", "physical")
 

@@ -139,12 +139,14 @@ def _time_scales(config: Config, controllers,
     x0 = np.float64(initial_rod(config))
     vb0, vs0 = chamber_volumes(x0, pl.area_b, pl.area_s, pl.volume_b, pl.volume_s)
     out = []
+    m_rate, leg_keys = np.float64(rate_mass(config)), rate_mass_keys(config)
     if vb0 > 0 and vs0 > 0 and config.plant.air_fraction == 0.0:
-        w_h = np.sqrt(pl.bulk_modulus / pl.mass
+        w_h = np.sqrt(pl.bulk_modulus / m_rate
                       * (pl.area_b ** 2 / vb0 + pl.area_s ** 2 / vs0))
         out.append((w_h, "the hydraulic natural frequency sqrt(beta_e/m (Ab^2/Vb + As^2/Vs)) "
                     "at x1(0)", "plant.bulk_modulus",
-                    ("plant.bulk_modulus", "plant.mass", *PLANT_KEYS, "initial.rod_position")))
+                    ("plant.bulk_modulus", "plant.mass", *PLANT_KEYS, "initial.rod_position",
+                     *leg_keys)))
         leak = pl.bulk_modulus * (pl.internal_leakage + pl.external_leakage) * (1 / vb0 + 1 / vs0)
         out.append((leak, "the leakage rate beta_e (Cli + Cle) (1/Vb + 1/Vs) at x1(0)",
                     "plant.internal_leakage" if pl.internal_leakage >= pl.external_leakage
@@ -153,12 +155,12 @@ def _time_scales(config: Config, controllers,
                      *PLANT_KEYS, "initial.rod_position")))
     elif vb0 > 0 and vs0 > 0:  # oil with air: beta_e (F2) at each chamber's initial pressure
         bb, bs = operating_moduli(config)
-        w_h = np.sqrt((bb * pl.area_b ** 2 / vb0 + bs * pl.area_s ** 2 / vs0) / pl.mass)
+        w_h = np.sqrt((bb * pl.area_b ** 2 / vb0 + bs * pl.area_s ** 2 / vs0) / m_rate)
         out.append((w_h, "the hydraulic natural frequency sqrt((beta_e(Pb) Ab^2/Vb + "
                     "beta_e(Ps) As^2/Vs)/m) at x1(0) and the initial pressures",
                     "plant.bulk_modulus",
                     ("plant.bulk_modulus", "plant.mass", *PLANT_KEYS, "initial.rod_position",
-                     *AIR_KEYS)))
+                     *AIR_KEYS, *leg_keys)))
         leak = (pl.internal_leakage + pl.external_leakage) * (bb / vb0 + bs / vs0)
         out.append((leak, "the leakage rate (Cli + Cle) (beta_e(Pb)/Vb + beta_e(Ps)/Vs) at "
                     "x1(0) and the initial pressures",
@@ -166,8 +168,8 @@ def _time_scales(config: Config, controllers,
                     else "plant.external_leakage",
                     ("plant.internal_leakage", "plant.external_leakage", "plant.bulk_modulus",
                      *PLANT_KEYS, "initial.rod_position", *AIR_KEYS)))
-    out.append((pl.damping / pl.mass, "the damping rate c/m", "plant.damping",
-                ("plant.damping", "plant.mass")))
+    out.append((pl.damping / m_rate, "the damping rate c/m", "plant.damping",
+                ("plant.damping", "plant.mass", *leg_keys)))
     ref = _Floats(config.reference)
     if config.reference.kind == "table":
         try:
@@ -213,11 +215,12 @@ def _ladder_time_scales(config: Config, vb0, vs0) -> list:
                     "sqrt(zeta^2 - 1))", "plant.spool_bandwidth",
                     ("plant.spool_bandwidth", "plant.spool_damping")))
     if pl.coulomb_friction + pl.stribeck_friction > 0:
-        rate = (pl.coulomb_friction + pl.stribeck_friction) / (pl.mass * pl.friction_velocity)
+        rate = ((pl.coulomb_friction + pl.stribeck_friction)
+                / (rate_mass(config) * pl.friction_velocity))
         out.append((rate, "the friction's slope at rest (Fc + Fs)/(m friction_velocity)",
                     "plant.friction_velocity",
                     ("plant.coulomb_friction", "plant.stribeck_friction", "plant.mass",
-                     "plant.friction_velocity")))
+                     "plant.friction_velocity", *rate_mass_keys(config))))
     if config.plant.valve_model == "orifice" and pl.rated_flow > 0 and vb0 > 0 and vs0 > 0:
         if config.plant.air_fraction == 0.0:
             stiff, air, which = pl.bulk_modulus / min(vb0, vs0), (), "smaller"
@@ -231,6 +234,28 @@ def _ladder_time_scales(config: Config, vb0, vs0) -> list:
                     ("plant.laminar_pressure", "plant.rated_flow", "plant.rated_pressure_drop",
                      "plant.bulk_modulus", *PLANT_KEYS, "initial.rod_position", *air)))
     return out
+
+
+def rate_mass(config: Config) -> float:
+    """The mass the rates of the rod's motion divide by [kg]: ``plant.mass``, and with
+    the leg (``plant.load = "leg"``) the smallest equivalent mass anywhere in the reach,
+    ``J / min(d5, d6)^2 + m_rod`` (G5): the moment arm ``r = d5 d6 sin q2 / L`` is the
+    distance from the knee to the actuator's line, at most the shorter side."""
+    pl = config.plant
+    if pl.load != "leg":
+        return pl.mass
+    from ..plant.linkage import geometry
+
+    g = geometry(config.kinematics)
+    return config.leg.inertia / min(g.d5, g.d6) ** 2 + pl.mass
+
+
+def rate_mass_keys(config: Config) -> tuple[str, ...]:
+    """The keys :func:`rate_mass` reads besides ``plant.mass``."""
+    if config.plant.load != "leg":
+        return ()
+    return ("plant.load", "leg.inertia", "kinematics.d1", "kinematics.d2", "kinematics.d3",
+            "kinematics.d4")
 
 
 def operating_moduli(config: Config) -> tuple[float, float]:
@@ -302,5 +327,6 @@ class _Floats:
 
 
 __all__ = ["AIR_KEYS", "DT_SAFETY", "PLANT_KEYS", "TABLE_KEYS", "baselines", "closed_loop_laws",
-           "initial_rod", "operating_moduli", "sampled_law_limit", "sampled_stability_bound",
+           "initial_rod", "operating_moduli", "rate_mass", "rate_mass_keys", "sampled_law_limit",
+           "sampled_stability_bound",
            "selected_controllers", "time_scales"]

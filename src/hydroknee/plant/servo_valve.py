@@ -27,7 +27,19 @@ the fraction ``x`` passes ``QN x sqrt(dp / dpN)`` (e.g. Moog D636/D661 data shee
 
 The flows keep the sign convention of (3) (``Qb`` into b, ``Qs`` out of s), so the
 cylinder's (2) takes them unchanged. The spool follows the (saturated) command through a
-second-order lag, :func:`spool_rates`.
+second-order lag, :func:`spool_rates`, at most as fast as ``plant.spool_slew_rate``
+(:func:`slew_limited`).
+
+- **Null leakage** (``plant.null_leakage`` ``QL``, :func:`underlap`,
+  :func:`underlapped_flows`). A zero-lapped spool still passes a flow from supply to tank
+  at null, through the radial clearances of its lands. It is modelled as an equivalent
+  underlap ``u0`` (a normalised opening): each of the four lands is open by
+  ``u0 + x`` (P->b, s->T) or ``u0 - x`` (b->T, P->s), clipped to ``[0, 1]``, each passing
+  its orifice flow. At null with the chambers at mid-pressure ``(Psup + Pt)/2`` each of
+  the two paths supply -> chamber -> tank has two equal lands in series, so
+  ``QL = 2 QN u0 sqrt((Psup - Pt) / (2 dpN))`` and ``u0`` follows from ``QL``. The
+  blocked chamber's pressure gain at null is then ``dPb/dx = (Psup - Pt) / u0`` (per
+  unit of normalised opening; the load pressure's, ``Pb - Ps``, twice that).
 """
 
 from __future__ import annotations
@@ -93,6 +105,62 @@ def orifice_flows(x, Pb, Ps, P_sup, P_tank, q_rated, inv_sqrt_dpn, delta):
 
 
 @kernel
+def underlapped_flows(x, u0, Pb, Ps, P_sup, P_tank, q_rated, inv_sqrt_dpn, delta):
+    """Flows ``(Qb, Qs, Qsup)`` [m^3/s] of the valve with the underlap ``u0`` at opening
+    ``x``: ``Qb`` into chamber b, ``Qs`` out of chamber s (the convention of (3)) and
+    ``Qsup`` out of the supply port.
+
+    Each land passes ``QN a r(dp) / sqrt(dpN)`` with its opening ``a``: ``u0 + x`` for
+    supply -> b and s -> tank, ``u0 - x`` for b -> tank and supply -> s, each clipped to
+    ``[0, 1]`` (the module's docstring). With ``u0 = 0`` the flows are
+    :func:`orifice_flows`'.
+
+    Parameters
+    ----------
+    x : float
+        Normalised opening (:func:`spool_opening`), ``>= 0`` extends [-].
+    u0 : float
+        The equivalent underlap, a normalised opening of each land at null [-].
+    Pb, Ps : float
+        Chamber pressures [Pa].
+    P_sup, P_tank : float
+        Supply and tank pressures [Pa].
+    q_rated : float
+        Rated flow of one land at full opening and the rated drop [m^3/s].
+    inv_sqrt_dpn : float
+        ``1 / sqrt(dpN)`` of the rated drop per land [1/sqrt(Pa)].
+    delta : float
+        Width of the laminar transition (:func:`reg_root`) [Pa].
+    """
+    k = q_rated * inv_sqrt_dpn
+    a_plus = min(max(u0 + x, 0.0), 1.0)  # supply -> b, s -> tank
+    a_minus = min(max(u0 - x, 0.0), 1.0)  # b -> tank, supply -> s
+    q_pb = k * a_plus * reg_root(P_sup - Pb, delta)
+    q_ps = k * a_minus * reg_root(P_sup - Ps, delta)
+    Qb = q_pb - k * a_minus * reg_root(Pb - P_tank, delta)
+    Qs = k * a_plus * reg_root(Ps - P_tank, delta) - q_ps
+    return Qb, Qs, q_pb + q_ps
+
+
+@kernel
+def slew_limited(vs, dxs, dvs, rate):
+    """The spool's rates ``(dxs/dt [V/s], dvs/dt [V/s^2])`` of :func:`spool_rates` with
+    its speed limited to ``rate`` [V/s]: the position moves at ``vs`` clipped to
+    ``[-rate, rate]``, and the velocity state ``vs`` [V/s] stops growing beyond the limit
+    (no wind-up), so that a large step ramps at ``rate`` until the lag's restoring term
+    turns the velocity back."""
+    if vs > rate:
+        dxs = rate
+        if dvs > 0.0:
+            dvs = 0.0
+    elif vs < -rate:
+        dxs = -rate
+        if dvs < 0.0:
+            dvs = 0.0
+    return dxs, dvs
+
+
+@kernel
 def spool_rates(xs, vs, u, omega, zeta):
     """Rates ``(dxs/dt [V/s], dvs/dt [V/s^2])`` of the spool's second-order lag behind the
     command ``u`` [V]: ``xs'' = omega^2 (u - xs) - 2 zeta omega xs'``, natural frequency
@@ -106,6 +174,28 @@ def full_openings(plant) -> tuple[float, float]:
     """``(E(limit), |E(-limit)|)``: the openings of the deadband (4) at full command [V]."""
     lim = plant.command_limit
     return lim - plant.deadband_upper, lim - plant.deadband_lower
+
+
+def underlap(plant) -> float:
+    """The equivalent underlap ``u0`` [-] of ``plant.null_leakage`` (module docstring):
+    ``QL / (2 QN sqrt((Psup - Pt) / (2 dpN)))``, the normalised opening of each land at
+    null that passes the null leakage ``QL`` at mid-pressure; 0 without null leakage or
+    without a supply above the tank (validation refuses those with leakage)."""
+    dp = plant.supply_pressure - plant.tank_pressure
+    if plant.null_leakage == 0.0 or not dp > 0.0 or not plant.rated_flow > 0.0:
+        return 0.0
+    return plant.null_leakage / (2.0 * plant.rated_flow
+                                 * math.sqrt(dp / (2.0 * plant.rated_pressure_drop)))
+
+
+def null_pressure_gain(plant) -> float:
+    """The load pressure's gain at null ``d(Pb - Ps)/du`` [Pa/V] of the underlapped
+    valve with blocked chambers: ``2 (Psup - Pt) / (u0 E(limit))`` (module docstring;
+    laminar region neglected, ``u0`` from :func:`underlap`); inf without underlap."""
+    u0 = underlap(plant)
+    if u0 == 0.0:
+        return math.inf
+    return 2.0 * (plant.supply_pressure - plant.tank_pressure) / (u0 * full_openings(plant)[0])
 
 
 def relief_pressure(plant) -> float:
@@ -192,6 +282,7 @@ def model_valve_gain(config) -> float:
     return math.sqrt(kv_ext * kv_ret)
 
 
-__all__ = ["reg_root", "spool_opening", "orifice_flows", "spool_rates", "full_openings",
+__all__ = ["reg_root", "spool_opening", "orifice_flows", "underlapped_flows", "slew_limited",
+           "spool_rates", "full_openings", "underlap", "null_pressure_gain",
            "relief_pressure", "steady_pressures", "linearised_flow_gains",
            "expected_load_force", "model_valve_gain"]

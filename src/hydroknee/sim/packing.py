@@ -9,7 +9,7 @@ from ..params import CONTROLLER_MODEL, Config
 from ..plant.cylinder import flow_factor, stroke_limits
 from ..plant.leg import model_mass
 from ..plant.linkage import geometry
-from ..plant.servo_valve import full_openings, model_valve_gain, relief_pressure
+from ..plant.servo_valve import full_openings, model_valve_gain, relief_pressure, underlap
 from ..human_table import human_spline
 from ..reference_table import initial_rod_state, spline_array
 from .. import layout as L
@@ -76,6 +76,7 @@ def pack(config: Config) -> np.ndarray:
         L.INV_SQRT_DPN: 1.0 / np.sqrt(pl.rated_pressure_drop), L.DP_LAM: pl.laminar_pressure,
         L.E_POS: e_pos, L.E_NEG: e_neg,
         L.SP_W: 2.0 * np.pi * pl.spool_bandwidth, L.SP_Z: pl.spool_damping,
+        L.UNDERLAP: underlap(pl), L.SP_SLEW: pl.spool_slew_rate,
         L.P_CLAMP: pl.pressure_clamp, L.P_MIN: pl.min_pressure, L.P_MAX: relief_pressure(pl),
         L.FRICTION: friction, L.F_COULOMB: pl.coulomb_friction,
         L.F_STRIBECK: pl.stribeck_friction, L.V_STRIBECK: pl.stribeck_velocity,

@@ -40,7 +40,7 @@ from .._jit import kernel
 from ..plant.cylinder import rod_acceleration
 from ..plant.friction import friction_force
 from ..plant.linkage import linkage_arm
-from ..plant.servo_valve import orifice_flows, spool_opening
+from ..plant.servo_valve import orifice_flows, spool_opening, underlapped_flows
 from ..plant.valve import command_saturation
 from .. import layout as L
 
@@ -118,12 +118,16 @@ def supply_flow(X, u_v, Pb, Ps, p):
     the valve command ``u_v`` [V], at the physical pressures ``Pb``, ``Ps`` [Pa]: the
     flow into chamber b while the spool extends (:func:`orifice_flows`' ``Qb``), into
     chamber s while it retracts (``-Qs``); negative when the chamber is above supply.
-    The valve has no null leakage, so nothing flows at a closed spool. 0 for the paper's
-    valve, which has no supply."""
+    Without null leakage nothing flows at a closed spool; with it (``p[UNDERLAP] > 0``)
+    the supply port's flow is both supply lands' (:func:`underlapped_flows`). 0 for the
+    paper's valve, which has no supply."""
     if p[L.VALVE_MODEL] != L.VALVE_ORIFICE:
         return 0.0
     x = spool_opening(spool_position(X, u_v, p), p[L.B_UP], p[L.B_LO], p[L.E_POS],
                       p[L.E_NEG])
+    if p[L.UNDERLAP] != 0.0:
+        return underlapped_flows(x, p[L.UNDERLAP], Pb, Ps, p[L.P_SUP], p[L.P_TANK],
+                                 p[L.Q_RATED], p[L.INV_SQRT_DPN], p[L.DP_LAM])[2]
     Qb, Qs = orifice_flows(x, Pb, Ps, p[L.P_SUP], p[L.P_TANK], p[L.Q_RATED],
                            p[L.INV_SQRT_DPN], p[L.DP_LAM])
     return Qb if x >= 0.0 else -Qs

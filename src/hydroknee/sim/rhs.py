@@ -16,7 +16,8 @@ from ..plant.fluid import mixture_pressure_rate
 from ..plant.friction import friction_force
 from ..plant.leg import elastic_torque, gravity_torque, leg_acceleration, shank_angle_sin
 from ..plant.linkage import linkage_arm
-from ..plant.servo_valve import orifice_flows, spool_opening, spool_rates
+from ..plant.servo_valve import (orifice_flows, slew_limited, spool_opening, spool_rates,
+                                 underlapped_flows)
 from ..plant.valve import command_saturation, deadband, valve_flows
 from .exogenous import exogenous, human_torque
 
@@ -57,10 +58,13 @@ def plant_rhs(X, u, fd, fe, p, dX, th=0.0):
     by a code in ``p`` (``docs/fidelity.md``):
 
     - the command saturation (:func:`~hydroknee.plant.valve.command_saturation`);
-    - the spool's second-order lag (:func:`~hydroknee.plant.servo_valve.spool_rates`)
-      or, without it, a spool at the command;
+    - the spool's second-order lag (:func:`~hydroknee.plant.servo_valve.spool_rates`),
+      with its slew-rate limit (:func:`~hydroknee.plant.servo_valve.slew_limited`), or,
+      without it, a spool at the command;
     - the valve: the paper's deadband (4) and flows (3), or the critically lapped servo
-      valve's orifice flows (:func:`~hydroknee.plant.servo_valve.orifice_flows`);
+      valve's orifice flows (:func:`~hydroknee.plant.servo_valve.orifice_flows`), with
+      null leakage an underlapped spool's
+      (:func:`~hydroknee.plant.servo_valve.underlapped_flows`);
     - the pressures' cavitation and relief clamps
       (:func:`~hydroknee.plant.cylinder.chamber_pressure`,
       :func:`~hydroknee.plant.cylinder.relief_rate`);
@@ -108,6 +112,8 @@ def plant_rhs(X, u, fd, fe, p, dX, th=0.0):
     xs = command_saturation(u, lim)
     if p[L.SP_W] > 0.0:  # the spool lags behind the command
         dxs, dvs = spool_rates(X[L.XSP], X[L.VSP], xs, p[L.SP_W], p[L.SP_Z])
+        if p[L.SP_SLEW] > 0.0:  # the pilot stage limits the spool's speed
+            dxs, dvs = slew_limited(X[L.VSP], dxs, dvs, p[L.SP_SLEW])
         dX[L.XSP] = dxs
         dX[L.VSP] = dvs
         xs = X[L.XSP] if lim == 0.0 else command_saturation(X[L.XSP], lim)
@@ -116,8 +122,12 @@ def plant_rhs(X, u, fd, fe, p, dX, th=0.0):
         dX[L.VSP] = 0.0
     if p[L.VALVE_MODEL] == L.VALVE_ORIFICE:
         x = spool_opening(xs, p[L.B_UP], p[L.B_LO], p[L.E_POS], p[L.E_NEG])
-        Qb, Qs = orifice_flows(x, Pb, Ps, p[L.P_SUP], p[L.P_TANK], p[L.Q_RATED],
-                               p[L.INV_SQRT_DPN], p[L.DP_LAM])
+        if p[L.UNDERLAP] == 0.0:  # critically lapped
+            Qb, Qs = orifice_flows(x, Pb, Ps, p[L.P_SUP], p[L.P_TANK], p[L.Q_RATED],
+                                   p[L.INV_SQRT_DPN], p[L.DP_LAM])
+        else:  # zero-lapped with null leakage: the equivalent underlap
+            Qb, Qs, _ = underlapped_flows(x, p[L.UNDERLAP], Pb, Ps, p[L.P_SUP], p[L.P_TANK],
+                                          p[L.Q_RATED], p[L.INV_SQRT_DPN], p[L.DP_LAM])
     else:
         xn = deadband(xs, p[L.B_UP], p[L.B_LO])  # (4)
         Qb, Qs = valve_flows(xn, vp, p[L.KV], p[L.TAU])  # (3)

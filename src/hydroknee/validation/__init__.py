@@ -52,6 +52,13 @@ the allowed range and the reason:
   floor and (orifice valve) at or above the supply, and initial pressures inside them;
 - ``friction_smoothing`` (warning): the friction's tanh regularisation narrower than the
   Stribeck peak;
+- ``sized_valve_keys``: ``plant.null_leakage`` only on the orifice valve without an
+  overlap (deadbands 0), ``plant.spool_slew_rate`` only with spool dynamics;
+- ``spool_resonance`` (warning): the spool's bandwidth at least 3 times the highest
+  hydraulic resonance over the reference's stroke (with the leg's ``J/r^2 + m_rod``);
+- ``stall_force`` (warning): the orifice valve's stall force ``Psup max(Ab, As)`` at most
+  3 times the largest load the reference asks of the rod
+  (:mod:`hydroknee.analysis.sizing`);
 - ``baseline_sampling``: the PID, LADRC and sliding-mode baselines need a sample period
   (they are sampled-data laws only), and their position loop ``kp T``, ``omega_c T`` or
   ``(lambda + K/phi) T`` (the boundary layer's linear gain) below the sampled loop's bound;
@@ -60,7 +67,7 @@ the allowed range and the reason:
 
 The checks live in modules by topic: :mod:`~hydroknee.validation.reference` (the
 reference and its reach), :mod:`~hydroknee.validation.valve` (the valve and the
-pressures), :mod:`~hydroknee.validation.sampling` (the step, sampling and delay),
+pressures), :mod:`~hydroknee.validation.sizing` (the actuator's size), :mod:`~hydroknee.validation.sampling` (the step, sampling and delay),
 :mod:`~hydroknee.validation.memory` (a run's outputs) and
 :mod:`~hydroknee.validation.laws` (the checks of each control law);
 :mod:`~hydroknee.validation.registry` lists them in the order they report. The rates

@@ -8,7 +8,7 @@ from collections.abc import Iterable
 import numpy as np
 
 from ..scenario import Problem, Scenario
-from . import laws, leg, memory, reference, sampling, valve
+from . import laws, leg, memory, reference, sampling, sizing, valve
 from .context import Check, Context
 
 #: The cross-field checks, in the order their problems are reported.
@@ -37,6 +37,9 @@ CHECKS: tuple[Check, ...] = (
     valve.PRESSURE_LIMITS,
     valve.AIR_FLOOR,
     valve.FRICTION_SMOOTHING,
+    sizing.VALVE_KEYS,
+    sizing.SPOOL_RESONANCE,
+    sizing.STALL_FORCE,
     laws.OPEN_LOOP_INPUT,
 )
 
