@@ -176,3 +176,25 @@ def test_the_prose_numbers():
     phys = load(preset="physical")
     ratio = stall_force(phys.plant) / loads(phys).largest
     assert f"a stall force {ratio:.0f} times its load" in text
+
+
+def test_the_step_rules_mass_with_the_leg_bounds_the_equivalent_mass():
+    """rate_mass = J/min(d5, d6)^2 + m_rod is at most J/r^2 + m_rod anywhere in the reach
+    (r sampled over the linkage's whole angle range), and within 0.1 % of its smallest
+    value there; the friction's rate divides by it."""
+    from hydroknee.analysis.rates import rate_mass, time_scales
+    from hydroknee.plant.leg import arm_at
+
+    exo = get("exo")
+    g = geometry(exo.kinematics)
+    lo, hi = g.angle_range
+    r = arm_at(np.linspace(lo, hi, 20001)[1:-1], g)
+    m_eq = exo.leg.inertia / r ** 2 + exo.plant.mass
+    assert rate_mass(exo) <= m_eq.min() * (1 + 1e-12)
+    assert rate_mass(exo) == pytest.approx(m_eq.min(), rel=1e-3)
+    pl = exo.plant
+    rates = {what: rate for rate, what, *_ in time_scales(exo, ["pid"])}
+    friction = [v for k, v in rates.items() if k.startswith("the friction's slope")]
+    assert friction == [pytest.approx((pl.coulomb_friction + pl.stribeck_friction)
+                                      / (rate_mass(exo) * pl.friction_velocity), rel=1e-12)]
+    assert rate_mass(get("physical")) == get("physical").plant.mass

@@ -100,6 +100,9 @@ def test_check_env_passes_with_no_warning():
     env = gymnasium.make(ENV_ID, preset="physical", overrides=SHORT)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        # the physical preset's documented sizing warnings (docs/exoskeleton.md: a spool
+        # below its resonance, a stall force 20 times its load), not the environment's
+        warnings.filterwarnings("ignore", message=r"plant\.(spool_bandwidth|area_b) = ")
         check_env(env.unwrapped)
         check_env(env.unwrapped, skip_render_check=False)
 
