@@ -1009,10 +1009,11 @@ def test_a_laws_warning_appears_where_the_law_runs_and_not_where_it_does_not(tmp
     bode = _run(["bode", "--quiet", "--preset", "physical", "--duration", "0.3", "--f0", "10",
                  "--f1", "100", "--out", str(tmp_path / "bode")])
     assert bode.exit_code == 0, bode.output
-    assert "warning" not in bode.stderr, bode.stderr
+    # (the plant's own sizing warnings, docs/exoskeleton.md, concern every command)
+    assert "warning: controller." not in bode.stderr, bode.stderr
     kin = _run(["kinematics", "--preset", "physical"])
     assert kin.exit_code == 0, kin.output
-    assert "warning" not in kin.stderr, kin.stderr
+    assert "warning: controller." not in kin.stderr, kin.stderr
     # the bode's own experiment is still validated: a chirp above half its sampling rate
     # (applied every plant step, at least T/1024 = 9.8e-7 s: at most 512 kHz) is warned
     fast = _run(["bode", "--quiet", "--preset", "physical", "--duration", "0.05", "--f0",

@@ -40,6 +40,8 @@ def test_warnings_concern_the_controller_that_runs_and_strict_makes_them_errors(
         simulate(_physical(), "sf")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        # the plant's own sizing warnings (docs/exoskeleton.md) concern every controller
+        warnings.filterwarnings("ignore", message=r"plant\.(spool_bandwidth|area_b) = ")
         simulate(_physical(**{"input.kind": "step", "input.amplitude": 1.0}), "open-loop")
     with pytest.raises(ScenarioError, match="--strict"):
         simulate(_physical(), "sf", strict=True)
