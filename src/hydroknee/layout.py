@@ -53,6 +53,11 @@ def _take(n: int) -> range:
  LEG_FLEX_M, LEG_FLEX_RATE, LEG_FLEX_ANGLE, LEG_EXT_M, LEG_EXT_RATE, LEG_EXT_ANGLE,
  HUMAN_KIND, HUMAN_BASE, HUMAN_N, HUMAN_T0, HUMAN_PERIOD,
  LINK_K, LINK_INV_2K, LINK_SQ) = _take(23)
+# ---- the sized valve (hydroknee.plant.servo_valve) ----------------------------------------
+#: ``p[UNDERLAP]``: the orifice valve's equivalent underlap, a normalised opening of each
+#: land at null (``plant.null_leakage``; 0: critically lapped); ``p[SP_SLEW]``: the spool's
+#: largest speed [V/s] (``plant.spool_slew_rate``; 0: no limit).
+UNDERLAP, SP_SLEW = _take(2)
 LOAD_PAPER, LOAD_LEG = 0, 1
 LOADS = {"paper": LOAD_PAPER, "leg": LOAD_LEG}
 HUMAN_NONE, HUMAN_TABLE = 0, 1
