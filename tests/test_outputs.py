@@ -58,6 +58,12 @@ COMMANDS = {
                    ["kin/kinematics.png", "kin/scenario.toml"]),
     "sweep-report": (["sweep", "report", "{store}", "--out", "{o}/report"],
                      ["report/summary.json", "report/report.md"]),
+    "experiment": (["experiment", "--preset", "physical", "--duration", "0.5", "--band", "2:40",
+                    "--out", "{o}/exp"], ["exp/input.csv", "exp/report.md",
+                                                      "exp/provenance.json"]),
+    "identify": (["identify", "--data", "{record}", "--preset", "physical", "--fit",
+                  "plant.bulk_modulus", "--quiet", "--out", "{o}/fit"],
+                 ["fit/fit.json", "fit/fitted.toml", "fit/residuals.png"]),
 }
 
 #: Commands that write something other than an experiment's result: a sweep's store,
@@ -76,8 +82,21 @@ def store(tmp_path_factory):
     return folder / "s.zarr"
 
 
-def _args(name, out, store):
-    return [a.format(o=out, store=store) for a in COMMANDS[name][0]]
+@pytest.fixture(scope="module")
+def record(tmp_path_factory):
+    """A recorded open-loop run (hydroknee's own simulate CSV, which identify reads
+    without options), outside the directories the tests snapshot."""
+    folder = tmp_path_factory.mktemp("record")
+    res = _run(["simulate", "--preset", "physical", "--controller", "open-loop", "--set",
+                "input.kind=sine", "--set", "input.amplitude=1.0", "--set",
+                "input.frequency=5", "--duration", "0.3", "--quiet",
+                "--out", str(folder / "rec.csv")])
+    assert res.exit_code == 0, res.output
+    return folder / "rec.csv"
+
+
+def _args(name, out, store, record=None):
+    return [a.format(o=out, store=store, record=record) for a in COMMANDS[name][0]]
 
 
 def test_every_command_that_writes_a_result_is_in_the_table():
@@ -90,9 +109,9 @@ def test_every_command_that_writes_a_result_is_in_the_table():
 
 @pytest.mark.parametrize("name", list(COMMANDS))
 def test_existing_output_is_refused_without_force_and_replaced_with_it(name, tmp_path,
-                                                                      store):
+                                                                      store, record):
     args, created = COMMANDS[name]
-    args = _args(name, tmp_path, store)
+    args = _args(name, tmp_path, store, record)
     first = _run(args)
     assert first.exit_code == 0, first.output
     for rel in created:
@@ -133,16 +152,16 @@ def _crash_before_provenance(monkeypatch):
 
 @pytest.mark.parametrize("name", list(COMMANDS))
 def test_an_exception_while_writing_leaves_no_result_and_keeps_the_old_one(
-        name, tmp_path, store, monkeypatch):
+        name, tmp_path, store, record, monkeypatch):
     """A failure half-way through writing (files staged, the provenance not yet): no
     directory or file under the final name, no staging left behind; over an existing
     result with --force, the old one is untouched."""
-    args = _args(name, tmp_path, store)
+    args = _args(name, tmp_path, store, record)
     fresh = tmp_path / "fresh"
     fresh.mkdir()
     with monkeypatch.context() as m:
         seen = _crash_before_provenance(m)
-        res = _run(_args(name, fresh, store))
+        res = _run(_args(name, fresh, store, record))
         assert res.exit_code != 0 and isinstance(res.exception, _Crash), res.output
         assert len(seen) > 1  # something was staged before the failure
     assert list(fresh.iterdir()) == []

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -340,34 +341,42 @@ def figure(d: Design):
 def write_experiment(base, out, kind: str, amplitude: float, band, duration: float,
                      rate: float, *, seed: int = 0, offset: float | None = None,
                      force: bool = False, command: str = "experiment") -> Design:
-    """Design the experiment, simulate it and write ``out/``: :data:`INPUT_FILE`,
-    :data:`SCENARIO_NAME` (its ``input.file`` the input file beside it), ``report.md``,
-    ``experiment.png`` and ``provenance.json``; staged, so that nothing is written when
-    the design fails (:func:`design`'s exceptions)."""
-    from .. import provenance as prov
-    from ..outputs import jsonable, staged_directory
-    from ..scenario import PROVENANCE_FILE, Scenario
-    from .plotting import save
+    """Design the experiment, simulate it and write ``out/`` through the one result
+    writer: :data:`INPUT_FILE`, :data:`SCENARIO_NAME` (its ``input.file`` the input file
+    beside it), ``report.md``, ``experiment.png`` and ``provenance.json``. The design
+    runs first, on an input file in a temporary directory, so nothing is written when
+    it fails (:func:`design`'s exceptions)."""
+    import hashlib
+    import tempfile
 
-    with staged_directory(out, force) as stage:
-        d = design(base, kind, amplitude, band, duration, rate, stage / INPUT_FILE,
+    from .. import provenance as prov
+    from ..outputs import jsonable
+    from ..result import ExperimentResult, write_result
+    from ..scenario import Scenario
+
+    with tempfile.TemporaryDirectory(prefix="hydroknee-experiment-") as tmp:
+        d = design(base, kind, amplitude, band, duration, rate, Path(tmp) / INPUT_FILE,
                    seed=seed, offset=offset)
+        data = (Path(tmp) / INPUT_FILE).read_bytes()
+        preset = getattr(base, "preset", "paper")
         sc = Scenario(**{**dict(apply_overrides(d.config, {"input.file": INPUT_FILE})),
-                         "preset": getattr(base, "preset", "paper"),
+                         "preset": preset,
                          "description": f"identification experiment: {kind} of "
                                         "hydroknee experiment"})
-        (stage / SCENARIO_NAME).write_text(prov.scenario_text(
-            sc, f"hydroknee experiment: the open-loop replay of {INPUT_FILE}"))
-        (stage / "report.md").write_text(report_text(d, kind, amplitude, band, duration, rate))
-        save(figure(d), stage, "experiment", formats=("png",))
-        staged = Scenario(**{**dict(d.config), "preset": sc.preset})
-        record = prov.record(
-            staged, command, ["open-loop"], scenario_file=SCENARIO_NAME,
-            repeat=f"hydroknee simulate --scenario {SCENARIO_NAME} --out NEW.csv",
-            kind=kind, amplitude=amplitude, band=list(band), duration=duration, rate=rate,
-            seed=seed, offset=d.offset, margins=d.margins)
-        record["input_table"]["file"] = INPUT_FILE  # beside the record, not the stage
-        (stage / PROVENANCE_FILE).write_text(prov.to_json(jsonable(record)))
+        result = ExperimentResult(
+            command=command, scenario=Scenario(**{**dict(d.config), "preset": preset}),
+            controllers=("open-loop",), rows={INPUT_FILE: data},
+            report=report_text(d, kind, amplitude, band, duration, rate),
+            figures={"experiment": lambda: figure(d)}, formats=("png",),
+            scenario_file=SCENARIO_NAME, scenario_text=prov.scenario_text(
+                sc, f"hydroknee experiment: the open-loop replay of {INPUT_FILE}"),
+            provenance=jsonable(dict(
+                kind=kind, amplitude=amplitude, band=list(band), duration=duration,
+                rate=rate, seed=seed, offset=d.offset, margins=d.margins,
+                input_table={"file": INPUT_FILE,  # beside the record
+                             "sha256": hashlib.sha256(data).hexdigest()})),
+            repeat=f"hydroknee simulate --scenario {SCENARIO_NAME} --out NEW.csv")
+        write_result(result, out, force=force)
     return d
 
 

@@ -247,42 +247,49 @@ def validation_figure(ident: Identification):
     return fig
 
 
-def write_identify(ident: Identification, out: str | os.PathLike, *, force: bool = False,
-                   command: str = "identify") -> Path:
-    """Write the result directory (module docstring), staged."""
+def identify_result(ident: Identification, command: str = "identify"):
+    """The :class:`hydroknee.result.ExperimentResult` of a fit (module docstring):
+    ``fit.json``, ``report.md``, ``fitted.toml``, the replay's ``scenario.toml``, the
+    residuals' (and the validation's) figure and the provenance."""
     from .. import provenance as prov
-    from ..outputs import jsonable, staged_directory
-    from ..scenario import PROVENANCE_FILE, SCENARIO_FILE
-    from .plotting import save
+    from ..outputs import jsonable
+    from ..result import ExperimentResult
 
     fitted = Scenario(**{**dict(ident.fitted), "preset": getattr(ident.scenario, "preset",
                                                                  "paper")})
     rep = replay_scenario(fitted, ident.record)
     rep = Scenario(**{**dict(rep), "preset": fitted.preset,
                       "description": "the record replayed at the fitted values"})
-    with staged_directory(out, force) as stage:
-        (stage / "fit.json").write_text(prov.to_json(jsonable(summary(ident))))
-        (stage / "report.md").write_text(report_text(ident))
-        (stage / "fitted.toml").write_text(prov.scenario_text(
-            fitted, "hydroknee identify: the scenario with the fitted values (fit.json)"))
-        (stage / SCENARIO_FILE).write_text(prov.scenario_text(
-            rep, "hydroknee identify: the record replayed at the fitted values"))
-        save(residual_figure(ident), stage, "residuals", formats=("png",))
-        files = ["fit.json", "report.md", "fitted.toml", SCENARIO_FILE, "residuals.png"]
-        if ident.validation is not None:
-            save(validation_figure(ident), stage, "validation", formats=("png",))
-            files.append("validation.png")
-        record = prov.record(
-            rep, command, ["open-loop"], files=files,
-            data={"file": ident.record.path, "sha256": ident.record.sha256},
+    figures = {"residuals": lambda: residual_figure(ident)}
+    if ident.validation is not None:
+        figures["validation"] = lambda: validation_figure(ident)
+    files = ["fit.json", "report.md", "fitted.toml", "scenario.toml",
+             *(f"{stem}.png" for stem in figures)]
+    return ExperimentResult(
+        command=command, scenario=rep, controllers=("open-loop",),
+        rows={"fit.json": prov.to_json(jsonable(summary(ident))),
+              "fitted.toml": prov.scenario_text(
+                  fitted, "hydroknee identify: the scenario with the fitted values (fit.json)")},
+        report=report_text(ident), figures=figures, formats=("png",),
+        scenario_note="hydroknee identify: the record replayed at the fitted values",
+        provenance=jsonable(dict(
+            files=files, data={"file": ident.record.path, "sha256": ident.record.sha256},
             validation=None if ident.validation is None else {
                 "file": ident.validation.record.path,
                 "sha256": ident.validation.record.sha256},
-            fitted=[b.key for b in ident.result.boxes], shooting=ident.shooting,
-            repeat="hydroknee simulate --scenario scenario.toml --out NEW.csv")
-        (stage / PROVENANCE_FILE).write_text(prov.to_json(jsonable(record)))
-    return Path(out)
+            fitted=[b.key for b in ident.result.boxes], shooting=ident.shooting)),
+        repeat="hydroknee simulate --scenario scenario.toml --out NEW.csv")
+
+
+def write_identify(ident: Identification, out: str | os.PathLike, *, force: bool = False,
+                   command: str = "identify") -> Path:
+    """Write the result directory (:func:`identify_result`) through the one result
+    writer, staged."""
+    from ..result import write_result
+
+    return write_result(identify_result(ident, command), out, force=force)
 
 
 __all__ = ["PREFIX_SECONDS", "prefix", "SHOWN", "Validation", "Identification", "replay", "identify", "summary",
-           "report_text", "residual_figure", "validation_figure", "write_identify"]
+           "report_text", "residual_figure", "validation_figure", "identify_result",
+           "write_identify"]
