@@ -91,7 +91,10 @@ FAIR_START: dict[tuple[str, str], dict[str, float]] = {
 
 def family(controller: str) -> str:
     """The law a named controller runs (its ``controller.kind``,
-    :data:`hydroknee.control.registry.LAWS`): which search box it uses."""
+    :data:`hydroknee.control.registry.LAWS`; ``python`` for a user's law named by its
+    import path): which search box it uses."""
+    if registry.is_import_path(controller):
+        return "python"
     return str(ALL_CONTROLLERS[controller]["kind"])
 
 
@@ -117,23 +120,50 @@ class FairObjective:
         Horizon of the training runs [s].
     seeds : sequence of int
         Training seeds.
+    space : mapping, optional
+        A search box of one's own (a user's law's, :mod:`.tune`): dotted key ->
+        ``(low, high, log)`` in the key's units, searched on log10 of the value where
+        ``log``, else on the value; default the law's box of :data:`FAIR_BOUNDS` (log).
+    start : mapping, optional
+        The first trial, dotted key -> value; default :data:`FAIR_START`'s, or with a
+        ``space`` the centre of its box (geometric for a log key).
     """
 
     def __init__(self, plant: str, controller: str, duration: float = SEARCH_DURATION,
-                 seeds: Sequence[int] = TRAINING_SEEDS):
+                 seeds: Sequence[int] = TRAINING_SEEDS, space=None, start=None):
         if plant not in FAIR_PLANTS:
             raise ValueError(f"plant {plant!r}: one of {', '.join(FAIR_PLANTS)}")
         self.plant = plant
         self.controller = controller
-        self.bounds = FAIR_BOUNDS[(plant, family(controller))]
+        if space is None:
+            self.bounds = FAIR_BOUNDS[(plant, family(controller))]
+            self.log_keys = frozenset(self.bounds)
+            start = start or FAIR_START[(plant, family(controller))]
+        else:
+            self.bounds = {k: (np.log10(lo), np.log10(hi)) if log else (lo, hi)
+                           for k, (lo, hi, log) in space.items()}
+            self.log_keys = frozenset(k for k, (_, _, log) in space.items() if log)
+            centre = {k: float(10.0 ** np.mean(b)) if k in self.log_keys else float(np.mean(b))
+                      for k, b in self.bounds.items()}
+            start = {**centre, **(start or {})}
         self.keys = tuple(self.bounds)
+        self.start = {k: float(start[k]) for k in self.keys}
         self.fixed = fixed_overrides(plant, controller)
         self.duration = float(duration)
         self.seeds = tuple(seeds)
 
+    def value(self, key: str, xi: float) -> float:
+        """The value of ``key`` at search coordinate ``xi``, rounded to 4 significant
+        digits."""
+        return float(f"{10.0 ** xi if key in self.log_keys else xi:.4g}")
+
+    def coordinate(self, key: str, value: float) -> float:
+        """The search coordinate of ``key``'s ``value`` (log10 for a log key)."""
+        return float(np.log10(value)) if key in self.log_keys else float(value)
+
     def overrides(self, x: Sequence[float]) -> dict[str, object]:
         """Dotted-key overrides of point ``x`` (gains rounded to 4 significant digits)."""
-        gains = {k: float(f"{10.0 ** xi:.4g}") for k, xi in zip(self.keys, x)}
+        gains = {k: self.value(k, xi) for k, xi in zip(self.keys, x)}
         return {**self.fixed, **gains}
 
     def config(self, overrides: dict[str, object]) -> Config:
@@ -206,7 +236,8 @@ def initial_population(objective: FairObjective, seed: int = 0) -> np.ndarray:
 def fair_tune(plant: str, controller: str, *, budget: int = FAIR_BUDGET,
               optimiser: str = OPTIMISER, duration: float = SEARCH_DURATION,
               seeds: Sequence[int] = TRAINING_SEEDS, processes: int = 1,
-              log: str | os.PathLike | None = None, seed: int = 0) -> dict:
+              log: str | os.PathLike | None = None, seed: int = 0, space=None,
+              start=None) -> dict:
     """Tune one controller on one plant (see the module docstring).
 
     Parameters
@@ -230,6 +261,8 @@ def fair_tune(plant: str, controller: str, *, budget: int = FAIR_BUDGET,
         Progress log, one line per evaluation.
     seed : int
         Seed of the optimiser (TPE's sampler; DE's initial population and mutation).
+    space, start : mapping, optional
+        A box and first trial of one's own (:class:`FairObjective`).
 
     Returns
     -------
@@ -248,7 +281,7 @@ def fair_tune(plant: str, controller: str, *, budget: int = FAIR_BUDGET,
                          "process (run plants or controllers side by side instead)")
     if budget < 1:
         raise ValueError(f"budget {budget}: at least 1 evaluation")
-    objective = FairObjective(plant, controller, duration, seeds)
+    objective = FairObjective(plant, controller, duration, seeds, space, start)
     logger = _Logger(log, f"{plant}/{controller}")
     rec = RecordingMap(objective, processes, logger, budget,
                        lambda row: f"cost={row['cost'] * 1e3:.4g} mm feasible={row['feasible']} "
@@ -274,6 +307,7 @@ def fair_tune(plant: str, controller: str, *, budget: int = FAIR_BUDGET,
             "optimiser_settings": settings, "budget": budget,
             "evaluations": len(rows), "keys": list(objective.keys),
             "bounds": {k: list(v) for k, v in objective.bounds.items()},
+            "log_keys": sorted(objective.log_keys),
             "fixed": {k: v for k, v in objective.fixed.items() if k not in objective.keys},
             "duration": duration, "seeds": list(seeds), "seed": seed, "best": best,
             "n_feasible": len(feasible), "rows": rows,
@@ -281,12 +315,13 @@ def fair_tune(plant: str, controller: str, *, budget: int = FAIR_BUDGET,
 
 
 def starting_point(objective: FairObjective) -> np.ndarray:
-    """The controller's starting point (:data:`FAIR_START`) in the search's coordinates
-    (log10 of each key), clipped to the box."""
+    """The controller's starting point (:attr:`FairObjective.start`, by default
+    :data:`FAIR_START`'s) in the search's coordinates (log10 of a log key), clipped to
+    the box."""
     lo = np.array([objective.bounds[k][0] for k in objective.keys])
     hi = np.array([objective.bounds[k][1] for k in objective.keys])
-    start = FAIR_START[(objective.plant, family(objective.controller))]
-    return np.clip(np.log10([start[k] for k in objective.keys]), lo, hi)
+    x = [objective.coordinate(k, objective.start[k]) for k in objective.keys]
+    return np.clip(x, lo, hi)
 
 
 def _tpe(objective: FairObjective, rec: RecordingMap, budget: int, seed: int) -> dict:
