@@ -199,6 +199,8 @@ class RecordingMap:
         self.log = log
         self.budget = budget
         self.describe = describe
+        #: ``progress(evaluations_done, budget)`` after each evaluation, or ``None``.
+        self.progress: Callable[[int, int], None] | None = None
 
     def __call__(self, func: Callable, population: Iterable) -> list[float]:
         xs = [np.asarray(x, dtype=float) for x in population]
@@ -208,6 +210,8 @@ class RecordingMap:
             row["evaluation"] = len(self.rows) + 1
             self.rows.append(row)
             self.log(f"{row['evaluation']}/{self.budget} {self.describe(row)}")
+            if self.progress is not None:
+                self.progress(min(row["evaluation"], self.budget), self.budget)
         return [row["cost"] for row in rows]
 
     def close(self) -> None:

@@ -237,7 +237,7 @@ def fair_tune(plant: str, controller: str, *, budget: int = FAIR_BUDGET,
               optimiser: str = OPTIMISER, duration: float = SEARCH_DURATION,
               seeds: Sequence[int] = TRAINING_SEEDS, processes: int = 1,
               log: str | os.PathLike | None = None, seed: int = 0, space=None,
-              start=None) -> dict:
+              start=None, progress=None) -> dict:
     """Tune one controller on one plant (see the module docstring).
 
     Parameters
@@ -263,6 +263,8 @@ def fair_tune(plant: str, controller: str, *, budget: int = FAIR_BUDGET,
         Seed of the optimiser (TPE's sampler; DE's initial population and mutation).
     space, start : mapping, optional
         A box and first trial of one's own (:class:`FairObjective`).
+    progress : callable, optional
+        ``progress(evaluations_done, budget)`` after each evaluation.
 
     Returns
     -------
@@ -286,6 +288,7 @@ def fair_tune(plant: str, controller: str, *, budget: int = FAIR_BUDGET,
     rec = RecordingMap(objective, processes, logger, budget,
                        lambda row: f"cost={row['cost'] * 1e3:.4g} mm feasible={row['feasible']} "
                                    f"{row['gains']} {row['failure'] or ''}")
+    rec.progress = progress
     t0 = time.perf_counter()
     try:
         if optimiser == "tpe":

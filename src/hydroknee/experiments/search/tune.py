@@ -136,7 +136,8 @@ def read_space(path: str | os.PathLike) -> tuple[dict[str, Box], dict[str, float
 def tune(plant: str, controller: str, space: Mapping[str, Box] | None = None,
          start: Mapping[str, float] | None = None, *, budget: int = FAIR_BUDGET,
          seed: int = 0, duration: float = SEARCH_DURATION,
-         seeds=TRAINING_SEEDS, log: str | os.PathLike | None = None) -> dict:
+         seeds=TRAINING_SEEDS, log: str | os.PathLike | None = None,
+         progress=None) -> dict:
     """Tune ``controller`` on ``plant`` by the fair comparison's search.
 
     Parameters
@@ -148,7 +149,7 @@ def tune(plant: str, controller: str, space: Mapping[str, Box] | None = None,
         ``space``).
     space, start : mapping, optional
         The box of each searched key and the first trial (:func:`parse_space`).
-    budget, seed, duration, seeds, log
+    budget, seed, duration, seeds, log, progress
         As :func:`~.fair.fair_tune`.
 
     Returns
@@ -184,7 +185,8 @@ def tune(plant: str, controller: str, space: Mapping[str, Box] | None = None,
         raise TuneError(problems)
     record = fair_tune(plant, controller, budget=budget, optimiser=OPTIMISER,
                        duration=duration, seeds=seeds, log=log, seed=seed,
-                       space=dict(space) if space else None, start=start)
+                       space=dict(space) if space else None, start=start,
+                       progress=progress)
     record["space"] = ({k: {"low": lo, "high": hi, "log": lg}
                         for k, (lo, hi, lg) in space.items()} if space else None)
     return record
