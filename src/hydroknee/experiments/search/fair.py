@@ -147,6 +147,8 @@ class FairObjective:
                       for k, b in self.bounds.items()}
             start = {**centre, **(start or {})}
         self.keys = tuple(self.bounds)
+        #: Whether the box is the law's declared one (:data:`FAIR_BOUNDS`).
+        self.declared_box = space is None
         self.start = {k: float(start[k]) for k in self.keys}
         self.fixed = fixed_overrides(plant, controller)
         self.duration = float(duration)
@@ -344,7 +346,8 @@ def _tpe(objective: FairObjective, rec: RecordingMap, budget: int, seed: int) ->
     study.optimize(trial_cost, n_trials=budget)
     return {"library": f"optuna {optuna.__version__}", "sampler": "TPESampler",
             "sampler_seed": seed, "n_startup_trials": TPE_STARTUP,
-            "first_trial": "the starting point (FAIR_START)"}
+            "first_trial": "the starting point (FAIR_START)" if objective.declared_box
+            else "the starting point (the space's [start], else the centre of its box)"}
 
 
 def search_table(record: dict) -> str:
