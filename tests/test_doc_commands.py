@@ -121,7 +121,7 @@ OUTPUT_OPTIONS = {"--out", "--to", "--json", "--log", "--traces", ">"}
 
 #: Commands checked rather than run (more than ~20 s here), by their command words.
 CHECKED = {("reproduce",), ("ladder",), ("compare",), ("sweep", "run"), ("sweep", "export"),
-           ("sweep", "report")}
+           ("sweep", "report"), ("tune",)}
 #: Further commands checked rather than run, by a piece of their text, with their cost.
 LONG = {
     "hydroknee batch --controller sf --preset retuned --seeds 0-99":
@@ -141,6 +141,7 @@ WORK = {
                        ("hydroknee.sweep.execute", "_run_dask")],
     ("sweep", "export"): [("hydroknee.sweep.export", "open_dataset")],
     ("sweep", "report"): [("hydroknee.sweep.report", "open_dataset")],
+    ("tune",): [("hydroknee.experiments.search.tune", "tune")],
 }
 
 

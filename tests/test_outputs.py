@@ -64,6 +64,9 @@ COMMANDS = {
     "identify": (["identify", "--data", "{record}", "--preset", "physical", "--fit",
                   "plant.bulk_modulus", "--quiet", "--out", "{o}/fit"],
                  ["fit/fit.json", "fit/fitted.toml", "fit/residuals.png"]),
+    "tune": (["tune", "--controller", "pid", "--budget", "1", "--duration", "1.1", "--quiet",
+              "--out", "{o}/tuned"], ["tuned/record.json", "tuned/scenario.toml",
+                                       "tuned/report.md"]),
 }
 
 #: Commands that write something other than an experiment's result: a sweep's store,
@@ -270,6 +273,7 @@ MISSING_PARENT = {
                 "--out", "{m}/cmp"],
     "bode": ["bode", "--quiet", "--preset", "physical", "--duration", "0.05",
              "--out", "{m}/bode"],
+    "tune": ["tune", "--controller", "pid", "--budget", "1", "--quiet", "--out", "{m}/tuned"],
     "reference-show": ["reference", "show", "--out", "{m}/ref"],
     "kinematics": ["kinematics", "--out", "{m}/kin"],
     "sweep-run": ["sweep", "run", "{spec}", "--quiet", "--out", "{m}/s.zarr"],

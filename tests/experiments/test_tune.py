@@ -129,3 +129,71 @@ def test_a_bad_tuning_request_is_refused_before_any_run(plant, controller, space
     with pytest.raises(TuneError) as err:
         tune(plant, controller, space, budget=0 if what == "--budget" else 3)
     assert [p.key for p in err.value.problems] == what.split(",")
+
+
+# ---- the command ---------------------------------------------------------------------
+
+def _tune_cli(args):
+    from click.testing import CliRunner
+
+    from hydroknee.cli import main
+    return CliRunner().invoke(main, ["tune", *args])
+
+
+def test_hydroknee_tune_writes_a_record_a_scenario_and_the_next_command(repo, tmp_path):
+    """The command on the example law: its scenario.toml runs the best point, whose
+    training cost (metrics.json) is the mean settled RMS of hydroknee.simulate of that
+    scenario over the training seeds (a second path); an existing output is refused
+    without --force and replaced with it."""
+    import json
+
+    from hydroknee.scenario import load
+
+    (tmp_path / "space.toml").write_text(
+        '[space]\n"controller.python.params.kp" = {low = 500.0, high = 4000.0, log = true}\n')
+    out = tmp_path / "tuned"
+    args = ["--controller", LAW, "--space", str(tmp_path / "space.toml"), "--budget", "3",
+            "--duration", "1.5", "--out", str(out), "--quiet"]
+    res = _tune_cli(args)
+    assert res.exit_code == 0, res.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["evaluations"] == 3 and metrics["controller"] == LAW
+    assert len((out / "evaluations.csv").read_text().splitlines()) == 4  # a header, 3 rows
+    record = json.loads((out / "record.json").read_text())
+    assert [r["evaluation"] for r in record["rows"]] == [1, 2, 3]
+    sc = load(out / "scenario.toml")
+    assert sc.controller.kind == "python" and sc.controller.python.path == LAW
+    kp = metrics["best"]["gains"]["controller.python.params.kp"]
+    assert sc.controller.python.params["kp"] == kp
+    costs = [simulate(sc.model_copy(update={"simulation": sc.simulation.model_copy(
+        update={"duration": 1.5})}), seed=s).metrics["rms_z1_settled"] for s in TRAINING_SEEDS]
+    assert metrics["best"]["cost"] == pytest.approx(np.mean(costs), rel=1e-12)
+    report = (out / "report.md").read_text()
+    assert "hydroknee compare --preset physical --controllers pid,sf," + LAW in report
+    assert f"--set controller.python.params.kp={kp!r}" in report
+    assert (out / "convergence.png").stat().st_size > 0
+    before = (out / "metrics.json").read_text()
+    again = _tune_cli(args)
+    assert again.exit_code == 2 and "--force" in again.output
+    assert (out / "metrics.json").read_text() == before
+    assert _tune_cli([*args, "--force"]).exit_code == 0
+
+
+@pytest.mark.parametrize("args, what", [
+    (["--controller", LAW], "--space"),
+    (["--controller", "mpc"], "--controller"),
+    (["--controller", "pid", "--budget", "0"], "--budget"),
+    (["--controller", "pid", "--preset", "paper"], "--preset"),
+])
+def test_hydroknee_tune_refuses_bad_input_by_name(repo, tmp_path, args, what):
+    res = _tune_cli([*args, "--out", str(tmp_path / "t")])
+    assert res.exit_code == 2 and what in res.output and "Traceback" not in res.output
+    assert not (tmp_path / "t").exists()
+
+
+def test_hydroknee_tune_refuses_a_bad_space_file_by_key(repo, tmp_path):
+    (tmp_path / "space.toml").write_text('[space]\n"plant.mass" = {low = 3.0, high = 2.0}\n')
+    res = _tune_cli(["--controller", "pid", "--space", str(tmp_path / "space.toml"),
+                     "--out", str(tmp_path / "t")])
+    assert res.exit_code == 2 and "space.plant.mass" in res.output and "low < high" in res.output
+    assert not (tmp_path / "t").exists()

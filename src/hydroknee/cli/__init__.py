@@ -12,7 +12,9 @@ valve), ``kinematics`` (the ``[kinematics]`` section of a mounting, and back), a
 ``sweep check``, ``sweep run``, ``sweep export``, ``sweep report`` (Monte Carlo and
 parameter sweeps into a Zarr store, :mod:`hydroknee.sweep`), and ``report`` (the
 interactive ``report.html`` of a result directory, :mod:`hydroknee.report_html`; the
-commands that write a result directory take ``--html`` to write it with the results).
+commands that write a result directory take ``--html`` to write it with the results),
+and ``tune`` (a controller's gains, a user's law's included, by the comparison's fair
+search).
 ``simulate``, ``reproduce`` and ``batch`` take ``--scenario FILE.toml`` or ``--preset
 NAME``, then ``--set KEY=VALUE`` overrides on top (format: ``docs/scenarios.md``).
 
@@ -65,6 +67,7 @@ from .report import report
 from .run import reproduce, simulate
 from .scenario import scenario
 from .sweep import sweep
+from .tune import tune
 
 main.add_command(reproduce)
 main.add_command(simulate)
@@ -80,5 +83,6 @@ main.add_command(reference)
 main.add_command(kinematics)
 main.add_command(report)
 main.add_command(leg)
+main.add_command(tune)
 
 __all__ = ["main", "InputError", "EVENT_EXIT_CODES", "EXIT_EVENT", "EXIT_USAGE"]
