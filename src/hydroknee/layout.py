@@ -68,6 +68,47 @@ HUMANS = {"none": HUMAN_NONE, "table": HUMAN_TABLE}
 #: and how early a row counts as reached [s].
 IN_N, IN_BASE, IN_TOL = _take(3)
 
+#: The shared slots that hold a scenario key's value as it is, slot -> dotted key (its
+#: unit, range and meaning are the key's pydantic field's,
+#: :func:`hydroknee.scenario.keys.field_doc`): :func:`hydroknee.sim.packing.pack` fills
+#: them from this table; the other shared slots are derived from several keys (areas'
+#: ratio, the linkage's geometry, the stroke's limits, the sample constants) or are codes,
+#: and pack computes each of them once.
+KEYED: dict[int, str] = {
+    M: "plant.mass", C: "plant.damping", AB: "plant.area_b", AS: "plant.area_s",
+    BETA_E: "plant.bulk_modulus", AIR_X0: "plant.air_fraction",
+    AIR_N: "plant.polytropic_exponent", VB: "plant.volume_b", VS: "plant.volume_s",
+    KV: "plant.valve_gain", B_UP: "plant.deadband_upper", B_LO: "plant.deadband_lower",
+    CLI: "plant.internal_leakage", CLE: "plant.external_leakage",
+    Q_MEAN: "reference.mean_angle", Q_AMP: "reference.amplitude",
+    Q_FREQ: "reference.frequency",
+    DIST_SCALE: "disturbance.scale", DIST_FREQ: "disturbance.frequency",
+    FD_SIN: "disturbance.fd_sin", FD_COS: "disturbance.fd_cos",
+    FD_RAND: "disturbance.fd_random", FD_CONST: "disturbance.fd_const",
+    FE_SIN: "disturbance.fe_sin", FE_COS: "disturbance.fe_cos",
+    FE_CONST: "disturbance.fe_const",
+    KB: "controller.kb", DT: "simulation.dt", SETTLE: "simulation.settle_time",
+    DELAY: "controller.delay_samples",
+    POS_RES: "sensor.position_resolution", POS_NOISE: "sensor.position_noise",
+    P_NOISE: "sensor.pressure_noise", U_LIM: "plant.command_limit",
+    P_SUP: "plant.supply_pressure", P_TANK: "plant.tank_pressure",
+    Q_RATED: "plant.rated_flow", DP_LAM: "plant.laminar_pressure",
+    SP_Z: "plant.spool_damping", SP_SLEW: "plant.spool_slew_rate",
+    P_CLAMP: "plant.pressure_clamp", P_MIN: "plant.min_pressure",
+    F_COULOMB: "plant.coulomb_friction", F_STRIBECK: "plant.stribeck_friction",
+    V_STRIBECK: "plant.stribeck_velocity", V_FRICTION: "plant.friction_velocity",
+    OPEN_LOOP: "controller.open_loop", IN_OFFSET: "input.offset",
+    IN_AMP: "input.amplitude", IN_F0: "input.frequency", IN_F1: "input.frequency_end",
+    IN_T0: "input.start_time", IN_T1: "simulation.duration",
+    DBI_BAND: "controller.deadband_band",
+    LEG_M: "leg.mass", LEG_D: "leg.com_distance", LEG_J: "leg.inertia",
+    LEG_G: "leg.gravity", LEG_B: "leg.passive_damping",
+    LEG_FLEX_M: "leg.elastic_flexion_moment", LEG_FLEX_RATE: "leg.elastic_flexion_rate",
+    LEG_FLEX_ANGLE: "leg.elastic_flexion_angle",
+    LEG_EXT_M: "leg.elastic_extension_moment", LEG_EXT_RATE: "leg.elastic_extension_rate",
+    LEG_EXT_ANGLE: "leg.elastic_extension_angle",
+}
+
 #: ``p[LAW0:LAW0 + LAW_WIDTH]``: the law's own slice. Each law module names its own
 #: slots from ``LAW0`` on (``hydroknee.control.pid.PID_KP`` is ``LAW0``) and its
 #: declaration says how many it uses (:attr:`hydroknee.control.declaration.Law.slots`);

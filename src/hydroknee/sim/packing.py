@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..control.registry import CONTROLLER_KINDS, LAWS
@@ -55,45 +57,27 @@ def pack(config: Config) -> np.ndarray:
     if ct.mass == "leg":  # the leg's equivalent mass at the reference's mean angle
         model["mass"] = model_mass(config)
     p = np.zeros(L.N_PARAMS)
-    values = {
-        L.M: pl.mass, L.C: pl.damping, L.AB: pl.area_b, L.AS: pl.area_s,
-        L.BETA_E: pl.bulk_modulus, L.AIR_X0: pl.air_fraction, L.AIR_N: pl.polytropic_exponent,
-        L.VB: pl.volume_b, L.VS: pl.volume_s, L.KV: pl.valve_gain,
-        L.B_UP: pl.deadband_upper, L.B_LO: pl.deadband_lower,
-        L.CLI: pl.internal_leakage, L.CLE: pl.external_leakage,
+    # the slots that hold a key's value as it is (hydroknee.layout.KEYED), then the
+    # derived ones and the codes
+    values = {slot: functools.reduce(getattr, key.split("."), config)
+              for slot, key in L.KEYED.items()}
+    values.update({
         L.TAU: flow_factor(pl.area_b, pl.area_s),
         L.D5: geom.d5, L.D6: geom.d6, L.D7: geom.d7, L.Q_OFF: geom.q_offset,
-        L.Q_MEAN: ref.mean_angle, L.Q_AMP: ref.amplitude, L.Q_FREQ: ref.frequency,
-        L.DIST_SCALE: ds.scale, L.DIST_FREQ: ds.frequency,
-        L.FD_SIN: ds.fd_sin, L.FD_COS: ds.fd_cos, L.FD_RAND: ds.fd_random,
-        L.FD_CONST: ds.fd_const, L.FE_SIN: ds.fe_sin, L.FE_COS: ds.fe_cos,
-        L.FE_CONST: ds.fe_const,
-        L.KB: ct.kb, L.BLF: ct.barrier and LAWS[ct.kind].barrier and not ct.open_loop,
-        L.DT: config.simulation.dt, L.X_MIN: x_min, L.X_MAX: x_max, L.L_MIN: l_min, L.L_MAX: l_max,
-        L.SETTLE: config.simulation.settle_time,
-        L.SAMPLE_N: N, L.DELAY: ct.delay_samples, L.T_S: T,
-        L.POS_RES: sn.position_resolution, L.POS_NOISE: sn.position_noise,
-        L.P_NOISE: sn.pressure_noise, L.VEL_MODE: L.VELOCITY_MODES[sn.velocity],
-        L.VALVE_MODEL: L.VALVE_MODELS[pl.valve_model], L.U_LIM: pl.command_limit,
-        L.P_SUP: pl.supply_pressure, L.P_TANK: pl.tank_pressure, L.Q_RATED: pl.rated_flow,
-        L.INV_SQRT_DPN: 1.0 / np.sqrt(pl.rated_pressure_drop), L.DP_LAM: pl.laminar_pressure,
-        L.E_POS: e_pos, L.E_NEG: e_neg,
-        L.SP_W: 2.0 * np.pi * pl.spool_bandwidth, L.SP_Z: pl.spool_damping,
-        L.UNDERLAP: underlap(pl), L.SP_SLEW: pl.spool_slew_rate,
-        L.P_CLAMP: pl.pressure_clamp, L.P_MIN: pl.min_pressure, L.P_MAX: relief_pressure(pl),
-        L.FRICTION: friction, L.F_COULOMB: pl.coulomb_friction,
-        L.F_STRIBECK: pl.stribeck_friction, L.V_STRIBECK: pl.stribeck_velocity,
-        L.V_FRICTION: pl.friction_velocity,
-        L.KV_CTRL: model_valve_gain(config), L.OPEN_LOOP: ct.open_loop,
-        L.IN_KIND: L.INPUT_KINDS[inp.kind], L.IN_OFFSET: inp.offset, L.IN_AMP: inp.amplitude,
-        L.IN_F0: inp.frequency, L.IN_F1: inp.frequency_end, L.IN_T0: inp.start_time,
-        L.IN_T1: config.simulation.duration, L.IN_N: 0, L.IN_BASE: 0, L.IN_TOL: 0.0,
+        L.BLF: ct.barrier and LAWS[ct.kind].barrier and not ct.open_loop,
+        L.X_MIN: x_min, L.X_MAX: x_max, L.L_MIN: l_min, L.L_MAX: l_max,
+        L.SAMPLE_N: N, L.T_S: T, L.VEL_MODE: L.VELOCITY_MODES[sn.velocity],
+        L.VALVE_MODEL: L.VALVE_MODELS[pl.valve_model],
+        L.INV_SQRT_DPN: 1.0 / np.sqrt(pl.rated_pressure_drop),
+        L.E_POS: e_pos, L.E_NEG: e_neg, L.SP_W: 2.0 * np.pi * pl.spool_bandwidth,
+        L.UNDERLAP: underlap(pl), L.P_MAX: relief_pressure(pl), L.FRICTION: friction,
+        L.KV_CTRL: model_valve_gain(config),
+        L.IN_KIND: L.INPUT_KINDS[inp.kind], L.IN_N: 0, L.IN_BASE: 0, L.IN_TOL: 0.0,
         L.REF_KIND: L.REFERENCE_KINDS[ref.kind], L.REF_N: 0, L.REF_T0: 0.0, L.REF_PERIOD: 0.0,
         L.CTRL_KIND: CONTROLLER_KINDS[ct.kind], L.DBI: ct.deadband_inverse and not ct.open_loop,
-        L.DBI_BAND: ct.deadband_band,
         L.M_CTRL: model["mass"], L.BETA_CTRL: model["bulk_modulus"],
         L.B_UP_CTRL: model["deadband_upper"], L.B_LO_CTRL: model["deadband_lower"],
-    }
+    })
     fc, dt = config.simulation.chatter_frequency, config.simulation.dt
     if fc < 0.5 / dt:  # (validation refuses it otherwise; an automatic step may not)
         values[L.HP_B0], values[L.HP_A1], values[L.HP_A2] = highpass_coefficients(fc, dt)
@@ -130,7 +114,8 @@ def pack(config: Config) -> np.ndarray:
 
 
 def leg_slots(config: Config, geom) -> dict:
-    """The slots of ``plant.load``, ``[leg]`` and ``[human]`` (:mod:`hydroknee.plant.leg`;
+    """The derived slots of ``plant.load``, ``[leg]`` and ``[human]``
+    (:mod:`hydroknee.plant.leg`; the keys' own values are :data:`hydroknee.layout.KEYED`'s,
     the human's table is placed by :func:`pack`), and the linkage's constants of the
     moment arm (:func:`hydroknee.plant.linkage.arm_terms`) for the linkage ``geom``
     (:class:`hydroknee.plant.linkage.Geometry`)."""
@@ -139,13 +124,8 @@ def leg_slots(config: Config, geom) -> dict:
     k = geom.d5 * geom.d6
     elastic = leg.elastic_flexion_moment > 0.0 or leg.elastic_extension_moment > 0.0
     return {
-        L.LOAD: L.LOADS[config.plant.load], L.LEG_M: leg.mass, L.LEG_D: leg.com_distance,
-        L.LEG_J: leg.inertia, L.LEG_G: leg.gravity, L.LEG_B: leg.passive_damping,
+        L.LOAD: L.LOADS[config.plant.load],
         L.LEG_SIN_A: np.sin(alpha), L.LEG_COS_A: np.cos(alpha), L.LEG_ELASTIC: elastic,
-        L.LEG_FLEX_M: leg.elastic_flexion_moment, L.LEG_FLEX_RATE: leg.elastic_flexion_rate,
-        L.LEG_FLEX_ANGLE: leg.elastic_flexion_angle,
-        L.LEG_EXT_M: leg.elastic_extension_moment, L.LEG_EXT_RATE: leg.elastic_extension_rate,
-        L.LEG_EXT_ANGLE: leg.elastic_extension_angle,
         L.HUMAN_KIND: L.HUMANS[config.human.kind], L.HUMAN_BASE: 0, L.HUMAN_N: 0,
         L.HUMAN_T0: 0.0, L.HUMAN_PERIOD: 0.0,
         L.LINK_K: k, L.LINK_INV_2K: 0.5 / k, L.LINK_SQ: geom.d5 * geom.d5 + geom.d6 * geom.d6,
