@@ -3,7 +3,8 @@
 Commands: ``simulate`` (one controller), ``reproduce`` (the study), ``batch`` (many runs
 in parallel), ``ladder`` (the study's controllers on every rung of the fidelity ladder),
 ``compare`` (the paper's law against the baselines, each with its tuned gains),
-``bode`` (the plant's frequency response from an open-loop chirp), ``scenario show``
+``bode`` (the plant's frequency response from an open-loop chirp), ``margins`` (the
+sampled loop's linear margins per controller), ``scenario show``
 (print a complete scenario as TOML), ``scenario check`` (validate a scenario file
 without running it) and ``scenario upgrade`` (rewrite a file of an older layout), ``reference show`` (what a reference asks of the mechanism and the
 valve), ``kinematics`` (the ``[kinematics]`` section of a mounting, and back), and
@@ -54,6 +55,7 @@ from .common import EVENT_EXIT_CODES, EXIT_EVENT, EXIT_USAGE, InputError, main
 from .kinematics import kinematics
 from .ladder import ladder
 from .leg import leg
+from .margins import margins
 from .reference import reference
 from .report import report
 from .run import reproduce, simulate
@@ -72,5 +74,6 @@ main.add_command(reference)
 main.add_command(kinematics)
 main.add_command(report)
 main.add_command(leg)
+main.add_command(margins)
 
 __all__ = ["main", "InputError", "EVENT_EXIT_CODES", "EXIT_EVENT", "EXIT_USAGE"]
