@@ -57,8 +57,10 @@ def margins(preset, controllers_text, points, friction, overrides, out_dir, html
                          "the built-in feedback laws (a user's law has no compiled "
                          "one-sample map to linearise)")
     values = parse_set(overrides)
+    # keys and values only: a loop that validation's sampled-data checks refuse is what
+    # the margins are for (the ladder runs such rungs too)
     load_scenario(None, preset, values, list(dict.fromkeys(n.partition("@")[0]
-                                                           for n in names)))
+                                                           for n in names)), checks=())
     check_output(out_dir, force)
     from ..experiments.margins import run_margins
     from ..experiments.margins_report import write_margins

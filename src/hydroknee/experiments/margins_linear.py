@@ -161,7 +161,8 @@ class Margins:
     ----------
     gain_margin : float
         The factor [-] by which the loop gain can rise before the loop is unstable (inf:
-        no phase crossover up to the Nyquist frequency); ``gain_margin_db`` in dB.
+        no phase crossover up to the Nyquist frequency); for an unstable loop the factor
+        below 1 of the nearest crossing; ``gain_margin_db`` in dB.
     phase_crossover : float
         Its frequency [Hz] (NaN without one).
     phase_margin : float
@@ -176,7 +177,8 @@ class Margins:
         ``max |S|`` [-] on the frequency grid up to the Nyquist frequency, at
         ``sensitivity_frequency`` [Hz].
     stable : bool
-        Every closed-loop eigenvalue inside the unit circle.
+        Every closed-loop eigenvalue inside the unit circle (or on it, within
+        :data:`MARGINAL`).
     spectral_radius : float
         The largest closed-loop eigenvalue's modulus [-].
     pole_frequency, pole_damping : float
@@ -202,6 +204,11 @@ class Margins:
         return {k: (bool(v) if isinstance(v, (bool, np.bool_)) else float(v))
                 for k, v in self.__dict__.items()}
 
+
+#: The largest eigenvalue modulus counted as stable: a neutral mode on the unit circle
+#: (the chambers' common pressure without leakage, which no flow of (3) sees) is
+#: marginal, not growing.
+MARGINAL = 1.0 + 1e-9
 
 #: Points of the dense frequency grid for the sensitivity peak (log-spaced from 1e-4 of
 #: the Nyquist frequency up to it, plus the Nyquist frequency itself).
@@ -249,9 +256,13 @@ def loop_margins(loop: LinearLoop) -> Margins:
     if abs(L_nyq.imag) <= 1e-9 * max(abs(L_nyq), 1e-300) and L_nyq.real < 0:
         gm = np.append(gm, -1.0 / L_nyq.real)
         w_pc = np.append(w_pc, w_nyq)
-    up = gm > 1.0  # python-control reports every crossing; the margin is the nearest
-    rising = gm[up] if np.any(up) else gm
-    w_rising = w_pc[up] if np.any(up) else w_pc
+    eigs = np.linalg.eigvals(loop.closed_loop_matrix())
+    rho, f_pole, zeta = dominant_pole(eigs, T)
+    # the margin is the nearest crossing: above 1 for a stable loop, below for an
+    # unstable one (the factor that would bring its poles back to the unit circle)
+    side = gm > 1.0 if rho <= MARGINAL else gm < 1.0
+    rising = gm[side] if np.any(side) else gm
+    w_rising = w_pc[side] if np.any(side) else w_pc
     if rising.size:
         i = int(np.argmin(np.abs(np.log(rising))))
         g, f_pc = float(rising[i]), float(w_rising[i] / (2 * math.pi))
@@ -267,13 +278,11 @@ def loop_margins(loop: LinearLoop) -> Margins:
     omega = np.append(np.geomspace(1e-4 * w_nyq, w_nyq, GRID_POINTS), w_nyq)
     S = np.abs(1.0 / (1.0 + loop.frequency_response(omega)))
     k = int(np.argmax(S))
-    eigs = np.linalg.eigvals(loop.closed_loop_matrix())
-    rho, f_pole, zeta = dominant_pole(eigs, T)
     return Margins(gain_margin=g, gain_margin_db=20 * math.log10(g) if g > 0 else -math.inf,
                    phase_crossover=f_pc, phase_margin=p_m, gain_crossover=f_gc,
                    delay_margin=dm, delay_margin_samples=dm / T, sensitivity_peak=float(S[k]),
                    sensitivity_frequency=float(omega[k] / (2 * math.pi)),
-                   stable=bool(rho < 1.0), spectral_radius=rho, pole_frequency=f_pole,
+                   stable=bool(rho <= MARGINAL), spectral_radius=rho, pole_frequency=f_pole,
                    pole_damping=zeta)
 
 
