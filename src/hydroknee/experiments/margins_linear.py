@@ -171,8 +171,8 @@ class Margins:
         [Hz].
     delay_margin : float
         The extra delay [s] the loop takes before it is unstable, the smallest
-        ``PM_i / omega_i`` over the gain crossovers (inf without one);
-        ``delay_margin_samples`` in sample periods.
+        ``PM_i / omega_i`` over the gain crossovers (inf without one, NaN for an
+        unstable loop); ``delay_margin_samples`` in sample periods.
     sensitivity_peak : float
         ``max |S|`` [-] on the frequency grid up to the Nyquist frequency, at
         ``sensitivity_frequency`` [Hz].
@@ -278,6 +278,8 @@ def loop_margins(loop: LinearLoop) -> Margins:
     omega = np.append(np.geomspace(1e-4 * w_nyq, w_nyq, GRID_POINTS), w_nyq)
     S = np.abs(1.0 / (1.0 + loop.frequency_response(omega)))
     k = int(np.argmax(S))
+    if rho > MARGINAL:
+        dm = math.nan  # no delay margin: the loop is unstable without extra delay
     return Margins(gain_margin=g, gain_margin_db=20 * math.log10(g) if g > 0 else -math.inf,
                    phase_crossover=f_pc, phase_margin=p_m, gain_crossover=f_gc,
                    delay_margin=dm, delay_margin_samples=dm / T, sensitivity_peak=float(S[k]),
