@@ -5,15 +5,22 @@ from __future__ import annotations
 
 import click
 
+from ..control.registry import ALL_CONTROLLERS, BASELINES
 from .common import (Command, InputError, Progress, check_output, force_option, html_option,
                      load_scenario, output_error, parse_set, quiet_option, set_option)
+
+
+#: The default controllers: the paper's state feedback and every baseline that is a law
+#: of its own (the backstepping baselines' margins are sf's at other gains).
+DEFAULT_CONTROLLERS = ("sf", *(b for b in BASELINES
+                               if ALL_CONTROLLERS[b]["kind"] != "backstepping"))
 
 
 @click.command(cls=Command)
 @click.option("--preset", default="physical", show_default=True,
               help="the plant (and reference, sampling, delay) whose loop is linearised; "
                    "each controller takes its tuned gains PRESET-NAME where they exist")
-@click.option("--controllers", "controllers_text", default="sf,pid,ladrc,smc",
+@click.option("--controllers", "controllers_text", default=",".join(DEFAULT_CONTROLLERS),
               show_default=True, help="comma-separated built-in controllers (NAME@PRESET: "
               "NAME with PRESET's gains)")
 @click.option("--points", type=click.IntRange(min=1, max=64), default=4, show_default=True,
