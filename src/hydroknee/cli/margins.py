@@ -25,8 +25,9 @@ DEFAULT_CONTROLLERS = ("sf", *(b for b in BASELINES
               "NAME with PRESET's gains)")
 @click.option("--points", type=click.IntRange(min=1, max=64), default=4, show_default=True,
               help="operating points, evenly over one reference period")
-@click.option("--friction/--no-friction", default=False, show_default=True,
-              help="keep the seal friction's smoothed slope at rest in the linearisation")
+@click.option("--friction", is_flag=True, default=False,
+              help="keep the seal friction's smoothed slope at rest in the linearisation "
+                   "(default: left out)")
 @set_option
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
               help="output directory: report.md, table.csv, metrics.json, "
