@@ -44,12 +44,27 @@ def test_angle_to_rod_to_angle_within_reach(geom, s):
 @SETTINGS
 @given(geometries(), st.floats(0.0, 1.0))
 def test_rod_to_angle_to_rod_within_reach(geom, s):
+    """The round trip returns the rod position within 1e-9 m, or, closer to an end of
+    the reach than that, within the distance to the end: there the law of cosines'
+    cosine rounds to +-1 and the angle is the end's (s = 1e-9 of a 1.4 m range maps
+    -0.4999999986 m onto the end at -0.5 m)."""
     r_lo, r_hi = geom.rod_range
     x1 = r_lo + s * (r_hi - r_lo)
     q = knee_angle(x1, geom)
     lo, hi = geom.angle_range
     assert lo - 1e-12 <= q <= hi + 1e-12
-    assert float(rod_position(q, geom)) == pytest.approx(x1, abs=1e-9)
+    to_end = min(x1 - r_lo, r_hi - x1)
+    assert float(rod_position(q, geom)) == pytest.approx(x1, abs=max(1e-9, 1.01 * to_end))
+
+
+def test_the_round_trip_at_a_hair_from_the_reachs_end():
+    """The example that showed the ends' rounding: 1e-9 of the range from the lower end
+    the round trip lands on or near the end, not farther than that distance."""
+    geom = geometry(LinkageParams())
+    r_lo, r_hi = geom.rod_range
+    x1 = r_lo + 1e-9 * (r_hi - r_lo)
+    back = float(rod_position(knee_angle(x1, geom), geom))
+    assert r_lo <= back and abs(back - x1) <= 1.01 * (x1 - r_lo) + 1e-12
 
 
 @SETTINGS
