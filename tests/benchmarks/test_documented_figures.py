@@ -1,0 +1,41 @@
+"""Benchmark figures the pages quote are the ones benchmarks/RESULTS.md records (the
+benchmarks write that file; a re-run that moves a figure must move the page too)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+RESULTS = (REPO / "benchmarks" / "RESULTS.md").read_text()
+
+
+def _section(title: str) -> str:
+    start = RESULTS.index(f"## {title}")
+    end = RESULTS.find("\n## ", start + 3)
+    return RESULTS[start:end if end > 0 else None]
+
+
+def _row(section: str, first_cell: str) -> list[str]:
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if cells and cells[0] == first_cell:
+            return cells
+    raise AssertionError(f"no row {first_cell!r}")
+
+
+def test_a_python_laws_cost_per_sample_is_the_recorded_one():
+    added = float(_row(_section("Python controller: the cost per sample"),
+                       "Python `step` returning 0 V")[2])
+    text = f"{added:.1f} µs"
+    assert f"trivial law adds {text} per sample" in (REPO / "README.md").read_text()
+    assert f"benchmarks/RESULTS.md: {text}" in (REPO / "docs" / "your-controller.md").read_text()
+
+
+def test_threads_and_processes_for_users_laws_are_the_recorded_ones():
+    section = _section("Users' laws in a batch: threads against processes")
+    threads = _row(section, "threads")[2]
+    processes = _row(section, "processes")[2]
+    page = re.sub(r"\s+", " ", (REPO / "docs" / "your-controller.md").read_text())
+    assert f"threads ran them {threads} times as fast" in page
+    assert f"worker processes {processes} times as fast" in page
