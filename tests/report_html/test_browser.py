@@ -241,6 +241,7 @@ def test_sweep_tables_equal_summary_json(pages, result_dirs):
 
 
 def _plot_box(page, index: int) -> dict:
+    """The drag area of the page's ``index``-th plot, in page pixels."""
     return page.locator(".hk-plot").nth(index).locator(".nsewdrag").first.bounding_box()
 
 
@@ -259,11 +260,23 @@ def test_zoom_and_legend_change_the_view(pages, kind):
     page.mouse.move(box["x"] + box["width"] * 0.5, y, steps=5)
     page.mouse.move(box["x"] + box["width"] * 0.6, y + 2, steps=5)
     page.mouse.up()
-    page.wait_for_timeout(300)
-    after = page.evaluate("() => document.querySelector('.hk-plot')._fullLayout.xaxis.range")
-    assert after[1] - after[0] < 0.5 * (before[1] - before[0]), (before, after)
-    page.mouse.dblclick(box["x"] + box["width"] * 0.5, y)
-    page.wait_for_timeout(300)
+    span = "() => { const r = document.querySelector('.hk-plot')._fullLayout.xaxis.range; " \
+           "return r[1] - r[0]; }"
+    # the page redraws on its own time: wait for the zoom, not a fixed delay
+    page.wait_for_function(f"() => ({span})() < {0.5 * (before[1] - before[0])!r}",
+                           timeout=5_000)
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    # a double-click restores the range; on a loaded machine the browser may see two
+    # single clicks (plotly's double-click window is 300 ms), so a user clicks again
+    restored = f"() => Math.abs(({span})() - {before[1] - before[0]!r}) < 1e-9"
+    for _ in range(3):
+        page.mouse.dblclick(box["x"] + box["width"] * 0.5, y)
+        try:
+            page.wait_for_function(restored, timeout=2_000)
+            break
+        except PlaywrightTimeout:  # not restored yet: click again
+            continue
     reset = page.evaluate("() => document.querySelector('.hk-plot')._fullLayout.xaxis.range")
     assert reset == pytest.approx(before, rel=1e-6, abs=1e-9)
 
