@@ -399,16 +399,12 @@ class ControllerName(click.ParamType):
         return "[" + "|".join(self.choices) + "|package.module:Class]"
 
     def convert(self, value, param, ctx):  # noqa: D102 - click API
-        from ..control.registry import plugin_laws
+        from ..control.registry import names_user_law, plugin_laws
 
         value = str(value)
-        if value in self.choices or value in plugin_laws():
+        if value in self.choices or names_user_law(value):
             return value
         if ":" in value:
-            from ..control.registry import import_path_ok
-
-            if import_path_ok(value):
-                return value
             self.fail(f"{value!r}: an import path is package.module:Class (dotted "
                       "identifiers, one colon, a class name)", param, ctx)
         plugins = "".join(f", {name!r}" for name in plugin_laws())

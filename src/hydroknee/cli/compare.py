@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import click
 
-from ..control.registry import import_path_ok, plugin_laws
+from ..control.registry import names_user_law
 from ..params import ALL_CONTROLLERS, BASELINES  # the default: COMPARE_CONTROLLERS
 from .batch import parse_seeds
 from .common import (Command, InputError, Progress, check_output, force_option, html_option,
@@ -23,8 +23,7 @@ def parse_controllers(text: str) -> list[str]:
     if not names:
         raise InputError(f"--controllers {text!r}: name at least one of {', '.join(_NAMES)}")
     bad = [c for c in names if c.partition("@")[0] not in _NAMES
-           and not import_path_ok(c.partition("@")[0])
-           and c.partition("@")[0] not in plugin_laws()]
+           and not names_user_law(c.partition("@")[0])]
     if bad:
         raise InputError(f"--controllers {', '.join(map(repr, bad))}: unknown controller; "
                          f"expected names from {', '.join(_NAMES)}, or a user's law as "

@@ -152,6 +152,14 @@ def is_user_law(name: str) -> bool:
     return is_import_path(name) or str(name) in plugin_laws()
 
 
+def names_user_law(name: str) -> bool:
+    """Whether ``name`` names a user's law that can run as it is given: an import path of
+    the form ``package.module:Class`` (:func:`import_path_ok`) or a plugin's name
+    (:func:`plugin_laws`). :func:`is_user_law` also answers for a malformed path, which
+    validation then refuses by its key."""
+    return import_path_ok(name) or str(name) in plugin_laws()
+
+
 def user_law_path(name: str) -> str | None:
     """The import path a controller's name runs: the name itself where it is an import
     path, a plugin's registered path for its name, else ``None`` (a built-in
@@ -184,6 +192,6 @@ def user_law_overrides(name: str) -> dict[str, object]:
 
 
 __all__ = ["CONTROLLER_KINDS", "USER_COLOURS", "style_of", "ENTRY_POINT_GROUP", "plugin_laws",
-           "is_user_law", "user_law_path", "is_import_path", "import_path_ok",
+           "is_user_law", "names_user_law", "user_law_path", "is_import_path", "import_path_ok",
            "user_law_overrides", "LAWS", "STUDY_CONTROLLERS", "FEEDBACK_CONTROLLERS", "BASELINES",
            "ALL_CONTROLLERS", "STYLES", "FAIR_CONTROLLERS", "law_of", "sampled_laws"]

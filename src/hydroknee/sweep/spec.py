@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..control.registry import import_path_ok, plugin_laws
+from ..control.registry import names_user_law
 from ..params import FEEDBACK_CONTROLLERS as CONTROLLERS, warn_renamed
 from ..scenario import (CONFIG_SECTIONS, NO_VALUE, SECTIONS, Problem, Scenario, ScenarioError,
                         canonical_key, parse_toml, read_toml, resolve)
@@ -351,8 +351,7 @@ def parse(path: str | os.PathLike | None = None, *, text: str | None = None,
         problems.append(Problem("controllers", controllers, "a non-empty list of "
                                 + ", ".join(CONTROLLERS), "expected a list of controller names"))
     else:
-        known = [c for c in controllers if c in CONTROLLERS or import_path_ok(c)
-                 or c in plugin_laws()]
+        known = [c for c in controllers if c in CONTROLLERS or names_user_law(c)]
         for c in controllers:
             if c not in known:
                 problems.append(Problem("controllers", c, "one of " + ", ".join(CONTROLLERS)
