@@ -297,7 +297,7 @@ def key_annotation(key: str):
     for an entry of a free table, :func:`free_entry`)."""
     if "." not in key:
         return str
-    if canonical_key(key) is None and free_entry(key) is not None:
+    if free_entry(key) is not None:  # (a free entry is never a key of its own)
         return object
     record, name = key_field(key)
     return record.model_fields[name].annotation

@@ -245,6 +245,18 @@ class Resolution:
     invalid: set[str]
 
 
+def _parent(data: dict, base: dict, parts: list[str]) -> dict:
+    """The table of ``data`` that holds the key ``parts`` (its section, then any
+    sub-table such as ``controller.pid``), each taken as a copy of ``base``'s where
+    ``data`` has none of its own yet."""
+    node, base_node = data, base
+    for part in parts[:-1]:
+        if not isinstance(node.get(part), dict):
+            node[part] = copy.deepcopy(base_node[part])
+        node, base_node = node[part], base_node[part]
+    return node
+
+
 def resolve(raw: Mapping[str, Any] | None = None,
             overrides: Mapping[str, Any] | None = None, *,
             base: Scenario | Config | None = None, origin: str = "scenario") -> Resolution:
@@ -329,11 +341,7 @@ def resolve(raw: Mapping[str, Any] | None = None,
         if free is not None:  # an entry of a free table: controller.python.params.kp
             table, entry = free
             parts = table.split(".")
-            node, base_node = data, base
-            for part in parts[:-1]:
-                if not isinstance(node.get(part), dict):
-                    node[part] = copy.deepcopy(base_node[part])
-                node, base_node = node[part], base_node[part]
+            node = _parent(data, base, parts)
             node[parts[-1]] = {**(node.get(parts[-1]) or {}),
                                entry: free_value(value) if isinstance(value, str) else value}
             continue
@@ -358,12 +366,7 @@ def resolve(raw: Mapping[str, Any] | None = None,
                 invalid.add(key)
                 continue
         parts = key.split(".")
-        node, base_node = data, base
-        for part in parts[:-1]:  # the section, then any sub-table (controller.pid)
-            if not isinstance(node.get(part), dict):
-                node[part] = copy.deepcopy(base_node[part])
-            node, base_node = node[part], base_node[part]
-        node[parts[-1]] = value
+        _parent(data, base, parts)[parts[-1]] = value
 
     for sec in SECTIONS:
         if not isinstance(data.get(sec), dict):

@@ -42,7 +42,7 @@ from .. import provenance as prov
 from ..outputs import OutputExistsError, check_writable, staged_directory
 from ..params import Config
 from ..scenario import SCHEMA_VERSION
-from ..scenario.keys import canonical_key, field_doc, free_entry, key_field
+from ..scenario.keys import field_doc, free_entry, key_field
 from .. import layout as L
 from .plan import SweepPlan
 
@@ -174,8 +174,9 @@ def trace_times(config: Config) -> np.ndarray:
 def _key_doc(key: str) -> tuple[str, str]:
     """A swept key's description and unit; an entry of a free table (a user's law's
     gain) has the units its law's author documents, which hydroknee does not know."""
-    if free_entry(key) is not None and canonical_key(key) is None:
-        table, entry = free_entry(key)
+    free = free_entry(key)
+    if free is not None:
+        table, entry = free
         return f"{entry}, an entry of {table} (the user's law's own)", ""
     text, unit = field_doc(*key_field(key))
     return text, unit
