@@ -73,15 +73,19 @@ def record(scenario: Scenario, command: str, controllers: list[str], *,
                                 "sha256": load_input(scenario.input).sha256}
     from .control.registry import user_law_path
 
+    # users' laws: the scenario's own and those among the controllers that ran (sweep,
+    # compare, ladder), each module's file hashed once
     users = [p for p in (user_law_path(c.partition("@")[0]) for c in controllers) if p]
-    if scenario.controller.kind == "python":  # a user's law: its path and its code's hash
+    own = scenario.controller.python.path if scenario.controller.kind == "python" else None
+    if users or own:
         from .user_law import source
 
-        table["user_controller"] = source(scenario.controller.python.path)
-    if users:  # users' laws among the controllers that ran (sweep, compare, ladder)
-        from .user_law import source
-
-        table["user_controllers"] = [source(path) for path in dict.fromkeys(users)]
+        sources = {path: source(path)
+                   for path in dict.fromkeys(users + ([own] if own else []))}
+        if own:  # a user's law: its path and its code's hash
+            table["user_controller"] = sources[own]
+        if users:
+            table["user_controllers"] = [sources[path] for path in dict.fromkeys(users)]
     return {
         "hydroknee_version": __version__,
         "command": command,

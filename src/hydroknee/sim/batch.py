@@ -127,8 +127,7 @@ def simulate_many(configs: Sequence[Config], names: Sequence[str] | None = None,
     names_all, names = names, [names[i] for i in todo]
     configs = [c for c, _ in resolved]
     checks = [check for _, check in resolved]
-    n_max = numba.config.NUMBA_NUM_THREADS
-    n_threads = n_max if threads is None else max(1, min(int(threads), n_max))
+    n_threads = _workers(threads)
     previous = numba.get_num_threads()
     numba.set_num_threads(n_threads)
     previous_chunk = numba.get_parallel_chunksize()
@@ -151,6 +150,12 @@ def simulate_many(configs: Sequence[Config], names: Sequence[str] | None = None,
         done = iter(out)
         out = [refused[i] if i in refused else next(done) for i in range(len(names_all))]
     return out
+
+
+def _workers(threads: int | None) -> int:
+    """Worker threads for ``threads`` (``None``: all of numba's), between 1 and numba's."""
+    n_max = numba.config.NUMBA_NUM_THREADS
+    return n_max if threads is None else max(1, min(int(threads), n_max))
 
 
 def no_step_result(config: Config, name: str, message: str, keep_series: bool) -> RunResult:
@@ -254,8 +259,7 @@ def _with_user_laws(configs, names, users, keep_series, threads, chunk, progress
         return dataclasses.replace(run, controller=names[i],
                                    series=run.series if keep_series else None)
 
-    n_max = numba.config.NUMBA_NUM_THREADS
-    workers = n_max if threads is None else max(1, min(int(threads), n_max))
+    workers = _workers(threads)
     with ThreadPoolExecutor(max_workers=min(workers, len(users))) as pool:
         futures = {pool.submit(one, i): i for i in users}
         for j, future in enumerate(as_completed(futures)):
