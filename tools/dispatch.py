@@ -86,15 +86,20 @@ __all__ = ["law_sample"]
 '''
 
 
-def _call(fn) -> str:
-    """``name(args)``: the call of a law's sample function with the arguments its
-    parameter names ask for."""
+def arguments(fn) -> list[str]:
+    """The arguments of :data:`ARGUMENTS` a law's sample function asks for by its
+    parameter names, in their order; ``ValueError`` for a name it cannot be given."""
     names = list(inspect.signature(getattr(fn, "py_func", fn)).parameters)
     unknown = [n for n in names if n not in ARGUMENTS]
     if unknown:
         raise ValueError(f"{fn.__module__}.{fn.__name__} asks for {unknown}: a sample "
                          f"function takes some of {', '.join(ARGUMENTS)}")
-    return f"{fn.__name__}({', '.join(n for n in ARGUMENTS if n in names)})"
+    return [n for n in ARGUMENTS if n in names]
+
+
+def _call(fn) -> str:
+    """``name(args)``: the call of a law's sample function with its :func:`arguments`."""
+    return f"{fn.__name__}({', '.join(arguments(fn))})"
 
 
 def render() -> str:

@@ -51,9 +51,8 @@ def test_the_dispatch_runs_the_law_its_code_names(name):
     Xa, Sa, Xb, Sb = X0.copy(), S0.copy(), X0.copy(), S0.copy()
     a = dispatch.law_sample(*args.values(), Xa, Sa, p)
     law = registry.LAWS[cfg.controller.kind]
-    names = list(writer.inspect.signature(getattr(law.sample, "py_func", law.sample)).parameters)
     full = dict(args, X=Xb, S=Sb, p=p)
-    b = law.sample(*(full[n] for n in names))
+    b = law.sample(*(full[n] for n in writer.arguments(law.sample)))
     assert a == b
     assert np.array_equal(Xa, Xb) and np.array_equal(Sa, Sb)
     assert a[1] != 0.0  # the error moved the command: the law ran
