@@ -321,7 +321,7 @@ def reproduce_figures(smoke):
         from click.testing import CliRunner
         t0 = time.perf_counter()
         from hydroknee.cli import main
-        import hydroknee.experiments.study as study
+        import hydroknee.paper.study as study
         sims = []
         orig = study.simulate_many
         def timed(*a, **k):
@@ -346,7 +346,7 @@ def reproduce_figures(smoke):
 
 def study_speed(horizon, repeats):
     """Wall time of the six study simulations of the paper preset (warm, in process)."""
-    from hydroknee.experiments.study import run_study
+    from hydroknee.paper.study import run_study
     from hydroknee.presets import get
     from hydroknee.scenario import apply_overrides
 

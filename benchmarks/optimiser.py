@@ -1,10 +1,10 @@
 """Which optimiser to tune with: the fair tuning's differential evolution against Optuna's
 TPE, on the same objective, box, start point and budget, measured in one run.
 
-The objective is :class:`hydroknee.experiments.search.fair.FairObjective` (the settled
+The objective is :class:`hydroknee.experiments.tuning.fair.FairObjective` (the settled
 RMS over training seeds 1 and 2, 3 s, the comparison's constraints as a penalty), the box
 its log10 bounds, the first point of both the fair tuning's start point; both run by
-:func:`hydroknee.experiments.search.fair.fair_tune` (``optimiser="de"`` and ``"tpe"``). Each optimiser
+:func:`hydroknee.experiments.tuning.fair.fair_tune` (``optimiser="de"`` and ``"tpe"``). Each optimiser
 runs with several seeds of its own; the table gives the best feasible cost each found
 within the budget and the median over seeds.
 
@@ -33,7 +33,7 @@ CASES = (("retuned", "pid"), ("retuned", "ladrc"), ("physical", "pid"))
 def best_cost(plant, controller, budget, seed, optimiser):
     """Best feasible cost [m] (``None`` for none) and the number of feasible evaluations
     of one fair search."""
-    from hydroknee.experiments.search.fair import fair_tune
+    from hydroknee.experiments.tuning.fair import fair_tune
 
     rec = fair_tune(plant, controller, budget=budget, optimiser=optimiser, processes=1,
                     seed=seed)

@@ -59,7 +59,7 @@ def _arrays(config):
     from hydroknee import layout as L
     from hydroknee.sim.packing import (initial_state, n_samples, n_steps, pack,
                                        sampler_state)
-    from hydroknee.sim.step import resolve_step
+    from hydroknee.sim.simulate import resolve_step
 
     config = resolve_step(with_controller(config, "sf"))[0]  # an automatic dt chosen
     steps = n_steps(config)

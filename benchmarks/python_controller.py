@@ -75,7 +75,7 @@ def main(argv=None) -> None:
     from hydroknee import presets
     from hydroknee.scenario import apply_overrides
     from hydroknee.sim.simulate import simulate
-    from hydroknee.sim.step import resolve_step
+    from hydroknee.sim.simulate import resolve_step
 
     cfg = apply_overrides(presets.get("physical"), {"simulation.duration": duration})
     cfg = resolve_step(cfg.with_controller("open-loop"))[0]  # the step chosen once

@@ -66,7 +66,7 @@ _TIMER = textwrap.dedent("""
     sys.path.insert(0, {src!r})
     import hydroknee.cli
     import hydroknee.runner
-    import hydroknee.experiments.reproduce as reproduce
+    import hydroknee.paper.reproduce as reproduce
     import matplotlib.figure
     acc = {{k: [0.0, 0.0] for k in ("simulations", "figures", "savefig", "csv")}}
     acc["imports"] = [time.perf_counter() - wall0, time.process_time() - cpu0]

@@ -42,7 +42,7 @@ LAW = "examples.p_feedforward:PFeedForward"
 def _configs(duration: float, runs: int):
     from hydroknee import presets
     from hydroknee.scenario import apply_overrides
-    from hydroknee.sim.step import resolve_step
+    from hydroknee.sim.simulate import resolve_step
 
     base = apply_overrides(presets.get("physical"), {"simulation.duration": duration})
     base = resolve_step(base.with_controller(LAW))[0]

@@ -398,6 +398,10 @@ BAD_INPUTS = [
      ["--controllers 'mpc'", "unknown controller"]),
     ("margins-bad-set", "args", ["margins", "--quiet", "--set", "plant.mass=-1"],
      ["plant.mass = -1.0", "> 0 and <= 10000 kg"]),
+    ("margins-user-law", "args", ["margins", "--quiet", "--controllers",
+                                  "examples.p_feedforward:PFeedForward"],
+     ["--controllers 'examples.p_feedforward:PFeedForward'", "built-in feedback laws",
+      "no compiled one-sample map"]),
 ]
 
 

@@ -132,7 +132,7 @@ LONG = {
 #: (``sweep export`` and ``report`` check their output, then open the store; ``sweep run``
 #: validates the spec and checks its store, then creates it or runs its chunks).
 WORK = {
-    ("reproduce",): [("hydroknee.experiments.reproduce", "reproduce")],
+    ("reproduce",): [("hydroknee.paper.reproduce", "reproduce")],
     ("ladder",): [("hydroknee.experiments.ladder", "run_ladder")],
     ("compare",): [("hydroknee.experiments.compare", "run_compare")],
     ("batch",): [("hydroknee.sim.batch", "run_batch")],
@@ -141,7 +141,7 @@ WORK = {
                        ("hydroknee.sweep.execute", "_run_dask")],
     ("sweep", "export"): [("hydroknee.sweep.export", "open_dataset")],
     ("sweep", "report"): [("hydroknee.sweep.report", "open_dataset")],
-    ("tune",): [("hydroknee.experiments.search.tune", "tune")],
+    ("tune",): [("hydroknee.experiments.tuning.tune", "tune")],
 }
 
 

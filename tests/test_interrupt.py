@@ -139,7 +139,7 @@ def test_sigkill_while_writing_leaves_only_a_staging_name(tmp_path):
 #: saying so on stderr: a signal that arrives while the study is simulated.
 SLOW_STUDY = [sys.executable, "-c", textwrap.dedent("""
     import sys, time
-    import hydroknee.experiments.study as study
+    import hydroknee.paper.study as study
     from hydroknee.cli import main
 
     def simulating(*args, **kwargs):

@@ -176,6 +176,36 @@ def test_no_module_imports_itself_back_at_import_time():
     assert _cycle(graph) is None, _cycle(graph)
 
 
+def _runtime_imports(path: Path) -> set[str]:
+    """The hydroknee modules ``path`` may import while the program runs: every import
+    statement, function-level ones included, but not those under ``if TYPE_CHECKING:``
+    (which only a type checker executes), without its own parent packages."""
+    name = _module_name(path)
+    tree = ast.parse(path.read_text(), str(path))
+    skipped = set()
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.If) and isinstance(node.test, ast.Name)
+                and node.test.id == "TYPE_CHECKING"):
+            skipped.update(id(n) for part in node.body for n in ast.walk(part))
+    nodes = [node for node in ast.walk(tree) if isinstance(node, (ast.Import, ast.ImportFrom))
+             and id(node) not in skipped]
+    modules = {_module_name(p) for p in PACKAGE.rglob("*.py")}
+    return {m for m in _targets(path, nodes)
+            if m in modules and m != name and not name.startswith(m + ".")}
+
+
+def test_no_import_cycle_even_through_function_level_imports():
+    """No module needs, at any time, a module that needs it: the graph of every import
+    statement (function-level ones included; not the annotations-only imports under
+    ``TYPE_CHECKING``) has no cycle."""
+    graph = {_module_name(p): _runtime_imports(p) for p in sorted(PACKAGE.rglob("*.py"))}
+    # the walk sees function-level edges: the CLI loads its scenarios on demand
+    assert "hydroknee.scenario.loading" in graph["hydroknee.cli.common"]
+    # and leaves out the annotations-only ones: sensors names params' record for a type
+    assert "hydroknee.params" not in graph["hydroknee.sensors"]
+    assert _cycle(graph) is None, _cycle(graph)
+
+
 def test_the_scenario_reads_the_presets_data_and_not_the_presets():
     """presets.get applies a preset's data with the scenario's override applier, and the
     scenario reads only that data (hydroknee.preset_data): no import either way round
@@ -185,11 +215,32 @@ def test_the_scenario_reads_the_presets_data_and_not_the_presets():
 
 
 def test_the_reports_do_not_import_the_ladder():
-    """The ladder's report reads the study's report helpers; the study's report knows
-    nothing of the ladder (the documentation tool picks either's tables)."""
-    assert _offending("hydroknee.experiments.report", (
+    """The study's report knows nothing of the ladder (the documentation tool picks
+    either's tables)."""
+    assert _offending("hydroknee.paper.report", (
         "hydroknee.experiments.ladder", "hydroknee.experiments.ladder_report",
         "hydroknee.experiments.ladder_rungs")) == []
+
+
+@pytest.mark.parametrize("low", ["hydroknee.experiments", "hydroknee.sim", "hydroknee.analysis",
+                                 "hydroknee.validation", "hydroknee.scenario",
+                                 "hydroknee.control", "hydroknee.plant", "hydroknee.sweep",
+                                 "hydroknee.report_html", "hydroknee.api",
+                                 "hydroknee.result", "hydroknee.presets"])
+def test_the_reusable_analyses_know_nothing_of_the_papers_record(low):
+    """The paper's record (hydroknee.paper: the study, its figures, claims, report and
+    searches) builds on the reusable analyses; they, and everything below them, import
+    nothing of it, at import time or later. The ladder decides the paper's claims only
+    when its caller passes them (hydroknee.paper.fidelity.LADDER_VERDICT)."""
+    assert _offending(low, ("hydroknee.paper",)) == []
+
+
+def test_the_paper_builds_on_the_reusable_analyses():
+    """The rule above is not empty: the paper's figures and its ladder verdict do import
+    the reusable analyses."""
+    graph = _graph()
+    assert "hydroknee.experiments.plotting" in graph["hydroknee.paper.fig10_sample_rate"]
+    assert "hydroknee.experiments.ladder_rungs" in graph["hydroknee.paper.fidelity"]
 
 
 def test_no_source_file_is_over_500_lines():
@@ -201,7 +252,7 @@ def test_no_source_file_is_over_500_lines():
 
 
 @pytest.mark.parametrize("report", ["hydroknee.experiments.ladder_report",
-                                    "hydroknee.experiments.report",
+                                    "hydroknee.paper.report", "hydroknee.tracking",
                                     "hydroknee.experiments.review_tables",
                                     "hydroknee.result"])
 def test_the_reports_and_the_writer_import_no_physics(report):

@@ -20,7 +20,7 @@ from hydroknee import presets
 from hydroknee.params import Config
 from hydroknee.scenario import (SECTIONS, TOP_LEVEL, OutputParams, Problem, Scenario,
                                 ScenarioError, ValidationParams, all_keys, coerce, from_preset,
-                                load, parse_toml, resolve)
+                                load, parse_toml, resolve, to_toml)
 from hydroknee.scenario.keys import key_field, leaf_keys, subrecord
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -143,7 +143,7 @@ junk = st.dictionaries(
 @FAST
 @given(scenarios())
 def test_round_trip_through_commented_and_canonical_toml(sc):
-    for text in (sc.to_toml(header=["a header"]), sc.canonical_toml()):
+    for text in (to_toml(sc, header=["a header"]), sc.canonical_toml()):
         again = load(text=text)
         assert again == sc
         assert again.sha256() == sc.sha256()
@@ -405,7 +405,7 @@ def test_shipped_example_comments_match_the_code():
     text = (ROOT / "scenarios" / "paper.toml").read_text()
     header, body = text.split("\n\n", 1)
     header_lines = [line[2:] if line.startswith("# ") else "" for line in header.splitlines()]
-    assert load(text=text).to_toml(header=header_lines) == text
+    assert to_toml(load(text=text), header=header_lines) == text
     docs = (ROOT / "docs" / "scenarios.md").read_text()
     assert text in docs, "docs/scenarios.md does not show the current scenarios/paper.toml"
 
@@ -459,7 +459,7 @@ def test_scenario_with_pid_and_ladrc_tables_round_trips_through_toml():
     assert sc.controller.pid.ki == base.pid.ki  # the rest of the table: the preset's
     assert sc.controller.ladrc.observer_bandwidth == 450.0
     assert sc.controller.ladrc.controller_bandwidth == base.ladrc.controller_bandwidth
-    for written in (sc.to_toml(header=["round trip"]), sc.canonical_toml()):
+    for written in (to_toml(sc, header=["round trip"]), sc.canonical_toml()):
         raw = tomllib.loads(written)
         assert raw["controller"]["pid"]["kp"] == 31.5
         assert "pid_kp" not in raw["controller"]
@@ -467,7 +467,7 @@ def test_scenario_with_pid_and_ladrc_tables_round_trips_through_toml():
             < written.index("[controller.ladrc]") < written.index("[sensor]")
         again = load(text=written)
         assert again == sc and again.sha256() == sc.sha256()
-    commented = sc.to_toml()
+    commented = to_toml(sc)
     assert "[controller.pid]  # Gains of the PID baseline" in commented
     assert "# kp: proportional gain of the PID's velocity demand on the rod position error " \
         "[1/s]; a number > 0 1/s\nkp = 31.5\n" in commented

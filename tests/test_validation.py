@@ -504,7 +504,7 @@ def test_a_start_on_a_reference_out_of_reach_is_reported_once_by_the_reference()
 
 
 def test_the_report_prints_the_number_a_start_on_the_reference_stands_for():
-    from hydroknee.experiments.report import _initial_text
+    from hydroknee.paper.report import _initial_text
     from hydroknee.reference_table import initial_rod_state
 
     def text(name):  # the analysis resolves the state, the report prints it

@@ -13,7 +13,7 @@ if __package__ in (None, ""):
     import _path  # noqa: F401  (run as a script: the repository's root on sys.path)
 
 from hydroknee.experiments.compare_heldout import UNCERTAIN_KEYS, run_heldout
-from hydroknee.experiments.search.fair import FAIR_CONTROLLERS
+from hydroknee.experiments.tuning.fair import FAIR_CONTROLLERS
 from hydroknee.outputs import OutputExistsError
 from hydroknee.sweep import SweepError
 

@@ -4,7 +4,7 @@ results: ``python tools/comparison_docs.py PAGE...``.
 The blocks (``<!-- hydroknee:comparison:NAME -->``) and their sources:
 
 - ``fair-training``, ``fair-<plant>``: the fair searches, ``docs/search/fair-<plant>.json``
-  (:func:`~hydroknee.experiments.search.fair.training_table`, ``search_table``);
+  (:func:`~hydroknee.experiments.tuning.fair.training_table`, ``search_table``);
 - ``nominal-<plant>``, ``blf-<plant>``: ``hydroknee compare`` runs,
   ``docs/figures/comparison/<plant>/metrics.json`` and ``blf-<plant>/metrics.json``
   (:func:`~hydroknee.experiments.compare.rows_table`);
@@ -25,7 +25,7 @@ if __package__ in (None, ""):
 
 from hydroknee.experiments.compare import rows_table
 from hydroknee.experiments.compare_heldout import heldout_table, summary_table
-from hydroknee.experiments.search.fair import FAIR_PLANTS, search_table, training_table
+from hydroknee.experiments.tuning.fair import FAIR_PLANTS, search_table, training_table
 from tools.pages import REPO_ROOT as ROOT, pages_main
 
 

@@ -24,7 +24,7 @@ if __package__ in (None, ""):
     import _path  # noqa: F401  (run as a script: the repository's root on sys.path)
 
 from hydroknee import presets
-from hydroknee.experiments.search.fair import (FAIR_BUDGET, FAIR_CONTROLLERS, FAIR_PLANTS,
+from hydroknee.experiments.tuning.fair import (FAIR_BUDGET, FAIR_CONTROLLERS, FAIR_PLANTS,
                                                OPTIMISER, OPTIMISERS, fair_tune)
 from hydroknee.provenance import environment
 

@@ -8,7 +8,7 @@
         --ladder ladder-physical/metrics.json --ladder ladder-retuned/metrics.json
 
 ``--check`` writes nothing and exits 1 if a page differs from the runs. The tables are
-a reproduction's (:func:`hydroknee.experiments.report.doc_tables`) or a ladder run's
+a reproduction's (:func:`hydroknee.paper.report.doc_tables`) or a ladder run's
 (:func:`hydroknee.experiments.ladder_report.doc_tables`), chosen by the summary's
 content (:func:`tables_of`).
 """
@@ -24,7 +24,8 @@ from pathlib import Path
 if __package__ in (None, ""):
     import _path  # noqa: F401  (python tools/reproduction_docs.py)
 
-from hydroknee.experiments import ladder_report, report
+from hydroknee.experiments import ladder_report
+from hydroknee.paper import report
 from tools.pages import rewrite_pages
 
 

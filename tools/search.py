@@ -11,8 +11,8 @@ from pathlib import Path
 if __package__ in (None, ""):
     import _path  # noqa: F401  (run as a script: the repository's root on sys.path)
 
-from hydroknee.experiments import search
-from hydroknee.experiments.search import (CALIBRATION_DURATION, SEARCH_DURATION, calibrate,
+from hydroknee.paper import search
+from hydroknee.paper.search import (CALIBRATION_DURATION, SEARCH_DURATION, calibrate,
                                           retune, retune_physical, save_json)
 
 

@@ -11,8 +11,8 @@ from pathlib import Path
 if __package__ in (None, ""):
     import _path  # noqa: F401  (run as a script: the repository's root on sys.path)
 
-from hydroknee.experiments.search.io import load_json
-from hydroknee.experiments.search.tables import doc_tables
+from hydroknee.paper.search.io import load_json
+from hydroknee.paper.search.tables import doc_tables
 from tools.pages import rewrite_pages
 
 

@@ -4,7 +4,9 @@ The kernel takes one float64 parameter vector ``p`` (built by
 :func:`hydroknee.sim.packing.pack`), a state vector ``X`` (plant and controller), a
 sampler state ``S`` (what the sampled-data controller and the valve's delay line keep
 between samples), and fills a log and a metrics vector. These names are the one
-definition of each position.
+definition of each position. Each shared slot of ``p`` is declared once, in
+:data:`KEYED` (a key's value) or :data:`DERIVED` (what ``pack`` computes, with its unit);
+docs/parameter-vector.md is their table (``python tools/layout_docs.py``).
 """
 
 from __future__ import annotations
@@ -107,6 +109,69 @@ KEYED: dict[int, str] = {
     LEG_FLEX_ANGLE: "leg.elastic_flexion_angle",
     LEG_EXT_M: "leg.elastic_extension_moment", LEG_EXT_RATE: "leg.elastic_extension_rate",
     LEG_EXT_ANGLE: "leg.elastic_extension_angle",
+}
+
+#: The other shared slots, slot -> (unit, what :func:`hydroknee.sim.packing.pack`
+#: computes there): values derived from several keys, codes of a key's choice (their
+#: tables below), flags, and where a table's spline or rows sit in ``p``. With
+#: :data:`KEYED` this declares every shared slot once (``tests/test_layout.py``), and
+#: ``python tools/layout_docs.py`` writes both as the table of docs/parameter-vector.md.
+DERIVED: dict[int, tuple[str, str]] = {
+    TAU: ("-", "Ab / As, the flow factor of (3)"),
+    D5: ("m", "hypot(d1, d2), the knee-to-thigh-mount side of the linkage's triangle"),
+    D6: ("m", "hypot(d3, d4), the knee-to-shank-mount side"),
+    D7: ("m", "the actuator length at x1 = 0 (kinematics.d7, or derived from the "
+              "reference's extension)"),
+    Q_OFF: ("rad", "q1 + q3, the linkage's fixed angles: q = Q_OFF + q2(x1)"),
+    BLF: ("-", "1 when the law has the barrier and controller.barrier is on (not open loop)"),
+    X_MIN: ("m", "the rod's lower end stop, where chamber b's volume reaches zero"),
+    X_MAX: ("m", "the rod's upper end stop, where chamber s's volume reaches zero"),
+    L_MIN: ("m", "the shortest actuator length the linkage reaches"),
+    L_MAX: ("m", "the longest actuator length the linkage reaches"),
+    SAMPLE_N: ("-", "plant steps per controller sample, controller.sample_period / "
+                    "simulation.dt (0: continuous control)"),
+    T_S: ("s", "the sample period SAMPLE_N dt"),
+    VEL_MODE: ("code", "sensor.velocity (VELOCITY_MODES)"),
+    VALVE_MODEL: ("code", "plant.valve_model (VALVE_MODELS)"),
+    INV_SQRT_DPN: ("Pa^-1/2", "1 / sqrt(plant.rated_pressure_drop)"),
+    E_POS: ("V", "the deadband's opening (4) at +command limit"),
+    E_NEG: ("V", "the deadband's opening (4) at -command limit, as a magnitude"),
+    SP_W: ("rad/s", "2 pi plant.spool_bandwidth"),
+    UNDERLAP: ("-", "the equivalent underlap that passes plant.null_leakage at null"),
+    P_MAX: ("Pa", "the relief valve's cracking pressure"),
+    FRICTION: ("-", "1 when plant.coulomb_friction or plant.stribeck_friction is > 0"),
+    KV_CTRL: ("m^3/(s V)", "kv of the controller's model (controller.valve_gain, or the "
+                           "orifice valve's linearised flow gain at the expected load)"),
+    IN_KIND: ("code", "input.kind (INPUT_KINDS)"),
+    IN_N: ("-", "rows of a recorded open-loop command (0: none)"),
+    IN_BASE: ("index", "where that command's times and values start in p"),
+    IN_TOL: ("s", "how early one of its rows counts as reached"),
+    CTRL_KIND: ("code", "controller.kind, by the law's declared code"),
+    DBI: ("-", "1 when controller.deadband_inverse is on (not open loop)"),
+    REF_KIND: ("code", "reference.kind (REFERENCE_KINDS)"),
+    REF_N: ("-", "intervals of a table reference's spline (0: the sine)"),
+    REF_T0: ("s", "the table reference's first time"),
+    REF_PERIOD: ("s", "the table reference's period (0: not periodic)"),
+    M_CTRL: ("kg", "m of the controller's model (controller.mass: plant.mass, a value, "
+                   "or the leg's equivalent mass at the reference's mean angle)"),
+    BETA_CTRL: ("Pa", "beta_e of the controller's model (controller.bulk_modulus)"),
+    B_UP_CTRL: ("V", "b-bar of the controller's model (controller.deadband_upper)"),
+    B_LO_CTRL: ("V", "b of the controller's model (controller.deadband_lower)"),
+    HP_B0: ("-", "the chatter metrics' high-pass filter at the plant step: its gain"),
+    HP_A1: ("-", "that filter's first feedback coefficient"),
+    HP_A2: ("-", "that filter's second feedback coefficient"),
+    LOAD: ("code", "plant.load (LOADS)"),
+    LEG_SIN_A: ("-", "sin(leg.thigh_pitch + q1 + q3 - pi)"),
+    LEG_COS_A: ("-", "cos(leg.thigh_pitch + q1 + q3 - pi)"),
+    LEG_ELASTIC: ("-", "1 when the leg has a passive elastic moment"),
+    HUMAN_KIND: ("code", "human.kind (HUMANS)"),
+    HUMAN_BASE: ("index", "where the human's torque spline starts in p"),
+    HUMAN_N: ("-", "intervals of that spline (0: none)"),
+    HUMAN_T0: ("s", "its first time"),
+    HUMAN_PERIOD: ("s", "its period (0: not periodic)"),
+    LINK_K: ("m^2", "d5 d6"),
+    LINK_INV_2K: ("m^-2", "1 / (2 d5 d6)"),
+    LINK_SQ: ("m^2", "d5^2 + d6^2"),
 }
 
 #: ``p[LAW0:LAW0 + LAW_WIDTH]``: the law's own slice. Each law module names its own

@@ -15,7 +15,7 @@ import json
 import platform
 
 from . import __version__
-from .scenario import SCENARIO_FILE, SCHEMA_VERSION, Scenario
+from .scenario import SCENARIO_FILE, SCHEMA_VERSION, Scenario, to_toml
 
 
 def environment() -> dict:
@@ -108,7 +108,7 @@ def scenario_text(scenario: Scenario, note: str = "") -> str:
               f"sha256 of its canonical form: {scenario.sha256()}"]
     if note:
         header.append(note)
-    return scenario.to_toml(header=header)
+    return to_toml(scenario, header=header)
 
 
 def to_json(data) -> str:

@@ -254,7 +254,7 @@ def reproduce(scenario: Scenario, out: str | os.PathLike = "results", *, force: 
               html: bool = False) -> dict:
     """Validate ``scenario`` for the six study controllers and run the study on it.
 
-    Writes :func:`hydroknee.experiments.reproduce.reproduce`'s directory (figures,
+    Writes :func:`hydroknee.paper.reproduce.reproduce`'s directory (figures,
     ``runs/*.csv``, ``metrics.json``, ``report.md``) plus ``scenario.toml`` and
     ``provenance.json`` to ``out / output.directory``. A controller stopped by an event
     is recorded (its CSV holds the series up to the event, ``metrics.json`` the event)
@@ -267,7 +267,7 @@ def reproduce(scenario: Scenario, out: str | os.PathLike = "results", *, force: 
     dict
         The content of ``metrics.json``.
     """
-    from .experiments.reproduce import reproduce as run
+    from .paper.reproduce import reproduce as run
 
     if validate:
         _warn(validate_scenario(scenario, "study", strict))

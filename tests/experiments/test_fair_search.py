@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hydroknee import presets
-from hydroknee.experiments.search.fair import (FAIR_PLANTS, POPULATION, FairObjective,
+from hydroknee.experiments.tuning.fair import (FAIR_PLANTS, POPULATION, FairObjective,
                                                fair_tune, initial_population)
 from hydroknee.params import Config, with_controller
 from hydroknee.scenario import apply_overrides
@@ -107,14 +107,14 @@ def test_tuned_presets_are_the_recorded_best_points(plant):
 
 @pytest.mark.parametrize("plant", FAIR_PLANTS)
 def test_search_page_shows_the_recorded_searches(plant):
-    from hydroknee.experiments.search.fair import search_table
+    from hydroknee.experiments.tuning.fair import search_table
 
     record = json.loads((ROOT / "docs" / "search" / f"fair-{plant}.json").read_text())
     assert search_table(record) in (ROOT / "docs" / "search.md").read_text()
 
 
 def test_comparison_page_shows_the_training_costs():
-    from hydroknee.experiments.search.fair import training_table
+    from hydroknee.experiments.tuning.fair import training_table
 
     records = [json.loads((ROOT / "docs" / "search" / f"fair-{p}.json").read_text())
                for p in FAIR_PLANTS]
@@ -126,7 +126,7 @@ def test_each_search_ran_on_the_plant_its_preset_names(plant):
     """The conditions a record says its search held fixed are those the code holds now:
     a change of the plant's preset (such as where the rod starts) that the searches did
     not see fails here."""
-    from hydroknee.experiments.search.fair import fixed_overrides
+    from hydroknee.experiments.tuning.fair import fixed_overrides
 
     record = json.loads((ROOT / "docs" / "search" / f"fair-{plant}.json").read_text())
     for name, search in record["searches"].items():
@@ -189,7 +189,7 @@ def test_training_table_tolerates_a_controller_a_record_has_not_searched():
     """A controller of FAIR_CONTROLLERS that no record has searched yet (smc before its
     tuning) is left out of the table; one that only some records have is "not tuned"
     in the others."""
-    from hydroknee.experiments.search.fair import FAIR_CONTROLLERS, training_table
+    from hydroknee.experiments.tuning.fair import FAIR_CONTROLLERS, training_table
 
     best = {"best": {"cost": 1e-4}}
     a = {"plant": "retuned", "searches": {"pid": best, "ladrc": best}}

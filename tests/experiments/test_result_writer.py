@@ -30,17 +30,17 @@ PHYSICS = [
     ("hydroknee.reference_table", "knee_reference_series"),
     ("hydroknee.sim.batch", "simulate_many"),
     ("hydroknee.sim.packing", "pack"),
-    ("hydroknee.sim.step", "resolve_step"),
+    ("hydroknee.sim.simulate", "resolve_step"),
     ("hydroknee.api", "simulate"),
     ("hydroknee.validation", "check"),
-    ("hydroknee.experiments.claims", "evaluate"),
-    ("hydroknee.experiments.claims", "final_window_max"),
+    ("hydroknee.paper.claims", "evaluate"),
+    ("hydroknee.paper.claims", "final_window_max"),
     ("hydroknee.experiments.bode", "estimate_response"),
     ("hydroknee.experiments.bode", "model_response"),
     ("hydroknee.experiments.compare", "table_rows"),
     ("hydroknee.experiments.compare", "rate_rows"),
-    ("hydroknee.experiments.reproduce", "is_paper_study"),
-    ("hydroknee.experiments.fig10_sample_rate", "run_rates"),
+    ("hydroknee.paper.reproduce", "is_paper_study"),
+    ("hydroknee.paper.fig10_sample_rate", "run_rates"),
     ("hydroknee.stats", "mean_interval"),
     ("hydroknee.stats", "wilson_interval"),
 ]
@@ -115,7 +115,7 @@ def test_the_comparisons_report_reads_the_result_only(tmp_path, monkeypatch):
 
 
 def test_the_studys_report_reads_the_result_only(tmp_path, monkeypatch):
-    from hydroknee.experiments.reproduce import reproduction_result, run_reproduction
+    from hydroknee.paper.reproduce import reproduction_result, run_reproduction
 
     study = run_reproduction("physical", load(preset="physical", overrides={
         "simulation.duration": 0.05}), compare=False)

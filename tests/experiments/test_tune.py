@@ -1,5 +1,5 @@
 """Tuning any controller, a user's law included, by the fair comparison's search
-(hydroknee.experiments.search.tune)."""
+(hydroknee.experiments.tuning.tune)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hydroknee.experiments.search.fair import TRAINING_SEEDS, FairObjective
-from hydroknee.experiments.search.tune import (TuneError, parse_space, read_space, tune,
+from hydroknee.experiments.tuning.fair import TRAINING_SEEDS, FairObjective
+from hydroknee.experiments.tuning.tune import (TuneError, parse_space, read_space, tune,
                                                tuned_overrides)
 from hydroknee.sim.simulate import simulate
 

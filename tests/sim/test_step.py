@@ -8,7 +8,8 @@ import pytest
 from hydroknee.experiments.ladder import rung_configs
 from hydroknee.presets import get
 from hydroknee.scenario import apply_overrides
-from hydroknee.sim.step import StepError, first_candidate, resolve_step
+from hydroknee.sim.simulate import resolve_step
+from hydroknee.sim.step import StepError, first_candidate
 from hydroknee.validation import memory_problem
 
 

@@ -44,6 +44,7 @@ def ladder(scenario_file, preset, overrides, duration, seed, controllers_text, o
     """
     from ..experiments.ladder import first_failures, run_ladder, write_ladder
     from ..outputs import OutputExistsError, OutputPathError
+    from ..paper.fidelity import LADDER_VERDICT
 
     from ..params import CONTROLLERS
     from .compare import parse_controllers
@@ -62,7 +63,7 @@ def ladder(scenario_file, preset, overrides, duration, seed, controllers_text, o
     try:
         result = run_ladder(scenario.preset, scenario,
                             duration=duration,
-                            controllers=names,
+                            controllers=names, verdict=LADDER_VERDICT,
                             progress=lambda d, n: bar("runs", d, n, "run"))
         write_ladder(result, out_dir, force=force, scenario=scenario, html=html)
     except (OutputExistsError, OutputPathError) as exc:

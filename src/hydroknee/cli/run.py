@@ -76,7 +76,7 @@ def reproduce(scenario_file, preset, overrides, seed, strict, out_dir, no_compar
         if ev:
             click.echo(f"{name} stopped early: {ev['type']} at t = {ev['time']:.6g} s "
                        f"(runs/{name}.csv holds the series up to it)", err=True)
-    from ..experiments.report import reference_note
+    from ..paper.claims import reference_note
 
     note = reference_note(summary["config"]["reference"])
     if note:

@@ -41,11 +41,11 @@ def tune(controller, space_file, preset, budget, seed, duration, out_dir, force,
     training seeds) and constraints, over the box of --space or the law's own; write
     the record, the tuned scenario and the report, which gives the compare command that
     runs it beside the paper's law and the PID on held-out seeds."""
-    from ..experiments.search.fair import FAIR_BUDGET
-    from ..experiments.search.common import SEARCH_DURATION
-    from ..experiments.search.tune import TuneError, read_space
-    from ..experiments.search.tune import tune as run_tune
-    from ..experiments.search.tune_report import tune_result
+    from ..experiments.tuning.fair import FAIR_BUDGET
+    from ..experiments.tuning.plumbing import SEARCH_DURATION
+    from ..experiments.tuning.tune import TuneError, read_space
+    from ..experiments.tuning.tune import tune as run_tune
+    from ..experiments.tuning.tune_report import tune_result
     from ..outputs import OutputExistsError, OutputPathError
     from ..result import write_result
 

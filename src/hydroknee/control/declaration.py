@@ -5,7 +5,7 @@ Each law module of :mod:`hydroknee.control` ends with one :class:`Law`; the regi
 laws reads the registry: the choices of ``controller.kind`` and the ``[controller.<law>]``
 tables (:mod:`hydroknee.params`), the named controllers, the packing of the law's
 parameters (:mod:`hydroknee.sim.packing`), validation's sampled-loop check
-(:mod:`hydroknee.validation.laws`), the fair search's box (:mod:`hydroknee.experiments.search.fair`)
+(:mod:`hydroknee.validation.laws`), the fair search's box (:mod:`hydroknee.experiments.tuning.fair`)
 and the figures' styles (:mod:`hydroknee.experiments.plotting`).
 
 The compiled dispatch, :func:`hydroknee.control.dispatch.law_sample`, is an if-chain on

@@ -231,7 +231,7 @@ STUDY_CONTROLLERS: dict[str, dict[str, bool]] = {
 #: The backstepping law's declaration (:mod:`hydroknee.control.registry`): the study's
 #: six controllers and the state-feedback law with a deadband inverse (``sf-dbi``). Its
 #: parameters are ``[controller]``'s own keys; its fair-search box is the plant presets'
-#: own (:mod:`hydroknee.experiments.search.retune`); its sampled-loop checks are
+#: own (:mod:`hydroknee.paper.search.retune`); its sampled-loop checks are
 #: validation's stability conditions of the paper (:mod:`hydroknee.validation.laws`).
 LAW = Law(
     kind="backstepping", code=0, slots=24, barrier=True,

@@ -114,7 +114,7 @@ def chirp_config(base: Config, *, f0: float = BODE_F0, f1: float = BODE_F1,
         # the step the automatic choice makes for base's sampling, from the experiment's
         # own start (a scenario starting near an end of the stroke would choose it for
         # chamber volumes the chirp never sees)
-        from ..sim.step import resolve_step
+        from ..sim.simulate import resolve_step
 
         at_x0 = apply_overrides(base, {"initial.rod_position": x0,
                                        "initial.rod_velocity": 0.0})

@@ -4,7 +4,7 @@ docs/comparison.md).
 :func:`run_compare` runs each controller on the same plant, reference, disturbance
 seeds and sample period, each with its own gains: with ``gains = "tuned"`` the preset
 ``<plant>-<controller>`` recorded by the fair tuning
-(:mod:`hydroknee.experiments.search.fair`) where it exists, otherwise the plant preset's.
+(:mod:`hydroknee.experiments.tuning.fair`) where it exists, otherwise the plant preset's.
 It also runs each controller on one seed at several sample periods (the error against
 the sample rate). :func:`write_compare` writes the table, two figures and the report.
 
@@ -34,8 +34,10 @@ from ..presets import PRESETS, get as get_preset
 from ..result import ExperimentResult, write_result
 from ..scenario import Scenario, apply_overrides
 from ..sim.batch import simulate_many
-from ..sim.step import StepError, resolve_step
+from ..sim.simulate import resolve_step
+from ..sim.step import StepError
 from ..stats import mean_interval, wilson_interval
+from .entries import split_name
 from .compare_figures import (SERIES_COLUMNS, error_envelope, rate_figure, series_frame,
                               tracking_figure)
 from ..fmt import sig
@@ -48,13 +50,6 @@ COMPARE_CONTROLLERS = ("sf", "of", *BASELINES)
 #: fair tuning trains on 1 and 2). Not a default: without ``seeds`` a comparison runs
 #: its scenario's own seed.
 HELD_OUT_SEEDS = tuple(range(10, 20))
-
-
-def split_name(entry: str) -> tuple[str, str | None]:
-    """``"sf@physical"`` to ``("sf", "physical")``: a controller with the gains of a named
-    preset; ``"sf"`` to ``("sf", None)``."""
-    name, _, preset = entry.partition("@")
-    return name, (preset or None)
 
 
 def tuned_preset(plant: str, controller: str) -> str:

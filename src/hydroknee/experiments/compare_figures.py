@@ -10,6 +10,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .entries import split_name
+
 if TYPE_CHECKING:
     from .compare import CompareResult
 
@@ -136,7 +138,6 @@ _PRESET_DASHES = ((0, (1, 3)), (0, (6, 2, 1, 2)), (0, (3, 1, 1, 1, 1, 1)), (0, (
 def _line(name: str, names: Sequence[str]) -> tuple[str, object, str]:
     """Colour, line style and label of an entry of the figures: a named controller in
     its colour and dashes, each ``NAME@PRESET`` entry in black with its own dashes."""
-    from .compare import split_name
     from .plotting import DASHES, STYLE
 
     color, label = _style(name, STYLE)
@@ -148,8 +149,6 @@ def _line(name: str, names: Sequence[str]) -> tuple[str, object, str]:
 
 def _style(name: str, style: dict) -> tuple[str, str]:
     """Colour and label of an entry; ``NAME@PRESET`` in black, labelled with its preset."""
-    from .compare import split_name
-
     base, preset = split_name(name)
     if preset is not None:
         return "black", f"{style.get(base, ('k', base))[1]}, {preset} preset's gains"

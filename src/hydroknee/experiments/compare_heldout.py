@@ -30,7 +30,8 @@ from ..params import CONTROLLER_MODEL
 from ..plant.servo_valve import model_valve_gain
 from ..presets import get as get_preset
 from ..stats import mean_interval, wilson_interval
-from .compare import split_name, tuned_preset
+from .compare import tuned_preset
+from .entries import split_name
 
 #: Seed of the Monte Carlo draws (the robustness study's).
 HELDOUT_RANDOM_SEED = 2026

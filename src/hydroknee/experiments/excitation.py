@@ -114,7 +114,7 @@ def experiment_config(base: Config, input_file: str, duration: float, rate: floa
     and reach), one logged row per sample."""
     from ..plant.cylinder import stroke_limits
     from ..plant.linkage import geometry
-    from ..sim.step import resolve_step
+    from ..sim.simulate import resolve_step
 
     pl = base.plant
     xmin, xmax = stroke_limits(pl.area_b, pl.area_s, pl.volume_b, pl.volume_s)

@@ -228,7 +228,7 @@ def replay_scenario(scenario, record: Record):
     rig's test does not have: a closed-loop scenario is the model as it stands); the plant step fixed (an automatic one chosen here, once); one logged row
     per sample. Validated as any run (:class:`~hydroknee.scenario.ScenarioError`)."""
     from ..scenario import Scenario, apply_overrides
-    from ..sim.step import resolve_step
+    from ..sim.simulate import resolve_step
     from ..validation import validate
 
     T = record.period

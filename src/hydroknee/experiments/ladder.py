@@ -39,18 +39,18 @@ from ..presets import get as get_preset
 from ..result import ExperimentResult, write_result
 from ..scenario import Scenario
 from ..sim.batch import simulate_many
-from .claims import evaluate, final_window_max
 from .ladder_report import (TABLE_COLUMNS, claims_by_rung, doc_tables,
                             effort_table, failures_table, first_failures, ladder_figure,
                             margin_table, render_report, rung_table, run_row,
                             settled_table, summary, table_rows)
-from .ladder_rungs import (LADDER_PRESETS, RUNGS, TOP, LadderResult, Rung,
+from .ladder_rungs import (LADDER_PRESETS, RUNGS, TOP, LadderResult, Rung, Verdict,
                            rung_configs, rung_overrides)
 
 
 def run_ladder(preset: str = "physical", base: Config | None = None, *,
                duration: float | None = None, seed: int | None = None,
                controllers: Sequence[str] = tuple(CONTROLLERS),
+               verdict: Verdict | None = None,
                progress: Callable[[int, int], None] | None = None) -> LadderResult:
     """Run ``controllers`` on every rung of the ladder, all runs in one parallel batch.
 
@@ -67,7 +67,11 @@ def run_ladder(preset: str = "physical", base: Config | None = None, *,
     seed : int, optional
         Seed of the random disturbance and the sensor noise; default the configuration's.
     controllers : sequence of str
-        Study controllers to run (default all six; the claims need all six).
+        Controllers to run (default the study's six).
+    verdict : Verdict, optional
+        Claims to decide on each rung's runs (the paper's C1-C4, which need the six
+        study controllers, are :data:`hydroknee.paper.claims.LADDER_VERDICT`, the
+        ``hydroknee ladder`` command's); none by default.
     progress : callable, optional
         ``progress(runs_done, runs_total)``.
     """
@@ -94,21 +98,17 @@ def run_ladder(preset: str = "physical", base: Config | None = None, *,
     k = len(controllers)
     runs = tuple(dict(zip(controllers, results[i * k:(i + 1) * k]))
                  for i in range(len(configs)))
-    claims = []
-    for rung_runs in runs:
-        if set(CONTROLLERS) <= set(rung_runs):
-            metrics = {n: r.metrics for n, r in rung_runs.items()}
-            final = {n: final_window_max(r.series) for n, r in rung_runs.items()}
-            claims.append(evaluate(metrics, final))
-        else:
-            claims.append({})
+    claims = [verdict.decide(rung_runs) if verdict else {} for rung_runs in runs]
     problems = tuple([f"{p.severity}: {p}"
                       for p in check(cfg, list(controllers))]
                      for cfg in configs)
     return LadderResult(preset=preset, configs=tuple(configs), runs=runs,
                         claims=tuple(claims), problems=problems,
                         flow_margin=flow_margin(configs[-1]),
-                        model_kv=tuple(model_valve_gain(c) for c in configs))
+                        model_kv=tuple(model_valve_gain(c) for c in configs),
+                        claim_names=verdict.names if verdict else (),
+                        claims_note=verdict.note(configs[-1].reference.model_dump())
+                        if verdict else "")
 
 
 def ladder_result(result: LadderResult, scenario: Scenario | None = None) -> ExperimentResult:
@@ -146,7 +146,7 @@ def write_ladder(result: LadderResult, out: str | os.PathLike, *, force: bool = 
 
 
 __all__ = ["RUNGS", "Rung", "LADDER_PRESETS", "TOP", "LadderResult",
-           "rung_overrides", "rung_configs", "run_ladder", "table_rows", "first_failures",
+           "rung_overrides", "rung_configs", "run_ladder", "Verdict", "table_rows", "first_failures",
            "flow_margin", "ladder_figure", "rung_table", "claims_by_rung", "failures_table",
            "margin_table", "render_report", "summary", "write_ladder", "TABLE_COLUMNS",
            "doc_tables", "settled_table", "effort_table", "run_row", "ladder_result"]

@@ -14,11 +14,10 @@ import math
 import numpy as np
 
 from .. import __version__
+from ..tracking import TRACKING_FRACTION
 from ..fmt import sig
 from . import review_tables as rt
-from .claims import TRACKING_FRACTION
 from .ladder_rungs import RUNGS, LadderResult
-from .report import reference_note
 
 
 #: Columns of the ladder's table (``table.csv``), with their units.
@@ -173,12 +172,14 @@ def rung_table(result: LadderResult) -> str:
 
 
 def claims_by_rung(result: LadderResult) -> str:
-    """Which of C1-C4 hold on each rung (Markdown table)."""
-    lines = ["| rung | C1 | C2 | C3 | C4 |", "|---|---|---|---|---|"]
+    """Which of the claims (:attr:`LadderResult.claim_names`) hold on each rung
+    (Markdown table)."""
+    names = result.claim_names
+    lines = ["| rung | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
     for i, (rung, claims) in enumerate(zip(RUNGS, result.claims)):
         if not claims:
             continue
-        cells = [("held" if claims[c]["held"] else "no") for c in ("C1", "C2", "C3", "C4")]
+        cells = [("held" if claims[c]["held"] else "no") for c in names]
         lines.append(f"| {i + 1}. {rung.name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -307,14 +308,12 @@ def render_report(result: LadderResult) -> str:
         f"(7)-(9); their kv is {result.model_kv[0]:.4g} m^3/(s V) on "
         f"the paper's valve and {result.model_kv[-1]:.4g} m^3/(s V) (the orifice "
         "valve's linearised flow gain at the expected load) from the orifice rung on.\n",
-        *([reference_note(cfg.reference.model_dump()) + "\n"]
-          if reference_note(cfg.reference.model_dump()) else []),
+        *([result.claims_note + "\n"] if result.claims_note else []),
         "## Rungs\n",
         "\n".join(f"{i + 1}. **{r.name}**: {r.title}" for i, r in enumerate(RUNGS)) + "\n",
         "## Where each controller stops tracking\n",
         failures_table(result),
-        "## Claims per rung\n",
-        claims_by_rung(result),
+        *(["## Claims per rung\n", claims_by_rung(result)] if result.claim_names else []),
         "## Every run\n",
         rung_table(result),
         "## Flow margin of the top rung's valve\n",

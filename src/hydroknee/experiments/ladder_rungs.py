@@ -5,6 +5,7 @@ runs them; :mod:`hydroknee.experiments.ladder_report` renders what they show."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from ..params import Config
@@ -68,6 +69,31 @@ def rung_configs(base: Config, top: Config | None = None) -> list[Config]:
 
 
 @dataclass(frozen=True)
+class Verdict:
+    """Claims decided on each rung's runs, for :func:`hydroknee.experiments.ladder.run_ladder`.
+
+    The ladder itself decides nothing: whoever asks for claims brings them (the paper's
+    C1-C4 are :data:`hydroknee.paper.claims.LADDER_VERDICT`).
+
+    Attributes
+    ----------
+    names : tuple of str
+        The claims' names, the columns of the report's table.
+    decide : callable
+        ``decide(runs) -> dict``: from one rung's runs (controller name to its
+        :class:`~hydroknee.sim.results.RunResult`), claim name to a dict with at least
+        ``"held"`` (bool); an empty dict where these runs cannot decide them.
+    note : callable
+        ``note(reference) -> str``: a sentence for the report on what the claims mean on
+        the scenario's reference (a ``reference`` section as a dict); ``""`` for none.
+    """
+
+    names: tuple[str, ...]
+    decide: Callable[[dict[str, RunResult]], dict]
+    note: Callable[[dict], str] = lambda reference: ""
+
+
+@dataclass(frozen=True)
 class LadderResult:
     """The ladder's runs and what they show.
 
@@ -81,7 +107,8 @@ class LadderResult:
     runs : tuple of dict
         Per rung, controller name to its :class:`~hydroknee.sim.results.RunResult`.
     claims : tuple of dict
-        Per rung, the claims C1-C4 (:func:`hydroknee.experiments.claims.evaluate`).
+        Per rung, the claims :class:`Verdict` decided (empty without one, or where
+        the rung's runs cannot decide them).
     problems : tuple of list
         Per rung, what :func:`hydroknee.validation.check` reports for the six
         controllers (``"severity: problem"`` lines): a rung is run even when validation
@@ -92,6 +119,10 @@ class LadderResult:
     model_kv : tuple of float
         Per rung, the ``kv`` of the controllers' model [m^3/(s V)]
         (:func:`hydroknee.plant.servo_valve.model_valve_gain`).
+    claim_names : tuple of str
+        The names of the claims (:attr:`Verdict.names`); empty without a verdict.
+    claims_note : str
+        The verdict's note on the reference (:attr:`Verdict.note`).
     """
 
     preset: str
@@ -101,7 +132,9 @@ class LadderResult:
     problems: tuple[list[str], ...]
     flow_margin: dict = field(repr=False)
     model_kv: tuple[float, ...]
+    claim_names: tuple[str, ...] = ()
+    claims_note: str = ""
 
 
 __all__ = ["Rung", "RUNGS", "LADDER_PRESETS", "TOP", "rung_overrides", "rung_configs",
-           "LadderResult"]
+           "LadderResult", "Verdict"]

@@ -10,7 +10,7 @@ checked; the laws' gain conditions are not). The environment needs sampled-data 
 (``plant.command_limit > 0``: the action is a fraction of it).
 
 The automatic plant step (``simulation.dt = "auto"``) is chosen once for the base
-scenario (:func:`hydroknee.sim.step.resolve_step`, which checks it on the scenario's
+scenario (:func:`hydroknee.sim.simulate.resolve_step`, which checks it on the scenario's
 own controller: the step :func:`hydroknee.simulate` would take) and kept for every
 episode: it is a choice of accuracy, and an episode whose parameters change is not
 searched again (an episode that sets ``simulation.dt = "auto"`` itself is). A scenario
@@ -33,7 +33,8 @@ from ..scenario import (Problem, Scenario, ScenarioError, ScenarioWarning, apply
                         controller_name, from_preset, load)
 from ..sensors import noise_samples
 from ..sim.packing import initial_state, n_samples, n_steps, pack, sample_steps, sampler_state
-from ..sim.step import StepError, resolve_step
+from ..sim.simulate import resolve_step
+from ..sim.step import StepError
 from ..validation import validate
 
 #: The preset an environment runs when given neither a scenario nor a preset.

@@ -134,13 +134,6 @@ class Scenario(Config):
         """SHA-256 of :meth:`canonical_toml` (hex)."""
         return hashlib.sha256(self.canonical_toml().encode("utf-8")).hexdigest()
 
-    def to_toml(self, *, comments: bool = True, header: tuple[str, ...] | list[str] = ()) -> str:
-        """The scenario as TOML; with ``comments`` every key is preceded by its
-        description (unit in brackets) and its allowed range."""
-        from .toml_io import to_toml
-
-        return to_toml(self, comments=comments, header=header)
-
 
 def controller_name(controller: ControllerParams) -> str:
     """Name of the controller (a study controller or ``open-loop``) with the switches of

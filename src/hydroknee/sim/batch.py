@@ -27,7 +27,8 @@ from ..sensors import has_noise, noise_samples
 from .packing import initial_state, n_samples, n_steps, pack, sampler_state, stack_params
 from .results import (CSV_COLUMNS, RunResult, metrics_before_start, metrics_from,
                       series_from_log)
-from .step import StepError, resolve_step
+from .simulate import resolve_step
+from .step import StepError
 
 
 @kernel(parallel=True)

@@ -34,7 +34,7 @@ def pack(config: Config) -> np.ndarray:
         (``input.kind = "table"``) its ``2 m`` values follow them.
     """
     if config.simulation.dt == "auto":
-        raise ValueError('simulation.dt = "auto" is chosen by hydroknee.sim.step.resolve_step '
+        raise ValueError('simulation.dt = "auto" is chosen by hydroknee.sim.simulate.resolve_step '
                          "before a run (hydroknee.simulate does it)")
     pl, ct, ds, ref = config.plant, config.controller, config.disturbance, config.reference
     geom = geometry(config.kinematics)

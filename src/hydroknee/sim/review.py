@@ -43,12 +43,10 @@ from ..plant.linkage import arm_terms
 from ..plant.servo_valve import orifice_flows, spool_opening, underlapped_flows
 from ..plant.valve import command_saturation
 from .. import layout as L
+from ..tracking import LIMIT_CYCLE_FRACTION
 
 #: Time above the cavitation floor after which an entry into it is a new episode [s].
 EPISODE_GAP = 1e-3
-#: A run is in a limit cycle when its chatter RMS exceeds this fraction of the RMS of
-#: the reference's rod velocity over the same settled window.
-LIMIT_CYCLE_FRACTION = 0.1
 
 
 def highpass_coefficients(fc: float, dt: float) -> tuple[float, float, float]:

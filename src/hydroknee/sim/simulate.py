@@ -1,4 +1,6 @@
-"""Python entry point of one closed-loop run."""
+"""Python entry point of one closed-loop run, and the automatic plant step's search
+(:func:`resolve_step`, which checks each candidate step by running it; the rules are
+:mod:`hydroknee.sim.step`'s)."""
 
 from __future__ import annotations
 
@@ -11,7 +13,8 @@ from .closed_loop import init_accumulators, run_closed_loop
 from ..sensors import noise_samples
 from .packing import initial_state, n_samples, n_steps, pack, sampler_state
 from .results import RunResult, metrics_from, series_from_log
-from .step import StepError, first_candidate, resolve_step
+from .step import (CHECK_SAMPLES, MAX_SUBSTEPS, StepError, first_candidate,
+                   memory_problem, with_step)
 
 #: Steps integrated per kernel call when progress is reported.
 CHUNK_STEPS = 50_000
@@ -120,7 +123,6 @@ def _user_law_failure(config: Config, controller: str | None) -> RunResult | Non
     ``None``."""
     if config.controller.kind != "python" or not config.controller.sample_period > 0.0:
         return None
-    from .step import with_step
 
     run = simulate(with_step(config, config.controller.sample_period
                              / first_candidate(config)), controller)
@@ -190,3 +192,64 @@ def seconds_per_step(config: Config, controller: str | None = None, *,
             return None
         taken += n
     return elapsed / taken
+
+
+def resolve_step(config: Config) -> tuple[Config, dict | None]:
+    """``config`` with its plant step chosen, and the check that chose it.
+
+    Returns
+    -------
+    (Config, dict or None)
+        The configuration with a number for ``simulation.dt`` and, for ``"auto"``, the
+        check: ``{"dt", "substeps", "tolerance", "error_estimate", "checked_samples",
+        "tried"}``; ``None`` when ``dt`` was a number.
+
+    Raises
+    ------
+    StepError
+        When no candidate down to ``T / MAX_SUBSTEPS`` meets the tolerance, or the first
+        that would meet it is reached only through one whose run does not fit in memory,
+        or the configuration is not sampled-data control.
+    """
+    if config.simulation.dt != "auto":
+        return config, None
+    T = config.controller.sample_period
+    if not T > 0.0:
+        raise StepError('simulation.dt = "auto" needs controller.sample_period > 0')
+    tol = config.simulation.tolerance
+    samples = max(1, min(CHECK_SAMPLES, int(round(config.simulation.duration / T))))
+    horizon = samples * T
+    N = first_candidate(config)
+    tried = []
+    while N <= MAX_SUBSTEPS:
+        too_large = memory_problem(config, T / N)
+        if too_large is not None:  # smaller steps need more: none of them fits either
+            estimates = ", ".join(f"{t['error_estimate']:.3g}" for t in tried)
+            before = (f" (the larger steps tried estimate {estimates} m against "
+                      f"simulation.tolerance = {tol!r} m)" if tried else "")
+            raise StepError(f"the plant step T/{N} = {T / N:.3g} s would not fit in memory"
+                            f"{before}: {too_large}")
+        coarse = _sample_positions(simulate, config, T / N, N, horizon)
+        fine = _sample_positions(simulate, config, T / (2 * N), 2 * N, horizon)
+        if coarse is not None and fine is not None and coarse.shape == fine.shape:
+            err = 2.0 * float(np.max(np.abs(coarse - fine)))
+        else:
+            err = float("inf")  # an event in the check: this step is not trusted
+        tried.append({"dt": T / N, "error_estimate": err})
+        if err <= tol:
+            report = {"dt": T / N, "substeps": N, "tolerance": tol, "error_estimate": err,
+                      "checked_samples": samples, "tried": tried}
+            return with_step(config, T / N), report
+        N *= 2
+    raise StepError(f"no plant step T/N (N up to {MAX_SUBSTEPS}) meets simulation.tolerance"
+                    f" = {tol!r} m over the first {samples} samples; the smallest tried, "
+                    f"{tried[-1]['dt']:.3g} s, estimates {tried[-1]['error_estimate']:.3g} m")
+
+
+def _sample_positions(simulate, config: Config, dt: float, per_sample: int, horizon: float):
+    check = config.model_copy(update={"simulation": config.simulation.model_copy(update={
+        "dt": dt, "duration": horizon, "log_every": per_sample})})
+    run = simulate(check)  # not validated: the configuration's own check is the caller's
+    if run.stopped_early:
+        return None
+    return run.series["x1"]

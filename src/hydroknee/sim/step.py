@@ -22,6 +22,10 @@ samples, so ``dt`` is a choice of accuracy, not of the controller. ``"auto"`` pi
 
 The chosen step and the check go into the run's metrics (``dt``, ``dt_check``) and so
 into its provenance. A configuration with a number for ``dt`` is run as it is.
+
+The search itself, :func:`hydroknee.sim.simulate.resolve_step`, runs the checks with the
+simulator, so it lives beside it; this module holds its rules (the candidates, the memory
+bound), which validation reads too.
 """
 
 from __future__ import annotations
@@ -86,70 +90,6 @@ def first_candidate(config: Config) -> int:
     while T / N > bound and N < MAX_SUBSTEPS:
         N *= 2
     return N
-
-
-def resolve_step(config: Config) -> tuple[Config, dict | None]:
-    """``config`` with its plant step chosen, and the check that chose it.
-
-    Returns
-    -------
-    (Config, dict or None)
-        The configuration with a number for ``simulation.dt`` and, for ``"auto"``, the
-        check: ``{"dt", "substeps", "tolerance", "error_estimate", "checked_samples",
-        "tried"}``; ``None`` when ``dt`` was a number.
-
-    Raises
-    ------
-    StepError
-        When no candidate down to ``T / MAX_SUBSTEPS`` meets the tolerance, or the first
-        that would meet it is reached only through one whose run does not fit in memory,
-        or the configuration is not sampled-data control.
-    """
-    if config.simulation.dt != "auto":
-        return config, None
-    from .simulate import simulate
-
-    T = config.controller.sample_period
-    if not T > 0.0:
-        raise StepError('simulation.dt = "auto" needs controller.sample_period > 0')
-    tol = config.simulation.tolerance
-    samples = max(1, min(CHECK_SAMPLES, int(round(config.simulation.duration / T))))
-    horizon = samples * T
-    N = first_candidate(config)
-    tried = []
-    while N <= MAX_SUBSTEPS:
-        too_large = memory_problem(config, T / N)
-        if too_large is not None:  # smaller steps need more: none of them fits either
-            estimates = ", ".join(f"{t['error_estimate']:.3g}" for t in tried)
-            before = (f" (the larger steps tried estimate {estimates} m against "
-                      f"simulation.tolerance = {tol!r} m)" if tried else "")
-            raise StepError(f"the plant step T/{N} = {T / N:.3g} s would not fit in memory"
-                            f"{before}: {too_large}")
-        coarse = _sample_positions(simulate, config, T / N, N, horizon)
-        fine = _sample_positions(simulate, config, T / (2 * N), 2 * N, horizon)
-        if coarse is not None and fine is not None and coarse.shape == fine.shape:
-            err = 2.0 * float(np.max(np.abs(coarse - fine)))
-        else:
-            err = float("inf")  # an event in the check: this step is not trusted
-        tried.append({"dt": T / N, "error_estimate": err})
-        if err <= tol:
-            report = {"dt": T / N, "substeps": N, "tolerance": tol, "error_estimate": err,
-                      "checked_samples": samples, "tried": tried}
-            return with_step(config, T / N), report
-        N *= 2
-    raise StepError(f"no plant step T/N (N up to {MAX_SUBSTEPS}) meets simulation.tolerance"
-                    f" = {tol!r} m over the first {samples} samples; the smallest tried, "
-                    f"{tried[-1]['dt']:.3g} s, estimates {tried[-1]['error_estimate']:.3g} m")
-
-
-def _sample_positions(simulate, config: Config, dt: float, per_sample: int, horizon: float):
-    check = config.model_copy(update={"simulation": config.simulation.model_copy(update={
-        "dt": dt, "duration": horizon, "log_every": per_sample})})
-    run = simulate(check)  # not validated: the configuration's own check is the caller's
-    if run.stopped_early:
-        return None
-    return run.series["x1"]
-
 
 
 def memory_problem(config: Config, dt: float | None = None) -> Problem | None:

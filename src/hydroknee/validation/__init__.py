@@ -107,18 +107,8 @@ def validate(scenario: Scenario, controllers=None, strict: bool | None = None) -
     return warnings
 
 
-def __getattr__(name: str):
-    # load_validated moved to hydroknee.scenario.loading (it loads, then calls check above);
-    # it is looked up here on first use so that the two modules do not import each other
-    if name == "load_validated":
-        from ..scenario.loading import load_validated
-
-        return load_validated
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 __all__ = ["SAMPLED_ERROR_FRACTION", "SAMPLED_WARNING_FRACTION", "OBSERVER_SAMPLE_LIMIT",
-           "CHECKS", "Check", "check", "load_validated", "validate", "time_scales",
+           "CHECKS", "Check", "check", "validate", "time_scales",
            "memory_problem", "MAX_RUN_BYTES", "REFERENCE_CHECKS",
            "sampled_law_limit", "sampled_stability_bound",
            "selected_controllers", "split", "ScenarioWarning", "DT_SAFETY", "STABILITY_STATE",

@@ -1,9 +1,9 @@
 """Search results as JSON files: :func:`save_json` and :func:`load_json`.
 
-A file holds :meth:`~hydroknee.experiments.search.record.CalibrationResult.to_dict`
+A file holds :meth:`~hydroknee.paper.search.record.CalibrationResult.to_dict`
 (or the retune's), written by :func:`json.dump` with one-space indentation, numpy
 numbers as Python numbers and non-finite numbers as ``null``. A calibration keeps
-its rows as :func:`~hydroknee.experiments.search.calibration.calibration_table`
+its rows as :func:`~hydroknee.paper.search.calibration.calibration_table`
 (``table``), to keep the file small; loading it gives a record without ``rows``.
 """
 
@@ -39,14 +39,14 @@ def save_json(result: SearchResult, path: str | os.PathLike) -> Path:
     """Write a search result as JSON (non-finite numbers as ``null``).
 
     A calibration's ``rows`` are written as its ``table``
-    (:func:`~hydroknee.experiments.search.calibration.calibration_table`, one list
+    (:func:`~hydroknee.paper.search.calibration.calibration_table`, one list
     per row), to keep the file small.
 
     Parameters
     ----------
     result : CalibrationResult or RetuneResult
-        What :func:`~hydroknee.experiments.search.calibration.calibrate` or
-        :func:`~hydroknee.experiments.search.retune.retune` returned, or
+        What :func:`~hydroknee.paper.search.calibration.calibrate` or
+        :func:`~hydroknee.paper.search.retune.retune` returned, or
         :func:`load_json` read.
     path : path
         File to write; its directory is created.

@@ -1,7 +1,7 @@
 """``report.md`` of a reproduction, and the tables the documentation pages show.
 
 Every table here is rendered from the summary that
-:func:`hydroknee.experiments.reproduce.reproduce` returns (the content of
+:func:`hydroknee.paper.reproduce.reproduce` returns (the content of
 ``metrics.json``). The documentation pages carry the same tables between the markers
 ``<!-- hydroknee:NAME -->`` and ``<!-- /hydroknee:NAME -->`` (names in
 :func:`doc_tables`), so that every number they show comes from one run::
@@ -24,7 +24,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from ..fmt import DIGITS, sig
-from .claims import CONSTRAINED, DOB_REDUCTION, TRACKING_FRACTION, UNCONSTRAINED
+from .claims import (CONSTRAINED, DOB_REDUCTION, TRACKING_FRACTION, UNCONSTRAINED,
+                     reference_note)
 
 _CONTROLLERS = CONSTRAINED + UNCONSTRAINED
 
@@ -93,7 +94,7 @@ def metrics_table(controllers: dict, digits: int = DIGITS,
 def sampled_rates_table(rates: dict, digits: int = DIGITS,
                         num: NumberFormat | None = None) -> str:
     """Markdown table of the study's sampled-data rows
-    (:func:`hydroknee.experiments.fig10_sample_rate.run_rates`): per rate of the report
+    (:func:`hydroknee.paper.fig10_sample_rate.run_rates`): per rate of the report
     and controller, the settled RMS and max abs z1, the run's outcome and validation's
     verdict on the sample period."""
     from .fig10_sample_rate import DELAY, ROW_RATES
@@ -314,22 +315,11 @@ def _initial_text(cfg: dict, initial: tuple[float, float]) -> str:
     return f"x1 = {x0 * 1e3:g} mm{x_note}, x2 = {v0:g} m/s{v_note}"
 
 
-def reference_note(reference: dict) -> str:
-    """For a table reference: that the claims are the paper's, decided on this reference
-    (empty for the paper's sinusoid)."""
-    if reference.get("kind") != "table":
-        return ""
-    return (f"**Reference: the table `{reference['file']}`, not the paper's sinusoid.** The "
-            "claims C1-C4 are the paper's, made for its reference qd = 90 deg + 27 deg "
-            "sin(2 pi t); here they are decided on this reference, which the paper did not "
-            "study.")
-
-
 def render_report(summary: dict, figures: list[str], initial: tuple[float, float]) -> str:
     """The whole ``report.md`` for a reproduction summary (``metrics.json`` content):
     formatting only, of the summary, the figure files and the initial rod state
     (x1 [m], x2 [m/s]) the analysis resolved
-    (:attr:`hydroknee.experiments.reproduce.Reproduction.initial`)."""
+    (:attr:`hydroknee.paper.reproduce.Reproduction.initial`)."""
     cfg = summary["config"]
     kb = cfg["controller"]["kb"]
     lines = [
@@ -349,7 +339,7 @@ def render_report(summary: dict, figures: list[str], initial: tuple[float, float
         f"C1 counts a controller as tracking when its RMS error after the first second is "
         f"below {TRACKING_FRACTION:g} kb = {TRACKING_FRACTION * kb * 1e3:g} mm; C3 calls an "
         f"error reduction of at least {DOB_REDUCTION:.0%} by the observer substantial "
-        "(definitions in `hydroknee.experiments.claims`).",
+        "(definitions in `hydroknee.paper.claims`).",
         "",
         claims_table(summary["claims"]),
         "",

@@ -19,14 +19,14 @@ from hydroknee import layout as L
 from hydroknee.sim.packing import initial_state
 
 from hydroknee import presets
-from hydroknee.experiments import search
-from hydroknee.experiments.search import common
+from hydroknee.paper import search
+from hydroknee.paper.search import common
 from hydroknee.params import CONTROLLERS, Config
 from hydroknee.scenario import apply_overrides
 
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "search"
 # the package re-exports the function retune under the name of its module
-retune_module = importlib.import_module("hydroknee.experiments.search.retune")
+retune_module = importlib.import_module("hydroknee.paper.search.retune")
 
 SPACE = {
     "kv": [("1e-06", {"plant.valve_gain": 1e-6}), ("3e-06", {"plant.valve_gain": 3e-6})],
@@ -401,7 +401,7 @@ def test_the_earlier_physical_search_is_recorded_and_is_the_start_point(tmp_path
 
 def test_search_page_shows_the_recorded_physical_search():
     from tools.pages import doc_blocks
-    from hydroknee.experiments.search.tables import doc_tables
+    from hydroknee.paper.search.tables import doc_tables
 
     text = (DOCS.parent / "search.md").read_text()
     page = dict(doc_blocks(text))

@@ -8,7 +8,7 @@ import numpy as np
 import matplotlib.pyplot as plt
 
 from ..sim.results import RunResult
-from .plotting import envelope, save
+from ..experiments.plotting import envelope, save
 
 STEM = "fig05_reference"
 

@@ -25,8 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-#: Tracking criterion of C1: settled RMS error below this fraction of kb.
-TRACKING_FRACTION = 0.2
+from ..tracking import TRACKING_FRACTION  # noqa: F401  (C1's criterion, re-exported)
 #: Relative error reduction by the disturbance observer that C3 calls substantial.
 DOB_REDUCTION = 0.3
 #: Length of the final window in which C4 checks that the error has settled [s].
@@ -156,3 +155,14 @@ def evaluate(metrics: dict[str, dict], final_max: dict[str, float | None]) -> di
         "why": "; ".join(fails) if fails else "both violated kb, then settled below it",
     }
     return out
+
+
+def reference_note(reference: dict) -> str:
+    """For a table reference: that the claims are the paper's, decided on this reference
+    (empty for the paper's sinusoid)."""
+    if reference.get("kind") != "table":
+        return ""
+    return (f"**Reference: the table `{reference['file']}`, not the paper's sinusoid.** The "
+            "claims C1-C4 are the paper's, made for its reference qd = 90 deg + 27 deg "
+            "sin(2 pi t); here they are decided on this reference, which the paper did not "
+            "study.")

@@ -9,7 +9,7 @@ Two searches, each re-runnable from Python with a budget (the retune twice):
   quantities the paper leaves open (:data:`OPEN_QUANTITIES`): valve gain, RBF
   width, observer ``beta1``, leakage, initial rod position and the direction-aware
   input gain (a named deviation from the printed law). Objective, lexicographic:
-  the number of claims C1-C4 held (:func:`hydroknee.experiments.claims.evaluate`,
+  the number of claims C1-C4 held (:func:`hydroknee.paper.claims.evaluate`,
   with every run a claim compares completed, :data:`CLAIM_RUNS`), then the
   lowest :func:`constrained_cost`. The best rows of the screening are
   re-run on the full horizon and several seeds before one is chosen.
@@ -30,12 +30,12 @@ optional log file. Both use a shorter horizon than the figures' 10 s (5 s for th
 calibration's screening, 3 s for the retune's search; the settled metrics start
 at 1 s) and re-check their best points on the full 10 s horizon.
 
-One module per search, :mod:`~hydroknee.experiments.search.calibration` and
-:mod:`~hydroknee.experiments.search.retune`, with what they share in
-:mod:`~hydroknee.experiments.search.common`. Each search returns a frozen record
-(:mod:`~hydroknee.experiments.search.record`: :class:`CalibrationResult`,
+One module per search, :mod:`~hydroknee.paper.search.calibration` and
+:mod:`~hydroknee.paper.search.retune`, with what they share in
+:mod:`~hydroknee.paper.search.common`. Each search returns a frozen record
+(:mod:`~hydroknee.paper.search.record`: :class:`CalibrationResult`,
 :class:`RetuneResult`) that :func:`save_json` writes and :func:`load_json` reads
-(:mod:`~hydroknee.experiments.search.io`). Their public names are re-exported here.
+(:mod:`~hydroknee.paper.search.io`). Their public names are re-exported here.
 
 Examples
 --------

@@ -20,7 +20,7 @@ from ..scenario import apply_overrides
 from ..sim.batch import simulate_many
 from ..validation import check
 from .claims import CONSTRAINED
-from .plotting import STYLE, save
+from ..experiments.plotting import STYLE, save
 
 #: Sample rates of the report's rows [Hz], with :data:`DELAY` samples of delay.
 ROW_RATES = (10_000.0, 2_000.0, 1_000.0)

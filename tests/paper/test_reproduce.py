@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hydroknee import runner, scenario
-from hydroknee.experiments.claims import final_window_max
+from hydroknee.paper.claims import final_window_max
 from hydroknee.params import CONTROLLERS
 from hydroknee.sim.results import CSV_COLUMNS, read_csv
 
@@ -133,7 +133,7 @@ def test_a_scenario_of_its_own_gets_no_fig10_and_the_report_and_command_say_so(t
 
 
 def test_the_paper_preset_at_its_own_horizon_and_seed_is_the_papers_study():
-    from hydroknee.experiments.reproduce import is_paper_study
+    from hydroknee.paper.reproduce import is_paper_study
     from hydroknee.presets import get
     from hydroknee.scenario import apply_overrides
 
@@ -157,7 +157,7 @@ def test_fig10_marks_a_stopped_run_at_its_events_time_with_a_legend_entry():
     """Hand-made rows: sf completes at 10 kHz (0.07 mm) and stops at 1 kHz at 7 ms; of
     stops at both. The bottom panel's crosses sit at the events' times, the circles at
     the horizon, and both markers have a legend entry; the top panel has sf's error."""
-    from hydroknee.experiments import fig10_sample_rate as f10
+    from hydroknee.paper import fig10_sample_rate as f10
     from matplotlib import pyplot as plt
 
     rates = {
@@ -213,7 +213,7 @@ def test_figures_draw_every_extreme_but_the_csvs_keep_every_sample(study):
     from matplotlib import pyplot as plt
 
     from hydroknee.experiments import plotting
-    from hydroknee.experiments.claims import CONSTRAINED
+    from hydroknee.paper.claims import CONSTRAINED
 
     out, _ = study
     s = read_csv(out / "runs" / "sf.csv")

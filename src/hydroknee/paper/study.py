@@ -57,7 +57,7 @@ def run_study(config: Config, seed: int | None = None,
 
 
 def study_claims(runs: dict[str, RunResult]) -> dict:
-    """Claims C1-C4 decided from the six runs (:func:`hydroknee.experiments.claims.evaluate`)."""
+    """Claims C1-C4 decided from the six runs (:func:`hydroknee.paper.claims.evaluate`)."""
     metrics = {name: r.metrics for name, r in runs.items()}
     final = {name: final_window_max(r.series) for name, r in runs.items()}
     return evaluate(metrics, final)

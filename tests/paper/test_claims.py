@@ -4,7 +4,7 @@ import copy
 
 import pytest
 
-from hydroknee.experiments.claims import DOB_REDUCTION, TRACKING_FRACTION, evaluate
+from hydroknee.paper.claims import DOB_REDUCTION, TRACKING_FRACTION, evaluate
 
 KB = 0.05
 

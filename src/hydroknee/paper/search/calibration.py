@@ -6,9 +6,9 @@ deadband, eleven RBF nodes on [-1.5, 1.5]) and grids only the quantities the pap
 leaves open (:data:`OPEN_QUANTITIES`): valve gain, RBF width, observer ``beta1``,
 leakage, initial rod position and the direction-aware input gain (a named deviation
 from the printed law). Objective, lexicographic (:func:`rank_key`): the number of
-claims C1-C4 held (:func:`hydroknee.experiments.claims.evaluate`, with every run a
-claim compares completed, :data:`~hydroknee.experiments.search.common.CLAIM_RUNS`),
-then the lowest :func:`~hydroknee.experiments.search.common.constrained_cost`. The
+claims C1-C4 held (:func:`hydroknee.paper.claims.evaluate`, with every run a
+claim compares completed, :data:`~hydroknee.paper.search.common.CLAIM_RUNS`),
+then the lowest :func:`~hydroknee.paper.search.common.constrained_cost`. The
 best rows of the screening (default horizon 5 s, :data:`CALIBRATION_DURATION`) are
 re-run on the full 10 s horizon and several seeds before one is chosen.
 """
@@ -213,7 +213,7 @@ def calibration_table(rows: Sequence[dict], axes: Sequence[str]) -> dict:
     """Compact ranked table of :func:`calibrate`'s rows (one list per row).
 
     Columns: rank, the axis labels, the claims held (``"-"`` for none), the claims
-    :func:`~hydroknee.experiments.claims.evaluate` alone gives, the cost [mm], the
+    :func:`~hydroknee.paper.claims.evaluate` alone gives, the cost [mm], the
     settled RMS error and ``max |z1|`` of each controller [mm] (of the first seed)
     and the runs that stopped early (``name@time``).
     """

@@ -30,7 +30,7 @@ from ...scenario.keys import canonical_key, free_entry, key_annotation
 from ...scenario.problems import NO_VALUE, Problem
 from ...scenario.toml_io import raw_data
 from .fair import FAIR_BUDGET, FAIR_PLANTS, OPTIMISER, TRAINING_SEEDS, fair_tune
-from .common import SEARCH_DURATION
+from .plumbing import SEARCH_DURATION
 
 #: A key's box: ``(low, high, log)`` in the key's units.
 Box = tuple[float, float, bool]

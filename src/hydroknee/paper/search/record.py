@@ -2,13 +2,13 @@
 chosen setting, how long it took and where it ran.
 
 One frozen dataclass per search, :class:`CalibrationResult`
-(:func:`~hydroknee.experiments.search.calibration.calibrate`) and
-:class:`RetuneResult` (:func:`~hydroknee.experiments.search.retune.retune`). Their
+(:func:`~hydroknee.paper.search.calibration.calibrate`) and
+:class:`RetuneResult` (:func:`~hydroknee.paper.search.retune.retune`). Their
 fields are, in order, the keys of the JSON file
-(:mod:`~hydroknee.experiments.search.io`), after ``"search"``, the name of the
+(:mod:`~hydroknee.paper.search.io`), after ``"search"``, the name of the
 search. The rows themselves stay plain dicts, as
-:func:`~hydroknee.experiments.search.common.evaluate_setting` and
-:meth:`~hydroknee.experiments.search.retune.RetuneObjective.details` return them;
+:func:`~hydroknee.paper.search.common.evaluate_setting` and
+:meth:`~hydroknee.paper.search.retune.RetuneObjective.details` return them;
 lengths and costs in them are in metres unless their key says ``_mm``.
 """
 
@@ -63,7 +63,7 @@ class _Record:
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class CalibrationResult(_Record):
-    """Result of :func:`~hydroknee.experiments.search.calibration.calibrate`.
+    """Result of :func:`~hydroknee.paper.search.calibration.calibrate`.
 
     Attributes
     ----------
@@ -78,8 +78,8 @@ class CalibrationResult(_Record):
         ``verify_duration_s`` [s], ``verify_seeds``, ``processes``, ``sample_seed``.
     rows : tuple of dict, optional
         Every screened point, ranked by
-        :func:`~hydroknee.experiments.search.calibration.rank_key` (``rank`` from 1),
-        as :func:`~hydroknee.experiments.search.common.evaluate_setting` returns
+        :func:`~hydroknee.paper.search.calibration.rank_key` (``rank`` from 1),
+        as :func:`~hydroknee.paper.search.common.evaluate_setting` returns
         it plus ``labels``. Not saved (``table`` is): ``None`` in a loaded record.
     verified : tuple of dict
         The re-checked rows, ranked, each with its ``screening_rank``.
@@ -89,7 +89,7 @@ class CalibrationResult(_Record):
         Wall-clock time of the whole search [s].
     table : dict
         ``columns`` and ``rows`` of
-        :func:`~hydroknee.experiments.search.calibration.calibration_table`: every
+        :func:`~hydroknee.paper.search.calibration.calibration_table`: every
         screened row, compactly.
     environment : dict, optional
         Interpreter and library versions (:func:`hydroknee.provenance.environment`);
@@ -114,7 +114,7 @@ class CalibrationResult(_Record):
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class RetuneResult(_Record):
-    """Result of :func:`~hydroknee.experiments.search.retune.retune`.
+    """Result of :func:`~hydroknee.paper.search.retune.retune`.
 
     Attributes
     ----------
@@ -140,7 +140,7 @@ class RetuneResult(_Record):
         Best cost differential evolution reports [m].
     rows : tuple of dict
         The ``top`` best evaluations, ranked by cost (``rank`` from 1), as
-        :meth:`~hydroknee.experiments.search.retune.RetuneObjective.details`
+        :meth:`~hydroknee.paper.search.retune.RetuneObjective.details`
         returns them plus ``evaluation`` (its number).
     verified : tuple of dict
         The best feasible points re-run on the full horizon, by cost, each with its
@@ -149,7 +149,7 @@ class RetuneResult(_Record):
         The chosen setting: the first verified row that stays feasible.
     claims : dict or None
         The study at the claims seed on the full horizon for ``best``
-        (:func:`~hydroknee.experiments.search.common.evaluate_setting`).
+        (:func:`~hydroknee.paper.search.common.evaluate_setting`).
     rod_position_check : tuple of dict
         The same at other initial rod positions (``labels``: ``x1_0_mm``).
     elapsed_s : float

@@ -19,21 +19,20 @@ import numpy as np
 from ...params import CONTROLLERS, Config
 from ...scenario import apply_overrides
 from ...sim.batch import simulate_many
+from ...experiments.tuning.plumbing import (  # noqa: F401  (re-exported)
+    SEARCH_DURATION, VERIFY_DURATION, RecordingMap, _imap, _Logger, _mm, _pool, _round,
+    _settled_rms)
 from ..claims import CONSTRAINED, UNCONSTRAINED, evaluate, final_window_max
 from ..study import study_configs
 
 #: Runs each claim compares. The searches count a claim only if every run it compares
-#: completed, the rule :mod:`hydroknee.experiments.claims` states (and, since its C2
+#: completed, the rule :mod:`hydroknee.paper.claims` states (and, since its C2
 #: test was corrected, also applies; the recorded searches predate that correction and
 #: keep both counts).
 CLAIM_RUNS: dict[str, tuple[str, ...]] = {
     "C1": CONSTRAINED, "C2": CONSTRAINED, "C3": CONSTRAINED, "C4": UNCONSTRAINED,
 }
 
-#: Default horizon of the retune's search runs [s] (and of :func:`evaluate_setting`).
-SEARCH_DURATION = 3.0
-#: Horizon on which the best points are re-checked [s].
-VERIFY_DURATION = 10.0
 
 
 # ---------------------------------------------------------------------------------
@@ -83,12 +82,6 @@ def constrained_cost(metrics: dict[str, dict], duration: float) -> float:
     return total
 
 
-def _settled_rms(metrics: dict) -> float:
-    """Settled RMS error [m]; the whole-run RMS when the horizon ends before settling."""
-    value = metrics["rms_z1_settled"]
-    return float(metrics["rms_z1"] if value is None else value)
-
-
 def evaluate_setting(overrides: dict[str, object], duration: float = SEARCH_DURATION,
                      seeds: Sequence[int] = (1,)) -> dict:
     """Run the six-controller study for one setting and decide the claims.
@@ -110,7 +103,7 @@ def evaluate_setting(overrides: dict[str, object], duration: float = SEARCH_DURA
         ``overrides``; ``n_claims``; ``claims_held`` (held on every seed, with
         every compared run completed, see :data:`CLAIM_RUNS`); ``claims_by_seed``
         (the same per seed); ``claims_evaluate`` (what
-        :func:`~hydroknee.experiments.claims.evaluate` alone decides, on every
+        :func:`~hydroknee.paper.claims.evaluate` alone decides, on every
         seed); ``cost`` (mean :func:`constrained_cost`, m); ``runs`` (seed to
         controller to :func:`_run_summary`).
     """
@@ -148,96 +141,3 @@ def _point_task(task: tuple[int, dict, float, tuple[int, ...]]) -> tuple[int, di
     row = evaluate_setting(point["overrides"], duration, seeds)
     row["labels"] = point["labels"]
     return index, row
-
-
-# ---------------------------------------------------------------------------------
-# helpers
-# ---------------------------------------------------------------------------------
-
-class _Logger:
-    """Append time-stamped progress lines to a file (no-op without a path)."""
-
-    def __init__(self, path: str | os.PathLike | None, name: str):
-        self.path = None if path is None else Path(path)
-        self.name = name
-        self.t0 = time.perf_counter()
-        if self.path is not None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-
-    def __call__(self, message: str) -> None:
-        if self.path is None:
-            return
-        with open(self.path, "a") as fh:
-            fh.write(f"[{self.name} {time.perf_counter() - self.t0:7.1f} s] {message}\n")
-
-
-def _pool(processes: int):
-    """A pool of ``processes`` workers (``None`` for 1).
-
-    Workers are spawned, not forked: the study's batch kernel starts numba's
-    OpenMP threads, after which forking the process is unsafe. A script that calls
-    the searches with ``processes > 1`` therefore needs the usual
-    ``if __name__ == "__main__":`` guard.
-    """
-    return None if processes <= 1 else multiprocessing.get_context("spawn").Pool(processes)
-
-
-class RecordingMap:
-    """Map-like ``workers`` for differential evolution that records every evaluation.
-
-    It evaluates the population through the objective's ``details`` (the same cost
-    that DE's own wrapper would compute) so that each point is stored with its own
-    numbers, numbers each row (``evaluation``), logs ``describe(row)`` after
-    ``N/budget``, and hands DE the costs.
-    """
-
-    def __init__(self, objective, processes: int, log: _Logger, budget: int,
-                 describe: Callable[[dict], str]):
-        self.objective = objective
-        self.pool = _pool(processes)
-        self.rows: list[dict] = []
-        self.log = log
-        self.budget = budget
-        self.describe = describe
-        #: ``progress(evaluations_done, budget)`` after each evaluation, or ``None``.
-        self.progress: Callable[[int, int], None] | None = None
-
-    def __call__(self, func: Callable, population: Iterable) -> list[float]:
-        xs = [np.asarray(x, dtype=float) for x in population]
-        mapper = map if self.pool is None else self.pool.map
-        rows = list(mapper(self.objective.details, xs))
-        for row in rows:
-            row["evaluation"] = len(self.rows) + 1
-            self.rows.append(row)
-            self.log(f"{row['evaluation']}/{self.budget} {self.describe(row)}")
-            if self.progress is not None:
-                self.progress(min(row["evaluation"], self.budget), self.budget)
-        return [row["cost"] for row in rows]
-
-    def close(self) -> None:
-        if self.pool is not None:
-            self.pool.close()
-            self.pool.join()
-
-
-def _imap(func: Callable, items: Sequence, processes: int, ordered: bool = True) -> Iterable:
-    """``func`` over ``items`` in a pool of ``processes`` or in this process.
-
-    With ``ordered=False`` results come in completion order (for progress lines).
-    """
-    if processes <= 1 or len(items) <= 1:
-        yield from map(func, items)
-        return
-    with _pool(min(processes, len(items))) as pool:
-        yield from (pool.imap if ordered else pool.imap_unordered)(func, items)
-
-
-def _round(value: float | None, digits: int = 4) -> float | None:
-    if value is None or not math.isfinite(value):
-        return None if value is None else value
-    return float(f"{value:.{digits}g}")
-
-
-def _mm(value: float | None) -> float | None:
-    return None if value is None else _round(value * 1e3)
-

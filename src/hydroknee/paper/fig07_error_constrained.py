@@ -6,7 +6,7 @@ from pathlib import Path
 
 from ..sim.results import RunResult
 from .claims import CONSTRAINED
-from .plotting import error_figure, save
+from ..experiments.plotting import error_figure, save
 
 STEM = "fig07_error_constrained"
 

@@ -1,4 +1,4 @@
-"""Fig. 9: Tracking error of SF and OF without the barrier function, with +-kb."""
+"""Fig. 8: Desired and actual rod displacement of SF and OF without the barrier function."""
 
 from __future__ import annotations
 
@@ -6,14 +6,14 @@ from pathlib import Path
 
 from ..sim.results import RunResult
 from .claims import UNCONSTRAINED
-from .plotting import error_figure, save
+from ..experiments.plotting import tracking_figure, save
 
-STEM = "fig09_error_unconstrained"
+STEM = "fig08_tracking_unconstrained"
 
 
 def figure(runs: dict[str, RunResult], preset: str):
     """Draw the figure from the runs."""
-    return error_figure(runs, UNCONSTRAINED, f"Fig. 9: tracking error without the BLF ({preset} preset)")
+    return tracking_figure(runs, UNCONSTRAINED, f"Fig. 8: position tracking without the BLF ({preset} preset)")
 
 
 def make(runs: dict[str, RunResult], out_dir: Path, preset: str,

@@ -46,9 +46,10 @@ from ...presets import BASELINE_FIXED, PRESET_OVERRIDES
 from ...scenario import apply_overrides
 from ...sim.simulate import simulate
 from ...sim.step import StepError
-from .common import SEARCH_DURATION, RecordingMap, _Logger, _round, _settled_rms
-from .retune import (INFEASIBLE, PHYSICAL_BOUNDS, PHYSICAL_MAX_COMMAND, PHYSICAL_START,
-                     RETUNE_BOUNDS, RETUNE_MAX_FLOW, RETUNE_START, _refused)
+from .boxes import (PHYSICAL_BOUNDS, PHYSICAL_MAX_COMMAND, PHYSICAL_START, RETUNE_BOUNDS,
+                    RETUNE_MAX_FLOW, RETUNE_START)
+from .plumbing import (INFEASIBLE, SEARCH_DURATION, RecordingMap, _Logger, _refused, _round,
+                       _settled_rms)
 
 #: The plants of the comparison: the paper's model under the ``retuned`` conditions, and
 #: the ``physical`` preset's plant.

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from ..sim.results import RunResult
 from .claims import CONSTRAINED
-from .plotting import tracking_figure, save
+from ..experiments.plotting import tracking_figure, save
 
 STEM = "fig06_tracking_constrained"
 

@@ -9,7 +9,7 @@ summed, on seeds other than the figures' seed 0. A run that stops early, reaches
 ``|z1| >= kb`` or asks the valve for more than its rated flow
 (:data:`RETUNE_MAX_FLOW`) makes the point infeasible (a hard constraint, enforced by
 a penalty above every feasible cost, :data:`INFEASIBLE`). The search runs on a 3 s
-horizon (:data:`~hydroknee.experiments.search.common.SEARCH_DURATION`; the settled
+horizon (:data:`~hydroknee.paper.search.common.SEARCH_DURATION`; the settled
 metrics start at 1 s) and its best points are re-checked on the full 10 s horizon.
 
 :func:`retune_physical` is the same search on the ``physical`` preset's plant (the
@@ -37,6 +37,10 @@ from ..claims import CONSTRAINED
 from .common import (SEARCH_DURATION, VERIFY_DURATION, RecordingMap, _config, _imap,
                      _Logger, _point_task, _round, _run_summary, _settled_rms,
                      evaluate_setting)
+from ...experiments.tuning.boxes import (  # noqa: F401  (re-exported)
+    PHYSICAL_BOUNDS, PHYSICAL_BOUNDS_WARNING_FREE, PHYSICAL_MAX_COMMAND, PHYSICAL_START,
+    RETUNE_BOUNDS, RETUNE_MAX_FLOW, RETUNE_START)
+from ...experiments.tuning.plumbing import INFEASIBLE, _refused  # noqa: F401
 from .record import RetuneResult
 
 #: Open quantities fixed by :func:`retune` (the rest keep their ``paper`` values:
@@ -45,72 +49,6 @@ RETUNE_FIXED: dict[str, object] = {
     "plant.valve_gain": 3e-6,
     "controller.direction_aware_gain": True,
 }
-
-#: Search box of :func:`retune`: dotted key to ``(log10 lower, log10 upper)``.
-RETUNE_BOUNDS: dict[str, tuple[float, float]] = {
-    "controller.k1": (0.5, 2.5),                 # 3.2 ... 316 1/s   (paper 20)
-    "controller.k2": (1.0, 4.0),                 # 10 ... 1e4 1/s    (paper 60)
-    "controller.k3": (2.0, 4.0),                 # 100 ... 1e4 1/s   (paper 100)
-    "controller.kd": (0.0, 2.7),                 # 1 ... 500 1/s     (paper 5)
-    "controller.adaptation_gain": (0.0, 4.0),    # 1 ... 1e4         (paper 120)
-    "controller.sigma": (-4.0, 0.0),             # 1e-4 ... 1        (paper 0.01)
-    "controller.observer_epsilon": (-3.7, -2.0),  # 0.2 ... 10 ms    (paper 2 ms)
-}
-
-#: Starting point of :func:`retune` (SPEC section 2 item 5), seeded into the
-#: initial population.
-RETUNE_START: dict[str, float] = {
-    "controller.k1": 20.0, "controller.k2": 60.0, "controller.k3": 3000.0,
-    "controller.kd": 50.0, "controller.adaptation_gain": 120.0,
-    "controller.sigma": 0.01, "controller.observer_epsilon": 0.002,
-}
-
-#: Largest valve flow command ``kv max|u|`` :func:`retune` allows [m^3/s]: the
-#: rated flow of the +-10 V, ``kv = 3e-5`` servo valve that the SPEC sizes for the
-#: study's peak flow of about 1.8e-4 m^3/s (with ``kv = 3e-6``: ``max|u| <= 100 V``).
-RETUNE_MAX_FLOW = 3e-4
-
-#: Search box of :func:`retune_physical` (log10): the loops ``k1``, ``k2 + kd`` and ``k3``
-#: stay below 1200 1/s, from where validation refuses the 1 kHz sampled law (kT >= 1.2),
-#: and the observer's epsilon above 3.4 ms, from where it refuses the sampled high-gain
-#: observer (T / epsilon >= 0.3). (A pilot with ``k1 <= 316`` found its best on that
-#: bound: docs/search.md.)
-PHYSICAL_BOUNDS: dict[str, tuple[float, float]] = {
-    "controller.k1": (0.5, 3.08),                 # 3.2 ... 1200 1/s
-    "controller.k2": (1.0, 3.08),                 # 10 ... 1200 1/s
-    "controller.k3": (1.0, 3.08),                 # 10 ... 1200 1/s
-    "controller.kd": (0.0, 3.08),                 # 1 ... 1200 1/s
-    "controller.adaptation_gain": (0.0, 4.0),     # 1 ... 1e4
-    "controller.sigma": (-4.0, 0.0),              # 1e-4 ... 1
-    "controller.observer_epsilon": (-2.47, -1.3),  # 3.4 ... 50 ms
-}
-
-#: The box of the warning-free variant (``retune_physical(warning_free=True)``): below
-#: the sampled law's warning thresholds, loops under 600 1/s (kT < 0.6) and epsilon above
-#: 6.7 ms (T / epsilon < 0.15). Recorded as a pilot in docs/search.md: no gains there keep
-#: the rod tracking within 10 V.
-PHYSICAL_BOUNDS_WARNING_FREE: dict[str, tuple[float, float]] = {
-    **PHYSICAL_BOUNDS,
-    "controller.k1": (0.5, 2.77), "controller.k2": (1.0, 2.77),
-    "controller.k3": (1.0, 2.77), "controller.kd": (0.0, 2.77),
-    "controller.observer_epsilon": (-2.17, -1.3),
-}
-
-#: Starting point of :func:`retune_physical`, placed in the initial population: the best
-#: gains of the same search under the weaker bound (``command_window = "settled"``, from
-#: ``x1(0) = 0``; docs/search.md), which also meet the whole-run bound from the
-#: reference's start. A start from generic gains (``k1 = 20, k2 = 300, k3 = 500, kd =
-#: 100, Phi_h = 120, sigma_h = 0.01, epsilon = 10 ms``) found 3.97 mm in the same budget.
-PHYSICAL_START: dict[str, float] = {
-    "controller.k1": 340.6, "controller.k2": 1161.0, "controller.k3": 1180.0,
-    "controller.kd": 1.945, "controller.adaptation_gain": 7796.0,
-    "controller.sigma": 0.1977, "controller.observer_epsilon": 0.03865,
-}
-
-
-#: The command limit of :func:`retune_physical`: the valve's rated input [V].
-PHYSICAL_MAX_COMMAND = 10.0
-
 
 def physical_fixed() -> dict[str, object]:
     """What :func:`retune_physical` holds fixed: the ``physical`` preset's overrides
@@ -123,11 +61,6 @@ def physical_fixed() -> dict[str, object]:
 #: Initial rod positions at which :func:`retune` also reports the claims of the
 #: chosen gains (the chosen setting keeps ``x1(0) = 0``) [m].
 RETUNE_ROD_POSITIONS = (-0.005, -0.010, -0.025, 0.005, 0.008)
-
-#: Cost of an infeasible retune point lies in ``(INFEASIBLE, 2 INFEASIBLE]``,
-#: above every feasible cost (at most ``4 kb`` = 0.2 m) [m].
-INFEASIBLE = 1.0
-
 
 class RetuneObjective:
     """Cost of a gain vector for :func:`retune` (picklable, for worker processes).
@@ -262,19 +195,6 @@ def _command(metrics: dict, window: str) -> float:
     if window == "settled" and metrics["max_abs_u_settled"] is not None:
         return metrics["max_abs_u_settled"]
     return metrics["max_abs_u"]
-
-
-def _refused(config, controllers, warnings: bool = False) -> str | None:
-    """The first error (with ``warnings``, error or warning) validation finds in
-    ``config`` for ``controllers`` (severity, key and reason), or ``None``."""
-    from ...validation import check
-
-    problems = [p for p in check(config, controllers)
-                if warnings or p.severity == "error"]
-    if not problems:
-        return None
-    p = problems[0]
-    return f"{p.severity} {p.key}: {p.reason}"[:200]
 
 
 def retune(fixed: dict[str, object] | None = None,

@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from hydroknee.experiments.report import claims_summary_table, doc_tables, metrics_table
+from hydroknee.paper.report import claims_summary_table, doc_tables, metrics_table
 from hydroknee.fmt import sig
 from tools import reproduction_docs
 from tools.pages import doc_blocks, update_blocks
@@ -30,7 +30,7 @@ def _metrics(rms, mx, event=None, first=None):
 
 @pytest.fixture
 def summary():
-    from hydroknee.experiments.claims import evaluate
+    from hydroknee.paper.claims import evaluate
 
     ctrl = {"sf": _metrics(0.002, 0.038), "of": _metrics(0.003, 0.040),
             "sf-nodob": _metrics(0.005, 0.045), "of-nodob": _metrics(0.007, 0.047),

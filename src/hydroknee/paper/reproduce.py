@@ -171,7 +171,7 @@ SCENARIO_NOTE = ("reproduce replaces the controller switches (output_feedback, "
 def reproduction_result(study: Reproduction, scenario: Scenario | None = None,
                         compare: bool = True) -> ExperimentResult:
     """A reproduction as it is written: ``runs/*.csv``, the figures, ``metrics.json``
-    (sorted keys), ``report.md`` (:func:`hydroknee.experiments.report.render_report`,
+    (sorted keys), ``report.md`` (:func:`hydroknee.paper.report.render_report`,
     formatting only), ``scenario.toml`` (``scenario``, default the configuration under
     the preset's name) and ``provenance.json``."""
     from ..params import CONTROLLERS
