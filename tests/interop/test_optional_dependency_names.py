@@ -13,11 +13,12 @@ from pathlib import Path
 
 import pytest
 
+from hydroknee.optional import OPTIONAL as OPTIONAL_DEPENDENCIES
+
 TESTS = Path(__file__).resolve().parents[1]
 
-#: Import names of the optional dependencies (pyproject.toml, [bench], [test]'s pyadrc
-#: and [gym]).
-OPTIONAL = ("control", "pyadrc", "gymnasium")
+#: Import names of the optional dependencies (hydroknee.optional, and [test]'s pyadrc)
+OPTIONAL = (*OPTIONAL_DEPENDENCIES, "pyadrc")
 
 
 @pytest.mark.parametrize("name", OPTIONAL)

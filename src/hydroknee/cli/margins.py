@@ -44,16 +44,16 @@ def margins(preset, controllers_text, points, friction, overrides, out_dir, html
     Needs the optional dependency python-control (pip install 'hydroknee[bench]').
     """
     from ..control.registry import is_user_law
+    from ..optional import require
     from ..outputs import OutputExistsError, OutputPathError
     from ..presets import PRESETS
     from ..scenario import ScenarioError
     from .compare import parse_controllers
 
     try:
-        import control  # noqa: F401
-    except ImportError:
-        raise InputError("hydroknee margins needs the optional dependency python-control: "
-                         "pip install 'hydroknee[bench]' (or pip install control)") from None
+        require("control", "hydroknee margins")
+    except ImportError as exc:
+        raise InputError(str(exc)) from None
     if preset not in PRESETS:
         raise InputError(f"--preset {preset!r}: unknown preset; expected one of "
                          f"{', '.join(PRESETS)}")

@@ -46,9 +46,14 @@ def tune(controller, space_file, preset, budget, seed, duration, out_dir, force,
     from ..experiments.tuning.tune import TuneError, read_space
     from ..experiments.tuning.tune import tune as run_tune
     from ..experiments.tuning.tune_report import tune_result
+    from ..optional import require
     from ..outputs import OutputExistsError, OutputPathError
     from ..result import write_result
 
+    try:
+        require("optuna", "hydroknee tune")
+    except ImportError as exc:
+        raise InputError(str(exc)) from None
     try:
         space, start = read_space(space_file) if space_file else (None, None)
     except TuneError as exc:

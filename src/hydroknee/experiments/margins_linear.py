@@ -30,15 +30,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..optional import require
+
 
 def control_module():
     """python-control, or an ImportError saying how to install it."""
-    try:
-        import control
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("hydroknee margins needs the optional dependency 'control' "
-                          "(python-control): pip install 'hydroknee[bench]'") from exc
-    return control
+    return require("control", "hydroknee margins")
 
 
 def fd_jacobian(f: Callable[[np.ndarray], np.ndarray], x0, steps) -> np.ndarray:

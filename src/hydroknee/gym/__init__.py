@@ -19,11 +19,9 @@ sweep's distributions), :mod:`.policies` (the built-in laws as policies).
 
 from __future__ import annotations
 
-try:
-    import gymnasium
-except ImportError as exc:  # pragma: no cover - depends on the environment
-    raise ImportError("hydroknee.gym needs the 'gymnasium' package: "
-                      "pip install 'hydroknee[gym]'") from exc
+from ..optional import require
+
+gymnasium = require("gymnasium", "hydroknee.gym")
 
 #: The environment's id.
 ENV_ID = "hydroknee/KneeExo-v0"

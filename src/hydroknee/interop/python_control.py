@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..optional import require
 from ..params import Config
 from .. import layout as L
 from ..control.law import law_rates
@@ -60,12 +61,7 @@ SAMPLER_STATES = {"x1_last": L.S_X1M, "u_last": L.S_UCMD, "x2_used": L.S_X2C,
 
 
 def _control():
-    try:
-        import control
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("the python-control bridge needs the 'control' package: "
-                          "pip install 'hydroknee[bench]'") from exc
-    return control
+    return require("control", "the python-control bridge (hydroknee.interop)")
 
 
 def plant_system(config: Config, name: str = "plant"):

@@ -41,6 +41,7 @@ from scipy.optimize import differential_evolution
 from scipy.stats import qmc
 
 from ...control import registry
+from ...optional import require
 from ...params import ALL_CONTROLLERS, Config, with_controller
 from ...presets import BASELINE_FIXED, PRESET_OVERRIDES
 from ...scenario import apply_overrides
@@ -333,7 +334,7 @@ def starting_point(objective: FairObjective) -> np.ndarray:
 def _tpe(objective: FairObjective, rec: RecordingMap, budget: int, seed: int) -> dict:
     """Run Optuna's TPE for ``budget`` trials, the first the starting point, each
     evaluated and recorded through ``rec``; return the sampler's settings."""
-    import optuna
+    optuna = require("optuna", "the fair tuning's TPE optimiser (hydroknee tune)")
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=TPE_STARTUP)
