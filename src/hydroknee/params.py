@@ -231,7 +231,8 @@ class InitialState(_Record):
     spool_position: float = Field(
         0.0, description="xs(0): the spool's initial position, as the command that holds it "
         "there (a replay that starts part way through a record, hydroknee identify); "
-        "read only with plant.spool_bandwidth > 0 [V]")
+        "read only with plant.spool_bandwidth > 0; within +-plant.command_limit when the "
+        "valve has one [V]")
 
 
 class SimParams(_Record):

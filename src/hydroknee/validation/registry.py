@@ -37,6 +37,7 @@ CHECKS: tuple[Check, ...] = (
     valve.PRESSURE_LIMITS,
     valve.AIR_FLOOR,
     valve.FRICTION_SMOOTHING,
+    valve.SPOOL_START,
     sizing.VALVE_KEYS,
     sizing.SPOOL_RESONANCE,
     sizing.STALL_FORCE,

@@ -115,6 +115,19 @@ def _friction_smoothing(ctx: Context) -> list[Problem]:
         "never shows its breakaway force", severity="warning")]
 
 
+def _spool_start(ctx: Context) -> list[Problem]:
+    sc = ctx.scenario
+    pl, xs = sc.plant, sc.initial.spool_position
+    if not (pl.spool_bandwidth > 0.0 and pl.command_limit > 0.0) or abs(xs) <= pl.command_limit:
+        return []
+    return [Problem(
+        "initial.spool_position", xs,
+        f"[-{pl.command_limit!r}, {pl.command_limit!r}] V (+-plant.command_limit)",
+        "the spool, in volts of the command that holds it, starts beyond the valve's rated "
+        "input: the command the valve receives is clipped there, so nothing could have "
+        "put the spool where it starts")]
+
+
 VALVE_ORIFICE = Check("valve_orifice", ORIFICE_KEYS, valve_orifice)
 PRESSURE_LIMITS = Check("pressure_limits", CLAMP_KEYS, _pressure_limits)
 AIR_FLOOR = Check("air_floor", ("plant.air_fraction", "plant.pressure_clamp",
@@ -123,3 +136,5 @@ FRICTION_SMOOTHING = Check("friction_smoothing", ("plant.stribeck_friction",
                                                   "plant.stribeck_velocity",
                                                   "plant.friction_velocity"),
                            _friction_smoothing)
+SPOOL_START = Check("spool_start", ("initial.spool_position", "plant.spool_bandwidth",
+                                    "plant.command_limit"), _spool_start)
