@@ -14,6 +14,7 @@ from . import presets  # noqa: E402
 from .params import CONTROLLERS, Config, with_controller  # noqa: E402
 from .sim.batch import run_batch, simulate_many  # noqa: E402
 from .api import simulate  # noqa: E402
+from .user_law import Y_CHANNELS  # noqa: E402
 
 __all__ = ["CONTROLLERS", "Config", "presets", "run_batch", "simulate", "simulate_many",
-           "with_controller", "__version__"]
+           "with_controller", "Y_CHANNELS", "__version__"]

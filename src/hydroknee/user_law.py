@@ -9,6 +9,9 @@ The protocol (docs/your-controller.md)::
         def step(self, t: float, y: Mapping[str, float]) -> float: ...  # volts
         def state(self) -> Mapping[str, float]: ...  # optional, logged as columns
 
+or, in place of ``step``, a numba-compiled ``step_array(t, y, state) -> volts`` with
+``initial_state() -> array`` (:mod:`hydroknee.sim.compiled_law`).
+
 A law is named by its import path ``package.module:Class``. The module is imported
 from ``sys.path`` with the current working directory first (as ``python -m`` does), so
 a module file beside the scenario's run directory is found without installing it. The
@@ -23,10 +26,18 @@ import importlib
 import os
 import sys
 
+#: The channels of the float64 array ``y`` a compiled ``step_array`` reads, in this
+#: order (SI units: m, Pa, Pa, rad, m/s, rad/s, m, m/s, m/s^2, rad; docs/your-controller.md).
+#: ``x2`` and ``q_dot`` are NaN where the sensor provides no velocity
+#: (``sensor.velocity = "observer"``). Index it by name: ``Y_CHANNELS.index("x1d")``.
+Y_CHANNELS = ("x1", "Pb", "Ps", "q", "x2", "q_dot", "x1d", "dx1d", "ddx1d", "q_ref")
 #: The methods a user's law must have.
 REQUIRED_METHODS = ("reset", "step")
 #: The optional method whose values are logged as extra columns.
 STATE_METHOD = "state"
+#: The numba-compiled function a law may offer instead of ``step``
+#: (:mod:`hydroknee.sim.compiled_law`): ``step_array(t, y, state) -> volts``.
+COMPILED_STEP = "step_array"
 
 
 class UserLawError(RuntimeError):
@@ -74,11 +85,13 @@ def load(path: str) -> type:
     if cls is None:
         raise UserLawError(f"{path}: module {module_name} ({getattr(module, '__file__', '?')})"
                            f" has no attribute {name}")
-    missing = [m for m in REQUIRED_METHODS if not callable(getattr(cls, m, None))]
+    missing = [m for m in REQUIRED_METHODS if not callable(getattr(cls, m, None))
+               and not (m == "step" and getattr(cls, COMPILED_STEP, None) is not None)]
     if missing:
         raise UserLawError(f"{path}: {name} lacks the method{'s' if len(missing) > 1 else ''} "
                            f"{', '.join(missing)} (the protocol: __init__(params, "
-                           "sample_period), reset(seed), step(t, y) -> volts)")
+                           "sample_period), reset(seed), step(t, y) -> volts, or a "
+                           "numba-compiled step_array(t, y, state) -> volts)")
     return cls
 
 
@@ -99,5 +112,5 @@ def source(path: str) -> dict:
     return out
 
 
-__all__ = ["UserLawError", "REQUIRED_METHODS", "STATE_METHOD", "split_path", "load",
-           "source"]
+__all__ = ["UserLawError", "Y_CHANNELS", "REQUIRED_METHODS", "STATE_METHOD", "COMPILED_STEP",
+           "split_path", "load", "source"]

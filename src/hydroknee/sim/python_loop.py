@@ -37,16 +37,16 @@ from ..plant.linkage import angle_from_rod, rod_from_angle
 from ..reference import knee_reference_phase
 from ..reference_table import table_knee_reference
 from ..sensors import measure
-from ..user_law import STATE_METHOD, UserLawError, load
+from ..user_law import STATE_METHOD, Y_CHANNELS, UserLawError, load
 from .. import layout as L
 from .closed_loop import reference_at, run_closed_loop
 
 #: The channels of ``y``, in the order of :func:`sample_inputs`'s array, with their SI
 #: units. ``x2`` and ``q_dot`` are present only where the sensor provides the velocity
 #: (``sensor.velocity`` = ``exact`` or ``difference``).
-CHANNELS: dict[str, str] = {
-    "x1": "m", "Pb": "Pa", "Ps": "Pa", "q": "rad", "x2": "m/s", "q_dot": "rad/s",
-    "x1d": "m", "dx1d": "m/s", "ddx1d": "m/s^2", "q_ref": "rad"}
+#: Their order is :data:`hydroknee.user_law.Y_CHANNELS`, the array a compiled law reads.
+CHANNELS: dict[str, str] = dict(zip(Y_CHANNELS, (
+    "m", "Pa", "Pa", "rad", "m/s", "rad/s", "m", "m/s", "m/s^2", "rad")))
 _NAMES = tuple(CHANNELS)
 _NO_VELOCITY = tuple(n for n in _NAMES if n not in ("x2", "q_dot"))
 _NO_VELOCITY_INDEX = [i for i, n in enumerate(_NAMES) if n in _NO_VELOCITY]
@@ -135,7 +135,9 @@ def run_python_law(config: Config, p, X, S, rand, noise, steps, per_draw, log_ev
         ``(status, row, error, states)``: the kernel's status (``CONTROLLER_ERROR``
         when the law failed), the log's rows written, the failure's message (or
         ``None``), and the values of the law's ``state()`` per sample (a list of
-        mappings; empty without that method).
+        mappings; empty without that method), or, for a law with a compiled
+        ``step_array`` (run by :func:`hydroknee.sim.compiled_law.run_compiled_law`),
+        its ``state_columns`` as ``{name: values per sample}``.
     """
     path = config.controller.python.path
     N = int(p[L.SAMPLE_N])
@@ -153,6 +155,12 @@ def run_python_law(config: Config, p, X, S, rand, noise, steps, per_draw, log_ev
         except Exception as exc:  # noqa: BLE001
             raise UserLawError(f"{path}: reset(seed) raised {type(exc).__name__}: {exc}") \
                 from exc
+        from .compiled_law import compiled_step, run_compiled_law
+
+        step_array = compiled_step(law, path)
+        if step_array is not None:  # the whole loop compiled
+            return run_compiled_law(law, step_array, config, p, X, S, rand, noise, steps,
+                                    per_draw, log_every, log, 0, acc, progress)
         step_fn = law.step
         state_fn = getattr(law, STATE_METHOD, None)
         state_fn = state_fn if callable(state_fn) else None
@@ -193,10 +201,15 @@ def run_python_law(config: Config, p, X, S, rand, noise, steps, per_draw, log_ev
     return status, row, error, states
 
 
-def state_columns(states: list, t: np.ndarray, N: int, dt: float) -> dict[str, np.ndarray]:
-    """The law's ``state()`` values as columns on the log's times ``t``: each row holds
-    the values of the last sample at or before it (NaN before the first, and for a
-    name a sample did not report)."""
+def state_columns(states, t: np.ndarray, N: int, dt: float) -> dict[str, np.ndarray]:
+    """The law's ``state()`` values (a list of mappings, one per sample; or a compiled
+    law's ``{name: values per sample}``) as columns on the log's times ``t``: each row
+    holds the values of the last sample at or before it (NaN before the first, and for
+    a name a sample did not report)."""
+    if isinstance(states, dict):  # a compiled law's columns, one value per sample
+        k = np.floor(np.round(np.asarray(t) / dt) / N + 1e-9).astype(int)
+        return {f"state.{name}": np.asarray(col)[np.minimum(k, len(col) - 1)]
+                for name, col in states.items() if len(col)}
     if not states:
         return {}
     names: list[str] = []
