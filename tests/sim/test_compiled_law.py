@@ -287,3 +287,92 @@ def test_compiled_laws_on_threads_and_in_chunks_equal_them_alone(monkeypatch):
     for column in ("x1", "u", "state.error"):
         np.testing.assert_array_equal(chunked.series[column], alone[1].series[column])
     assert chunked.metrics == alone[1].metrics
+
+
+@numba.njit
+def int_step(t, y, state):
+    return 0
+
+
+class ReturnsInt(CompiledConstant):
+    step_array = int_step
+
+
+@numba.njit("float64(float64, float64[:], float64[:])")
+def any_layout_step(t, y, state):
+    return 0.0
+
+
+class DeclaredOtherTypes(CompiledConstant):
+    step_array = any_layout_step
+
+
+@numba.njit("float64(float64, float64[::1], float64[::1])")
+def declared_step(t, y, state):
+    return 0.25
+
+
+class Declared(CompiledConstant):
+    step_array = declared_step
+
+
+@COMPILED
+@pytest.mark.parametrize("cls, what", [
+    ("ReturnsInt", "not float64 (step_array(t: float64, y: float64[::1], state: "
+                   "float64[::1]) -> float64): return a float"),
+    ("DeclaredOtherTypes", "step_array is declared for (float64, Array(float64, 1, 'A'")])
+def test_a_step_array_of_other_types_is_refused_naming_the_types(cls, what):
+    cfg = apply_overrides(physical(**{"simulation.dt": 1.5625e-5}),
+                          {"controller.python.params": {"u": 1.0}})
+    run = simulate(cfg, path(cls))
+    ev = run.metrics["event"]
+    assert ev["type"] == "controller_error" and ev["time"] == 0.0
+    assert what in ev["error"], ev["error"]
+
+
+@COMPILED
+def test_a_step_array_declared_with_the_protocols_signature_runs():
+    cfg = apply_overrides(physical(**{"simulation.duration": 0.01}),
+                          {"controller.python.params": {"u": 1.0}})
+    run = simulate(cfg, path("Declared"))
+    assert run.metrics["event"] is None and np.all(run.series["u"] == 0.25)
+
+
+_UNCOMPILED = """
+import sys
+import numpy as np
+from hydroknee import presets, simulate
+from hydroknee.scenario import apply_overrides
+cfg = apply_overrides(presets.get("physical"), {"simulation.duration": 0.01,
+                                                "simulation.dt": 1.5625e-5})
+run = simulate(cfg, "examples.p_feedforward_compiled:PFeedForwardCompiled")
+np.savez(sys.argv[1], x1=run.series["x1"], u=run.series["u"],
+         error=run.series["state.error"], final=run.final_state)
+"""
+
+
+@COMPILED
+def test_the_compiled_loop_equals_its_source_run_by_the_interpreter(tmp_path):
+    """NUMBA_DISABLE_JIT=1 in a fresh process: the loop and the law run as plain Python
+    (a plain function is then taken as step_array) and give the compiled run bit for
+    bit."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = tmp_path / "run.py"
+    script.write_text(_UNCOMPILED)
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    root = Path(__file__).resolve().parents[2]
+    subprocess.run([sys.executable, str(script), str(tmp_path / "nojit.npz")], env=env,
+                   check=True, timeout=600, cwd=root)
+    cfg = apply_overrides(presets.get("physical"), {"simulation.duration": 0.01,
+                                                    "simulation.dt": 1.5625e-5})
+    run = simulate(cfg, "examples.p_feedforward_compiled:PFeedForwardCompiled")
+    with np.load(tmp_path / "nojit.npz") as data:
+        np.testing.assert_array_equal(data["x1"], run.series["x1"])
+        np.testing.assert_array_equal(data["u"], run.series["u"])
+        np.testing.assert_array_equal(data["error"], run.series["state.error"])
+        np.testing.assert_array_equal(data["final"], run.final_state)
+    assert np.ptp(run.series["u"]) > 0.0

@@ -126,13 +126,24 @@ def compiled_step(law, path: str):
             f"{path}: step_array is {type(fn).__name__} {getattr(fn, '__name__', fn)!r}, "
             "not a numba-compiled function: decorate it with @numba.njit (a law without "
             "numba defines step(t, y) instead)")
-    try:
-        fn.compile(STEP_ARRAY_SIGNATURE.args)
-    except Exception as exc:  # noqa: BLE001 - any failure of the user's code to compile
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-        raise UserLawError(f"{path}: step_array does not compile for step_array(t: float64, "
-                           f"y: float64[::1], state: float64[::1]) -> float64: "
-                           f"{type(exc).__name__}: {first}") from exc
+    args = STEP_ARRAY_SIGNATURE.args
+    wanted = ("step_array(t: float64, y: float64[::1], state: float64[::1]) -> float64")
+    if args not in fn.overloads and fn.signatures and not fn._can_compile:
+        declared = ", ".join(str(sig) for sig in fn.signatures)
+        raise UserLawError(f"{path}: step_array is declared for {declared} only: declare "
+                           f"{wanted} (float64(float64, float64[::1], float64[::1])) or "
+                           "no signature")
+    if args not in fn.overloads:  # not compiled (or declared) for these types yet
+        try:
+            fn.compile(args)
+        except Exception as exc:  # noqa: BLE001 - any failure of the user's code
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+            raise UserLawError(f"{path}: step_array does not compile for {wanted}: "
+                               f"{type(exc).__name__}: {first}") from exc
+    returns = fn.overloads[args].signature.return_type
+    if returns != STEP_ARRAY_SIGNATURE.return_type:
+        raise UserLawError(f"{path}: step_array returns {returns}, not float64 ({wanted}):"
+                           " return a float, e.g. 0.0 rather than 0")
     return fn
 
 
