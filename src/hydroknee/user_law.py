@@ -27,7 +27,8 @@ import os
 import sys
 
 #: The channels of the float64 array ``y`` a compiled ``step_array`` reads, in this
-#: order (SI units: m, Pa, Pa, rad, m/s, rad/s, m, m/s, m/s^2, rad; docs/your-controller.md).
+#: order (SI units: m, Pa, Pa, rad, m/s, rad/s, m, m/s, m/s^2, rad; see
+#: docs/your-controller.md).
 #: ``x2`` and ``q_dot`` are NaN where the sensor provides no velocity
 #: (``sensor.velocity = "observer"``). Index it by name: ``Y_CHANNELS.index("x1d")``.
 Y_CHANNELS = ("x1", "Pb", "Ps", "q", "x2", "q_dot", "x1d", "dx1d", "ddx1d", "q_ref")
@@ -112,5 +113,5 @@ def source(path: str) -> dict:
     return out
 
 
-__all__ = ["UserLawError", "Y_CHANNELS", "REQUIRED_METHODS", "STATE_METHOD", "COMPILED_STEP",
-           "split_path", "load", "source"]
+__all__ = ["UserLawError", "Y_CHANNELS", "REQUIRED_METHODS", "STATE_METHOD",
+           "COMPILED_STEP", "split_path", "load", "source"]

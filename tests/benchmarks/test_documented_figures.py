@@ -32,6 +32,19 @@ def test_a_python_laws_cost_per_sample_is_the_recorded_one():
     assert f"benchmarks/RESULTS.md: {text}" in (REPO / "docs" / "your-controller.md").read_text()
 
 
+def test_a_compiled_laws_cost_per_sample_is_the_recorded_one():
+    section = _section("Python controller: the cost per sample")
+    added = _row(section, "numba-compiled `step_array` returning 0 V")[2]
+    python = float(_row(section, "Python `step` returning 0 V")[2])
+    readme = re.sub(r"\s+", " ", (REPO / "README.md").read_text())
+    page = re.sub(r"\s+", " ", (REPO / "docs" / "your-controller.md").read_text())
+    assert f"adding {added} µs per sample" in readme
+    assert f"| a numba-compiled law (`step_array`) adds < 1 us per sample at 1 kHz | " \
+        f"{added} us | yes |" in readme
+    assert (f"a compiled law returning 0 V adds {added} µs per sample at 1 kHz on the "
+            f"`physical` preset, against {python:.1f} µs for the Python `step`") in page
+
+
 def test_threads_and_processes_for_users_laws_are_the_recorded_ones():
     section = _section("Users' laws in a batch: threads against processes")
     threads = _row(section, "threads")[2]

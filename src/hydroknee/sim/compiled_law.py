@@ -1,4 +1,4 @@
-"""A user's law compiled with numba (``step_array``): the whole closed loop in compiled code.
+"""A user's law compiled with numba (``step_array``): the whole closed loop compiled.
 
 A user's law (docs/your-controller.md) may offer, besides or instead of ``step(t, y)``,
 a numba-compiled function ``step_array(t, y, state) -> volts``:
@@ -33,7 +33,7 @@ import numpy as np
 from numba import types as nt
 
 from .. import layout as L
-from ..user_law import UserLawError
+from ..user_law import COMPILED_STEP, UserLawError
 from .closed_loop import run_closed_loop
 from .python_loop import CHANNELS, sample_inputs
 
@@ -112,7 +112,7 @@ def compiled_step(law, path: str):
         a plain function is taken: nothing is compiled then), or it does not compile
         for :data:`STEP_ARRAY_SIGNATURE`.
     """
-    fn = getattr(law, "step_array", None)
+    fn = getattr(law, COMPILED_STEP, None)
     if fn is None:
         return None
     if isinstance(fn, pytypes.MethodType):  # a dispatcher set on the class, bound
