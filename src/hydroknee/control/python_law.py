@@ -2,9 +2,10 @@
 
 A user's law (``controller.kind = "python"``, docs/your-controller.md) is a Python class
 named by its import path in the ``[controller.python]`` table. The simulator calls it
-once per sample, outside the compiled kernel (:mod:`hydroknee.sim.python_loop`), and
-writes its command into the sampler state ``S[S_UCMD]`` before the kernel integrates the
-next sample period. Inside the kernel, :func:`python_law_sample` takes the place of a
+once per sample, outside the compiled kernel (:mod:`hydroknee.sim.python_loop`), or, for
+a law with a numba-compiled ``step_array``, from a compiled loop
+(:mod:`hydroknee.sim.compiled_law`), and writes its command into the sampler state
+``S[S_UCMD]`` before the kernel integrates the next sample period. Inside the kernel, :func:`python_law_sample` takes the place of a
 built-in law's sample function: it passes that command on to the delay line and keeps
 the sampler's bookkeeping (the measured position for the next difference, the velocity
 the sensor provided, the sample count) exactly as the built-in laws do. Everything

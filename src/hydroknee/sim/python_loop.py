@@ -18,6 +18,9 @@ function on the same state, noise row and sampler state), so a built-in law wrap
 Python law through :class:`hydroknee.realtime.Controller` gives the command the kernel
 computes itself, bit for bit (``tests/sim/test_python_loop.py``).
 
+A law with a numba-compiled ``step_array`` runs the same three steps in one compiled loop
+(:mod:`hydroknee.sim.compiled_law`), without a Python call per sample.
+
 A law that fails (its import, a missing method, an exception in ``reset`` or ``step``,
 a command ``float()`` refuses or that is not finite) stops the run at that sample with
 the event ``controller_error``: the loop writes NaN as the command, the kernel logs the
