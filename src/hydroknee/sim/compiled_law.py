@@ -6,7 +6,7 @@ a numba-compiled function ``step_array(t, y, state) -> volts``:
 - ``y`` is a float64 array of the channels :data:`CHANNELS`, in that order (the ones the
   Mapping ``y`` of ``step`` holds, with NaN in the ``x2`` and ``q_dot`` slots when the
   sensor provides no velocity), filled by the same compiled
-  :func:`hydroknee.sim.python_loop.sample_inputs`;
+  :func:`hydroknee.sim.law_inputs.sample_inputs`;
 - ``state`` is the float64 array the law's ``initial_state()`` returns after
   ``reset(seed)``: its parameters and its memory, which ``step_array`` reads and
   updates in place (numba cannot take the instance, ``self``).
@@ -35,7 +35,7 @@ from numba import types as nt
 from .. import layout as L
 from ..user_law import COMPILED_STEP, UserLawError
 from .closed_loop import run_closed_loop
-from .python_loop import CHANNELS, sample_inputs
+from .law_inputs import CHANNELS, sample_inputs
 
 #: The numba type of ``step_array(t, y, state) -> float``: ``t`` [s], ``y`` the channels
 #: of :data:`CHANNELS` and ``state`` the law's own array, both float64 and C-contiguous.
