@@ -3,7 +3,7 @@ results: ``python tools/comparison_docs.py PAGE...``.
 
 The blocks (``<!-- hydroknee:comparison:NAME -->``) and their sources:
 
-- ``fair-training``, ``fair-<plant>``: the fair searches, ``docs/search/fair-<plant>.json``
+- ``fair-training``, ``fair-<plant>``: the fair searches, ``data/search/fair-<plant>.jsonl``
   (:func:`~hydroknee.experiments.tuning.fair.training_table`, ``search_table``);
 - ``nominal-<plant>``, ``blf-<plant>``: ``hydroknee compare`` runs,
   ``docs/figures/comparison/<plant>/metrics.json`` and ``blf-<plant>/metrics.json``
@@ -26,6 +26,7 @@ if __package__ in (None, ""):
 from hydroknee.experiments.compare import rows_table
 from hydroknee.experiments.compare_heldout import heldout_table, summary_table
 from hydroknee.experiments.tuning.fair import FAIR_PLANTS, search_table, training_table
+from hydroknee.search_records import read_record
 from tools.pages import REPO_ROOT as ROOT, pages_main
 
 
@@ -37,7 +38,7 @@ def _json(path: Path) -> dict:
 def doc_tables(root: str | Path = ROOT) -> dict[str, str]:
     """Every comparison block's table, from the records under ``root``."""
     root = Path(root)
-    fair = [_json(root / "docs" / "search" / f"fair-{p}.json") for p in FAIR_PLANTS]
+    fair = [read_record(root / "data" / "search" / f"fair-{p}.jsonl") for p in FAIR_PLANTS]
     heldout = [_json(root / "docs" / "comparison" / f"heldout-{p}.json") for p in FAIR_PLANTS]
     figures = root / "docs" / "figures" / "comparison"
     tables = {"comparison:fair-training": training_table(fair),

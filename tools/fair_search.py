@@ -2,10 +2,10 @@
 controller's search on a plant, resumed where a record stops, and the tuned presets
 written from the records.
 
-``python tools/fair_search.py --plant physical --out docs/search/fair-physical.json``
+``python tools/fair_search.py --plant physical --out data/search/fair-physical.jsonl``
 runs the searches a record lacks (one controller after another, the record rewritten
-after each); ``python tools/fair_search.py --presets docs/search/fair-retuned.json
-docs/search/fair-physical.json`` writes the records' compact copies
+after each); ``python tools/fair_search.py --presets data/search/fair-retuned.jsonl
+data/search/fair-physical.jsonl`` writes the records' compact copies
 (``src/hydroknee/data/fair/<plant>.json``), from which the tuned presets are read.
 """
 
@@ -13,12 +13,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
-
-import numpy as np
 
 if __package__ in (None, ""):
     import _path  # noqa: F401  (run as a script: the repository's root on sys.path)
@@ -27,13 +24,14 @@ from hydroknee import presets
 from hydroknee.experiments.tuning.fair import (FAIR_BUDGET, FAIR_CONTROLLERS, FAIR_PLANTS,
                                                OPTIMISER, OPTIMISERS, fair_tune)
 from hydroknee.provenance import environment
+from hydroknee.search_records import read_record, write_record
 
 
 def compact_record(record: dict) -> dict:
     """The compact copy of a fair-search record that the package reads its tuned presets
     from (``hydroknee/data/fair/<plant>.json``): per controller with a feasible point, its
     best gains, their training cost, the evaluation that found them and the budget."""
-    return {"plant": record["plant"], "record": f"docs/search/fair-{record['plant']}.json",
+    return {"plant": record["plant"], "record": f"data/search/fair-{record['plant']}.jsonl",
             "objective": record["objective"], "optimiser": record["optimiser"],
             "controllers": {name: {"gains": s["best"]["gains"], "cost": s["best"]["cost"],
                                    "evaluation": s["best"]["evaluation"],
@@ -53,8 +51,8 @@ def write_presets(records: Sequence[dict], folder: str | os.PathLike | None = No
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    """``python tools/fair_search.py --plant P --out FILE.json``, or ``--presets
-    FILE.json ...`` to write the records' best points into the presets."""
+    """``python tools/fair_search.py --plant P [--out FILE.jsonl]``, or ``--presets
+    FILE.jsonl ...`` to write the records' best points into the presets."""
     ap = argparse.ArgumentParser(prog="python tools/fair_search.py",
                                  description=__doc__.splitlines()[0])
     ap.add_argument("--plant", choices=FAIR_PLANTS)
@@ -63,39 +61,38 @@ def main(argv: Sequence[str] | None = None) -> None:
     ap.add_argument("--optimiser", choices=OPTIMISERS, default=OPTIMISER)
     ap.add_argument("--processes", type=int, default=1,
                     help="worker processes (differential evolution only)")
-    ap.add_argument("--out")
+    ap.add_argument("--out", help="the record (default data/search/fair-PLANT.jsonl)")
     ap.add_argument("--log", default=None)
     ap.add_argument("--presets", nargs="+", metavar="RECORD",
                     help="write these records' compact copies into hydroknee/data/fair/")
     args = ap.parse_args(argv)
     if args.presets:
-        write_presets([json.loads(Path(f).read_text()) for f in args.presets])
+        write_presets([_read(ap, f) for f in args.presets])
         return
-    if args.plant is None or args.out is None:
-        ap.error("--plant and --out are required (or --presets)")
-    out = Path(args.out)
+    if args.plant is None:
+        ap.error("--plant is required (or --presets)")
+    out = Path(args.out or f"data/search/fair-{args.plant}.jsonl")
     record = {"plant": args.plant, "objective": "mean settled RMS of z1 over the training "
               "seeds", "optimiser": args.optimiser, "environment": environment(),
               "searches": {}}
     if out.exists():
-        record = json.loads(out.read_text())
+        record = _read(ap, out)
     for name in args.controllers.split(","):
         if name in record["searches"]:
             continue
         record["searches"][name] = fair_tune(args.plant, name, budget=args.budget,
                                              optimiser=args.optimiser,
                                              processes=args.processes, log=args.log)
-        tmp = out.with_suffix(".tmp")
-        tmp.write_text(json.dumps(record, indent=1, default=_json_default) + "\n")
-        tmp.replace(out)
+        write_record(record, out)
 
 
-def _json_default(obj):
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    raise TypeError(type(obj))
+def _read(ap: argparse.ArgumentParser, path: str | os.PathLike) -> dict:
+    """The record at ``path``; a file that is not one ends the command (exit 2) with the
+    reader's message, naming the file and line."""
+    try:
+        return read_record(path)
+    except (OSError, ValueError) as e:
+        ap.error(str(e))
 
 
 if __name__ == "__main__":  # the worker processes are spawned: keep the guard

@@ -58,7 +58,7 @@ def rewrite_pages(pages, tables: dict[str, str], check: bool = False
 
 
 #: The repository's root: the records the documentation generators read
-#: (``docs/search``, ``docs/comparison``, ``docs/figures``) lie under it.
+#: (``data/search``, ``docs/comparison``, ``docs/figures``) lie under it.
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 

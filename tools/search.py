@@ -1,6 +1,6 @@
 """Run the searches behind the ``calibrated``, ``retuned`` and ``physical`` presets
 (docs/search.md): ``python tools/search.py calibrate|retune|both|physical``, writing
-``docs/search/calibration.json``, ``retune.json`` or ``retune_physical.json``."""
+``data/search/calibration.jsonl``, ``retune.jsonl`` or ``retune_physical.jsonl``."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ if __package__ in (None, ""):
 
 from hydroknee.paper import search
 from hydroknee.paper.search import (CALIBRATION_DURATION, SEARCH_DURATION, calibrate,
-                                          retune, retune_physical, save_json)
+                                          retune, retune_physical, save_record)
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -26,23 +26,23 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--duration", type=float, default=None,
                         help="search horizon [s] (default 5 s calibrate, 3 s retune)")
     parser.add_argument("--processes", type=int, default=2)
-    parser.add_argument("--out", default="docs/search")
+    parser.add_argument("--out", default="data/search")
     parser.add_argument("--log", default=None)
     args = parser.parse_args(argv)
     if args.which in ("calibrate", "both"):
         res = calibrate(budget=args.budget, duration=args.duration or CALIBRATION_DURATION,
                         processes=args.processes, log=args.log)
-        save_json(res, Path(args.out) / "calibration.json")
+        save_record(res, Path(args.out) / "calibration.jsonl")
     if args.which in ("retune", "both"):
         kwargs = {} if args.budget is None else {"budget": args.budget}
         res = retune(duration=args.duration or SEARCH_DURATION, processes=args.processes,
                      log=args.log, **kwargs)
-        save_json(res, Path(args.out) / "retune.json")
+        save_record(res, Path(args.out) / "retune.jsonl")
     if args.which == "physical":
         kwargs = {} if args.budget is None else {"budget": args.budget}
         res = retune_physical(duration=args.duration or SEARCH_DURATION,
                               processes=args.processes, log=args.log, **kwargs)
-        save_json(res, Path(args.out) / "retune_physical.json")
+        save_record(res, Path(args.out) / "retune_physical.jsonl")
 
 
 if __name__ == "__main__":  # the worker processes are spawned: keep the guard

@@ -8,7 +8,7 @@ files (:mod:`hydroknee.presets` turns a name into a configuration).
 - ``<plant>-<controller>`` (``retuned-pid``, ``physical-sf``, ...): the ``retuned`` or
   ``physical`` preset with one controller's switches and the gains the fair tuning of the
   comparison chose for it, read from the compact copies of the search records in
-  ``hydroknee/data/fair/<plant>.json`` (the full records are docs/search/fair-<plant>.json;
+  ``hydroknee/data/fair/<plant>.json`` (the full records are data/search/fair-<plant>.jsonl;
   ``python tools/fair_search.py --presets`` writes the copies from them).
 """
 

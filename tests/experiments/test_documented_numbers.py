@@ -25,7 +25,7 @@ from pathlib import Path
 import pytest
 
 from hydroknee.experiments import ladder
-from hydroknee.paper.search import load_json
+from hydroknee.paper.search import load_record
 from hydroknee.paper.search.tables import doc_tables as search_tables
 from hydroknee.paper.report import doc_tables
 from hydroknee.paper.fidelity import LADDER_VERDICT
@@ -91,9 +91,9 @@ def marked_tables(tmp_path_factory):
         tables.update(ladder.doc_tables(ladder.summary(ladder.run_ladder(preset, verdict=LADDER_VERDICT)),
                                         num=_marked))
     # docs/search.md's tables of the physical search come from its record (checked
-    # against the record in tests/experiments/test_search.py)
-    record = ROOT / "docs" / "search" / "retune_physical.json"
-    tables.update(search_tables(load_json(record), record.stem))
+    # against the record in tests/paper/test_search.py)
+    record = ROOT / "data" / "search" / "retune_physical.jsonl"
+    tables.update(search_tables(load_record(record), record.stem))
     # the comparison's and the robustness studies' tables come from their records
     # (checked against them in tests/experiments/test_comparison_docs.py)
     from tools import comparison_docs, robustness_docs

@@ -3,7 +3,6 @@ best points of the recorded searches."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -14,8 +13,10 @@ from hydroknee.experiments.tuning.fair import (FAIR_PLANTS, POPULATION, FairObje
                                                fair_tune, initial_population)
 from hydroknee.params import Config, with_controller
 from hydroknee.scenario import apply_overrides
+from hydroknee.search_records import read_record
 
 ROOT = Path(__file__).resolve().parents[2]
+RECORDS = ROOT / "data" / "search"
 
 
 @pytest.mark.parametrize("optimiser", ["tpe", "de"])
@@ -65,7 +66,7 @@ def test_the_tuned_presets_are_read_from_the_records_compact_copies(tmp_path):
     gains are the records' best points."""
     from tools.fair_search import write_presets
 
-    records = [json.loads((ROOT / "docs" / "search" / f"fair-{p}.json").read_text())
+    records = [read_record(RECORDS / f"fair-{p}.jsonl")
                for p in FAIR_PLANTS]
     write_presets(records, tmp_path)
     shipped = Path(presets.__file__).parent / "data" / "fair"
@@ -86,8 +87,8 @@ def test_a_point_beyond_the_sampled_bound_is_infeasible_without_a_run():
 
 @pytest.mark.parametrize("plant", FAIR_PLANTS)
 def test_tuned_presets_are_the_recorded_best_points(plant):
-    path = ROOT / "docs" / "search" / f"fair-{plant}.json"
-    record = json.loads(path.read_text())
+    path = RECORDS / f"fair-{plant}.jsonl"
+    record = read_record(path)
     assert record["searches"], path
     for name, search in record["searches"].items():
         assert search["evaluations"] == search["budget"]
@@ -109,14 +110,14 @@ def test_tuned_presets_are_the_recorded_best_points(plant):
 def test_search_page_shows_the_recorded_searches(plant):
     from hydroknee.experiments.tuning.fair import search_table
 
-    record = json.loads((ROOT / "docs" / "search" / f"fair-{plant}.json").read_text())
+    record = read_record(RECORDS / f"fair-{plant}.jsonl")
     assert search_table(record) in (ROOT / "docs" / "search.md").read_text()
 
 
 def test_comparison_page_shows_the_training_costs():
     from hydroknee.experiments.tuning.fair import training_table
 
-    records = [json.loads((ROOT / "docs" / "search" / f"fair-{p}.json").read_text())
+    records = [read_record(RECORDS / f"fair-{p}.jsonl")
                for p in FAIR_PLANTS]
     assert training_table(records) in (ROOT / "docs" / "comparison.md").read_text()
 
@@ -128,7 +129,7 @@ def test_each_search_ran_on_the_plant_its_preset_names(plant):
     not see fails here."""
     from hydroknee.experiments.tuning.fair import fixed_overrides
 
-    record = json.loads((ROOT / "docs" / "search" / f"fair-{plant}.json").read_text())
+    record = read_record(RECORDS / f"fair-{plant}.jsonl")
     for name, search in record["searches"].items():
         obj = FairObjective(plant, name, search["duration"], tuple(search["seeds"]))
         now = {k: v for k, v in fixed_overrides(plant, name).items() if k not in obj.keys}

@@ -23,8 +23,10 @@ from hydroknee.paper import search
 from hydroknee.paper.search import common
 from hydroknee.params import CONTROLLERS, Config
 from hydroknee.scenario import apply_overrides
+from hydroknee.search_records import read_record
 
-DOCS = Path(__file__).resolve().parents[2] / "docs" / "search"
+ROOT = Path(__file__).resolve().parents[2]
+RECORDS = ROOT / "data" / "search"
 # the package re-exports the function retune under the name of its module
 retune_module = importlib.import_module("hydroknee.paper.search.retune")
 
@@ -81,10 +83,10 @@ def test_calibrate_tiny(tmp_path):
         assert set(r["claims_held"]) == held
     assert res.best is verified[0]
     assert log.read_text().count("\n") >= 3 + 2
-    out = search.save_json(res, tmp_path / "cal.json")
-    assert json.loads(out.read_text())["best"]["overrides"] == res.best["overrides"]
+    out = search.save_record(res, tmp_path / "cal.jsonl")
+    assert json.loads(out.read_text().splitlines()[0])["record"]["best"]["overrides"] == res.best["overrides"]
     # the file keeps everything but the full rows, which it holds as the table
-    loaded = search.load_json(out)
+    loaded = search.load_record(out)
     assert loaded == dataclasses.replace(res, rows=None)
     assert loaded.table == search.calibration_table(rows, list(SPACE))
     assert [row[0] for row in loaded.table["rows"]] == [1, 2, 3]
@@ -135,8 +137,8 @@ def test_retune_tiny(tmp_path):
     assert len(res.rod_position_check) == 1
     assert res.rod_position_check[0]["overrides"]["initial.rod_position"] == -0.01
     # save and load: the same record, value for value
-    out = search.save_json(res, tmp_path / "retune.json")
-    assert search.load_json(out) == res
+    out = search.save_record(res, tmp_path / "retune.jsonl")
+    assert search.load_record(out) == res
     _assert_resave_is_identical(out, tmp_path)
 
 
@@ -264,37 +266,39 @@ def test_retune_keeps_the_start_point_when_it_is_the_minimum(monkeypatch):
 
 
 def _assert_resave_is_identical(path, tmp_path):
-    again = search.save_json(search.load_json(path), tmp_path / "again.json")
+    again = search.save_record(search.load_record(path), tmp_path / "again.jsonl")
     assert again.read_bytes() == Path(path).read_bytes()
 
 
 @pytest.mark.parametrize("name", ["calibration", "retune"])
 def test_recorded_results_are_what_the_writer_writes(name, tmp_path):
-    path = DOCS / f"{name}.json"
-    record = search.load_json(path)
+    path = RECORDS / f"{name}.jsonl"
+    record = search.load_record(path)
     assert record.search == name and record.environment is None
-    assert json.loads(path.read_text()) == record.to_dict()
+    assert read_record(path) == record.to_dict()
     _assert_resave_is_identical(path, tmp_path)
 
 
 @pytest.mark.parametrize("name, preset", [("calibration", "calibrated"),
                                           ("retune", "retuned")])
 def test_presets_are_the_recorded_best(name, preset):
-    best = search.load_json(DOCS / f"{name}.json").best
+    best = search.load_record(RECORDS / f"{name}.jsonl").best
     assert apply_overrides(Config(), best["overrides"]) == presets.get(preset)
 
 
 def test_writer_turns_numpy_and_non_finite_numbers_into_json(tmp_path):
-    res = search.load_json(DOCS / "retune.json")
+    res = search.load_record(RECORDS / "retune.jsonl")
     row = {**res.rows[0], "cost": np.float64(0.5), "x": [math.inf, np.int64(2)]}
-    out = search.save_json(dataclasses.replace(res, rows=(row,)), tmp_path / "r.json")
-    saved = json.loads(out.read_text())["rows"][0]
+    out = search.save_record(dataclasses.replace(res, rows=(row,)), tmp_path / "r.jsonl")
+    line = json.loads(out.read_text().splitlines()[1])  # the first row's line
+    assert line["at"] == ["rows"]
+    saved = line["row"]
     assert saved["cost"] == 0.5 and saved["x"] == [None, 2]
     assert type(saved["x"][1]) is int
 
 
 def test_records_refuse_other_content():
-    data = search.load_json(DOCS / "retune.json").to_dict()
+    data = search.load_record(RECORDS / "retune.jsonl").to_dict()
     with pytest.raises(ValueError, match="unknown keys"):
         search.RetuneResult.from_dict({**data, "extra": 1})
     with pytest.raises(ValueError, match="not a calibration result"):
@@ -302,7 +306,7 @@ def test_records_refuse_other_content():
     with pytest.raises(ValueError, match="not a search result"):
         search.record.from_dict({**data, "search": "grid"})
     with pytest.raises(dataclasses.FrozenInstanceError):
-        search.load_json(DOCS / "retune.json").best = None
+        search.load_record(RECORDS / "retune.jsonl").best = None
 
 
 def test_command_line_names_both_searches():
@@ -344,10 +348,10 @@ def test_physical_objective_bounds_the_command():
 
 
 def test_physical_search_is_recorded_and_is_the_preset(tmp_path):
-    path = DOCS / "retune_physical.json"
-    record = search.load_json(path)
+    path = RECORDS / "retune_physical.jsonl"
+    record = search.load_record(path)
     assert record.search == "retune" and isinstance(record.environment, dict)
-    assert json.loads(path.read_text()) == record.to_dict()
+    assert read_record(path) == record.to_dict()
     _assert_resave_is_identical(path, tmp_path)
     s = record.settings
     assert s["max_command_V"] == search.PHYSICAL_MAX_COMMAND == 10.0
@@ -390,8 +394,8 @@ def test_the_physical_preset_starts_the_rod_at_the_reference():
 def test_the_earlier_physical_search_is_recorded_and_is_the_start_point(tmp_path):
     """Pilot 4 of docs/search.md: the same search from x1(0) = 0 with the command bounded
     after the settle time. Its best gains are the recorded search's start point."""
-    path = DOCS / "retune_physical_settled.json"
-    record = search.load_json(path)
+    path = RECORDS / "retune_physical_settled.jsonl"
+    record = search.load_record(path)
     _assert_resave_is_identical(path, tmp_path)
     assert record.settings["command_window"] == "settled"
     assert "initial.rod_position" not in record.fixed
@@ -403,9 +407,9 @@ def test_search_page_shows_the_recorded_physical_search():
     from tools.pages import doc_blocks
     from hydroknee.paper.search.tables import doc_tables
 
-    text = (DOCS.parent / "search.md").read_text()
+    text = (ROOT / "docs" / "search.md").read_text()
     page = dict(doc_blocks(text))
-    record = search.load_json(DOCS / "retune_physical.json")
+    record = search.load_record(RECORDS / "retune_physical.jsonl")
     for name, table in doc_tables(record, "retune_physical").items():
         assert page.get(name) == table, f"docs/search.md block {name} is not the record's"
     assert (f"{record.n_feasible} of the {record.n_evaluations} evaluations were feasible"

@@ -25,7 +25,7 @@ backstepping laws (``sf``, ``of``, ``sf-noblf``, ``sf-dbi``) and ranges of the s
 breadth for the PID, the LADRC and the sliding mode (whose deadband inverse is on, the
 standard practice with a known deadband). Run
 ``python tools/fair_search.py`` to repeat a search; the records are
-``docs/search/fair-<plant>.json``, and ``--presets`` writes their compact copies,
+``data/search/fair-<plant>.jsonl``, and ``--presets`` writes their compact copies,
 ``hydroknee/data/fair/<plant>.json``, from which :data:`hydroknee.presets.FAIR_GAINS`
 is read.
 """

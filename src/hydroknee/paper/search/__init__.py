@@ -34,7 +34,7 @@ One module per search, :mod:`~hydroknee.paper.search.calibration` and
 :mod:`~hydroknee.paper.search.retune`, with what they share in
 :mod:`~hydroknee.paper.search.common`. Each search returns a frozen record
 (:mod:`~hydroknee.paper.search.record`: :class:`CalibrationResult`,
-:class:`RetuneResult`) that :func:`save_json` writes and :func:`load_json` reads
+:class:`RetuneResult`) that :func:`save_record` writes and :func:`load_record` reads
 (:mod:`~hydroknee.paper.search.io`). Their public names are re-exported here.
 
 Examples
@@ -43,7 +43,7 @@ Examples
 >>> cal = search.calibrate(budget=50, log="/tmp/calibration.log")  # doctest: +SKIP
 >>> cal.best["overrides"]  # doctest: +SKIP
 >>> ret = search.retune(budget=400, log="/tmp/retune.log")  # doctest: +SKIP
->>> search.save_json(ret, "docs/search/retune.json")  # doctest: +SKIP
+>>> search.save_record(ret, "data/search/retune.jsonl")  # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ from .calibration import (CALIBRATION_DURATION, CALIBRATION_SPACE, COST_RESOLUTI
                           OPEN_QUANTITIES, calibrate, calibration_table, grid, rank_key)
 from .common import (CLAIM_RUNS, SEARCH_DURATION, VERIFY_DURATION, constrained_cost,
                      evaluate_setting)
-from .io import load_json, save_json
+from .io import load_record, save_record
 from .record import CalibrationResult, RetuneResult, SearchResult
 from .retune import (INFEASIBLE, PHYSICAL_BOUNDS, PHYSICAL_BOUNDS_WARNING_FREE,
                      PHYSICAL_MAX_COMMAND, PHYSICAL_START,
@@ -70,6 +70,6 @@ __all__ = [
     "RETUNE_MAX_FLOW", "RETUNE_ROD_POSITIONS", "RETUNE_START", "SEARCH_DURATION",
     "UNCONSTRAINED", "VERIFY_DURATION", "CalibrationResult", "RetuneObjective",
     "RetuneResult", "SearchResult", "calibrate", "calibration_table",
-    "constrained_cost", "evaluate_setting", "grid", "load_json", "rank_key",
-    "physical_fixed", "retune", "retune_physical", "save_json",
+    "constrained_cost", "evaluate_setting", "grid", "load_record", "rank_key",
+    "physical_fixed", "retune", "retune_physical", "save_record",
 ]

@@ -2,10 +2,10 @@
 
 ``docs/search.md`` carries them between ``<!-- hydroknee:search-top:NAME -->`` (and
 ``search-verified:NAME``, ``search-claims:NAME``) markers, ``NAME`` the record's file
-stem; ``tests/experiments/test_search.py`` checks that the page equals what
-:func:`doc_tables` renders from ``docs/search/NAME.json``::
+stem; ``tests/paper/test_search.py`` checks that the page equals what
+:func:`doc_tables` renders from ``data/search/NAME.jsonl``::
 
-    python tools/search_tables.py docs/search/retune_physical.json docs/search.md
+    python tools/search_tables.py data/search/retune_physical.jsonl docs/search.md
 """
 
 from __future__ import annotations
