@@ -10,6 +10,10 @@ from hydroknee.disturbance import random_samples, steps_per_draw
 from hydroknee.realtime import Controller, ControllerError, step_kernel
 from hydroknee.scenario import apply_overrides
 from hydroknee import layout as L
+from hydroknee.control.law import W0, W1, W2, ZHAT
+
+#: The controller block's slots of the baselines' states (their declarations).
+BASELINES = slice(L.X_LAW0 + 3, L.X_LAW0 + 6)
 from hydroknee.sim.closed_loop import plant_steps
 from hydroknee.sim.packing import initial_state, n_steps, pack, sample_steps
 
@@ -43,9 +47,9 @@ def test_controller_step_on_the_plant_reproduces_simulate_bit_for_bit(name, peri
     ref = simulate(cfg, name, validate=False)
     assert not ref.stopped_early
     np.testing.assert_array_equal(X[:4], ref.final_state[:4])
-    np.testing.assert_array_equal(ctrl.W_hat, ref.final_state[L.W0:])
-    assert ctrl.Z_hat == ref.final_state[L.ZHAT]
-    assert ctrl.observer == (ref.final_state[L.W1], ref.final_state[L.W2])
+    np.testing.assert_array_equal(ctrl.W_hat, ref.final_state[W0:])
+    assert ctrl.Z_hat == ref.final_state[ZHAT]
+    assert ctrl.observer == (ref.final_state[W1], ref.final_state[W2])
     assert ctrl.samples == round(0.05 / period)
     # the valve did open: the comparison is not one inside the deadband
     assert np.max(np.abs(ref.series["u"])) > presets.get("retuned").plant.deadband_upper
@@ -53,7 +57,7 @@ def test_controller_step_on_the_plant_reproduces_simulate_bit_for_bit(name, peri
 
 @pytest.mark.parametrize("name", ["pid", "ladrc", "smc"])
 def test_baseline_step_on_the_plant_reproduces_simulate_bit_for_bit(name):
-    """The baselines keep their states in X[C0:C2+1] (the PID's integral, filtered rate
+    """The baselines keep their states in slots 3 to 5 of the controller's block (the PID's integral, filtered rate
     and last error; the LADRC's observer; the sliding mode's integral): the real-time
     object reproduces the simulator's final state, baseline states included."""
     cfg = apply_overrides(presets.get("retuned"), {"simulation.duration": 0.05,
@@ -64,8 +68,8 @@ def test_baseline_step_on_the_plant_reproduces_simulate_bit_for_bit(name):
     assert not ref.stopped_early
     np.testing.assert_array_equal(X[:4], ref.final_state[:4])
     X_ctrl = ctrl.arrays()[0]
-    np.testing.assert_array_equal(X_ctrl[L.C0:L.C2 + 1], ref.final_state[L.C0:L.C2 + 1])
-    assert np.any(ref.final_state[L.C0:L.C2 + 1] != 0.0)
+    np.testing.assert_array_equal(X_ctrl[BASELINES], ref.final_state[BASELINES])
+    assert np.any(ref.final_state[BASELINES] != 0.0)
     assert ctrl.samples == round(0.05 / 1e-4)
 
 
@@ -137,7 +141,7 @@ def test_controller_on_a_table_reference_reproduces_simulate_bit_for_bit():
     ref = simulate(cfg, "sf")
     assert not ref.stopped_early
     np.testing.assert_array_equal(X[:4], ref.final_state[:4])
-    np.testing.assert_array_equal(ctrl.W_hat, ref.final_state[L.W0:])
+    np.testing.assert_array_equal(ctrl.W_hat, ref.final_state[W0:])
 
 
 @pytest.mark.parametrize("name", ["sf", "of", "sf-dbi", "pid", "ladrc", "smc"])

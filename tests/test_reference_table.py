@@ -16,6 +16,7 @@ from hydroknee.reference import rod_reference
 from hydroknee.reference_table import knee_reference_series, load
 from hydroknee.scenario import load as load_scenario
 from hydroknee import layout as L
+from hydroknee.control.law import W1
 from hydroknee.sim.closed_loop import rod_reference_table
 from hydroknee.sim.packing import pack
 
@@ -349,4 +350,4 @@ def test_starting_on_a_table_follows_its_offset(offset, tmp_path):
     first = float(next(line for line in open(GAIT) if line[0].isdigit()).split(",")[1])
     x1d0 = float(rod_position(math.radians(first + offset), geometry(cfg.kinematics)))
     X = initial_state(cfg)
-    assert X[L.XP] == pytest.approx(x1d0, abs=1e-15) and X[L.W1] == X[L.XP]
+    assert X[L.XP] == pytest.approx(x1d0, abs=1e-15) and X[W1] == X[L.XP]

@@ -166,14 +166,15 @@ def test_observer_started_at_the_rod_lets_output_feedback_start_off_zero():
     leaves the sine study as it was (tests/sim/test_paper_rung_unchanged.py)."""
     from hydroknee.scenario import load
     from hydroknee import layout as L
+    from hydroknee.control.law import W1
     from hydroknee.sim.packing import initial_state
 
     rod = load(RETUNED, overrides={"simulation.duration": 0.05})
     zero = load(RETUNED, overrides={"simulation.duration": 0.05, "initial.observer": "zero"})
     X = initial_state(rod)
     assert rod.initial.rod_position == "reference" and X[L.XP] < -0.06
-    assert X[L.W1] == X[L.XP]
-    assert initial_state(zero)[L.W1] == 0.0
+    assert X[W1] == X[L.XP]
+    assert initial_state(zero)[W1] == 0.0
     assert simulate(rod, "of").metrics.get("event") is None
     ev = simulate(zero, "of").metrics["event"]
     assert ev["type"] == "barrier_violation" and ev["time"] < 1e-3

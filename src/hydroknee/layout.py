@@ -67,6 +67,11 @@ HUMANS = {"none": HUMAN_NONE, "table": HUMAN_TABLE}
 #: times [s] and then its values [V] start in ``p`` (after a table reference's spline),
 #: and how early a row counts as reached [s].
 IN_N, IN_BASE, IN_TOL = _take(3)
+#: ``p[LOG_X0]``, ``p[LOG_N]``: the running law's logged states
+#: (:attr:`hydroknee.control.declaration.State.logged`): the index in ``X`` of the first
+#: and how many, consecutive; the log keeps them in its columns from
+#: :data:`N_CHANNELS` on (:func:`hydroknee.sim.accounting.log_row`, when it has them).
+LOG_X0, LOG_N = _take(2)
 
 #: The shared slots that hold a scenario key's value as it is, slot -> dotted key (its
 #: unit, range and meaning are the key's pydantic field's,
@@ -159,19 +164,19 @@ INPUT_KINDS = {"constant": IN_CONSTANT, "step": IN_STEP, "sine": IN_SINE, "chirp
                "table": IN_TABLE}
 
 # ---- state vector X -----------------------------------------------------------------
-# plant (xp, vp, Pb, Ps, spool position xs, spool velocity), disturbance observer Z_hat,
-# high-gain observer (w1, w2), the baselines' states (C0, C1, C2: the PID's integral of
-# the error, filtered error rate and last error; the LADRC's observer states z1, z2; the
-# sliding mode's integral of the error in C0),
-# then the RBF weights W_hat[0:N]. The pressure states are
-# the chambers' liquid content expressed as a pressure; with the cavitation clamp on the
-# physical pressure is :func:`hydroknee.plant.cylinder.chamber_pressure` of them. The
+# the plant (xp, vp, Pb, Ps, spool position xs, spool velocity), then the controller's
+# block from X_LAW0 on: each law declares its states and their slots in it
+# (hydroknee.control.declaration.State, Law.states) and its module names their indices;
+# only one law runs in a run, so the laws' states share the block. The pressure states
+# are the chambers' liquid content expressed as a pressure; with the cavitation clamp on
+# the physical pressure is :func:`hydroknee.plant.cylinder.chamber_pressure` of them. The
 # spool position is in volts (the command that holds it in steady state); without spool
 # dynamics (``plant.spool_bandwidth = 0``) both spool states stay at zero.
-XP, VP, PB, PS, XSP, VSP, ZHAT, W1, W2, C0, C1, C2 = range(12)
-W0 = 12
+XP, VP, PB, PS, XSP, VSP = range(6)
 #: Number of plant states (the sampled-data loop integrates only these by RK4).
 N_PLANT = 6
+#: ``X[X_LAW0:]``: the controller's block, where the laws' declared states sit.
+X_LAW0 = N_PLANT
 
 # ---- sampler state S ------------------------------------------------------------------
 # the last command the law computed and the one the valve receives, the last measured

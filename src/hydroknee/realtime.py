@@ -28,6 +28,7 @@ import numpy as np
 
 from ._jit import kernel
 from .control.dispatch import law_sample
+from .control.law import W0, W1, W2, ZHAT
 from .params import Config, with_controller
 from . import layout as L
 from .sim.closed_loop import reference_at
@@ -154,7 +155,7 @@ class Controller:
     @property
     def Z_hat(self) -> float:
         """Disturbance-observer state of (27) [m/s^2]."""
-        return float(self._X[L.ZHAT])
+        return float(self._X[ZHAT])
 
     @property
     def D_hat(self) -> float:
@@ -164,12 +165,12 @@ class Controller:
     @property
     def W_hat(self) -> np.ndarray:
         """RBF weights of (38) (a copy) [-]."""
-        return self._X[L.W0:].copy()
+        return self._X[W0:].copy()
 
     @property
     def observer(self) -> tuple[float, float]:
         """High-gain observer state ``(w1 [m], w2 [m s])`` of (51)."""
-        return float(self._X[L.W1]), float(self._X[L.W2])
+        return float(self._X[W1]), float(self._X[W2])
 
     @property
     def x2_hat(self) -> float:

@@ -13,9 +13,9 @@ import pytest
 
 from hydroknee import presets
 from hydroknee.control.ladrc import eso_sample, eso_sample_matrices
-from hydroknee.control.pid import (derivative_filter_coefficient, integrator_sample,
+from hydroknee.control.pid import (PID_XI, derivative_filter_coefficient, integrator_sample,
                                    pid_law_sample, pid_sample)
-from hydroknee.control.smc import smc_law_sample, smc_sample
+from hydroknee.control.smc import SMC_XI, smc_law_sample, smc_sample
 from hydroknee.control.valve_inverse import (command_velocity, deadband_inverse,
                                              velocity_command)
 from hydroknee.params import with_controller
@@ -188,7 +188,7 @@ def _pid_on_saturated_integrator(anti_windup):
     for k in range(int(6.0 / T)):
         st, u, z1 = pid_law_sample(k * T, x_ref, 0.0, 0.0, x, X, S, p)
         assert st == L.OK
-        rows.append((k * T, x_ref - x, X[L.C0], abs(u) >= lim))
+        rows.append((k * T, x_ref - x, X[PID_XI], abs(u) >= lim))
         x += T * command_velocity(max(-lim, min(lim, u)), kv, Ab, As)
     return np.array(rows), command_velocity(lim, kv, Ab, As)
 
@@ -316,7 +316,7 @@ def test_smc_law_sample_is_the_kernel_through_the_valve_inverse():
     p = pack(cfg)
     X = initial_state(cfg)
     S = sampler_state(cfg)
-    X[L.C0] = 3e-5
+    X[SMC_XI] = 3e-5
     t, x1d, dx1d, ddx1d, x1m = 0.01, -0.03, 0.02, -0.4, -0.0302
     v, s, I_next = smc_sample(x1d - x1m, 3e-5, dx1d, ddx1d, 2e-3,
                               cfg.controller.smc.surface_bandwidth,
@@ -325,7 +325,7 @@ def test_smc_law_sample_is_the_kernel_through_the_valve_inverse():
     st, u, z1 = smc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p)
     assert st == L.OK and z1 == x1m - x1d
     assert u == velocity_command(v, p[L.KV_CTRL], p[L.AB], p[L.AS])
-    assert X[L.C0] == I_next == 3e-5 + 1e-4 * (x1d - x1m)
+    assert X[SMC_XI] == I_next == 3e-5 + 1e-4 * (x1d - x1m)
     assert S[L.S_UCMD] == u and S[L.S_X2C] == v and S[L.S_X1M] == x1m
     assert S[L.S_DHAT] == 0.0 and S[L.S_COUNT] == 1.0
     # by hand: s = e + lambda I, v = dx1d + ka a_d + lambda e + K sat(s/phi)

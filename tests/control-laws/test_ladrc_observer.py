@@ -163,7 +163,7 @@ def test_the_law_commands_on_the_corrected_estimate():
     X = initial_state(cfg)
     S = sampler_state(cfg)
     S[L.S_COUNT] = 5.0  # not the first sample
-    X[L.C0], X[L.C1] = zbar.ravel()
+    X[ladrc.ESO_Z1], X[ladrc.ESO_Z2] = zbar.ravel()
     x1d, dx1d, ddx1d, y = -0.0305, 0.01, 0.3, -0.01995
     ref(y, 0.02, 0.0)
     zhat = np.ravel(ref.eso_states)
@@ -174,7 +174,7 @@ def test_the_law_commands_on_the_corrected_estimate():
     assert abs(u) < cfg.plant.command_limit
     assert u == pytest.approx(velocity_command(v, p[L.KV_CTRL], p[L.AB], p[L.AS]), rel=1e-12)
     after = ref.Ad @ zhat.reshape(2, 1) + ref.Bd * v
-    np.testing.assert_allclose([X[L.C0], X[L.C1]], after.ravel(), rtol=1e-12)
+    np.testing.assert_allclose([X[ladrc.ESO_Z1], X[ladrc.ESO_Z2]], after.ravel(), rtol=1e-12)
     assert S[L.S_X2C] == pytest.approx(v + zhat[1], rel=1e-12)
 
 

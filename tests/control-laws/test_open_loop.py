@@ -10,6 +10,7 @@ from hydroknee.control.open_loop import input_command
 from hydroknee.presets import get
 from hydroknee.scenario import apply_overrides
 from hydroknee import layout as L
+from hydroknee.control.law import ZHAT
 
 
 def test_constant_and_step():
@@ -62,7 +63,7 @@ def test_open_loop_run_applies_the_signal_without_feedback():
     np.testing.assert_array_equal(s["u"], expected)
     np.testing.assert_array_equal(s["u_valve"], expected)
     assert np.all(s["D_hat"] == 0.0) and np.all(s["W_norm"] == 0.0)
-    assert r.final_state[L.ZHAT] == 0.0
+    assert r.final_state[ZHAT] == 0.0
     assert not r.stopped_early
     assert np.max(np.abs(s["z1"])) > cfg.controller.kb  # a barrier law would have stopped
     # the rod moves only once the valve opens past its deadband (3 V > 1.5 V)

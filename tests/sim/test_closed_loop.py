@@ -18,6 +18,7 @@ from hydroknee.plant.cylinder import f_drift, g_gain, h_leakage, input_map, leak
 from hydroknee.plant.linkage import geometry, knee_angle
 from hydroknee.plant.valve import deadband
 from hydroknee import layout as L
+from hydroknee.control.law import W0, W1, W2, ZHAT
 from hydroknee.disturbance import random_samples
 from hydroknee.sim.closed_loop import (
     closed_loop_rhs,
@@ -59,8 +60,8 @@ def test_rhs_is_the_plant_of_eq5(retuned, make, vp, controller):
     pl, ds = cfg.plant, cfg.disturbance
     X = initial_state(cfg)
     X[L.XP], X[L.VP], X[L.PB], X[L.PS] = 0.004, vp, 3.4e6, 6.1e6
-    X[L.ZHAT], X[L.W1], X[L.W2] = 1.5, 0.003, 0.002 * 0.1
-    X[L.W0:] = np.linspace(-1, 1, X.shape[0] - L.W0)
+    X[ZHAT], X[W1], X[W2] = 1.5, 0.003, 0.002 * 0.1
+    X[W0:] = np.linspace(-1, 1, X.shape[0] - W0)
     t, r = 0.137, 0.3
     (status, u, z1, x2c, D_hat), dX = rhs_at(cfg, t, X, r)
     assert status == L.OK and np.all(np.isfinite(dX))
@@ -82,9 +83,9 @@ def test_rhs_is_the_plant_of_eq5(retuned, make, vp, controller):
     # the velocity the controller uses
     assert x2c == pytest.approx(0.1 if controller == "of" else vp, rel=1e-14)
     if controller == "sf":
-        assert dX[L.W1] == 0.0 and dX[L.W2] == 0.0
+        assert dX[W1] == 0.0 and dX[W2] == 0.0
     else:
-        assert dX[L.W1] == pytest.approx(X[L.W2] / 0.002)
+        assert dX[W1] == pytest.approx(X[W2] / 0.002)
 
 
 def test_plant_at_rest_with_a_closed_valve_leaks_to_the_tank_pressure(make):
@@ -502,7 +503,7 @@ def test_non_finite_state_mid_run(retuned):
     status, step, row = run_closed_loop(X, S, p, rand, noise, 0, 400, steps, 1, 10, log, 0,
                                         acc)
     assert (status, step, row) == (L.OK, 400, 40)
-    X[L.ZHAT] = np.nan
+    X[ZHAT] = np.nan
     status, step, row = run_closed_loop(X, S, p, rand, noise, step, steps + 1, steps, 1, 10,
                                         log, row, acc)
     assert status == L.NON_FINITE

@@ -41,6 +41,7 @@ from hydroknee import simulate
 from hydroknee.presets import get
 from hydroknee.scenario import apply_overrides
 from hydroknee import layout as L
+from hydroknee.control import law
 
 #: Recorded with the implementation of commit 376f18a: (preset, controller, overrides);
 #: rms_z1 and max_abs_u, four final state entries, and the RMS over the log of the series
@@ -101,7 +102,8 @@ TOLERANCE_FACTOR = 100.0
 
 def _quantities(r) -> dict[str, float]:
     q = {"rms_z1": r.metrics["rms_z1"], "max_abs_u": r.metrics["max_abs_u"]}
-    q.update({key: float(r.final_state[getattr(L, key)]) for key in ("XP", "PB", "ZHAT", "W2")})
+    index = {"XP": L.XP, "PB": L.PB, "ZHAT": law.ZHAT, "W2": law.W2}
+    q.update({key: float(r.final_state[i]) for key, i in index.items()})
     q.update({f"rms({name})": float(np.sqrt(np.mean(np.asarray(r.series[name]) ** 2)))
               for name in SERIES})
     return q

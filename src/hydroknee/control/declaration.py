@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..layout import LAW_WIDTH
+from ..problems import Check
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,55 @@ class LoopGain:
     what: str
     requirement: Callable[[Any, float], str]
     depends: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class State:
+    """One of a law's states: what it keeps between samples in the state vector ``X``.
+
+    Every law's states sit in the controller's block of ``X``, from
+    :data:`hydroknee.layout.X_LAW0` on (the plant's states come first); only one law
+    runs in a run, so the laws' states may share slots, as the laws' parameters share
+    ``p[LAW0:]``. The law's module names each index (``X_LAW0 + slot``); nothing outside
+    it does.
+
+    Attributes
+    ----------
+    name : str
+        Its name: a logged state is the column ``<kind>.<name>`` of a run's series.
+    unit : str
+        Its SI unit.
+    slot : int
+        Its first slot, relative to :data:`hydroknee.layout.X_LAW0`.
+    description : str
+        What it is (the column's description).
+    initial : float or callable
+        Its initial value, or ``initial(config, x0) -> float`` of the configuration and
+        the initial rod position ``x0`` [m].
+    count : int or callable
+        How many slots it takes (an array such as the network's weights):
+        a number, or ``count(controller) -> int`` of the ``[controller]`` record.
+    logged : bool
+        Whether a run logs it: the column ``<kind>.<name>`` (SI unit :attr:`unit`),
+        the value after the sample at the row's time; only a state of one slot.
+    """
+
+    name: str
+    unit: str
+    slot: int
+    description: str
+    initial: float | Callable[[Any, float], float] = 0.0
+    count: int | Callable[[Any], int] = 1
+    logged: bool = False
+
+    def size(self, controller) -> int:
+        """How many slots it takes under ``controller`` (the ``[controller]`` record)."""
+        return self.count(controller) if callable(self.count) else int(self.count)
+
+    def value(self, config, x0: float) -> float:
+        """Its initial value for ``config`` with the initial rod position ``x0`` [m]."""
+        return float(self.initial(config, x0)) if callable(self.initial) \
+            else float(self.initial)
 
 
 @dataclass(frozen=True)
@@ -115,6 +165,14 @@ class Law:
         The fair search's starting point, dotted key -> value.
     fair : tuple of str
         The named controllers of :attr:`controllers` the fair comparison tunes.
+    states : tuple of State
+        What it keeps between samples in the state vector, in the order of their slots
+        (:class:`State`); the registry checks that they do not overlap.
+    checks : tuple of Check
+        Its own cross-field checks (:class:`hydroknee.problems.Check`: a name, the keys
+        it reads and ``run(context) -> list of Problem``), run by validation's registry
+        (:mod:`hydroknee.validation.registry`) at the place :attr:`Check.stage` names
+        when one of the selected controllers runs this law.
     """
 
     kind: str
@@ -133,6 +191,8 @@ class Law:
     search_box: Mapping[str, tuple[float, float]] | None = None
     search_start: Mapping[str, float] | None = None
     fair: tuple[str, ...] = field(default=())
+    states: tuple[State, ...] = ()
+    checks: tuple[Check, ...] = ()
 
     def __post_init__(self):
         if not 0 <= self.slots <= LAW_WIDTH:
@@ -143,6 +203,46 @@ class Law:
             raise ValueError(f"law {self.kind!r}: no style for {sorted(missing)}")
         if not set(self.fair) <= set(self.controllers):
             raise ValueError(f"law {self.kind!r}: fair names {self.fair} it does not run")
+        names = [x.name for x in self.states]
+        if len(set(names)) != len(names):
+            raise ValueError(f"law {self.kind!r}: two states named alike in {names}")
+        fixed = [x for x in self.states if not callable(x.count)]
+        taken = [i for x in fixed for i in range(x.slot, x.slot + x.count)]
+        if len(set(taken)) != len(taken) or any(i < 0 for i in taken):
+            raise ValueError(f"law {self.kind!r}: its states' slots overlap or are "
+                             f"negative: {[(x.name, x.slot) for x in self.states]}")
+        arrays = [x for x in self.states if callable(x.count)]
+        if len(arrays) > 1 or (arrays and taken and max(taken) >= arrays[0].slot):
+            raise ValueError(f"law {self.kind!r}: one state of variable size at most, "
+                             "after the others")
+        if any(x.logged and callable(x.count) for x in self.states):
+            raise ValueError(f"law {self.kind!r}: only a state of one slot is logged")
+        logged = [x.slot for x in self.states if x.logged]
+        if logged != list(range(logged[0], logged[0] + len(logged))) if logged else False:
+            raise ValueError(f"law {self.kind!r}: its logged states take consecutive "
+                             f"slots (the log keeps one run of them), not {logged}")
+
+    def logged_states(self) -> tuple[State, ...]:
+        """Its logged states, in the order of their slots (consecutive)."""
+        return tuple(x for x in self.states if x.logged)
+
+    def columns(self) -> dict[str, State]:
+        """The columns its logged states add to a run's series, name -> state."""
+        return {f"{self.kind}.{x.name}": x for x in self.logged_states()}
+
+    def state(self, name: str) -> State:
+        """Its state ``name``.
+
+        Raises
+        ------
+        KeyError
+            For a name it does not declare.
+        """
+        for x in self.states:
+            if x.name == name:
+                return x
+        raise KeyError(f"law {self.kind!r} has no state {name!r}; it has "
+                       f"{[x.name for x in self.states]}")
 
 
-__all__ = ["Law", "LoopGain", "Style"]
+__all__ = ["Law", "LoopGain", "State", "Style"]

@@ -53,7 +53,7 @@ from .._jit import kernel
 from ..plant.valve import command_saturation, deadband
 from .. import layout as L
 from ..fields import Record
-from .declaration import Law, LoopGain, Style
+from .declaration import Law, LoopGain, State, Style
 from .pid import record_sample
 from .valve_inverse import baseline_command, command_velocity
 
@@ -62,6 +62,18 @@ from .valve_inverse import baseline_command, command_velocity
 (LADRC_WC, LADRC_KA, ESO_F11, ESO_F12, ESO_F21, ESO_F22, ESO_GV1, ESO_GV2, ESO_GY1,
  ESO_GY2, ESO_L1, ESO_L2) = range(
     L.LAW0, L.LAW0 + 12)
+
+#: The ESO's states, in the controller's block of ``X`` from
+#: :data:`hydroknee.layout.X_LAW0` (after the backstepping law's observers), logged: the
+#: estimate before the sample's measurement; the first sample sets ``z1`` to the
+#: measurement and ``z2`` to 0.
+STATES = (
+    State("z1", "m", 3, "the extended state observer's estimate of x1", logged=True),
+    State("z2", "m/s", 4, "the extended state observer's estimate of the total "
+          "disturbance f", logged=True),
+)
+#: The indices of those states in ``X``.
+ESO_Z1, ESO_Z2 = (L.X_LAW0 + x.slot for x in STATES)
 
 #: The ESO's sampled forms (``controller.ladrc.observer``).
 OBSERVER_FORMS = ("current", "prediction")
@@ -164,7 +176,8 @@ def ladrc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
     """One sample of the LADRC law: the ESO's correction, the command and the ESO's
     update.
 
-    The ESO's states are ``X[C0] = z1`` [m] and ``X[C1] = z2`` [m/s], the estimate
+    The ESO's states are ``X[ESO_Z1] = z1`` [m] and ``X[ESO_Z2] = z2`` [m/s]
+    (:data:`STATES`), the estimate
     before this sample's measurement; at the first sample ``z1`` starts at the
     measurement and ``z2`` at 0. The estimate is corrected by the measurement
     (:func:`eso_correct`, the current form; no change in the prediction form), the
@@ -181,9 +194,9 @@ def ladrc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
         ``(OK, u [V], z1 [m])`` with ``z1 = x1m - x1d`` the tracking error.
     """
     if S[L.S_COUNT] == 0.0:
-        X[L.C0] = x1m
-        X[L.C1] = 0.0
-    z1, z2 = eso_correct(X[L.C0], X[L.C1], x1m, p[ESO_L1], p[ESO_L2])
+        X[ESO_Z1] = x1m
+        X[ESO_Z2] = 0.0
+    z1, z2 = eso_correct(X[ESO_Z1], X[ESO_Z2], x1m, p[ESO_L1], p[ESO_L2])
     kv = p[L.KV_CTRL]
     v = dx1d + p[LADRC_KA] * ddx1d + p[LADRC_WC] * (x1d - z1) - z2
     u = baseline_command(v, p)  # (3), (4) inverted
@@ -197,8 +210,8 @@ def ladrc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
     z1n, z2n = eso_sample(z1, z2, v, x1m, p[ESO_F11], p[ESO_F12], p[ESO_F21],
                           p[ESO_F22], p[ESO_GV1], p[ESO_GV2], p[ESO_GY1],
                           p[ESO_GY2])
-    X[L.C0] = z1n
-    X[L.C1] = z2n
+    X[ESO_Z1] = z1n
+    X[ESO_Z2] = z2n
     record_sample(S, x1m, u, v + z2)  # the ESO's velocity estimate
     return L.OK, u, x1m - x1d
 
@@ -247,7 +260,7 @@ LAW = Law(
     controllers={"ladrc": dict(kind="ladrc", output_feedback=False,
                                disturbance_observer=False, barrier=False)},
     styles={"ladrc": Style("tab:olive", "linear ADRC", "-.")},
-    pack=_pack, sample=ladrc_law_sample,
+    pack=_pack, sample=ladrc_law_sample, states=STATES,
     loop_gain=LoopGain("controller.ladrc.controller_bandwidth",
                        lambda c: c.ladrc.controller_bandwidth,
                        lambda c: c.ladrc.controller_bandwidth,

@@ -31,7 +31,7 @@ from ..plant.cylinder import chamber_pressure, load_acceleration
 from ..sensors import difference_velocity
 from .. import layout as L
 from .backstepping import control_voltage, virtual_laws
-from .declaration import Law, Style
+from .declaration import Law, State, Style
 from .disturbance_observer import dob_rate, dob_sample, dob_sample_constant
 from .rbf import rbf_constants, rbf_sample_constants, rbf_update
 from .valve_inverse import model_deadband_inverse
@@ -41,6 +41,23 @@ from .valve_inverse import model_deadband_inverse
 (K1, K2, K3, KD, RBF_V0, RBF_DV, RBF_INV_C2, RBF_DECAY, PHI, SIGMA, EPS, BETA1, OF,
  DOB, DAG, E_DOB, W_A, W_B, HGO_F11, HGO_F12, HGO_F21, HGO_F22, HGO_G1, HGO_G2) = range(
     L.LAW0, L.LAW0 + 24)
+
+#: The backstepping law's states, in the controller's block of ``X`` from
+#: :data:`hydroknee.layout.X_LAW0` (slots 3 to 5 are the baselines'). None is logged as
+#: a column of its own: a run's shared columns ``D_hat`` (the estimate (28) from
+#: ``Z_hat``), ``W_norm`` (``|W_hat|``) and ``x2_hat`` (under output feedback
+#: ``w2 / epsilon``, (51)) show them.
+STATES = (
+    State("Z_hat", "m/s^2", 0, "the disturbance observer's state (27)"),
+    State("w1", "m", 1, "the high-gain observer's estimate of x1 (51)",
+          initial=lambda config, x0: x0 if config.initial.observer == "rod" else 0.0),
+    State("w2", "m", 2, "the high-gain observer's estimate of epsilon x2 (51)"),
+    State("W_hat", "-", 6, "the RBF network's weights (38)",
+          initial=lambda config, x0: config.controller.initial_weight,
+          count=lambda controller: controller.rbf_nodes),
+)
+#: The indices of those states in ``X`` (the weights ``W_hat[0:N]`` from ``W0`` on).
+ZHAT, W1, W2, W0 = (L.X_LAW0 + x.slot for x in STATES)
 
 
 @kernel
@@ -55,7 +72,7 @@ def control_law(x1, x2c, x3, x1d, dx1d, X, p, W_target, a_w, b_w):
     x1d, dx1d : float
         Desired rod position [m] and velocity [m/s].
     X : ndarray
-        State array holding ``Z_hat`` and the weights (layout :mod:`hydroknee.layout`).
+        State array holding ``Z_hat`` and the weights (:data:`STATES`).
     p : ndarray
         Parameter vector.
     W_target : ndarray
@@ -75,13 +92,13 @@ def control_law(x1, x2c, x3, x1d, dx1d, X, p, W_target, a_w, b_w):
     c = p[L.C]
     use_barrier = p[L.BLF] != 0.0
     z1, dz1, alpha1, z2, D_hat, alpha2 = virtual_laws(
-        x1, x2c, x1d, dx1d, X[L.ZHAT], m, c, p[K1], p[K2], p[KD], p[L.KB],
+        x1, x2c, x1d, dx1d, X[ZHAT], m, c, p[K1], p[K2], p[KD], p[L.KB],
         p[DOB] != 0.0, use_barrier)
     if use_barrier and abs(z1) >= p[L.KB]:
         return L.BARRIER, 0.0, z1, z2, D_hat
     z3 = x3 - alpha2  # (15)
-    W_Pi = rbf_update(x1, x2c, z1, dz1, alpha1, alpha2, X, W_target, L.W0,
-                      X.shape[0] - L.W0, p[RBF_V0], p[RBF_DV], p[RBF_INV_C2],
+    W_Pi = rbf_update(x1, x2c, z1, dz1, alpha1, alpha2, X, W_target, W0,
+                      X.shape[0] - W0, p[RBF_V0], p[RBF_DV], p[RBF_INV_C2],
                       p[RBF_DECAY], z3, a_w, b_w)  # Lemma 3, (38)
     u = control_voltage(x1, x2c, z3, W_Pi, p[K3], m, p[L.AB], p[L.AS], p[L.VB], p[L.VS],
                         p[L.BETA_CTRL], p[L.KV_CTRL], p[L.TAU], p[DAG] != 0.0)  # (37)
@@ -104,7 +121,7 @@ def law_rates(X, x1d, dx1d, p, dX):
     """
     output_feedback = p[OF] != 0.0
     x1 = X[L.XP]
-    x2c = hgo_velocity(X[L.W2], p[EPS]) if output_feedback else X[L.VP]  # (51)
+    x2c = hgo_velocity(X[W2], p[EPS]) if output_feedback else X[L.VP]  # (51)
     Pb = chamber_pressure(X[L.PB], p[L.P_CLAMP], p[L.P_MIN], p[L.P_MAX])
     Ps = chamber_pressure(X[L.PS], p[L.P_CLAMP], p[L.P_MIN], p[L.P_MAX])
     x3 = load_acceleration(Pb, Ps, p[L.AB], p[L.AS], p[L.M_CTRL])  # (5)
@@ -113,18 +130,17 @@ def law_rates(X, x1d, dx1d, p, dX):
     if st != L.OK:
         return st, u, z1, x2c, D_hat
     u = model_deadband_inverse(u, p)  # (4) inverted (sf-dbi)
-    dX[L.C0] = 0.0  # the baselines' states (sampled-data only)
-    dX[L.C1] = 0.0
-    dX[L.C2] = 0.0
-    dX[L.ZHAT] = dob_rate(x3, x2c, D_hat, p[L.C] / p[L.M_CTRL], p[KD]) if p[DOB] != 0.0 \
+    for i in range(W2 + 1, W0):  # the block's slots of the baselines (sampled-data only)
+        dX[i] = 0.0
+    dX[ZHAT] = dob_rate(x3, x2c, D_hat, p[L.C] / p[L.M_CTRL], p[KD]) if p[DOB] != 0.0 \
         else 0.0  # (27)
     if output_feedback:
-        dw1, dw2 = hgo_rates(X[L.W1], X[L.W2], x1, p[EPS], p[BETA1])  # (51)
-        dX[L.W1] = dw1
-        dX[L.W2] = dw2
+        dw1, dw2 = hgo_rates(X[W1], X[W2], x1, p[EPS], p[BETA1])  # (51)
+        dX[W1] = dw1
+        dX[W2] = dw2
     else:
-        dX[L.W1] = 0.0
-        dX[L.W2] = 0.0
+        dX[W1] = 0.0
+        dX[W2] = 0.0
     return L.OK, u, z1, x2c, D_hat
 
 
@@ -165,24 +181,24 @@ def backstepping_law_sample(t, x1d, dx1d, ddx1d, x1m, x2m, Pbm, Psm, X, S, p):
     T = p[L.T_S]
     use_hgo = p[OF] != 0.0 or p[L.VEL_MODE] == L.VEL_OBSERVER
     if use_hgo:
-        x2c = hgo_velocity(X[L.W2], p[EPS])  # (51)
+        x2c = hgo_velocity(X[W2], p[EPS])  # (51)
     elif p[L.VEL_MODE] == L.VEL_DIFFERENCE:
         x2c = difference_velocity(x1m, S[L.S_X1M], S[L.S_COUNT], T)
     else:
         x2c = x2m
     x3 = load_acceleration(Pbm, Psm, p[L.AB], p[L.AS], p[L.M_CTRL])  # (5)
-    Z_hat = X[L.ZHAT]
+    Z_hat = X[ZHAT]
     st, u, z1, z2, D_hat = control_law(x1m, x2c, x3, x1d, dx1d, X, p, X, p[W_A], p[W_B])
     if st != L.OK:
         return st, u, z1
     u = model_deadband_inverse(u, p)  # (4) inverted (sf-dbi)
     if p[DOB] != 0.0:
-        X[L.ZHAT] = dob_sample(Z_hat, x3, x2c, z2, p[L.C] / p[L.M_CTRL], p[KD], p[E_DOB])
+        X[ZHAT] = dob_sample(Z_hat, x3, x2c, z2, p[L.C] / p[L.M_CTRL], p[KD], p[E_DOB])
     if use_hgo:
-        w1, w2 = hgo_sample(X[L.W1], X[L.W2], x1m, p[HGO_F11], p[HGO_F12], p[HGO_F21],
+        w1, w2 = hgo_sample(X[W1], X[W2], x1m, p[HGO_F11], p[HGO_F12], p[HGO_F21],
                             p[HGO_F22], p[HGO_G1], p[HGO_G2])
-        X[L.W1] = w1
-        X[L.W2] = w2
+        X[W1] = w1
+        X[W2] = w2
     S[L.S_X1M] = x1m
     S[L.S_UCMD] = u
     S[L.S_X2C] = x2c
@@ -253,5 +269,5 @@ LAW = Law(
         "sf-dbi": Style("tab:cyan", "SF with deadband inverse", ":"),
     },
     pack=_pack, sample=backstepping_law_sample, sampled_only=False,
-    fair=("sf", "of", "sf-noblf", "sf-dbi"),
+    fair=("sf", "of", "sf-noblf", "sf-dbi"), states=STATES,
 )

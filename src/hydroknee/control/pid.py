@@ -22,13 +22,23 @@ from pydantic import Field
 from .._jit import kernel
 from .. import layout as L
 from ..fields import Record
-from .declaration import Law, LoopGain, Style
+from .declaration import Law, LoopGain, State, Style
 from .valve_inverse import baseline_command
 
 #: The PID's slots of the parameter vector: its own slice from
 #: :data:`hydroknee.layout.LAW0`, filled by its declaration's ``pack``.
 (PID_KP, PID_KI, PID_KD, PID_FA, PID_KA, PID_AW) = range(
     L.LAW0, L.LAW0 + 6)
+
+#: The PID's states, in the controller's block of ``X`` from
+#: :data:`hydroknee.layout.X_LAW0` (after the backstepping law's observers), each logged.
+STATES = (
+    State("integral", "m s", 3, "the PID's integral of the error x1d - x1m", logged=True),
+    State("error_rate", "m/s", 4, "the PID's filtered error rate", logged=True),
+    State("last_error", "m", 5, "the PID's error at the last sample", logged=True),
+)
+#: The indices of those states in ``X``.
+PID_XI, PID_XD, PID_XE = (L.X_LAW0 + x.slot for x in STATES)
 
 
 def derivative_filter_coefficient(time_constant: float, T: float) -> float:
@@ -101,7 +111,8 @@ def pid_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
     ``u = V(dx1d + ka d2x1d + kp e + ki I + kd D)`` with ``e = x1d - x1m`` and ``V`` the
     valve's inverse (:func:`~hydroknee.control.valve_inverse.velocity_command`), then
     the deadband inverse when ``controller.deadband_inverse`` is set. The states are in
-    ``X[C0]`` (integral), ``X[C1]`` (filtered error rate) and ``X[C2]`` (last error).
+    ``X[PID_XI]`` (integral), ``X[PID_XD]`` (filtered error rate) and ``X[PID_XE]`` (last
+    error), :data:`STATES`.
     ``x1d``, ``dx1d``, ``ddx1d`` [m, m/s, m/s^2] are the reference at the sample time
     ``t`` [s] (:func:`hydroknee.sim.closed_loop.reference_at`).
 
@@ -113,14 +124,14 @@ def pid_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
     T = p[L.T_S]
     e = x1d - x1m
     started = S[L.S_COUNT] > 0.0
-    v_pid, D_new = pid_sample(e, X[L.C0], X[L.C1], X[L.C2], started, p[PID_KP],
+    v_pid, D_new = pid_sample(e, X[PID_XI], X[PID_XD], X[PID_XE], started, p[PID_KP],
                               p[PID_KI], p[PID_KD], p[PID_FA], T)
     v = dx1d + p[PID_KA] * ddx1d + v_pid
     u = baseline_command(v, p)  # (3), (4) inverted
     hold = windup_hold(e, u, p[L.U_LIM], p[PID_AW] != 0.0)
-    X[L.C0] = integrator_sample(X[L.C0], e, T, hold)
-    X[L.C1] = D_new
-    X[L.C2] = e
+    X[PID_XI] = integrator_sample(X[PID_XI], e, T, hold)
+    X[PID_XD] = D_new
+    X[PID_XE] = e
     record_sample(S, x1m, u, dx1d - D_new)  # the velocity the filtered error rate implies
     return L.OK, u, -e
 
@@ -163,7 +174,7 @@ LAW = Law(
     controllers={"pid": dict(kind="pid", output_feedback=False, disturbance_observer=False,
                              barrier=False)},
     styles={"pid": Style("tab:gray", "PID with feed-forward", "-.")},
-    pack=_pack, sample=pid_law_sample,
+    pack=_pack, sample=pid_law_sample, states=STATES,
     loop_gain=LoopGain("controller.pid.kp", lambda c: c.pid.kp, lambda c: c.pid.kp,
                        "controller.pid.kp", lambda c, limit: f"< {limit:.4g} 1/s"),
     search_box={

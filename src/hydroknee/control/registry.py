@@ -19,7 +19,7 @@ import pkgutil
 import zlib
 
 from . import law, open_loop, python_law
-from .declaration import Law, Style
+from .declaration import Law, State, Style
 
 #: The modules of the package that are not laws (the dispatch is written from the laws,
 #: so it cannot be read to find them).
@@ -47,6 +47,11 @@ def _declared_laws() -> list[Law]:
 
 #: Every law, by its ``controller.kind``, in the order of their codes.
 LAWS: dict[str, Law] = {x.kind: x for x in _declared_laws()}
+
+#: The columns the laws' logged states add to a run's series, ``<kind>.<state>`` ->
+#: its declaration (:attr:`hydroknee.control.declaration.State.logged`).
+STATE_COLUMNS: dict[str, State] = {name: x for law in LAWS.values()
+                                   for name, x in law.columns().items()}
 
 #: ``controller.kind`` -> the law's value of ``p[CTRL_KIND]``.
 CONTROLLER_KINDS: dict[str, int] = {k: x.code for k, x in LAWS.items()}
@@ -191,7 +196,7 @@ def user_law_overrides(name: str) -> dict[str, object]:
             **{f"controller.{k}": v for k, v in python_law.USER_LAW.items()}}
 
 
-__all__ = ["CONTROLLER_KINDS", "USER_COLOURS", "style_of", "ENTRY_POINT_GROUP", "plugin_laws",
+__all__ = ["CONTROLLER_KINDS", "STATE_COLUMNS", "USER_COLOURS", "style_of", "ENTRY_POINT_GROUP", "plugin_laws",
            "is_user_law", "names_user_law", "user_law_path", "is_import_path", "import_path_ok",
            "user_law_overrides", "LAWS", "STUDY_CONTROLLERS", "FEEDBACK_CONTROLLERS", "BASELINES",
            "ALL_CONTROLLERS", "STYLES", "FAIR_CONTROLLERS", "law_of", "sampled_laws"]

@@ -38,7 +38,7 @@ from pydantic import Field
 from .._jit import kernel
 from ..fields import Record
 from .. import layout as L
-from .declaration import Law, LoopGain, Style
+from .declaration import Law, LoopGain, State, Style
 from .pid import integrator_sample, record_sample, windup_hold
 from .valve_inverse import baseline_command
 
@@ -46,6 +46,13 @@ from .valve_inverse import baseline_command
 #: :data:`hydroknee.layout.LAW0`, filled by its declaration's ``pack``.
 (SMC_LAM, SMC_K, SMC_PHI, SMC_KA, SMC_AW) = range(
     L.LAW0, L.LAW0 + 5)
+
+#: The sliding mode's state, in the controller's block of ``X`` from
+#: :data:`hydroknee.layout.X_LAW0` (after the backstepping law's observers), logged.
+STATES = (State("integral", "m s", 3, "the sliding surface's integral of the error "
+                "x1d - x1m", logged=True),)
+#: Its index in ``X``.
+SMC_XI = L.X_LAW0 + STATES[0].slot
 
 
 @kernel
@@ -98,7 +105,7 @@ def smc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
     ``u = V(v)`` with ``v`` the velocity demand of :func:`smc_sample` and ``V`` the
     valve's inverse (:func:`~hydroknee.control.valve_inverse.velocity_command`), then
     the deadband inverse when ``controller.deadband_inverse`` is set. The integral of the
-    error is ``X[C0]``; the integrator holds while the command is at
+    error is ``X[SMC_XI]`` (:data:`STATES`); the integrator holds while the command is at
     ``plant.command_limit`` and the error pushes it further (``controller.smc.anti_windup``).
     ``x1d``, ``dx1d``, ``ddx1d`` [m, m/s, m/s^2] are the reference at the sample time
     ``t`` [s] (:func:`hydroknee.sim.closed_loop.reference_at`).
@@ -110,12 +117,12 @@ def smc_law_sample(t, x1d, dx1d, ddx1d, x1m, X, S, p):
     """
     T = p[L.T_S]
     e = x1d - x1m
-    I = X[L.C0]
+    I = X[SMC_XI]
     v, s, I_free = smc_sample(e, I, dx1d, ddx1d, p[SMC_KA],
                               p[SMC_LAM], p[SMC_K], p[SMC_PHI], T, False)
     u = baseline_command(v, p)  # (3), (4) inverted
     hold = windup_hold(e, u, p[L.U_LIM], p[SMC_AW] != 0.0)
-    X[L.C0] = I if hold else I_free
+    X[SMC_XI] = I if hold else I_free
     record_sample(S, x1m, u, v)  # the velocity the demand implies
     return L.OK, u, -e
 
@@ -160,7 +167,7 @@ LAW = Law(
     controllers={"smc": dict(kind="smc", output_feedback=False, disturbance_observer=False,
                              barrier=False)},
     styles={"smc": Style("tab:pink", "sliding mode (boundary layer)", "-.")},
-    pack=_pack, sample=smc_law_sample,
+    pack=_pack, sample=smc_law_sample, states=STATES,
     loop_gain=LoopGain(
         "controller.smc.switching_gain", lambda c: c.smc.switching_gain,
         lambda c: c.smc.surface_bandwidth + c.smc.switching_gain / c.smc.boundary_layer,

@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import layout as L
+from ..control.law import W0, W1, W2, ZHAT
 from ..params import Config
 from .margins_linear import LinearLoop, Margins, fd_jacobian, loop_margins, zoh
 
@@ -52,8 +53,8 @@ MARGIN_POINTS = 4
 SETTLE_SAMPLES = 20000
 #: The law's states considered (past the plant's in ``X``: the disturbance observer,
 #: the high-gain observer, the baselines' states) and the sampler's entries.
-LAW_STATES = (("Z_hat", L.ZHAT), ("w1", L.W1), ("w2", L.W2), ("C0", L.C0), ("C1", L.C1),
-              ("C2", L.C2))
+LAW_STATES = (("Z_hat", ZHAT), ("w1", W1), ("w2", W2), ("C0", W2 + 1), ("C1", W2 + 2),
+              ("C2", W2 + 3))
 SAMPLER_ENTRIES = (("x1_last", L.S_X1M), ("u_last", L.S_UCMD), ("x2_used", L.S_X2C),
                    ("D_hat", L.S_DHAT))
 #: The plant's states and the central-difference steps about them (x1 [m], x2 [m/s], Pb,
@@ -179,7 +180,7 @@ def operating_point_state(config: Config, p: np.ndarray, x1: float) -> tuple:
     else:
         Ps0 = config.initial.pressure_s
         grid = np.linspace(0.05, 4.0, 400) * Ps0
-    X = np.zeros(L.W0 + 1)
+    X = np.zeros(W0 + 1)
     X[L.XP] = x1
     u_lim = pl.command_limit if pl.command_limit > 0 else 10.0
 
@@ -223,7 +224,7 @@ def plant_matrices(p: np.ndarray, X0: np.ndarray, u0: float) -> tuple:
     ``p[SP_W] > 0``), and the output matrix of ``x1, x2, Pb, Ps``."""
     idx = [L.XP, L.VP, L.PB, L.PS] + ([L.XSP, L.VSP] if p[L.SP_W] > 0 else [])
     names = ("x1", "x2", "Pb", "Ps", "xs", "vs")[:len(idx)]
-    X = np.zeros(L.W0 + 1)
+    X = np.zeros(W0 + 1)
     X[:L.N_PLANT] = X0
 
     def f(z):
@@ -260,12 +261,12 @@ def law_matrices(config: Config, p_law: np.ndarray, y0: np.ndarray, t: float,
     slots_x = [i for _, i in LAW_STATES]
     slots_s = [i for _, i in SAMPLER_ENTRIES]
     names = [n for n, _ in LAW_STATES] + [n for n, _ in SAMPLER_ENTRIES]
-    W = X[L.W0:].copy()
+    W = X[W0:].copy()
     S[L.S_X1M] = y0[0]
 
     def step(xc, y, X=X, S=S):
         X[slots_x] = xc[:len(slots_x)]
-        X[L.W0:] = W  # adaptation frozen
+        X[W0:] = W  # adaptation frozen
         S[slots_s] = xc[len(slots_x):]
         st, u, _ = step_kernel(t, y[0], y[1], y[2], y[3], X, S, p_law)
         if st != L.OK:

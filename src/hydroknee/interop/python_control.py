@@ -41,7 +41,7 @@ import numpy as np
 
 from ..params import Config
 from .. import layout as L
-from ..control.law import law_rates
+from ..control.law import W0, law_rates
 from ..control.registry import CONTROLLER_KINDS
 from ..plant.cylinder import chamber_pressure
 from ..realtime import step_kernel
@@ -103,7 +103,7 @@ def _law_name(config: Config) -> str:
 
 def controller_states(config: Config) -> list[str]:
     """Names of the controller system's states (:func:`controller_system`)."""
-    n_w = initial_state(config).size - L.W0
+    n_w = initial_state(config).size - W0
     states = ["Z_hat", "w1", "w2", "C0", "C1", "C2"] + [f"W{i}" for i in range(n_w)]
     if config.controller.sample_period > 0.0:
         states += list(SAMPLER_STATES)

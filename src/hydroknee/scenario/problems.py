@@ -4,78 +4,9 @@ from __future__ import annotations
 
 import difflib
 from collections.abc import Iterable
-from dataclasses import dataclass, field
-from typing import Any
 
 
-@dataclass(frozen=True)
-class Problem:
-    """One thing wrong with a scenario.
-
-    Attributes
-    ----------
-    key : str
-        Dotted key the problem is about (``plant.mass``), or a file name / option.
-    value : object
-        The value given (``None`` when there is none, e.g. an unreadable file).
-    allowed : str
-        What is allowed, with units (``> 0 kg``).
-    reason : str
-        Why the value is wrong.
-    severity : str
-        ``"error"`` or ``"warning"`` (a warning becomes an error with ``--strict`` or
-        ``validation.strict = true``).
-    depends : tuple of str
-        Every key the check read (used to drop a cross-field check that read a key
-        already reported as invalid).
-    """
-
-    key: str
-    value: Any
-    allowed: str
-    reason: str
-    severity: str = "error"
-    depends: tuple[str, ...] = field(default=(), compare=False)
-
-    def __str__(self) -> str:
-        value = "" if self.value is NO_VALUE else f" = {_show(self.value)}"
-        allowed = f"; allowed: {self.allowed}" if self.allowed else ""
-        return f"{self.key}{value}: {self.reason}{allowed}"
-
-    def within(self, where: str) -> Problem:
-        """This problem with ``where`` (e.g. the batch variation it is in) added to its
-        reason."""
-        return Problem(self.key, self.value, self.allowed, f"{self.reason} ({where})",
-                       self.severity, self.depends)
-
-    def as_error(self, why: str) -> Problem:
-        """This problem with severity ``error`` (a warning made an error by ``why``)."""
-        return Problem(self.key, self.value, self.allowed, f"{self.reason} ({why})", "error",
-                       self.depends)
-
-
-class _NoValue:
-    """Marks a problem without a value (an unreadable file, a missing key)."""
-
-    def __repr__(self) -> str:  # pragma: no cover - debugging aid
-        return "<no value>"
-
-
-#: The value of a :class:`Problem` about something that has none.
-NO_VALUE = _NoValue()
-
-
-def _show(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, dict):
-        return "{...}"
-    if isinstance(value, str):
-        return repr(value)
-    return repr(value)
-
+from ..problems import NO_VALUE, Problem  # noqa: F401 - the record's home is the leaf
 
 class ScenarioError(ValueError):
     """A scenario that cannot be run; :attr:`problems` lists every reason."""

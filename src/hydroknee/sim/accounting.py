@@ -15,6 +15,11 @@ from .review import accumulate_leg, accumulate_review, init_review
 
 @kernel
 def log_row(log, row, t, X, u, u_valve, z1, x2c, D_hat, f_total, x1d, dx1d, n_w, p):
+    """Write the log's row ``row`` at time ``t``: the channels of
+    :data:`hydroknee.layout.LOG_CHANNELS` (``W_norm``: the norm of ``X``'s last ``n_w``
+    entries, the backstepping law's weights) and, where the log has the columns, the
+    running law's logged states after them (``p[LOG_N]`` states of ``X`` from
+    ``p[LOG_X0]``, :func:`hydroknee.sim.packing.log_width`)."""
     log[row, L.L_T] = t
     log[row, L.L_X1] = X[L.XP]
     log[row, L.L_X2] = X[L.VP]
@@ -27,11 +32,17 @@ def log_row(log, row, t, X, u, u_valve, z1, x2c, D_hat, f_total, x1d, dx1d, n_w,
     log[row, L.L_U] = u
     log[row, L.L_DHAT] = D_hat
     s = 0.0
+    w0 = X.shape[0] - n_w
     for i in range(n_w):
-        s += X[L.W0 + i] * X[L.W0 + i]
+        s += X[w0 + i] * X[w0 + i]
     log[row, L.L_WNORM] = np.sqrt(s)
     log[row, L.L_FTOT] = f_total
     log[row, L.L_UVALVE] = command_saturation(u_valve, p[L.U_LIM])
+    n_log = int(p[L.LOG_N])
+    if log.shape[1] >= L.N_CHANNELS + n_log:
+        x0 = int(p[L.LOG_X0])
+        for j in range(n_log):
+            log[row, L.N_CHANNELS + j] = X[x0 + j]
 
 
 @kernel

@@ -24,8 +24,9 @@ from ..scenario import apply_overrides
 from .. import layout as L
 from .closed_loop import init_accumulators, run_closed_loop
 from ..sensors import has_noise, noise_samples
-from .packing import initial_state, n_samples, n_steps, pack, sampler_state, stack_params
-from .results import (CSV_COLUMNS, RunResult, metrics_before_start, metrics_from,
+from .packing import (initial_state, log_width, n_samples, n_steps, pack, sampler_state,
+                      stack_params)
+from .results import (CSV_COLUMNS, RunResult, run_columns, metrics_before_start, metrics_from,
                       series_from_log)
 from .step import StepError, resolve_step
 
@@ -165,7 +166,7 @@ def no_step_result(config: Config, name: str, message: str, keep_series: bool) -
     metrics, X = metrics_before_start(config, L.NO_STEP)
     metrics.update(dt=None, simulated_time=0.0)
     metrics["event"].update(time=0.0, message=message)
-    series = {k: np.empty(0) for k in CSV_COLUMNS} if keep_series else None
+    series = {k: np.empty(0) for k in run_columns(config)} if keep_series else None
     return RunResult(config=config, controller=name, series=series, metrics=metrics,
                      final_state=X)
 
@@ -186,7 +187,7 @@ def _chunk_size(configs: Sequence[Config], threads: int, keep_series: bool) -> i
         noise = 3 * n_samples(c) if has_noise(c.sensor) else 3
         draws = n_random_samples(steps, steps_per_draw(c.disturbance, c.simulation.dt))
         per_run = max(per_run, 8 * (draws + noise
-                                    + rows * L.N_CHANNELS))
+                                    + rows * log_width(c)))
     return int(min(16 * threads, max(threads, CHUNK_BYTES // max(per_run, 1))))
 
 
@@ -297,7 +298,7 @@ def _run_chunk(configs: list[Config], names: list[str], keep_series: bool) -> li
     P = stack_params([pack(c) for c in configs])
     log_every = np.array([c.simulation.log_every for c in configs], dtype=np.int64)
     n_rows = int(max(steps // log_every + 2)) if keep_series else 0
-    logs = np.zeros((R, n_rows, L.N_CHANNELS))
+    logs = np.zeros((R, n_rows, max(log_width(c) for c in configs)))
     acc = np.zeros((R, L.N_ACC))
     status = np.zeros(R, dtype=np.int64)
     rows = np.zeros(R, dtype=np.int64)

@@ -37,6 +37,7 @@ import numpy as np
 from .._jit import kernel
 from .. import layout as L
 from ..control.dispatch import law_sample
+from ..control.law import W0
 from ..disturbance import random_disturbance
 from ..plant.cylinder import chamber_volumes
 from ..sensors import measure
@@ -366,8 +367,10 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_dr
     n_steps, per_draw, log_every : int
         Steps of the whole run; steps per random draw (``random_period / dt``); steps
         per log row.
-    log : ndarray, shape (n_rows, N_CHANNELS)
-        Log, filled row by row: every ``log_every``-th step and the final state.
+    log : ndarray, shape (n_rows, N_CHANNELS) or (n_rows, N_CHANNELS + p[LOG_N])
+        Log, filled row by row: every ``log_every``-th step and the final state; with the
+        wider shape also the running law's logged states
+        (:func:`hydroknee.sim.packing.log_width`).
     row : int
         Next row of ``log`` to write.
     acc : ndarray, shape (N_ACC,)
@@ -380,7 +383,7 @@ def run_closed_loop(X, S, p, rand, noise, step_start, step_stop, n_steps, per_dr
         ``OK`` and ``next_step > n_steps``.
     """
     n = X.shape[0]
-    n_w = n - L.W0
+    n_w = n - W0  # the backstepping law's weights, logged as W_norm
     h = p[L.DT]
     N = int(p[L.SAMPLE_N])
     sampled = N > 0

@@ -50,6 +50,7 @@ def pack(config: Config) -> np.ndarray:
                          "controller.sample_period > 0")
     sn = config.sensor
     inp = config.input
+    logged = logged_states(config)
     e_pos, e_neg = full_openings(pl)
     friction = pl.coulomb_friction > 0.0 or pl.stribeck_friction > 0.0
     model = {n: model_value(getattr(ct, n), getattr(pl, n)) for n in CONTROLLER_MODEL
@@ -75,6 +76,7 @@ def pack(config: Config) -> np.ndarray:
         L.IN_KIND: L.INPUT_KINDS[inp.kind], L.IN_N: 0, L.IN_BASE: 0, L.IN_TOL: 0.0,
         L.REF_KIND: L.REFERENCE_KINDS[ref.kind], L.REF_N: 0, L.REF_T0: 0.0, L.REF_PERIOD: 0.0,
         L.CTRL_KIND: CONTROLLER_KINDS[ct.kind], L.DBI: ct.deadband_inverse and not ct.open_loop,
+        L.LOG_X0: L.X_LAW0 + logged[0].slot if logged else 0, L.LOG_N: len(logged),
         L.M_CTRL: model["mass"], L.BETA_CTRL: model["bulk_modulus"],
         L.B_UP_CTRL: model["deadband_upper"], L.B_LO_CTRL: model["deadband_lower"],
     })
@@ -149,24 +151,43 @@ def stack_params(vectors) -> np.ndarray:
     return out
 
 
+def logged_states(config: Config) -> tuple:
+    """The running law's logged states (:meth:`hydroknee.control.declaration.Law.
+    logged_states`; none for the open-loop controller), which a run's log keeps after
+    its :data:`hydroknee.layout.N_CHANNELS` channels."""
+    ct = config.controller
+    return () if ct.open_loop else LAWS[ct.kind].logged_states()
+
+
+def log_width(config: Config) -> int:
+    """Columns of a run's log: the shared channels and the running law's logged states."""
+    return L.N_CHANNELS + len(logged_states(config))
+
+
 def initial_state(config: Config) -> np.ndarray:
     """Closed-loop initial state: plant (``initial.rod_position = "reference"``: at
     x1d(0), :func:`hydroknee.reference_table.initial_rod_state`; the spool at
-    ``initial.spool_position`` when it has dynamics), observers (zero, or the
-    high-gain observer's w1 at the rod with ``initial.observer = "rod"``) and RBF
-    weights."""
-    n_w = config.controller.rbf_nodes
-    X = np.zeros(L.W0 + n_w)
+    ``initial.spool_position`` when it has dynamics), then the controller's block
+    (:data:`hydroknee.layout.X_LAW0`): every law's declared states
+    (:attr:`hydroknee.control.declaration.Law.states`) at their declared initial values,
+    the running law's last. The laws share the block, so it is as long as the longest
+    law needs, whichever runs (the backstepping law's weights, whose norm every run logs
+    as ``W_norm``)."""
+    ct = config.controller
     x0, v0 = initial_rod_state(config.initial, config.reference, config.kinematics)
+    n = L.X_LAW0 + max((x.slot + x.size(ct) for law in LAWS.values() for x in law.states),
+                       default=0)
+    X = np.zeros(n)
     X[L.XP] = x0
     X[L.VP] = v0
     X[L.PB] = config.initial.pressure_b
     X[L.PS] = config.initial.pressure_s
     if config.plant.spool_bandwidth > 0:  # spool dynamics: the spool starts where it is
         X[L.XSP] = config.initial.spool_position
-    if config.initial.observer == "rod":  # the observer starts at the first measurement
-        X[L.W1] = x0
-    X[L.W0:] = config.controller.initial_weight
+    for law in (*LAWS.values(), LAWS[ct.kind]):
+        for x in law.states:
+            first = L.X_LAW0 + x.slot
+            X[first:first + x.size(ct)] = x.value(config, x0)
     return X
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..control.registry import STATE_COLUMNS
 from ..outputs import atomic_file
 from ..params import Config
 from ..plant.cylinder import chamber_pressure
@@ -133,19 +134,39 @@ class RunResult:
 
 
 def column_unit(name: str) -> str:
-    """A column's SI unit; ``""`` for a user law's ``state.<name>`` (its author's unit)."""
+    """A column's SI unit: a shared column's (:data:`CSV_COLUMNS`), a built-in law's
+    logged state's as its law declares it (``<kind>.<state>``,
+    :data:`hydroknee.control.registry.STATE_COLUMNS`); ``""`` for a user law's
+    ``state.<name>`` (its author's unit)."""
+    if name in STATE_COLUMNS:
+        return STATE_COLUMNS[name].unit
     return CSV_COLUMNS.get(name, "")
 
 
 def column_description(name: str) -> str:
-    """What a column is; a user law's ``state.<name>`` is a value of its ``state()``."""
+    """What a column is (a built-in law's logged state: as its law declares it); a user
+    law's ``state.<name>`` is a value of its ``state()``."""
     if name in DESCRIPTIONS:
         return DESCRIPTIONS[name]
+    if name in STATE_COLUMNS:
+        return STATE_COLUMNS[name].description
     return f"the controller's state() value {name.partition('.')[2]!r}"
 
 
+def run_columns(config: Config) -> list[str]:
+    """The columns of a run of ``config``: :data:`CSV_COLUMNS`, then the running law's
+    logged states (``<kind>.<state>``, :attr:`hydroknee.control.declaration.State.logged`;
+    none for the open-loop controller)."""
+    from .packing import logged_states
+
+    kind = config.controller.kind
+    return [*CSV_COLUMNS, *(f"{kind}.{x.name}" for x in logged_states(config))]
+
+
 def series_from_log(log: np.ndarray, config: Config) -> dict[str, np.ndarray]:
-    """Named series from the kernel's log array, with the knee angles added."""
+    """Named series from the kernel's log array, with the knee angles added, and the
+    running law's logged states from the log's columns after its channels
+    (:func:`run_columns`; where the log has them)."""
     geom = geometry(config.kinematics)
     ref = config.reference
     col = {name: log[:, i].copy() for i, name in enumerate(L.LOG_CHANNELS)}
@@ -154,7 +175,11 @@ def series_from_log(log: np.ndarray, config: Config) -> dict[str, np.ndarray]:
     q = angle_from_rod(col["x1"], geom.d5, geom.d6, geom.d7, geom.q_offset)
     col["q"] = np.asarray(q, dtype=float)
     col["qd"] = np.asarray(qd, dtype=float)
-    return {name: col[name] for name in CSV_COLUMNS}
+    out = {name: col[name] for name in CSV_COLUMNS}
+    states = run_columns(config)[len(CSV_COLUMNS):]
+    if log.shape[1] >= L.N_CHANNELS + len(states):
+        out.update({name: log[:, L.N_CHANNELS + j].copy() for j, name in enumerate(states)})
+    return out
 
 
 def metrics_from(acc: np.ndarray, status: int, config: Config, X: np.ndarray) -> dict:

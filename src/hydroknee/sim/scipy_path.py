@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import integrate
 
+from ..control.law import W0, W1, W2, ZHAT
 from ..disturbance import random_disturbance
 from ..params import Config
 from .. import layout as L
@@ -112,16 +113,16 @@ def default_atol(config: Config, rtol: float) -> np.ndarray:
     ``w2 = eps x2_hat`` ``eps`` x 1e-1 m, RBF weights 1 [-].
     """
     n_w = config.controller.rbf_nodes
-    scale = np.ones(L.W0 + n_w)
+    scale = np.ones(W0 + n_w)
     scale[L.XP] = 1e-2
     scale[L.VP] = 1e-1
     scale[L.PB] = 1e6
     scale[L.PS] = 1e6
     scale[L.XSP] = 1.0
     scale[L.VSP] = 1e3
-    scale[L.ZHAT] = 1e1
-    scale[L.W1] = 1e-2
-    scale[L.W2] = config.controller.observer_epsilon * 1e-1
+    scale[ZHAT] = 1e1
+    scale[W1] = 1e-2
+    scale[W2] = config.controller.observer_epsilon * 1e-1
     return rtol * scale
 
 
@@ -202,7 +203,7 @@ def solve_ivp_closed_loop(config: Config, t_eval=None, *, method: str = "DOP853"
     p = pack(config)
     X0 = initial_state(config)
     n = X0.shape[0]
-    n_w = n - L.W0
+    n_w = n - W0
     atol = default_atol(config, rtol) if atol is None else atol
     dX = np.empty(n)
 

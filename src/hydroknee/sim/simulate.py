@@ -9,7 +9,7 @@ from ..params import Config, with_controller
 from .. import layout as L
 from .closed_loop import init_accumulators, run_closed_loop
 from ..sensors import noise_samples
-from .packing import initial_state, n_samples, n_steps, pack, sampler_state
+from .packing import initial_state, log_width, n_samples, n_steps, pack, sampler_state
 from .results import RunResult, metrics_from, series_from_log
 from .step import StepError, first_candidate, resolve_step
 
@@ -152,7 +152,7 @@ def _run_arrays(config: Config):
     rand = random_samples(ds, steps, per_draw, config.simulation.seed)
     noise = noise_samples(config.sensor, n_samples(config), config.simulation.seed)
     log_every = config.simulation.log_every
-    log = np.zeros((steps // log_every + 2, L.N_CHANNELS))
+    log = np.zeros((steps // log_every + 2, log_width(config)))
     acc = np.zeros(L.N_ACC)
     init_accumulators(acc)
     return p, X, S, rand, noise, steps, per_draw, log_every, log, acc

@@ -33,6 +33,7 @@ from ..params import Config
 from ..scenario.problems import Problem
 from ..sensors import has_noise
 from .. import layout as L
+from .packing import log_width
 
 #: Largest number of plant steps per sample the automatic step may choose.
 MAX_SUBSTEPS = 1024
@@ -189,14 +190,15 @@ def memory_problem(config: Config, dt: float | None = None) -> Problem | None:
     noise = 3.0 / max(1.0, float(np.float64(T) / np.float64(dt))) \
         if has_noise(config.sensor) else 0.0
     draws = float(np.float64(sim.duration) / np.float64(period))  # one per random_period
-    need = _run_bytes(steps, draws, sim.log_every, noise)
+    width = log_width(config)
+    need = _run_bytes(steps, draws, sim.log_every, noise, width)
     if need <= MAX_RUN_BYTES:
         return None
     # need is affine in the duration: a per-run constant (the log's two extra rows and
     # the one extra sample) plus a slope per simulated second
-    base = _run_bytes(0.0, 0.0, sim.log_every, noise)
+    base = _run_bytes(0.0, 0.0, sim.log_every, noise, width)
     slope = _run_bytes(float(1.0 / np.float64(dt)), float(1.0 / np.float64(period)),
-                       sim.log_every, noise) - base
+                       sim.log_every, noise, width) - base
     longest = (MAX_RUN_BYTES - base) / slope
     return Problem(
         "simulation.duration", sim.duration,
@@ -207,12 +209,14 @@ def memory_problem(config: Config, dt: float | None = None) -> Problem | None:
         "disturbance.random_period, or shorten the run")
 
 
-def _run_bytes(steps: float, draws: float, log_every: int, noise_per_step: float = 0.0) -> float:
-    """Memory of a run's ``draws`` random samples, sensor noise, log and logged series
-    (three copies) over ``steps`` steps [bytes]."""
+def _run_bytes(steps: float, draws: float, log_every: int, noise_per_step: float = 0.0,
+               width: int = L.N_CHANNELS) -> float:
+    """Memory of a run's ``draws`` random samples, sensor noise, log of ``width``
+    columns (:func:`hydroknee.sim.packing.log_width`) and logged series (three copies,
+    with the knee angles' column) over ``steps`` steps [bytes]."""
     steps = float(steps)
     return 8.0 * (draws + 1 + noise_per_step * steps
-                  + 3 * (steps / log_every + 2) * (L.N_CHANNELS + 1))
+                  + 3 * (steps / log_every + 2) * (width + 1))
 
 
 __all__ = ["resolve_step", "first_candidate", "min_substeps", "with_step", "StepError",

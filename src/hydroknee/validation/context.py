@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -16,6 +14,7 @@ from ..analysis.rates import PLANT_KEYS, TABLE_KEYS
 from ..analysis.rates import initial_rod, selected_controllers
 from ..plant.cylinder import stroke_limits
 from ..plant.linkage import geometry, rod_position
+from ..problems import Check  # noqa: F401 - re-exported: validation's name for it
 from ..scenario import Problem, Scenario, ScenarioError
 from ..scenario.keys import key_value
 
@@ -122,23 +121,3 @@ class Context:
     def initial_ok(self) -> bool:
         lo, hi = self.initial_range
         return lo < self.x0 < hi
-
-
-@dataclass(frozen=True)
-class Check:
-    """One cross-field check.
-
-    Attributes
-    ----------
-    name : str
-        Short name (the list in the module docstring).
-    reads : tuple of str
-        Every key the check reads; it is skipped when one of them is invalid on its own,
-        and its problems carry these keys as ``depends``.
-    run : callable
-        ``run(context) -> list of Problem``.
-    """
-
-    name: str
-    reads: tuple[str, ...]
-    run: Callable[[Context], list[Problem]]
