@@ -82,6 +82,17 @@ def _show(value: Any) -> str:
     return repr(value)
 
 
+#: Key groups the checks read (a check's :attr:`Check.reads`): the cylinder's areas and
+#: volumes, a table reference's keys, the linkage's, the reference's, and all that fix
+#: the rod's stroke and the reference's rod positions.
+PLANT_KEYS = tuple(f"plant.{k}" for k in ("area_b", "area_s", "volume_b", "volume_s"))
+TABLE_KEYS = tuple(f"reference.{k}" for k in (
+    "kind", "file", "time_column", "angle_column", "angle_unit", "periodic", "smoothing",
+    "offset"))
+LINKAGE_KEYS = ("kinematics.d1", "kinematics.d2", "kinematics.d3", "kinematics.d4")
+REFERENCE_KEYS = ("reference.mean_angle", "reference.amplitude") + TABLE_KEYS
+STROKE_KEYS = LINKAGE_KEYS + ("kinematics.d7",) + REFERENCE_KEYS + PLANT_KEYS
+
 #: The places of the law's own checks among validation's
 #: (:data:`hydroknee.validation.registry.CHECKS`): ``"initial"`` after the reference's
 #: and the leg's checks (the initial state), ``"gains"`` after the reference's flow
@@ -120,4 +131,5 @@ class Check:
                              f"{STAGES}")
 
 
-__all__ = ["Problem", "NO_VALUE", "Check", "STAGES"]
+__all__ = ["Problem", "NO_VALUE", "Check", "STAGES", "PLANT_KEYS", "TABLE_KEYS", "LINKAGE_KEYS",
+           "REFERENCE_KEYS", "STROKE_KEYS"]

@@ -27,21 +27,16 @@ from ..control.python_law import USER_LAW
 from ..params import ALL_CONTROLLERS, CONTROLLERS, Config
 from ..plant.cylinder import chamber_volumes
 from ..plant.fluid import effective_bulk_modulus
+from ..problems import PLANT_KEYS, TABLE_KEYS  # noqa: F401 - the key groups' home
 from ..scenario.problems import ScenarioError
 from ..scenario.records import controller_name
 
 #: ``dt * omega_max`` may not exceed this (see the module docstring).
 DT_SAFETY = 0.5
 
-#: The keys of the chamber geometry (areas and dead volumes).
-PLANT_KEYS = tuple(f"plant.{k}" for k in ("area_b", "area_s", "volume_b", "volume_s"))
 #: The keys of the entrained air's modulus at the initial pressures (plant.fluid).
 AIR_KEYS = ("plant.air_fraction", "plant.polytropic_exponent", "initial.pressure_b",
             "initial.pressure_s")
-#: The keys of a table reference.
-TABLE_KEYS = tuple(f"reference.{k}" for k in (
-    "kind", "file", "time_column", "angle_column", "angle_unit", "periodic", "smoothing",
-    "offset"))
 
 
 def selected_controllers(config: Config, controllers=None) -> dict[str, dict[str, bool]]:

@@ -23,6 +23,8 @@ The simulator (:mod:`hydroknee.sim.closed_loop`), the real-time object
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .._jit import kernel
@@ -30,6 +32,7 @@ from ..observers.high_gain import hgo_rates, hgo_sample, hgo_sample_matrices, hg
 from ..plant.cylinder import chamber_pressure, load_acceleration
 from ..sensors import difference_velocity
 from .. import layout as L
+from ..problems import STROKE_KEYS, Check, Problem
 from .backstepping import control_voltage, virtual_laws
 from .declaration import Law, State, Style
 from .disturbance_observer import dob_rate, dob_sample, dob_sample_constant
@@ -234,6 +237,130 @@ def _pack(controller, T: float) -> dict[int, float]:
     }
 
 
+#: The sampled law is refused from this fraction of the sampled loop's stability bound
+#: (:func:`sampled_stability_bound`) and warned about from the second: measured on the
+#: ``retuned`` preset, state feedback diverged from 0.94 (no delay), 0.67 (one sample) and
+#: 0.69 (two samples) of the bound (docs/sampled-data.md).
+SAMPLED_ERROR_FRACTION = 0.6
+_MEASURED_ONSET = {0: "measured: the retuned state-feedback loop diverges from 0.94 of it",
+                   1: "measured: the retuned state-feedback loop diverges from 0.67 of it",
+                   2: "measured: the retuned state-feedback loop diverges from 0.69 of it"}
+_UNMEASURED = "not measured at this delay"
+SAMPLED_WARNING_FRACTION = 0.3
+#: ``(delay + 1) T / epsilon`` from which the law fed by the high-gain observer is
+#: refused (half of it: a warning); measured on the ``retuned`` preset, output feedback
+#: diverged from 0.31 (no delay) and 0.39 (one sample) and ran at 0.24 and 0.31.
+OBSERVER_SAMPLE_LIMIT = 0.3
+
+#: The paper's stability conditions: lower bounds (strict) of the gains.
+STABILITY_STATE = {"k1": 0.0, "k2": 1.0, "k3": 1.0, "kd": 1.0}
+STABILITY_OUTPUT = {"k1": 0.0, "k2": 1.5, "k3": 1.5, "kd": 1.0}
+
+
+# -- its own checks (validation's registry runs them: Law.checks) --
+
+
+def _initial_barrier_error(ctx) -> list[Problem]:
+    barrier = [name for name, s in ctx.selected.items() if s["barrier"]]
+    if not (barrier and ctx.reference_in_reach and ctx.initial_ok):
+        return []
+    ct = ctx.scenario.controller
+    x0 = ctx.x0
+    x1d0 = ctx.desired_rod_at(0.0)
+    z10 = x0 - x1d0  # nan (an absurd frequency) is reported by the step check
+    if not abs(z10) >= ct.kb:
+        return []
+    return [Problem(
+        "controller.kb", ct.kb,
+        f"> |z1(0)| = {abs(z10):.6g} m, or initial.rod_position inside "
+        f"({x1d0 - ct.kb:.6g}, {x1d0 + ct.kb:.6g}) m",
+        f"the initial tracking error z1(0) = x1(0) - x1d(0) = {x0:.6g} - ({x1d0:.6g}) "
+        f"= {z10:.6g} m is already at or beyond kb; the barrier law of "
+        f"{', '.join(barrier)} is undefined there")]
+
+
+def _stability_conditions(ctx) -> list[Problem]:
+    families = {False: ("state feedback", STABILITY_STATE, "section 3.1, after eq 44"),
+                True: ("output feedback", STABILITY_OUTPUT, "section 3.2, after eq 68")}
+    problems = []
+    for k in ("k1", "k2", "k3", "kd"):
+        value = getattr(ctx.scenario.controller, k)
+        broken, strictest = [], -math.inf
+        for of, (label, cond, where) in families.items():
+            names = [n for n, s in ctx.closed_loop_laws.items()
+                     if s["output_feedback"] == of
+                     and (k != "kd" or s["disturbance_observer"])]
+            if not names:
+                continue
+            strictest = max(strictest, cond[k])
+            if not value > cond[k]:
+                broken.append(f"{k} > {cond[k]:g} for {label} ({', '.join(names)}; {where})")
+        if broken:
+            problems.append(Problem(
+                f"controller.{k}", value, f"> {strictest:g} 1/s",
+                "violates the paper's stability condition " + " and ".join(broken),
+                severity="warning", depends=(f"controller.{k}",)))
+    return problems
+
+
+def _sampled_law_stability(ctx) -> list[Problem]:
+    sc = ctx.scenario
+    ct = sc.controller
+    T, d = ct.sample_period, ct.delay_samples
+    if T == 0.0 or not ctx.closed_loop_laws:
+        return []
+    delay = "no delay" if d == 0 else f"{d} sample{'s' if d > 1 else ''} of delay"
+    deps = ("controller.sample_period", "controller.delay_samples")
+    problems = []
+    rate, what, keys = ctx.sampled_law_limit()
+    bound = ctx.sampled_stability_bound(d)
+    kT = rate * T
+    if kT >= SAMPLED_WARNING_FRACTION * bound:
+        error = kT >= SAMPLED_ERROR_FRACTION * bound
+        limit = (SAMPLED_ERROR_FRACTION if error else SAMPLED_WARNING_FRACTION) * bound / rate
+        verdict = ("the sampled law is unstable" if error
+                   else "close to the sampled law's stability limit")
+        problems.append(Problem(
+            "controller.sample_period", T,
+            f"< {limit:.4g} s at {delay}, or smaller gains",
+            f"{verdict}: {what} = {rate:.4g} 1/s times the sample period {T!r} s is {kT:.3g}, "
+            f"{kT / bound:.2f} of the bound kT = {bound:.3g} of the sampled loop "
+            f"z[n+1] = z[n] - kT z[n-d] with {delay} ({_MEASURED_ONSET.get(d, _UNMEASURED)}; "
+            f"refused from {SAMPLED_ERROR_FRACTION:g})",
+            severity="error" if error else "warning", depends=deps + keys))
+    observed = [n for n, s_ in ctx.selected.items() if s_["output_feedback"]]
+    if sc.sensor.velocity == "observer":
+        observed = list(ctx.closed_loop_laws)
+    if observed:
+        ratio = (d + 1) * T / ct.observer_epsilon
+        if ratio >= 0.5 * OBSERVER_SAMPLE_LIMIT:
+            error = ratio >= OBSERVER_SAMPLE_LIMIT
+            limit = (1.0 if error else 0.5) * OBSERVER_SAMPLE_LIMIT * ct.observer_epsilon / (d + 1)
+            verdict = ("the sampled law with the high-gain observer is unstable" if error
+                       else "close to the stability limit of the sampled law with the "
+                       "high-gain observer")
+            problems.append(Problem(
+                "controller.sample_period", T, f"< {limit:.4g} s at {delay} "
+                f"(epsilon = {ct.observer_epsilon!r} s), or a slower observer",
+                f"{verdict} ({', '.join(observed)}): (delay + 1) T / epsilon = {ratio:.3g} "
+                f"(measured: the retuned output-feedback loop diverges from 0.31 without "
+                f"delay and 0.39 with one sample; refused from {OBSERVER_SAMPLE_LIMIT:g})",
+                severity="error" if error else "warning",
+                depends=deps + ("controller.observer_epsilon",)))
+    return problems
+
+INITIAL_BARRIER_ERROR = Check("initial_barrier_error", ("controller.kb", "initial.rod_position",
+                                                        "reference.frequency") + STROKE_KEYS,
+                              _initial_barrier_error, stage="initial")
+STABILITY_CONDITIONS = Check("stability_conditions", ("controller.k1", "controller.k2",
+                                                      "controller.k3", "controller.kd"),
+                             _stability_conditions, stage="gains")
+SAMPLED_LAW_STABILITY = Check("sampled_law_stability", (
+    "controller.sample_period", "controller.delay_samples", "controller.k1", "controller.k2",
+    "controller.k3", "controller.kd", "controller.observer_epsilon", "sensor.velocity"),
+    _sampled_law_stability, stage="sampled")
+
+
 #: The six controllers of the paper's study and the switches that define them.
 STUDY_CONTROLLERS: dict[str, dict[str, bool]] = {
     "sf": dict(output_feedback=False, disturbance_observer=True, barrier=True),
@@ -247,8 +374,9 @@ STUDY_CONTROLLERS: dict[str, dict[str, bool]] = {
 #: The backstepping law's declaration (:mod:`hydroknee.control.registry`): the study's
 #: six controllers and the state-feedback law with a deadband inverse (``sf-dbi``). Its
 #: parameters are ``[controller]``'s own keys; its fair-search box is the plant presets'
-#: own (:mod:`hydroknee.experiments.search.retune`); its sampled-loop checks are
-#: validation's stability conditions of the paper (:mod:`hydroknee.validation.laws`).
+#: own (:mod:`hydroknee.experiments.search.retune`); its checks are its initial barrier
+#: error, the paper's stability conditions and its sampled loop (above), which
+#: validation runs (:mod:`hydroknee.validation.registry`).
 LAW = Law(
     kind="backstepping", code=0, slots=24, barrier=True,
     summary="the backstepping law of section 3 (with the switches above)",
@@ -270,4 +398,5 @@ LAW = Law(
     },
     pack=_pack, sample=backstepping_law_sample, sampled_only=False,
     fair=("sf", "of", "sf-noblf", "sf-dbi"), states=STATES,
+    checks=(INITIAL_BARRIER_ERROR, STABILITY_CONDITIONS, SAMPLED_LAW_STABILITY),
 )

@@ -10,17 +10,15 @@ from typing import Any
 import numpy as np
 
 from .. import reference_table
-from ..analysis.rates import PLANT_KEYS, TABLE_KEYS
-from ..analysis.rates import initial_rod, selected_controllers
+from ..analysis.rates import (closed_loop_laws, initial_rod, sampled_law_limit,
+                              sampled_stability_bound, selected_controllers)
 from ..plant.cylinder import stroke_limits
 from ..plant.linkage import geometry, rod_position
-from ..problems import Check  # noqa: F401 - re-exported: validation's name for it
+from ..problems import (LINKAGE_KEYS, PLANT_KEYS, REFERENCE_KEYS, STROKE_KEYS,  # noqa: F401
+                        TABLE_KEYS, Check)
 from ..scenario import Problem, Scenario, ScenarioError
 from ..scenario.keys import key_value
 
-LINKAGE_KEYS = ("kinematics.d1", "kinematics.d2", "kinematics.d3", "kinematics.d4")
-REFERENCE_KEYS = ("reference.mean_angle", "reference.amplitude") + TABLE_KEYS
-STROKE_KEYS = LINKAGE_KEYS + ("kinematics.d7",) + REFERENCE_KEYS + PLANT_KEYS
 TIME_KEYS = ("simulation.dt", "simulation.duration")
 ORIFICE_KEYS = tuple(f"plant.{k}" for k in (
     "valve_model", "supply_pressure", "tank_pressure", "rated_flow", "rated_pressure_drop",
@@ -52,6 +50,11 @@ class Context:
         The controllers the run will use, name -> switches.
     x0 : float
         The initial rod position [m] (:func:`~hydroknee.analysis.rates.initial_rod`).
+
+    A law's own checks (:attr:`hydroknee.control.declaration.Law.checks`) read what they
+    need of the analysis through it (:attr:`closed_loop_laws`, :meth:`desired_rod_at`,
+    :meth:`sampled_law_limit`, :meth:`sampled_stability_bound`): the laws sit below
+    the analysis and validation and import neither.
     """
 
     def __init__(self, scenario: Scenario, controllers):
@@ -116,6 +119,29 @@ class Context:
         """Open interval of valid initial rod positions: chamber range and reach [m]."""
         r_lo, r_hi = self.geom.rod_range
         return max(self.stroke[0], r_lo), min(self.stroke[1], r_hi)
+
+    @property
+    def closed_loop_laws(self) -> dict:
+        """The selected controllers that run the law of section 3
+        (:func:`~hydroknee.analysis.rates.closed_loop_laws`)."""
+        return closed_loop_laws(self.selected)
+
+    def desired_rod_at(self, t: float) -> float:
+        """The reference's rod position x1d at time ``t`` [m] (NaN where the knee angle is
+        not finite)."""
+        qd = float(reference_table.knee_reference_series(self.scenario.reference, t)[0][0])
+        return float(rod_position(qd, self.geom)) if math.isfinite(qd) else math.nan
+
+    def sampled_law_limit(self) -> tuple[float, str, tuple]:
+        """The fastest loop of the sampled backstepping law, ``(rate [1/s], what, keys)``
+        (:func:`~hydroknee.analysis.rates.sampled_law_limit`)."""
+        return sampled_law_limit(self.config, self.controllers)
+
+    @staticmethod
+    def sampled_stability_bound(delay_samples: int) -> float:
+        """The sampled loop's bound on ``kT`` (:func:`~hydroknee.analysis.rates.
+        sampled_stability_bound`)."""
+        return sampled_stability_bound(delay_samples)
 
     @property
     def initial_ok(self) -> bool:

@@ -7,21 +7,24 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from ..control.registry import LAWS
+from ..problems import STAGES
 from ..scenario import Problem, Scenario
 from . import laws, leg, memory, reference, sampling, sizing, valve
 from .context import Check, Context
 
-#: The cross-field checks, in the order their problems are reported.
-CHECKS: tuple[Check, ...] = (
+#: Validation's own checks and the stages of the laws' (:data:`hydroknee.problems.STAGES`),
+#: in the order their problems are reported.
+_ORDER: tuple[Check | str, ...] = (
     reference.REFERENCE_TABLE,
     reference.REFERENCE_REACH,
     reference.REFERENCE_STROKE,
     reference.INITIAL_POSITION,
     leg.LEG_ARM,
     leg.LEG_KEYS,
-    laws.INITIAL_BARRIER_ERROR,
+    "initial",
     reference.REFERENCE_FLOW,
-    laws.STABILITY_CONDITIONS,
+    "gains",
     sampling.AUTO_STEP,
     sampling.STEP_HORIZON,
     sampling.STEP_TIME_SCALE,
@@ -30,7 +33,7 @@ CHECKS: tuple[Check, ...] = (
     sampling.SAMPLE_PERIOD_MULTIPLE,
     sampling.CHATTER_FREQUENCY,
     sampling.SAMPLING_NEEDS_A_PERIOD,
-    laws.SAMPLED_LAW_STABILITY,
+    "sampled",
     laws.BASELINE_SAMPLING,
     laws.USER_LAW,
     valve.VALVE_ORIFICE,
@@ -42,6 +45,19 @@ CHECKS: tuple[Check, ...] = (
     sizing.STALL_FORCE,
     laws.OPEN_LOOP_INPUT,
 )
+assert set(STAGES) == {item for item in _ORDER if isinstance(item, str)}
+
+#: The kind of the law that declares each of the laws' own checks, by the check's name.
+LAW_OF_CHECK: dict[str, str] = {item.name: kind for kind, law in LAWS.items()
+                                for item in law.checks}
+
+#: The cross-field checks, in the order their problems are reported: validation's own
+#: and, at each stage, every law's own checks of that stage
+#: (:attr:`hydroknee.control.declaration.Law.checks`), the laws in the order of their codes.
+CHECKS: tuple[Check, ...] = tuple(
+    found for item in _ORDER
+    for found in ((item,) if isinstance(item, Check) else
+                  (c for law in LAWS.values() for c in law.checks if c.stage == item)))
 
 
 #: The checks of what ``hydroknee reference show`` evaluates, which simulates nothing: the
@@ -83,8 +99,12 @@ def check(scenario: Scenario, controllers=None, invalid: Iterable[str] = (),
     out: list[Problem] = []
     with np.errstate(all="ignore"):  # extreme values give inf/nan: reported, not raised
         ctx = Context(scenario, controllers)
+        # the laws the selected controllers run: a law's own checks run for these only
+        active = {str(s.get("kind", "backstepping")) for s in ctx.selected.values()}
         for item in CHECKS:
             if only is not None and item.name not in only:
+                continue
+            if item.name in LAW_OF_CHECK and LAW_OF_CHECK[item.name] not in active:
                 continue
             if invalid & set(item.reads):
                 continue
