@@ -8,6 +8,18 @@ parameters (:mod:`hydroknee.sim.packing`), validation's sampled-loop check
 (:mod:`hydroknee.validation.laws`), the fair search's box (:mod:`hydroknee.experiments.search.fair`)
 and the figures' styles (:mod:`hydroknee.experiments.plotting`).
 
+A law also declares what it keeps between samples (:class:`State`, :attr:`Law.states`:
+names, units, slots in the controller's block of the state vector from
+:data:`hydroknee.layout.X_LAW0`, initial values, which are logged), which
+:func:`hydroknee.sim.packing.initial_state`, the log
+(:func:`hydroknee.sim.accounting.log_row`) and a run's columns
+(:func:`hydroknee.sim.results.run_columns`: ``<kind>.<state>``) read, and its own
+cross-field checks (:attr:`Law.checks`, :class:`hydroknee.problems.Check` records),
+which validation's registry (:mod:`hydroknee.validation.registry`) runs at their stage
+for the laws the selected controllers run. The records a check returns and is
+(:class:`hydroknee.problems.Problem`, :class:`~hydroknee.problems.Check`) live in a leaf
+below the laws, so that a law imports neither the analysis nor validation.
+
 The compiled dispatch, :func:`hydroknee.control.dispatch.law_sample`, is an if-chain on
 ``p[CTRL_KIND]`` (the law's :attr:`Law.code`) written from the declarations by
 ``python tools/dispatch.py``: numba compiles a call through a branch on a constant into
@@ -218,7 +230,7 @@ class Law:
         if any(x.logged and callable(x.count) for x in self.states):
             raise ValueError(f"law {self.kind!r}: only a state of one slot is logged")
         logged = [x.slot for x in self.states if x.logged]
-        if logged != list(range(logged[0], logged[0] + len(logged))) if logged else False:
+        if logged and logged != list(range(logged[0], logged[0] + len(logged))):
             raise ValueError(f"law {self.kind!r}: its logged states take consecutive "
                              f"slots (the log keeps one run of them), not {logged}")
 

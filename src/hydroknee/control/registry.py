@@ -3,8 +3,10 @@
 
 Everything that needs to know the laws reads this module: ``controller.kind``'s choices
 and codes and the ``[controller.<law>]`` tables (:mod:`hydroknee.params`), the named
-controllers, the parameter vector's packing (:mod:`hydroknee.sim.packing`), validation's
-sampled-loop check, the fair search's boxes, the figures' styles, and the compiled
+controllers, the parameter vector's packing (:mod:`hydroknee.sim.packing`), the laws'
+states (the initial state, the log and a run's columns, :data:`STATE_COLUMNS`),
+validation's sampled-loop check and the laws' own checks
+(:mod:`hydroknee.validation.registry`), the fair search's boxes, the figures' styles, and the compiled
 dispatch (:mod:`hydroknee.control.dispatch`, written from here by
 ``python tools/dispatch.py``). A law is found by its module: every module of
 :mod:`hydroknee.control` that defines ``LAW`` is one, listed in the order of the laws'
