@@ -23,6 +23,8 @@ The simulator (:mod:`hydroknee.sim.closed_loop`), the real-time object
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .._jit import kernel
@@ -30,8 +32,9 @@ from ..observers.high_gain import hgo_rates, hgo_sample, hgo_sample_matrices, hg
 from ..plant.cylinder import chamber_pressure, load_acceleration
 from ..sensors import difference_velocity
 from .. import layout as L
+from ..problems import STROKE_KEYS, Check, Problem
 from .backstepping import control_voltage, virtual_laws
-from .declaration import Law, Style
+from .declaration import Law, State, Style
 from .disturbance_observer import dob_rate, dob_sample, dob_sample_constant
 from .rbf import rbf_constants, rbf_sample_constants, rbf_update
 from .valve_inverse import model_deadband_inverse
@@ -41,6 +44,23 @@ from .valve_inverse import model_deadband_inverse
 (K1, K2, K3, KD, RBF_V0, RBF_DV, RBF_INV_C2, RBF_DECAY, PHI, SIGMA, EPS, BETA1, OF,
  DOB, DAG, E_DOB, W_A, W_B, HGO_F11, HGO_F12, HGO_F21, HGO_F22, HGO_G1, HGO_G2) = range(
     L.LAW0, L.LAW0 + 24)
+
+#: The backstepping law's states, in the controller's block of ``X`` from
+#: :data:`hydroknee.layout.X_LAW0` (slots 3 to 5 are the baselines'). None is logged as
+#: a column of its own: a run's shared columns ``D_hat`` (the estimate (28) from
+#: ``Z_hat``), ``W_norm`` (``|W_hat|``) and ``x2_hat`` (under output feedback
+#: ``w2 / epsilon``, (51)) show them.
+STATES = (
+    State("Z_hat", "m/s^2", 0, "the disturbance observer's state (27)"),
+    State("w1", "m", 1, "the high-gain observer's estimate of x1 (51)",
+          initial=lambda config, x0: x0 if config.initial.observer == "rod" else 0.0),
+    State("w2", "m", 2, "the high-gain observer's estimate of epsilon x2 (51)"),
+    State("W_hat", "-", 6, "the RBF network's weights (38)",
+          initial=lambda config, x0: config.controller.initial_weight,
+          count=lambda controller: controller.rbf_nodes),
+)
+#: The indices of those states in ``X`` (the weights ``W_hat[0:N]`` from ``W0`` on).
+ZHAT, W1, W2, W0 = (L.X_LAW0 + x.slot for x in STATES)
 
 
 @kernel
@@ -55,7 +75,7 @@ def control_law(x1, x2c, x3, x1d, dx1d, X, p, W_target, a_w, b_w):
     x1d, dx1d : float
         Desired rod position [m] and velocity [m/s].
     X : ndarray
-        State array holding ``Z_hat`` and the weights (layout :mod:`hydroknee.layout`).
+        State array holding ``Z_hat`` and the weights (:data:`STATES`).
     p : ndarray
         Parameter vector.
     W_target : ndarray
@@ -75,13 +95,13 @@ def control_law(x1, x2c, x3, x1d, dx1d, X, p, W_target, a_w, b_w):
     c = p[L.C]
     use_barrier = p[L.BLF] != 0.0
     z1, dz1, alpha1, z2, D_hat, alpha2 = virtual_laws(
-        x1, x2c, x1d, dx1d, X[L.ZHAT], m, c, p[K1], p[K2], p[KD], p[L.KB],
+        x1, x2c, x1d, dx1d, X[ZHAT], m, c, p[K1], p[K2], p[KD], p[L.KB],
         p[DOB] != 0.0, use_barrier)
     if use_barrier and abs(z1) >= p[L.KB]:
         return L.BARRIER, 0.0, z1, z2, D_hat
     z3 = x3 - alpha2  # (15)
-    W_Pi = rbf_update(x1, x2c, z1, dz1, alpha1, alpha2, X, W_target, L.W0,
-                      X.shape[0] - L.W0, p[RBF_V0], p[RBF_DV], p[RBF_INV_C2],
+    W_Pi = rbf_update(x1, x2c, z1, dz1, alpha1, alpha2, X, W_target, W0,
+                      X.shape[0] - W0, p[RBF_V0], p[RBF_DV], p[RBF_INV_C2],
                       p[RBF_DECAY], z3, a_w, b_w)  # Lemma 3, (38)
     u = control_voltage(x1, x2c, z3, W_Pi, p[K3], m, p[L.AB], p[L.AS], p[L.VB], p[L.VS],
                         p[L.BETA_CTRL], p[L.KV_CTRL], p[L.TAU], p[DAG] != 0.0)  # (37)
@@ -104,7 +124,7 @@ def law_rates(X, x1d, dx1d, p, dX):
     """
     output_feedback = p[OF] != 0.0
     x1 = X[L.XP]
-    x2c = hgo_velocity(X[L.W2], p[EPS]) if output_feedback else X[L.VP]  # (51)
+    x2c = hgo_velocity(X[W2], p[EPS]) if output_feedback else X[L.VP]  # (51)
     Pb = chamber_pressure(X[L.PB], p[L.P_CLAMP], p[L.P_MIN], p[L.P_MAX])
     Ps = chamber_pressure(X[L.PS], p[L.P_CLAMP], p[L.P_MIN], p[L.P_MAX])
     x3 = load_acceleration(Pb, Ps, p[L.AB], p[L.AS], p[L.M_CTRL])  # (5)
@@ -113,18 +133,17 @@ def law_rates(X, x1d, dx1d, p, dX):
     if st != L.OK:
         return st, u, z1, x2c, D_hat
     u = model_deadband_inverse(u, p)  # (4) inverted (sf-dbi)
-    dX[L.C0] = 0.0  # the baselines' states (sampled-data only)
-    dX[L.C1] = 0.0
-    dX[L.C2] = 0.0
-    dX[L.ZHAT] = dob_rate(x3, x2c, D_hat, p[L.C] / p[L.M_CTRL], p[KD]) if p[DOB] != 0.0 \
+    for i in range(W2 + 1, W0):  # the block's slots of the baselines (sampled-data only)
+        dX[i] = 0.0
+    dX[ZHAT] = dob_rate(x3, x2c, D_hat, p[L.C] / p[L.M_CTRL], p[KD]) if p[DOB] != 0.0 \
         else 0.0  # (27)
     if output_feedback:
-        dw1, dw2 = hgo_rates(X[L.W1], X[L.W2], x1, p[EPS], p[BETA1])  # (51)
-        dX[L.W1] = dw1
-        dX[L.W2] = dw2
+        dw1, dw2 = hgo_rates(X[W1], X[W2], x1, p[EPS], p[BETA1])  # (51)
+        dX[W1] = dw1
+        dX[W2] = dw2
     else:
-        dX[L.W1] = 0.0
-        dX[L.W2] = 0.0
+        dX[W1] = 0.0
+        dX[W2] = 0.0
     return L.OK, u, z1, x2c, D_hat
 
 
@@ -165,24 +184,24 @@ def backstepping_law_sample(t, x1d, dx1d, ddx1d, x1m, x2m, Pbm, Psm, X, S, p):
     T = p[L.T_S]
     use_hgo = p[OF] != 0.0 or p[L.VEL_MODE] == L.VEL_OBSERVER
     if use_hgo:
-        x2c = hgo_velocity(X[L.W2], p[EPS])  # (51)
+        x2c = hgo_velocity(X[W2], p[EPS])  # (51)
     elif p[L.VEL_MODE] == L.VEL_DIFFERENCE:
         x2c = difference_velocity(x1m, S[L.S_X1M], S[L.S_COUNT], T)
     else:
         x2c = x2m
     x3 = load_acceleration(Pbm, Psm, p[L.AB], p[L.AS], p[L.M_CTRL])  # (5)
-    Z_hat = X[L.ZHAT]
+    Z_hat = X[ZHAT]
     st, u, z1, z2, D_hat = control_law(x1m, x2c, x3, x1d, dx1d, X, p, X, p[W_A], p[W_B])
     if st != L.OK:
         return st, u, z1
     u = model_deadband_inverse(u, p)  # (4) inverted (sf-dbi)
     if p[DOB] != 0.0:
-        X[L.ZHAT] = dob_sample(Z_hat, x3, x2c, z2, p[L.C] / p[L.M_CTRL], p[KD], p[E_DOB])
+        X[ZHAT] = dob_sample(Z_hat, x3, x2c, z2, p[L.C] / p[L.M_CTRL], p[KD], p[E_DOB])
     if use_hgo:
-        w1, w2 = hgo_sample(X[L.W1], X[L.W2], x1m, p[HGO_F11], p[HGO_F12], p[HGO_F21],
+        w1, w2 = hgo_sample(X[W1], X[W2], x1m, p[HGO_F11], p[HGO_F12], p[HGO_F21],
                             p[HGO_F22], p[HGO_G1], p[HGO_G2])
-        X[L.W1] = w1
-        X[L.W2] = w2
+        X[W1] = w1
+        X[W2] = w2
     S[L.S_X1M] = x1m
     S[L.S_UCMD] = u
     S[L.S_X2C] = x2c
@@ -218,6 +237,130 @@ def _pack(controller, T: float) -> dict[int, float]:
     }
 
 
+#: The sampled law is refused from this fraction of the sampled loop's stability bound
+#: (:func:`sampled_stability_bound`) and warned about from the second: measured on the
+#: ``retuned`` preset, state feedback diverged from 0.94 (no delay), 0.67 (one sample) and
+#: 0.69 (two samples) of the bound (docs/sampled-data.md).
+SAMPLED_ERROR_FRACTION = 0.6
+_MEASURED_ONSET = {0: "measured: the retuned state-feedback loop diverges from 0.94 of it",
+                   1: "measured: the retuned state-feedback loop diverges from 0.67 of it",
+                   2: "measured: the retuned state-feedback loop diverges from 0.69 of it"}
+_UNMEASURED = "not measured at this delay"
+SAMPLED_WARNING_FRACTION = 0.3
+#: ``(delay + 1) T / epsilon`` from which the law fed by the high-gain observer is
+#: refused (half of it: a warning); measured on the ``retuned`` preset, output feedback
+#: diverged from 0.31 (no delay) and 0.39 (one sample) and ran at 0.24 and 0.31.
+OBSERVER_SAMPLE_LIMIT = 0.3
+
+#: The paper's stability conditions: lower bounds (strict) of the gains.
+STABILITY_STATE = {"k1": 0.0, "k2": 1.0, "k3": 1.0, "kd": 1.0}
+STABILITY_OUTPUT = {"k1": 0.0, "k2": 1.5, "k3": 1.5, "kd": 1.0}
+
+
+# -- its own checks (validation's registry runs them: Law.checks) --
+
+
+def _initial_barrier_error(ctx) -> list[Problem]:
+    barrier = [name for name, s in ctx.selected.items() if s["barrier"]]
+    if not (barrier and ctx.reference_in_reach and ctx.initial_ok):
+        return []
+    ct = ctx.scenario.controller
+    x0 = ctx.x0
+    x1d0 = ctx.desired_rod_at(0.0)
+    z10 = x0 - x1d0  # nan (an absurd frequency) is reported by the step check
+    if not abs(z10) >= ct.kb:
+        return []
+    return [Problem(
+        "controller.kb", ct.kb,
+        f"> |z1(0)| = {abs(z10):.6g} m, or initial.rod_position inside "
+        f"({x1d0 - ct.kb:.6g}, {x1d0 + ct.kb:.6g}) m",
+        f"the initial tracking error z1(0) = x1(0) - x1d(0) = {x0:.6g} - ({x1d0:.6g}) "
+        f"= {z10:.6g} m is already at or beyond kb; the barrier law of "
+        f"{', '.join(barrier)} is undefined there")]
+
+
+def _stability_conditions(ctx) -> list[Problem]:
+    families = {False: ("state feedback", STABILITY_STATE, "section 3.1, after eq 44"),
+                True: ("output feedback", STABILITY_OUTPUT, "section 3.2, after eq 68")}
+    problems = []
+    for k in ("k1", "k2", "k3", "kd"):
+        value = getattr(ctx.scenario.controller, k)
+        broken, strictest = [], -math.inf
+        for of, (label, cond, where) in families.items():
+            names = [n for n, s in ctx.closed_loop_laws.items()
+                     if s["output_feedback"] == of
+                     and (k != "kd" or s["disturbance_observer"])]
+            if not names:
+                continue
+            strictest = max(strictest, cond[k])
+            if not value > cond[k]:
+                broken.append(f"{k} > {cond[k]:g} for {label} ({', '.join(names)}; {where})")
+        if broken:
+            problems.append(Problem(
+                f"controller.{k}", value, f"> {strictest:g} 1/s",
+                "violates the paper's stability condition " + " and ".join(broken),
+                severity="warning", depends=(f"controller.{k}",)))
+    return problems
+
+
+def _sampled_law_stability(ctx) -> list[Problem]:
+    sc = ctx.scenario
+    ct = sc.controller
+    T, d = ct.sample_period, ct.delay_samples
+    if T == 0.0 or not ctx.closed_loop_laws:
+        return []
+    delay = "no delay" if d == 0 else f"{d} sample{'s' if d > 1 else ''} of delay"
+    deps = ("controller.sample_period", "controller.delay_samples")
+    problems = []
+    rate, what, keys = ctx.sampled_law_limit()
+    bound = ctx.sampled_stability_bound(d)
+    kT = rate * T
+    if kT >= SAMPLED_WARNING_FRACTION * bound:
+        error = kT >= SAMPLED_ERROR_FRACTION * bound
+        limit = (SAMPLED_ERROR_FRACTION if error else SAMPLED_WARNING_FRACTION) * bound / rate
+        verdict = ("the sampled law is unstable" if error
+                   else "close to the sampled law's stability limit")
+        problems.append(Problem(
+            "controller.sample_period", T,
+            f"< {limit:.4g} s at {delay}, or smaller gains",
+            f"{verdict}: {what} = {rate:.4g} 1/s times the sample period {T!r} s is {kT:.3g}, "
+            f"{kT / bound:.2f} of the bound kT = {bound:.3g} of the sampled loop "
+            f"z[n+1] = z[n] - kT z[n-d] with {delay} ({_MEASURED_ONSET.get(d, _UNMEASURED)}; "
+            f"refused from {SAMPLED_ERROR_FRACTION:g})",
+            severity="error" if error else "warning", depends=deps + keys))
+    observed = [n for n, s_ in ctx.selected.items() if s_["output_feedback"]]
+    if sc.sensor.velocity == "observer":
+        observed = list(ctx.closed_loop_laws)
+    if observed:
+        ratio = (d + 1) * T / ct.observer_epsilon
+        if ratio >= 0.5 * OBSERVER_SAMPLE_LIMIT:
+            error = ratio >= OBSERVER_SAMPLE_LIMIT
+            limit = (1.0 if error else 0.5) * OBSERVER_SAMPLE_LIMIT * ct.observer_epsilon / (d + 1)
+            verdict = ("the sampled law with the high-gain observer is unstable" if error
+                       else "close to the stability limit of the sampled law with the "
+                       "high-gain observer")
+            problems.append(Problem(
+                "controller.sample_period", T, f"< {limit:.4g} s at {delay} "
+                f"(epsilon = {ct.observer_epsilon!r} s), or a slower observer",
+                f"{verdict} ({', '.join(observed)}): (delay + 1) T / epsilon = {ratio:.3g} "
+                f"(measured: the retuned output-feedback loop diverges from 0.31 without "
+                f"delay and 0.39 with one sample; refused from {OBSERVER_SAMPLE_LIMIT:g})",
+                severity="error" if error else "warning",
+                depends=deps + ("controller.observer_epsilon",)))
+    return problems
+
+INITIAL_BARRIER_ERROR = Check("initial_barrier_error", ("controller.kb", "initial.rod_position",
+                                                        "reference.frequency") + STROKE_KEYS,
+                              _initial_barrier_error, stage="initial")
+STABILITY_CONDITIONS = Check("stability_conditions", ("controller.k1", "controller.k2",
+                                                      "controller.k3", "controller.kd"),
+                             _stability_conditions, stage="gains")
+SAMPLED_LAW_STABILITY = Check("sampled_law_stability", (
+    "controller.sample_period", "controller.delay_samples", "controller.k1", "controller.k2",
+    "controller.k3", "controller.kd", "controller.observer_epsilon", "sensor.velocity"),
+    _sampled_law_stability, stage="sampled")
+
+
 #: The six controllers of the paper's study and the switches that define them.
 STUDY_CONTROLLERS: dict[str, dict[str, bool]] = {
     "sf": dict(output_feedback=False, disturbance_observer=True, barrier=True),
@@ -231,8 +374,9 @@ STUDY_CONTROLLERS: dict[str, dict[str, bool]] = {
 #: The backstepping law's declaration (:mod:`hydroknee.control.registry`): the study's
 #: six controllers and the state-feedback law with a deadband inverse (``sf-dbi``). Its
 #: parameters are ``[controller]``'s own keys; its fair-search box is the plant presets'
-#: own (:mod:`hydroknee.paper.search.retune`); its sampled-loop checks are
-#: validation's stability conditions of the paper (:mod:`hydroknee.validation.laws`).
+#: own (:mod:`hydroknee.paper.search.retune`); its checks are its initial barrier
+#: error, the paper's stability conditions and its sampled loop (above), which
+#: validation runs (:mod:`hydroknee.validation.registry`).
 LAW = Law(
     kind="backstepping", code=0, slots=24, barrier=True,
     summary="the backstepping law of section 3 (with the switches above)",
@@ -253,5 +397,6 @@ LAW = Law(
         "sf-dbi": Style("tab:cyan", "SF with deadband inverse", ":"),
     },
     pack=_pack, sample=backstepping_law_sample, sampled_only=False,
-    fair=("sf", "of", "sf-noblf", "sf-dbi"),
+    fair=("sf", "of", "sf-noblf", "sf-dbi"), states=STATES,
+    checks=(INITIAL_BARRIER_ERROR, STABILITY_CONDITIONS, SAMPLED_LAW_STABILITY),
 )
