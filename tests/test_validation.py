@@ -515,3 +515,20 @@ def test_the_report_prints_the_number_a_start_on_the_reference_stands_for():
     assert text("physical") == ('x1 = -37.5063 mm (x1d(0): initial.rod_position = '
                                 '"reference"), x2 = 0 m/s')
     assert text("paper") == "x1 = 0 mm, x2 = 0 m/s"
+
+
+def test_a_linkage_side_whose_square_underflows_is_reported_not_raised():
+    """The example hypothesis found: d1 = d2 = 5e-324 m with the leg makes the shorter
+    side's square 0 in the rate mass J / min(d5, d6)^2; the checks report the reach
+    (the reference cannot be reached) instead of dividing by zero."""
+    from hydroknee.analysis.rates import rate_mass
+    from hydroknee.params import Config
+    from hydroknee.scenario import Scenario, apply_overrides
+    from hydroknee.validation import check
+
+    cfg = apply_overrides(Config(), {"kinematics.d1": 5e-324, "kinematics.d2": 5e-324,
+                                     "plant.load": "leg"})
+    assert rate_mass(cfg) == float("inf")
+    problems = check(Scenario(**dict(cfg)))
+    assert [p.key for p in problems if p.severity == "error"] == ["reference.amplitude",
+                                                                   "initial.rod_position"]

@@ -242,7 +242,10 @@ def rate_mass(config: Config) -> float:
     from ..plant.linkage import geometry
 
     g = geometry(config.kinematics)
-    return config.leg.inertia / min(g.d5, g.d6) ** 2 + pl.mass
+    arm_sq = min(g.d5, g.d6) ** 2
+    if arm_sq == 0.0:  # a side so short its square underflows: the reach checks refuse it
+        return math.inf
+    return config.leg.inertia / arm_sq + pl.mass
 
 
 def rate_mass_keys(config: Config) -> tuple[str, ...]:
