@@ -23,7 +23,8 @@ def test_problem_is_one_record_whichever_module_names_it():
 
 def test_the_checks_run_in_the_order_they_ran_before_the_laws_declared_theirs():
     """The order of validation's problems is that of the checks (docs pin messages in
-    it): the backstepping law's three, from its module, at their former places."""
+    it): the backstepping law's three, from its module, at their former places (and the
+    spool's start, added since, after the friction's)."""
     from hydroknee.validation.registry import CHECKS
     assert [c.name for c in CHECKS] == [
         "reference_table", "reference_reach", "reference_stroke", "initial_position",
@@ -31,7 +32,7 @@ def test_the_checks_run_in_the_order_they_ran_before_the_laws_declared_theirs():
         "stability_conditions", "auto_step", "step_horizon", "step_time_scale", "run_memory",
         "random_period_multiple", "sample_period_multiple", "chatter_frequency",
         "sampling_needs_a_period", "sampled_law_stability", "baseline_sampling", "user_law",
-        "valve_orifice", "pressure_limits", "air_floor", "friction_smoothing",
+        "valve_orifice", "pressure_limits", "air_floor", "friction_smoothing", "spool_start",
         "sized_valve_keys", "spool_resonance", "stall_force", "open_loop_input"]
     own = registry.LAWS["backstepping"].checks
     assert [c.name for c in own] == ["initial_barrier_error", "stability_conditions",
