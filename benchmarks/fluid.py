@@ -23,6 +23,7 @@ run.
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import statistics
 import sys
@@ -80,8 +81,10 @@ def main(argv=None) -> None:
     ap.add_argument("--write", action="store_true", help="update benchmarks/RESULTS.md")
     args = ap.parse_args(argv)
     duration, rounds = (0.02, 1) if args.smoke else (args.duration, args.rounds)
+    load = os.getloadavg()[0]  # the machine is shared: what else ran at the start
     body = table(measure(duration, rounds))
-    machine = f"{platform.machine()}, Python {platform.python_version()}"
+    machine = (f"{platform.machine()}, {os.cpu_count()} cores, Python "
+               f"{platform.python_version()}, load average {load:.1f} at the start")
     text = (f"{HEADING}\n\nWritten by `python benchmarks/fluid.py --write`: the compiled "
             f"loop on the `physical` preset (sf, the law at 1 kHz, {duration:g} s at "
             f"dt = 1e-5 s), the cases interleaved, median of {rounds} rounds; "

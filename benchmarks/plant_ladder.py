@@ -17,8 +17,10 @@ clamps) costs at most 1.5 times the paper's rung per step. Two rows more: the to
 with the leg as the load (:data:`LEG`; target: at most 1.3 times the top rung per step,
 issue 18, section 7), and the leg's code on the top rung's own trajectory
 (:data:`LEG_CODE`), which tells the cost of the leg's kernels from that of the leg's
-different trajectory. No number here is asserted by a test: the machines are shared and
-noisy; the ratios are measured in the same run.
+different trajectory; and the top rung with 1 % entrained air (:data:`AIR`, docs/fluid.md;
+target: at most 1.3 times the top rung per step, the same issue and section). No number
+here is asserted by a test: the machines are shared and noisy; the ratios are measured in
+the same run.
 """
 
 from __future__ import annotations
@@ -50,6 +52,12 @@ LEG_TARGET = 1.3
 #: with them the data-dependent costs (the library's exp and tanh by their argument),
 #: are the top rung's: the difference is the cost of the leg's code alone.
 LEG_CODE = {"plant.load": "leg", "leg.inertia": 1e-7, "leg.mass": 0.0}
+#: Oil with 1 % entrained air on the top rung (docs/fluid.md), adiabatic (the default
+#: polytropic exponent 1.4), with the 1 kPa floor that air needs (the floor alone costs
+#: nothing: benchmarks/fluid.py). Target: at most AIR_TARGET times the top rung per step
+#: (issue 18, section 7).
+AIR = {"plant.air_fraction": 0.01, "plant.min_pressure": 1e3}
+AIR_TARGET = 1.3
 
 
 def _arrays(config):
@@ -100,7 +108,8 @@ def measure(duration: float, rounds: int) -> dict:
     for label, period in (("law every step", None), ("law at 1 kHz", 1e-3)):
         cfgs = rung_configs(base)
         top = cfgs[-1]
-        cfgs += [apply_overrides(top, LEG), apply_overrides(top, LEG_CODE)]  # with the leg
+        cfgs += [apply_overrides(top, LEG), apply_overrides(top, LEG_CODE),  # with the leg
+                 apply_overrides(top, AIR)]  # with air
         if period is not None:
             cfgs = [apply_overrides(c, {"controller.sample_period": period}) for c in cfgs]
         else:
@@ -116,7 +125,7 @@ def measure(duration: float, rounds: int) -> dict:
             for i, a in enumerate(arrays):
                 wall, steps = _time_one(a)
                 times[i].append(wall / steps * 1e9)
-        names = [r.name for r in RUNGS] + ["leg", "leg code"]
+        names = [r.name for r in RUNGS] + ["leg", "leg code", "air"]
         loops[label] = {n: statistics.median(t) for n, t in zip(names, times)}
     return loops
 
@@ -136,25 +145,31 @@ def table(loops: dict) -> str:
     top = RUNGS[-1].name
     for name, label in (("leg", 'top rung with plant.load = "leg"'),
                         ("leg code", "the leg's code on the top rung's trajectory "
-                                     "(J = 1e-7 kg m², no leg mass)")):
+                                     "(J = 1e-7 kg m², no leg mass)"),
+                        ("air", "top rung with 1 % air (plant.air_fraction = 0.01, "
+                                "1 kPa floor)")):
         cells = []
         for lab in labels:
             ns = loops[lab][name]
             cells += [f"{ns:.0f}", f"{ns / loops[lab]['paper']:.2f}x"]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    verdicts, legs, code = [], [], []
+    verdicts, legs, code, airs = [], [], [], []
     for lab in labels:
         ratio = loops[lab]["friction"] / loops[lab]["paper"]
         verdicts.append(f"{lab}: {ratio:.2f}x ({'met' if ratio <= TARGET else 'NOT met'})")
         leg = loops[lab]["leg"] / loops[lab][top]
         legs.append(f"{lab}: {leg:.2f}x ({'met' if leg <= LEG_TARGET else 'NOT met'})")
         code.append(f"{lab}: {loops[lab]['leg code'] / loops[lab][top]:.2f}x")
+        air = loops[lab]["air"] / loops[lab][top]
+        airs.append(f"{lab}: {air:.2f}x ({'met' if air <= AIR_TARGET else 'NOT met'})")
     return ("\n".join(lines) + "\n\norifice + spool + clamps + friction (rung 6) / paper "
             f"(rung 1), target <= {TARGET}x: " + "; ".join(verdicts)
             + f"\n\nthe leg on the top rung / the top rung ({top}), target <= "
             f"{LEG_TARGET}x: " + "; ".join(legs)
             + "\n\nthe leg's code alone, on the top rung's trajectory / the top rung: "
-            + "; ".join(code))
+            + "; ".join(code)
+            + f"\n\n1 % air on the top rung / the top rung, target <= {AIR_TARGET}x: "
+            + "; ".join(airs))
 
 
 def main(argv=None) -> None:

@@ -67,6 +67,12 @@ HUMANS = {"none": HUMAN_NONE, "table": HUMAN_TABLE}
 #: times [s] and then its values [V] start in ``p`` (after a table reference's spline),
 #: and how early a row counts as reached [s].
 IN_N, IN_BASE, IN_TOL = _take(3)
+#: ``p[AIR_K]``, ``p[AIR_A]``, ``p[AIR_FLOOR]``, ``p[AIR_BETA_F]``: the entrained air's
+#: constants, computed once per run (:func:`hydroknee.plant.fluid.air_constants`,
+#: :func:`~hydroknee.plant.fluid.floor_pressure`,
+#: :func:`~hydroknee.plant.fluid.floor_modulus`): ``1 / n``, ``ln x0 + ln(P0) / n``, the
+#: floor of (F3) [Pa] and its modulus [Pa]; all 0 without air (``p[AIR_X0] = 0``).
+AIR_K, AIR_A, AIR_FLOOR, AIR_BETA_F = _take(4)
 
 #: The shared slots that hold a scenario key's value as it is, slot -> dotted key (its
 #: unit, range and meaning are the key's pydantic field's,

@@ -15,3 +15,5 @@ def test_plant_ladder_benchmark_smoke_mode_runs_every_rung():
     for rung in ("1. paper", "3. orifice", "6. friction", "7. sampled"):
         assert f"| {rung} |" in out.stdout, rung
     assert "target <= 1.5x" in out.stdout
+    assert "| top rung with 1 % air" in out.stdout
+    assert "1 % air on the top rung / the top rung, target <= 1.3x" in out.stdout

@@ -12,8 +12,12 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from hydroknee import simulate
-from hydroknee.plant.fluid import (P_ATMOSPHERE, air_fraction, effective_bulk_modulus,
-                                   mixture_pressure_rate)
+from hydroknee import layout as L
+from hydroknee.plant.fluid import (P_ATMOSPHERE, air_constants, air_fraction, air_volume_from,
+                                   effective_bulk_modulus, mixture_pressure_rate, mixture_rate)
+from hydroknee.presets import get
+from hydroknee.scenario import apply_overrides
+from hydroknee.sim.packing import pack
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_pressure_clamp import _sealed  # noqa: E402  the sealed cylinder of the clamp's tests
@@ -63,6 +67,53 @@ def test_limits_of_the_modulus():
     assert np.all(np.diff(b) > 0)
     np.testing.assert_allclose(b, _beta_e(P, 0.9e9, 0.01, 1.4), rtol=1e-13)
     assert air_fraction(P0, 0.05, 1.2) == pytest.approx(0.05, rel=1e-14)
+
+
+def test_the_air_volume_from_the_runs_constants_is_the_power():
+    """The plant's (F1), a(P) = exp(A - k ln P) with k = 1/n and A = ln x0 + ln(P0)/n
+    computed once per run, against x0 (P0/P)^(1/n) taken as a power, over pressures from
+    the lowest floor to 100 MPa and the exponents' range: equal within 1e-13 relative
+    (the exponent k ln(P0/P) is at most 5 in size, so a few units in the last place);
+    n = 1 takes the division and is the power exactly."""
+    P = np.geomspace(1e3, 1e8, 301)
+    for x0 in (1e-12, 1e-3, 0.01, 0.3):
+        for n in (1.0, 1.05, 1.2, 1.4, 1.67):
+            k, A = air_constants(x0, n)
+            got = np.array([air_volume_from(p, x0, k, A) for p in P])
+            direct = x0 * (P0 / P) ** (1.0 / n)
+            np.testing.assert_allclose(got, direct, rtol=1e-13, atol=0)
+            if n == 1.0:
+                assert np.array_equal(got, x0 * P0 / P)
+    assert air_constants(0.0, 1.4)[1] == -np.inf  # no air: a = 0
+
+
+def test_the_packed_air_constants_are_the_formula():
+    """pack's air slots: 1/n, ln x0 + ln(P0)/n, the floor (plant.min_pressure, at least
+    1 kPa) and beta_e at the floor by the formula written out in this file; the packed
+    rate (F3) is the one computed from the keys, on and below the floor. All 0 without
+    air."""
+    cfg = apply_overrides(get("physical"), {"plant.air_fraction": 0.02,
+                                            "plant.polytropic_exponent": 1.3,
+                                            "plant.min_pressure": 2e3,
+                                            "simulation.dt": 1e-5})
+    p = pack(cfg)
+    assert p[L.AIR_K] == pytest.approx(1 / 1.3, rel=1e-15)
+    assert p[L.AIR_A] == pytest.approx(math.log(0.02) + math.log(P0) / 1.3, rel=1e-14)
+    assert p[L.AIR_FLOOR] == 2e3
+    beta_l = cfg.plant.bulk_modulus
+    assert p[L.AIR_BETA_F] == pytest.approx(_beta_e(2e3, beta_l, 0.02, 1.3), rel=1e-13)
+    for S in (-5e3, 1e3, 2e3, 1e5, 3e6, 2e7):
+        got = mixture_rate(S, 1e-6, 2e-7, 3e-5, beta_l, 0.02, 1.3, p[L.AIR_K], p[L.AIR_A],
+                           p[L.AIR_FLOOR], p[L.AIR_BETA_F])
+        assert got == mixture_pressure_rate(S, 1e-6, 2e-7, 3e-5, beta_l, 0.02, 1.3, 2e3)
+        if S >= 2e3:
+            assert got == pytest.approx(_beta_e(S, beta_l, 0.02, 1.3) / 3e-5 * 8e-7,
+                                        rel=1e-13)
+    low = pack(apply_overrides(cfg, {"plant.min_pressure": 0.0}))
+    assert low[L.AIR_FLOOR] == 1e3
+    none = pack(apply_overrides(get("physical"), {"simulation.dt": 1e-5}))
+    assert none[L.AIR_X0] == 0.0
+    assert [none[i] for i in (L.AIR_K, L.AIR_A, L.AIR_FLOOR, L.AIR_BETA_F)] == [0.0] * 4
 
 
 def _state_of_volume(V_over_V0, S0, beta_l, x0, n, floor):

@@ -29,7 +29,7 @@ in the mixture at the atmospheric pressure ``P0`` (:data:`P_ATMOSPHERE`);
   inflow at the floor's density.
 
 With ``x0 = 0`` every function returns the liquid's value exactly, and the plant takes
-the constant-modulus code path of (2) (:func:`hydroknee.sim.closed_loop.plant_rhs`).
+the constant-modulus code path of (2) (:func:`hydroknee.sim.rhs.plant_rhs`).
 """
 
 from __future__ import annotations
@@ -49,12 +49,33 @@ FLOOR_MIN = 1e3
 
 
 @kernel
+def air_constants(x0, n):
+    """``(k, A) = (1 / n, ln x0 + ln(P0) / n)``, with which (F1)'s air volume is
+    ``a(P) = exp(A - k ln P)``: computed once per run (:func:`hydroknee.sim.packing.pack`)
+    so that a pressure's air volume takes one logarithm, one product and one exponential
+    [-]. ``A = -inf`` (``a = 0``) without air."""
+    k = 1.0 / n
+    if x0 <= 0.0:
+        return k, -np.inf
+    return k, np.log(x0) + LOG_P_ATMOSPHERE * k
+
+
+@kernel
+def air_volume_from(P, x0, k, A):
+    """``a(P) = x0 (P0/P)^(1/n)`` of (F1) [-] at the absolute pressure ``P`` [Pa], from
+    :func:`air_constants`' ``k = 1/n`` and ``A``: ``exp(A - k ln P)``, or ``x0 P0 / P``
+    when ``n = 1`` (isothermal: no power to take)."""
+    if k == 1.0:
+        return x0 * P_ATMOSPHERE / P  # (F1)
+    return np.exp(A - k * np.log(P))  # (F1)
+
+
+@kernel
 def air_volume(P, x0, n):
     """``a(P) = x0 (P0/P)^(1/n)`` of (F1): the volume of the air that occupies ``x0`` of
     a unit of mixture at ``P0``, at the absolute pressure ``P`` [Pa] [-]."""
-    if n == 1.0:  # isothermal: no power to take
-        return x0 * P_ATMOSPHERE / P  # (F1)
-    return x0 * np.exp((LOG_P_ATMOSPHERE - np.log(P)) / n)  # (F1); cheaper than a power
+    k, A = air_constants(x0, n)
+    return air_volume_from(P, x0, k, A)
 
 
 @kernel
@@ -66,14 +87,22 @@ def air_fraction(P, x0, n):
 
 
 @kernel
-def modulus_fraction(P, beta_l, x0, n):
+def modulus_fraction_from(P, beta_l, x0, n, k, A):
     """``(num, den)`` with ``beta_e(P) = num / den`` [Pa], eq (F2) over one denominator:
     ``n P beta_l (a + c) / (n P c + a beta_l)``, ``c = 1 - x0``, ``x = a / (a + c)``
-    (one division instead of four, left to the caller)."""
-    a = air_volume(P, x0, n)
+    (one division instead of four, left to the caller); ``k``, ``A`` of
+    :func:`air_constants`."""
+    a = air_volume_from(P, x0, k, A)
     c = 1.0 - x0
     nP = n * P
     return nP * beta_l * (a + c), nP * c + a * beta_l  # (F2)
+
+
+@kernel
+def modulus_fraction(P, beta_l, x0, n):
+    """:func:`modulus_fraction_from` with the constants of :func:`air_constants`."""
+    k, A = air_constants(x0, n)
+    return modulus_fraction_from(P, beta_l, x0, n, k, A)
 
 
 @kernel
@@ -86,6 +115,31 @@ def effective_bulk_modulus(P, beta_l, x0, n):
         return beta_l
     num, den = modulus_fraction(P, beta_l, x0, n)
     return num / den  # (F2)
+
+
+@kernel
+def floor_pressure(p_floor):
+    """The floor (F3) uses [Pa]: ``plant.min_pressure``, at least :data:`FLOOR_MIN`."""
+    return p_floor if p_floor > FLOOR_MIN else FLOOR_MIN
+
+
+@kernel
+def floor_modulus(beta_l, x0, n, p_floor):
+    """``beta_f = beta_e(Pf)`` [Pa] of (F3) at the floor :func:`floor_pressure` of
+    ``p_floor`` [Pa], computed once per run (:func:`hydroknee.sim.packing.pack`)."""
+    return effective_bulk_modulus(floor_pressure(p_floor), beta_l, x0, n)  # (F2)
+
+
+@kernel
+def mixture_rate(S, q, dV, V, beta_l, x0, n, k, A, floor, beta_f):
+    """:func:`mixture_pressure_rate` with the run's constants computed once: ``k``, ``A``
+    of :func:`air_constants`, the floor :func:`floor_pressure` [Pa] and its modulus
+    :func:`floor_modulus` [Pa] (the plant's right-hand side,
+    :func:`hydroknee.sim.rhs.plant_rhs`, reads them from ``p``) [Pa/s]."""
+    if S >= floor:
+        num, den = modulus_fraction_from(S, beta_l, x0, n, k, A)  # (F2) at the state
+        return num * (q - dV) / (den * V)  # (F3)
+    return beta_f / V * (np.exp((floor - S) / beta_f) * q - dV)  # (F3), vapour in the chamber
 
 
 @kernel
@@ -109,13 +163,12 @@ def mixture_pressure_rate(S, q, dV, V, beta_l, x0, n, p_floor):
         The cavitation floor, absolute (``plant.min_pressure``; at least
         :data:`FLOOR_MIN`) [Pa].
     """
-    floor = p_floor if p_floor > FLOOR_MIN else FLOOR_MIN
-    if S >= floor:
-        num, den = modulus_fraction(S, beta_l, x0, n)  # (F2) at the state
-        return num * (q - dV) / (den * V)  # (F3)
-    beta = effective_bulk_modulus(floor, beta_l, x0, n)  # (F2) at the floor
-    return beta / V * (np.exp((floor - S) / beta) * q - dV)  # (F3), vapour in the chamber
+    k, A = air_constants(x0, n)
+    return mixture_rate(S, q, dV, V, beta_l, x0, n, k, A, floor_pressure(p_floor),
+                        floor_modulus(beta_l, x0, n, p_floor))
 
 
-__all__ = ["FLOOR_MIN", "P_ATMOSPHERE", "air_fraction", "air_volume",
-           "effective_bulk_modulus", "mixture_pressure_rate", "modulus_fraction"]
+__all__ = ["FLOOR_MIN", "P_ATMOSPHERE", "air_constants", "air_fraction", "air_volume",
+           "air_volume_from", "effective_bulk_modulus", "floor_modulus", "floor_pressure",
+           "mixture_pressure_rate", "mixture_rate", "modulus_fraction",
+           "modulus_fraction_from"]

@@ -9,6 +9,7 @@ import numpy as np
 from ..control.registry import CONTROLLER_KINDS, LAWS
 from ..params import CONTROLLER_MODEL, Config
 from ..plant.cylinder import flow_factor, stroke_limits
+from ..plant.fluid import air_constants, floor_modulus, floor_pressure
 from ..plant.leg import model_mass
 from ..plant.linkage import geometry
 from ..plant.servo_valve import full_openings, model_valve_gain, relief_pressure, underlap
@@ -84,6 +85,7 @@ def pack(config: Config) -> np.ndarray:
     else:  # the step cannot resolve it: no chatter metrics (hydroknee.sim.review)
         values[L.HP_B0], values[L.HP_A1], values[L.HP_A2] = 0.0, 0.0, 0.0
     values.update(leg_slots(config, geom))
+    values.update(air_slots(pl))
     assert len(values) == L.LAW0
     law = LAWS[ct.kind]  # the law's own slice (hydroknee.layout.LAW0)
     own = law.pack(ct, T if N > 0 else 0.0)
@@ -111,6 +113,19 @@ def pack(config: Config) -> np.ndarray:
         p[L.IN_N], p[L.IN_BASE], p[L.IN_TOL] = n, len(p), tol
         p = np.concatenate([p, rows])
     return p
+
+
+def air_slots(pl) -> dict:
+    """The entrained air's constants of a run (:data:`hydroknee.layout.AIR_K` ...), each
+    computed once by the fluid's own kernels; all 0 without air."""
+    x0, n = pl.air_fraction, pl.polytropic_exponent
+    if x0 == 0.0:
+        return {L.AIR_K: 0.0, L.AIR_A: 0.0, L.AIR_FLOOR: 0.0, L.AIR_BETA_F: 0.0}
+    x0, n, beta_l, floor = (np.float64(v) for v in (x0, n, pl.bulk_modulus,
+                                                     pl.min_pressure))
+    k, A = air_constants(x0, n)
+    return {L.AIR_K: k, L.AIR_A: A, L.AIR_FLOOR: floor_pressure(floor),
+            L.AIR_BETA_F: floor_modulus(beta_l, x0, n, floor)}
 
 
 def leg_slots(config: Config, geom) -> dict:
