@@ -14,7 +14,8 @@ from scipy.integrate import solve_ivp
 from hydroknee import simulate
 from hydroknee import layout as L
 from hydroknee.plant.fluid import (P_ATMOSPHERE, air_constants, air_fraction, air_volume_from,
-                                   effective_bulk_modulus, mixture_pressure_rate, mixture_rate)
+                                   air_volumes, effective_bulk_modulus, mixture_pressure_rate,
+                                   mixture_rate)
 from hydroknee.presets import get
 from hydroknee.scenario import apply_overrides
 from hydroknee.sim.packing import pack
@@ -103,8 +104,10 @@ def test_the_packed_air_constants_are_the_formula():
     beta_l = cfg.plant.bulk_modulus
     assert p[L.AIR_BETA_F] == pytest.approx(_beta_e(2e3, beta_l, 0.02, 1.3), rel=1e-13)
     for S in (-5e3, 1e3, 2e3, 1e5, 3e6, 2e7):
-        got = mixture_rate(S, 1e-6, 2e-7, 3e-5, beta_l, 0.02, 1.3, p[L.AIR_K], p[L.AIR_A],
-                           p[L.AIR_FLOOR], p[L.AIR_BETA_F])
+        a, a2 = air_volumes(S, 5e6, 0.02, p[L.AIR_K], p[L.AIR_A], p[L.AIR_FLOOR])
+        assert a2 == air_volume_from(5e6, 0.02, p[L.AIR_K], p[L.AIR_A])
+        got = mixture_rate(S, a, 1e-6, 2e-7, 3e-5, beta_l, 0.02, 1.3, p[L.AIR_FLOOR],
+                           p[L.AIR_BETA_F])
         assert got == mixture_pressure_rate(S, 1e-6, 2e-7, 3e-5, beta_l, 0.02, 1.3, 2e3)
         if S >= 2e3:
             assert got == pytest.approx(_beta_e(S, beta_l, 0.02, 1.3) / 3e-5 * 8e-7,

@@ -87,12 +87,11 @@ def air_fraction(P, x0, n):
 
 
 @kernel
-def modulus_fraction_from(P, beta_l, x0, n, k, A):
+def modulus_terms(P, a, beta_l, x0, n):
     """``(num, den)`` with ``beta_e(P) = num / den`` [Pa], eq (F2) over one denominator:
     ``n P beta_l (a + c) / (n P c + a beta_l)``, ``c = 1 - x0``, ``x = a / (a + c)``
-    (one division instead of four, left to the caller); ``k``, ``A`` of
-    :func:`air_constants`."""
-    a = air_volume_from(P, x0, k, A)
+    (one division instead of four, left to the caller), from the air volume ``a = a(P)``
+    of (F1) [-]."""
     c = 1.0 - x0
     nP = n * P
     return nP * beta_l * (a + c), nP * c + a * beta_l  # (F2)
@@ -100,9 +99,8 @@ def modulus_fraction_from(P, beta_l, x0, n, k, A):
 
 @kernel
 def modulus_fraction(P, beta_l, x0, n):
-    """:func:`modulus_fraction_from` with the constants of :func:`air_constants`."""
-    k, A = air_constants(x0, n)
-    return modulus_fraction_from(P, beta_l, x0, n, k, A)
+    """:func:`modulus_terms` at the absolute pressure ``P`` [Pa] with its air volume."""
+    return modulus_terms(P, air_volume(P, x0, n), beta_l, x0, n)
 
 
 @kernel
@@ -131,13 +129,29 @@ def floor_modulus(beta_l, x0, n, p_floor):
 
 
 @kernel
-def mixture_rate(S, q, dV, V, beta_l, x0, n, k, A, floor, beta_f):
-    """:func:`mixture_pressure_rate` with the run's constants computed once: ``k``, ``A``
-    of :func:`air_constants`, the floor :func:`floor_pressure` [Pa] and its modulus
+def air_volumes(Sb, Ss, x0, k, A, floor):
+    """(F1)'s air volumes ``(a(Pb), a(Ps))`` [-] of the two chambers, at their states
+    ``Sb``, ``Ss`` held at the floor [Pa] (:func:`mixture_rate` reads them above it only),
+    from :func:`air_constants`' ``k``, ``A``: the two logarithms first, then the two
+    exponentials, so that the chambers' evaluations overlap in the processor."""
+    Pb = Sb if Sb > floor else floor
+    Ps = Ss if Ss > floor else floor
+    if k == 1.0:
+        return x0 * P_ATMOSPHERE / Pb, x0 * P_ATMOSPHERE / Ps  # (F1), isothermal
+    lb = np.log(Pb)
+    ls = np.log(Ps)
+    return np.exp(A - k * lb), np.exp(A - k * ls)  # (F1)
+
+
+@kernel
+def mixture_rate(S, a, q, dV, V, beta_l, x0, n, floor, beta_f):
+    """:func:`mixture_pressure_rate` with the run's constants computed once: the air
+    volume ``a`` at the state (:func:`air_volume_from`, :func:`air_volumes`; read only at
+    or above the floor) [-], the floor :func:`floor_pressure` [Pa] and its modulus
     :func:`floor_modulus` [Pa] (the plant's right-hand side,
     :func:`hydroknee.sim.rhs.plant_rhs`, reads them from ``p``) [Pa/s]."""
     if S >= floor:
-        num, den = modulus_fraction_from(S, beta_l, x0, n, k, A)  # (F2) at the state
+        num, den = modulus_terms(S, a, beta_l, x0, n)  # (F2) at the state
         return num * (q - dV) / (den * V)  # (F3)
     return beta_f / V * (np.exp((floor - S) / beta_f) * q - dV)  # (F3), vapour in the chamber
 
@@ -164,11 +178,13 @@ def mixture_pressure_rate(S, q, dV, V, beta_l, x0, n, p_floor):
         :data:`FLOOR_MIN`) [Pa].
     """
     k, A = air_constants(x0, n)
-    return mixture_rate(S, q, dV, V, beta_l, x0, n, k, A, floor_pressure(p_floor),
+    floor = floor_pressure(p_floor)
+    a = air_volume_from(S if S > floor else floor, x0, k, A)  # (F1), read above the floor
+    return mixture_rate(S, a, q, dV, V, beta_l, x0, n, floor,
                         floor_modulus(beta_l, x0, n, p_floor))
 
 
 __all__ = ["FLOOR_MIN", "P_ATMOSPHERE", "air_constants", "air_fraction", "air_volume",
-           "air_volume_from", "effective_bulk_modulus", "floor_modulus", "floor_pressure",
-           "mixture_pressure_rate", "mixture_rate", "modulus_fraction",
-           "modulus_fraction_from"]
+           "air_volume_from", "air_volumes", "effective_bulk_modulus", "floor_modulus",
+           "floor_pressure", "mixture_pressure_rate", "mixture_rate", "modulus_fraction",
+           "modulus_terms"]

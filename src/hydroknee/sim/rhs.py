@@ -12,7 +12,7 @@ from ..control.law import law_rates
 from ..disturbance import random_disturbance
 from ..plant.cylinder import (chamber_pressure, chamber_volumes, cylinder_force, leakage_flows,
                               pressure_rates, relief_rate, rod_acceleration)
-from ..plant.fluid import mixture_rate
+from ..plant.fluid import air_volumes, mixture_rate
 from ..plant.friction import friction_force
 from ..plant.leg import elastic_torque, gravity_torque, leg_acceleration, shank_angle_sin
 from ..plant.linkage import arm_terms
@@ -157,10 +157,12 @@ def plant_rhs(X, u, fd, fe, p, dX, th=0.0):
         vb, vs = chamber_volumes(xp, p[L.AB], p[L.AS], p[L.VB], p[L.VS])
         x0, n, beta_l = p[L.AIR_X0], p[L.AIR_N], p[L.BETA_E]
         k, A, floor, beta_f = p[L.AIR_K], p[L.AIR_A], p[L.AIR_FLOOR], p[L.AIR_BETA_F]
-        dPb = mixture_rate(X[L.PB], Qb - Qli - Qle1, p[L.AB] * vp, vb, beta_l, x0, n, k, A,
-                           floor, beta_f)  # (2), (F3)
-        dPs = mixture_rate(X[L.PS], Qli - Qs - Qle2, -p[L.AS] * vp, vs, beta_l, x0, n, k, A,
-                           floor, beta_f)  # (2), (F3)
+        Sb, Ss = X[L.PB], X[L.PS]
+        ab, as_ = air_volumes(Sb, Ss, x0, k, A, floor)  # (F1)
+        dPb = mixture_rate(Sb, ab, Qb - Qli - Qle1, p[L.AB] * vp, vb, beta_l, x0, n, floor,
+                           beta_f)  # (2), (F3)
+        dPs = mixture_rate(Ss, as_, Qli - Qs - Qle2, -p[L.AS] * vp, vs, beta_l, x0, n, floor,
+                           beta_f)  # (2), (F3)
     dX[L.PB] = relief_rate(X[L.PB], dPb, clamp, p[L.P_MAX])  # (2)
     dX[L.PS] = relief_rate(X[L.PS], dPs, clamp, p[L.P_MAX])  # (2)
     return L.OK
