@@ -6,7 +6,7 @@ Everything is measured in this one process run, as in ``benchmarks/plant_ladder.
 array builder and timer it uses): the compiled kernel
 :func:`hydroknee.sim.closed_loop.run_closed_loop` on the ``physical`` preset's arrays (sf,
 the law sampled at 1 kHz, one plant step ``dt = 1e-5 s`` for all), the cases interleaved
-in every round, the median over rounds. The cases:
+in every round, the median over rounds of the thread's CPU time per step. The cases:
 
 - ``physical``: the preset, the constant modulus (``plant.air_fraction = 0``, the code
   path of (2)) and its 0 Pa floor;
@@ -87,7 +87,8 @@ def main(argv=None) -> None:
                f"{platform.python_version()}, load average {load:.1f} at the start")
     text = (f"{HEADING}\n\nWritten by `python benchmarks/fluid.py --write`: the compiled "
             f"loop on the `physical` preset (sf, the law at 1 kHz, {duration:g} s at "
-            f"dt = 1e-5 s), the cases interleaved, median of {rounds} rounds; "
+            f"dt = 1e-5 s), the cases interleaved, median of {rounds} rounds of the "
+            f"thread's CPU time per step; "
             f"{machine}.\n\n{body}\n")
     print(text)
     if args.write and not args.smoke:

@@ -6,7 +6,8 @@ rung runs). Everything is measured in this one process run: the compiled kernel
 :func:`hydroknee.sim.closed_loop.run_closed_loop` on the arrays of each rung of the ladder
 with the ``physical`` preset's gains (state feedback) and one plant step, ``dt = 1e-5 s``
 (the preset chooses its own, ``simulation.dt = "auto"``), the rungs interleaved in every round,
-the median over rounds. Two loops:
+the median over rounds of the thread's CPU time per step (``time.thread_time``: the
+machine is shared, and the time the run waited for a core is not its cost). Two loops:
 
 - the law sampled every step (``controller.sample_period = dt``, the setting of rungs
   1-6), where the law's evaluation is part of every step;
@@ -82,15 +83,18 @@ def _arrays(config):
 
 
 def _time_one(a) -> tuple[float, int]:
+    """One run of the compiled loop on the arrays ``a``: ``(seconds, steps)``, the
+    seconds the calling thread spent on a core (``time.thread_time``: on the shared
+    machine the time it waited for one is not the step's cost)."""
     from hydroknee.sim.closed_loop import init_accumulators, run_closed_loop
 
     X, S, acc = a["X"].copy(), a["S"].copy(), a["acc"]
     init_accumulators(acc)
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     status, step, _ = run_closed_loop(X, S, a["p"], a["rand"], a["noise"], 0, a["steps"] + 1,
                                       a["steps"], a["per_draw"], a["log_every"], a["log"], 0,
                                       acc)
-    wall = time.perf_counter() - t0
+    wall = time.thread_time() - t0
     if status != 0:
         raise RuntimeError(f"the benchmark run stopped (status {status}) at step {step}")
     return wall, a["steps"]
@@ -188,7 +192,7 @@ def main(argv=None) -> None:
     text = (f"{HEADING}\n\nWritten by `python benchmarks/plant_ladder.py --write`: the "
             f"compiled loop with the `physical` preset's gains (sf, {duration:g} s at "
             f"dt = 1e-5 s) on every rung of the ladder, the rungs interleaved, median of "
-            f"{rounds} rounds; {machine}.\n\n{body}\n")
+            f"{rounds} rounds of the thread's CPU time per step; {machine}.\n\n{body}\n")
     print(text)
     if args.write and not args.smoke:
         print(f"wrote {write_section(HEADING, text)}")
