@@ -6,7 +6,8 @@ rung runs). Everything is measured in this one process run: the compiled kernel
 :func:`hydroknee.sim.closed_loop.run_closed_loop` on the arrays of each rung of the ladder
 with the ``physical`` preset's gains (state feedback) and one plant step, ``dt = 1e-5 s``
 (the preset chooses its own, ``simulation.dt = "auto"``), the rungs interleaved in every round,
-the median over rounds. Two loops:
+the median over rounds of the thread's CPU time per step (``time.thread_time``: the
+machine is shared, and the time the run waited for a core is not its cost). Two loops:
 
 - the law sampled every step (``controller.sample_period = dt``, the setting of rungs
   1-6), where the law's evaluation is part of every step;
@@ -17,8 +18,10 @@ clamps) costs at most 1.5 times the paper's rung per step. Two rows more: the to
 with the leg as the load (:data:`LEG`; target: at most 1.3 times the top rung per step,
 issue 18, section 7), and the leg's code on the top rung's own trajectory
 (:data:`LEG_CODE`), which tells the cost of the leg's kernels from that of the leg's
-different trajectory. No number here is asserted by a test: the machines are shared and
-noisy; the ratios are measured in the same run.
+different trajectory; and the top rung with 1 % entrained air (:data:`AIR`, docs/fluid.md;
+target: at most 1.3 times the top rung per step, the same issue and section). No number
+here is asserted by a test: the machines are shared and noisy; the ratios are measured in
+the same run.
 """
 
 from __future__ import annotations
@@ -50,6 +53,12 @@ LEG_TARGET = 1.3
 #: with them the data-dependent costs (the library's exp and tanh by their argument),
 #: are the top rung's: the difference is the cost of the leg's code alone.
 LEG_CODE = {"plant.load": "leg", "leg.inertia": 1e-7, "leg.mass": 0.0}
+#: Oil with 1 % entrained air on the top rung (docs/fluid.md), adiabatic (the default
+#: polytropic exponent 1.4), with the 1 kPa floor that air needs (the floor alone costs
+#: nothing: benchmarks/fluid.py). Target: at most AIR_TARGET times the top rung per step
+#: (issue 18, section 7).
+AIR = {"plant.air_fraction": 0.01, "plant.min_pressure": 1e3}
+AIR_TARGET = 1.3
 
 
 def _arrays(config):
@@ -74,15 +83,18 @@ def _arrays(config):
 
 
 def _time_one(a) -> tuple[float, int]:
+    """One run of the compiled loop on the arrays ``a``: ``(seconds, steps)``, the
+    seconds the calling thread spent on a core (``time.thread_time``: on the shared
+    machine the time it waited for one is not the step's cost)."""
     from hydroknee.sim.closed_loop import init_accumulators, run_closed_loop
 
     X, S, acc = a["X"].copy(), a["S"].copy(), a["acc"]
     init_accumulators(acc)
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     status, step, _ = run_closed_loop(X, S, a["p"], a["rand"], a["noise"], 0, a["steps"] + 1,
                                       a["steps"], a["per_draw"], a["log_every"], a["log"], 0,
                                       acc)
-    wall = time.perf_counter() - t0
+    wall = time.thread_time() - t0
     if status != 0:
         raise RuntimeError(f"the benchmark run stopped (status {status}) at step {step}")
     return wall, a["steps"]
@@ -100,7 +112,8 @@ def measure(duration: float, rounds: int) -> dict:
     for label, period in (("law every step", None), ("law at 1 kHz", 1e-3)):
         cfgs = rung_configs(base)
         top = cfgs[-1]
-        cfgs += [apply_overrides(top, LEG), apply_overrides(top, LEG_CODE)]  # with the leg
+        cfgs += [apply_overrides(top, LEG), apply_overrides(top, LEG_CODE),  # with the leg
+                 apply_overrides(top, AIR)]  # with air
         if period is not None:
             cfgs = [apply_overrides(c, {"controller.sample_period": period}) for c in cfgs]
         else:
@@ -116,7 +129,7 @@ def measure(duration: float, rounds: int) -> dict:
             for i, a in enumerate(arrays):
                 wall, steps = _time_one(a)
                 times[i].append(wall / steps * 1e9)
-        names = [r.name for r in RUNGS] + ["leg", "leg code"]
+        names = [r.name for r in RUNGS] + ["leg", "leg code", "air"]
         loops[label] = {n: statistics.median(t) for n, t in zip(names, times)}
     return loops
 
@@ -136,25 +149,31 @@ def table(loops: dict) -> str:
     top = RUNGS[-1].name
     for name, label in (("leg", 'top rung with plant.load = "leg"'),
                         ("leg code", "the leg's code on the top rung's trajectory "
-                                     "(J = 1e-7 kg m², no leg mass)")):
+                                     "(J = 1e-7 kg m², no leg mass)"),
+                        ("air", "top rung with 1 % air (plant.air_fraction = 0.01, "
+                                "1 kPa floor)")):
         cells = []
         for lab in labels:
             ns = loops[lab][name]
             cells += [f"{ns:.0f}", f"{ns / loops[lab]['paper']:.2f}x"]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    verdicts, legs, code = [], [], []
+    verdicts, legs, code, airs = [], [], [], []
     for lab in labels:
         ratio = loops[lab]["friction"] / loops[lab]["paper"]
         verdicts.append(f"{lab}: {ratio:.2f}x ({'met' if ratio <= TARGET else 'NOT met'})")
         leg = loops[lab]["leg"] / loops[lab][top]
         legs.append(f"{lab}: {leg:.2f}x ({'met' if leg <= LEG_TARGET else 'NOT met'})")
         code.append(f"{lab}: {loops[lab]['leg code'] / loops[lab][top]:.2f}x")
+        air = loops[lab]["air"] / loops[lab][top]
+        airs.append(f"{lab}: {air:.2f}x ({'met' if air <= AIR_TARGET else 'NOT met'})")
     return ("\n".join(lines) + "\n\norifice + spool + clamps + friction (rung 6) / paper "
             f"(rung 1), target <= {TARGET}x: " + "; ".join(verdicts)
             + f"\n\nthe leg on the top rung / the top rung ({top}), target <= "
             f"{LEG_TARGET}x: " + "; ".join(legs)
             + "\n\nthe leg's code alone, on the top rung's trajectory / the top rung: "
-            + "; ".join(code))
+            + "; ".join(code)
+            + f"\n\n1 % air on the top rung / the top rung, target <= {AIR_TARGET}x: "
+            + "; ".join(airs))
 
 
 def main(argv=None) -> None:
@@ -173,7 +192,7 @@ def main(argv=None) -> None:
     text = (f"{HEADING}\n\nWritten by `python benchmarks/plant_ladder.py --write`: the "
             f"compiled loop with the `physical` preset's gains (sf, {duration:g} s at "
             f"dt = 1e-5 s) on every rung of the ladder, the rungs interleaved, median of "
-            f"{rounds} rounds; {machine}.\n\n{body}\n")
+            f"{rounds} rounds of the thread's CPU time per step; {machine}.\n\n{body}\n")
     print(text)
     if args.write and not args.smoke:
         print(f"wrote {write_section(HEADING, text)}")

@@ -74,6 +74,12 @@ IN_N, IN_BASE, IN_TOL = _take(3)
 #: and how many, consecutive; the log keeps them in its columns from
 #: :data:`N_CHANNELS` on (:func:`hydroknee.sim.accounting.log_row`, when it has them).
 LOG_X0, LOG_N = _take(2)
+#: ``p[AIR_K]``, ``p[AIR_A]``, ``p[AIR_FLOOR]``, ``p[AIR_BETA_F]``: the entrained air's
+#: constants, computed once per run (:func:`hydroknee.plant.fluid.air_constants`,
+#: :func:`~hydroknee.plant.fluid.floor_pressure`,
+#: :func:`~hydroknee.plant.fluid.floor_modulus`): ``1 / n``, ``ln x0 + ln(P0) / n``, the
+#: floor of (F3) [Pa] and its modulus [Pa]; all 0 without air (``p[AIR_X0] = 0``).
+AIR_K, AIR_A, AIR_FLOOR, AIR_BETA_F = _take(4)
 
 #: The shared slots that hold a scenario key's value as it is, slot -> dotted key (its
 #: unit, range and meaning are the key's pydantic field's,
@@ -179,6 +185,11 @@ DERIVED: dict[int, tuple[str, str]] = {
     LINK_SQ: ("m^2", "d5^2 + d6^2"),
     LOG_X0: ("index", "where the running law's logged states start in X (0: none)"),
     LOG_N: ("-", "how many of them the log records"),
+    AIR_K: ("-", "1 / plant.polytropic_exponent (0 without air)"),
+    AIR_A: ("-", "ln x0 + ln(P0) / n, P0 = 101325 Pa: a chamber's air volume is "
+                 "exp(AIR_A - AIR_K ln P) (0 without air)"),
+    AIR_FLOOR: ("Pa", "the pressure floor of (F3) with air (0 without)"),
+    AIR_BETA_F: ("Pa", "the effective modulus at that floor (0 without air)"),
 }
 
 #: ``p[LAW0:LAW0 + LAW_WIDTH]``: the law's own slice. Each law module names its own
