@@ -23,15 +23,17 @@ def test_problem_is_one_record_whichever_module_names_it():
 
 def test_the_checks_run_in_the_order_they_ran_before_the_laws_declared_theirs():
     """The order of validation's problems is that of the checks (docs pin messages in
-    it): the backstepping law's three, from its module, at their former places (and the
-    spool's start, added since, after the friction's)."""
+    it): the backstepping law's three, from its module, at their former places; the
+    user law's, from its module, at the sampled stage (before the baselines' sampling,
+    after which it ran when validation listed it); the spool's start after the
+    friction's."""
     from hydroknee.validation.registry import CHECKS
     assert [c.name for c in CHECKS] == [
         "reference_table", "reference_reach", "reference_stroke", "initial_position",
         "leg_arm", "leg_keys", "initial_barrier_error", "reference_flow",
         "stability_conditions", "auto_step", "step_horizon", "step_time_scale", "run_memory",
         "random_period_multiple", "sample_period_multiple", "chatter_frequency",
-        "sampling_needs_a_period", "sampled_law_stability", "baseline_sampling", "user_law",
+        "sampling_needs_a_period", "sampled_law_stability", "user_law", "baseline_sampling",
         "valve_orifice", "pressure_limits", "air_floor", "friction_smoothing", "spool_start",
         "sized_valve_keys", "spool_resonance", "stall_force", "open_loop_input"]
     own = registry.LAWS["backstepping"].checks
@@ -39,6 +41,8 @@ def test_the_checks_run_in_the_order_they_ran_before_the_laws_declared_theirs():
                                      "sampled_law_stability"]
     assert all(c in CHECKS for c in own)
     assert all(c.run.__module__ == "hydroknee.control.law" for c in own)
+    assert [c.run.__module__ for c in registry.LAWS["python"].checks] == [
+        "hydroknee.control.python_law"]
 
 
 def test_a_laws_check_runs_when_a_selected_controller_runs_that_law_only():
@@ -61,3 +65,29 @@ def test_a_check_at_a_stage_validation_does_not_have_is_refused():
     import pytest
     with pytest.raises(ValueError, match="stage 'later'"):
         Check("x", (), lambda ctx: [], stage="later")
+
+
+def test_the_user_laws_own_check_names_the_sample_period_and_the_path():
+    """The python law's check (from hydroknee.control.python_law): a user's law with
+    continuous control (sample_period = 0) and a path that is not package.module:Class
+    are errors naming those keys; a well-formed path at 1 kHz passes."""
+    from hydroknee.params import Config
+    from hydroknee.scenario import Scenario, apply_overrides
+    from hydroknee.validation import check
+
+    def problems(**overrides):
+        cfg = apply_overrides(Config(), {"controller.kind": "python",
+                                         "controller.disturbance_observer": False,
+                                         "controller.barrier": False, **overrides})
+        return [p for p in check(Scenario(**dict(cfg))) if p.key in (
+            "controller.sample_period", "controller.python.path")]
+
+    found = problems(**{"controller.sample_period": 0.0,
+                        "controller.python.path": "not a path"})
+    assert [(p.key, p.allowed) for p in found] == [
+        ("controller.sample_period", "> 0 s, a whole multiple of simulation.dt"),
+        ("controller.python.path",
+         "package.module:Class (dotted identifiers, one colon, a class name)")]
+    assert "is called once per sample" in found[0].reason
+    assert problems(**{"controller.sample_period": 1e-3, "simulation.dt": 1e-5,
+                       "controller.python.path": "examples.p_feedforward:PFeedForward"}) == []

@@ -22,6 +22,7 @@ from pydantic import Field, field_validator
 
 from .._jit import kernel
 from ..fields import Record
+from ..problems import Check, Problem
 from ..sensors import difference_velocity
 from .. import layout as L
 from .declaration import Law
@@ -100,14 +101,58 @@ USER_LAW: dict[str, object] = dict(kind="python", output_feedback=False,
                                    disturbance_observer=False, barrier=False,
                                    open_loop=False, deadband_inverse=False)
 
+def is_import_path(name: str) -> bool:
+    """Whether a controller's name is a user law's import path (``package.module:Class``:
+    a name with a colon), not a named controller."""
+    return ":" in str(name)
+
+
+def import_path_ok(path: str) -> bool:
+    """Whether ``path`` has the form ``package.module:Class`` (dotted identifiers, one
+    colon, a class name)."""
+    module, colon, cls = str(path).partition(":")
+    return bool(colon and module and cls.isidentifier()
+                and all(part.isidentifier() for part in module.split(".")))
+
+
+def _user_law(ctx) -> list[Problem]:
+    """A user's law needs a sample period (it is called once per sample) and an import
+    path of the form package.module:Class (the page your-controller); whether it imports
+    is found when the run starts (the event controller_error). ``ctx`` is validation's
+    :class:`hydroknee.validation.context.Context`; the check runs when a selected
+    controller is a user's law."""
+    sc = ctx.scenario
+    users = [n for n, s in ctx.selected.items() if s.get("kind") == "python"]
+    problems = []
+    T = sc.controller.sample_period
+    if T == 0.0:
+        problems.append(Problem(
+            "controller.sample_period", T, "> 0 s, a whole multiple of simulation.dt",
+            f"a law written in Python ({', '.join(users)}) is called once per sample; "
+            "continuous control (0) has no sample"))
+    path = sc.controller.python.path if sc.controller.kind == "python" else None
+    if path is not None and not import_path_ok(path):
+        problems.append(Problem(
+            "controller.python.path", path, "package.module:Class (dotted identifiers, "
+            "one colon, a class name)", "the import path of the law's class"))
+    return problems
+
+
+#: The user law's own check (:attr:`hydroknee.control.declaration.Law.checks`), where
+#: validation runs the sampled loop's checks.
+USER_LAW_CHECK = Check("user_law", ("controller.kind", "controller.sample_period",
+                                    "controller.python.path"), _user_law, stage="sampled")
+
 #: The declaration of user laws (:mod:`hydroknee.control.registry`): no named
-#: controllers (a user's law is named by its import path), sampled-data only.
+#: controllers (a user's law is named by its import path), sampled-data only; its check
+#: is :data:`USER_LAW_CHECK`.
 LAW = Law(
     kind="python", code=4, slots=0,
     summary="a law written in Python, named by [controller.python] path",
     module=__name__, record=PythonLawParams, controllers={}, styles={},
-    pack=_pack, sample=python_law_sample, sampled_only=True,
+    pack=_pack, sample=python_law_sample, sampled_only=True, checks=(USER_LAW_CHECK,),
 )
 
 
-__all__ = ["USER_LAW", "PythonLawParams", "python_law_sample", "sensed_velocity", "LAW"]
+__all__ = ["USER_LAW", "PythonLawParams", "python_law_sample", "sensed_velocity", "LAW",
+           "is_import_path", "import_path_ok", "USER_LAW_CHECK"]

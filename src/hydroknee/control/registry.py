@@ -21,6 +21,7 @@ import pkgutil
 import zlib
 
 from . import law, open_loop, python_law
+from .python_law import import_path_ok, is_import_path
 from .declaration import Law, State, Style
 
 #: The modules of the package that are not laws (the dispatch is written from the laws,
@@ -173,20 +174,6 @@ def user_law_path(name: str) -> str | None:
     controller or an unknown name)."""
     name = str(name)
     return name if is_import_path(name) else plugin_laws().get(name)
-
-
-def is_import_path(name: str) -> bool:
-    """Whether a controller's name is a user law's import path (``package.module:Class``:
-    a name with a colon), not a named controller."""
-    return ":" in str(name)
-
-
-def import_path_ok(path: str) -> bool:
-    """Whether ``path`` has the form ``package.module:Class`` (dotted identifiers, one
-    colon, a class name)."""
-    module, colon, cls = str(path).partition(":")
-    return bool(colon and module and cls.isidentifier()
-                and all(part.isidentifier() for part in module.split(".")))
 
 
 def user_law_overrides(name: str) -> dict[str, object]:

@@ -1,10 +1,11 @@
 """The checks of the controllers that are not a law's own: the PID, LADRC and
 sliding-mode baselines' sample period and sampled position loop (from the loop gains
-their declarations state), a user's Python law and the open-loop controller (its input
-signal). The backstepping law's own checks (its initial barrier error, the paper's
-stability conditions and its sampled loop) are declared in its module,
-:mod:`hydroknee.control.law` (:attr:`hydroknee.control.declaration.Law.checks`), and run
-by :mod:`hydroknee.validation.registry` at their stages.
+their declarations state) and the open-loop controller (its input signal). The
+backstepping law's own checks (its initial barrier error, the paper's stability
+conditions and its sampled loop) are declared in its module, :mod:`hydroknee.control.law`,
+and a user's law's (its sample period and import path) in
+:mod:`hydroknee.control.python_law` (:attr:`hydroknee.control.declaration.Law.checks`);
+:mod:`hydroknee.validation.registry` runs them at their stages.
 
 Each check runs only for the selected controllers of its law
 (:func:`hydroknee.analysis.rates.selected_controllers`).
@@ -14,10 +15,10 @@ from __future__ import annotations
 
 import math
 
-from ..analysis.rates import baselines, sampled_stability_bound, user_laws
+from ..analysis.rates import baselines, sampled_stability_bound
 from ..control.law import (OBSERVER_SAMPLE_LIMIT, SAMPLED_ERROR_FRACTION,  # noqa: F401
                            SAMPLED_WARNING_FRACTION, STABILITY_OUTPUT, STABILITY_STATE)
-from ..control.registry import LAWS, import_path_ok
+from ..control.registry import LAWS
 from ..input_table import input_problems
 from ..scenario import Problem
 from .context import Check, Context
@@ -60,33 +61,6 @@ def _baseline_sampling(ctx: Context) -> list[Problem]:
     return problems
 
 
-# -- a user's Python law --
-
-
-def _user_law(ctx: Context) -> list[Problem]:
-    """A user's law needs a sample period (it is called once per sample) and an import
-    path of the form package.module:Class (the page your-controller); whether it imports
-    is found when the run starts (the event controller_error)."""
-    sc = ctx.scenario
-    users = user_laws(ctx.selected)
-    if not users:
-        return []
-    problems = []
-    T = sc.controller.sample_period
-    if T == 0.0:
-        problems.append(Problem(
-            "controller.sample_period", T, "> 0 s, a whole multiple of simulation.dt",
-            f"a law written in Python ({', '.join(users)}) is called once per sample; "
-            "continuous control (0) has no sample"))
-    path = sc.controller.python.path if sc.controller.kind == "python" else None
-    if path is not None and not import_path_ok(path):
-        problems.append(Problem(
-            "controller.python.path", path, "package.module:Class (dotted identifiers, "
-            "one colon, a class name)", "the import path of the law's class"))
-    return problems
-
-
-
 # -- the open-loop controller --
 
 
@@ -125,8 +99,6 @@ BASELINE_SAMPLING = Check("baseline_sampling", (
     "controller.kind", "controller.sample_period", "controller.delay_samples",
     *(key for law in LAWS.values() if law.loop_gain is not None
       for key in (law.loop_gain.key, *law.loop_gain.depends))), _baseline_sampling)
-USER_LAW = Check("user_law", ("controller.kind", "controller.sample_period",
-                            "controller.python.path"), _user_law)
 OPEN_LOOP_INPUT = Check("open_loop_input", (
     "controller.open_loop", "controller.sample_period", "input.kind", "input.frequency",
     "input.frequency_end", "input.start_time", "simulation.duration", "input.file",

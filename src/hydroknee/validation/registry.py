@@ -35,7 +35,6 @@ _ORDER: tuple[Check | str, ...] = (
     sampling.SAMPLING_NEEDS_A_PERIOD,
     "sampled",
     laws.BASELINE_SAMPLING,
-    laws.USER_LAW,
     valve.VALVE_ORIFICE,
     valve.PRESSURE_LIMITS,
     valve.AIR_FLOOR,
