@@ -11,7 +11,6 @@ this script, which ``tests/control-laws/test_dispatch.py`` checks was made.
 
 from __future__ import annotations
 
-import argparse
 import inspect
 import sys
 from collections.abc import Sequence
@@ -20,6 +19,7 @@ from pathlib import Path
 if __package__ in (None, ""):
     import _path  # noqa: F401  (run as a script: the repository's root on sys.path)
 
+from tools._generated import generated_main
 from tools._path import ROOT
 
 # Bootstrapping: the package imports the dispatch, so a dispatch that names a sample
@@ -123,20 +123,8 @@ def render() -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Write the compiled dispatch of the control laws from the registry."""
-    ap = argparse.ArgumentParser(prog="python tools/dispatch.py",
-                                 description=main.__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true",
-                    help="write nothing; exit 1 if the file differs from the registry's")
-    args = ap.parse_args(argv)
-    text = render()
-    current = TARGET.read_text() if TARGET.exists() else ""
-    if args.check:
-        print(f"{TARGET.relative_to(ROOT)}: {'up to date' if current == text else 'differs'}")
-        return 0 if current == text else 1
-    if current != text:
-        TARGET.write_text(text)
-    print(f"{TARGET.relative_to(ROOT)}: {'written' if current != text else 'up to date'}")
-    return 0
+    return generated_main(argv, prog="python tools/dispatch.py", description=main.__doc__,
+                          target=TARGET, render=render, source="the registry's")
 
 
 if __name__ == "__main__":

@@ -12,7 +12,6 @@ many as its declaration's :attr:`~hydroknee.control.declaration.Law.slots`.
 
 from __future__ import annotations
 
-import argparse
 import importlib
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,6 +19,7 @@ from pathlib import Path
 if __package__ in (None, ""):
     import _path  # noqa: F401  (run as a script: the repository's root on sys.path)
 
+from tools._generated import generated_main
 from tools._path import ROOT
 
 #: The page this script writes.
@@ -112,20 +112,8 @@ def render() -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Write docs/parameter-vector.md from the layout's and the laws' declarations."""
-    ap = argparse.ArgumentParser(prog="python tools/layout_docs.py",
-                                 description=main.__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true",
-                    help="write nothing; exit 1 if the page differs from the declarations'")
-    args = ap.parse_args(argv)
-    text = render()
-    current = TARGET.read_text() if TARGET.exists() else ""
-    if args.check:
-        print(f"{TARGET.relative_to(ROOT)}: {'up to date' if current == text else 'differs'}")
-        return 0 if current == text else 1
-    if current != text:
-        TARGET.write_text(text)
-    print(f"{TARGET.relative_to(ROOT)}: {'written' if current != text else 'up to date'}")
-    return 0
+    return generated_main(argv, prog="python tools/layout_docs.py", description=main.__doc__,
+                          target=TARGET, render=render, source="the declarations'")
 
 
 if __name__ == "__main__":
