@@ -26,7 +26,7 @@ STUDY_PRESETS = ("paper", "calibrated", "retuned")
 #: The plant presets, each a file ``hydroknee/data/presets/<name>.toml``.
 PLANT_PRESETS = (*STUDY_PRESETS, "physical", "exo")
 #: The plants of the fair tuning, each a file ``hydroknee/data/fair/<plant>.json``.
-FAIR_PLANTS = ("retuned", "physical")
+FAIR_PLANTS = ("retuned", "physical", "exo")
 
 #: What the fair tuning holds fixed on top of the plant's preset for the baselines with
 #: a law of their own (the PID, the LADRC and the sliding mode): the deadband inverse.

@@ -12,7 +12,7 @@ from hydroknee.experiments.compare import rows_table
 from hydroknee.experiments.compare_heldout import heldout_table, summary_table
 
 ROOT = Path(__file__).resolve().parents[2]
-PLANTS = ("retuned", "physical")
+from hydroknee.presets import FAIR_PLANTS as PLANTS  # noqa: E402
 
 
 def _heldout(plant):

@@ -95,13 +95,58 @@ def readme() -> str:
 
 def test_the_answer_says_the_paper_law_loses_where_the_records_say_it_does(answer, readme):
     """The headline "no" holds only if on both plants, nominal and held-out, the lowest
-    mean is a standard controller's and not one of the paper's laws."""
+    mean is a standard controller's and not one of the paper's laws; its "turns" on the
+    exo plant only if there the lowest is one of the paper's laws, both ways."""
     for plant in PLANTS:
         assert _ranked(_nominal(plant), "rms_z1_settled_mean")[0] in ("pid", "ladrc", "smc")
         assert _ranked(_rows(plant), "rms_mean")[0] in ("pid", "ladrc", "smc")
+    assert _ranked(_nominal("exo"), "rms_z1_settled_mean")[0] in ("sf", "sf-dbi")
+    assert _ranked(_rows("exo"), "rms_mean")[0] in ("sf", "sf-dbi")
     assert answer["head"].startswith("**The answer: no. On both plants a standard "
                                      "controller has a lower settled error")
-    assert "**The paper's law loses on both plants.**" in readme
+    assert ("**On the sized exoskeleton plant (`exo`) the answer turns: there the paper's "
+            "law has the lowest error**") in answer["head"]
+    assert "**The paper's law loses on the paper's model and on the physical plant.**" \
+        in readme
+    assert "**On the sized exoskeleton plant (`exo`: 1 % air, one sample of delay) the " \
+        "paper's law wins**" in readme
+
+
+def test_exo_plant_bullet_and_readme_quote_the_records(answer, readme):
+    """The exo plant's numbers in the opening answer and the README, from the records:
+    ``sf`` against the best standard controller (the PID), nominal and held-out."""
+    nom, mc = _nominal("exo"), _rows("exo")
+    standard = [c for c in _ranked(nom, "rms_z1_settled_mean") if c in ("pid", "ladrc", "smc")]
+    assert standard[0] == "pid"
+    assert [c for c in _ranked(mc, "rms_mean") if c in ("pid", "ladrc", "smc")][0] == "pid"
+    sf, pid, sfm, pidm = nom["sf"], nom["pid"], mc["sf"], mc["pid"]
+    nominal = (f"{um(sf['rms_z1_settled_mean'])} µm settled RMS against "
+               f"{um(pid['rms_z1_settled_mean'])} µm for the PID, "
+               f"{times(pid['rms_z1_settled_mean'] / sf['rms_z1_settled_mean'])} times lower")
+    uncertain = (f"{um(sfm['rms_mean'])} against {um(pidm['rms_mean'])} µm, "
+                 f"{times(pidm['rms_mean'] / sfm['rms_mean'])} times lower on the means")
+    paired = (f"the PID's paired ratio to `sf` {sig(pidm['ratio'])} "
+              f"[{sig(pidm['ratio_low'])}, {sig(pidm['ratio_high'])}]")
+    assert pidm["lower_than_first"] == 0.0 and pidm["paired_runs"] == pidm["runs"]
+    bullet = answer["Exoskeleton plant:"]
+    for quote in (nominal, uncertain, paired, f"better in every one of the {sfm['runs']} runs",
+                  f"up to {sig(sf['max_abs_u'])} V at the start (the PID "
+                  f"{sig(pid['max_abs_u'])} V)",
+                  f"clips it for {sig(sf['saturation_time'])} s per 10 s run on average "
+                  f"(the PID {sig(pid['saturation_time'])} s)"):
+        assert quote in bullet, quote
+    # none reaches kb, stops or is in a limit cycle; no chamber cavitates
+    assert all(r["events"] == 0 and r["p_violation"] == 0 and r["limit_cycle_runs"] == 0
+               and r["cavitation_episodes_b"] == 0 and r["cavitation_episodes_s"] == 0
+               for r in nom.values())
+    assert all(r["violations"] == 0 and r["stopped"] == 0 for r in mc.values())
+    for quote in (f"`sf` has {um(sf['rms_z1_settled_mean'])} against "
+                  f"{um(pid['rms_z1_settled_mean'])} µm for the PID nominally, "
+                  f"{times(pid['rms_z1_settled_mean'] / sf['rms_z1_settled_mean'])} times lower",
+                  f"{um(sfm['rms_mean'])} against {um(pidm['rms_mean'])} µm under "
+                  f"uncertainty, {times(pidm['rms_mean'] / sfm['rms_mean'])} times lower on "
+                  "the means, better in every run"):
+        assert quote in readme, quote
 
 
 def test_physical_plant_bullet_and_readme_quote_the_records(answer, readme):

@@ -161,9 +161,10 @@ def test_the_comparison_on_the_physical_plant_starts_where_its_preset_starts():
 def test_the_heldout_draws_are_model_errors_for_every_controller(plant):
     """Equal knowledge: in every held-out run each controller's model of the plant is
     the nominal plant's, whatever the draw (and the draws do move the plant)."""
-    from hydroknee.experiments.compare_heldout import heldout_spec
-    from hydroknee.params import CONTROLLER_MODEL
+    from hydroknee.experiments.compare_heldout import UNCERTAIN_KEYS, heldout_spec
+    from hydroknee.plant.leg import model_mass
     from hydroknee.plant.servo_valve import model_valve_gain
+    from hydroknee.scenario.keys import key_value
     from hydroknee import layout as L
     from hydroknee.sim.packing import pack
     from hydroknee.sweep import load
@@ -175,15 +176,17 @@ def test_the_heldout_draws_are_model_errors_for_every_controller(plant):
         for cfg in configs:
             # the kernel's own parameter vector, at a fixed step (physical's is "auto")
             p = pack(apply_overrides(cfg, {"simulation.dt": cfg.controller.sample_period / 10}))
-            assert p[L.M_CTRL] == nominal.plant.mass
+            if nominal.controller.mass == "leg":  # the nominal leg's equivalent mass
+                assert p[L.M_CTRL] == model_mass(nominal) != model_mass(cfg)
+            else:
+                assert p[L.M_CTRL] == nominal.plant.mass
             assert p[L.BETA_CTRL] == nominal.plant.bulk_modulus
             assert p[L.B_UP_CTRL] == nominal.plant.deadband_upper
             assert p[L.B_LO_CTRL] == nominal.plant.deadband_lower
             assert p[L.KV_CTRL] == model_valve_gain(nominal)
-        for name in CONTROLLER_MODEL:
-            key = f"plant.{name}"
-            drawn = {getattr(c.plant, name) for c in configs}
-            assert len(drawn) == 3 and getattr(nominal.plant, name) not in drawn, key
+        for key in UNCERTAIN_KEYS[plant]:
+            drawn = {key_value(c, key) for c in configs}
+            assert len(drawn) == 3 and key_value(nominal, key) not in drawn, key
 
 
 def test_training_table_tolerates_a_controller_a_record_has_not_searched():

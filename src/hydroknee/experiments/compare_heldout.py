@@ -12,7 +12,10 @@ plant's values (:data:`hydroknee.params.CONTROLLER_MODEL`), so every draw is a m
 the backstepping laws' m and beta_e, the deadband inverses' widths, the valve gain of
 all. On the paper's plant the uncertain keys are the robustness study's (bulk
 modulus, mass, valve gain, both deadband widths); on the physical plant the bulk modulus,
-the mass, the rated flow, both deadband (overlap) widths and the Coulomb friction.
+the mass, the rated flow, both deadband (overlap) widths and the Coulomb friction; on the
+exo plant the liquid's modulus and its air, the rated flow, the null leakage, the Coulomb
+friction and the leg's mass and inertia (the backstepping laws' model mass stays the
+nominal leg's equivalent mass).
 
 :func:`summarise` turns the stores into the numbers docs/comparison.md shows.
 """
@@ -27,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..params import CONTROLLER_MODEL
+from ..plant.leg import model_mass
 from ..plant.servo_valve import model_valve_gain
 from ..presets import get as get_preset
 from ..stats import mean_interval, wilson_interval
@@ -41,7 +45,21 @@ UNCERTAIN_KEYS: dict[str, tuple[str, ...]] = {
                 "plant.deadband_upper", "plant.deadband_lower"),
     "physical": ("plant.bulk_modulus", "plant.mass", "plant.rated_flow",
                  "plant.deadband_upper", "plant.deadband_lower", "plant.coulomb_friction"),
+    # the sized, zero-lapped valve (no overlap to vary: its null leakage instead), the
+    # fluid with its air, and the leg
+    "exo": ("plant.bulk_modulus", "plant.air_fraction", "plant.rated_flow",
+            "plant.null_leakage", "plant.coulomb_friction", "leg.mass", "leg.inertia"),
 }
+
+
+def _model_value(nominal, name: str) -> float:
+    """The nominal plant's value of the controller's model key ``name``: the plant's key,
+    and for ``controller.mass = "leg"`` the leg's equivalent mass at the reference's mean
+    angle (:func:`hydroknee.plant.leg.model_mass`), which then stays at the nominal leg's
+    while the draws move the leg."""
+    if name == "mass" and nominal.controller.mass == "leg":
+        return float(model_mass(nominal))
+    return getattr(nominal.plant, name)
 
 
 def heldout_spec(plant: str, controller: str, *, samples: int, seeds: str,
@@ -60,7 +78,7 @@ def heldout_spec(plant: str, controller: str, *, samples: int, seeds: str,
              f"duration = {float(duration)!r}", "",
              "[controller]  # the nominal model: every draw is a model error",
              f"valve_gain = {kv!r}"]
-    lines += [f"{name} = {getattr(nominal.plant, name)!r}" for name in CONTROLLER_MODEL]
+    lines += [f"{name} = {_model_value(nominal, name)!r}" for name in CONTROLLER_MODEL]
     lines.append("")
     lines += ["[random]", f"samples = {int(samples)}", f"seed = {HELDOUT_RANDOM_SEED}"]
     lines += [f'"{k}" = {{ dist = "uniform", relative = 0.2 }}' for k in UNCERTAIN_KEYS[plant]]

@@ -16,12 +16,14 @@ included, tuned by the same optimiser with the same budget, objective and constr
 - constraints (hard, a penalty above every feasible cost): no event, ``|z1| < kb``
   over the whole run, and the command the retune searches bounded: the valve's rated
   flow ``kv max|u| <= 3e-4 m^3/s`` on the paper's plant (``retuned`` conditions; the
-  paper's plant has no command limit), ``|u| <= 10 V`` after the settle time on the
-  ``physical`` plant (whose valve clips the start); and every point passes
+  paper's plant has no command limit), and on a plant with a rated input
+  (``plant.command_limit``, 10 V on the ``physical`` and ``exo`` plants, whose valves
+  clip the start) the command within it after the settle time; and every point passes
   :func:`hydroknee.validation.check` (errors).
 
 The search spaces (:data:`FAIR_BOUNDS`, log10 of each key) are the retune's for the
-backstepping laws (``sf``, ``of``, ``sf-noblf``, ``sf-dbi``) and ranges of the same
+backstepping laws (``sf``, ``of``, ``sf-noblf``, ``sf-dbi``; on the ``exo`` plant the
+``physical`` plant's box, started from the ``exo`` preset's own gains) and ranges of the same
 breadth for the PID, the LADRC and the sliding mode (whose deadband inverse is on, the
 standard practice with a known deadband). Run
 ``python tools/fair_search.py`` to repeat a search; the records are
@@ -44,17 +46,21 @@ from ...control import registry
 from ...optional import require
 from ...params import ALL_CONTROLLERS, Config, with_controller
 from ...presets import BASELINE_FIXED, PRESET_OVERRIDES
+from ...presets import FAIR_PLANTS as _PRESET_FAIR_PLANTS
+from ...presets import get as get_preset
+from ...scenario.keys import key_value
 from ...scenario import apply_overrides
 from ...sim.simulate import simulate
 from ...sim.step import StepError
-from .boxes import (PHYSICAL_BOUNDS, PHYSICAL_MAX_COMMAND, PHYSICAL_START, RETUNE_BOUNDS,
+from .boxes import (PHYSICAL_BOUNDS, PHYSICAL_START, RETUNE_BOUNDS,
                     RETUNE_MAX_FLOW, RETUNE_START)
 from .plumbing import (INFEASIBLE, SEARCH_DURATION, RecordingMap, _Logger, _refused, _round,
                        _settled_rms)
 
-#: The plants of the comparison: the paper's model under the ``retuned`` conditions, and
-#: the ``physical`` preset's plant.
-FAIR_PLANTS = ("retuned", "physical")
+#: The plants of the comparison (:data:`hydroknee.presets.FAIR_PLANTS`): the paper's
+#: model under the ``retuned`` conditions, the ``physical`` preset's plant, and the
+#: ``exo`` preset's sized leg plant with entrained air and one sample of delay.
+FAIR_PLANTS = _PRESET_FAIR_PLANTS
 #: The controllers tuned for the comparison (each law's ``fair``,
 #: :mod:`hydroknee.control.registry`).
 FAIR_CONTROLLERS = registry.FAIR_CONTROLLERS
@@ -78,6 +84,9 @@ FAIR_BOUNDS: dict[tuple[str, str], dict[str, tuple[float, float]]] = {
        for kind, law in registry.LAWS.items() if law.search_box is not None},
     ("retuned", "backstepping"): RETUNE_BOUNDS,
     ("physical", "backstepping"): PHYSICAL_BOUNDS,
+    # the sampled law's box at 1 kHz, as on the physical plant (validation refuses what
+    # the delayed loop cannot hold, a point the search then scores as infeasible)
+    ("exo", "backstepping"): PHYSICAL_BOUNDS,
 }
 
 #: The starting point placed in each initial population: the retune's own starting
@@ -89,6 +98,10 @@ FAIR_START: dict[tuple[str, str], dict[str, float]] = {
     ("retuned", "backstepping"): RETUNE_START,
     ("physical", "backstepping"): PHYSICAL_START,
 }
+# the exo preset's own gains (a small grid validated under its delay, docs/exoskeleton.md):
+# the physical plant's start is refused there (k3 T = 1.18 with one sample of delay)
+FAIR_START[("exo", "backstepping")] = {
+    k: float(key_value(get_preset("exo"), k)) for k in PHYSICAL_BOUNDS}
 
 
 def family(controller: str) -> str:
@@ -215,10 +228,11 @@ class FairObjective:
         if m["max_abs_z1"] >= m["kb"]:
             t = m["first_violation_time"] or 0.0
             return "kb", t / self.duration
-        if self.plant == "physical":
+        limit = config.plant.command_limit
+        if limit > 0.0:  # a rated input: the command within it after the settle time
             u = m["max_abs_u_settled"] if m["max_abs_u_settled"] is not None else m["max_abs_u"]
-            if u > PHYSICAL_MAX_COMMAND:
-                return "max_command", PHYSICAL_MAX_COMMAND / u
+            if u > limit:
+                return "max_command", limit / u
         else:
             flow = config.plant.valve_gain * m["max_abs_u"]
             if flow > RETUNE_MAX_FLOW:
