@@ -1,5 +1,6 @@
 """docs/margins.md's tables recomputed: the `physical` preset's tuned controllers with and
-without one sample of delay (to 2 %, or 0.05 in an absolute value)."""
+without one sample of delay, and the `exo` preset's with its own (to 2 %, or 0.05 in an
+absolute value); the prose on the exo table quotes the table."""
 
 from __future__ import annotations
 
@@ -50,3 +51,26 @@ def test_the_pages_tables_are_the_margins_recomputed(delay):
         assert len(w) == len(g)
         bad = [(a, b) for a, b in zip(w, g) if not _close(a, b)]
         assert not bad, (w[0], bad)
+
+
+def test_the_exo_table_is_the_margins_recomputed():
+    text = PAGE.read_text()
+    result = run_margins("exo", ["sf", "pid", "ladrc", "smc"], points=4)
+    want, got = _cells(_block(text, "margins-exo")), _cells(markdown_table(result))
+    assert len(want) == len(got)
+    for w, g in zip(want, got):
+        bad = [(a, b) for a, b in zip(w, g) if not _close(a, b)]
+        assert not bad, (w[0], bad)
+
+
+def test_the_exo_prose_quotes_its_table():
+    """Stable only at the lowest angle; the unstable poles' frequency and damping ranges,
+    read from the page's (recomputed) table."""
+    text = " ".join(PAGE.read_text().split("## The `exo` preset's tuned controllers")[1].split())
+    rows = _cells(_block(PAGE.read_text(), "margins-exo"))
+    stable = {(r[0], r[1]) for r in rows if r[-1] == "yes"}
+    assert stable == {(c, "63.0") for c in ("`sf`", "`pid`", "`ladrc`", "`smc`")}
+    poles = [tuple(float(x) for x in r[9].split(",")) for r in rows if r[-1] != "yes"]
+    freqs, zetas = [f for f, _ in poles], [z for _, z in poles]
+    assert f"growing at {min(freqs):.0f}-{max(freqs):.0f} Hz" in text
+    assert f"(damping {max(zetas):.2f} to {min(zetas):.2f})" in text
