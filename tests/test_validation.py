@@ -25,7 +25,11 @@ _TUNED = tuple(presets.PRESETS[len(presets.PLANT_PRESETS):])
 
 def test_tuned_presets_come_after_the_five_base_presets():
     assert presets.PRESETS[:5] == ("paper", "calibrated", "retuned", "physical", "exo")
-    assert _TUNED and all(n.split("-", 1)[0] in ("retuned", "physical") for n in _TUNED)
+    assert _TUNED and all(n.split("-", 1)[0] in presets.FAIR_PLANTS for n in _TUNED)
+    # every fair-tuned controller on every plant of the fair tuning, and nothing else
+    assert sorted(_TUNED) == sorted(f"{p}-{c}" for p in presets.FAIR_PLANTS
+                                    for c in presets.FAIR_GAINS[p])
+    assert {len(presets.FAIR_GAINS[p]) for p in presets.FAIR_PLANTS} == {7}
 
 
 @pytest.mark.parametrize("name", _TUNED)
