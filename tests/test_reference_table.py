@@ -3,6 +3,7 @@ periodic wrap, and bad tables refused before anything runs."""
 
 import math
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -134,6 +135,20 @@ def test_shipped_gait_table_is_its_formula():
     t, q = table_rows()
     np.testing.assert_array_equal(data[:, 0], t)
     np.testing.assert_array_equal(data[:, 1], q)
+
+
+def test_write_table_writes_the_shipped_file_and_nothing_on_failure(tmp_path):
+    """hydroknee.gait.write_table regenerates scenarios/gait/synthetic_gait.csv byte for
+    byte, and a write into a missing directory leaves nothing behind."""
+    from hydroknee.gait import write_table
+    from hydroknee.outputs import OutputPathError
+
+    out = tmp_path / "gait.csv"
+    write_table(out)
+    assert out.read_bytes() == Path(GAIT).read_bytes()
+    with pytest.raises(OutputPathError):
+        write_table(tmp_path / "missing" / "gait.csv")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["gait.csv"]
 
 
 def test_relative_table_path_is_read_beside_the_scenario(tmp_path, monkeypatch):

@@ -7,14 +7,13 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 
 if __package__ in (None, ""):
     import _path  # noqa: F401  (run as a script: the repository's root on sys.path)
 
 from hydroknee.experiments.compare_heldout import UNCERTAIN_KEYS, run_heldout
 from hydroknee.experiments.tuning.fair import FAIR_CONTROLLERS
-from hydroknee.outputs import OutputExistsError
+from hydroknee.outputs import OutputExistsError, atomic_file
 from hydroknee.sweep import SweepError
 
 
@@ -41,7 +40,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     result.update(samples=args.samples, seeds=args.seeds, duration=args.duration)
-    Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
+    with atomic_file(args.json) as fh:  # complete or not at all (hydroknee.outputs)
+        fh.write(json.dumps(result, indent=1) + "\n")
     return 0
 
 

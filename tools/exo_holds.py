@@ -29,6 +29,7 @@ from pathlib import Path
 if __package__ in (None, ""):
     import _path  # noqa: F401  (run as a script: the repository's root on sys.path)
 
+from hydroknee.outputs import atomic_file
 from tools.pages import REPO_ROOT, rewrite_pages
 
 #: The record the table is written from.
@@ -131,7 +132,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.record is None and not args.pages:
         ap.error("give --record to run the holds, or pages to rewrite")
     if args.record is not None:
-        args.record.write_text(json.dumps(record(), indent=1) + "\n")
+        rec = record()
+        with atomic_file(args.record) as fh:  # complete or not at all (hydroknee.outputs)
+            fh.write(json.dumps(rec, indent=1) + "\n")
         print(f"wrote {args.record}")
     if args.pages:
         lines, _ = rewrite_pages(args.pages, doc_tables(args.record or RECORD))

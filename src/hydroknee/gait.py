@@ -23,6 +23,8 @@ import os
 
 import numpy as np
 
+from .outputs import atomic_file
+
 #: Length of the gait cycle [s].
 CYCLE = 1.1
 #: Sample rate of the shipped table [Hz].
@@ -60,10 +62,8 @@ def write_table(path: str | os.PathLike) -> None:
              "#         - 0.3 cos(8 pi phi) [deg], phi = t / 1.1 s; 100 Hz, 0.01 deg.",
              "time,knee_flexion"]
     lines += [f"{ti:.2f},{qi:.{DECIMALS}f}" for ti, qi in zip(t, q)]
-    with open(path, "w", encoding="utf-8", newline="\n") as f:
+    with atomic_file(path) as f:  # complete or not at all (hydroknee.outputs)
         f.write("\n".join(lines) + "\n")
-
-
 
 
 def smoothing_effect(scenario, smoothings=(0.0, 0.002, 0.003, 0.005, 0.01, 0.05),

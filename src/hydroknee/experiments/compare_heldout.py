@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..outputs import atomic_file
 from ..params import CONTROLLER_MODEL
 from ..plant.leg import model_mass
 from ..plant.servo_valve import model_valve_gain
@@ -97,7 +98,8 @@ def run_heldout(plant: str, controllers: Sequence[str], out_dir: str | os.PathLi
     out.mkdir(parents=True, exist_ok=True)
     for name in controllers:
         text = heldout_spec(plant, name, samples=samples, seeds=seeds, duration=duration)
-        (out / f"{name}.toml").write_text(text)
+        with atomic_file(out / f"{name}.toml") as fh:  # complete or not at all
+            fh.write(text)
         plan, _ = sweep.load(text=text)
         sweep.run(plan, out / f"{name}.zarr", scheduler="local", workers=workers)
         if progress is not None:
