@@ -366,3 +366,31 @@ def test_starting_on_a_table_follows_its_offset(offset, tmp_path):
     x1d0 = float(rod_position(math.radians(first + offset), geometry(cfg.kinematics)))
     X = initial_state(cfg)
     assert X[L.XP] == pytest.approx(x1d0, abs=1e-15) and X[W1] == X[L.XP]
+
+
+def test_the_flow_margins_load_holds_the_leg_against_gravity():
+    """With the leg as the load, the flow margin's load includes the force that holds it:
+    on a still reference (amplitude 0) with the disturbance off, the load is the hold
+    F = m g d sin(theta_t + q - pi) / r(q), worked out here from the leg's keys and the
+    linkage's moment arm r = dx1/dq by a central difference of the rod position."""
+    from hydroknee import presets
+    from hydroknee.flow import flow_margin
+    from hydroknee.plant.linkage import geometry, rod_from_angle
+    from hydroknee.scenario import apply_overrides
+
+    q = math.radians(100.0)
+    cfg = apply_overrides(presets.get("exo"), {
+        "reference.amplitude": 0.0, "reference.mean_angle": q, "disturbance.scale": 0.0})
+    g, leg = geometry(cfg.kinematics), cfg.leg
+    h = 1e-6
+    r = (rod_from_angle(q + h, g.d5, g.d6, g.d7, g.q_offset)[0]
+         - rod_from_angle(q - h, g.d5, g.d6, g.d7, g.q_offset)[0]) / (2 * h)
+    hold = leg.mass * leg.gravity * leg.com_distance * math.sin(leg.thigh_pitch + q - math.pi) / r
+    margin = flow_margin(cfg)
+    load = margin["load_force"]
+    assert abs(hold) > 1.0  # the leg does weigh on the rod here
+    assert load["min"] == pytest.approx(hold, rel=1e-6)
+    assert load["max"] == pytest.approx(hold, rel=1e-6)
+    # a still reference needs no flow: its margins are infinite, not a division by zero
+    assert margin["extend"]["peak_need"] == margin["retract"]["peak_need"] == 0.0
+    assert margin["extend"]["min_margin"] == margin["retract"]["min_margin"] == math.inf

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from .analysis.sizing import loads
 from .params import Config
 from .plant.servo_valve import expected_load_force, model_valve_gain, steady_pressures
 from .reference_table import cycle
@@ -24,7 +25,9 @@ def flow_margin(config: Config, samples: int = 2001, series: bool = False) -> di
     of the sinusoid or of a periodic table, else the run), the rod must pass
     ``Qb = Ab x1d'`` into chamber b while extending and ``Qs = As |x1d'|`` into chamber
     s while retracting, against the
-    load ``F = m x1d'' + c x1d' + m (fd + fe)`` (the random term at its mean). At full
+    load ``F = m x1d'' + c x1d' + m (fd + fe)`` (the random term at its mean), and with
+    ``plant.load = "leg"`` the force the leg's motion and weight ask of the rod, ``(J q''
+    - tau_g - tau_el + b q') / r`` (:func:`hydroknee.analysis.sizing.loads`). At full
     opening the orifice valve gives, against that load,
     ``QN sqrt((Psup - Pb)/dpN)`` extending and ``QN sqrt((Psup - Ps)/dpN)`` retracting
     at the steady pressures of :func:`~hydroknee.plant.servo_valve.steady_pressures`;
@@ -55,6 +58,8 @@ def flow_margin(config: Config, samples: int = 2001, series: bool = False) -> di
                      + ds.fd_const)
     fe = ds.scale * (ds.fe_sin * np.sin(w) + ds.fe_cos * np.cos(w) + ds.fe_const)
     F = pl.mass * a + pl.damping * v + pl.mass * (fd + fe)
+    if pl.load == "leg":  # on the same samples of the same cycle
+        F = F + loads(config, samples).leg
     out = {"load_force": {"min": float(F.min()), "max": float(F.max()),
                           "mean": float(F.mean()), "expected": expected_load_force(config)},
            "model_kv": model_valve_gain(config)}
@@ -64,6 +69,11 @@ def flow_margin(config: Config, samples: int = 2001, series: bool = False) -> di
         avail = np.array([_full_flow(config, f, sign > 0) for f in F])
         arrays[f"{label}_need"], arrays[f"{label}_available"] = need, avail
         i = int(np.argmax(need))
+        if need[i] == 0.0:  # a reference that never moves this way needs no flow
+            out[label] = {"peak_need": 0.0, "peak_speed": 0.0,
+                          "available_at_peak": float(avail[i]), "margin_at_peak": math.inf,
+                          "min_margin": math.inf}
+            continue
         use = need > 0.05 * need[i]
         out[label] = {"peak_need": float(need[i]), "peak_speed": float(abs(v[i])),
                       "available_at_peak": float(avail[i]),

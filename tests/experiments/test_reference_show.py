@@ -52,3 +52,16 @@ def test_reference_show_writes_its_files_and_refuses_an_existing_output(tmp_path
     assert (out / "margins.json").read_bytes() == before  # nothing already written is lost
     data = np.genfromtxt(out / "reference.csv", delimiter=",", names=True)
     assert data["t"][-1] == pytest.approx(1.1)
+
+
+def test_a_still_reference_needs_no_flow(tmp_path):
+    """A reference that does not move (amplitude 0) needs no flow: the command reports
+    an infinite margin (null in margins.json) instead of failing on an empty ratio."""
+    out = tmp_path / "still"
+    res = CliRunner().invoke(main, ["reference", "show", "--preset", "physical", "--set",
+                                    "reference.amplitude=0", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "margin at the peak inf, smallest inf" in res.output
+    flow = json.loads((out / "margins.json").read_text())["flow"]
+    assert flow["extend"]["peak_need"] == 0.0
+    assert flow["extend"]["min_margin"] is None and flow["retract"]["min_margin"] is None

@@ -48,6 +48,9 @@ class Loads:
     hold : ndarray
         The force that holds the leg at rest at each angle of the swing [N] (0 with the
         paper's load).
+    leg : ndarray
+        The force the leg's motion asks of the rod over the swing, ``torque / r`` [N] (0
+        with the paper's load).
     """
 
     t: np.ndarray
@@ -57,6 +60,7 @@ class Loads:
     torque: np.ndarray
     swing: np.ndarray
     hold: np.ndarray
+    leg: np.ndarray
 
     @property
     def extending(self) -> float:
@@ -93,10 +97,10 @@ def loads(config, samples: int = SAMPLES) -> Loads:
         hold = gravity(config, q) * -1.0 / r
     else:
         torque, hold = np.zeros_like(q), np.zeros_like(q)
-    base = torque / r if pl.load == "leg" else 0.0
+    base = torque / r if pl.load == "leg" else np.zeros_like(q)
     rand = pl.mass * ds.scale * ds.fd_random
     swing = np.vstack([base + rod, base + rod + rand])
-    return Loads(t=t, q=q, x1=x1, dx1=dx1, torque=torque, swing=swing, hold=hold)
+    return Loads(t=t, q=q, x1=x1, dx1=dx1, torque=torque, swing=swing, hold=hold, leg=base)
 
 
 def gravity(config, q):
