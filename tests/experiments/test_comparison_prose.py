@@ -130,8 +130,7 @@ def test_exo_plant_bullet_and_readme_quote_the_records(answer, readme):
     assert pidm["lower_than_first"] == 0.0 and pidm["paired_runs"] == pidm["runs"]
     bullet = answer["Exoskeleton plant:"]
     for quote in (nominal, uncertain, paired, f"better in every one of the {sfm['runs']} runs",
-                  f"up to {sig(sf['max_abs_u'])} V at the start (the PID "
-                  f"{sig(pid['max_abs_u'])} V)",
+                  f"up to {sig(sf['max_abs_u'])} V (the PID {sig(pid['max_abs_u'])} V)",
                   f"clips it for {sig(sf['saturation_time'])} s per 10 s run on average "
                   f"(the PID {sig(pid['saturation_time'])} s)"):
         assert quote in bullet, quote
@@ -269,3 +268,119 @@ def test_the_barrier_and_deadband_factors_are_the_records(answer, readme):
     physical = _nominal("physical")["sf-dbi@physical"]["ratio_to_first"]
     assert f"is {times(1.0 / retuned)} times better than `sf` on the nominal" in dbi
     assert f"it is {sig(1.0 / physical)} times better than `sf` nominally" in dbi
+
+
+def _section(start: str, end: str) -> str:
+    return _between((ROOT / "docs" / "comparison.md").read_text(), start, end)
+
+
+def test_exo_sections_quote_the_records():
+    """The exo plant's nominal, held-out and barrier paragraphs, number by number."""
+    nom, mc = _nominal("exo"), _rows("exo")
+    nominal = _section("### The `exo` plant (the sized leg plant", "#### Holding still")
+    sf = nom["sf"]["rms_z1_settled_mean"]
+    for quote in (
+            f"**`sf` wins: {um(sf)} µm**, {times(nom['pid']['rms_z1_settled_mean'] / sf)} "
+            f"times below the PID ({um(nom['pid']['rms_z1_settled_mean'])} µm) and "
+            f"{times(nom['sf@exo']['rms_z1_settled_mean'] / sf)} times below `sf` with the "
+            f"`exo` preset's own gains ({um(nom['sf@exo']['rms_z1_settled_mean'])} µm)",
+            f"`sf-noblf` ({um(nom['sf-noblf']['rms_z1_settled_mean'])} µm)",
+            *(f"({um(nom[c]['rms_z1_settled_mean'])} µm)" for c in ("of", "ladrc", "smc",
+                                                                   "pid@exo")),
+            f"an RMS command of {sig(nom['sf']['rms_u'])} V before the limit (the PID "
+            f"{sig(nom['pid']['rms_u'])} V, the LADRC {sig(nom['ladrc']['rms_u'])} V), up to "
+            f"{sig(nom['sf']['max_abs_u'])} V, clipped at ±10 V for "
+            f"{sig(nom['sf']['saturation_time'])} s per 10 s run",
+            f"{sig(min(r['supply_energy'] for r in nom.values()))}-"
+            f"{sig(max(r['supply_energy'] for r in nom.values()))} J in 10 s",
+            f"is {sig(100 * min(r['efficiency'] for r in nom.values()), 2)}-"
+            f"{sig(100 * max(r['efficiency'] for r in nom.values()), 2)} %",
+            f"chatter RMS at most "
+            f"{sig(1e3 * max(r['chatter_velocity_rms'] for r in nom.values()))} mm/s"):
+        assert quote in nominal, quote
+    # "equal to `sf` to six digits"
+    assert nom["sf-dbi"]["rms_z1_settled_mean"] == pytest.approx(sf, rel=1e-6)
+    # the sample rates (first seed): the error at each rate per controller
+    rates = {}
+    for e in json.loads((ROOT / "docs" / "figures" / "comparison" / "exo"
+                         / "metrics.json").read_text())["sample_rate"]:
+        rates.setdefault(e["controller"], {})[round(1 / e["sample_period"])] = e["rms_z1_settled"]
+    fast = [r[f] / r[1000] for r in rates.values() for f in (10000, 5000, 2000)]
+    assert all(0.91 <= x <= 1.0 for x in fast)          # "lower ... by at most 9 %"
+    slow = {c: r[500] / r[1000] for c, r in rates.items()}
+    assert (f"`sf` loses a factor {times(slow['sf'])} ({sig(rates['sf'][1000] * 1e3)} to "
+            f"{sig(rates['sf'][500] * 1e3)} mm), `sf-noblf` {times(slow['sf-noblf'])}, the "
+            f"PID {times(slow['pid'])}, the sliding mode {times(slow['smc'])}, `of` "
+            f"{times(slow['of'])} and the LADRC {times(slow['ladrc'])}") in nominal
+    assert (f"({sig(rates['sf@exo'][1000] * 1e3)} to {sig(rates['sf@exo'][500] * 1e3)} mm)"
+            in nominal)
+    assert all(200 not in r for r in rates.values()) or all(
+        r.get(200) is None for r in rates.values())
+
+    heldout = _section("### The `exo` plant (3 s, 200 runs per controller)", "## Who wins")
+    s = mc["sf"]
+    for quote in (
+            f"**`sf` wins: {um(s['rms_mean'])} µm** mean [{um(s['rms_low'])}, "
+            f"{um(s['rms_high'])}] (median {um(s['rms_q50'])} µm), "
+            f"{times(mc['pid']['rms_mean'] / s['rms_mean'])} times below the PID's mean "
+            f"({um(mc['pid']['rms_mean'])} µm; the PID's paired ratio to `sf` "
+            f"{sig(mc['pid']['ratio'])} [{sig(mc['pid']['ratio_low'])}, "
+            f"{sig(mc['pid']['ratio_high'])}])",
+            f"`sf-noblf` ({um(mc['sf-noblf']['rms_mean'])} µm, paired ratio "
+            f"{sig(mc['sf-noblf']['ratio'])}, below `sf` in "
+            f"{sig(100 * mc['sf-noblf']['lower_than_first'])} % of the runs)",
+            f"`of` ({um(mc['of']['rms_mean'])} µm), `sf` with the preset's gains "
+            f"({um(mc['sf@exo']['rms_mean'])} µm), the PID, the LADRC "
+            f"({um(mc['ladrc']['rms_mean'])} µm) and the sliding mode "
+            f"({sig(mc['smc']['rms_mean'] * 1e3)} mm, median {sig(mc['smc']['rms_q50'] * 1e3)} mm)",
+            f"at most {sig(mc['sf']['max_u_settled'])} V for `sf`, "
+            f"{sig(mc['pid']['max_u_settled'])} V for the PID, "
+            f"{sig(mc['sf-noblf']['max_u_settled'])} V for `sf-noblf`",
+            f"stays inside ({sig(mc['sf@exo']['max_u_settled'])} V)"):
+        assert quote in heldout, quote
+    assert all(mc[c]["lower_than_first"] == 0.0 for c in ("pid", "ladrc", "smc"))
+    assert all(mc[c]["max_u_settled"] > 10.0 for c in mc if "@" not in c)
+    assert mc["sf@exo"]["max_u_settled"] < 10.0
+    order = sorted((c for c in mc if c not in ("sf", "sf-dbi")), key=lambda c: mc[c]["rms_mean"])
+    assert order == ["sf-noblf", "of", "sf@exo", "pid", "ladrc", "smc"]
+    assert mc["sf-dbi"]["rms_mean"] == pytest.approx(s["rms_mean"], rel=1e-3)
+
+    blf = _d = json.loads((ROOT / "docs" / "figures" / "comparison" / "blf-exo"
+                           / "metrics.json").read_text())
+    rows = {r["controller"]: r for r in blf["table"]}
+    r = rows["sf-noblf@exo-sf"]
+    page = _flat((ROOT / "docs" / "comparison.md").read_text())
+    assert (f"with `sf`'s gains removing it gives {um(r['rms_z1_settled_mean'])} µm both ways "
+            f"(paired ratio {sig(r['ratio_to_first'])} [{sig(r['ratio_lo'])}, "
+            f"{sig(r['ratio_hi'])}])") in page
+    assert um(rows["sf"]["rms_z1_settled_mean"]) == um(r["rms_z1_settled_mean"])
+    assert (f"is {sig(mc['sf-noblf']['ratio'])} times `sf`'s error "
+            f"({um(mc['sf-noblf']['rms_mean'])} against {um(s['rms_mean'])} µm)") in page
+
+
+def test_on_the_exo_plant_sf_dbi_searches_sfs_points():
+    """The zero-lapped valve makes the deadband inverse a no-op: the two searches visit the
+    same points, their costs equal within the relative 4e-14 the pages quote."""
+    from hydroknee.search_records import read_record
+
+    searches = read_record(ROOT / "data" / "search" / "fair-exo.jsonl")["searches"]
+    a, b = searches["sf"]["rows"], searches["sf-dbi"]["rows"]
+    assert len(a) == len(b) == 798 and all(x["gains"] == y["gains"] for x, y in zip(a, b))
+    rel = max(abs(x["cost"] - y["cost"]) / abs(x["cost"]) for x, y in zip(a, b))
+    assert 0.0 < rel < 5e-14
+    for page in ("comparison.md", "search.md"):
+        text = _flat((ROOT / "docs" / page).read_text())
+        assert ("`sf-dbi`'s search visits `sf`'s points, evaluation for evaluation, their "
+                "costs equal within a relative 4e-14.") in text, page
+
+
+def test_the_exo_searches_wall_times_are_the_records():
+    from hydroknee.search_records import read_record
+
+    walls = [s["wall_s"] for s in read_record(
+        ROOT / "data" / "search" / "fair-exo.jsonl")["searches"].values()]
+    total = f"{sig(sum(walls) / 60.0, 2)} min"
+    search = _flat((ROOT / "docs" / "search.md").read_text())
+    assert (f"took {min(walls):.0f}-{max(walls):.0f} s each, {total} in all") in search
+    exo = _flat((ROOT / "docs" / "exoskeleton.md").read_text())
+    assert f"tuned all seven controllers on this plant in {total}" in exo
