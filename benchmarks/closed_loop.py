@@ -143,7 +143,7 @@ def run_python_control(config):
     fd, fe = disturbances(T, rand[idx], d.scale, d.frequency, d.fd_sin, d.fd_cos, d.fd_random,
                           d.fd_const, d.fe_sin, d.fe_cos, d.fe_const)
     t_eval = T[::config.simulation.log_every]
-    resp = ct.input_output_response(sys_, T, [fd, fe], x0, t_eval=t_eval,
+    resp = ct.input_output_response(sys_, T, [fd, fe, 0.0 * T], x0, t_eval=t_eval,
                                     solve_ivp_kwargs=dict(rtol=1e-8, atol=1e-10))
     return resp.time, resp.outputs[0]
 

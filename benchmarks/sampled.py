@@ -321,7 +321,8 @@ def python_control_sampled(config, rtol):
                                 p[L.DIST_SCALE], p[L.FD_RAND])
         ts = np.array([tk, tk + T])
         ends = [disturbances_at(t, p) for t in ts]
-        U = np.array([[u, u], [ends[0][0] + fr, ends[1][0] + fr], [ends[0][1], ends[1][1]]])
+        U = np.array([[u, u], [ends[0][0] + fr, ends[1][0] + fr], [ends[0][1], ends[1][1]],
+                      [0.0, 0.0]])  # no human torque
         r = ct.input_output_response(plant, ts, U, X[:n_plant], solve_ivp_method="RK45",
                                      solve_ivp_kwargs={"rtol": rtol})
         X[:n_plant] = r.states[:, -1]

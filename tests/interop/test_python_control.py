@@ -2,6 +2,8 @@
 integrate the same closed loop as the compiled kernel, in a case where the valve opens
 (so that plant and controller act on each other through the valve)."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -33,7 +35,7 @@ def _interconnected_response(config):
     d = config.disturbance
     fd, fe = disturbances(T, 0.5, d.scale, d.frequency, d.fd_sin, d.fd_cos, d.fd_random,
                           d.fd_const, d.fe_sin, d.fe_cos, d.fe_const)
-    return ct.input_output_response(system, T, [fd, fe], x0, t_eval=T[::100],
+    return ct.input_output_response(system, T, [fd, fe, 0.0 * T], x0, t_eval=T[::100],
                                     solve_ivp_kwargs=dict(rtol=1e-9, atol=1e-12))
 
 
@@ -70,12 +72,38 @@ def test_plant_rates_follow_the_valve_command(config):
     (u = 1 V) nothing changes."""
     plant = plant_system(config)
     x = np.array([0.0, 0.0, 3e6, 7e6, 0.0, 0.0])  # xp, vp, Pb, Ps, spool at rest
-    closed = plant.dynamics(0.0, x, [0.0, 0.0, 0.0])
-    opened = plant.dynamics(0.0, x, [5.0, 0.0, 0.0])
+    closed = plant.dynamics(0.0, x, [0.0, 0.0, 0.0, 0.0])
+    opened = plant.dynamics(0.0, x, [5.0, 0.0, 0.0, 0.0])
     assert opened[2] - closed[2] == pytest.approx(1.0271739e8, rel=1e-7)
     assert opened[3] - closed[3] == pytest.approx(-5.7857143e8, rel=1e-7)
     assert opened[:2] == pytest.approx(closed[:2])
-    assert plant.dynamics(0.0, x, [1.0, 0.0, 0.0]) == pytest.approx(closed)  # deadband
+    assert plant.dynamics(0.0, x, [1.0, 0.0, 0.0, 0.0]) == pytest.approx(closed)  # deadband
+
+
+def test_the_human_torque_input_adds_to_the_table_and_is_the_legs():
+    """The input tau_h is the human's knee torque: on the leg plant a constant 2 N m input
+    gives the rates a [human] table of a constant 2 N m gives with tau_h = 0, both move
+    the rod's acceleration, and on the paper's load the input changes nothing (the
+    simulator reads the human's torque with the leg only)."""
+    import tempfile
+
+    leg = apply_overrides(get("exo"), {"simulation.dt": 1e-5})  # a plant step of its own
+    x = np.array([-0.02, 0.01, 2.7e6, 3.5e6, 0.0, 0.0])
+    plain = plant_system(leg).dynamics(0.3, x, [1.0, 0.0, 0.0, 0.0])
+    pushed = plant_system(leg).dynamics(0.3, x, [1.0, 0.0, 0.0, 2.0])
+    with tempfile.TemporaryDirectory() as d:
+        table = Path(d) / "human.csv"
+        table.write_text("time,knee_torque\n0.0,2.0\n1.0,2.0\n2.0,2.0\n3.0,2.0\n")
+        tabled = plant_system(apply_overrides(leg, {"human.kind": "table",
+                                                    "human.file": str(table)}))
+        from_table = tabled.dynamics(0.3, x, [1.0, 0.0, 0.0, 0.0])
+        both = tabled.dynamics(0.3, x, [1.0, 0.0, 0.0, -2.0])
+    assert pushed[1] != plain[1]                       # the torque moves the leg
+    assert pushed == pytest.approx(from_table, rel=1e-12, abs=1e-12)
+    assert both == pytest.approx(plain, rel=1e-12, abs=1e-12)  # the input adds to the table
+    paper = plant_system(apply_overrides(leg, {"plant.load": "paper"}))
+    assert paper.dynamics(0.3, x, [1.0, 0.0, 0.0, 2.0]) == pytest.approx(
+        paper.dynamics(0.3, x, [1.0, 0.0, 0.0, 0.0]), rel=0, abs=0)
 
 
 def test_controller_output_is_the_control_law(config):

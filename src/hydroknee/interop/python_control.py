@@ -21,7 +21,9 @@ base of the configuration:
   the rates of :func:`~hydroknee.control.law.law_rates`. Only the backstepping laws
   have a continuous form; the baselines and the open-loop controller are refused.
 
-Signals (SI units): plant inputs ``u`` [V], ``fd``, ``fe`` [m/s^2]; plant states ``xp``
+Signals (SI units): plant inputs ``u`` [V], ``fd``, ``fe`` [m/s^2] and ``tau_h`` [N m]
+(the human's knee torque, added to a ``[human]`` table's; read with the leg as the load,
+``plant.load = "leg"``, as the simulator reads it); plant states ``xp``
 [m], ``vp`` [m/s], ``Pb``, ``Ps`` (the chambers' pressure states) [Pa], ``xs`` [V] and
 ``vs`` [V/s] (the spool, at rest without spool dynamics); plant outputs ``xp``, ``vp``
 and the physical chamber pressures ``Pb``, ``Ps``
@@ -53,6 +55,9 @@ from ..sim.packing import initial_state, pack, sampler_state
 PLANT_STATES = ("xp", "vp", "Pb", "Ps", "xs", "vs")
 #: The plant's outputs (what the controller reads).
 PLANT_OUTPUTS = ("xp", "vp", "Pb", "Ps")
+#: The plant's inputs: the valve command [V], the disturbances fd, fe of (1) [m/s^2] and
+#: the human's knee torque [N m], added to a [human] table's (the leg only).
+PLANT_INPUTS = ("u", "fd", "fe", "tau_h")
 #: What a sampled law keeps between samples (its states past the controller's, in the
 #: sampler state ``S``): the last measured position, command, velocity used and
 #: disturbance estimate, and the number of samples taken.
@@ -74,7 +79,7 @@ def plant_system(config: Config, name: str = "plant"):
     def update(t, x, u, params):
         X[:] = x
         dX[:] = np.nan  # an end stop leaves them so: the solver then stops loudly
-        plant_rhs(X, u[0], u[1], u[2], p, dX, human_torque(t, p))  # [human]: of t
+        plant_rhs(X, u[0], u[1], u[2], p, dX, human_torque(t, p) + u[3])  # [human] + input
         return dX.copy()
 
     def output(t, x, u, params):
@@ -82,7 +87,7 @@ def plant_system(config: Config, name: str = "plant"):
         return np.array([x[L.XP], x[L.VP], chamber_pressure(x[L.PB], clamp, lo, hi),
                          chamber_pressure(x[L.PS], clamp, lo, hi)])
 
-    return ct.nlsys(update, output, inputs=["u", "fd", "fe"], outputs=list(PLANT_OUTPUTS),
+    return ct.nlsys(update, output, inputs=list(PLANT_INPUTS), outputs=list(PLANT_OUTPUTS),
                     states=list(PLANT_STATES), name=name)
 
 
@@ -214,7 +219,7 @@ def _sampled_controller_system(ct, config: Config, name: str):
 
 def closed_loop_system(config: Config):
     """Plant and controller interconnected under continuous control; inputs ``fd``,
-    ``fe``; outputs the plant states and ``u``.
+    ``fe`` and ``tau_h``; outputs the plant states and ``u``.
 
     Returns
     -------
@@ -243,7 +248,7 @@ def closed_loop_system(config: Config):
         [plant, ctrl],
         connections=[["plant.u", "controller.u"]]
         + [[f"controller.{s}", f"plant.{s}"] for s in PLANT_OUTPUTS],
-        inplist=["plant.fd", "plant.fe"], inputs=["fd", "fe"],
+        inplist=[f"plant.{s}" for s in PLANT_INPUTS[1:]], inputs=list(PLANT_INPUTS[1:]),
         outlist=[f"plant.{s}" for s in PLANT_OUTPUTS] + ["controller.u"],
         outputs=list(PLANT_OUTPUTS) + ["u"])
     return sys, initial_state(config)
