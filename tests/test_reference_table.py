@@ -394,3 +394,26 @@ def test_the_flow_margins_load_holds_the_leg_against_gravity():
     # a still reference needs no flow: its margins are infinite, not a division by zero
     assert margin["extend"]["peak_need"] == margin["retract"]["peak_need"] == 0.0
     assert margin["extend"]["min_margin"] == margin["retract"]["min_margin"] == math.inf
+
+
+def test_the_flow_margins_load_uses_the_references_own_acceleration():
+    """On the paper's sine with the disturbance off the load is F = m x1d'' + c x1d', with
+    x1d' = r q' and x1d'' = r q'' + r' q'^2 worked out here from q(t) = q0 + A sin(w t)
+    and the linkage's r = dx1/dq, r' = d2x1/dq2 (rod_from_angle); a finite difference of
+    the velocity would miss it by about 1e-8."""
+    from hydroknee import presets
+    from hydroknee.flow import flow_margin
+    from hydroknee.plant.linkage import geometry, rod_from_angle
+    from hydroknee.scenario import apply_overrides
+
+    cfg = apply_overrides(presets.get("physical"), {"disturbance.scale": 0.0})
+    out = flow_margin(cfg, series=True)["series"]
+    ref, g, pl = cfg.reference, geometry(cfg.kinematics), cfg.plant
+    w = 2 * math.pi * ref.frequency
+    t = out["t"]
+    q = ref.mean_angle + ref.amplitude * np.sin(w * t)
+    dq = ref.amplitude * w * np.cos(w * t)
+    ddq = -ref.amplitude * w * w * np.sin(w * t)
+    _, r, dr = rod_from_angle(q, g.d5, g.d6, g.d7, g.q_offset)
+    F = pl.mass * (r * ddq + dr * dq * dq) + pl.damping * r * dq
+    np.testing.assert_allclose(out["F"], F, rtol=1e-10, atol=1e-9)

@@ -51,8 +51,7 @@ def flow_margin(config: Config, samples: int = 2001, series: bool = False) -> di
     pl, ds = config.plant, config.disturbance
     period = cycle(config.reference, config.simulation.duration)
     t = np.linspace(0.0, period, samples)
-    v = np.array([reference_at(tt, p)[1] for tt in t])
-    a = np.gradient(v, t)
+    _, v, a = np.array([reference_at(tt, p) for tt in t]).T  # x1d, its rate and acceleration
     w = 2 * np.pi * ds.frequency * t
     fd = ds.scale * (ds.fd_sin * np.sin(w) + ds.fd_cos * np.cos(w) + 0.5 * ds.fd_random
                      + ds.fd_const)
