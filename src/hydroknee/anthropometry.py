@@ -1,7 +1,7 @@
 """The leg's section from a wearer's body mass and height (``hydroknee leg``).
 
 Winter's anthropometric table (D. A. Winter, *Biomechanics and Motor Control of Human
-Movement*, 4th ed., Wiley 2009, Table 4.1; SPEC section 6) gives, as fractions of the
+Movement*, 4th ed., Wiley 2009, Table 4.1) gives, as fractions of the
 body mass ``M`` and the height ``H``: the shank's mass ``0.0465 M`` and length
 ``0.246 H``, its centre of mass ``0.433`` of the length from the knee and its radius of
 gyration ``0.302`` of the length about that centre; the foot's mass ``0.0145 M`` and

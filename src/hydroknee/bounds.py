@@ -42,7 +42,7 @@ MAX_AIR_FRACTION = 0.2
 #: Linkage length [m]: ten metres, twenty times a human thigh (about 0.25 x height).
 MAX_LENGTH = 10.0
 #: Inertia about the knee [kg m^2]: the largest mass at the largest length; a shank and
-#: foot is about 0.4 kg m^2 (SPEC section 6).
+#: foot is about 0.4 kg m^2 (Winter's anthropometric fractions, docs/exoskeleton.md).
 MAX_INERTIA = MAX_MASS * MAX_LENGTH ** 2
 #: Joint torque [N m]: the largest force at the largest arm; a knee's is 100 N m or less.
 MAX_TORQUE = MAX_FORCE * MAX_LENGTH

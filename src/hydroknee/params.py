@@ -31,7 +31,7 @@ from .plant_params import PlantParams
 
 
 class LinkageParams(_Record):
-    """Knee linkage lengths of eqs (11)-(12) (section 4 and the SPEC's reconstruction)."""
+    """Knee linkage lengths of eqs (11)-(12) (section 4 and docs/reconstruction.md)."""
 
     d1: float = Field(0.05, gt=0, le=MAX_LENGTH, description="d1: thigh mount offset [m]")
     d2: float = Field(

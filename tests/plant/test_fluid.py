@@ -27,7 +27,7 @@ P0 = 101325.0
 
 
 def _beta_e(P, beta_l, x0, n):
-    """SPEC section 6, written out again here: 1/beta_e = (1 - x)/beta_l + x/(n P),
+    """docs/fluid.md's formula, written out again here: 1/beta_e = (1 - x)/beta_l + x/(n P),
     x = x0 (P0/P)^(1/n) / (x0 (P0/P)^(1/n) + 1 - x0)."""
     a = x0 * (P0 / P) ** (1.0 / n)
     x = a / (a + 1.0 - x0)

@@ -2,7 +2,7 @@
 stall force, the hydraulic resonance over the reference's stroke (read by validation's
 sizing warnings, :mod:`hydroknee.validation.sizing`), and the sizing of an actuator for a
 leg from a stated task (:func:`size_actuator`, docs/exoskeleton.md, "Sizing the
-actuator"; SPEC section 6, Moog's sizing rules).
+actuator"; Moog's servo-valve sizing notes).
 
 The load. With the paper's plant (1) the rod must exert
 ``F = m x1'' + c x1' + Fd + Fe + Ff`` (``Fd + Fe = m s (fd + fe)``, ``Ff`` the seal
@@ -157,7 +157,7 @@ def resonance_modulus(plant) -> float:
 
 def resonance(config, x1) -> np.ndarray:
     """The hydraulic resonance ``sqrt(beta (Ab^2/Vb + As^2/Vs) / m_eq) / (2 pi)`` [Hz]
-    at rod position(s) ``x1`` [m] (SPEC section 6), with the chambers' volumes there, the
+    at rod position(s) ``x1`` [m] (docs/exoskeleton.md), with the chambers' volumes there, the
     modulus of :func:`resonance_modulus` and the mass of :func:`equivalent_mass`."""
     pl = config.plant
     vb, vs = chamber_volumes(np.asarray(x1, dtype=float), pl.area_b, pl.area_s, pl.volume_b,
@@ -179,7 +179,7 @@ def highest_resonance(config, samples: int = SAMPLES) -> tuple[float, float]:
 
 @dataclass(frozen=True)
 class SizingTask:
-    """What the actuator is sized for, and the sizing rules' factors (SPEC section 6).
+    """What the actuator is sized for, and the sizing rules' factors (Moog's servo-valve sizing notes, docs/exoskeleton.md).
 
     Every value is stated and justified in docs/exoskeleton.md, "Sizing the actuator".
     """

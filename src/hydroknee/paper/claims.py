@@ -1,4 +1,4 @@
-"""The paper's four claims about its study (SPEC section 3), decided from real runs.
+"""The paper's four claims about its study (docs/reproduction.md), decided from real runs.
 
 Each claim is reduced to an explicit, numeric test on the runs' metrics. The
 thresholds are the project's reading of the paper's words, stated here once:

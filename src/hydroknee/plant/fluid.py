@@ -1,7 +1,6 @@
 """The fluid: oil with entrained air, whose effective bulk modulus falls with the pressure.
 
-SPEC section 6 ("The fluid"); the derivation, the state and its mass balance are in
-docs/fluid.md. ``plant.air_fraction`` ``x0`` is the volume fraction of undissolved air
+The derivation, the state and its mass balance are in docs/fluid.md. ``plant.air_fraction`` ``x0`` is the volume fraction of undissolved air
 in the mixture at the atmospheric pressure ``P0`` (:data:`P_ATMOSPHERE`);
 ``plant.polytropic_exponent`` ``n`` (1: isothermal, 1.4: adiabatic) its compression law;
 ``plant.bulk_modulus`` the liquid's modulus ``beta_l``. Every pressure is absolute [Pa].
@@ -81,7 +80,7 @@ def air_volume(P, x0, n):
 @kernel
 def air_fraction(P, x0, n):
     """The air's volume fraction ``x(P)`` of the mixture at the absolute pressure ``P``
-    [Pa], eq (F1) (SPEC section 6) [-]; ``x0`` at ``P0``."""
+    [Pa], eq (F1) [-]; ``x0`` at ``P0``."""
     a = air_volume(P, x0, n)
     return a / (a + 1.0 - x0)  # (F1)
 
@@ -107,7 +106,7 @@ def modulus_fraction(P, beta_l, x0, n):
 def effective_bulk_modulus(P, beta_l, x0, n):
     """Effective bulk modulus ``beta_e(P)`` [Pa] of oil of modulus ``beta_l`` [Pa] with
     the air fraction ``x0`` at ``P0``, at the absolute pressure ``P > 0`` [Pa], eq (F2)
-    (SPEC section 6): ``1/beta_e = (1 - x)/beta_l + x/(n P)``. ``beta_l`` exactly when
+    (docs/fluid.md): ``1/beta_e = (1 - x)/beta_l + x/(n P)``. ``beta_l`` exactly when
     ``x0 = 0``; it tends to ``beta_l`` as ``P`` grows and to 0 as ``P`` falls to 0."""
     if x0 == 0.0:
         return beta_l

@@ -1,7 +1,7 @@
 """The leg as the load (``plant.load = "leg"``): the shank, the foot and the exoskeleton's
 shank link about the knee, driven through the linkage (11)-(12).
 
-Conventions (docs/exoskeleton.md, SPEC section 6): the knee angle ``q`` [rad] is ``pi``
+Conventions (docs/exoskeleton.md): the knee angle ``q`` [rad] is ``pi``
 for a straight leg and grows with extension; the thigh is pitched ``theta_t`` forward
 from the downward vertical (``[leg] thigh_pitch``: 0 standing, ``pi/2`` seated); torques
 ``> 0`` act in ``+q``; a rod force ``F > 0`` extends the rod; ``r(q) = dx1/dq > 0``
@@ -39,7 +39,7 @@ MIN_ARM = 0.01
 #: the straight leg (``q = 180 deg``), no hyperextension (docs/exoskeleton.md).
 SAFE_ANGLES = (np.radians(40.0), np.pi)
 #: The knee's safe speed [rad/s]: the largest of level walking, about 6 rad/s
-#: (SPEC section 6, "The human"); a device that drives the knee faster than the
+#: (docs/exoskeleton.md); a device that drives the knee faster than the
 #: wearer's own gait does is out of its envelope.
 SAFE_SPEED = 6.0
 

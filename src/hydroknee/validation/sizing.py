@@ -1,6 +1,6 @@
 """Checks of the actuator's size (docs/exoskeleton.md, "Sizing the actuator"): the sized
 valve's keys (null leakage on a zero-lapped orifice valve, a slew rate on a spool with
-dynamics), and the warnings of the sizing rules of SPEC section 6: a spool slower than
+dynamics), and the warnings of the sizing rules (Moog's servo-valve sizing notes, docs/exoskeleton.md): a spool slower than
 three times the load's hydraulic resonance, and a stall force more than three times the
 largest load (:mod:`hydroknee.analysis.sizing`)."""
 
@@ -84,8 +84,8 @@ def _spool_resonance(ctx: Context) -> list[Problem]:
         f"{SPOOL_FACTOR * f_h:.4g} Hz",
         f"the spool's -90 degree point should lie at least {SPOOL_FACTOR:g} times above "
         f"the load's hydraulic resonance sqrt(beta_e (Ab^2/Vb + As^2/Vs)/m_eq), m_eq = "
-        f"{mass}, highest over the reference's stroke at x1 = {x1:.4g} m (SPEC section 6, "
-        "docs/exoskeleton.md): a slower spool adds its lag where the loop must damp the "
+        f"{mass}, highest over the reference's stroke at x1 = {x1:.4g} m (Moog's servo-valve "
+        "sizing notes, docs/exoskeleton.md): a slower spool adds its lag where the loop must damp the "
         "resonance", severity="warning")]
 
 
@@ -109,7 +109,7 @@ def _stall_force(ctx: Context) -> list[Problem]:
         f"the stall force {stall:.4g} N is {stall / largest:.3g} times the largest force "
         "the reference asks of the rod (inertia, gravity and the hold at rest with the leg, "
         "damping, friction, fd and fe; hydroknee.analysis.sizing): sizing practice is 1.3 "
-        "times (SPEC section 6), and an oversized actuator meters its flow in a small "
+        "times (Moog's servo-valve sizing notes, docs/exoskeleton.md), and an oversized actuator meters its flow in a small "
         "fraction of the valve's stroke", severity="warning")]
 
 

@@ -19,8 +19,8 @@ RETUNE_BOUNDS: dict[str, tuple[float, float]] = {
     "controller.observer_epsilon": (-3.7, -2.0),  # 0.2 ... 10 ms    (paper 2 ms)
 }
 
-#: Starting point of :func:`~hydroknee.paper.search.retune.retune` (SPEC section 2 item 5), seeded into the
-#: initial population.
+#: Starting point of :func:`~hydroknee.paper.search.retune.retune` (docs/search.md), seeded
+#: into the initial population.
 RETUNE_START: dict[str, float] = {
     "controller.k1": 20.0, "controller.k2": 60.0, "controller.k3": 3000.0,
     "controller.kd": 50.0, "controller.adaptation_gain": 120.0,
@@ -28,7 +28,7 @@ RETUNE_START: dict[str, float] = {
 }
 
 #: Largest valve flow command ``kv max|u|`` :func:`~hydroknee.paper.search.retune.retune` allows [m^3/s]: the
-#: rated flow of the +-10 V, ``kv = 3e-5`` servo valve that the SPEC sizes for the
+#: rated flow of the +-10 V, ``kv = 3e-5`` servo valve sized (docs/reconstruction.md) for the
 #: study's peak flow of about 1.8e-4 m^3/s (with ``kv = 3e-6``: ``max|u| <= 100 V``).
 RETUNE_MAX_FLOW = 3e-4
 
