@@ -152,6 +152,24 @@ SLOW_STUDY = [sys.executable, "-c", textwrap.dedent("""
 """)]
 
 
+#: The CLI with the study's first figure held in a long, interruptible sleep after saying
+#: so on stderr, inside the staging directory: a signal that arrives while the study is
+#: written, however fast the machine writes the rest.
+SLOW_WRITE = [sys.executable, "-c", textwrap.dedent("""
+    import sys, time
+    import hydroknee.result as result
+    from hydroknee.cli import main
+
+    def writing(*args, **kwargs):
+        sys.stderr.write("writing\\n")
+        sys.stderr.flush()
+        time.sleep(600)
+
+    result.save_figure = writing
+    main()
+""")]
+
+
 @pytest.mark.parametrize("phase", ["simulating", "writing"])
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGKILL, -9)])
 def test_signal_during_reproduce_leaves_no_final_name(tmp_path, signum, code, phase,
@@ -168,8 +186,10 @@ def test_signal_during_reproduce_leaves_no_final_name(tmp_path, signum, code, ph
         run.wait_until(lambda: b"simulating" in run.err)
         assert list(tmp_path.iterdir()) == []  # nothing is written while it simulates
     else:
+        monkeypatch.setattr(sys.modules[__name__], "CLI", SLOW_WRITE)
         run = _Run(args, tmp_path)
-        run.wait_until(run.staging("study"))  # the study is being written
+        run.wait_until(lambda: b"writing" in run.err)
+        assert run.staging("study")()  # the study is being written, in its staging dir
     rc, err = run.interrupt(signum)
     assert rc == code, err
     left = _leftovers(tmp_path, "study")
