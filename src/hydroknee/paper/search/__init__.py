@@ -52,8 +52,8 @@ from __future__ import annotations
 from ..claims import CONSTRAINED, UNCONSTRAINED
 from .calibration import (CALIBRATION_DURATION, CALIBRATION_SPACE, COST_RESOLUTION,
                           OPEN_QUANTITIES, calibrate, calibration_table, grid, rank_key)
-from .common import (CLAIM_RUNS, SEARCH_DURATION, VERIFY_DURATION, constrained_cost,
-                     evaluate_setting)
+from ...experiments.tuning.plumbing import SEARCH_DURATION, VERIFY_DURATION
+from .common import CLAIM_RUNS, constrained_cost, evaluate_setting
 from .io import load_record, save_record
 from .record import CalibrationResult, RetuneResult, SearchResult
 from .retune import (INFEASIBLE, PHYSICAL_BOUNDS, PHYSICAL_BOUNDS_WARNING_FREE,

@@ -24,7 +24,8 @@ import numpy as np
 from ...params import Config
 from ...provenance import environment
 from ...scenario.keys import value_at
-from .common import VERIFY_DURATION, _imap, _Logger, _mm, _point_task
+from ...experiments.tuning.plumbing import VERIFY_DURATION, _imap, _Logger, _mm
+from .common import _point_task
 from .record import CalibrationResult
 
 #: Dotted keys the paper leaves open (plus the direction-aware gain, a named

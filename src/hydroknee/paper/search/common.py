@@ -7,21 +7,14 @@ A setting is a dict of dotted-key overrides of the ``paper`` preset; it is appli
 
 from __future__ import annotations
 
-import math
-import multiprocessing
-import os
-import time
-from collections.abc import Callable, Iterable, Sequence
-from pathlib import Path
+from collections.abc import Sequence
 
 import numpy as np
 
+from ...experiments.tuning.plumbing import SEARCH_DURATION, _mm, _round, _settled_rms
 from ...params import CONTROLLERS, Config
 from ...scenario import apply_overrides
 from ...sim.batch import simulate_many
-from ...experiments.tuning.plumbing import (  # noqa: F401  (re-exported)
-    SEARCH_DURATION, VERIFY_DURATION, RecordingMap, _imap, _Logger, _mm, _pool, _round,
-    _settled_rms)
 from ..claims import CONSTRAINED, UNCONSTRAINED, evaluate, final_window_max
 from ..study import study_configs
 

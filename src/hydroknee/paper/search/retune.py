@@ -9,7 +9,7 @@ summed, on seeds other than the figures' seed 0. A run that stops early, reaches
 ``|z1| >= kb`` or asks the valve for more than its rated flow
 (:data:`RETUNE_MAX_FLOW`) makes the point infeasible (a hard constraint, enforced by
 a penalty above every feasible cost, :data:`INFEASIBLE`). The search runs on a 3 s
-horizon (:data:`~hydroknee.paper.search.common.SEARCH_DURATION`; the settled
+horizon (:data:`~hydroknee.experiments.tuning.plumbing.SEARCH_DURATION`; the settled
 metrics start at 1 s) and its best points are re-checked on the full 10 s horizon.
 
 :func:`retune_physical` is the same search on the ``physical`` preset's plant (the
@@ -34,9 +34,9 @@ from ...provenance import environment
 from ...sim.simulate import simulate
 from ...sim.step import StepError
 from ..claims import CONSTRAINED
-from .common import (SEARCH_DURATION, VERIFY_DURATION, RecordingMap, _config, _imap,
-                     _Logger, _point_task, _round, _run_summary, _settled_rms,
-                     evaluate_setting)
+from ...experiments.tuning.plumbing import (SEARCH_DURATION, VERIFY_DURATION, RecordingMap,
+                                            _imap, _Logger, _round, _settled_rms)
+from .common import _config, _point_task, _run_summary, evaluate_setting
 from ...experiments.tuning.boxes import (  # noqa: F401  (re-exported)
     PHYSICAL_BOUNDS, PHYSICAL_BOUNDS_WARNING_FREE, PHYSICAL_MAX_COMMAND, PHYSICAL_START,
     RETUNE_BOUNDS, RETUNE_MAX_FLOW, RETUNE_START)
