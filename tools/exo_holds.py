@@ -58,10 +58,12 @@ def hold_overrides(angle_deg: float) -> dict[str, object]:
 
 
 def preset_of(controller: str) -> tuple[str, str]:
-    """``(preset, controller)`` of an entry: ``NAME`` with its tuned preset ``exo-NAME``,
-    ``NAME@PRESET`` with ``PRESET``'s gains."""
-    name, _, preset = controller.partition("@")
-    return (preset or f"exo-{name}"), name
+    """``(preset, controller)`` of an entry, as ``hydroknee compare`` reads it: ``NAME``
+    with its tuned preset ``exo-NAME``, ``NAME@PRESET`` with ``PRESET``'s gains."""
+    from hydroknee.experiments.compare import tuned_preset
+    from hydroknee.experiments.entries import split_name
+
+    return tuned_preset("exo", controller), split_name(controller)[0]
 
 
 def run_hold(controller: str, angle_deg: float) -> dict[str, float | None]:
