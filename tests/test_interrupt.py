@@ -135,39 +135,29 @@ def test_sigkill_while_writing_leaves_only_a_staging_name(tmp_path):
     assert (tmp_path / names[0] / "timeseries.csv").read_text().endswith("1.5")
 
 
-#: The CLI with the study's simulations held in a long, interruptible sleep after
-#: saying so on stderr: a signal that arrives while the study is simulated.
-SLOW_STUDY = [sys.executable, "-c", textwrap.dedent("""
-    import sys, time
-    import hydroknee.paper.study as study
-    from hydroknee.cli import main
+def _held_cli(module: str, function: str, word: str) -> list[str]:
+    """The CLI with ``module.function`` replaced by a long, interruptible sleep that first
+    writes ``word`` on stderr: a signal that arrives while the command is there."""
+    return [sys.executable, "-c", textwrap.dedent(f"""
+        import sys, time
+        import {module} as held
+        from hydroknee.cli import main
 
-    def simulating(*args, **kwargs):
-        sys.stderr.write("simulating\\n")
-        sys.stderr.flush()
-        time.sleep(600)
+        def hold(*args, **kwargs):
+            sys.stderr.write("{word}\\n")
+            sys.stderr.flush()
+            time.sleep(600)
 
-    study.simulate_many = simulating
-    main()
-""")]
+        held.{function} = hold
+        main()
+    """)]
 
 
-#: The CLI with the study's first figure held in a long, interruptible sleep after saying
-#: so on stderr, inside the staging directory: a signal that arrives while the study is
-#: written, however fast the machine writes the rest.
-SLOW_WRITE = [sys.executable, "-c", textwrap.dedent("""
-    import sys, time
-    import hydroknee.result as result
-    from hydroknee.cli import main
-
-    def writing(*args, **kwargs):
-        sys.stderr.write("writing\\n")
-        sys.stderr.flush()
-        time.sleep(600)
-
-    result.save_figure = writing
-    main()
-""")]
+#: The study's simulations held: a signal that arrives while the study is simulated.
+SLOW_STUDY = _held_cli("hydroknee.paper.study", "simulate_many", "simulating")
+#: The study's first figure held, inside the staging directory: a signal that arrives
+#: while the study is written, however fast the machine writes the rest.
+SLOW_WRITE = _held_cli("hydroknee.result", "save_figure", "writing")
 
 
 @pytest.mark.parametrize("phase", ["simulating", "writing"])
