@@ -10,6 +10,7 @@ the source, a module-level and a function-level one.
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -108,12 +109,25 @@ def test_the_laws_and_the_plant_sit_below_the_simulator(low):
     assert _offending(low, ("hydroknee.sim",)) == []
 
 
+@functools.cache
+def _package_modules() -> frozenset[str]:
+    return frozenset(_module_name(p) for p in PACKAGE.rglob("*.py"))
+
+
+def _package_targets(path: Path, nodes) -> set[str]:
+    """The hydroknee modules the import statements ``nodes`` of ``path`` name, without
+    ``path`` itself and its parent packages (Python initialises a package before its
+    modules, so importing a name from a parent is no cycle)."""
+    name = _module_name(path)
+    return {m for m in _targets(path, nodes)
+            if m in _package_modules() and m != name and not name.startswith(m + ".")}
+
+
 def _module_level_imports(path: Path) -> set[str]:
     """The hydroknee modules ``path`` imports when it is itself imported: its top-level
     imports (inside top-level ``if``/``try`` too, but not under ``TYPE_CHECKING``),
     without those of its own parent packages (Python initialises a package before its
     modules, so importing a name from a parent is no cycle)."""
-    name = _module_name(path)
     nodes = []
 
     def visit(body):
@@ -130,9 +144,7 @@ def _module_level_imports(path: Path) -> set[str]:
                     visit(part)
 
     visit(ast.parse(path.read_text(), str(path)).body)
-    modules = {_module_name(p) for p in PACKAGE.rglob("*.py")}
-    return {m for m in _targets(path, nodes)
-            if m in modules and m != name and not name.startswith(m + ".")}
+    return _package_targets(path, nodes)
 
 
 def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
@@ -180,7 +192,6 @@ def _runtime_imports(path: Path) -> set[str]:
     """The hydroknee modules ``path`` may import while the program runs: every import
     statement, function-level ones included, but not those under ``if TYPE_CHECKING:``
     (which only a type checker executes), without its own parent packages."""
-    name = _module_name(path)
     tree = ast.parse(path.read_text(), str(path))
     skipped = set()
     for node in ast.walk(tree):
@@ -189,9 +200,7 @@ def _runtime_imports(path: Path) -> set[str]:
             skipped.update(id(n) for part in node.body for n in ast.walk(part))
     nodes = [node for node in ast.walk(tree) if isinstance(node, (ast.Import, ast.ImportFrom))
              and id(node) not in skipped]
-    modules = {_module_name(p) for p in PACKAGE.rglob("*.py")}
-    return {m for m in _targets(path, nodes)
-            if m in modules and m != name and not name.startswith(m + ".")}
+    return _package_targets(path, nodes)
 
 
 def test_no_import_cycle_even_through_function_level_imports():
