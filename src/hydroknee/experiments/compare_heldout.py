@@ -31,9 +31,9 @@ import numpy as np
 
 from ..outputs import atomic_file
 from ..params import CONTROLLER_MODEL
-from ..plant.leg import model_mass
 from ..plant.servo_valve import model_valve_gain
 from ..presets import get as get_preset
+from ..sim.packing import controller_model
 from ..stats import mean_interval, wilson_interval
 from .compare import tuned_preset
 from .entries import split_name
@@ -53,16 +53,6 @@ UNCERTAIN_KEYS: dict[str, tuple[str, ...]] = {
 }
 
 
-def _model_value(nominal, name: str) -> float:
-    """The nominal plant's value of the controller's model key ``name``: the plant's key,
-    and for ``controller.mass = "leg"`` the leg's equivalent mass at the reference's mean
-    angle (:func:`hydroknee.plant.leg.model_mass`), which then stays at the nominal leg's
-    while the draws move the leg."""
-    if name == "mass" and nominal.controller.mass == "leg":
-        return float(model_mass(nominal))
-    return getattr(nominal.plant, name)
-
-
 def heldout_spec(plant: str, controller: str, *, samples: int, seeds: str,
                  duration: float) -> str:
     """The sweep spec (TOML text) of one controller's held-out evaluation."""
@@ -79,7 +69,8 @@ def heldout_spec(plant: str, controller: str, *, samples: int, seeds: str,
              f"duration = {float(duration)!r}", "",
              "[controller]  # the nominal model: every draw is a model error",
              f"valve_gain = {kv!r}"]
-    lines += [f"{name} = {_model_value(nominal, name)!r}" for name in CONTROLLER_MODEL]
+    model = controller_model(nominal)  # the nominal controller's, fixed for every draw
+    lines += [f"{name} = {float(model[name])!r}" for name in CONTROLLER_MODEL]
     lines.append("")
     lines += ["[random]", f"samples = {int(samples)}", f"seed = {HELDOUT_RANDOM_SEED}"]
     lines += [f'"{k}" = {{ dist = "uniform", relative = 0.2 }}' for k in UNCERTAIN_KEYS[plant]]

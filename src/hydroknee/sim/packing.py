@@ -54,10 +54,7 @@ def pack(config: Config) -> np.ndarray:
     logged = logged_states(config)
     e_pos, e_neg = full_openings(pl)
     friction = pl.coulomb_friction > 0.0 or pl.stribeck_friction > 0.0
-    model = {n: model_value(getattr(ct, n), getattr(pl, n)) for n in CONTROLLER_MODEL
-             if not (n == "mass" and ct.mass == "leg")}
-    if ct.mass == "leg":  # the leg's equivalent mass at the reference's mean angle
-        model["mass"] = model_mass(config)
+    model = controller_model(config)
     p = np.zeros(L.N_PARAMS)
     # the slots that hold a key's value as it is (hydroknee.layout.KEYED), then the
     # derived ones and the codes
@@ -147,6 +144,19 @@ def leg_slots(config: Config, geom) -> dict:
         L.HUMAN_T0: 0.0, L.HUMAN_PERIOD: 0.0,
         L.LINK_K: k, L.LINK_INV_2K: 0.5 / k, L.LINK_SQ: geom.d5 * geom.d5 + geom.d6 * geom.d6,
     }
+
+
+def controller_model(config: Config) -> dict[str, float]:
+    """The controller's model of the plant, :data:`hydroknee.params.CONTROLLER_MODEL`'s
+    keys to the values the law reads: each ``controller.*`` value, the plant's where it
+    says ``"plant"``, and for ``controller.mass = "leg"`` the leg's equivalent mass at the
+    reference's mean angle (:func:`hydroknee.plant.leg.model_mass`)."""
+    ct, pl = config.controller, config.plant
+    model = {n: model_value(getattr(ct, n), getattr(pl, n)) for n in CONTROLLER_MODEL
+             if not (n == "mass" and ct.mass == "leg")}
+    if ct.mass == "leg":  # the leg's equivalent mass at the reference's mean angle
+        model["mass"] = model_mass(config)
+    return model
 
 
 def model_value(controller_value: float | str, plant_value: float) -> float:
