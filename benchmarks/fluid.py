@@ -4,18 +4,18 @@ Run ``python benchmarks/fluid.py`` (``--write`` updates its section of
 ``benchmarks/RESULTS.md``; ``--smoke`` runs a tiny horizon that only checks that it runs).
 Everything is measured in this one process run, as in ``benchmarks/plant_ladder.py`` (whose
 array builder and timer it uses): the compiled kernel
-:func:`hydroknee.sim.closed_loop.run_closed_loop` on the ``physical`` preset's arrays (sf,
+:func:`hydroknee.sim.closed_loop.run_closed_loop` on the ``physical-2026a`` preset's arrays (sf,
 the law sampled at 1 kHz, one plant step ``dt = 1e-5 s`` for all), the cases interleaved
 in every round, the median over rounds of the thread's CPU time per step. The cases:
 
-- ``physical``: the preset, the constant modulus (``plant.air_fraction = 0``, the code
+- ``physical-2026a``: the preset, the constant modulus (``plant.air_fraction = 0``, the code
   path of (2)) and its 0 Pa floor;
 - ``floor 1 kPa``: the same with the floor that air needs (``plant.min_pressure = 1e3``);
 - ``1 % air``: that floor and ``plant.air_fraction = 0.01`` (docs/fluid.md), with the
   default polytropic exponent 1.4;
 - ``1 % air, n = 1``: the same air compressed isothermally, whose (F1) needs no power.
 
-Target: ``1 % air`` costs at most 1.3 times ``physical`` per step. No number here is
+Target: ``1 % air`` costs at most 1.3 times ``physical-2026a`` per step. No number here is
 asserted by a test: the machines are shared and noisy; the ratios are measured in the same
 run.
 """
@@ -38,7 +38,7 @@ from plant_ladder import _arrays, _time_one  # noqa: E402
 HEADING = "## Fluid with entrained air: cost per step"
 TARGET = 1.3
 CASES = {
-    "physical": {},
+    "physical-2026a": {},
     "floor 1 kPa": {"plant.min_pressure": 1e3},
     "1 % air": {"plant.min_pressure": 1e3, "plant.air_fraction": 0.01},
     "1 % air, n = 1": {"plant.min_pressure": 1e3, "plant.air_fraction": 0.01,
@@ -51,7 +51,7 @@ def measure(duration: float, rounds: int) -> dict:
     from hydroknee.presets import get
     from hydroknee.scenario import apply_overrides
 
-    base = apply_overrides(get("physical"), {"simulation.duration": duration,
+    base = apply_overrides(get("physical-2026a"), {"simulation.duration": duration,
                                              "simulation.dt": 1e-5})
     arrays = {name: _arrays(apply_overrides(base, over)) for name, over in CASES.items()}
     for a in arrays.values():  # compile and warm up
@@ -65,11 +65,11 @@ def measure(duration: float, rounds: int) -> dict:
 
 
 def table(ns: dict) -> str:
-    lines = ["| case | ns/step | vs physical |", "|---|---|---|"]
+    lines = ["| case | ns/step | vs physical-2026a |", "|---|---|---|"]
     for name, value in ns.items():
-        lines.append(f"| {name} | {value:.0f} | {value / ns['physical']:.2f}x |")
-    ratio = ns["1 % air"] / ns["physical"]
-    return ("\n".join(lines) + f"\n\n1 % air / physical, target <= {TARGET}x: {ratio:.2f}x "
+        lines.append(f"| {name} | {value:.0f} | {value / ns['physical-2026a']:.2f}x |")
+    ratio = ns["1 % air"] / ns["physical-2026a"]
+    return ("\n".join(lines) + f"\n\n1 % air / physical-2026a, target <= {TARGET}x: {ratio:.2f}x "
             f"({'met' if ratio <= TARGET else 'NOT met'})")
 
 
@@ -86,7 +86,7 @@ def main(argv=None) -> None:
     machine = (f"{platform.machine()}, {os.cpu_count()} cores, Python "
                f"{platform.python_version()}, load average {load:.1f} at the start")
     text = (f"{HEADING}\n\nWritten by `python benchmarks/fluid.py --write`: the compiled "
-            f"loop on the `physical` preset (sf, the law at 1 kHz, {duration:g} s at "
+            f"loop on the `physical-2026a` preset (sf, the law at 1 kHz, {duration:g} s at "
             f"dt = 1e-5 s), the cases interleaved, median of {rounds} rounds of the "
             f"thread's CPU time per step; "
             f"{machine}.\n\n{body}\n")

@@ -1,6 +1,6 @@
 """Speed of the Gymnasium environment ``hydroknee/KneeExo-v0`` (target >= 20 000 steps/s).
 
-One environment on the ``physical`` preset (1 kHz control, the automatic plant step:
+One environment on the ``physical-2026a`` preset (1 kHz control, the automatic plant step:
 64 RK4 steps per sample), stepped by a fixed sequence of actions: the commands of the
 paper's ``sf`` law recorded in one episode (:mod:`hydroknee.gym.policies`), replayed, so
 that the valve moves as under control and the law's own cost is not timed. Measured:
@@ -88,7 +88,7 @@ def main(argv=None) -> None:
 
     import hydroknee.gym  # noqa: F401
 
-    env = gymnasium.make("hydroknee/KneeExo-v0", preset="physical",
+    env = gymnasium.make("hydroknee/KneeExo-v0", preset="physical-2026a",
                          overrides={"simulation.duration": duration})
     actions = _sf_actions(env)
     _episode_rate(env, actions)  # loads the compiled code
@@ -104,7 +104,7 @@ def main(argv=None) -> None:
         SECTION,
         "",
         f"Written by `python benchmarks/gym_env.py --write`: one `hydroknee/KneeExo-v0` on "
-        f"the `physical` preset (1 kHz control, plant step {env.unwrapped.config.simulation.dt:g} s, "
+        f"the `physical-2026a` preset (1 kHz control, plant step {env.unwrapped.config.simulation.dt:g} s, "
         f"{N} RK4 steps per sample), the `sf` law's actions of one {duration:g} s episode "
         f"replayed ({len(actions)} steps), median of {repeats} episodes; "
         f"{platform.machine()}, Python {platform.python_version()}, 2 cores shared with "

@@ -50,7 +50,7 @@ def commands(quick: bool) -> dict[str, list[str]]:
     the store ``{store}`` made once beforehand."""
     d = (lambda full, short: short if quick else full)
     return {
-        "simulate": ["simulate", "--preset", "physical", "--duration", d("10", "0.2"),
+        "simulate": ["simulate", "--preset", "physical-2026a", "--duration", d("10", "0.2"),
                      "--out", "{out}"],
         "reproduce": ["reproduce", "--preset", "paper", "--set",
                       f"simulation.duration={d('10', '0.2')}", "--no-compare",

@@ -6,7 +6,7 @@ only checks that it runs; ``--coverage N`` adds the longer coverage study: N noi
 of a 2 s record, four parameters).
 
 - **Speed**: a 10 s multisine record at 1 kHz (``hydroknee experiment``'s design on the
-  ``physical`` preset, 1-40 Hz, 3 V) simulated on a hidden truth with eight values away
+  ``physical-2026a`` preset, 1-40 Hz, 3 V) simulated on a hidden truth with eight values away
   from the preset's, recorded with the preset's 1 um encoder and 10 kPa pressure noise
   (:func:`hydroknee.experiments.identify_data.synthetic_record`), then fitted from the
   preset's values (:func:`hydroknee.experiments.identify.identify`, single shooting, one
@@ -36,7 +36,7 @@ from _results import write_section  # noqa: E402  (the one writer of RESULTS.md)
 HEADING = "## identify: a 10 s record, eight parameters"
 TARGET = 60.0
 RATED = 0.0003333333333333333
-#: The hidden truth of the speed case: eight values away from the physical preset's.
+#: The hidden truth of the speed case: eight values away from the physical-2026a preset's.
 TRUTH = {"plant.bulk_modulus": 1.25e9, "plant.rated_flow": 1.15 * RATED,
          "plant.internal_leakage": 3e-13, "plant.coulomb_friction": 55.0,
          "plant.stribeck_friction": 15.0, "plant.spool_bandwidth": 110.0,
@@ -54,11 +54,11 @@ def case(tmp: Path, duration: float, keys, seed: int = 0, starts_at_truth: bool 
     from hydroknee.scenario import Scenario, apply_overrides
     from hydroknee.sim.simulate import simulate
 
-    base = apply_overrides(get("physical"), {"sensor.pressure_noise": 1e4,
+    base = apply_overrides(get("physical-2026a"), {"sensor.pressure_noise": 1e4,
                                              "sensor.position_resolution": 1e-6})
     d = design(base, "multisine", 3.0, (1.0, 40.0), duration, 1000.0,
                tmp / f"input-{duration}.csv")
-    sc = Scenario(**{**dict(d.config), "preset": "physical"})
+    sc = Scenario(**{**dict(d.config), "preset": "physical-2026a"})
     truth = {k: TRUTH[k] for k in keys}
     run = simulate(apply_overrides(sc, truth))
     path = tmp / f"rig-{duration}-{seed}.csv"
@@ -118,7 +118,7 @@ def main(argv=None) -> None:
     machine = f"{platform.machine()}, Python {platform.python_version()}"
     text = (f"{HEADING}\n\nWritten by `python benchmarks/identify.py --write"
             + (f" --coverage {args.coverage}" if args.coverage else "")
-            + f"`: a {duration:g} s multisine record at 1 kHz on the `physical` preset with "
+            + f"`: a {duration:g} s multisine record at 1 kHz on the `physical-2026a` preset with "
             f"{len(keys)} values hidden, recorded with a 1 um encoder and 10 kPa pressure "
             f"noise, fitted from the preset's values (single shooting, one start); "
             f"{machine}.\n\n{body}\n")

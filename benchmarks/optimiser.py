@@ -27,7 +27,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 from _results import write_section  # noqa: E402  (the one writer of RESULTS.md)
 SECTION = "## Optimiser: differential evolution against Optuna TPE"
-CASES = (("retuned", "pid"), ("retuned", "ladrc"), ("physical", "pid"))
+CASES = (("retuned", "pid"), ("retuned", "ladrc"), ("physical-2026a", "pid"))
 
 
 def best_cost(plant, controller, budget, seed, optimiser):

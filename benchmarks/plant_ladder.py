@@ -4,7 +4,7 @@ Run ``python benchmarks/plant_ladder.py`` (``--write`` updates its section of
 ``benchmarks/RESULTS.md``; ``--smoke`` runs a tiny horizon that only checks that every
 rung runs). Everything is measured in this one process run: the compiled kernel
 :func:`hydroknee.sim.closed_loop.run_closed_loop` on the arrays of each rung of the ladder
-with the ``physical`` preset's gains (state feedback) and one plant step, ``dt = 1e-5 s``
+with the ``physical-2026a`` preset's gains (state feedback) and one plant step, ``dt = 1e-5 s``
 (the preset chooses its own, ``simulation.dt = "auto"``), the rungs interleaved in every round,
 the median over rounds of the thread's CPU time per step (``time.thread_time``: the
 machine is shared, and the time the run waited for a core is not its cost). Two loops:
@@ -107,7 +107,7 @@ def measure(duration: float, rounds: int) -> dict:
     from hydroknee.scenario import apply_overrides
 
     # one plant step for every rung and loop, so that the rungs' costs per step compare
-    base = apply_overrides(get("physical"), {"simulation.duration": duration, "simulation.dt": 1e-5})
+    base = apply_overrides(get("physical-2026a"), {"simulation.duration": duration, "simulation.dt": 1e-5})
     loops = {}
     for label, period in (("law every step", None), ("law at 1 kHz", 1e-3)):
         cfgs = rung_configs(base)
@@ -190,7 +190,7 @@ def main(argv=None) -> None:
     machine = (f"{platform.machine()}, {os.cpu_count()} cores, Python "
                f"{platform.python_version()}, load average {load:.1f} at the start")
     text = (f"{HEADING}\n\nWritten by `python benchmarks/plant_ladder.py --write`: the "
-            f"compiled loop with the `physical` preset's gains (sf, {duration:g} s at "
+            f"compiled loop with the `physical-2026a` preset's gains (sf, {duration:g} s at "
             f"dt = 1e-5 s) on every rung of the ladder, the rungs interleaved, median of "
             f"{rounds} rounds of the thread's CPU time per step; {machine}.\n\n{body}\n")
     print(text)

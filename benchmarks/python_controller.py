@@ -4,7 +4,7 @@
 
     python benchmarks/python_controller.py [--write] [--smoke]
 
-On the ``physical`` preset (1 kHz control, the automatic plant step) it times, in this
+On the ``physical-2026a`` preset (1 kHz control, the automatic plant step) it times, in this
 one process and interleaved, ``hydroknee.sim.simulate.simulate`` with
 
 - the built-in open-loop controller (a constant 0 V command: the compiled loop with a
@@ -111,7 +111,7 @@ def main(argv=None) -> None:
     from hydroknee.sim.simulate import simulate
     from hydroknee.sim.simulate import resolve_step
 
-    cfg = apply_overrides(presets.get("physical"), {"simulation.duration": duration})
+    cfg = apply_overrides(presets.get("physical-2026a"), {"simulation.duration": duration})
     cfg = resolve_step(cfg.with_controller("open-loop"))[0]  # the step chosen once
     TrivialCompiled.step_array = numba.njit(_zero_step)
     names = ("open-loop", "__main__:Trivial", "__main__:TrivialWithState",
@@ -140,7 +140,7 @@ def main(argv=None) -> None:
         SECTION,
         "",
         f"Written by `python benchmarks/python_controller.py --write`: `hydroknee.sim."
-        f"simulate.simulate` on the `physical` preset, {duration:g} s at 1 kHz control "
+        f"simulate.simulate` on the `physical-2026a` preset, {duration:g} s at 1 kHz control "
         f"({samples} samples), plant step {cfg.simulation.dt:g} s ({N} RK4 steps per "
         f"sample), {repeats} interleaved rounds, medians (the added time: the median over "
         f"the rounds of the law's run minus the built-in run of the same round); "

@@ -6,7 +6,7 @@
 
 ``hydroknee.sim.batch.simulate_many``'s parallel kernel cannot call Python, so a batch
 of a user's law runs its runs through the Python loop (Python once per sample). This
-times, in one process, the same runs (the ``physical`` preset at 1 kHz control, the
+times, in one process, the same runs (the ``physical-2026a`` preset at 1 kHz control, the
 P + feed-forward law of ``examples/p_feedforward.py`` over seeds):
 
 - one after another (``threads=1``);
@@ -44,7 +44,7 @@ def _configs(duration: float, runs: int):
     from hydroknee.scenario import apply_overrides
     from hydroknee.sim.simulate import resolve_step
 
-    base = apply_overrides(presets.get("physical"), {"simulation.duration": duration})
+    base = apply_overrides(presets.get("physical-2026a"), {"simulation.duration": duration})
     base = resolve_step(base.with_controller(LAW))[0]
     return [apply_overrides(base, {"simulation.seed": s}) for s in range(runs)]
 
@@ -109,7 +109,7 @@ def main(argv=None) -> None:
         SECTION,
         "",
         f"Written by `python benchmarks/user_law_batch.py --write`: {runs} runs of "
-        f"`{LAW}` on the `physical` preset, {duration:g} s each at 1 kHz control, "
+        f"`{LAW}` on the `physical-2026a` preset, {duration:g} s each at 1 kHz control, "
         f"plant step {configs[0].simulation.dt:g} s; {workers} workers; median of "
         f"{repeats} repeats, each with a fresh process pool (its start and the compiled "
         f"code's loading in every worker included); {platform.machine()}, Python "

@@ -6,14 +6,14 @@ times ``kff``::
     u = kp (x1d - x1) + kff dx1d     [V]
 
 ``kff`` is the inverse of the valve's velocity gain, the rod speed one volt gives:
-``kv / Ab = 3.98e-5 / 7e-4 = 0.0569 m/s per V`` on the ``physical`` preset (its
+``kv / Ab = 3.98e-5 / 7e-4 = 0.0569 m/s per V`` on the ``physical-2026a`` preset (its
 linearised orifice gain and bore-side area), so ``kff = 17.6 V s/m``. With ``kp = 1000
 V/m`` the position loop's gain is ``kp kv / Ab = 57 1/s``.
 
 Run it from the repository's root directory (the module is found from the current
 directory)::
 
-    hydroknee simulate --preset physical --controller examples.p_feedforward:PFeedForward
+    hydroknee simulate --preset physical-2026a --controller examples.p_feedforward:PFeedForward
 """
 
 from __future__ import annotations

@@ -179,10 +179,10 @@ BAD_INPUTS = [
     ("random-period-not-a-multiple", "set", ["disturbance.random_period=2.5e-5"],
      ["disturbance.random_period = 2.5e-05", "whole multiple of simulation.dt = 1e-05 s",
       "simulation.dt = 2.5 is not a whole number"]),
-    # physical: dt = "auto" chooses 1e-3 / N, N a power of two up to 1024; 1e-5 s is
+    # physical-2026a: dt = "auto" chooses 1e-3 / N, N a power of two up to 1024; 1e-5 s is
     # 1e-5 N / 1e-3 = N / 100 steps, a whole number for no N <= 1024
     ("random-period-auto-step", "args",
-     ["simulate", "--preset", "physical", "--quiet", "--set", "disturbance.random_period=1e-5"],
+     ["simulate", "--preset", "physical-2026a", "--quiet", "--set", "disturbance.random_period=1e-5"],
      ["disturbance.random_period = 1e-05", "controller.sample_period / N = 0.001 s / N"]),
     ("pressure-negative", "set", ["initial.pressure_b=-1"],
      ["initial.pressure_b", ">= 0 and <= 1e+09 Pa"]),
@@ -349,7 +349,7 @@ BAD_INPUTS = [
      ["plant.air_fraction = 0.5", ">= 0 and <= 0.2"]),
     ("polytropic-exponent-low", "set", ["plant.polytropic_exponent=0.5"],
      ["plant.polytropic_exponent = 0.5", ">= 1 and <= 1.4"]),
-    ("air-with-floor-at-zero", "args", ["simulate", "--quiet", "--preset", "physical",
+    ("air-with-floor-at-zero", "args", ["simulate", "--quiet", "--preset", "physical-2026a",
                                         "--duration", "0.01", "--set", "plant.air_fraction=0.01"],
      ["plant.min_pressure = 0.0", ">= 1000 Pa", "plant.air_fraction = 0.01"]),
     ("user-law-path-malformed", "set", ["controller.kind=python", "controller.python.path=nope"],
@@ -393,7 +393,7 @@ BAD_INPUTS = [
     ("input-table-start-negative", "set", ["input.table_start=-1"],
      ["input.table_start = -1.0", ">= 0 s"]),
     ("spool-start-beyond-the-limit", "args",
-     ["simulate", "--preset", "physical", "--duration", "0.01", "--set",
+     ["simulate", "--preset", "physical-2026a", "--duration", "0.01", "--set",
       "initial.spool_position=12", "--quiet"],
      ["initial.spool_position = 12.0", "[-10.0, 10.0] V (+-plant.command_limit)"]),
     ("margins-no-points", "args", ["margins", "--quiet", "--points", "0"],
@@ -762,9 +762,9 @@ def test_ladder_writes_its_table_figure_and_report(tmp_path):
     metrics = json.loads((out / "metrics.json").read_text())
     assert len(metrics["rows"]) == 7 * 6
     assert json.loads((out / "provenance.json").read_text())["command"] == "ladder"
-    # a rung's scenario repeats its runs: the top rung is the physical preset itself
+    # a rung's scenario repeats its runs: the top rung is the physical-2026a preset itself
     assert load(out / "rungs" / "7-sampled.toml").same_configuration(
-        presets.get("physical").model_copy(update={"simulation": presets.get("physical")
+        presets.get("physical-2026a").model_copy(update={"simulation": presets.get("physical-2026a")
                                                    .simulation.model_copy(
                                                        update={"duration": 0.05})}))
     for line in ("sf:", "of-noblf:"):
@@ -773,7 +773,7 @@ def test_ladder_writes_its_table_figure_and_report(tmp_path):
 
 def test_bode_writes_the_response(tmp_path):
     out = tmp_path / "bode"
-    res = _run(["bode", "--quiet", "--preset", "physical", "--duration", "0.3", "--f0", "10",
+    res = _run(["bode", "--quiet", "--preset", "physical-2026a", "--duration", "0.3", "--f0", "10",
                 "--f1", "100", "--out", str(out)])
     assert res.exit_code == 0, res.output
     for name in ("bode.png", "bode.pdf", "response.csv", "timeseries.csv", "scenario.toml",
@@ -853,7 +853,7 @@ def test_compare_applies_a_scenario_files_sub_tables(tmp_path):
     (["--controllers", "sf,sf"], ["repeated"]),
     (["--set", "controller.pid.ki=-3"], ["controller.pid.ki = -3.0", ">= 0 1/s^2"]),
     (["--seeds", "x"], ["--seeds"]),
-    (["--preset", "nope"], ["--preset 'nope'", "retuned", "physical"]),
+    (["--preset", "nope"], ["--preset 'nope'", "retuned", "physical-2026a"]),
     (["--scenario", "/nonexistent/gait.toml"], ["/nonexistent/gait.toml", "not found"]),
     (["--scenario", "/nonexistent/gait.toml", "--preset", "retuned"], ["exclusive"]),
 ])
@@ -926,7 +926,7 @@ def test_readme_sampled_data_recipe_runs_and_tracks_as_the_default():
 def test_fidelity_recipe_repeats_a_rung_of_the_ladder(tmp_path):
     """docs/fidelity.md: "repeat any rung with hydroknee simulate --scenario
     rungs/3-orifice.toml --controller sf". The rung's scenario, as the ladder writes it
-    (10 s, the physical preset's plant step chosen automatically at T = 1e-5 s), runs
+    (10 s, the physical-2026a preset's plant step chosen automatically at T = 1e-5 s), runs
     (exit 0); the memory check once assumed the smallest automatic step and refused it
     for 11 GiB."""
     from hydroknee import provenance as prov
@@ -936,12 +936,12 @@ def test_fidelity_recipe_repeats_a_rung_of_the_ladder(tmp_path):
     doc = open(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                             "docs", "fidelity.md")).read()
     assert "hydroknee simulate --scenario rungs/3-orifice.toml --controller sf" in doc
-    top = presets.get("physical")
+    top = presets.get("physical-2026a")
     top = top.model_copy(update={"simulation": top.simulation.model_copy(update={"duration": 10.0})})
     rung = tmp_path / "rungs" / "3-orifice.toml"
     rung.parent.mkdir()
     rung.write_text(prov.scenario_text(Scenario(**dict(rung_configs(top)[2]),
-                                                preset="physical"), "rung 3"))
+                                                preset="physical-2026a"), "rung 3"))
     res = _run(["simulate", "--scenario", str(rung), "--controller", "sf", "--quiet"])
     assert res.exit_code == 0, res.output
     assert "GiB" not in res.stderr
@@ -958,7 +958,7 @@ def test_reference_show_shows_the_valve_that_simulate_refuses_as_too_small(tmp_p
     the steady pressures of the margin do not depend on QN (the drops' ratio is tau^2),
     so the margin at QN = 2e-4 m^3/s is the shipped valve's (20 L/min) times
     2e-4 / (20/60000) = 0.6."""
-    gait = "scenarios/gait/gait-physical.toml"
+    gait = "scenarios/gait/gait-physical-2026a.toml"
     small = ["--set", "plant.rated_flow=2e-4"]
     refused = _run(["simulate", *SHORT, "--scenario", gait, *small])
     assert refused.exit_code == 2
@@ -1020,24 +1020,24 @@ def test_a_radian_table_labelled_degrees_is_warned_about_naming_the_unit(tmp_pat
 
 
 def test_a_laws_warning_appears_where_the_law_runs_and_not_where_it_does_not(tmp_path):
-    """The physical preset's 1 kHz law is close to the sampled loop's bound (k3 T =
+    """The physical-2026a preset's 1 kHz law is close to the sampled loop's bound (k3 T =
     1180 x 1e-3 = 1.18, 0.59 of 2, warned from 0.3): simulate with that law warns;
     the open-loop bode (a chirp, no feedback) and kinematics (nothing runs) do not."""
     warning = "warning: controller.sample_period = 0.001"
-    closed = _run(["simulate", *SHORT, "--preset", "physical", "--controller", "sf"])
+    closed = _run(["simulate", *SHORT, "--preset", "physical-2026a", "--controller", "sf"])
     assert closed.exit_code == 0, closed.output
     assert warning in closed.stderr and "0.59 of the bound" in closed.stderr
-    bode = _run(["bode", "--quiet", "--preset", "physical", "--duration", "0.3", "--f0", "10",
+    bode = _run(["bode", "--quiet", "--preset", "physical-2026a", "--duration", "0.3", "--f0", "10",
                  "--f1", "100", "--out", str(tmp_path / "bode")])
     assert bode.exit_code == 0, bode.output
     # (the plant's own sizing warnings, docs/exoskeleton.md, concern every command)
     assert "warning: controller." not in bode.stderr, bode.stderr
-    kin = _run(["kinematics", "--preset", "physical"])
+    kin = _run(["kinematics", "--preset", "physical-2026a"])
     assert kin.exit_code == 0, kin.output
     assert "warning: controller." not in kin.stderr, kin.stderr
     # the bode's own experiment is still validated: a chirp above half its sampling rate
     # (applied every plant step, at least T/1024 = 9.8e-7 s: at most 512 kHz) is warned
-    fast = _run(["bode", "--quiet", "--preset", "physical", "--duration", "0.05", "--f0",
+    fast = _run(["bode", "--quiet", "--preset", "physical-2026a", "--duration", "0.05", "--f0",
                  "10", "--f1", "1e6", "--out", str(tmp_path / "fast")])
     assert "input.frequency_end" in fast.stderr, fast.output
 
@@ -1065,7 +1065,7 @@ _STYLE = (r"error: invalid (?P<what>command line|scenario):\n"
      "'sf-dbi', 'pid', 'ladrc', 'smc', 'open-loop', or an import path "
      "package.module:Class"),  # law by law, as the registry lists
     (["ladder", "--preset", "paper", "--out", "x"], "command line", "--preset", "'paper'",
-     "unknown value", "one of 'retuned', 'physical'"),
+     "unknown value", "one of 'retuned', 'physical-2026a'"),
     (["ladder"], "command line", "--out", None, "required option of hydroknee ladder, "
      "not given", "a directory"),
     # a scenario key: the records' range (m > 0 kg)
@@ -1217,18 +1217,18 @@ def test_batch_exit_code_rule(events, completed, code):
 
 
 def test_a_start_on_the_reference_follows_a_new_mounting(tmp_path):
-    """Moving the physical preset's cylinder mount by 60 mm (kinematics.d7 + 0.06 m)
+    """Moving the physical-2026a preset's cylinder mount by 60 mm (kinematics.d7 + 0.06 m)
     moves x1d(0) by -0.06 m, to -0.0975063 m. The preset starts on the reference and
     runs (z1(0) = 0: the first logged z1 is 0 exactly); the number it once carried,
     copied from reference show, is now 0.06 m off, beyond kb = 0.05 m, and is refused."""
     moved = ["--set", "kinematics.d7=0.28986010399389514"]
-    on = _run(["simulate", "--quiet", "--preset", "physical", "--duration", "0.02", *moved,
+    on = _run(["simulate", "--quiet", "--preset", "physical-2026a", "--duration", "0.02", *moved,
                "--out", str(tmp_path / "on")])
     assert on.exit_code == 0, on.output
     series = read_csv(tmp_path / "on" / "timeseries.csv")
     assert series["z1"][0] == 0.0
     assert series["x1"][0] == pytest.approx(-0.03750626337718169 - 0.06, abs=1e-12)
-    copied = _run(["simulate", *SHORT, "--preset", "physical", *moved,
+    copied = _run(["simulate", *SHORT, "--preset", "physical-2026a", *moved,
                    "--set", "initial.rod_position=-0.03750626337718169"])
     assert copied.exit_code == 2
     assert "controller.kb = 0.05" in copied.stderr and "0.06 m" in copied.stderr
@@ -1313,7 +1313,7 @@ def test_simulate_and_batch_take_a_python_law_by_its_import_path(tmp_path, monke
 
     (tmp_path / "cli_user_law.py").write_text(_USER_LAW)
     monkeypatch.chdir(tmp_path)
-    base = ["--preset", "physical", "--duration", "0.05"]
+    base = ["--preset", "physical-2026a", "--duration", "0.05"]
     res = _run(["simulate", *base, "--controller", "cli_user_law:Hold", "--set",
                 "controller.python.params={u = 2.0}", "--out", "run", "--quiet"])
     assert res.exit_code == 0, res.output
@@ -1343,7 +1343,7 @@ def test_one_entry_of_a_python_laws_params_is_set_by_its_dotted_key(tmp_path, mo
     (a number here, a string where it is not TOML)."""
     (tmp_path / "cli_user_law.py").write_text(_USER_LAW)
     monkeypatch.chdir(tmp_path)
-    base = ["simulate", "--preset", "physical", "--duration", "0.05", "--controller",
+    base = ["simulate", "--preset", "physical-2026a", "--duration", "0.05", "--controller",
             "cli_user_law:Hold", "--quiet"]
     res = _run([*base, "--set", "controller.python.params={u = 1.0, note = 'x'}", "--set",
                 "controller.python.params.u=2.0", "--set", "controller.python.params.tag=fast",
@@ -1393,5 +1393,5 @@ def test_ladder_runs_a_users_law_beside_the_built_ins(tmp_path, monkeypatch):
     (["--controller", "m:C", "--set", "controller.python.params=3"], "TOML inline table"),
 ])
 def test_a_python_law_given_badly_exits_2(args, what):
-    res = _run(["simulate", "--preset", "physical", "--duration", "0.01", *args])
+    res = _run(["simulate", "--preset", "physical-2026a", "--duration", "0.01", *args])
     assert res.exit_code == 2 and what in res.output, res.output

@@ -528,20 +528,20 @@ def run_step(step: Step) -> Outcome:
 # ---------------------------------------------------------------------------------------
 
 def _ladder_rung(path: str) -> None:
-    """``rungs/N-name.toml`` as ``hydroknee ladder --preset physical`` writes it
+    """``rungs/N-name.toml`` as ``hydroknee ladder --preset physical-2026a`` writes it
     (:func:`hydroknee.experiments.ladder.write_ladder`), without running the ladder."""
     from hydroknee import presets, provenance
     from hydroknee.experiments.ladder import RUNGS, rung_configs
     from hydroknee.scenario import Scenario
 
-    base = presets.get("physical")  # the ladder runs the preset's own horizon
+    base = presets.get("physical-2026a")  # the ladder runs the preset's own horizon
     for i, (rung, cfg) in enumerate(zip(RUNGS, rung_configs(base))):
         if f"{i + 1}-{rung.name}.toml" == Path(path).name:
-            sc = Scenario(**dict(cfg), preset="physical",
+            sc = Scenario(**dict(cfg), preset="physical-2026a",
                           description=f"fidelity ladder rung {i + 1}: {rung.name}")
             Path(path).parent.mkdir(parents=True, exist_ok=True)
             Path(path).write_text(provenance.scenario_text(
-                sc, f"rung {i + 1} ({rung.name}) of hydroknee ladder --preset physical"))
+                sc, f"rung {i + 1} ({rung.name}) of hydroknee ladder --preset physical-2026a"))
             return
     raise AssertionError(f"no rung {path}")
 
@@ -946,13 +946,13 @@ def test_checks_refuse_what_the_command_refuses(tmp_path, monkeypatch):
     bad = [("hydroknee", "reproduce", "--preset", "retuned", "--set", "plant.mass=-1",
             "--out", "new"),
            ("hydroknee", "compare", "--controllers", "sf,nope", "--out", "new"),
-           ("hydroknee", "ladder", "--preset", "physical", "--out", "exists"),
+           ("hydroknee", "ladder", "--preset", "physical-2026a", "--out", "exists"),
            ("hydroknee", "sweep", "export", "missing.zarr", "--to", "results.xlsx"),
            ("python", str(REPO / "tools" / "fair_search.py"), "--plant", "nowhere")]
     for argv in bad:
         out = run_step(Step(argv))
         assert out.exit_code == 2 and not out.stopped, out.describe()
-    for argv in [("hydroknee", "ladder", "--preset", "physical", "--out", "exists", "--force"),
+    for argv in [("hydroknee", "ladder", "--preset", "physical-2026a", "--out", "exists", "--force"),
                  ("python", str(REPO / "tools" / "fair_search.py"), "--plant", "retuned",
                   "--out", "x.json")]:
         out = run_step(Step(argv))

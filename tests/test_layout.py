@@ -41,7 +41,7 @@ def test_the_page_names_every_slot_by_its_layout_name():
 
 def test_the_derived_slots_hold_what_they_declare_on_the_physical_preset():
     """Hand calculations from the scenario's keys, one per kind of derived slot."""
-    cfg, _ = resolve_step(presets.get("physical"))
+    cfg, _ = resolve_step(presets.get("physical-2026a"))
     p = pack(cfg)
     pl, kin = cfg.plant, cfg.kinematics
     assert p[L.TAU] == pytest.approx(pl.area_b / pl.area_s, rel=1e-15)

@@ -50,7 +50,7 @@ COMMANDS = {
     "compare": (["compare", "--quiet", "--duration", "0.01", "--controllers", "sf",
                  "--out", "{o}/cmp"], ["cmp/report.md", "cmp/table.csv",
                                        "cmp/scenarios/sf.toml"]),
-    "bode": (["bode", "--quiet", "--preset", "physical", "--duration", "0.3", "--f0", "10",
+    "bode": (["bode", "--quiet", "--preset", "physical-2026a", "--duration", "0.3", "--f0", "10",
               "--f1", "100", "--out", "{o}/bode"], ["bode/response.csv", "bode/bode.png"]),
     "margins": (["margins", "--quiet", "--controllers", "pid", "--points", "1",
                  "--out", "{o}/mg"], ["mg/report.md", "mg/table.csv", "mg/metrics.json",
@@ -61,10 +61,10 @@ COMMANDS = {
                    ["kin/kinematics.png", "kin/scenario.toml"]),
     "sweep-report": (["sweep", "report", "{store}", "--out", "{o}/report"],
                      ["report/summary.json", "report/report.md"]),
-    "experiment": (["experiment", "--preset", "physical", "--duration", "0.5", "--band", "2:40",
+    "experiment": (["experiment", "--preset", "physical-2026a", "--duration", "0.5", "--band", "2:40",
                     "--out", "{o}/exp"], ["exp/input.csv", "exp/report.md",
                                                       "exp/provenance.json"]),
-    "identify": (["identify", "--data", "{record}", "--preset", "physical", "--fit",
+    "identify": (["identify", "--data", "{record}", "--preset", "physical-2026a", "--fit",
                   "plant.bulk_modulus", "--quiet", "--out", "{o}/fit"],
                  ["fit/fit.json", "fit/fitted.toml", "fit/residuals.png"]),
     "tune": (["tune", "--controller", "pid", "--budget", "1", "--duration", "1.1", "--quiet",
@@ -93,7 +93,7 @@ def record(tmp_path_factory):
     """A recorded open-loop run (hydroknee's own simulate CSV, which identify reads
     without options), outside the directories the tests snapshot."""
     folder = tmp_path_factory.mktemp("record")
-    res = _run(["simulate", "--preset", "physical", "--controller", "open-loop", "--set",
+    res = _run(["simulate", "--preset", "physical-2026a", "--controller", "open-loop", "--set",
                 "input.kind=sine", "--set", "input.amplitude=1.0", "--set",
                 "input.frequency=5", "--duration", "0.3", "--quiet",
                 "--out", str(folder / "rec.csv")])
@@ -274,7 +274,7 @@ MISSING_PARENT = {
                "--out", "{m}/ladder"],
     "compare": ["compare", "--quiet", "--duration", "0.01", "--controllers", "sf",
                 "--out", "{m}/cmp"],
-    "bode": ["bode", "--quiet", "--preset", "physical", "--duration", "0.05",
+    "bode": ["bode", "--quiet", "--preset", "physical-2026a", "--duration", "0.05",
              "--out", "{m}/bode"],
     "tune": ["tune", "--controller", "pid", "--budget", "1", "--quiet", "--out", "{m}/tuned"],
     "margins": ["margins", "--quiet", "--controllers", "pid", "--points", "1",
@@ -285,10 +285,10 @@ MISSING_PARENT = {
     "sweep-export": ["sweep", "export", "{store}", "--to", "{m}/s.nc"],
     "sweep-report": ["sweep", "report", "{store}", "--out", "{m}/report"],
     "scenario-upgrade": ["scenario", "upgrade", "{spec}", "--out", "{m}/new.toml"],
-    "experiment": ["experiment", "--preset", "physical", "--duration", "1", "--band", "2:40",
+    "experiment": ["experiment", "--preset", "physical-2026a", "--duration", "1", "--band", "2:40",
                    "--out", "{m}/exp"],
     # the output is checked before the record is read (here any file)
-    "identify": ["identify", "--data", "{spec}", "--preset", "physical", "--fit",
+    "identify": ["identify", "--data", "{spec}", "--preset", "physical-2026a", "--fit",
                  "plant.mass", "--quiet", "--out", "{m}/fit"],
 }
 

@@ -232,13 +232,13 @@ def test_bad_table_exits_2_naming_file_column_row(text, extra, expected, command
 
 def test_flow_check_on_a_table_reference():
     """The orifice valve's flow at full command is proportional to its rated flow, so
-    halving ``plant.rated_flow`` halves every margin: the shipped physical gait
+    halving ``plant.rated_flow`` halves every margin: the shipped physical-2026a gait
     (smallest margin 1.18 retracting) passes, at half the rated flow it is refused; the
     paper's valve at a command limit it cannot follow gets a warning, not an error."""
     from hydroknee.flow import flow_margin
     from hydroknee.validation import check
 
-    path = os.path.join(ROOT, "scenarios", "gait", "gait-physical.toml")
+    path = os.path.join(ROOT, "scenarios", "gait", "gait-physical-2026a.toml")
     sc = load_scenario(path)
     fm = flow_margin(sc)
     assert min(fm["extend"]["min_margin"], fm["retract"]["min_margin"]) > 1.0
@@ -379,7 +379,7 @@ def test_the_flow_margins_load_holds_the_leg_against_gravity():
     from hydroknee.scenario import apply_overrides
 
     q = math.radians(100.0)
-    cfg = apply_overrides(presets.get("exo"), {
+    cfg = apply_overrides(presets.get("physical"), {
         "reference.amplitude": 0.0, "reference.mean_angle": q, "disturbance.scale": 0.0})
     g, leg = geometry(cfg.kinematics), cfg.leg
     h = 1e-6
@@ -406,7 +406,7 @@ def test_the_flow_margins_load_uses_the_references_own_acceleration():
     from hydroknee.plant.linkage import geometry, rod_from_angle
     from hydroknee.scenario import apply_overrides
 
-    cfg = apply_overrides(presets.get("physical"), {"disturbance.scale": 0.0})
+    cfg = apply_overrides(presets.get("physical-2026a"), {"disturbance.scale": 0.0})
     out = flow_margin(cfg, series=True)["series"]
     ref, g, pl = cfg.reference, geometry(cfg.kinematics), cfg.plant
     w = 2 * math.pi * ref.frequency

@@ -285,7 +285,7 @@ def test_the_replaced_hold_steps_is_read_as_a_random_period_with_a_warning():
 
 @pytest.mark.parametrize("text, overrides, words", [
     # the automatic step is not known when the file is read
-    ('preset = "physical"\n[disturbance]\nhold_steps = 2\n', {}, ['simulation.dt = \'auto\'',
+    ('preset = "physical-2026a"\n[disturbance]\nhold_steps = 2\n', {}, ['simulation.dt = \'auto\'',
                                                                   "write disturbance.random_period"]),
     ("[disturbance]\nhold_steps = 2\nrandom_period = 1e-5\n", {}, ["give only"]),
     ("", {"disturbance.hold_steps": "2", "disturbance.random_period": "2e-5"}, ["give only"]),

@@ -120,14 +120,14 @@ def test_old_override_keys_give_the_same_configuration(old, new, value):
 
 
 def test_a_preset_override_dict_in_the_old_spelling_is_the_preset():
-    """The ``physical`` preset's overrides with the keys of the first layout (as the
+    """The ``physical-2026a`` preset's overrides with the keys of the first layout (as the
     stored search records give them) give the preset itself."""
-    overrides = dict(presets.PRESET_OVERRIDES["physical"])
+    overrides = dict(presets.PRESET_OVERRIDES["physical-2026a"])
     old = {("sim." + k.partition(".")[2] if k.startswith("simulation.") else k): v
            for k, v in overrides.items()}
     assert "sim.dt" in old and "simulation.dt" not in old
     with pytest.warns(FutureWarning) as caught:
-        assert apply_overrides(Config(), old) == presets.get("physical")
+        assert apply_overrides(Config(), old) == presets.get("physical-2026a")
     texts = {str(w.message) for w in caught}
     assert {"sim.dt is deprecated: it is read as simulation.dt; write simulation.dt instead",
             "sim.tolerance is deprecated: it is read as simulation.tolerance; write "
@@ -309,7 +309,7 @@ def test_written_results_carry_the_schema_version(tmp_path):
     assert tomllib.loads((tmp_path / "run.scenario.toml").read_text())["schema_version"] == 2
     assert json.loads((tmp_path / "run.provenance.json").read_text())[
         "scenario_schema_version"] == 2
-    show = _run(["scenario", "show", "--preset", "physical"])
+    show = _run(["scenario", "show", "--preset", "physical-2026a"])
     assert tomllib.loads(show.stdout)["schema_version"] == 2
 
 

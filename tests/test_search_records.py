@@ -15,7 +15,7 @@ from hydroknee.search_records import read_record, write_record
 ROOT = Path(__file__).resolve().parents[1]
 RECORDS = ROOT / "data" / "search"
 NAMES = ("calibration", "retune", "retune_physical", "retune_physical_settled",
-         "fair-retuned", "fair-physical")
+         "fair-retuned", "fair-physical-2026a")
 HEADER = '{"format":"hydroknee-search-record","version":1,"record":'
 
 
@@ -56,7 +56,7 @@ def test_each_record_is_what_the_writer_writes(name, tmp_path):
     assert len(lines) == 1 + n_rows
 
 
-@pytest.mark.parametrize("plant", ["retuned", "physical"])
+@pytest.mark.parametrize("plant", ["retuned", "physical-2026a"])
 def test_each_fair_search_holds_every_evaluation(plant):
     """Each controller's search: 798 rows numbered 1..798, as many feasible as it says,
     its best the cheapest feasible row and the row of the best's evaluation."""

@@ -120,7 +120,7 @@ def test_reproduce_notes_that_the_claims_are_the_papers(tmp_path):
 def test_ladder_takes_a_table_scenario(tmp_path):
     out = tmp_path / "lad"
     res = _run(["ladder", "--quiet", "--scenario", os.path.join(GAIT_DIR,
-                "gait-physical.toml"), "--duration", "0.02", "--out", str(out)])
+                "gait-physical-2026a.toml"), "--duration", "0.02", "--out", str(out)])
     assert res.exit_code == 0, res.output
     assert "not the paper's sinusoid" in (out / "report.md").read_text()
     both = _run(["ladder", "--quiet", "--scenario", RETUNED, "--preset", "retuned",

@@ -23,9 +23,17 @@ def _keys(problems):
 _TUNED = tuple(presets.PRESETS[len(presets.PLANT_PRESETS):])
 
 
+def _plant_and_controller(name):
+    """``physical-2026a-sf-dbi`` to ``("physical-2026a", "sf-dbi")``: the longest fair plant
+    the name starts with (a plant's name may hold a hyphen)."""
+    plant = max((p for p in presets.FAIR_PLANTS if name.startswith(p + "-")), key=len)
+    return plant, name[len(plant) + 1:]
+
+
 def test_tuned_presets_come_after_the_five_base_presets():
-    assert presets.PRESETS[:5] == ("paper", "calibrated", "retuned", "physical", "exo")
-    assert _TUNED and all(n.split("-", 1)[0] in presets.FAIR_PLANTS for n in _TUNED)
+    assert presets.PRESETS[:5] == ("paper", "calibrated", "retuned", "physical-2026a", "physical")
+    assert _TUNED and all(_plant_and_controller(n)[1] in presets.FAIR_GAINS[
+        _plant_and_controller(n)[0]] for n in _TUNED)
     # every fair-tuned controller on every plant of the fair tuning, and nothing else
     assert sorted(_TUNED) == sorted(f"{p}-{c}" for p in presets.FAIR_PLANTS
                                     for c in presets.FAIR_GAINS[p])
@@ -35,8 +43,8 @@ def test_tuned_presets_come_after_the_five_base_presets():
 @pytest.mark.parametrize("name", _TUNED)
 def test_tuned_presets_have_no_error_for_their_controller(name):
     """The fair tuning refused every point with a validation error; its presets keep the
-    warnings of their plant (the physical one's 1 kHz sampled law near its bound)."""
-    controller = name.split("-", 1)[1]
+    warnings of their plant (the physical-2026a one's 1 kHz sampled law near its bound)."""
+    controller = _plant_and_controller(name)[1]
     sc = from_preset(name)
     assert sc.controller_name == controller
     assert [p for p in check(sc, [controller]) if p.severity == "error"] == []
@@ -44,13 +52,13 @@ def test_tuned_presets_have_no_error_for_their_controller(name):
 
 @pytest.mark.parametrize("name", presets.PLANT_PRESETS)
 def test_presets_are_clean_for_the_whole_study(name):
-    """No problem, but for the physical preset's documented ones: its gains sit near the
+    """No problem, but for the physical-2026a preset's documented ones: its gains sit near the
     1 kHz sampled law's bound (docs/search.md: below the warning threshold no gains keep
     the rod tracking within 10 V), which validation warns about, and its actuator is not
     sized for its load (a 100 Hz spool below its 237 Hz resonance, a stall force 20 times
     the load; docs/exoskeleton.md)."""
     problems = check(from_preset(name), "study")
-    if name == "physical":  # and the sizing rules' warnings (issue 18: not sized for a leg)
+    if name == "physical-2026a":  # and the sizing rules' warnings (issue 18: not sized for a leg)
         sizing = [p for p in problems if p.key in ("plant.spool_bandwidth", "plant.area_b")]
         assert [p.key for p in sizing] == ["plant.spool_bandwidth", "plant.area_b"]
         assert all(p.severity == "warning" for p in problems)
@@ -295,20 +303,20 @@ def test_checks_never_raise_on_field_valid_scenarios(sc):
 
 def test_an_absurd_area_is_refused_with_its_range_and_the_bounds_do_not_overflow():
     """A case the property test above once drew: Ab = 1.3e154 m^2, whose (Ab/As)^2 in the
-    orifice valve's steady pressures exceeds the largest float. The field's physical
+    orifice valve's steady pressures exceeds the largest float. The field's physical-2026a
     bound refuses it with its range (a bore of 1.13 m, 1 m^2, is the largest accepted);
     at the bounds, with the other area as small as a float can be, validation reports
     problems instead of raising."""
     import numpy as np
 
     with pytest.raises(ScenarioError) as exc:
-        load(preset="physical", overrides={"plant.area_b": 1.3e154})
+        load(preset="physical-2026a", overrides={"plant.area_b": 1.3e154})
     (problem,) = exc.value.problems
     assert problem.key == "plant.area_b" and problem.allowed == "a number > 0 and <= 1 m^2"
     for extreme in ({"plant.area_b": 1.0, "plant.area_s": 5e-324},
                     {"plant.area_b": 5e-324, "plant.volume_s": 1.0,
                      "plant.bulk_modulus": 1e10, "plant.supply_pressure": 1e9}):
-        sc = load(preset="physical", overrides=extreme)
+        sc = load(preset="physical-2026a", overrides=extreme)
         with np.errstate(all="ignore"):
             problems = check(sc, ["sf"])
         assert any(p.severity == "error" for p in problems)
@@ -323,7 +331,7 @@ def test_the_flow_check_of_a_table_does_not_pack_the_controller():
     import os
 
     gait = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                        "scenarios", "gait", "gait-physical.toml")
+                        "scenarios", "gait", "gait-physical-2026a.toml")
     for extreme in ({"controller.rbf_width": 5e-324}, {"controller.observer_beta1": 1e308},
                     {"controller.observer_epsilon": 5e-324},
                     {"controller.sample_period": 1e308}, {"simulation.dt": 5e-324}):
@@ -336,7 +344,7 @@ def test_a_denormal_sample_period_under_the_automatic_step_is_a_problem_not_an_e
     underflows to 0; validation must report problems, not raise ZeroDivisionError."""
     import numpy as np
 
-    sc = load(preset="physical", overrides={"controller.sample_period": 5e-324})
+    sc = load(preset="physical-2026a", overrides={"controller.sample_period": 5e-324})
     with np.errstate(all="ignore"):
         problems = check(sc, ["sf"])
     assert any(p.severity == "error" for p in problems)
@@ -370,7 +378,7 @@ def test_orifice_valve_needs_supply_above_tank_a_rated_flow_and_a_full_opening()
     problems = {p.key: p for p in check(sc)}
     assert {"plant.supply_pressure", "plant.rated_flow", "plant.command_limit"} <= set(problems)
     assert "> plant.tank_pressure = 0.0 Pa" in problems["plant.supply_pressure"].allowed
-    ok = load(preset="physical")
+    ok = load(preset="physical-2026a")
     assert not [p for p in check(ok, "study") if p.key.startswith("plant.")
                 and p.severity == "error"]
 
@@ -379,12 +387,12 @@ def test_orifice_valve_that_cannot_move_its_load_is_refused():
     """Retracting steadily against the mean load F = 30 N needs Ps < Psup, i.e. (from
     Pb - Pt = tau^2 (Psup - Ps) and Pb Ab - Ps As = F) Psup > (Ab Pt - F)/As =
     (7e-4 x 1e5 - 30)/3e-4 = 133 kPa: a 120 kPa supply over a 100 kPa tank cannot."""
-    sc = load(preset="physical", overrides={"plant.supply_pressure": 1.2e5,
+    sc = load(preset="physical-2026a", overrides={"plant.supply_pressure": 1.2e5,
                                             "initial.pressure_b": 1e5,
                                             "initial.pressure_s": 1e5})
     (p,) = [p for p in check(sc, "study") if p.key == "plant.supply_pressure"]
     assert p.severity == "error" and "both ways" in p.allowed
-    fine = load(preset="physical", overrides={"plant.supply_pressure": 1.4e5,
+    fine = load(preset="physical-2026a", overrides={"plant.supply_pressure": 1.4e5,
                                               "initial.pressure_b": 1e5,
                                               "initial.pressure_s": 1e5})
     assert "plant.supply_pressure" not in _keys(check(fine, "study"))
@@ -392,25 +400,25 @@ def test_orifice_valve_that_cannot_move_its_load_is_refused():
 
 def test_pressure_clamp_needs_a_relief_above_the_floor_and_the_initial_pressures_inside():
     assert "plant.max_pressure" in _keys(check(load(overrides={"plant.pressure_clamp": True})))
-    sc = load(preset="physical", overrides={"initial.pressure_b": 2e7})
+    sc = load(preset="physical-2026a", overrides={"initial.pressure_b": 2e7})
     assert "initial.pressure_b" in _keys(check(sc, "study"))
-    sc = load(preset="physical", overrides={"plant.max_pressure": 1e7})
+    sc = load(preset="physical-2026a", overrides={"plant.max_pressure": 1e7})
     assert "plant.max_pressure" in _keys(check(sc, "study"))
 
 
 def test_ladder_rates_bound_the_step():
     """The orifice valve's laminar stiffness beta/Vs QN/sqrt(dpN delta) at x1(0) = 0 for
-    the physical preset's plant: 0.9e9/7e-6 x 3.333e-4/sqrt(3.5e6 x 3e5) = 4.18e4 1/s,
+    the physical-2026a preset's plant: 0.9e9/7e-6 x 3.333e-4/sqrt(3.5e6 x 3e5) = 4.18e4 1/s,
     under the step rule's 0.5/dt = 5e4 at dt = 1e-5 s; a laminar region ten times
     narrower is refused there. (The preset itself starts at the reference, where chamber
     s is larger and the stiffness lower.)"""
-    sc = load(preset="physical", overrides={"initial.rod_position": 0.0})
+    sc = load(preset="physical-2026a", overrides={"initial.rod_position": 0.0})
     rates = {main: rate for rate, _, main, _ in time_scales(sc, "study", plant_only=True)}
     assert rates["plant.laminar_pressure"] == pytest.approx(
         0.9e9 / 7e-6 * (20 / 60000) / math.sqrt(3.5e6 * 3e5), rel=1e-9)
     assert rates["plant.spool_bandwidth"] == pytest.approx(2 * math.pi * 100.0)
     assert rates["plant.friction_velocity"] == pytest.approx(60.0 / (10.0 * 1e-3))
-    narrow = load(preset="physical", overrides={"plant.laminar_pressure": 3e4,
+    narrow = load(preset="physical-2026a", overrides={"plant.laminar_pressure": 3e4,
                                                 "simulation.dt": 1e-5})
     assert "simulation.dt" in _keys(check(narrow, "study"))
     # the preset's automatic step is chosen within the rule instead
@@ -442,7 +450,7 @@ def test_open_loop_needs_no_gains_and_a_sampler():
 
 
 def test_memory_of_the_automatic_step_is_checked_at_the_step_the_chooser_tries_first():
-    """The ladder's rungs 1-6 run the physical preset's plant at the default sample
+    """The ladder's rungs 1-6 run the physical-2026a preset's plant at the default sample
     period T = 1e-5 s with simulation.dt = "auto" (10 s, the horizon docs/fidelity.md
     runs them on). The chooser's first candidate is T itself (every plant rate is below
     0.5 / 1e-5 = 5e4 1/s: the laminar stiffness, the fastest, is 4.18e4 1/s,
@@ -459,7 +467,7 @@ def test_memory_of_the_automatic_step_is_checked_at_the_step_the_chooser_tries_f
     from hydroknee.sim.step import first_candidate
     from hydroknee.validation import MAX_RUN_BYTES, memory_problem
 
-    top = presets.get("physical")
+    top = presets.get("physical-2026a")
     top = top.model_copy(update={"simulation": top.simulation.model_copy(update={"duration": 10.0})})
     for rung, cfg in zip(RUNGS, rung_configs(top)):
         problems = check(cfg, list(CONTROLLERS))
@@ -488,7 +496,7 @@ def test_only_runs_the_named_checks_and_refuses_unknown_names():
     import os
 
     gait = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                        "scenarios", "gait", "gait-physical.toml")
+                        "scenarios", "gait", "gait-physical-2026a.toml")
     small = load(gait, overrides={"plant.rated_flow": 2e-4})
     assert "plant.supply_pressure" in _keys(check(small))
     assert check(small, (), only=REFERENCE_CHECKS) == []
@@ -516,7 +524,7 @@ def test_the_report_prints_the_number_a_start_on_the_reference_stands_for():
         state = initial_rod_state(config.initial, config.reference, config.kinematics)
         return _initial_text(config.model_dump(mode="json"), state)
 
-    assert text("physical") == ('x1 = -37.5063 mm (x1d(0): initial.rod_position = '
+    assert text("physical-2026a") == ('x1 = -37.5063 mm (x1d(0): initial.rod_position = '
                                 '"reference"), x2 = 0 m/s')
     assert text("paper") == "x1 = 0 mm, x2 = 0 m/s"
 

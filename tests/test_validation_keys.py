@@ -118,7 +118,7 @@ _VARIATIONS = [{}, {"simulation.dt": 1e-3}, {"controller.sample_period": 1.5e-5}
 
 def test_every_key_a_check_reports_or_a_rate_names_is_a_scenario_key():
     reported, named, rates = set(), set(), 0
-    for preset in ("paper", "physical"):
+    for preset in ("paper", "physical-2026a"):
         for overrides in _VARIATIONS:
             sc = resolve(raw_data(None, None, preset), overrides, origin="test").scenario
             for controllers in (None, "study", ("pid", "ladrc", "smc", "open-loop")):

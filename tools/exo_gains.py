@@ -1,4 +1,4 @@
-"""The `exo` preset's gains by a small grid (docs/exoskeleton.md, "The controllers on it"):
+"""The `physical` preset's gains by a small grid (docs/exoskeleton.md, "The controllers on it"):
 ``python tools/exo_gains.py`` runs the PID's and the state feedback's grids on the preset,
 each point validated (a point with a validation error is skipped), 2 s, seed 0, and
 prints the best points by the settled RMS error. Not the fair search: a grid that picks
@@ -30,7 +30,7 @@ def evaluate(controller: str, gains: dict, horizon: float = 2.0) -> float | None
     from hydroknee.scenario import load
     from hydroknee.validation import check
 
-    sc = load(preset="exo", overrides={"simulation.duration": horizon, "simulation.seed": 0,
+    sc = load(preset="physical", overrides={"simulation.duration": horizon, "simulation.seed": 0,
                                        **gains}).with_controller(controller)
     if any(p.severity == "error" for p in check(sc, [controller])):
         return None

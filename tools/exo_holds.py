@@ -1,8 +1,8 @@
-"""The fair-tuned controllers of the exo plant holding the knee still: what the
+"""The fair-tuned controllers of the physical plant holding the knee still: what the
 comparison's sinusoid does not show (docs/comparison.md, "Holding still").
 
-``python tools/exo_holds.py --record docs/comparison/holds-exo.json`` runs each controller
-of :data:`CONTROLLERS` with its tuned gains (the ``exo-<controller>`` presets) on a
+``python tools/exo_holds.py --record docs/comparison/holds-physical.json`` runs each controller
+of :data:`CONTROLLERS` with its tuned gains (the ``physical-<controller>`` presets) on a
 constant reference at each knee angle of :data:`ANGLES_DEG` (``reference.amplitude = 0``)
 with the disturbance off, :data:`DURATION` s from rest on the reference (the metrics
 after :data:`SETTLE` s), seed 0, and
@@ -33,11 +33,11 @@ from hydroknee.outputs import atomic_file
 from tools.pages import REPO_ROOT, rewrite_pages
 
 #: The record the table is written from.
-RECORD = REPO_ROOT / "docs" / "comparison" / "holds-exo.json"
+RECORD = REPO_ROOT / "docs" / "comparison" / "holds-physical.json"
 #: The controllers held, as the comparison names them: the fair-tuned ones (without the
 #: duplicates: sf-dbi is sf's run on the zero-lapped valve, sf-noblf the same law without
-#: the barrier), and sf and the PID with the exo preset's own gains (NAME@exo).
-CONTROLLERS = ("sf", "of", "pid", "ladrc", "smc", "sf@exo", "pid@exo")
+#: the barrier), and sf and the PID with the physical preset's own gains (NAME@physical).
+CONTROLLERS = ("sf", "of", "pid", "ladrc", "smc", "sf@physical", "pid@physical")
 #: The knee angles held [deg]: the reference's ends (90 +- 27 deg) and two between them.
 ANGLES_DEG = (63.0, 81.0, 99.0, 117.0)
 #: Each hold's horizon [s], and the start of its settled window [s]: the metrics are
@@ -59,11 +59,11 @@ def hold_overrides(angle_deg: float) -> dict[str, object]:
 
 def preset_of(controller: str) -> tuple[str, str]:
     """``(preset, controller)`` of an entry, as ``hydroknee compare`` reads it: ``NAME``
-    with its tuned preset ``exo-NAME``, ``NAME@PRESET`` with ``PRESET``'s gains."""
+    with its tuned preset ``physical-NAME``, ``NAME@PRESET`` with ``PRESET``'s gains."""
     from hydroknee.experiments.compare import tuned_preset
     from hydroknee.experiments.entries import split_name
 
-    return tuned_preset("exo", controller), split_name(controller)[0]
+    return tuned_preset("physical", controller), split_name(controller)[0]
 
 
 def run_hold(controller: str, angle_deg: float) -> dict[str, float | None]:
@@ -76,7 +76,7 @@ def run_hold(controller: str, angle_deg: float) -> dict[str, float | None]:
     cfg = with_controller(apply_overrides(presets.get(preset), hold_overrides(angle_deg)),
                           name)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the exo preset's validation warnings
+        warnings.simplefilter("ignore")  # the physical preset's validation warnings
         metrics = simulate(cfg).metrics
     if metrics["event"] is not None:
         raise RuntimeError(f"{controller} at {angle_deg} deg stopped: {metrics['event']}")
@@ -87,7 +87,7 @@ def record() -> dict:
     """Every hold of :data:`CONTROLLERS` x :data:`ANGLES_DEG`, as the record."""
     from hydroknee.provenance import environment
 
-    return {"plant": "exo", "presets": {c: preset_of(c)[0] for c in CONTROLLERS},
+    return {"plant": "physical", "presets": {c: preset_of(c)[0] for c in CONTROLLERS},
             "angles_deg": list(ANGLES_DEG), "duration": DURATION, "settle_time": SETTLE,
             "seed": 0,
             "disturbance": "off", "environment": environment(), "units": METRICS,
@@ -121,11 +121,11 @@ def table(rec: dict) -> str:
 
 def doc_tables(path: Path = RECORD) -> dict[str, str]:
     """The page's block, from the record."""
-    return {"comparison:holds-exo": table(json.loads(Path(path).read_text()))}
+    return {"comparison:holds-physical": table(json.loads(Path(path).read_text()))}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the exo plant's holds into a record, or write the page's table from it."""
+    """Run the physical plant's holds into a record, or write the page's table from it."""
     ap = argparse.ArgumentParser(prog="python tools/exo_holds.py",
                                  description=main.__doc__.splitlines()[0])
     ap.add_argument("pages", type=Path, nargs="*", help="pages whose table to rewrite")

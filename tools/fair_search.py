@@ -2,10 +2,10 @@
 controller's search on a plant, resumed where a record stops, and the tuned presets
 written from the records.
 
-``python tools/fair_search.py --plant physical --out data/search/fair-physical.jsonl``
+``python tools/fair_search.py --plant physical-2026a --out data/search/fair-physical-2026a.jsonl``
 runs the searches a record lacks (one controller after another, the record rewritten
 after each); ``python tools/fair_search.py --presets data/search/fair-retuned.jsonl
-data/search/fair-physical.jsonl`` writes the records' compact copies
+data/search/fair-physical-2026a.jsonl`` writes the records' compact copies
 (``src/hydroknee/data/fair/<plant>.json``), from which the tuned presets are read.
 """
 

@@ -36,13 +36,13 @@ seed = 7
 
 #: The command of each kind, ``{out}`` its result directory, ``{store}`` the sweep's.
 COMMANDS = {
-    "simulate": ["simulate", "--preset", "physical", "--duration", "1.5", "--out", "{out}"],
+    "simulate": ["simulate", "--preset", "physical-2026a", "--duration", "1.5", "--out", "{out}"],
     "reproduce": ["reproduce", "--preset", "retuned", "--set", "simulation.duration=1.5",
                   "--no-compare", "--out", "{out}"],
-    "ladder": ["ladder", "--preset", "physical", "--duration", "1.2", "--out", "{out}"],
+    "ladder": ["ladder", "--preset", "physical-2026a", "--duration", "1.2", "--out", "{out}"],
     "compare": ["compare", "--preset", "retuned", "--controllers", "sf,pid,ladrc",
                 "--seeds", "0-2", "--duration", "2", "--out", "{out}"],
-    "bode": ["bode", "--preset", "physical", "--out", "{out}"],
+    "bode": ["bode", "--preset", "physical-2026a", "--out", "{out}"],
     "sweep-report": ["sweep", "report", "{store}", "--out", "{out}"],
 }
 

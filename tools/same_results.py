@@ -1,7 +1,7 @@
 """Whether two source trees give the same runs, bit for bit.
 
 ``python tools/same_results.py BASE_SRC NEW_SRC`` runs a set of presets and controllers
-(the paper's, the physical plant's with friction, cavitation and air, continuous
+(the paper's, the physical-2026a plant's with friction, cavitation and air, continuous
 control, a table reference, the baselines) once with each tree on ``PYTHONPATH``, each
 in its own process, and compares every logged series, the final state and every metric
 with ``numpy.array_equal``. Exit 0 when all are equal, 1 otherwise. A check for a change
@@ -25,12 +25,12 @@ CASES = [
     ("paper", "sf", {"controller.sample_period": 0.0}, 0.2),
     ("retuned", "sf-dbi", {}, 0.5),
     ("calibrated", "of-nodob", {}, 0.5),
-    ("physical", "sf", {}, 0.5),
-    ("physical", "of", {}, 0.5),
-    ("physical", "pid", {}, 0.5),
-    ("physical", "ladrc", {}, 0.5),
-    ("physical", "smc", {"controller.delay_samples": 1}, 0.5),
-    ("physical", "sf", {"plant.air_fraction": 0.01, "plant.min_pressure": 2e3}, 0.5),
+    ("physical-2026a", "sf", {}, 0.5),
+    ("physical-2026a", "of", {}, 0.5),
+    ("physical-2026a", "pid", {}, 0.5),
+    ("physical-2026a", "ladrc", {}, 0.5),
+    ("physical-2026a", "smc", {"controller.delay_samples": 1}, 0.5),
+    ("physical-2026a", "sf", {"plant.air_fraction": 0.01, "plant.min_pressure": 2e3}, 0.5),
     ("paper", "sf", {"reference.kind": "table", "reference.angle_column": "knee_flexion",
                      "reference.file": "scenarios/gait/synthetic_gait.csv",
                      "reference.offset": 60.0, "initial.rod_position": "reference"}, 0.5),

@@ -1,5 +1,5 @@
-"""Run the searches behind the ``calibrated``, ``retuned`` and ``physical`` presets
-(docs/search.md): ``python tools/search.py calibrate|retune|both|physical``, writing
+"""Run the searches behind the ``calibrated``, ``retuned`` and ``physical-2026a`` presets
+(docs/search.md): ``python tools/search.py calibrate|retune|both|physical-2026a``, writing
 ``data/search/calibration.jsonl``, ``retune.jsonl`` or ``retune_physical.jsonl``."""
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     """Run one or both searches: ``python tools/search.py WHICH``."""
     parser = argparse.ArgumentParser(prog="python tools/search.py",
                                      description=search.__doc__.split("\n\n")[0])
-    parser.add_argument("which", choices=("calibrate", "retune", "both", "physical"))
+    parser.add_argument("which", choices=("calibrate", "retune", "both", "physical-2026a"))
     parser.add_argument("--budget", type=int, default=None,
                         help="grid points (calibrate) or objective evaluations (retune)")
     parser.add_argument("--duration", type=float, default=None,
@@ -38,7 +38,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         res = retune(duration=args.duration or SEARCH_DURATION, processes=args.processes,
                      log=args.log, **kwargs)
         save_record(res, Path(args.out) / "retune.jsonl")
-    if args.which == "physical":
+    if args.which == "physical-2026a":
         kwargs = {} if args.budget is None else {"budget": args.budget}
         res = retune_physical(duration=args.duration or SEARCH_DURATION,
                               processes=args.processes, log=args.log, **kwargs)

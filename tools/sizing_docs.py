@@ -1,7 +1,7 @@
-"""The `exo` preset's sizing and its runs in docs/exoskeleton.md, from the sizing function
+"""The `physical` preset's sizing and its runs in docs/exoskeleton.md, from the sizing function
 and the preset: ``python tools/sizing_docs.py docs/exoskeleton.md`` rewrites the blocks
-``exo-sizing`` (every number of the derivation, from
-:func:`hydroknee.analysis.sizing.size_actuator` and its task) and ``exo-runs`` (the PID's
+``physical-sizing`` (every number of the derivation, from
+:func:`hydroknee.analysis.sizing.size_actuator` and its task) and ``physical-runs`` (the PID's
 and the state feedback's runs on the preset, 3 s, seed 0)."""
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 
 from tools.pages import pages_main
 
-#: The runs of the ``exo-runs`` block: controller, horizon [s] (seed 0).
+#: The runs of the ``physical-runs`` block: controller, horizon [s] (seed 0).
 RUNS = (("pid", 3.0), ("sf", 3.0))
 
 
@@ -36,7 +36,7 @@ def sizing_numbers() -> dict[str, float]:
 
     task = SizingTask()
     keys = size_actuator(task)
-    cfg = get("exo")
+    cfg = get("physical")
     ref, leg, pl = cfg.reference, cfg.leg, cfg.plant
     ld = loads(cfg)
     w = 2 * math.pi * ref.frequency
@@ -92,7 +92,7 @@ def sizing_numbers() -> dict[str, float]:
 
 
 def sizing_table() -> str:
-    """The ``exo-sizing`` block: the derivation's numbers as a table."""
+    """The ``physical-sizing`` block: the derivation's numbers as a table."""
     n = sizing_numbers()
     rows = [
         ("the swing", f"q = {n['mean_deg']:.0f}° ± {n['amp_deg']:.0f}° at {n['freq']:g} Hz: "
@@ -136,7 +136,7 @@ def sizing_table() -> str:
 
 
 def run_metrics() -> dict[str, dict]:
-    """The metrics of :data:`RUNS` on the ``exo`` preset."""
+    """The metrics of :data:`RUNS` on the ``physical`` preset."""
     import hydroknee
     from hydroknee.scenario import load
 
@@ -144,14 +144,14 @@ def run_metrics() -> dict[str, dict]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for ctl, horizon in RUNS:
-            sc = load(preset="exo", overrides={"simulation.duration": horizon,
+            sc = load(preset="physical", overrides={"simulation.duration": horizon,
                                                "simulation.seed": 0})
             out[ctl] = hydroknee.simulate(sc.with_controller(ctl)).metrics
     return out
 
 
 def runs_table(metrics: dict[str, dict] | None = None) -> str:
-    """The ``exo-runs`` block."""
+    """The ``physical-runs`` block."""
     metrics = run_metrics() if metrics is None else metrics
     out = ["| controller | RMS error, settled [mm] | largest, settled [mm] | chatter RMS "
            "[mm/s] | limit cycle | cavitation episodes b / s | saturated [s] | supply "
@@ -168,7 +168,7 @@ def runs_table(metrics: dict[str, dict] | None = None) -> str:
 
 
 def tables() -> dict[str, str]:
-    return {"exo-sizing": sizing_table(), "exo-runs": runs_table()}
+    return {"physical-sizing": sizing_table(), "physical-runs": runs_table()}
 
 
 if __name__ == "__main__":

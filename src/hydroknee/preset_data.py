@@ -1,12 +1,12 @@
 """The presets' data: what each named configuration overrides, read from the package's
 files (:mod:`hydroknee.presets` turns a name into a configuration).
 
-- ``paper``, ``calibrated``, ``retuned``, ``physical``: one scenario-style TOML file each
+- ``paper``, ``calibrated``, ``retuned``, ``physical-2026a``: one scenario-style TOML file each
   in ``hydroknee/data/presets/``, the overrides of the ``paper`` defaults with the
   reason for each value in its comments (docs/reproduction.md, docs/search.md and
   docs/fidelity.md give the evidence).
-- ``<plant>-<controller>`` (``retuned-pid``, ``physical-sf``, ...): the ``retuned`` or
-  ``physical`` preset with one controller's switches and the gains the fair tuning of the
+- ``<plant>-<controller>`` (``retuned-pid``, ``physical-2026a-sf``, ...): the ``retuned`` or
+  ``physical-2026a`` preset with one controller's switches and the gains the fair tuning of the
   comparison chose for it, read from the compact copies of the search records in
   ``hydroknee/data/fair/<plant>.json`` (the full records are data/search/fair-<plant>.jsonl;
   ``python tools/fair_search.py --presets`` writes the copies from them).
@@ -21,12 +21,12 @@ from importlib import resources
 from .params import ALL_CONTROLLERS
 
 #: The presets of the paper's plant, which ``hydroknee reproduce`` compares side by side;
-#: the ``physical`` preset's plant is another one, climbed to by ``hydroknee ladder``.
+#: the ``physical-2026a`` preset's plant is another one, climbed to by ``hydroknee ladder``.
 STUDY_PRESETS = ("paper", "calibrated", "retuned")
 #: The plant presets, each a file ``hydroknee/data/presets/<name>.toml``.
-PLANT_PRESETS = (*STUDY_PRESETS, "physical", "exo")
+PLANT_PRESETS = (*STUDY_PRESETS, "physical-2026a", "physical")
 #: The plants of the fair tuning, each a file ``hydroknee/data/fair/<plant>.json``.
-FAIR_PLANTS = ("retuned", "physical", "exo")
+FAIR_PLANTS = ("retuned", "physical-2026a", "physical")
 
 #: What the fair tuning holds fixed on top of the plant's preset for the baselines with
 #: a law of their own (the PID, the LADRC and the sliding mode): the deadband inverse.

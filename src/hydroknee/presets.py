@@ -1,4 +1,4 @@
-"""Named, complete configurations: ``paper``, ``calibrated``, ``retuned``, ``physical``
+"""Named, complete configurations: ``paper``, ``calibrated``, ``retuned``, ``physical-2026a``
 and the tuned ``<plant>-<controller>`` ones, whose data (the overrides of each) is read
 from the package's files by :mod:`hydroknee.preset_data`; :func:`get` applies them to
 the defaults with the one override applier.

@@ -42,7 +42,7 @@ def test_a_compiled_laws_cost_per_sample_is_the_recorded_one():
     assert f"| a numba-compiled law (`step_array`) adds < 1 us per sample at 1 kHz | " \
         f"{added} us | yes |" in readme
     assert (f"a compiled law returning 0 V adds {added} µs per sample at 1 kHz on the "
-            f"`physical` preset, against {python:.1f} µs for the Python `step`") in page
+            f"`physical-2026a` preset, against {python:.1f} µs for the Python `step`") in page
 
 
 def test_threads_and_processes_for_users_laws_are_the_recorded_ones():
@@ -64,8 +64,8 @@ def test_the_fluids_costs_per_step_are_the_recorded_ones():
     section = _section("Fluid with entrained air: cost per step")
     air = _ratio(_row(section, "1 % air")[2])
     isothermal = _ratio(_row(section, "1 % air, n = 1")[2])
-    physical, added = _row(section, "physical")[1], (int(_row(section, "1 % air")[1])
-                                                      - int(_row(section, "physical")[1]))
+    physical, added = _row(section, "physical-2026a")[1], (int(_row(section, "1 % air")[1])
+                                                      - int(_row(section, "physical-2026a")[1]))
     every, khz = re.search(r"1 % air on the top rung / the top rung, target <= 1\.3x: "
                            r"law every step: ([\d.]+)x \((?:NOT )?met\); law at 1 kHz: ([\d.]+)x",
                            _section("Fidelity ladder: cost per step")).groups()

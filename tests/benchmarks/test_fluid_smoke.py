@@ -12,6 +12,6 @@ def test_fluid_benchmark_smoke_mode_runs_every_case():
     out = subprocess.run([sys.executable, str(SCRIPT), "--smoke"], capture_output=True,
                          text=True, timeout=900)
     assert out.returncode == 0, out.stderr
-    for case in ("physical", "floor 1 kPa", "1 % air", "1 % air, n = 1"):
+    for case in ("physical-2026a", "floor 1 kPa", "1 % air", "1 % air, n = 1"):
         assert f"| {case} |" in out.stdout, case
     assert "target <= 1.3x" in out.stdout

@@ -16,7 +16,7 @@ def test_optimiser_benchmark_runs_both_optimisers():
                          capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr
     rows = [line for line in out.stdout.splitlines() if line.startswith("| retuned")
-            or line.startswith("| physical")]
+            or line.startswith("| physical-2026a")]
     assert len(rows) == 6  # three cases x two optimisers
     assert sum("differential evolution" in r for r in rows) == 3
     assert sum("Optuna TPE" in r for r in rows) == 3

@@ -43,7 +43,7 @@ def test_a_sample_function_asking_for_an_unknown_argument_is_refused():
 def test_the_dispatch_runs_the_law_its_code_names(name):
     """One sample through the dispatch equals one sample through the law's own sample
     function on copies of the same state: the branch for each code calls that law."""
-    cfg = with_controller(presets.get("physical"), name)
+    cfg = with_controller(presets.get("physical-2026a"), name)
     cfg = cfg.model_copy(update={"simulation": cfg.simulation.model_copy(update={"dt": 1e-5})})
     p, X0, S0 = pack(cfg), initial_state(cfg), sampler_state(cfg)
     args = dict(t=0.01, x1d=X0[L.XP] + 1e-4, dx1d=0.02, ddx1d=0.3, x1m=X0[L.XP], x2m=0.0,
@@ -59,7 +59,7 @@ def test_the_dispatch_runs_the_law_its_code_names(name):
 
 
 def test_the_open_loop_switch_comes_before_the_law():
-    cfg = with_controller(presets.get("physical"), "open-loop")
+    cfg = with_controller(presets.get("physical-2026a"), "open-loop")
     cfg = cfg.model_copy(update={"simulation": cfg.simulation.model_copy(update={"dt": 1e-5}),
                                  "input": cfg.input.model_copy(update={"offset": 0.7})})
     p, X, S = pack(cfg), initial_state(cfg), sampler_state(cfg)

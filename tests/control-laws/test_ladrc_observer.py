@@ -3,7 +3,7 @@
 form's error after a step against the closed form of its error recursion, the current
 form against an independent implementation (pyadrc's discrete LADRC), the law's command
 against that implementation's estimate, and both forms on the signals of a closed-loop
-run of the physical plant, with their limits as the observer's bandwidth grows."""
+run of the physical-2026a plant, with their limits as the observer's bandwidth grows."""
 
 from __future__ import annotations
 
@@ -84,17 +84,17 @@ def test_current_form_is_exact_for_the_velocity_it_is_told():
     assert np.max(np.abs(z[:, 1])) < 1e-9
 
 
-# ---- the signals of a closed-loop run of the physical plant ---------------------------
+# ---- the signals of a closed-loop run of the physical-2026a plant ---------------------------
 
 @pytest.fixture(scope="module")
 def physical_signals():
-    """The physical-ladrc preset in closed loop (1 kHz, a 1 um encoder, the orifice
+    """The physical-2026a-ladrc preset in closed loop (1 kHz, a 1 um encoder, the orifice
     valve), 2 s, logged at every sample: the rod position x_k [m], the measurement y_k
     the sensor model makes of it (the run's own :func:`hydroknee.sensors.measure`), and
     the velocity v_k [m/s] the valve's nominal model gives the command the valve
     received (the deadband inverse undone by the model's deadband, (4), then the inverse
     of (3))."""
-    base = presets.get("physical-ladrc")
+    base = presets.get("physical-2026a-ladrc")
     T = base.controller.sample_period
     dt = 1e-5
     cfg = apply_overrides(base, {"simulation.dt": dt, "simulation.log_every": int(round(T / dt)),
@@ -151,7 +151,7 @@ def test_the_law_commands_on_the_corrected_estimate():
     omega_c (x1d - zhat1) - zhat2 (deadband inverse off, below the command limit); the
     stored state after the sample is pyadrc's next prediction."""
     pyadrc = pytest.importorskip("pyadrc")
-    cfg = apply_overrides(with_controller(presets.get("physical"), "ladrc"), {
+    cfg = apply_overrides(with_controller(presets.get("physical-2026a"), "ladrc"), {
         "controller.deadband_inverse": False, "controller.ladrc.acceleration_feedforward": 1e-3,
         "simulation.dt": 1e-5})
     p = pack(cfg)

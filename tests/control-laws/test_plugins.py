@@ -58,7 +58,7 @@ def test_a_plugins_law_is_found_by_its_name_and_built_in_names_win(plugin):
 def test_a_plugins_law_runs_as_its_import_path_does(plugin):
     """By name or by path, the same configuration and the same run (the law holds
     1.5 V: its RMS command is 1.5 V, a hand value)."""
-    cfg = apply_overrides(presets.get("physical"), {"simulation.duration": 0.05})
+    cfg = apply_overrides(presets.get("physical-2026a"), {"simulation.duration": 0.05})
     by_name, by_path = cfg.with_controller("holdlaw"), cfg.with_controller("kneeplug_laws:Hold")
     assert by_name == by_path and by_name.controller.python.path == "kneeplug_laws:Hold"
     a, b = simulate(by_name), simulate(by_path)
@@ -66,7 +66,7 @@ def test_a_plugins_law_runs_as_its_import_path_does(plugin):
 
 
 def test_the_cli_takes_a_plugins_name(plugin):
-    res = CliRunner().invoke(main, ["simulate", "--preset", "physical", "--controller",
+    res = CliRunner().invoke(main, ["simulate", "--preset", "physical-2026a", "--controller",
                                     "holdlaw", "--duration", "0.05", "--out", "run",
                                     "--quiet"])
     assert res.exit_code == 0, res.output
@@ -74,6 +74,6 @@ def test_the_cli_takes_a_plugins_name(plugin):
     assert prov["controllers"] == ["kneeplug_laws:Hold"]  # the run names what it ran
     assert prov["user_controller"]["path"] == "kneeplug_laws:Hold"
     assert prov["user_controllers"][0]["module_file"].endswith("kneeplug_laws.py")
-    bad = CliRunner().invoke(main, ["simulate", "--preset", "physical", "--controller",
+    bad = CliRunner().invoke(main, ["simulate", "--preset", "physical-2026a", "--controller",
                                     "holdlaww", "--duration", "0.05", "--out", "x"])
     assert bad.exit_code == 2 and "'holdlaw'" in bad.output  # the plugin's name is listed

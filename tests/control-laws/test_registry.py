@@ -69,7 +69,7 @@ def test_each_law_packs_its_own_slice_and_nothing_past_it():
         own = set(law.pack(Config().controller, 1e-5))
         assert own == set(range(L.LAW0, L.LAW0 + law.slots)), law.kind
     assert pid.PID_KP == L.LAW0 and L.N_PARAMS == L.LAW0 + L.LAW_WIDTH
-    cfg = with_controller(presets.get("physical-pid"), "pid")
+    cfg = with_controller(presets.get("physical-2026a-pid"), "pid")
     p = pack(cfg.model_copy(update={"simulation": cfg.simulation.model_copy(
         update={"dt": 1e-5})}))
     doubled = cfg.model_copy(update={"controller": cfg.controller.model_copy(update={
@@ -112,7 +112,7 @@ def test_a_pack_outside_its_declared_slots_is_refused():
     quantity: pack refuses it (the declaration of the PID is changed for this test)."""
     import dataclasses
     from unittest import mock
-    cfg = with_controller(presets.get("physical-pid"), "pid")
+    cfg = with_controller(presets.get("physical-2026a-pid"), "pid")
     cfg = cfg.model_copy(update={"simulation": cfg.simulation.model_copy(update={"dt": 1e-5})})
     narrow = dataclasses.replace(registry.LAWS["pid"], slots=5)
     with mock.patch.dict(registry.LAWS, {"pid": narrow}):

@@ -83,7 +83,7 @@ def test_centring_offset_balances_the_mean_flow():
 
 
 def test_chirp_config_is_an_open_loop_experiment():
-    cfg = chirp_config(get("physical"), f0=5.0, f1=300.0)
+    cfg = chirp_config(get("physical-2026a"), f0=5.0, f1=300.0)
     assert cfg.controller.open_loop and cfg.controller.sample_period == cfg.simulation.dt
     assert cfg.disturbance.scale == 0.0
     assert cfg.input.kind == "chirp" and cfg.input.frequency_end == 300.0
@@ -91,20 +91,20 @@ def test_chirp_config_is_an_open_loop_experiment():
 
 
 def test_the_chirp_step_is_chosen_at_the_chirps_own_start():
-    """A scenario that starts near an end of the stroke (the physical gait, x1(0) =
+    """A scenario that starts near an end of the stroke (the physical-2026a gait, x1(0) =
     -67.9 mm, where chamber b is small) has its automatic step chosen for that start; the
     chirp starts mid-stroke, so its step is chosen there: validation, an independent
     check of the step against the plant's stiffest time scale at x1(0), accepts the
     experiment (before, it refused the step chosen for the scenario's own start), and the
-    documented recipe on the physical preset keeps its step."""
+    documented recipe on the physical-2026a preset keeps its step."""
     from hydroknee.scenario import load
     from hydroknee.scenario.records import Scenario
     from hydroknee.validation import check
 
     root = __import__("pathlib").Path(__file__).resolve().parents[2]
-    gait = load(root / "scenarios" / "gait" / "gait-physical.toml")
+    gait = load(root / "scenarios" / "gait" / "gait-physical-2026a.toml")
     cfg = chirp_config(gait)
     errors = [p for p in check(cfg) if p.severity == "error"]
     assert errors == [], [str(p) for p in errors]
     assert cfg.initial.rod_position != gait.initial.rod_position
-    assert chirp_config(get("physical")).simulation.dt == 1.5625e-05
+    assert chirp_config(get("physical-2026a")).simulation.dt == 1.5625e-05

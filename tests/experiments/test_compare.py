@@ -23,7 +23,7 @@ def test_mean_interval_of_two_values_is_the_cauchy_quantile():
 
 
 def test_tuned_gains_come_from_the_controllers_preset():
-    for plant in ("retuned", "physical"):
+    for plant in ("retuned", "physical-2026a"):
         for name in ("sf", "pid", "ladrc"):
             preset = tuned_preset(plant, name)
             assert preset == (f"{plant}-{name}" if f"{plant}-{name}" in PRESETS else plant)
@@ -35,7 +35,7 @@ def test_tuned_gains_come_from_the_controllers_preset():
 
 
 def test_name_at_preset_runs_that_presets_gains():
-    chosen, cfg = controller_config("physical", "sf@retuned")
+    chosen, cfg = controller_config("physical-2026a", "sf@retuned")
     assert chosen == "retuned"
     assert cfg.controller.k1 == presets.get("retuned").controller.k1
     assert cfg.plant == presets.get("retuned").plant
@@ -87,10 +87,10 @@ def test_a_users_law_sits_in_the_comparison_table_beside_the_built_ins(monkeypat
 
     monkeypatch.chdir(Path(__file__).resolve().parents[2])  # examples/ is importable
     law = "examples.p_feedforward:PFeedForward"
-    result = run_compare("physical", ["pid", law], seeds=[10], duration=1.5,
+    result = run_compare("physical-2026a", ["pid", law], seeds=[10], duration=1.5,
                          sample_periods=())
     rows = {r["controller"]: r for r in table_rows(result)}
-    assert set(rows) == {"pid", law} and rows[law]["preset"] == "physical"
+    assert set(rows) == {"pid", law} and rows[law]["preset"] == "physical-2026a"
     cfg = result.configs[law]
     assert cfg.controller.kind == "python" and cfg.controller.python.path == law
     direct = simulate(cfg.model_copy(update={"simulation": cfg.simulation.model_copy(
@@ -116,11 +116,11 @@ def test_compare_reads_a_resolved_scenario_file_with_its_schema_version(tmp_path
     from hydroknee.cli.compare import scenario_overrides
     from hydroknee.scenario import Scenario, apply_overrides
 
-    sc = Scenario(**dict(apply_overrides(presets.get("physical"),
-                                         {"plant.bulk_modulus": 1.25e9})), preset="physical")
+    sc = Scenario(**dict(apply_overrides(presets.get("physical-2026a"),
+                                         {"plant.bulk_modulus": 1.25e9})), preset="physical-2026a")
     path = tmp_path / "fitted.toml"
     path.write_text(provenance.scenario_text(sc))
     assert "schema_version" in path.read_text()
     preset, values = scenario_overrides(str(path))
-    assert preset == "physical" and values["plant.bulk_modulus"] == 1.25e9
+    assert preset == "physical-2026a" and values["plant.bulk_modulus"] == 1.25e9
     assert "schema_version" not in values

@@ -19,13 +19,13 @@ import pytest
 from hydroknee.fmt import sig
 
 ROOT = Path(__file__).resolve().parents[2]
-PLANTS = ("retuned", "physical")
+PLANTS = ("retuned", "physical-2026a")
 
 #: How the prose names each controller.
 NAMES = {"pid": "PID", "ladrc": "LADRC", "smc": "sliding mode", "sf": "`sf`",
          "of": "`of`", "sf-noblf": "`sf-noblf`", "sf-dbi": "`sf-dbi`"}
 #: The entries that are no fair-tuned controller (a plant preset's gains).
-PRESET_GAINS = ("sf@retuned", "sf@physical", "sf-dbi@physical")
+PRESET_GAINS = ("sf@retuned", "sf@physical-2026a", "sf-dbi@physical-2026a")
 
 
 def _flat(text: str) -> str:
@@ -96,26 +96,26 @@ def readme() -> str:
 def test_the_answer_says_the_paper_law_loses_where_the_records_say_it_does(answer, readme):
     """The headline "no" holds only if on both plants, nominal and held-out, the lowest
     mean is a standard controller's and not one of the paper's laws; its "turns" on the
-    exo plant only if there the lowest is one of the paper's laws, both ways."""
+    physical plant only if there the lowest is one of the paper's laws, both ways."""
     for plant in PLANTS:
         assert _ranked(_nominal(plant), "rms_z1_settled_mean")[0] in ("pid", "ladrc", "smc")
         assert _ranked(_rows(plant), "rms_mean")[0] in ("pid", "ladrc", "smc")
-    assert _ranked(_nominal("exo"), "rms_z1_settled_mean")[0] in ("sf", "sf-dbi")
-    assert _ranked(_rows("exo"), "rms_mean")[0] in ("sf", "sf-dbi")
+    assert _ranked(_nominal("physical"), "rms_z1_settled_mean")[0] in ("sf", "sf-dbi")
+    assert _ranked(_rows("physical"), "rms_mean")[0] in ("sf", "sf-dbi")
     assert answer["head"].startswith("**The answer: no. On both plants a standard "
                                      "controller has a lower settled error")
-    assert ("**On the sized exoskeleton plant (`exo`) the answer turns: there the paper's "
+    assert ("**On the sized exoskeleton plant (`physical`) the answer turns: there the paper's "
             "law has the lowest error**") in answer["head"]
-    assert "**The paper's law loses on the paper's model and on the physical plant.**" \
+    assert "**The paper's law loses on the paper's model and on the physical-2026a plant.**" \
         in readme
-    assert "**On the sized exoskeleton plant (`exo`: 1 % air, one sample of delay) the " \
+    assert "**On the sized exoskeleton plant (`physical`: 1 % air, one sample of delay) the " \
         "paper's law wins**" in readme
 
 
 def test_exo_plant_bullet_and_readme_quote_the_records(answer, readme):
-    """The exo plant's numbers in the opening answer and the README, from the records:
+    """The physical plant's numbers in the opening answer and the README, from the records:
     ``sf`` against the best standard controller (the PID), nominal and held-out."""
-    nom, mc = _nominal("exo"), _rows("exo")
+    nom, mc = _nominal("physical"), _rows("physical")
     standard = [c for c in _ranked(nom, "rms_z1_settled_mean") if c in ("pid", "ladrc", "smc")]
     assert standard[0] == "pid"
     assert [c for c in _ranked(mc, "rms_mean") if c in ("pid", "ladrc", "smc")][0] == "pid"
@@ -149,7 +149,7 @@ def test_exo_plant_bullet_and_readme_quote_the_records(answer, readme):
 
 
 def test_physical_plant_bullet_and_readme_quote_the_records(answer, readme):
-    nom, mc = _nominal("physical"), _rows("physical")
+    nom, mc = _nominal("physical-2026a"), _rows("physical-2026a")
     win = _ranked(nom, "rms_z1_settled_mean")
     assert _ranked(mc, "rms_mean")[0] == win[0]          # the same winner both ways
     w, sf = nom[win[0]], nom["sf"]
@@ -176,7 +176,7 @@ def test_physical_plant_bullet_and_readme_quote_the_records(answer, readme):
             f"{um(mc[m3]['rms_mean'])} µm, their intervals overlapping)") in bullet
     assert mc[m2]["rms_high"] > mc[m3]["rms_low"]        # they do overlap
 
-    assert f"**On the physical plant the {NAMES[win[0]]} wins**" in readme
+    assert f"**On the physical-2026a plant the {NAMES[win[0]]} wins**" in readme
     for quote in (f"{um(w['rms_z1_settled_mean'])} against {um(sf['rms_z1_settled_mean'])} "
                   f"µm for `sf`, "
                   f"{times(sf['rms_z1_settled_mean'] / w['rms_z1_settled_mean'])} times lower",
@@ -265,7 +265,7 @@ def test_the_barrier_and_deadband_factors_are_the_records(answer, readme):
     assert "The BLF changes the error by less than 1 % once the gains are fixed" in readme
     dbi = answer["Much of the paper's nominal problem is the deadband"]
     retuned = _nominal("retuned")["sf-dbi"]["ratio_to_first"]
-    physical = _nominal("physical")["sf-dbi@physical"]["ratio_to_first"]
+    physical = _nominal("physical-2026a")["sf-dbi@physical-2026a"]["ratio_to_first"]
     assert f"is {times(1.0 / retuned)} times better than `sf` on the nominal" in dbi
     assert f"it is {sig(1.0 / physical)} times better than `sf` nominally" in dbi
 
@@ -275,18 +275,18 @@ def _section(start: str, end: str) -> str:
 
 
 def test_exo_sections_quote_the_records():
-    """The exo plant's nominal, held-out and barrier paragraphs, number by number."""
-    nom, mc = _nominal("exo"), _rows("exo")
-    nominal = _section("### The `exo` plant (the sized leg plant", "#### Holding still")
+    """The physical plant's nominal, held-out and barrier paragraphs, number by number."""
+    nom, mc = _nominal("physical"), _rows("physical")
+    nominal = _section("### The `physical` plant (the sized leg plant", "#### Holding still")
     sf = nom["sf"]["rms_z1_settled_mean"]
     for quote in (
             f"**`sf` wins: {um(sf)} µm**, {times(nom['pid']['rms_z1_settled_mean'] / sf)} "
             f"times below the PID ({um(nom['pid']['rms_z1_settled_mean'])} µm) and "
-            f"{times(nom['sf@exo']['rms_z1_settled_mean'] / sf)} times below `sf` with the "
-            f"`exo` preset's own gains ({um(nom['sf@exo']['rms_z1_settled_mean'])} µm)",
+            f"{times(nom['sf@physical']['rms_z1_settled_mean'] / sf)} times below `sf` with the "
+            f"`physical` preset's own gains ({um(nom['sf@physical']['rms_z1_settled_mean'])} µm)",
             f"`sf-noblf` ({um(nom['sf-noblf']['rms_z1_settled_mean'])} µm)",
             *(f"({um(nom[c]['rms_z1_settled_mean'])} µm)" for c in ("of", "ladrc", "smc",
-                                                                   "pid@exo")),
+                                                                   "pid@physical")),
             f"an RMS command of {sig(nom['sf']['rms_u'])} V before the limit (the PID "
             f"{sig(nom['pid']['rms_u'])} V, the LADRC {sig(nom['ladrc']['rms_u'])} V), up to "
             f"{sig(nom['sf']['max_abs_u'])} V, clipped at ±10 V for "
@@ -302,7 +302,7 @@ def test_exo_sections_quote_the_records():
     assert nom["sf-dbi"]["rms_z1_settled_mean"] == pytest.approx(sf, rel=1e-6)
     # the sample rates (first seed): the error at each rate per controller
     rates = {}
-    for e in json.loads((ROOT / "docs" / "figures" / "comparison" / "exo"
+    for e in json.loads((ROOT / "docs" / "figures" / "comparison" / "physical"
                          / "metrics.json").read_text())["sample_rate"]:
         rates.setdefault(e["controller"], {})[round(1 / e["sample_period"])] = e["rms_z1_settled"]
     fast = [r[f] / r[1000] for r in rates.values() for f in (10000, 5000, 2000)]
@@ -312,12 +312,12 @@ def test_exo_sections_quote_the_records():
             f"{sig(rates['sf'][500] * 1e3)} mm), `sf-noblf` {times(slow['sf-noblf'])}, the "
             f"PID {times(slow['pid'])}, the sliding mode {times(slow['smc'])}, `of` "
             f"{times(slow['of'])} and the LADRC {times(slow['ladrc'])}") in nominal
-    assert (f"({sig(rates['sf@exo'][1000] * 1e3)} to {sig(rates['sf@exo'][500] * 1e3)} mm)"
+    assert (f"({sig(rates['sf@physical'][1000] * 1e3)} to {sig(rates['sf@physical'][500] * 1e3)} mm)"
             in nominal)
     assert all(200 not in r for r in rates.values()) or all(
         r.get(200) is None for r in rates.values())
 
-    heldout = _section("### The `exo` plant (3 s, 200 runs per controller)", "## Who wins")
+    heldout = _section("### The `physical` plant (3 s, 200 runs per controller)", "## Who wins")
     s = mc["sf"]
     for quote in (
             f"**`sf` wins: {um(s['rms_mean'])} µm** mean [{um(s['rms_low'])}, "
@@ -330,25 +330,25 @@ def test_exo_sections_quote_the_records():
             f"{sig(mc['sf-noblf']['ratio'])}, below `sf` in "
             f"{sig(100 * mc['sf-noblf']['lower_than_first'])} % of the runs)",
             f"`of` ({um(mc['of']['rms_mean'])} µm), `sf` with the preset's gains "
-            f"({um(mc['sf@exo']['rms_mean'])} µm), the PID, the LADRC "
+            f"({um(mc['sf@physical']['rms_mean'])} µm), the PID, the LADRC "
             f"({um(mc['ladrc']['rms_mean'])} µm) and the sliding mode "
             f"({sig(mc['smc']['rms_mean'] * 1e3)} mm, median {sig(mc['smc']['rms_q50'] * 1e3)} mm)",
             f"at most {sig(mc['sf']['max_u_settled'])} V for `sf`, "
             f"{sig(mc['pid']['max_u_settled'])} V for the PID, "
             f"{sig(mc['sf-noblf']['max_u_settled'])} V for `sf-noblf`",
-            f"stays inside ({sig(mc['sf@exo']['max_u_settled'])} V)"):
+            f"stays inside ({sig(mc['sf@physical']['max_u_settled'])} V)"):
         assert quote in heldout, quote
     assert all(mc[c]["lower_than_first"] == 0.0 for c in ("pid", "ladrc", "smc"))
     assert all(mc[c]["max_u_settled"] > 10.0 for c in mc if "@" not in c)
-    assert mc["sf@exo"]["max_u_settled"] < 10.0
+    assert mc["sf@physical"]["max_u_settled"] < 10.0
     order = sorted((c for c in mc if c not in ("sf", "sf-dbi")), key=lambda c: mc[c]["rms_mean"])
-    assert order == ["sf-noblf", "of", "sf@exo", "pid", "ladrc", "smc"]
+    assert order == ["sf-noblf", "of", "sf@physical", "pid", "ladrc", "smc"]
     assert mc["sf-dbi"]["rms_mean"] == pytest.approx(s["rms_mean"], rel=1e-3)
 
-    blf = _d = json.loads((ROOT / "docs" / "figures" / "comparison" / "blf-exo"
+    blf = _d = json.loads((ROOT / "docs" / "figures" / "comparison" / "blf-physical"
                            / "metrics.json").read_text())
     rows = {r["controller"]: r for r in blf["table"]}
-    r = rows["sf-noblf@exo-sf"]
+    r = rows["sf-noblf@physical-sf"]
     page = _flat((ROOT / "docs" / "comparison.md").read_text())
     assert (f"with `sf`'s gains removing it gives {um(r['rms_z1_settled_mean'])} µm both ways "
             f"(paired ratio {sig(r['ratio_to_first'])} [{sig(r['ratio_lo'])}, "
@@ -363,7 +363,7 @@ def test_on_the_exo_plant_sf_dbi_searches_sfs_points():
     same points, their costs equal within the relative 4e-14 the pages quote."""
     from hydroknee.search_records import read_record
 
-    searches = read_record(ROOT / "data" / "search" / "fair-exo.jsonl")["searches"]
+    searches = read_record(ROOT / "data" / "search" / "fair-physical.jsonl")["searches"]
     a, b = searches["sf"]["rows"], searches["sf-dbi"]["rows"]
     assert len(a) == len(b) == 798 and all(x["gains"] == y["gains"] for x, y in zip(a, b))
     rel = max(abs(x["cost"] - y["cost"]) / abs(x["cost"]) for x, y in zip(a, b))
@@ -378,7 +378,7 @@ def test_the_exo_searches_wall_times_are_the_records():
     from hydroknee.search_records import read_record
 
     walls = [s["wall_s"] for s in read_record(
-        ROOT / "data" / "search" / "fair-exo.jsonl")["searches"].values()]
+        ROOT / "data" / "search" / "fair-physical.jsonl")["searches"].values()]
     total = f"{sig(sum(walls) / 60.0, 2)} min"
     search = _flat((ROOT / "docs" / "search.md").read_text())
     assert (f"took {min(walls):.0f}-{max(walls):.0f} s each, {total} in all") in search

@@ -64,7 +64,7 @@ def _run(args):
 
 def test_the_written_experiment_replays_its_check(tmp_path):
     out = tmp_path / "exp"
-    res = _run(["experiment", "--preset", "physical", "--kind", "multisine", "--amplitude",
+    res = _run(["experiment", "--preset", "physical-2026a", "--kind", "multisine", "--amplitude",
                 "3", "--band", "2:40", "--duration", "1", "--out", str(out)])
     assert res.exit_code == 0, res.output
     assert {p.name for p in out.iterdir()} == {"input.csv", "experiment.toml", "report.md",
@@ -90,7 +90,7 @@ def test_an_experiment_that_reaches_an_end_stop_is_refused_with_nothing_written(
     rod into its end stop."""
     out = tmp_path / "exp"
     res = CliRunner().invoke(main, [
-        "experiment", "--preset", "physical", "--kind", "steps", "--amplitude", "7",
+        "experiment", "--preset", "physical-2026a", "--kind", "steps", "--amplitude", "7",
         "--offset", "2", "--band", "0.1:1", "--duration", "10", "--out", str(out)])
     assert res.exit_code == 2
     assert "stopped at" in res.output and "end_stop" in res.output
@@ -107,7 +107,7 @@ def test_an_experiment_that_reaches_an_end_stop_is_refused_with_nothing_written(
 ])
 def test_bad_designs_exit_2_naming_the_option(tmp_path, args, expected):
     out = tmp_path / "exp"
-    res = CliRunner().invoke(main, ["experiment", "--preset", "physical", "--duration", "1",
+    res = CliRunner().invoke(main, ["experiment", "--preset", "physical-2026a", "--duration", "1",
                                     *args, "--out", str(out)])
     assert res.exit_code == 2 and expected in res.output, res.output
     assert not out.exists()
@@ -117,7 +117,7 @@ def test_an_existing_output_is_refused_without_force(tmp_path):
     out = tmp_path / "exp"
     out.mkdir()
     (out / "keep.txt").write_text("mine")
-    res = CliRunner().invoke(main, ["experiment", "--preset", "physical", "--duration", "1",
+    res = CliRunner().invoke(main, ["experiment", "--preset", "physical-2026a", "--duration", "1",
                                     "--band", "2:40", "--out", str(out)])
     assert res.exit_code == 2 and "exists" in res.output
     assert [p.name for p in out.iterdir()] == ["keep.txt"]

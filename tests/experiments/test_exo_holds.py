@@ -1,4 +1,4 @@
-"""The exo plant's holds (docs/comparison.md, "Holding still"): the page's table is the
+"""The physical plant's holds (docs/comparison.md, "Holding still"): the page's table is the
 one its record generates, entries of the record re-run to the same metrics, and the
 prose quotes the record.
 
@@ -36,7 +36,7 @@ def _flat(text: str) -> str:
 
 def test_the_page_shows_the_records_table(record):
     blocks = dict(doc_blocks(PAGE.read_text()))
-    assert blocks["comparison:holds-exo"] == exo_holds.table(record)
+    assert blocks["comparison:holds-physical"] == exo_holds.table(record)
 
 
 def test_the_record_holds_every_controller_at_every_angle(record):
@@ -46,7 +46,7 @@ def test_the_record_holds_every_controller_at_every_angle(record):
 
 
 @pytest.mark.parametrize("controller, angle", [("sf", 99.0), ("pid", 63.0), ("smc", 117.0),
-                                               ("sf@exo", 81.0)])
+                                               ("sf@physical", 81.0)])
 def test_a_hold_re_run_gives_the_recorded_metrics(record, controller, angle):
     recorded = next(h for h in record["holds"]
                     if h["controller"] == controller and h["angle_deg"] == angle)
@@ -75,11 +75,11 @@ def test_the_prose_quotes_the_record(record):
                   f"(`{loudest['controller']}` at {loudest['angle_deg']:.0f}°)",
                   f"at {min(freqs):.0f}-{max(freqs):.0f} Hz"):
         assert quote in text, quote
-    grid_sf = [h for h in record["holds"] if h["controller"] == "sf@exo"]
+    grid_sf = [h for h in record["holds"] if h["controller"] == "sf@physical"]
     assert all(h["chatter_velocity_rms"] < OSCILLATING for h in grid_sf)
     assert (f"chatter at most {sig(max(h['chatter_velocity_rms'] for h in grid_sf) * 1e3)} "
             f"mm/s) with a steady error of up to "
             f"{sig(max(h['rms_z1_settled'] for h in grid_sf) * 1e6)} µm") in text
-    grid_pid = {h["angle_deg"]: h for h in record["holds"] if h["controller"] == "pid@exo"}
+    grid_pid = {h["angle_deg"]: h for h in record["holds"] if h["controller"] == "pid@physical"}
     assert f"{sig(grid_pid[63.0]['rms_z1_settled'] * 1e6)} µm at 63°" in text
     assert [a for a, h in grid_pid.items() if h["chatter_velocity_rms"] > OSCILLATING] == [81.0]

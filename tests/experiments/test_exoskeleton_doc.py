@@ -22,8 +22,8 @@ from hydroknee.sim.batch import simulate_many
 ROOT = Path(__file__).resolve().parents[2]
 DOC = (ROOT / "docs" / "your-exoskeleton.md").read_text()
 GAIT = ROOT / "scenarios" / "gait"
-RUNS = [("physical", "sf"), ("physical", "of"), ("physical", "sf-nodob"),
-        ("physical", "of-nodob"), ("retuned", "sf"), ("retuned", "sf-nodob"),
+RUNS = [("physical-2026a", "sf"), ("physical-2026a", "of"), ("physical-2026a", "sf-nodob"),
+        ("physical-2026a", "of-nodob"), ("retuned", "sf"), ("retuned", "sf-nodob"),
         ("retuned", "of"), ("retuned", "of-nodob")]
 
 

@@ -79,7 +79,7 @@ def test_the_tuned_presets_are_read_from_the_records_compact_copies(tmp_path):
 
 
 def test_a_point_beyond_the_sampled_bound_is_infeasible_without_a_run():
-    obj = FairObjective("physical", "pid")
+    obj = FairObjective("physical-2026a", "pid")
     row = obj.details([np.log10(2000.0), 2.0, -2.0, -3.0])  # kp T = 2 at 1 kHz
     assert not row["feasible"] and row["failure"].startswith("validation")
     assert row["rms_mm"] == {}
@@ -138,19 +138,19 @@ def test_each_search_ran_on_the_plant_its_preset_names(plant):
 
 
 def test_the_comparison_on_the_physical_plant_starts_where_its_preset_starts():
-    """docs/comparison.md: every entry of the physical comparison, tuned presets and
-    entries with another preset's gains alike, starts the rod at the physical preset's
+    """docs/comparison.md: every entry of the physical-2026a comparison, tuned presets and
+    entries with another preset's gains alike, starts the rod at the physical-2026a preset's
     x1(0) = x1d(0), the wearer's knee."""
     from hydroknee.experiments.compare import controller_config
     from hydroknee.experiments.compare_heldout import heldout_spec
     from hydroknee.sweep import load
 
-    x0 = presets.get("physical").initial.rod_position
+    x0 = presets.get("physical-2026a").initial.rod_position
     assert x0 != 0.0
-    for entry in ("sf", "pid", "sf-dbi", "sf@physical"):
-        _, cfg = controller_config("physical", entry)
+    for entry in ("sf", "pid", "sf-dbi", "sf@physical-2026a"):
+        _, cfg = controller_config("physical-2026a", entry)
         assert cfg.initial.rod_position == x0, entry
-        plan, _ = load(text=heldout_spec("physical", entry, samples=2, seeds="10",
+        plan, _ = load(text=heldout_spec("physical-2026a", entry, samples=2, seeds="10",
                                          duration=0.1))
         configs = [plan.config(i) for c in range(plan.n_chunks) for i in plan.indices(c)]
         assert len(configs) == 2
@@ -174,7 +174,7 @@ def test_the_heldout_draws_are_model_errors_for_every_controller(plant):
         nominal = presets.get(f"{plant}-{entry}")
         configs = [plan.config(i) for c in range(plan.n_chunks) for i in plan.indices(c)]
         for cfg in configs:
-            # the kernel's own parameter vector, at a fixed step (physical's is "auto")
+            # the kernel's own parameter vector, at a fixed step (physical-2026a's is "auto")
             p = pack(apply_overrides(cfg, {"simulation.dt": cfg.controller.sample_period / 10}))
             if nominal.controller.mass == "leg":  # the nominal leg's equivalent mass
                 assert p[L.M_CTRL] == model_mass(nominal) != model_mass(cfg)
@@ -197,14 +197,14 @@ def test_training_table_tolerates_a_controller_a_record_has_not_searched():
 
     best = {"best": {"cost": 1e-4}}
     a = {"plant": "retuned", "searches": {"pid": best, "ladrc": best}}
-    b = {"plant": "physical", "searches": {"pid": best}}
+    b = {"plant": "physical-2026a", "searches": {"pid": best}}
     assert "smc" in FAIR_CONTROLLERS
     table = training_table([a, b])
     assert table.splitlines()[0] == "| plant | pid | ladrc |"
-    assert table.splitlines()[3] == "| physical | 0.100 mm | not tuned |"
+    assert table.splitlines()[3] == "| physical-2026a | 0.100 mm | not tuned |"
     assert "smc" not in training_table([a, b])
     with_smc = {"plant": "retuned", "searches": {"pid": best, "smc": {"best": None}}}
     assert training_table([with_smc, b]).splitlines()[3] == \
-        "| physical | 0.100 mm | not tuned |"
+        "| physical-2026a | 0.100 mm | not tuned |"
     assert training_table([with_smc]).splitlines()[2] == \
         "| retuned | 0.100 mm | no feasible point |"

@@ -27,16 +27,16 @@ from hydroknee.presets import get
 from hydroknee.scenario import Scenario, apply_overrides
 from hydroknee.sim.simulate import simulate
 
-RATED = 0.0003333333333333333  # the physical preset's rated flow [m^3/s]
+RATED = 0.0003333333333333333  # the physical-2026a preset's rated flow [m^3/s]
 
 
 def experiment(tmp_path, name="input.csv", base=None, kind="multisine", amplitude=3.0,
                band=(1.0, 40.0), duration=1.0, seed=0, offset=None):
-    """A designed experiment on the physical plant (or ``base``) as a scenario."""
-    base = base if base is not None else get("physical")
+    """A designed experiment on the physical-2026a plant (or ``base``) as a scenario."""
+    base = base if base is not None else get("physical-2026a")
     d = design(base, kind, amplitude, band, duration, 1000.0, tmp_path / name, seed=seed,
                offset=offset)
-    return Scenario(**{**dict(d.config), "preset": "physical"})
+    return Scenario(**{**dict(d.config), "preset": "physical-2026a"})
 
 
 def record(tmp_path, scenario, truth, name="rig.csv", seed=0, resolution=0.0,
@@ -134,7 +134,7 @@ def test_the_error_shrinks_like_one_over_the_root_of_the_record_length(tmp_path)
 
 
 def test_a_lower_rung_fitted_to_the_top_rung_shows_in_residuals_and_validation(tmp_path):
-    """The physical plant's record (spool lag, friction) fitted with the plant without
+    """The physical-2026a plant's record (spool lag, friction) fitted with the plant without
     spool dynamics and friction: its residuals are far above the noise and its fit on
     a second record drops below that of the right structure."""
     sc = sensed(experiment(tmp_path))
@@ -183,12 +183,12 @@ def test_the_fitted_linear_plant_has_the_resonance_bode_measures_on_the_truth(tm
 def _files(tmp_path, duration=0.5):
     """An experiment's scenario file and a record of it, as the docs make them."""
     runner = CliRunner()
-    res = runner.invoke(main, ["experiment", "--preset", "physical", "--duration",
+    res = runner.invoke(main, ["experiment", "--preset", "physical-2026a", "--duration",
                                str(duration), "--band", "4:40", "--out",
                                str(tmp_path / "exp")])
     assert res.exit_code == 0, res.output
     sc = Scenario(**{**dict(experiment(tmp_path, duration=duration, band=(4.0, 40.0))),
-                     "preset": "physical"})
+                     "preset": "physical-2026a"})
     rec = tmp_path / "rig.csv"
     run = simulate(apply_overrides(sc, {"plant.bulk_modulus": 1.2e9}))
     synthetic_record(run.series, rec, position_resolution=1e-6, pressure_noise=1e4)

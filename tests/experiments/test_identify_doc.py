@@ -48,19 +48,19 @@ def pipeline(directory: Path) -> dict:
     os.chdir(directory)
     try:
         rig = str(ROOT / "scenarios" / "identify" / "rig.toml")
-        _cli("experiment", "--preset", "physical", "--kind", "multisine", "--amplitude", "3",
+        _cli("experiment", "--preset", "physical-2026a", "--kind", "multisine", "--amplitude", "3",
              "--band", "1:40", "--duration", "2", "--out", "exp")
         _cli("simulate", "--scenario", rig, "--set", "input.file=exp/input.csv", "--out",
              "truth.csv")
         _rig_record("truth.csv", "rig.csv", "--seed", "1")
-        _cli("experiment", "--preset", "physical", "--kind", "chirp", "--amplitude", "3",
+        _cli("experiment", "--preset", "physical-2026a", "--kind", "chirp", "--amplitude", "3",
              "--band", "1:30", "--duration", "2", "--out", "exp-val")
         _cli("simulate", "--scenario", rig, "--set", "input.file=exp-val/input.csv", "--out",
              "truth-val.csv")
         _rig_record("truth-val.csv", "val.csv", "--seed", "2")
-        _cli("identify", "--data", "rig.csv", "--preset", "physical", "--fit", FIT,
+        _cli("identify", "--data", "rig.csv", "--preset", "physical-2026a", "--fit", FIT,
              "--validate", "val.csv", "--out", "fit")
-        _cli("identify", "--data", "rig.csv", "--preset", "physical", *LOWER, "--fit",
+        _cli("identify", "--data", "rig.csv", "--preset", "physical-2026a", *LOWER, "--fit",
              FIT.rpartition(",")[0], "--validate", "val.csv", "--out", "fit-lower")
         return {name: json.loads(Path(name, "fit.json").read_text())
                 for name in ("fit", "fit-lower")}
@@ -86,7 +86,7 @@ def tables(fits: dict) -> list[str]:
             f"{SECONDS * (half / target) ** 2:.3g}" for target in TARGETS) + " |")
     side = ["| model | residual scale | fit on the record (x1, Pb, Ps) [%] | "
             "fit on val.csv (x1, Pb, Ps) [%] |", "|---|---|---|---|"]
-    for name, label in (("fit", "the physical plant (right structure)"),
+    for name, label in (("fit", "the physical-2026a plant (right structure)"),
                         ("fit-lower", "without spool dynamics and friction")):
         g = fits[name]
         own = ", ".join(f"{c['fit_percent']:.2f}" for c in g["channels"].values())

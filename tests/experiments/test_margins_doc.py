@@ -1,6 +1,6 @@
-"""docs/margins.md's tables recomputed: the `physical` preset's tuned controllers with and
-without one sample of delay, and the `exo` preset's with its own (to 2 %, or 0.05 in an
-absolute value); the prose on the exo table quotes the table."""
+"""docs/margins.md's tables recomputed: the `physical-2026a` preset's tuned controllers with and
+without one sample of delay, and the `physical` preset's with its own (to 2 %, or 0.05 in an
+absolute value); the prose on the physical table quotes the table."""
 
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ def _close(a: str, b: str) -> bool:
 @pytest.mark.parametrize("delay", [0, 1])
 def test_the_pages_tables_are_the_margins_recomputed(delay):
     text = PAGE.read_text()
-    result = run_margins("physical", ["sf", "pid", "ladrc", "smc"], points=4,
+    result = run_margins("physical-2026a", ["sf", "pid", "ladrc", "smc"], points=4,
                          overrides={"controller.delay_samples": delay})
     want, got = _cells(_block(text, f"margins-delay-{delay}")), _cells(markdown_table(result))
     assert len(want) == len(got)
@@ -55,8 +55,8 @@ def test_the_pages_tables_are_the_margins_recomputed(delay):
 
 def test_the_exo_table_is_the_margins_recomputed():
     text = PAGE.read_text()
-    result = run_margins("exo", ["sf", "pid", "ladrc", "smc"], points=4)
-    want, got = _cells(_block(text, "margins-exo")), _cells(markdown_table(result))
+    result = run_margins("physical", ["sf", "pid", "ladrc", "smc"], points=4)
+    want, got = _cells(_block(text, "margins-physical")), _cells(markdown_table(result))
     assert len(want) == len(got)
     for w, g in zip(want, got):
         bad = [(a, b) for a, b in zip(w, g) if not _close(a, b)]
@@ -66,8 +66,8 @@ def test_the_exo_table_is_the_margins_recomputed():
 def test_the_exo_prose_quotes_its_table():
     """Stable only at the lowest angle; the unstable poles' frequency and damping ranges,
     read from the page's (recomputed) table."""
-    text = " ".join(PAGE.read_text().split("## The `exo` preset's tuned controllers")[1].split())
-    rows = _cells(_block(PAGE.read_text(), "margins-exo"))
+    text = " ".join(PAGE.read_text().split("## The `physical` preset's tuned controllers")[1].split())
+    rows = _cells(_block(PAGE.read_text(), "margins-physical"))
     stable = {(r[0], r[1]) for r in rows if r[-1] == "yes"}
     assert stable == {(c, "63.0") for c in ("`sf`", "`pid`", "`ladrc`", "`smc`")}
     poles = [tuple(float(x) for x in r[9].split(",")) for r in rows if r[-1] != "yes"]

@@ -13,7 +13,7 @@ from hydroknee.experiments.reference_show import reference_summary
 from hydroknee.scenario import load
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-GAIT = os.path.join(ROOT, "scenarios", "gait", "gait-physical.toml")
+GAIT = os.path.join(ROOT, "scenarios", "gait", "gait-physical-2026a.toml")
 
 
 def test_summary_of_the_paper_sine_matches_its_closed_form():
@@ -58,7 +58,7 @@ def test_a_still_reference_needs_no_flow(tmp_path):
     """A reference that does not move (amplitude 0) needs no flow: the command reports
     an infinite margin (null in margins.json) instead of failing on an empty ratio."""
     out = tmp_path / "still"
-    res = CliRunner().invoke(main, ["reference", "show", "--preset", "physical", "--set",
+    res = CliRunner().invoke(main, ["reference", "show", "--preset", "physical-2026a", "--set",
                                     "reference.amplitude=0", "--out", str(out)])
     assert res.exit_code == 0, res.output
     assert "margin at the peak inf, smallest inf" in res.output

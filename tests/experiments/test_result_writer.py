@@ -92,13 +92,13 @@ def test_the_forbidding_catches_a_call_of_the_physics(monkeypatch):
     with monkeypatch.context() as m:
         _forbid_physics(m)
         with pytest.raises(AssertionError, match="flow_margin"):
-            ladder.flow_margin(load(preset="physical"))
+            ladder.flow_margin(load(preset="physical-2026a"))
 
 
 def test_the_ladders_report_reads_the_result_only(tmp_path, monkeypatch):
     from hydroknee.experiments.ladder import ladder_result, run_ladder
 
-    result = run_ladder("physical", duration=0.01, controllers=("sf", "pid"))
+    result = run_ladder("physical-2026a", duration=0.01, controllers=("sf", "pid"))
     files = _same_without_physics(lambda: ladder_result(result), tmp_path, monkeypatch)
     report = files["report.md"].decode()
     assert "## Flow margin of the top rung's valve" in report
@@ -117,7 +117,7 @@ def test_the_comparisons_report_reads_the_result_only(tmp_path, monkeypatch):
 def test_the_studys_report_reads_the_result_only(tmp_path, monkeypatch):
     from hydroknee.paper.reproduce import reproduction_result, run_reproduction
 
-    study = run_reproduction("physical", load(preset="physical", overrides={
+    study = run_reproduction("physical-2026a", load(preset="physical-2026a", overrides={
         "simulation.duration": 0.05}), compare=False)
     files = _same_without_physics(lambda: reproduction_result(study, compare=False),
                                   tmp_path, monkeypatch)
@@ -129,7 +129,7 @@ def test_the_studys_report_reads_the_result_only(tmp_path, monkeypatch):
 def test_the_bode_result_reads_the_result_only(tmp_path, monkeypatch):
     from hydroknee.experiments.bode import bode_result, run_bode
 
-    result = run_bode(load(preset="physical"), f0=10.0, f1=100.0, duration=0.3)
+    result = run_bode(load(preset="physical-2026a"), f0=10.0, f1=100.0, duration=0.3)
     _same_without_physics(lambda: bode_result(result), tmp_path, monkeypatch)
 
 
@@ -139,7 +139,7 @@ def test_the_reference_and_kinematics_figures_read_the_summary_only(which, tmp_p
     from hydroknee.experiments.reference_show import (kinematics_result, reference_result,
                                                       reference_summary)
 
-    scenario = load(preset="physical")
+    scenario = load(preset="physical-2026a")
     summary = reference_summary(scenario)
     build = reference_result if which == "reference" else kinematics_result
     files = _same_without_physics(lambda: build(scenario, summary), tmp_path, monkeypatch)

@@ -8,7 +8,7 @@ import re
 from hydroknee.experiments import compare, ladder
 from hydroknee.experiments import review_tables as rt
 
-OLD_ROW = {"controller": "sf", "preset": "physical-sf", "runs": 2, "events": 0,
+OLD_ROW = {"controller": "sf", "preset": "physical-2026a-sf", "runs": 2, "events": 0,
            "rms_z1_settled_mean": 6e-4, "rms_z1_settled_lo": 5e-4, "rms_z1_settled_hi": 7e-4,
            "ratio_to_first": 1.0, "ratio_lo": 1.0, "ratio_hi": 1.0,
            "max_abs_z1_settled": 2e-3, "p_violation": 0.0, "p_violation_lo": 0.0,

@@ -1,4 +1,4 @@
-"""The `exo` preset's sizing (docs/exoskeleton.md, "Sizing the actuator"): the preset holds
+"""The `physical` preset's sizing (docs/exoskeleton.md, "Sizing the actuator"): the preset holds
 the sizing function's values, the page's blocks are what the function and the runs give,
 the derivation's numbers against hand calculations and a second method, and validation's
 sizing warnings."""
@@ -26,7 +26,7 @@ PAGE = Path(__file__).resolve().parents[2] / "docs" / "exoskeleton.md"
 
 
 def test_the_preset_holds_the_sizing_functions_values_to_four_digits():
-    exo = get("exo")
+    exo = get("physical")
     for key, value in size_actuator().items():
         held = key_value(exo, key)
         if isinstance(value, str):
@@ -37,14 +37,14 @@ def test_the_preset_holds_the_sizing_functions_values_to_four_digits():
 
 def test_the_pages_sizing_block_is_the_generated_one():
     blocks = dict(doc_blocks(PAGE.read_text()))
-    assert blocks["exo-sizing"] == sizing_docs.sizing_table()
+    assert blocks["physical-sizing"] == sizing_docs.sizing_table()
 
 
 def test_the_pages_runs_are_the_presets_runs():
     """The PID and the state feedback on the preset, 3 s, seed 0: the page's table."""
     blocks = dict(doc_blocks(PAGE.read_text()))
     metrics = sizing_docs.run_metrics()
-    assert blocks["exo-runs"] == sizing_docs.runs_table(metrics)
+    assert blocks["physical-runs"] == sizing_docs.runs_table(metrics)
     for m in metrics.values():  # what the prose says
         assert not m["limit_cycle"] and not m["stopped_early"]
         assert m["cavitation_episodes"] == {"b": 0, "s": 0}
@@ -68,7 +68,7 @@ def test_the_derivations_numbers_by_hand():
     assert k["plant.area_s"] == pytest.approx(ld.retracting / (2 / 3 * dp), rel=1e-9)
     assert k["plant.area_b"] == pytest.approx(k["plant.area_s"] / 0.75, rel=1e-12)
     assert ld.extending / (2 / 3 * dp) < k["plant.area_b"]
-    exo = get("exo")
+    exo = get("physical")
     assert stall_force(exo.plant) == pytest.approx(7e6 * 3.549e-5, rel=1e-12)
     assert 1.3 <= n["stall_ret_ratio"] and n["stall_ratio"] < 3.0
     f_hi = highest_resonance(apply_overrides(Config(), {**k, "plant.command_limit": 10.0}))[0]
@@ -99,9 +99,9 @@ def test_the_paper_loads_against_finite_differences_of_the_linkage():
 
 
 def test_the_leg_resonance_by_hand_at_one_position():
-    """At x1 = 0 with the exo preset: Vb, Vs the volumes themselves, m_eq = J/r^2 + m_rod
+    """At x1 = 0 with the physical preset: Vb, Vs the volumes themselves, m_eq = J/r^2 + m_rod
     with r from the linkage at the angle of x1 = 0, beta_e the modulus at 7 MPa."""
-    exo = get("exo")
+    exo = get("physical")
     from hydroknee.analysis.sizing import resonance_modulus
     from hydroknee.plant.linkage import knee_angle, rod_from_angle
 
@@ -120,25 +120,25 @@ def _warnings(sc, keys):
 
 def test_the_exo_preset_passes_the_sizing_rules_and_physical_does_not():
     keys = ("plant.spool_bandwidth", "plant.area_b", "plant.area_s")
-    assert _warnings(load(preset="exo"), keys) == []
-    found = _warnings(load(preset="physical"), keys)
+    assert _warnings(load(preset="physical"), keys) == []
+    found = _warnings(load(preset="physical-2026a"), keys)
     assert [p.key for p in found] == ["plant.spool_bandwidth", "plant.area_b"]
     assert all(p.severity == "warning" for p in found)
     assert "236.7 Hz" in found[0].allowed  # the issue's 168-237 Hz
 
 
 def test_a_slow_spool_and_an_oversized_cylinder_warn_on_the_exo_preset():
-    f_hi = highest_resonance(get("exo"))[0]
-    slow = load(preset="exo", overrides={"plant.spool_bandwidth": 2.9 * f_hi})
+    f_hi = highest_resonance(get("physical"))[0]
+    slow = load(preset="physical", overrides={"plant.spool_bandwidth": 2.9 * f_hi})
     (p,) = _warnings(slow, ("plant.spool_bandwidth",))
     assert p.severity == "warning" and "J/r^2 + m_rod" in p.reason
-    assert _warnings(load(preset="exo", overrides={"plant.spool_bandwidth": 3.01 * f_hi}),
+    assert _warnings(load(preset="physical", overrides={"plant.spool_bandwidth": 3.01 * f_hi}),
                      ("plant.spool_bandwidth",)) == []
-    largest = loads(get("exo")).largest
-    big = load(preset="exo", overrides={"plant.area_b": 3.1 * largest / 7e6})
+    largest = loads(get("physical")).largest
+    big = load(preset="physical", overrides={"plant.area_b": 3.1 * largest / 7e6})
     (p,) = _warnings(big, ("plant.area_b",))
     assert p.severity == "warning" and "times the largest force" in p.reason
-    ok = load(preset="exo", overrides={"plant.area_b": 2.9 * largest / 7e6})
+    ok = load(preset="physical", overrides={"plant.area_b": 2.9 * largest / 7e6})
     assert _warnings(ok, ("plant.area_b",)) == []
 
 
@@ -149,7 +149,7 @@ def test_a_slow_spool_and_an_oversized_cylinder_warn_on_the_exo_preset():
 def test_the_sized_valves_keys_need_their_valve(sets, key):
     (p,) = [p for p in check(load(overrides=sets)) if p.key == key]
     assert p.severity == "error"
-    overlap = load(preset="exo", overrides={"plant.deadband_upper": 0.5})
+    overlap = load(preset="physical", overrides={"plant.deadband_upper": 0.5})
     (p,) = [p for p in check(overlap) if p.key == "plant.null_leakage"]
     assert p.severity == "error" and "overlap" in p.allowed
 
@@ -158,7 +158,7 @@ def test_the_task_is_the_documented_one():
     task = SizingTask()
     assert (task.supply_pressure, task.load_fraction, task.stall_margin, task.flow_margin,
             task.spool_factor, task.air_fraction) == (7e6, 2 / 3, 1.3, 1.1, 3.0, 0.01)
-    assert get("exo").controller.delay_samples == 1
+    assert get("physical").controller.delay_samples == 1
 
 
 def test_the_prose_numbers():
@@ -173,7 +173,7 @@ def test_the_prose_numbers():
             f"{m['sf']['rms_z1_settled'] * 1e3:.2f} mm RMS") in readme
     for r in m.values():  # "about a tenth"
         assert 0.08 < r["mechanical_work_positive"] / r["supply_energy"] < 0.15
-    phys = load(preset="physical")
+    phys = load(preset="physical-2026a")
     ratio = stall_force(phys.plant) / loads(phys).largest
     assert f"a stall force {ratio:.0f} times its load" in text
 
@@ -185,7 +185,7 @@ def test_the_step_rules_mass_with_the_leg_bounds_the_equivalent_mass():
     from hydroknee.analysis.rates import rate_mass, time_scales
     from hydroknee.plant.leg import arm_at
 
-    exo = get("exo")
+    exo = get("physical")
     g = geometry(exo.kinematics)
     lo, hi = g.angle_range
     r = arm_at(np.linspace(lo, hi, 20001)[1:-1], g)
@@ -197,4 +197,4 @@ def test_the_step_rules_mass_with_the_leg_bounds_the_equivalent_mass():
     friction = [v for k, v in rates.items() if k.startswith("the friction's slope")]
     assert friction == [pytest.approx((pl.coulomb_friction + pl.stribeck_friction)
                                       / (rate_mass(exo) * pl.friction_velocity), rel=1e-12)]
-    assert rate_mass(get("physical")) == get("physical").plant.mass
+    assert rate_mass(get("physical-2026a")) == get("physical-2026a").plant.mass

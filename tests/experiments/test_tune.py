@@ -30,7 +30,7 @@ def test_a_space_without_a_start_begins_at_the_centre_of_its_box():
     hand); the search coordinates are log10 of a log key and the value itself."""
     space, start, problems = parse_space(SPACE)
     assert problems == [] and start == {}
-    obj = FairObjective("physical", LAW, space=space)
+    obj = FairObjective("physical-2026a", LAW, space=space)
     assert obj.start == {"controller.python.params.kp": pytest.approx(1000.0, rel=1e-12),
                          "controller.python.params.kff": 22.5}
     assert obj.bounds["controller.python.params.kp"] == (math.log10(200.0), math.log10(5000.0))
@@ -46,14 +46,14 @@ def test_a_tuned_users_law_reproduces_its_cost_and_the_search_its_rows(repo):
     trial leaves the box."""
     space, _, _ = parse_space(SPACE)
     start = {"controller.python.params.kp": 1000.0, "controller.python.params.kff": 17.6}
-    a = tune("physical", LAW, space, start, budget=4, duration=1.5)
+    a = tune("physical-2026a", LAW, space, start, budget=4, duration=1.5)
     assert a["rows"][0]["gains"] == start and a["evaluations"] == 4
     for row in a["rows"]:
         assert 200.0 <= row["gains"]["controller.python.params.kp"] <= 5000.0
         assert 5.0 <= row["gains"]["controller.python.params.kff"] <= 40.0
     best = a["best"]
     assert best is not None and best["cost"] == min(r["cost"] for r in a["rows"] if r["feasible"])
-    obj = FairObjective("physical", LAW, duration=1.5, space=space)
+    obj = FairObjective("physical-2026a", LAW, duration=1.5, space=space)
     cfg = obj.config({**obj.fixed, **tuned_overrides(a)})
     assert cfg.controller.kind == "python" and cfg.controller.python.path == LAW
     assert cfg.controller.python.params == {
@@ -63,7 +63,7 @@ def test_a_tuned_users_law_reproduces_its_cost_and_the_search_its_rows(repo):
         m = simulate(cfg, seed=seed).metrics
         costs.append(m["rms_z1_settled"])
     assert best["cost"] == pytest.approx(np.mean(costs), rel=1e-12)
-    b = tune("physical", LAW, space, start, budget=4, duration=1.5)
+    b = tune("physical-2026a", LAW, space, start, budget=4, duration=1.5)
     assert [r["gains"] for r in a["rows"]] == [r["gains"] for r in b["rows"]]
     assert [r["cost"] for r in a["rows"]] == [r["cost"] for r in b["rows"]]
     assert a["space"]["controller.python.params.kp"] == {"low": 200.0, "high": 5000.0,
@@ -75,7 +75,7 @@ def test_a_built_in_law_without_a_space_is_searched_in_its_declared_box():
     comparison's own search (its first trial is the law's declared start)."""
     from hydroknee.control.registry import LAWS
 
-    r = tune("physical", "pid", budget=1, duration=1.0)
+    r = tune("physical-2026a", "pid", budget=1, duration=1.0)
     assert r["space"] is None
     assert r["bounds"] == {k: list(v) for k, v in LAWS["pid"].search_box.items()}
     assert r["rows"][0]["gains"] == {k: float(f"{v:.4g}")
@@ -119,10 +119,10 @@ def test_a_space_file_is_read_and_a_bad_one_refused(tmp_path):
 
 @pytest.mark.parametrize("plant, controller, space, what", [
     ("paper", "pid", None, "--preset"),
-    ("physical", LAW, None, "--space"),
-    ("physical", "mpc", None, "--controller"),
-    ("physical", "pkg:", None, "--controller,--space"),
-    ("physical", "pid", None, "--budget"),
+    ("physical-2026a", LAW, None, "--space"),
+    ("physical-2026a", "mpc", None, "--controller"),
+    ("physical-2026a", "pkg:", None, "--controller,--space"),
+    ("physical-2026a", "pid", None, "--budget"),
 ])
 def test_a_bad_tuning_request_is_refused_before_any_run(plant, controller, space, what):
     """Every problem at once, each naming its option."""
@@ -169,7 +169,7 @@ def test_hydroknee_tune_writes_a_record_a_scenario_and_the_next_command(repo, tm
         update={"duration": 1.5})}), seed=s).metrics["rms_z1_settled"] for s in TRAINING_SEEDS]
     assert metrics["best"]["cost"] == pytest.approx(np.mean(costs), rel=1e-12)
     report = (out / "report.md").read_text()
-    assert "hydroknee compare --preset physical --controllers pid,sf," + LAW in report
+    assert "hydroknee compare --preset physical-2026a --controllers pid,sf," + LAW in report
     assert f"--set controller.python.params.kp={kp!r}" in report
     assert (out / "convergence.png").stat().st_size > 0
     before = (out / "metrics.json").read_text()

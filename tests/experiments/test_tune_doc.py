@@ -75,7 +75,7 @@ def test_the_pages_comparison_table_is_the_recorded_one():
             cavitation[cells[1]] = cells[col]
     assert cavitation["pid"] == (f"{table['pid']['cavitation_episodes_b']:.2f} / "
                                  f"{table['pid']['cavitation_episodes_s']:.0f}")
-    labels = {"pid": "pid (`physical-pid`)", "sf": "sf (`physical-sf`)",
+    labels = {"pid": "pid (`physical-2026a-pid`)", "sf": "sf (`physical-2026a-sf`)",
               LAW: "the tuned P + feed-forward law"}
     for name, label in labels.items():
         r = table[name]

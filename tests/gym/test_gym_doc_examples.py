@@ -29,7 +29,7 @@ def test_the_python_blocks_of_docs_gym_md_run_in_order():
     namespace: dict = {}
     for block in _blocks(REPO / "docs" / "gym.md"):
         exec(compile(block, "docs/gym.md", "exec"), namespace)
-    # the last block ran the paper's sf to the horizon of the physical preset's 10 s
+    # the last block ran the paper's sf to the horizon of the physical-2026a preset's 10 s
     assert namespace["truncated"] and not namespace["terminated"]
     assert namespace["info"]["t"] == pytest.approx(10.0)
 

@@ -21,10 +21,10 @@ SHORT = {"simulation.duration": 0.05}
 
 
 def test_make_by_id_runs_the_physical_preset():
-    env = gymnasium.make(ENV_ID, preset="physical", overrides=SHORT)
+    env = gymnasium.make(ENV_ID, preset="physical-2026a", overrides=SHORT)
     assert isinstance(env.unwrapped, KneeExoEnv)
     cfg = env.unwrapped.config
-    phys = presets.get("physical")
+    phys = presets.get("physical-2026a")
     assert cfg.plant.command_limit == phys.plant.command_limit == 10.0
     assert cfg.controller.sample_period == 1e-3
     assert cfg.simulation.duration == 0.05
@@ -36,12 +36,12 @@ def test_make_by_id_runs_the_physical_preset():
 
 def test_a_module_prefixed_id_imports_the_package():
     env = gymnasium.make("hydroknee.gym:" + ENV_ID, overrides=SHORT)
-    assert env.unwrapped.config.plant.valve_model == "orifice"  # the default: physical
+    assert env.unwrapped.config.plant.valve_model == "orifice"  # the default: physical-2026a
 
 
 def test_a_scenario_file_and_overrides(tmp_path):
     path = tmp_path / "knee.toml"
-    path.write_text('schema_version = 2\npreset = "physical"\n[plant]\nmass = 12.0\n'
+    path.write_text('schema_version = 2\npreset = "physical-2026a"\n[plant]\nmass = 12.0\n'
                     '[simulation]\nduration = 0.1\n')
     env = KneeExoEnv(scenario=path, overrides={"controller.kb": 0.04})
     assert env.base.plant.mass == 12.0
@@ -57,7 +57,7 @@ def test_a_scenario_file_and_overrides(tmp_path):
 ])
 def test_bad_input_is_a_clear_error(overrides, key):
     with pytest.raises(ScenarioError) as err:
-        KneeExoEnv(preset="physical", overrides=overrides)
+        KneeExoEnv(preset="physical-2026a", overrides=overrides)
     assert key in str(err.value)
 
 
@@ -97,10 +97,10 @@ def test_bad_options_and_arguments_are_clear_errors():
 def test_check_env_passes_with_no_warning():
     from gymnasium.utils.env_checker import check_env
 
-    env = gymnasium.make(ENV_ID, preset="physical", overrides=SHORT)
+    env = gymnasium.make(ENV_ID, preset="physical-2026a", overrides=SHORT)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        # the physical preset's documented sizing warnings (docs/exoskeleton.md: a spool
+        # the physical-2026a preset's documented sizing warnings (docs/exoskeleton.md: a spool
         # below its resonance, a stall force 20 times its load), not the environment's
         warnings.filterwarnings("ignore", message=r"plant\.(spool_bandwidth|area_b) = ")
         check_env(env.unwrapped)
@@ -137,7 +137,7 @@ def test_the_first_observation_is_the_reference_and_the_initial_state_by_hand():
 
 
 def test_the_observation_is_the_sensor_model():
-    """Quantised position: the physical preset's 1 um encoder; the measured x1 is a
+    """Quantised position: the physical-2026a preset's 1 um encoder; the measured x1 is a
     whole number of micrometres, the true one is not."""
     env = KneeExoEnv(overrides=SHORT)
     obs, info = env.reset(seed=0)

@@ -177,7 +177,7 @@ def test_an_episode_that_validation_refuses_is_a_clear_error():
 def test_sync_and_async_vector_envs_agree_with_single_envs():
     from gymnasium.vector import AsyncVectorEnv, SyncVectorEnv
 
-    kwargs = {"preset": "physical", "overrides": {"simulation.duration": 0.02}}
+    kwargs = {"preset": "physical-2026a", "overrides": {"simulation.duration": 0.02}}
 
     def make():
         return gymnasium.make(ENV_ID, **kwargs)

@@ -43,11 +43,11 @@ def _simulated(config, name):
     return run.series["x1"], run.series["u_valve"]
 
 
-@pytest.mark.parametrize("preset, name", [("physical", "sf"), ("physical-pid", "pid")])
+@pytest.mark.parametrize("preset, name", [("physical-2026a", "sf"), ("physical-2026a-pid", "pid")])
 def test_a_law_as_a_policy_reproduces_simulate_bit_for_bit(preset, name):
     """With a command limit that is a power of two (8 V) every command is a * 8 for some
     action a exactly: the rod positions at the sample times and the valve's commands are
-    simulate's, bit for bit, on the physical plant with its quantised, noisy sensors
+    simulate's, bit for bit, on the physical-2026a plant with its quantised, noisy sensors
     (the noise drawn from the episode's seed) and, here, a delay of one sample."""
     overrides = {"simulation.duration": 0.4, "plant.command_limit": 8.0,
                  "controller.delay_samples": 1}
@@ -61,9 +61,9 @@ def test_a_law_as_a_policy_reproduces_simulate_bit_for_bit(preset, name):
     assert config.sensor.pressure_noise > 0 and config.sensor.position_resolution > 0
 
 
-@pytest.mark.parametrize("preset, name", [("physical", "sf"), ("physical-pid", "pid")])
+@pytest.mark.parametrize("preset, name", [("physical-2026a", "sf"), ("physical-2026a-pid", "pid")])
 def test_with_a_ten_volt_limit_the_policy_agrees_to_the_last_bits(preset, name):
-    """With the physical preset's 10 V, a * 10 reaches only some doubles: a command that
+    """With the physical-2026a preset's 10 V, a * 10 reaches only some doubles: a command that
     none reaches goes to the valve one unit in the last place away (relative 1.1e-16),
     and the rod positions differ from simulate's in their last bits. The tolerance,
     1e-12 m, is 1e10 times below the motion (tens of millimetres)."""

@@ -87,7 +87,7 @@ def test_the_human_torque_input_adds_to_the_table_and_is_the_legs():
     simulator reads the human's torque with the leg only)."""
     import tempfile
 
-    leg = apply_overrides(get("exo"), {"simulation.dt": 1e-5})  # a plant step of its own
+    leg = apply_overrides(get("physical"), {"simulation.dt": 1e-5})  # a plant step of its own
     x = np.array([-0.02, 0.01, 2.7e6, 3.5e6, 0.0, 0.0])
     plain = plant_system(leg).dynamics(0.3, x, [1.0, 0.0, 0.0, 0.0])
     pushed = plant_system(leg).dynamics(0.3, x, [1.0, 0.0, 0.0, 2.0])

@@ -140,7 +140,7 @@ def test_the_paper_preset_at_its_own_horizon_and_seed_is_the_papers_study():
     for name in ("paper", "calibrated", "retuned"):
         assert is_paper_study(apply_overrides(get(name), {"simulation.duration": 2.0,
                                                           "simulation.seed": 7}), name)
-    assert not is_paper_study(get("physical"), "physical")
+    assert not is_paper_study(get("physical-2026a"), "physical-2026a")
     assert not is_paper_study(apply_overrides(get("paper"), {"controller.k3": 3000.0}),
                               "paper")
     assert not is_paper_study(get("retuned"), "paper")  # its label is not its content

@@ -314,10 +314,10 @@ def test_command_line_names_both_searches():
     out = subprocess.run([sys.executable, str(script), "--help"],
                          capture_output=True, text=True, check=True).stdout
     assert "python tools/search.py" in out
-    assert "{calibrate,retune,both,physical}" in out
+    assert "{calibrate,retune,both,physical-2026a}" in out
 
 
-# ---- the physical preset's search --------------------------------------------------------
+# ---- the physical-2026a preset's search --------------------------------------------------------
 
 def test_physical_objective_refuses_what_validation_refuses_without_running_it():
     """k3 = 2000 1/s at 1 kHz is kT = 2, beyond the refusal limit 1.2: infeasible at the
@@ -368,9 +368,9 @@ def test_physical_search_is_recorded_and_is_the_preset(tmp_path):
     assert apply_overrides(Config(), {**record.best["overrides"],
                                       "disturbance.random_period": 1e-3,
                                       "initial.rod_position": "reference"}) == \
-        presets.get("physical")
+        presets.get("physical-2026a")
     assert record.fixed["initial.rod_position"] == initial_state(
-        presets.get("physical"))[L.XP]
+        presets.get("physical-2026a"))[L.XP]
     assert record.best["feasible"]
     for runs in record.best["runs"].values():
         for run in runs.values():
@@ -383,7 +383,7 @@ def test_the_physical_preset_starts_the_rod_at_the_reference():
     by the law of cosines on the triangle d5, d6 (not by the simulator's kernel)."""
     from hydroknee.plant.linkage import geometry
 
-    cfg = presets.get("physical")
+    cfg = presets.get("physical-2026a")
     assert cfg.initial.rod_position == "reference"
     g = geometry(cfg.kinematics)
     q2 = cfg.reference.mean_angle - g.q_offset  # sin(0) = 0: qd(0) is the mean angle

@@ -93,7 +93,7 @@ def test_the_packed_air_constants_are_the_formula():
     1 kPa) and beta_e at the floor by the formula written out in this file; the packed
     rate (F3) is the one computed from the keys, on and below the floor. All 0 without
     air."""
-    cfg = apply_overrides(get("physical"), {"plant.air_fraction": 0.02,
+    cfg = apply_overrides(get("physical-2026a"), {"plant.air_fraction": 0.02,
                                             "plant.polytropic_exponent": 1.3,
                                             "plant.min_pressure": 2e3,
                                             "simulation.dt": 1e-5})
@@ -114,7 +114,7 @@ def test_the_packed_air_constants_are_the_formula():
                                         rel=1e-13)
     low = pack(apply_overrides(cfg, {"plant.min_pressure": 0.0}))
     assert low[L.AIR_FLOOR] == 1e3
-    none = pack(apply_overrides(get("physical"), {"simulation.dt": 1e-5}))
+    none = pack(apply_overrides(get("physical-2026a"), {"simulation.dt": 1e-5}))
     assert none[L.AIR_X0] == 0.0
     assert [none[i] for i in (L.AIR_K, L.AIR_A, L.AIR_FLOOR, L.AIR_BETA_F)] == [0.0] * 4
 

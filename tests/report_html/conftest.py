@@ -44,7 +44,7 @@ def cli(*args: str) -> str:
 
 #: The command of each report kind, with ``{out}`` for the result directory (short runs).
 COMMANDS = {
-    "run": ["simulate", "--preset", "physical", "--duration", "0.3", "--out", "{out}"],
+    "run": ["simulate", "--preset", "physical-2026a", "--duration", "0.3", "--out", "{out}"],
     "study": ["reproduce", "--preset", "paper", "--set", "simulation.duration=0.2",
               "--no-compare", "--out", "{out}"],
     "ladder": ["ladder", "--duration", "0.2", "--controllers", "sf,pid", "--out", "{out}"],

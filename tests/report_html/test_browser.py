@@ -20,7 +20,7 @@ from hydroknee.report_html import PAGE_NAME
 
 KINDS = ("run", "study", "ladder", "compare", "bode", "sweep")
 
-#: Traces per plot, by hand: simulate (physical preset, one run: its 10 V command
+#: Traces per plot, by hand: simulate (physical-2026a preset, one run: its 10 V command
 #: limit, supply, tank and cavitation floor), reproduce (six controllers: four
 #: constrained, two without the BLF), ladder (sf and pid; max error adds kb), compare
 #: (three controllers, two seeds, retuned plant: no command limit, no levels; five

@@ -97,7 +97,7 @@ def test_a_run_without_an_automatic_step_is_recorded_not_raised():
 
     from hydroknee.params import with_controller
 
-    base = apply_overrides(get("physical"), {"simulation.duration": 0.2})
+    base = apply_overrides(get("physical-2026a"), {"simulation.duration": 0.2})
     pid, sf = with_controller(base, "pid"), with_controller(base, "sf")
     bad = apply_overrides(pid, {"simulation.tolerance": 1e-15})
     with pytest.raises(StepError, match="no plant step"):

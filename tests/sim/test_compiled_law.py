@@ -28,7 +28,7 @@ def path(cls: str) -> str:
 
 
 def physical(**changes):
-    return apply_overrides(presets.get("physical"),
+    return apply_overrides(presets.get("physical-2026a"),
                            {"simulation.duration": 0.2, **changes})
 
 
@@ -169,7 +169,7 @@ class Both(CompiledConstant):
 
 @COMPILED
 def test_the_compiled_p_feedforward_law_equals_the_python_one_bit_for_bit():
-    """The physical preset (pressure noise, position quantisation, difference velocity,
+    """The physical-2026a preset (pressure noise, position quantisation, difference velocity,
     the delay line): the same law as step(t, y) in Python and as a compiled step_array
     gives the same run bit for bit, its logged error too."""
     cfg = physical(**{"controller.python.params": {"kp": 2000.0, "kff": 17.6}})
@@ -343,7 +343,7 @@ import sys
 import numpy as np
 from hydroknee import presets, simulate
 from hydroknee.scenario import apply_overrides
-cfg = apply_overrides(presets.get("physical"), {"simulation.duration": 0.01,
+cfg = apply_overrides(presets.get("physical-2026a"), {"simulation.duration": 0.01,
                                                 "simulation.dt": 1.5625e-5})
 run = simulate(cfg, "examples.p_feedforward_compiled:PFeedForwardCompiled")
 np.savez(sys.argv[1], x1=run.series["x1"], u=run.series["u"],
@@ -367,7 +367,7 @@ def test_the_compiled_loop_equals_its_source_run_by_the_interpreter(tmp_path):
     root = Path(__file__).resolve().parents[2]
     subprocess.run([sys.executable, str(script), str(tmp_path / "nojit.npz")], env=env,
                    check=True, timeout=600, cwd=root)
-    cfg = apply_overrides(presets.get("physical"), {"simulation.duration": 0.01,
+    cfg = apply_overrides(presets.get("physical-2026a"), {"simulation.duration": 0.01,
                                                     "simulation.dt": 1.5625e-5})
     run = simulate(cfg, "examples.p_feedforward_compiled:PFeedForwardCompiled")
     with np.load(tmp_path / "nojit.npz") as data:

@@ -19,9 +19,9 @@ from hydroknee import layout as L
 from hydroknee.sim.closed_loop import plant_rhs, plant_steps
 from hydroknee.sim.packing import initial_state, pack
 
-#: The physical preset's plant, the rod started mid-stroke, the disturbance on, the plant
+#: The physical-2026a preset's plant, the rod started mid-stroke, the disturbance on, the plant
 #: step 1e-5 s.
-PLANT = apply_overrides(get("physical"), {"initial.rod_position": -0.026, "simulation.dt": 1e-5})
+PLANT = apply_overrides(get("physical-2026a"), {"initial.rod_position": -0.026, "simulation.dt": 1e-5})
 P = pack(PLANT)
 LO, HI = PLANT.plant.min_pressure, relief_pressure(PLANT.plant)
 
@@ -31,7 +31,7 @@ commands = st.lists(st.floats(-40.0, 40.0, allow_nan=False), min_size=1, max_siz
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(commands, st.integers(20, 400), st.floats(0.0, 0.999))
 def test_orifice_pressures_stay_within_the_clamp_for_any_command_sequence(us, hold, rand):
-    """Any sequence of commands, each held for ``hold`` steps of 1e-5 s: the physical
+    """Any sequence of commands, each held for ``hold`` steps of 1e-5 s: the physical-2026a
     pressures never leave [min_pressure, max_pressure] and the pressure states never
     exceed the relief pressure, until the run ends or the rod reaches an end stop."""
     X = initial_state(PLANT)

@@ -29,7 +29,7 @@ def path(cls: str) -> str:
 
 
 def physical(**changes):
-    return apply_overrides(presets.get("physical"),
+    return apply_overrides(presets.get("physical-2026a"),
                            {"simulation.duration": 0.2, **changes})
 
 
@@ -112,9 +112,9 @@ class NoStep:
 def test_a_builtin_law_wrapped_as_a_python_law_reproduces_simulate_bit_for_bit(name):
     """The measurement the loop gives the law is the one the kernel's sampler takes
     (the same measure() on the same state, noise row and sampler state) and the plant is
-    the same kernel: the runs agree bit for bit, the physical preset's pressure noise,
+    the same kernel: the runs agree bit for bit, the physical-2026a preset's pressure noise,
     position quantisation and difference velocity included."""
-    preset = "physical" if name == "sf" else "physical-pid"
+    preset = "physical-2026a" if name == "sf" else "physical-2026a-pid"
     cfg = apply_overrides(presets.get(preset), {"simulation.duration": 0.2})
     ref = simulate(cfg, name)
     user = apply_overrides(cfg, {"controller.python.params": {

@@ -105,7 +105,7 @@ def test_cavitation_episodes_on_a_hand_built_sequence():
     assert acc[L.A_EPISODES_B] == 3
     assert EPISODE_GAP == 1e-3
     # the same sequence of chamber-b pressure states through the kernel's accumulator
-    cfg = apply_overrides(get("physical"), {"simulation.dt": h, "controller.sample_period": h})
+    cfg = apply_overrides(get("physical-2026a"), {"simulation.dt": h, "controller.sample_period": h})
     p = pack(cfg)
     X = initial_state(cfg)
     acc = _acc()
@@ -121,7 +121,7 @@ def test_command_variation_on_a_hand_built_command_sequence():
     (each with a predecessor), so the variation is (|1 - 0| + |-1 - 1| + |2 + 1| + 0) / 4
     = 1.5 V; the steps between samples (a held command of 99 V) do not count."""
     h = 1e-4
-    cfg = apply_overrides(get("physical"), {"simulation.dt": h, "controller.sample_period": 3 * h,
+    cfg = apply_overrides(get("physical-2026a"), {"simulation.dt": h, "controller.sample_period": 3 * h,
                                             "simulation.settle_time": 6e-4})
     p = pack(cfg)
     X = initial_state(cfg)
@@ -142,7 +142,7 @@ def test_supply_energy_of_a_steady_open_loop_extension():
     compression takes, by the trapezoid rule on the series logged at every step). The
     supply energy is (Psup - Ptank) times it, to 1e-3 (the kernel's left Riemann sum
     over a flow that rises from 0 with the spool: about h/2 Q_end, 1e-4 of the total)."""
-    cfg = apply_overrides(get("physical"), {
+    cfg = apply_overrides(get("physical-2026a"), {
         "simulation.duration": 0.06, "simulation.dt": 1e-5, "simulation.log_every": 1,
         "plant.internal_leakage": 0.0, "plant.external_leakage": 0.0,
         "plant.pressure_clamp": False, "input.kind": "constant", "input.offset": 3.0})
@@ -178,10 +178,10 @@ def test_the_chatter_frequency_must_be_below_the_steps_nyquist_frequency():
     assert problem.severity == "error" and "< 50000 Hz" in problem.allowed
     assert not [q for q in check(from_preset("paper", {"simulation.chatter_frequency": 4.9e4}))
                 if q.key == "simulation.chatter_frequency"]
-    auto = from_preset("physical", {"simulation.chatter_frequency": 600.0})
+    auto = from_preset("physical-2026a", {"simulation.chatter_frequency": 600.0})
     (problem,) = [q for q in check(auto) if q.key == "simulation.chatter_frequency"]
     assert problem.severity == "warning" and "< 500 Hz" in problem.allowed
-    cfg = apply_overrides(get("physical"), {"simulation.dt": 1e-3,
+    cfg = apply_overrides(get("physical-2026a"), {"simulation.dt": 1e-3,
                                             "simulation.chatter_frequency": 600.0})
     acc = _acc()
     acc[L.A_N] = acc[L.A_N_AFTER] = 10.0
@@ -192,12 +192,12 @@ def test_the_chatter_frequency_must_be_below_the_steps_nyquist_frequency():
 
 
 def test_the_physical_preset_is_flagged_in_its_limit_cycle():
-    """Issue 18: the physical preset oscillates near 165 Hz with a sub-millimetre error.
+    """Issue 18: the physical-2026a preset oscillates near 165 Hz with a sub-millimetre error.
     Its 10 s run (seed 0) has 94.7 mm/s RMS of velocity above 50 Hz at a zero-crossing
     frequency of 168 Hz, against 178 mm/s RMS of reference velocity: a limit cycle; the
     error the tables showed, 0.74 mm RMS, does not show it. Chamber b cavitates in
     hundreds of episodes."""
-    m = simulate(get("physical"), validate=False).metrics
+    m = simulate(get("physical-2026a"), validate=False).metrics
     assert m["limit_cycle"] is True
     assert 150.0 < m["chatter_peak_frequency"] < 185.0
     assert m["chatter_velocity_rms"] > 0.3 * m["reference_velocity_rms"]

@@ -15,7 +15,7 @@ from hydroknee.validation import ScenarioWarning
 
 
 def _physical(**overrides):
-    return apply_overrides(get("physical"), {"simulation.duration": 0.01, **overrides})
+    return apply_overrides(get("physical-2026a"), {"simulation.duration": 0.01, **overrides})
 
 
 def test_a_start_outside_the_linkages_reach_is_a_reach_error():
@@ -34,7 +34,7 @@ def test_a_start_outside_the_linkages_reach_is_a_reach_error():
 
 
 def test_warnings_concern_the_controller_that_runs_and_strict_makes_them_errors():
-    """The physical preset's 1 kHz law: k3 T = 1180 x 1e-3 = 1.18, 0.59 of the bound 2
+    """The physical-2026a preset's 1 kHz law: k3 T = 1180 x 1e-3 = 1.18, 0.59 of the bound 2
     (no delay), a warning from 0.3 of it. The open-loop controller has no such law."""
     with pytest.warns(ScenarioWarning, match="controller.sample_period = 0.001"):
         simulate(_physical(), "sf")
@@ -54,7 +54,7 @@ def test_the_physical_preset_starts_on_the_reference_where_its_copied_number_did
     from hydroknee import layout as L
     from hydroknee.sim.packing import initial_state
 
-    assert get("physical").initial.rod_position == "reference"
-    assert initial_state(get("physical"))[L.XP] == -0.03750626337718169
+    assert get("physical-2026a").initial.rod_position == "reference"
+    assert initial_state(get("physical-2026a"))[L.XP] == -0.03750626337718169
     r = simulate(_physical(), "sf", validate=False)
     assert r.series["z1"][0] == 0.0

@@ -14,8 +14,8 @@ from hydroknee.validation import memory_problem
 
 
 def _orifice_rung(**sim):
-    """Rung 3 of the ladder (the physical preset's orifice valve, T = 1e-5 s, dt auto)."""
-    cfg = rung_configs(get("physical"))[2]
+    """Rung 3 of the ladder (the physical-2026a preset's orifice valve, T = 1e-5 s, dt auto)."""
+    cfg = rung_configs(get("physical-2026a"))[2]
     return cfg.model_copy(update={"simulation": cfg.simulation.model_copy(update=sim)})
 
 

@@ -124,11 +124,11 @@ def test_traces_are_an_option(tmp_path):
 
 
 def test_a_sweep_of_a_preset_with_the_automatic_plant_step_runs(tmp_path):
-    """The physical preset chooses its plant step (simulation.dt = "auto"): its store's
+    """The physical-2026a preset chooses its plant step (simulation.dt = "auto"): its store's
     schema is built without a step, and each run's metrics carry the step it used."""
     from hydroknee import sweep
 
-    text = ('preset = "physical"\ncontrollers = ["pid"]\nseeds = "0"\nduration = 0.02\n'
+    text = ('preset = "physical-2026a"\ncontrollers = ["pid"]\nseeds = "0"\nduration = 0.02\n'
             '[random]\nsamples = 2\nseed = 1\n"plant.mass" = { dist = "uniform", relative = 0.2 }\n')
     plan, _ = sweep.load(text=text)
     sweep.run(plan, tmp_path / "s.zarr", scheduler="local", workers=1)
@@ -171,7 +171,7 @@ def test_a_point_without_an_automatic_step_is_a_recorded_event(tmp_path):
     stored as stopped at t = 0 by "no_plant_step"; the sweep goes on, the other point
     equals its single simulation, and the report counts the event."""
     spec = tmp_path / "spec.toml"
-    spec.write_text('preset = "physical"\ncontrollers = ["pid"]\nseeds = "0"\n'
+    spec.write_text('preset = "physical-2026a"\ncontrollers = ["pid"]\nseeds = "0"\n'
                     'duration = 0.1\n\n[grid]\n"simulation.tolerance" = [1e-5, 1e-15]\n')
     plan, _ = load(spec)
     out = tmp_path / "s.zarr"

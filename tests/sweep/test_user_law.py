@@ -21,7 +21,7 @@ LAW = "sweeplaw_p:P"
 
 SPEC = f"""\
 description = "a user's P law, its gain swept"
-preset = "physical"
+preset = "physical-2026a"
 controllers = ["pid", "{LAW}"]
 seeds = "3"
 duration = 0.2
@@ -52,7 +52,7 @@ def law_dir(tmp_path, monkeypatch):
 
 
 def _direct(kp: float) -> dict:
-    cfg = apply_overrides(with_controller(presets.get("physical"), LAW),
+    cfg = apply_overrides(with_controller(presets.get("physical-2026a"), LAW),
                           {"controller.python.params.kp": kp, "simulation.duration": 0.2,
                            "simulation.seed": 3})
     return simulate(cfg).metrics

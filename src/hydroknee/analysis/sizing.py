@@ -203,7 +203,7 @@ class SizingTask:
     null_leakage_fraction: float = 0.03  # null leakage over the rated flow [-]
     air_fraction: float = 0.01         # entrained air at the atmosphere [-]
     liquid_modulus: float = 1.6e9      # mineral oil [Pa]
-    #: the physical preset's seal friction and rod damping per metre of seal
+    #: the physical-2026a preset's seal friction and rod damping per metre of seal
     #: circumference (40 N, 20 N and 1000 N s/m on its 29.9 mm bore) [N/m, N s/m^2]
     seal: tuple = field(default=(40.0, 20.0, 1000.0))
     seal_bore: float = 2.0 * math.sqrt(7e-4 / math.pi)

@@ -60,7 +60,7 @@ def scenario_overrides(path: str) -> tuple[str, dict]:
 @click.command(cls=Command)
 @scenario_option
 @click.option("--preset", default=None,
-              help="the plant (and reference, disturbance, sampling): retuned or physical "
+              help="the plant (and reference, disturbance, sampling): retuned or physical-2026a "
                    "for the recorded comparison, or any preset; with --scenario, the "
                    "file's preset  [default: retuned]")
 @click.option("--controllers", "controllers_text", default=",".join(("sf", "of", *BASELINES)),

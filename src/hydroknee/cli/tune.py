@@ -22,7 +22,7 @@ def _names():
 @click.option("--space", "space_file", type=click.Path(dir_okay=False), default=None,
               help="the search box, a TOML file of [space] \"KEY\" = {low, high, log} and "
                    "an optional [start]; default: the law's declared box")
-@click.option("--preset", type=click.Choice(["retuned", "physical"]), default="physical",
+@click.option("--preset", type=click.Choice(["retuned", "physical-2026a"]), default="physical-2026a",
               show_default=True, help="the plant the comparison tunes on")
 @click.option("--budget", type=click.IntRange(min=1), default=None,
               help="evaluations of the search  [default: the comparison's, 798]")

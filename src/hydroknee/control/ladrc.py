@@ -28,7 +28,7 @@ The ESO is sampled in one of two forms (``controller.ladrc.observer``):
 - ``"prediction"``: the zero-order-hold discretisation of the continuous ESO
   ``dz1/dt = z2 + v + 2 omega_o (x1 - z1)``, ``dz2/dt = omega_o^2 (x1 - z1)``, updated
   after the command: the command at ``t_k`` uses an estimate that has not seen
-  ``y_k``, one sample late. On the signals of a closed-loop run of the physical preset
+  ``y_k``, one sample late. On the signals of a closed-loop run of the physical-2026a preset
   (1 kHz) its position estimate is about 0.1 mm from the rod whatever ``omega_o``; the
   current form's is closer by a factor that grows with ``omega_o T``
   (``tests/control-laws/test_ladrc_observer.py``).

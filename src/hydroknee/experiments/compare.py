@@ -71,10 +71,10 @@ def controller_config(plant: str, controller: str, gains: str = "tuned",
     ----------
     plant : str
         A preset: the plant, reference, disturbance and sampling (``retuned``,
-        ``physical``, ...).
+        ``physical-2026a``, ...).
     controller : str
         A named controller, or ``NAME@PRESET``: that controller with the gains of
-        ``PRESET`` whatever ``gains`` says (``sf@physical``: the ``physical`` preset's own
+        ``PRESET`` whatever ``gains`` says (``sf@physical-2026a``: the ``physical-2026a`` preset's own
         gains beside the fair tuning's); or a user's law by its import path
         (``package.module:Class``, docs/your-controller.md), on the plant preset's
         scenario with its ``controller.python.params`` from ``overrides``.
@@ -155,7 +155,7 @@ def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CON
     Parameters
     ----------
     plant : str
-        The plant's preset (``retuned`` or ``physical`` for the recorded comparison).
+        The plant's preset (``retuned`` or ``physical-2026a`` for the recorded comparison).
     controllers : sequence of str
         Named controllers; the first is the reference of the ratios.
     seeds : sequence of int, optional

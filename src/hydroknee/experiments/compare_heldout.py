@@ -11,9 +11,9 @@ the spec fixes the controller's model of the plant, ``controller.valve_gain``,
 plant's values (:data:`hydroknee.params.CONTROLLER_MODEL`), so every draw is a model error for every law:
 the backstepping laws' m and beta_e, the deadband inverses' widths, the valve gain of
 all. On the paper's plant the uncertain keys are the robustness study's (bulk
-modulus, mass, valve gain, both deadband widths); on the physical plant the bulk modulus,
+modulus, mass, valve gain, both deadband widths); on the physical-2026a plant the bulk modulus,
 the mass, the rated flow, both deadband (overlap) widths and the Coulomb friction; on the
-exo plant the liquid's modulus and its air, the rated flow, the null leakage, the Coulomb
+physical plant the liquid's modulus and its air, the rated flow, the null leakage, the Coulomb
 friction and the leg's mass and inertia (the backstepping laws' model mass stays the
 nominal leg's equivalent mass).
 
@@ -44,11 +44,11 @@ HELDOUT_RANDOM_SEED = 2026
 UNCERTAIN_KEYS: dict[str, tuple[str, ...]] = {
     "retuned": ("plant.bulk_modulus", "plant.mass", "plant.valve_gain",
                 "plant.deadband_upper", "plant.deadband_lower"),
-    "physical": ("plant.bulk_modulus", "plant.mass", "plant.rated_flow",
+    "physical-2026a": ("plant.bulk_modulus", "plant.mass", "plant.rated_flow",
                  "plant.deadband_upper", "plant.deadband_lower", "plant.coulomb_friction"),
     # the sized, zero-lapped valve (no overlap to vary: its null leakage instead), the
     # fluid with its air, and the leg
-    "exo": ("plant.bulk_modulus", "plant.air_fraction", "plant.rated_flow",
+    "physical": ("plant.bulk_modulus", "plant.air_fraction", "plant.rated_flow",
             "plant.null_leakage", "plant.coulomb_friction", "leg.mass", "leg.inertia"),
 }
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 
 def split_name(entry: str) -> tuple[str, str | None]:
-    """``"sf@physical"`` to ``("sf", "physical")``: a controller with the gains of a named
+    """``"sf@physical-2026a"`` to ``("sf", "physical-2026a")``: a controller with the gains of a named
     preset; ``"sf"`` to ``("sf", None)``."""
     name, _, preset = entry.partition("@")
     return name, (preset or None)

@@ -2,7 +2,7 @@
 the paper's model to a physically credible one (``hydroknee ladder``, docs/fidelity.md).
 
 Every rung is the one before it plus the keys of one more physical effect, taken from the
-``physical`` preset (:data:`RUNGS`):
+``physical-2026a`` preset (:data:`RUNGS`):
 
 1. ``paper``: the paper's valve (3)-(4), unbounded command, the law sampled every step;
 2. ``saturation``: the valve's rated input, +-10 V;
@@ -12,12 +12,12 @@ Every rung is the one before it plus the keys of one more physical effect, taken
 5. ``cavitation``: the cavitation floor and the relief valve;
 6. ``friction``: Coulomb and Stribeck seal friction;
 7. ``sampled``: 1 kHz sampled-data control on a quantised position and noisy pressures
-   (the ``physical`` preset itself when the gains are its own).
+   (the ``physical-2026a`` preset itself when the gains are its own).
 
 The controllers keep the paper's model, f, g and h of (7)-(9) with one ``kv``: on the
 orifice rungs its ``kv`` is the valve's linearised flow gain at the expected load
 (:func:`hydroknee.plant.servo_valve.model_valve_gain`), a model mismatch by design. The
-gains are those of the chosen preset (``retuned`` or ``physical``); every other key (the
+gains are those of the chosen preset (``retuned`` or ``physical-2026a``); every other key (the
 reference, the disturbance, the initial state) is the preset's too.
 
 :func:`run_ladder` runs the six controllers on every rung in one parallel batch;
@@ -47,7 +47,7 @@ from .ladder_rungs import (LADDER_PRESETS, RUNGS, TOP, LadderResult, Rung, Verdi
                            rung_configs, rung_overrides)
 
 
-def run_ladder(preset: str = "physical", base: Config | None = None, *,
+def run_ladder(preset: str = "physical-2026a", base: Config | None = None, *,
                duration: float | None = None, seed: int | None = None,
                controllers: Sequence[str] = tuple(CONTROLLERS),
                verdict: Verdict | None = None,
@@ -57,7 +57,7 @@ def run_ladder(preset: str = "physical", base: Config | None = None, *,
     Parameters
     ----------
     preset : str
-        ``retuned`` or ``physical``: whose gains (and reference, disturbance, initial
+        ``retuned`` or ``physical-2026a``: whose gains (and reference, disturbance, initial
         state) the ladder uses.
     base : Config, optional
         A configuration to use instead of the preset's (``--set`` on top of it);

@@ -303,7 +303,7 @@ def render_report(result: LadderResult) -> str:
     parts = [
         f"# Fidelity ladder: `{result.preset}` gains\n",
         f"hydroknee {__version__}; every run {sig(sim.duration)} s, seed {sim.seed}; "
-        "each rung adds the keys of one physical effect, from the `physical` preset, to "
+        "each rung adds the keys of one physical effect, from the `physical-2026a` preset, to "
         "the rungs below it (docs/fidelity.md). The controllers keep the paper's model "
         f"(7)-(9); their kv is {result.model_kv[0]:.4g} m^3/(s V) on "
         f"the paper's valve and {result.model_kv[-1]:.4g} m^3/(s V) (the orifice "

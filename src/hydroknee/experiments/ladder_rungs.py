@@ -1,5 +1,5 @@
 """The fidelity ladder's rungs (:data:`RUNGS`: each the one below it plus the keys of one
-more physical effect, taken from the ``physical`` preset), their configurations, and the
+more physical effect, taken from the ``physical-2026a`` preset), their configurations, and the
 record of a ladder run (:class:`LadderResult`). :mod:`hydroknee.experiments.ladder`
 runs them; :mod:`hydroknee.experiments.ladder_report` renders what they show."""
 
@@ -47,9 +47,9 @@ RUNGS: tuple[Rung, ...] = (
 )
 
 #: The presets whose gains the ladder can run.
-LADDER_PRESETS = ("retuned", "physical")
+LADDER_PRESETS = ("retuned", "physical-2026a")
 #: The preset whose plant is the ladder's top rung.
-TOP = "physical"
+TOP = "physical-2026a"
 
 _ALL_KEYS = tuple(k for r in RUNGS for k in r.keys)
 

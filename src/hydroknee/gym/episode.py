@@ -1,7 +1,7 @@
 """The scenario an environment runs, and each episode's configuration and arrays.
 
 The environment's base scenario is a scenario file (``scenario=``) or a preset
-(``preset=``, default ``physical``), then the ``--set``-style ``overrides`` applied by
+(``preset=``, default ``physical-2026a``), then the ``--set``-style ``overrides`` applied by
 the package's one override applier, :func:`hydroknee.scenario.apply_overrides`, then
 validated across fields by :func:`hydroknee.validation.validate` for no built-in law
 (the agent is the controller: the plant, the step, the sampling and the memory are
@@ -38,7 +38,7 @@ from ..sim.step import StepError
 from ..validation import validate
 
 #: The preset an environment runs when given neither a scenario nor a preset.
-DEFAULT_PRESET = "physical"
+DEFAULT_PRESET = "physical-2026a"
 
 
 def base_scenario(preset: str | None = None, scenario: str | os.PathLike | None = None,
@@ -50,7 +50,7 @@ def base_scenario(preset: str | None = None, scenario: str | os.PathLike | None 
     ----------
     preset : str, optional
         A preset (:mod:`hydroknee.presets`); the base of a scenario file that names
-        none. Default ``physical``.
+        none. Default ``physical-2026a``.
     scenario : path, optional
         A scenario file (``docs/scenarios.md``).
     overrides : mapping, optional

@@ -25,7 +25,7 @@ channel     value                                                    unit       
 ``e1``      measured tracking error ``x1 - x1d``                       m           2^-7
 ==========  =======================================================  ==========  ==========
 
-The scales put the ``physical`` preset's runs near one: the stroke is -131 to +23 mm, the
+The scales put the ``physical-2026a`` preset's runs near one: the stroke is -131 to +23 mm, the
 reference's rod velocity within +-0.27 m/s and acceleration within +-1.9 m/s^2, the
 pressures within 0 to 15.4 MPa (the relief valve), the barrier ``kb = 50 mm`` is 6.4
 units of ``e1``.
@@ -81,4 +81,4 @@ def physical(obs: np.ndarray) -> dict[str, float]:
 
 __all__ = ["CHANNELS", "UNITS", "SCALES", "OBS_BOUND", "ACTION_LOW", "ACTION_HIGH",
            "SCALE_ARRAY", "INV_SCALE_ARRAY", "INDEX", "observation_space", "action_space",
-           "physical"]
+           "physical-2026a"]

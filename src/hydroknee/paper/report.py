@@ -7,10 +7,10 @@ Every table here is rendered from the summary that
 :func:`doc_tables`), so that every number they show comes from one run::
 
     hydroknee reproduce --out results
-    hydroknee ladder --preset physical --out ladder-physical
+    hydroknee ladder --preset physical-2026a --out ladder-physical-2026a
     hydroknee ladder --preset retuned --out ladder-retuned
     python tools/reproduction_docs.py results/metrics.json README.md docs/*.md \
-        --ladder ladder-physical/metrics.json --ladder ladder-retuned/metrics.json
+        --ladder ladder-physical-2026a/metrics.json --ladder ladder-retuned/metrics.json
 
 rewrites those blocks (``--check`` only reports the pages that differ), and
 ``tests/experiments/test_documented_numbers.py`` runs the study and checks the pages.

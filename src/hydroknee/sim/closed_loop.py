@@ -85,7 +85,7 @@ def classify_step_failure(st, X, dX0, Xs, h, p, n):
 #: exceeds this. RK4's stability limit is ``dt rate = 2.78`` on the real axis and 2.83
 #: on the imaginary one; validation keeps ``dt rate <= 0.5`` at the initial position, so
 #: only a chamber compressed to a quarter of its initial volume or less, near an end
-#: stop, triggers it (tests/test_faults.py); over the physical preset's runs ``dt rate``
+#: stop, triggers it (tests/test_faults.py); over the physical-2026a preset's runs ``dt rate``
 #: reaches 0.97 (the orifice valve's laminar stiffness at x1 = +7.7 mm).
 
 

@@ -1,6 +1,6 @@
 """The search boxes of the backstepping law (its presets' own, log10 of each key) and
 the command constraint on each plant: the ``retuned`` preset's rated-flow limit and the
-``physical`` preset's rated input. The presets' own retune
+``physical-2026a`` preset's rated input. The presets' own retune
 (:mod:`hydroknee.paper.search.retune`) searched them first; the fair tuning
 (:mod:`hydroknee.experiments.tuning.fair`) searches the backstepping law in the same box
 under the same constraints, beside the baselines' boxes from their declarations.

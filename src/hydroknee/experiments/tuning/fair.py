@@ -17,13 +17,13 @@ included, tuned by the same optimiser with the same budget, objective and constr
   over the whole run, and the command the retune searches bounded: the valve's rated
   flow ``kv max|u| <= 3e-4 m^3/s`` on the paper's plant (``retuned`` conditions; the
   paper's plant has no command limit), and on a plant with a rated input
-  (``plant.command_limit``, 10 V on the ``physical`` and ``exo`` plants, whose valves
+  (``plant.command_limit``, 10 V on the ``physical-2026a`` and ``physical`` plants, whose valves
   clip the start) the command within it after the settle time; and every point passes
   :func:`hydroknee.validation.check` (errors).
 
 The search spaces (:data:`FAIR_BOUNDS`, log10 of each key) are the retune's for the
-backstepping laws (``sf``, ``of``, ``sf-noblf``, ``sf-dbi``; on the ``exo`` plant the
-``physical`` plant's box, started from the ``exo`` preset's own gains) and ranges of the same
+backstepping laws (``sf``, ``of``, ``sf-noblf``, ``sf-dbi``; on the ``physical`` plant the
+``physical-2026a`` plant's box, started from the ``physical`` preset's own gains) and ranges of the same
 breadth for the PID, the LADRC and the sliding mode (whose deadband inverse is on, the
 standard practice with a known deadband). Run
 ``python tools/fair_search.py`` to repeat a search; the records are
@@ -58,8 +58,8 @@ from .plumbing import (INFEASIBLE, SEARCH_DURATION, RecordingMap, _Logger, _refu
                        _settled_rms)
 
 #: The plants of the comparison (:data:`hydroknee.presets.FAIR_PLANTS`): the paper's
-#: model under the ``retuned`` conditions, the ``physical`` preset's plant, and the
-#: ``exo`` preset's sized leg plant with entrained air and one sample of delay.
+#: model under the ``retuned`` conditions, the ``physical-2026a`` preset's plant, and the
+#: ``physical`` preset's sized leg plant with entrained air and one sample of delay.
 FAIR_PLANTS = _PRESET_FAIR_PLANTS
 #: The controllers tuned for the comparison (each law's ``fair``,
 #: :mod:`hydroknee.control.registry`).
@@ -83,10 +83,10 @@ FAIR_BOUNDS: dict[tuple[str, str], dict[str, tuple[float, float]]] = {
     **{(plant, kind): dict(law.search_box) for plant in FAIR_PLANTS
        for kind, law in registry.LAWS.items() if law.search_box is not None},
     ("retuned", "backstepping"): RETUNE_BOUNDS,
-    ("physical", "backstepping"): PHYSICAL_BOUNDS,
-    # the sampled law's box at 1 kHz, as on the physical plant (validation refuses what
+    ("physical-2026a", "backstepping"): PHYSICAL_BOUNDS,
+    # the sampled law's box at 1 kHz, as on the physical-2026a plant (validation refuses what
     # the delayed loop cannot hold, a point the search then scores as infeasible)
-    ("exo", "backstepping"): PHYSICAL_BOUNDS,
+    ("physical", "backstepping"): PHYSICAL_BOUNDS,
 }
 
 #: The starting point placed in each initial population: the retune's own starting
@@ -96,12 +96,12 @@ FAIR_START: dict[tuple[str, str], dict[str, float]] = {
     **{(plant, kind): dict(law.search_start) for plant in FAIR_PLANTS
        for kind, law in registry.LAWS.items() if law.search_start is not None},
     ("retuned", "backstepping"): RETUNE_START,
-    ("physical", "backstepping"): PHYSICAL_START,
+    ("physical-2026a", "backstepping"): PHYSICAL_START,
 }
-# the exo preset's own gains (a small grid validated under its delay, docs/exoskeleton.md):
-# the physical plant's start is refused there (k3 T = 1.18 with one sample of delay)
-FAIR_START[("exo", "backstepping")] = {
-    k: float(key_value(get_preset("exo"), k)) for k in PHYSICAL_BOUNDS}
+# the physical preset's own gains (a small grid validated under its delay, docs/exoskeleton.md):
+# the physical-2026a plant's start is refused there (k3 T = 1.18 with one sample of delay)
+FAIR_START[("physical", "backstepping")] = {
+    k: float(key_value(get_preset("physical"), k)) for k in PHYSICAL_BOUNDS}
 
 
 def family(controller: str) -> str:
@@ -128,7 +128,7 @@ class FairObjective:
     Parameters
     ----------
     plant : str
-        ``retuned`` or ``physical``.
+        ``retuned`` or ``physical-2026a``.
     controller : str
         A named controller (:data:`FAIR_CONTROLLERS`).
     duration : float

@@ -1,4 +1,4 @@
-"""Systematic searches that define the ``calibrated``, ``retuned`` and ``physical``
+"""Systematic searches that define the ``calibrated``, ``retuned`` and ``physical-2026a``
 presets.
 
 Two searches, each re-runnable from Python with a budget (the retune twice):
@@ -21,7 +21,7 @@ Two searches, each re-runnable from Python with a budget (the retune twice):
   reaches ``|z1| >= kb`` or asks the valve for more than its rated flow
   (:data:`RETUNE_MAX_FLOW`) makes the point infeasible (a hard constraint,
   enforced by a penalty above every feasible cost). :func:`retune_physical` runs it on
-  the ``physical`` preset's plant, under ``|u| <= 10 V`` and the validation of every
+  the ``physical-2026a`` preset's plant, under ``|u| <= 10 V`` and the validation of every
   point.
 
 Both searches spread their evaluations over a :mod:`multiprocessing` pool

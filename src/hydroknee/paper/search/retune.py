@@ -1,4 +1,4 @@
-"""The searches behind the ``retuned`` and ``physical`` presets: differential evolution
+"""The searches behind the ``retuned`` and ``physical-2026a`` presets: differential evolution
 over the gains.
 
 :func:`retune` fixes the open quantities (:data:`RETUNE_FIXED`) and re-chooses the
@@ -12,7 +12,7 @@ a penalty above every feasible cost, :data:`INFEASIBLE`). The search runs on a 3
 horizon (:data:`~hydroknee.experiments.tuning.plumbing.SEARCH_DURATION`; the settled
 metrics start at 1 s) and its best points are re-checked on the full 10 s horizon.
 
-:func:`retune_physical` is the same search on the ``physical`` preset's plant (the
+:func:`retune_physical` is the same search on the ``physical-2026a`` preset's plant (the
 orifice valve rated +-10 V, spool, clamps, friction, 1 kHz sampled-data control;
 :func:`physical_fixed`), with the constraint ``|u| <= 10 V`` on the controller's command
 (:data:`PHYSICAL_MAX_COMMAND`) in place of the flow limit, and every point checked by
@@ -51,11 +51,11 @@ RETUNE_FIXED: dict[str, object] = {
 }
 
 def physical_fixed() -> dict[str, object]:
-    """What :func:`retune_physical` holds fixed: the ``physical`` preset's overrides
+    """What :func:`retune_physical` holds fixed: the ``physical-2026a`` preset's overrides
     except the searched gains (:data:`PHYSICAL_BOUNDS`)."""
     from ...presets import PRESET_OVERRIDES
 
-    return {k: v for k, v in PRESET_OVERRIDES["physical"].items() if k not in PHYSICAL_BOUNDS}
+    return {k: v for k, v in PRESET_OVERRIDES["physical-2026a"].items() if k not in PHYSICAL_BOUNDS}
 
 
 #: Initial rod positions at which :func:`retune` also reports the claims of the
@@ -398,7 +398,7 @@ def retune_physical(*, budget: int = 800, duration: float = SEARCH_DURATION,
                     seeds: Sequence[int] = (1, 2), command_window: str = "run",
                     warning_free: bool = False, processes: int = 2,
                     log: str | os.PathLike | None = None, **kwargs) -> RetuneResult:
-    """The retune on the ``physical`` preset's plant under ``|u| <= 10 V``.
+    """The retune on the ``physical-2026a`` preset's plant under ``|u| <= 10 V``.
 
     :func:`retune` with ``fixed = physical_fixed()``, :data:`PHYSICAL_BOUNDS`,
     :data:`PHYSICAL_START`, no flow limit, ``max_command = PHYSICAL_MAX_COMMAND`` and
