@@ -32,8 +32,8 @@ def make_config(base: Config | None = None, **sections) -> Config:
 
 def nominal_config(duration=0.2, dt=1e-5, log_every=100, **sections) -> Config:
     """The nominal closed loop: no deadband, no disturbance, no leakage, continuous
-    control, direction-aware gain, ``kv = 3e-6`` and the retuned gains of SPEC
-    section 2 item 5 (``k3 = 3000``, ``kd = 50``).
+    control, direction-aware gain, ``kv = 3e-6`` and the re-chosen gains of the
+    earlier reconstruction's fifth finding (docs/reproduction.md) (``k3 = 3000``, ``kd = 50``).
 
     Under state feedback the right-hand side is then smooth across zero velocity: the
     command divides by ``tau g`` exactly when the valve delivers ``tau kv u``, so both
@@ -52,7 +52,7 @@ def nominal_config(duration=0.2, dt=1e-5, log_every=100, **sections) -> Config:
 
 
 def retuned_config(duration=0.2, dt=1e-5, log_every=100, **sections) -> Config:
-    """SPEC section 2 item 5: the published plant (deadband, leakage, disturbance)
+    """The earlier reconstruction's fifth finding (docs/reproduction.md): the published plant (deadband, leakage, disturbance)
     with ``kv = 3e-6``, ``k3 = 3000``, ``kd = 50`` and the direction-aware gain."""
     base = Config(
         plant=PlantParams(valve_gain=3e-6),

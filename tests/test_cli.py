@@ -199,7 +199,7 @@ BAD_INPUTS = [
      ["reference.amplitude", "kinematics.d7 = 0.21", "x1 = 0.0278601 m", "117 deg",
       "end stop of chamber s at Vs/As = 0.0233333 m"]),
     # -Vb/Ab = -3e-5 / 7e-4 = -0.0428571 m, Vs/As = 7e-6 / 3e-4 = 0.0233333 m; the
-    # reference goes down to -69.5 mm (SPEC)
+    # reference goes down to -69.5 mm (eq. (11) over the swing)
     ("reference-beyond-stroke-b", "set", ["plant.volume_b=3e-5"],
      ["reference.amplitude", "(-0.0428571, 0.0233333) m", "end stop of chamber b"]),
     # the valid initial positions: above the linkage's reach |d5 - d6| - d7 = sqrt(0.065) -
@@ -1188,8 +1188,8 @@ def test_batch_where_every_run_stops_exits_with_simulates_code(tmp_path):
 
 
 def test_batch_where_some_runs_stop_says_how_many_and_exits_0(tmp_path):
-    """The retuned gains with the paper's k3 = 100 and the direction-blind gain g (SPEC
-    section 2, fact 2: that law diverges) reach kb at 0.27 s; with the direction-aware
+    """The retuned gains with the paper's k3 = 100 and the direction-blind gain g (the earlier
+    reconstruction's second finding, docs/reproduction.md: that law diverges) reach kb at 0.27 s; with the direction-aware
     gain the same k3 completes 0.7 s. One of two runs stops: exit 0, counted."""
     res = _run(["batch", "--controller", "sf", "--preset", "retuned", "--quiet", "--duration",
                 "0.7", "--vary", "controller.k3=100", "--vary",

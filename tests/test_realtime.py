@@ -97,7 +97,7 @@ def test_bad_use_is_a_clear_error():
         ctrl.step(0.0, {"x1": 0.0, "x2": 0.0, "Ps": 7e6})
     with pytest.raises(TypeError):
         ctrl.step(0.0, [0.0, 0.0])
-    # x1d(0) = -37.5 mm (SPEC section 1): x1 = +20 mm is 57.5 mm > kb = 50 mm away
+    # x1d(0) = -37.5 mm (eq. (11) at 90 deg): x1 = +20 mm is 57.5 mm > kb = 50 mm away
     before = ctrl.W_hat
     with pytest.raises(ControllerError, match="barrier_violation") as err:
         ctrl.step(0.0, {"x1": 0.02, "x2": 0.0, "Pb": 3e6, "Ps": 7e6})

@@ -79,7 +79,7 @@ def test_rod_reference_range_over_one_period(geom):
 def test_the_mechanism_does_not_move_when_the_reference_changes():
     """d7 is a length of [kinematics]: a scenario that changes only [reference] gives the
     same x1 for the same knee angle. With amplitude 0 the desired rod position is the rod
-    position at 90 deg, -37.5 mm (SPEC section 1: x1d(0) = -37.5 mm), not +8 mm (which the
+    position at 90 deg, -37.5 mm (x1d(0) = -37.5 mm by (11) at 90 deg), not +8 mm (which the
     old rule, d7 placed at the reference's largest angle, gave)."""
     from hydroknee import simulate
     from hydroknee.presets import get
