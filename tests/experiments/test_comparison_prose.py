@@ -75,7 +75,7 @@ def _ranked(rows: dict[str, dict], key: str) -> list[str]:
 def answer() -> dict[str, str]:
     """The opening answer's bullets of docs/comparison.md, by their bold lead."""
     page = (ROOT / "docs" / "comparison.md").read_text()
-    block = page[page.index("**The answer:"):page.index("## The controllers")]
+    block = page[page.index("**The answer"):page.index("## The controllers")]
     bullets = {}
     for item in block.split("\n- ")[1:]:
         if not item.startswith("**"):
@@ -94,18 +94,20 @@ def readme() -> str:
 
 
 def test_the_answer_says_the_paper_law_loses_where_the_records_say_it_does(answer, readme):
-    """The headline "no" holds only if on both plants, nominal and held-out, the lowest
-    mean is a standard controller's and not one of the paper's laws; its "turns" on the
-    physical plant only if there the lowest is one of the paper's laws, both ways."""
+    """The headline's "a standard controller has a lower error" holds only if on the paper's
+    model and the physical-2026a plant, nominal and held-out, the lowest mean is a standard
+    controller's; its "the paper's law has the lowest error" on the physical plant only if
+    there the lowest is one of the paper's laws, both ways."""
     for plant in PLANTS:
         assert _ranked(_nominal(plant), "rms_z1_settled_mean")[0] in ("pid", "ladrc", "smc")
         assert _ranked(_rows(plant), "rms_mean")[0] in ("pid", "ladrc", "smc")
     assert _ranked(_nominal("physical"), "rms_z1_settled_mean")[0] in ("sf", "sf-dbi")
     assert _ranked(_rows("physical"), "rms_mean")[0] in ("sf", "sf-dbi")
-    assert answer["head"].startswith("**The answer: no. On both plants a standard "
-                                     "controller has a lower settled error")
-    assert ("**On the sized exoskeleton plant (`physical`) the answer turns: there the paper's "
-            "law has the lowest error**") in answer["head"]
+    assert answer["head"].startswith("**The answer depends on the plant. On the sized "
+                                     "exoskeleton plant (`physical`, the hardware default) "
+                                     "the paper's law has the lowest error**")
+    assert ("**On the paper's model and on the `physical-2026a` plant a standard controller "
+            "has a lower settled error than the paper's law**") in answer["head"]
     assert "**The paper's law loses on the paper's model and on the physical-2026a plant.**" \
         in readme
     assert "**On the sized exoskeleton plant (`physical`: 1 % air, one sample of delay) the " \
@@ -128,7 +130,7 @@ def test_exo_plant_bullet_and_readme_quote_the_records(answer, readme):
     paired = (f"the PID's paired ratio to `sf` {sig(pidm['ratio'])} "
               f"[{sig(pidm['ratio_low'])}, {sig(pidm['ratio_high'])}]")
     assert pidm["lower_than_first"] == 0.0 and pidm["paired_runs"] == pidm["runs"]
-    bullet = answer["Exoskeleton plant:"]
+    bullet = answer["Sized exoskeleton plant (`physical`):"]
     for quote in (nominal, uncertain, paired, f"better in every one of the {sfm['runs']} runs",
                   f"up to {sig(sf['max_abs_u'])} V (the PID {sig(pid['max_abs_u'])} V)",
                   f"clips it for {sig(sf['saturation_time'])} s per 10 s run on average "
@@ -162,7 +164,7 @@ def test_physical_plant_bullet_and_readme_quote_the_records(answer, readme):
     paired = (f"paired ratio {sig(wm['ratio'])} [{sig(wm['ratio_low'])}, "
               f"{sig(wm['ratio_high'])}]")
     assert wm["lower_than_first"] == 1.0 and wm["paired_runs"] == wm["runs"]
-    bullet = answer["Physical plant:"]
+    bullet = answer["`physical-2026a` plant:"]
     assert f"the **{NAMES[win[0]]}**" in bullet
     for quote in (nominal, uncertain, paired, f"better in every one of the {wm['runs']} runs"):
         assert quote in bullet, quote
