@@ -83,3 +83,22 @@ def test_the_prose_quotes_the_record(record):
     grid_pid = {h["angle_deg"]: h for h in record["holds"] if h["controller"] == "pid@physical"}
     assert f"{sig(grid_pid[63.0]['rms_z1_settled'] * 1e6)} µm at 63°" in text
     assert [a for a, h in grid_pid.items() if h["chatter_velocity_rms"] > OSCILLATING] == [81.0]
+
+
+def test_the_grid_gains_hold_caveat_quotes_the_record(record):
+    """The README and docs/exoskeleton.md, where they say the preset's grid PID and state
+    feedback track the swing, add that held still the PID oscillates at 81 deg and the state
+    feedback at none of the angles: computed here from the record by the prose's rule."""
+    grid = {(h["controller"], h["angle_deg"]): h for h in record["holds"]
+            if h["controller"] in ("pid@physical", "sf@physical")}
+    pid81 = grid[("pid@physical", 81.0)]
+    assert pid81["chatter_velocity_rms"] > OSCILLATING
+    assert all(h["chatter_velocity_rms"] <= OSCILLATING
+               for (c, _), h in grid.items() if c == "sf@physical")
+    rms = f"{sig(pid81['rms_z1_settled'] * 1e6)} µm RMS"
+    chatter = f"chatter {sig(pid81['chatter_velocity_rms'] * 1e3)} mm/s RMS"
+    readme = _flat((ROOT / "README.md").read_text())
+    assert f"held still at 81° the grid PID oscillates instead ({rms}, {chatter}" in readme
+    exo = _flat((ROOT / "docs" / "exoskeleton.md").read_text())
+    assert (f"held still at 81° instead, the grid PID sustains an oscillation ({rms}, chatter "
+            f"{sig(pid81['chatter_velocity_rms'] * 1e3)} mm/s RMS") in exo
