@@ -44,6 +44,9 @@ PAGES = {
     "docs/sampled-data.md": {"sampled-rates"},
     "docs/fidelity.md": {"ladder:physical-2026a", "ladder-effort:physical-2026a", "ladder:retuned",
                          "ladder-effort:retuned"},
+    "docs/robustness.md": {"robustness:study1", "robustness:sensitivity", "robustness:kb",
+                           "robustness:physical", "robustness:physical-review",
+                           "robustness:physical-sensitivity"},
 }
 
 _NUMBER = r"-?\d+(?:\.\d+)?"

@@ -17,6 +17,7 @@ from hydroknee import simulate
 from hydroknee.cli import main
 from hydroknee.sweep import load, open_dataset, run
 from hydroknee.sweep.report import (sensitivity_table, violation_table, wilson_interval)
+from hydroknee.sweep.review import review_table
 
 from sweeps_common import write_spec
 
@@ -101,11 +102,12 @@ def test_report_files_and_commands_reproduce_runs(small_local, tmp_path, monkeyp
     res = runner.invoke(main, ["sweep", "report", str(store), "--out", "rep"])
     assert res.exit_code == 0, res.output
     for name in ("report.md", "summary.json", "violation.csv", "quantiles.csv", "events.csv",
-                 "sensitivity.csv", "scenario.toml", "provenance.json",
+                 "sensitivity.csv", "review.csv", "scenario.toml", "provenance.json",
                  "figures/across_controller.kb.png", "figures/sensitivity.png"):
         assert (tmp_path / "rep" / name).is_file(), name
     md = (tmp_path / "rep" / "report.md").read_text()
     assert "95 % Wilson" in md and "Spearman" in md and "hydroknee simulate" in md
+    assert "What a reviewer reads" in md
     summary = json.loads((tmp_path / "rep" / "summary.json").read_text())
     commands = [line.strip() for line in res.output.splitlines()
                 if line.strip().startswith("hydroknee simulate")]
@@ -120,6 +122,8 @@ def test_report_files_and_commands_reproduce_runs(small_local, tmp_path, monkeyp
         for name in ("rms_z1", "max_abs_z1", "rms_u", "max_abs_u", "min_pressure",
                      "max_pressure", "steps", "kb"):
             assert metrics[name] == sel[name].values[()], name
+        # the report records the stored metrics beside the command: the command's own
+        assert item["metrics"] and all(metrics[k] == v for k, v in item["metrics"].items())
     # an existing report directory is kept without --force
     res = runner.invoke(main, ["sweep", "report", str(store), "--out", "rep"])
     assert res.exit_code == 2 and "rep" in res.output and "--force" in res.output
@@ -132,3 +136,83 @@ def test_report_of_an_incomplete_store_is_refused(small_local, tmp_path):
     res = CliRunner().invoke(main, ["sweep", "report", str(part), "--out", str(tmp_path / "r")])
     assert res.exit_code == 2 and "incomplete" in res.output
     assert not (tmp_path / "r").exists()
+
+
+def _review_dataset():
+    """Two controllers x 4 samples x 1 seed with the reviewer's metrics set by hand."""
+    dims = ("controller", "sample", "seed")
+
+    def var(a, b):
+        return (dims, np.array([a, b], dtype=float)[:, :, None])
+
+    return xr.Dataset(
+        {"stopped_early": (dims, np.array([[False, False, False, True],
+                                           [False, False, False, False]])[:, :, None]),
+         # sf: 1, 2, 3 mm/s over 10 mm/s (and 50 mm/s in the stopped run, not counted);
+         # of: 5, 12 (a limit cycle: 12 > 0.1 x 100), 8 mm/s and one unresolved (NaN)
+         "chatter_velocity_rms": var([1e-3, 2e-3, 3e-3, 5e-2], [5e-3, 1.2e-2, 8e-3, np.nan]),
+         "reference_velocity_rms": var([0.01, 0.01, 0.01, 0.01], [0.1, 0.1, 0.1, 0.1]),
+         "limit_cycle": (dims, np.array([[False, False, False, True],
+                                         [False, True, False, False]])[:, :, None]),
+         "cavitation_episodes.b": var([0, 0, 0, 9], [0, 3, 0, 1]),
+         "cavitation_episodes.s": var([0, 0, 0, 0], [2, 0, 0, 0]),
+         "supply_energy": var([10.0, 20.0, 30.0, 99.0], [1.0, 2.0, 3.0, 4.0])},
+        coords={"controller": ["sf", "of"], "sample": np.arange(4), "seed": [0]},
+        attrs={"sweep_dimensions": " ".join(dims)})
+
+
+def test_review_table_by_hand():
+    """The reviewer's table over the completed runs, against the values by hand; the
+    stopped run of sf (its 50 mm/s chatter, its limit cycle, its 9 episodes) is not one
+    of them."""
+    rows = {r["controller"]: r for r in review_table(_review_dataset(), ["controller"])}
+    sf, of = rows["sf"], rows["of"]
+    assert sf["completed"] == 3 and of["completed"] == 4
+    assert sf["chatter_velocity_rms_q50"] == pytest.approx(2e-3)
+    assert sf["chatter_velocity_rms_q95"] == pytest.approx(2e-3 + 0.9 * 1e-3)  # linear
+    assert sf["chatter_velocity_rms_max"] == pytest.approx(3e-3)
+    assert sf["chatter_ratio_max"] == pytest.approx(0.3)
+    assert (sf["limit_cycle_runs"], sf["cavitation_runs"]) == (0, 0)
+    assert (sf["cavitation_episodes_b_max"], sf["cavitation_episodes_s_max"]) == (0, 0)
+    assert sf["supply_energy_q05"] == pytest.approx(11.0)
+    assert sf["supply_energy_q50"] == pytest.approx(20.0)
+    assert of["chatter_velocity_rms_q50"] == pytest.approx(8e-3)  # of 5, 8, 12 mm/s
+    assert of["chatter_ratio_max"] == pytest.approx(0.12)
+    assert (of["limit_cycle_runs"], of["cavitation_runs"]) == (1, 3)
+    assert (of["cavitation_episodes_b_max"], of["cavitation_episodes_s_max"]) == (3, 2)
+    assert of["supply_energy_q95"] == pytest.approx(3.85)
+
+
+def test_review_table_of_a_store_without_the_metrics():
+    """A store written before the reviewer's metrics existed: the columns are NaN, the
+    run counts stay."""
+    ds = _review_dataset()[["stopped_early"]]
+    ds.attrs["sweep_dimensions"] = "controller sample seed"
+    (row, _) = review_table(ds, ["controller"])
+    assert row["completed"] == 3
+    assert all(math.isnan(v) for k, v in row.items() if k not in ("controller", "completed"))
+
+
+def test_review_table_equals_the_single_runs(tmp_path):
+    """On the physical preset (the orifice valve, its supply and its cavitation floor) the
+    reviewer's table of a small sweep is what the single runs' metrics give."""
+    text = ('preset = "physical"\ncontrollers = ["sf", "pid"]\nseeds = "0"\nduration = 0.12\n'
+            '[simulation]\nsettle_time = 0.06\n'
+            '[random]\nsamples = 3\nseed = 5\n'
+            '"plant.rated_flow" = { dist = "uniform", relative = 0.2 }\n')
+    plan, _ = load(write_spec(tmp_path, text))
+    run(plan, tmp_path / "r.zarr", scheduler="local", workers=1)
+    ds = open_dataset(tmp_path / "r.zarr").load()
+    rows = {r["controller"]: r for r in review_table(ds, ["controller"])}
+    for ci, c in enumerate(plan.spec.controllers):
+        ms = [simulate(plan.config((ci, s, 0)), c).metrics for s in range(3)]
+        done = [m for m in ms if m["event"] is None]
+        r = rows[c]
+        assert r["completed"] == len(done) == 3
+        assert r["chatter_velocity_rms_max"] == max(m["chatter_velocity_rms"] for m in done)
+        assert r["chatter_ratio_max"] == pytest.approx(max(
+            m["chatter_velocity_rms"] / m["reference_velocity_rms"] for m in done), rel=1e-12)
+        assert r["limit_cycle_runs"] == sum(m["limit_cycle"] for m in done)
+        assert r["cavitation_episodes_b_max"] == max(m["cavitation_episodes"]["b"] for m in done)
+        assert r["supply_energy_q50"] == sorted(m["supply_energy"] for m in done)[1]
+        assert r["supply_energy_q50"] > 0.0

@@ -234,3 +234,21 @@ def test_no_estimate_when_a_base_run_takes_no_step(tmp_path):
     cfg = apply_overrides(get("retuned"), {"controller.kb": 0.03, "simulation.duration": 0.01})
     assert seconds_per_step(cfg, "sf") is None
     assert seconds_per_step(cfg, "sf-noblf", min_steps=2000) > 0.0
+
+
+def test_the_estimate_counts_the_steps_of_the_automatic_plant_step(tmp_path):
+    """`sweep check` of a preset that chooses its plant step (simulation.dt = "auto", the
+    physical preset) stopped with a TypeError dividing the duration by "auto". The steps it
+    counts now are the steps the runs take: the store's own count, run by run."""
+    from hydroknee import sweep
+
+    text = ('preset = "physical"\ncontrollers = ["sf"]\nseeds = "0-1"\nduration = 0.05\n')
+    plan, _ = sweep.load(write_spec(tmp_path, text))
+    est = sweep.estimate(plan, threads=1, calibrate=False)
+    run(plan, tmp_path / "s.zarr", scheduler="local", workers=1)
+    ds = open_dataset(tmp_path / "s.zarr").load()
+    assert not ds["stopped_early"].values.any()
+    assert est["steps"] == int(ds["steps"].values.sum()) > 2 * 50  # finer than T = 1 ms
+    res = CliRunner().invoke(main, ["sweep", "check", str(tmp_path / "sweep.toml")])
+    assert res.exit_code == 0, res.output
+    assert f"steps: {est['steps']:.4g} " in res.output and "dt \"auto\"" in res.output

@@ -83,7 +83,8 @@ def check(spec_file, strict, workers, no_estimate):
     click.echo(f"chunks: {plan.n_chunks} of up to {spec.chunk} runs (block {shape} of "
                f"{' x '.join(plan.dims)})")
     sim = spec.base.simulation
-    click.echo(f"steps: {est['steps']:.4g} (base horizon {sim.duration:g} s, dt {sim.dt:g} s)")
+    dt = '"auto" (chosen per run)' if sim.dt == "auto" else f"{sim.dt:g} s"
+    click.echo(f"steps: {est['steps']:.4g} (base horizon {sim.duration:g} s, dt {dt})")
     if est["seconds"] is not None:
         rates = ", ".join(f"{c} {t * 1e9:.0f} ns" for c, t in est["seconds_per_step"].items())
         click.echo(f"compute: about {_duration(est['seconds'])} on {est['threads']} threads "

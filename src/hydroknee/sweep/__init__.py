@@ -6,7 +6,8 @@ expands it to a labelled array of runs cut into chunks and checks every point;
 :mod:`.execute` runs the chunks (in this process or on Dask) through the compiled batch
 and writes each into its region of the store (:mod:`.store`), resumably;
 :mod:`.export` writes NetCDF, Parquet and MATLAB files, and :mod:`.report` the
-statistics, figures and a markdown report. ``docs/sweeps.md`` documents all of it.
+statistics (with :mod:`.review`, what a reviewer reads), figures and a markdown report
+(:mod:`.report_markdown`). ``docs/sweeps.md`` documents all of it.
 
 Examples
 --------

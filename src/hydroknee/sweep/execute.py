@@ -258,6 +258,8 @@ def estimate(plan: SweepPlan, threads: int | None = None, calibrate: bool = True
     packing) from a batch of ``2 * threads`` runs of ``min(duration, 0.02)`` s, less
     ``b`` times the steps they took. The sum over the sweep's runs, at their full
     horizons, divided by the threads, is an upper bound when runs stop early at events.
+    Under ``simulation.dt = "auto"`` the steps are counted at the plant step each grid
+    point's base configuration chooses (the draws may choose others).
     When a controller's base run takes no step (an event at t = 0) there is nothing to
     time: ``seconds`` is ``None`` and ``no_estimate`` says why. The size is that of the
     uncompressed arrays.
@@ -277,7 +279,16 @@ def estimate(plan: SweepPlan, threads: int | None = None, calibrate: bool = True
     from ..scenario import apply_overrides
     from ..sim.batch import simulate_many
     from ..sim.packing import n_steps
-    from ..sim.simulate import seconds_per_step
+    from ..sim.simulate import resolve_step, seconds_per_step
+    from ..sim.step import StepError
+
+    def steps_of(cfg) -> int:
+        """The steps of a run of ``cfg``, its automatic plant step chosen first (0 when
+        none meets the tolerance: the sweep records such a run at t = 0)."""
+        try:
+            return n_steps(resolve_step(cfg)[0])
+        except StepError:
+            return 0
 
     spec = plan.spec
     threads = threads or numba.config.NUMBA_NUM_THREADS
@@ -289,7 +300,7 @@ def estimate(plan: SweepPlan, threads: int | None = None, calibrate: bool = True
         for combo in itertools.product(*spec.grid.values()):
             overrides = dict(zip(spec.grid, combo))
             cfg = apply_overrides(base, overrides) if overrides else base
-            steps += n_steps(cfg) * per_point
+            steps += steps_of(cfg) * per_point
             runs += per_point
         work[c] = (runs, steps)
     schema = metric_schema(plan.base_config(spec.controllers[0]))

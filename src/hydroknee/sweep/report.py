@@ -10,7 +10,10 @@ Per controller and grid point (pooled over samples and seeds):
 - quantiles of the settled RMS error (``rms_z1_settled``) over the runs that completed
   their horizon (the RMS over the whole run when the horizon is not longer than
   ``simulation.settle_time``);
-- the share of runs per event (``none``: completed).
+- the share of runs per event (``none``: completed);
+- what a reviewer reads of the completed runs (:mod:`hydroknee.sweep.review`): the
+  chatter of the rod velocity and the runs in a limit cycle, the runs with cavitation
+  and their episodes, the energy drawn from the supply.
 
 Across each grid key (pooled over the other grid keys): the violation probability with
 its intervals, and the error quantiles, as figures. For the random keys: Spearman's rank
@@ -33,10 +36,16 @@ import numpy as np
 from .. import provenance as prov
 from ..outputs import check_writable
 from ..stats import Z95, wilson_interval  # noqa: F401 - the report's interval
+from .report_markdown import report_markdown
+from .review import review_table
 from .store import EVENT_CODES, open_dataset
 
 #: Quantiles of the settled RMS error in the report.
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
+#: The stored metrics of a notable run that the report records beside its command, for
+#: comparison with what the command gives.
+RECORDED_METRICS = ("rms_z1", "rms_z1_settled", "max_abs_z1", "max_abs_u", "steps",
+                    "first_violation_time", "chatter_velocity_rms", "supply_energy")
 
 
 def _dims(ds) -> list[str]:
@@ -338,14 +347,6 @@ def _figures(ds, folder: Path) -> list[str]:
 
 # ---- writing ----------------------------------------------------------------------------
 
-def _fmt(v, scale: float = 1.0, digits: int = 4) -> str:
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "-"
-    if isinstance(v, float):
-        return f"{v * scale:.{digits}g}"
-    return str(v)
-
-
 def _csv(rows: list[dict], path: Path) -> None:
     import csv
 
@@ -359,7 +360,9 @@ def _csv(rows: list[dict], path: Path) -> None:
 
 
 def summarize(ds, scenario_file: str | os.PathLike = "scenario.toml") -> dict:
-    """Every table of the report, the headline and the commands, as one record."""
+    """Every table of the report (with the reviewer's, ``review``:
+    :func:`hydroknee.sweep.review.review_table`), the headline and the commands of the
+    notable runs, each with its stored :data:`RECORDED_METRICS`, as one record."""
     viol = violation_table(ds)
     metric, quant = quantile_table(ds)
     events = event_table(ds)
@@ -369,71 +372,16 @@ def summarize(ds, scenario_file: str | os.PathLike = "scenario.toml") -> dict:
                 f"{r['p']:.4g}, 95 % Wilson interval [{r['wilson_low']:.4g}, "
                 f"{r['wilson_high']:.4g}] (pooled over every grid point)"
                 for r in by_controller]
-    commands = [{"what": what, "index": idx, "command": simulate_command(ds, idx, scenario_file)}
+    commands = [{"what": what, "index": idx, "command": simulate_command(ds, idx, scenario_file),
+                 "metrics": {m: _py(ds[m].sel(idx).values[()]) for m in RECORDED_METRICS
+                             if m in ds}}
                 for what, idx in notable_runs(ds)]
     return {"runs": int(ds["violated"].size), "dimensions": _dims(ds),
             "sweep_sha256": ds.attrs.get("sweep_sha256"), "violation": viol,
             "violation_by_controller": by_controller, "quantile_metric": metric,
             "quantiles": quant, "events": events, "sensitivity_metric": sens_metric,
-            "sensitivity": sens, "headline": headline, "commands": commands}
-
-
-def _markdown(ds, s: dict, figures: list[str], store: str) -> str:
-    keys = grid_keys(ds)
-    lines = ["# Sweep report", "",
-             f"Store `{store}`: {s['runs']} runs over {' x '.join(f'{d} ({ds.sizes[d]})' for d in s['dimensions'])}; "
-             f"sweep sha256 `{s['sweep_sha256']}`, hydroknee {ds.attrs.get('hydroknee_version')}.",
-             "", "## Headline", ""] + [f"- {h}" for h in s["headline"]]
-    lines += ["", "## P(|z1| >= kb) per controller and grid point", "",
-              "Runs in which |z1| reached kb at some step, with the 95 % Wilson score interval "
-              "(pooled over samples and seeds).", "",
-              "| controller | " + " | ".join(f"`{k}`" for k in keys)
-              + (" | " if keys else "") + "runs | violations | P | 95 % interval | stopped early |",
-              "|---" * (6 + len(keys)) + "|"]
-    for r in s["violation"]:
-        lines.append(f"| {r['controller']} | " + "".join(f"{_fmt(r[k])} | " for k in keys)
-                     + f"{r['runs']} | {r['violations']} | {_fmt(r['p'])} | "
-                     f"[{_fmt(r['wilson_low'])}, {_fmt(r['wilson_high'])}] | {r['stopped_early']} |")
-    lines += ["", f"## Quantiles of `{s['quantile_metric']}` [mm] (completed runs)", "",
-              "| controller | " + " | ".join(f"`{k}`" for k in keys) + (" | " if keys else "")
-              + "completed | 5 % | 25 % | 50 % | 75 % | 95 % | max |",
-              "|---" * (8 + len(keys)) + "|"]
-    for r in s["quantiles"]:
-        lines.append(f"| {r['controller']} | " + "".join(f"{_fmt(r[k])} | " for k in keys)
-                     + f"{r['completed']} | " + " | ".join(
-                         _fmt(r[q], 1e3) for q in ("q05", "q25", "q50", "q75", "q95", "max"))
-                     + " |")
-    ev_names = [k for k in (s["events"][0] if s["events"] else {})
-                if k not in ("controller", "runs", *keys)]
-    lines += ["", "## Share of runs per event", "",
-              "| controller | " + " | ".join(f"`{k}`" for k in keys) + (" | " if keys else "")
-              + "runs | " + " | ".join(ev_names) + " |",
-              "|---" * (2 + len(keys) + len(ev_names)) + "|"]
-    for r in s["events"]:
-        lines.append(f"| {r['controller']} | " + "".join(f"{_fmt(r[k])} | " for k in keys)
-                     + f"{r['runs']} | " + " | ".join(_fmt(r[e]) for e in ev_names) + " |")
-    if s["sensitivity"]:
-        cs = [str(c) for c in ds["controller"].values]
-        lines += ["", f"## Sensitivity: Spearman's rho with `{s['sensitivity_metric']}`", "",
-                  "Rank correlation of each random key's draw with the error of the completed "
-                  "runs (within each grid point, combined by Fisher's z), 95 % interval; "
-                  "ranked by the mean |rho| over the controllers.", "",
-                  "| rank | key | mean abs rho | " + " | ".join(cs) + " |",
-                  "|---" * (3 + len(cs)) + "|"]
-        for r in s["sensitivity"]:
-            cells = [f"{_fmt(r['controllers'][c]['rho'], 1, 3)} "
-                     f"[{_fmt(r['controllers'][c]['low'], 1, 3)}, "
-                     f"{_fmt(r['controllers'][c]['high'], 1, 3)}]" for c in cs]
-            lines.append(f"| {r['rank']} | `{r['key']}` | {_fmt(r['mean_abs_rho'], 1, 3)} | "
-                         + " | ".join(cells) + " |")
-    lines += ["", "## Figures", ""] + [f"![{f}](figures/{f})" for f in figures]
-    lines += ["", "## Re-creating a run", "",
-              "Each command below reruns one run of the sweep exactly (its metrics equal the "
-              "stored ones); `scenario.toml` is the sweep's base scenario.", ""]
-    for c in s["commands"]:
-        lines += [f"- {c['what']}:", "", "  ```bash", f"  {c['command']}", "  ```", ""]
-    lines += ["## The spec", "", "```toml", ds.attrs.get("sweep_spec", "").rstrip(), "```", ""]
-    return "\n".join(lines)
+            "sensitivity": sens, "review": review_table(ds, ["controller", *grid_keys(ds)]),
+            "headline": headline, "commands": commands}
 
 
 def _clean(value):
@@ -451,9 +399,10 @@ def write_report(store: str | os.PathLike, out: str | os.PathLike, force: bool =
                  html: bool = False) -> dict:
     """Write the report of the complete sweep in ``store`` to the directory ``out``:
     ``report.md``, ``summary.json``, ``violation.csv``, ``quantiles.csv``,
-    ``events.csv``, ``sensitivity.csv``, ``figures/*.png``, ``scenario.toml`` (the base
-    scenario the commands use), ``provenance.json`` and, with ``html``, ``report.html``
-    (:mod:`hydroknee.report_html`); staged, then moved into place.
+    ``events.csv``, ``sensitivity.csv``, ``review.csv``, ``figures/*.png``,
+    ``scenario.toml`` (the base scenario the commands use), ``provenance.json`` and, with
+    ``html``, ``report.html`` (:mod:`hydroknee.report_html`); staged, then moved into
+    place.
 
     Returns
     -------
@@ -479,11 +428,12 @@ def write_report(store: str | os.PathLike, out: str | os.PathLike, force: bool =
         rows={"violation.csv": lambda p: _csv(summary["violation"], p),
               "quantiles.csv": lambda p: _csv(summary["quantiles"], p),
               "events.csv": lambda p: _csv(summary["events"], p),
-              "sensitivity.csv": lambda p: _csv(sensitivity, p)},
+              "sensitivity.csv": lambda p: _csv(sensitivity, p),
+              "review.csv": lambda p: _csv(summary["review"], p)},
         # the figures as the store's report draws them (110 dpi), into figures/
         files={"figures": lambda p: _figures(ds, p)},
         metrics=_clean(summary), metrics_file="summary.json",
-        report=_markdown(ds, summary, figures, str(store)),
+        report=report_markdown(ds, summary, figures, str(store)),
         scenario_text=scenario_text,  # the store's own record of its base scenario
         repeat=f"hydroknee sweep report {store} --out NEW_DIR",
         provenance={"store": str(store), "sweep_sha256": ds.attrs.get("sweep_sha256"),
