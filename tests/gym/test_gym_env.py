@@ -147,3 +147,14 @@ def test_the_observation_is_the_sensor_model():
     assert abs(x1m / 1e-6 - round(x1m / 1e-6)) < 1e-6
     assert abs(x1m - info["state"][0]) <= 0.5e-6 + 1e-15
     assert x1m != info["state"][0]
+
+
+def test_every_public_name_of_the_gym_modules_exists():
+    """Each module's __all__ names its own attributes (a star import of the package's
+    modules works)."""
+    import importlib
+
+    for module in ("env", "episode", "kernel", "policies", "randomize", "spaces"):
+        mod = importlib.import_module(f"hydroknee.gym.{module}")
+        missing = [n for n in mod.__all__ if not hasattr(mod, n)]
+        assert not missing, (module, missing)

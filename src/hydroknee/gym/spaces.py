@@ -81,4 +81,4 @@ def physical(obs: np.ndarray) -> dict[str, float]:
 
 __all__ = ["CHANNELS", "UNITS", "SCALES", "OBS_BOUND", "ACTION_LOW", "ACTION_HIGH",
            "SCALE_ARRAY", "INV_SCALE_ARRAY", "INDEX", "observation_space", "action_space",
-           "physical-2026a"]
+           "physical"]
