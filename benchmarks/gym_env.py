@@ -1,9 +1,10 @@
 """Speed of the Gymnasium environment ``hydroknee/KneeExo-v0`` (target >= 20 000 steps/s).
 
-One environment on the ``physical-2026a`` preset (1 kHz control, the automatic plant step:
-64 RK4 steps per sample), stepped by a fixed sequence of actions: the commands of the
-paper's ``sf`` law recorded in one episode (:mod:`hydroknee.gym.policies`), replayed, so
-that the valve moves as under control and the law's own cost is not timed. Measured:
+One environment on its default preset, ``physical`` (the sized leg plant with 1 % air and
+one sample of delay, 1 kHz control, the automatic plant step: 32 RK4 steps per sample),
+stepped by a fixed sequence of actions: the commands of the paper's ``sf`` law recorded in
+one episode (:mod:`hydroknee.gym.policies`), replayed, so that the valve moves as under
+control and the law's own cost is not timed. Measured:
 
 1. environment steps per second through ``gymnasium.make`` (its wrappers included) and
    on the unwrapped environment;
@@ -87,8 +88,9 @@ def main(argv=None) -> None:
     import gymnasium
 
     import hydroknee.gym  # noqa: F401
+    from hydroknee.gym.episode import DEFAULT_PRESET
 
-    env = gymnasium.make("hydroknee/KneeExo-v0", preset="physical-2026a",
+    env = gymnasium.make("hydroknee/KneeExo-v0", preset=DEFAULT_PRESET,
                          overrides={"simulation.duration": duration})
     actions = _sf_actions(env)
     _episode_rate(env, actions)  # loads the compiled code
@@ -98,14 +100,18 @@ def main(argv=None) -> None:
     bare = statistics.median(_episode_rate(env.unwrapped, actions) for _ in range(repeats))
     plant = statistics.median(_plant_rate(env, actions) for _ in range(repeats))
     N = env.unwrapped._ep.samples_per_step
+    cfg = env.unwrapped.config
+    delay = cfg.controller.delay_samples
     per_step = 1e6 / wrapped
     plant_us = 1e6 / plant
     lines = [
         SECTION,
         "",
         f"Written by `python benchmarks/gym_env.py --write`: one `hydroknee/KneeExo-v0` on "
-        f"the `physical-2026a` preset (1 kHz control, plant step {env.unwrapped.config.simulation.dt:g} s, "
-        f"{N} RK4 steps per sample), the `sf` law's actions of one {duration:g} s episode "
+        f"the `{DEFAULT_PRESET}` preset (load `{cfg.plant.load}`, "
+        f"{cfg.plant.air_fraction * 100:g} % air, {delay} sample{'' if delay == 1 else 's'} of "
+        f"delay; 1 kHz control, plant step {cfg.simulation.dt:g} s, {N} RK4 steps per "
+        f"sample), the `sf` law's actions of one {duration:g} s episode "
         f"replayed ({len(actions)} steps), median of {repeats} episodes; "
         f"{platform.machine()}, Python {platform.python_version()}, 2 cores shared with "
         f"other jobs (load average {load:.1f} at the start), so the figures are those of a "

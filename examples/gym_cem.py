@@ -7,8 +7,8 @@ compared on the same noise), keeps the ``--elite`` best and refits the Gaussian 
 It prints the population's mean return and the best return per iteration, and with
 ``--save`` writes the final mean parameters (``.npy``).
 
-Run ``python examples/gym_cem.py`` (about 15 s at the defaults); the test suite runs a
-shorter version (tests/gym/test_gym_learning.py).
+Run ``python examples/gym_cem.py`` (a few seconds at the defaults, on the environment's
+default plant, ``physical``); the test suite runs it (tests/gym/test_gym_learning.py).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ def episode_return(env, theta: np.ndarray, seed: int) -> float:
 
 
 def train(iterations: int = 8, population: int = 24, elite: int = 6, duration: float = 0.5,
-          seed: int = 0, sigma: float = 2.0, preset: str = "physical-2026a", verbose: bool = True):
+          seed: int = 0, sigma: float = 2.0, preset: str = "physical", verbose: bool = True):
     """Cross-entropy method on the linear policy.
 
     Parameters
@@ -86,7 +86,7 @@ def main(argv=None) -> None:
     parser.add_argument("--elite", type=int, default=6)
     parser.add_argument("--duration", type=float, default=0.5, help="episode length [s]")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--preset", default="physical-2026a")
+    parser.add_argument("--preset", default="physical")
     parser.add_argument("--save", default=None, help="write the final parameters (.npy)")
     args = parser.parse_args(argv)
     theta, _ = train(args.iterations, args.population, args.elite, args.duration, args.seed,

@@ -29,9 +29,10 @@ def test_the_python_blocks_of_docs_gym_md_run_in_order():
     namespace: dict = {}
     for block in _blocks(REPO / "docs" / "gym.md"):
         exec(compile(block, "docs/gym.md", "exec"), namespace)
-    # the last block ran the paper's sf to the horizon of the physical-2026a preset's 10 s
+    # the last block ran the paper's sf to the horizon of the physical preset's 10 s
     assert namespace["truncated"] and not namespace["terminated"]
     assert namespace["info"]["t"] == pytest.approx(10.0)
+    assert namespace["env"].unwrapped.config.plant.load == "leg"
 
 
 def test_the_readme_gym_block_runs():
@@ -39,4 +40,5 @@ def test_the_readme_gym_block_runs():
         if "hydroknee/KneeExo-v0" in block:
             namespace: dict = {}
             exec(compile(block, "README.md", "exec"), namespace)
-            assert namespace["env"].unwrapped.config.plant.command_limit == 10.0
+            config = namespace["env"].unwrapped.config
+            assert config.plant.command_limit == 10.0 and config.plant.load == "leg"

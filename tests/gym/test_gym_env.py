@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,37 +15,49 @@ import hydroknee.gym  # noqa: E402  (registers the environment)
 from hydroknee import presets  # noqa: E402
 from hydroknee.gym import ENV_ID, KneeExoEnv  # noqa: E402
 from hydroknee.gym import spaces as SP  # noqa: E402
+from hydroknee.gym.episode import DEFAULT_PRESET  # noqa: E402
 from hydroknee.plant.linkage import geometry  # noqa: E402
 from hydroknee.scenario import ScenarioError  # noqa: E402
 
 SHORT = {"simulation.duration": 0.05}
+REPO = Path(__file__).resolve().parents[2]
 
 
-def test_make_by_id_runs_the_physical_preset():
-    env = gymnasium.make(ENV_ID, preset="physical-2026a", overrides=SHORT)
+def test_make_by_id_runs_the_default_physical_preset():
+    """The default is the hardware's plant: the leg as the load, 1 % air, one sample of
+    delay (the physical preset), with the automatic step the page states."""
+    env = gymnasium.make(ENV_ID, overrides=SHORT)
     assert isinstance(env.unwrapped, KneeExoEnv)
+    assert DEFAULT_PRESET == "physical"
     cfg = env.unwrapped.config
-    phys = presets.get("physical-2026a")
+    phys = presets.get("physical")
+    assert cfg.plant.load == phys.plant.load == "leg"
+    assert cfg.plant.air_fraction == 0.01 and cfg.controller.delay_samples == 1
     assert cfg.plant.command_limit == phys.plant.command_limit == 10.0
+    assert cfg.plant.supply_pressure == 7e6
     assert cfg.controller.sample_period == 1e-3
     assert cfg.simulation.duration == 0.05
     # the automatic step is chosen once: a number, a whole fraction of the period
     assert isinstance(cfg.simulation.dt, float)
-    assert round(1e-3 / cfg.simulation.dt) * cfg.simulation.dt == pytest.approx(1e-3)
+    N = round(1e-3 / cfg.simulation.dt)
+    assert N * cfg.simulation.dt == pytest.approx(1e-3)
+    page = " ".join((REPO / "docs" / "gym.md").read_text().split())
+    assert f"The `physical` preset's step is {cfg.simulation.dt:g} s, {N} RK4 steps per " \
+        "sample" in page
     env.close()
 
 
 def test_a_module_prefixed_id_imports_the_package():
     env = gymnasium.make("hydroknee.gym:" + ENV_ID, overrides=SHORT)
-    assert env.unwrapped.config.plant.valve_model == "orifice"  # the default: physical-2026a
+    assert env.unwrapped.config.plant.load == "leg"  # the default: physical
 
 
 def test_a_scenario_file_and_overrides(tmp_path):
     path = tmp_path / "knee.toml"
-    path.write_text('schema_version = 2\npreset = "physical-2026a"\n[plant]\nmass = 12.0\n'
+    path.write_text('schema_version = 2\npreset = "physical"\n[leg]\nmass = 5.0\n'
                     '[simulation]\nduration = 0.1\n')
     env = KneeExoEnv(scenario=path, overrides={"controller.kb": 0.04})
-    assert env.base.plant.mass == 12.0
+    assert env.base.leg.mass == 5.0 and env.base.plant.load == "leg"
     assert env.base.simulation.duration == 0.1
     assert env.base.controller.kb == 0.04
 
@@ -57,7 +70,7 @@ def test_a_scenario_file_and_overrides(tmp_path):
 ])
 def test_bad_input_is_a_clear_error(overrides, key):
     with pytest.raises(ScenarioError) as err:
-        KneeExoEnv(preset="physical-2026a", overrides=overrides)
+        KneeExoEnv(overrides=overrides)
     assert key in str(err.value)
 
 
@@ -95,14 +108,13 @@ def test_bad_options_and_arguments_are_clear_errors():
 
 
 def test_check_env_passes_with_no_warning():
+    """On the default plant, with every warning an error (the plant's validation's
+    included: the sized plant has none)."""
     from gymnasium.utils.env_checker import check_env
 
-    env = gymnasium.make(ENV_ID, preset="physical-2026a", overrides=SHORT)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        # the physical-2026a preset's documented sizing warnings (docs/exoskeleton.md: a spool
-        # below its resonance, a stall force 20 times its load), not the environment's
-        warnings.filterwarnings("ignore", message=r"plant\.(spool_bandwidth|area_b) = ")
+        env = gymnasium.make(ENV_ID, overrides=SHORT)
         check_env(env.unwrapped)
         check_env(env.unwrapped, skip_render_check=False)
 
@@ -137,7 +149,7 @@ def test_the_first_observation_is_the_reference_and_the_initial_state_by_hand():
 
 
 def test_the_observation_is_the_sensor_model():
-    """Quantised position: the physical-2026a preset's 1 um encoder; the measured x1 is a
+    """Quantised position: the physical preset's 1 um encoder; the measured x1 is a
     whole number of micrometres, the true one is not."""
     env = KneeExoEnv(overrides=SHORT)
     obs, info = env.reset(seed=0)

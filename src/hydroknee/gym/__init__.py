@@ -5,7 +5,7 @@ Importing this package registers the environment::
     import gymnasium
     import hydroknee.gym  # noqa: F401  (registers hydroknee/KneeExo-v0)
 
-    env = gymnasium.make("hydroknee/KneeExo-v0", preset="physical-2026a")
+    env = gymnasium.make("hydroknee/KneeExo-v0", preset="physical")
 
 (or, without the import, ``gymnasium.make("hydroknee.gym:hydroknee/KneeExo-v0")``).
 Needs the optional dependency ``gymnasium`` (``pip install 'hydroknee[gym]'``).

@@ -38,7 +38,8 @@ class KneeExoEnv(gymnasium.Env):
     Parameters
     ----------
     preset : str, optional
-        A preset (default ``physical-2026a``: 1 kHz control, +-10 V valve).
+        A preset (default ``physical``: the sized leg plant, 1 kHz control with one
+        sample of delay, +-10 V valve).
     scenario : path, optional
         A scenario file; ``preset`` is then the base of a file that names none.
     overrides : mapping, optional

@@ -1,8 +1,9 @@
 """The scenario an environment runs, and each episode's configuration and arrays.
 
 The environment's base scenario is a scenario file (``scenario=``) or a preset
-(``preset=``, default ``physical-2026a``), then the ``--set``-style ``overrides`` applied by
-the package's one override applier, :func:`hydroknee.scenario.apply_overrides`, then
+(``preset=``, default ``physical``: the sized leg plant with one sample of delay), then
+the ``--set``-style ``overrides`` applied by the package's one override applier,
+:func:`hydroknee.scenario.apply_overrides`, then
 validated across fields by :func:`hydroknee.validation.validate` for no built-in law
 (the agent is the controller: the plant, the step, the sampling and the memory are
 checked; the laws' gain conditions are not). The environment needs sampled-data control
@@ -37,8 +38,10 @@ from ..sim.simulate import resolve_step
 from ..sim.step import StepError
 from ..validation import validate
 
-#: The preset an environment runs when given neither a scenario nor a preset.
-DEFAULT_PRESET = "physical-2026a"
+#: The preset an environment runs when given neither a scenario nor a preset: the
+#: hardware's plant (the leg of a 75 kg wearer on the sized actuator, 1 % air, one sample
+#: of computing delay; docs/exoskeleton.md).
+DEFAULT_PRESET = "physical"
 
 
 def base_scenario(preset: str | None = None, scenario: str | os.PathLike | None = None,
@@ -50,7 +53,7 @@ def base_scenario(preset: str | None = None, scenario: str | os.PathLike | None 
     ----------
     preset : str, optional
         A preset (:mod:`hydroknee.presets`); the base of a scenario file that names
-        none. Default ``physical-2026a``.
+        none. Default :data:`DEFAULT_PRESET`.
     scenario : path, optional
         A scenario file (``docs/scenarios.md``).
     overrides : mapping, optional

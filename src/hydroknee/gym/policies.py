@@ -11,17 +11,16 @@ the delay line and the plant exactly as :func:`hydroknee.simulate` does. With a 
 limit that is a power of two (``plant.command_limit = 8``) every command is a fraction
 of it exactly, and the policy reproduces the run of ``simulate(config, name)`` bit for
 bit (``tests/gym/test_gym_policies.py``), as long as no channel is clipped at the
-observation's bound. With the ``physical-2026a`` preset's 10 V, ``a * 10`` reaches only some
-doubles: where no action gives the law's command (199 of ``sf``'s 400 commands over 0.4
-s of the ``physical-2026a`` preset), the valve receives one a unit in the last place away
-(relative 1.1e-16), and the rod positions differ from ``simulate``'s in the last bits
-(5.2e-18 m there; the test allows 1e-12 m).
+observation's bound. With the ``physical`` preset's 10 V, ``a * 10`` reaches only some
+doubles: where no action gives the law's command (``docs/gym.md`` counts them), the valve
+receives one a unit in the last place away, and the rod positions differ from
+``simulate``'s in the last bits at most (the test allows 1e-12 m).
 
 Examples
 --------
 >>> import gymnasium, hydroknee.gym
 >>> from hydroknee.gym import policies
->>> env = gymnasium.make("hydroknee/KneeExo-v0", preset="physical-2026a")  # doctest: +SKIP
+>>> env = gymnasium.make("hydroknee/KneeExo-v0", preset="physical")  # doctest: +SKIP
 >>> obs, info = env.reset(seed=0)  # doctest: +SKIP
 >>> policy = policies.sf(env.unwrapped.config)  # doctest: +SKIP
 >>> obs, reward, terminated, truncated, info = env.step(policy(obs))  # doctest: +SKIP
@@ -44,8 +43,9 @@ def action_for(u: float, limit: float) -> float:
     """The action ``a`` whose command ``a * limit`` is closest to ``u`` among ``u /
     limit`` and its neighbours within 4 units in the last place: ``u`` exactly where one
     of them gives it (always, for a limit that is a power of two), else a command one
-    unit in the last place of ``u`` away (for ``limit = 10 V``, many commands: about half
-    of ``sf``'s on the ``physical-2026a`` preset). The environment clips the action to ``[-1, 1]``.
+    unit in the last place of ``u`` away (for ``limit = 10 V``, some commands:
+    ``docs/gym.md`` counts ``sf``'s on the ``physical`` preset). The environment clips
+    the action to ``[-1, 1]``.
 
     Parameters
     ----------
@@ -126,7 +126,7 @@ def sf(config: Config) -> LawPolicy:
 
 def pid(config: Config) -> LawPolicy:
     """The PID baseline with feed-forward (``controller.pid.*`` of the configuration;
-    the ``physical-2026a-pid`` preset has the fair tuning's gains)."""
+    the ``physical-pid`` preset has the fair tuning's gains)."""
     return LawPolicy(config, "pid")
 
 

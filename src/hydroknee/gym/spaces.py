@@ -17,18 +17,20 @@ channel     value                                                    unit       
             measured positions over the sample period with
             ``"difference"`` (0 at the first sample), 0 with
             ``"observer"`` (not measured)
-``Pb``      measured bore-side chamber pressure                        Pa          2^24
-``Ps``      measured rod-side chamber pressure                         Pa          2^24
+``Pb``      measured bore-side chamber pressure                        Pa          2^23
+``Ps``      measured rod-side chamber pressure                         Pa          2^23
 ``x1d``     desired rod position at the sample time                    m           2^-4
 ``dx1d``    desired rod velocity                                       m/s         2^-1
 ``ddx1d``   desired rod acceleration                                   m/s^2       2^1
 ``e1``      measured tracking error ``x1 - x1d``                       m           2^-7
 ==========  =======================================================  ==========  ==========
 
-The scales put the ``physical-2026a`` preset's runs near one: the stroke is -131 to +23 mm, the
-reference's rod velocity within +-0.27 m/s and acceleration within +-1.9 m/s^2, the
-pressures within 0 to 15.4 MPa (the relief valve), the barrier ``kb = 50 mm`` is 6.4
-units of ``e1``.
+Each scale is the power of two nearest (in ratio) to the largest magnitude the channel took
+in runs of the seven fair-tuned controllers on the default plant, the ``physical`` preset
+(10 s each, seed 0; ``x1`` with ``x1d``, ``x2`` with ``dx1d`` and ``Pb`` with ``Ps`` share
+one), so that every channel of those runs stays near one unit, far inside the bound.
+``docs/gym.md`` ("How the scales were chosen") has the runs' table;
+``tests/gym/test_gym_scales.py`` re-runs them and re-derives every scale.
 
 The action is one number ``a`` in ``[-1, 1]``: the valve command ``a *
 plant.command_limit`` [V] (:data:`ACTION_LOW`, :data:`ACTION_HIGH`).
@@ -44,7 +46,7 @@ CHANNELS = ("x1", "x2", "Pb", "Ps", "x1d", "dx1d", "ddx1d", "e1")
 UNITS = {"x1": "m", "x2": "m/s", "Pb": "Pa", "Ps": "Pa", "x1d": "m", "dx1d": "m/s",
          "ddx1d": "m/s^2", "e1": "m"}
 #: Scale of each channel: the physical value [unit] that reads 1.0. Powers of two.
-SCALES = {"x1": 2.0 ** -4, "x2": 2.0 ** -1, "Pb": 2.0 ** 24, "Ps": 2.0 ** 24,
+SCALES = {"x1": 2.0 ** -4, "x2": 2.0 ** -1, "Pb": 2.0 ** 23, "Ps": 2.0 ** 23,
           "x1d": 2.0 ** -4, "dx1d": 2.0 ** -1, "ddx1d": 2.0 ** 1, "e1": 2.0 ** -7}
 #: Every channel is clipped to +-OBS_BOUND scaled units.
 OBS_BOUND = 8.0
