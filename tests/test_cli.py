@@ -753,7 +753,8 @@ def test_batch_table_carries_its_scenario_and_provenance(tmp_path):
 
 def test_ladder_writes_its_table_figure_and_report(tmp_path):
     out = tmp_path / "ladder"
-    res = _run(["ladder", "--quiet", "--duration", "0.05", "--out", str(out)])
+    res = _run(["ladder", "--quiet", "--preset", "physical-2026a", "--duration", "0.05",
+                "--out", str(out)])
     assert res.exit_code == 0, res.output
     for name in ("report.md", "metrics.json", "table.csv", "ladder.png", "ladder.pdf",
                  "scenario.toml", "provenance.json", "rungs/1-paper.toml",
@@ -769,6 +770,32 @@ def test_ladder_writes_its_table_figure_and_report(tmp_path):
                                                        update={"duration": 0.05})}))
     for line in ("sf:", "of-noblf:"):
         assert line in res.stdout
+
+
+def test_the_exo_ladder_climbs_to_the_exo_plant(tmp_path):
+    """The default preset (physical), and a scenario whose preset is physical, climb the physical preset's eleven
+    rungs; the top rung's scenario is the physical preset itself."""
+    short = presets.get("physical")
+    short = short.model_copy(update={"simulation": short.simulation.model_copy(
+        update={"duration": 0.02})})
+    out = tmp_path / "physical"
+    # no --preset: the default is the physical preset, the hardware plant
+    res = _run(["ladder", "--quiet", "--duration", "0.02", "--controllers", "sf",
+                "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    names = ["paper", "leg", "saturation", "orifice", "lap", "spool", "slew", "cavitation",
+             "air", "friction", "sampled"]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert [r["name"] for r in metrics["rungs"]] == names and len(metrics["rows"]) == 11
+    assert load(out / "rungs" / "11-sampled.toml").same_configuration(short)
+    assert "from the `physical` preset" in (out / "report.md").read_text()
+    scenario = tmp_path / "mine.toml"
+    scenario.write_text('preset = "physical"\n[simulation]\nduration = 0.02\n')
+    res = _run(["ladder", "--quiet", "--scenario", str(scenario), "--controllers", "sf",
+                "--out", str(tmp_path / "mine")])
+    assert res.exit_code == 0, res.output
+    mine = json.loads((tmp_path / "mine" / "metrics.json").read_text())
+    assert [r["name"] for r in mine["rungs"]] == names
 
 
 def test_bode_writes_the_response(tmp_path):
@@ -874,7 +901,7 @@ def test_ladder_runs_the_baselines_too(tmp_path):
     assert res.exit_code == 0, res.output
     metrics = json.loads((out / "metrics.json").read_text())
     assert {r["controller"] for r in metrics["rows"]} == {"sf", "pid", "ladrc"}
-    assert len(metrics["rows"]) == 7 * 3
+    assert len(metrics["rows"]) == 11 * 3  # the default: the physical preset's eleven rungs
     bad = _run(["ladder", "--quiet", "--controllers", "pid,mpc", "--out", str(tmp_path / "x")])
     assert bad.exit_code == 2 and "'mpc'" in bad.stderr
 
@@ -1065,7 +1092,7 @@ _STYLE = (r"error: invalid (?P<what>command line|scenario):\n"
      "'sf-dbi', 'pid', 'ladrc', 'smc', 'open-loop', or an import path "
      "package.module:Class"),  # law by law, as the registry lists
     (["ladder", "--preset", "paper", "--out", "x"], "command line", "--preset", "'paper'",
-     "unknown value", "one of 'retuned', 'physical-2026a'"),
+     "unknown value", "one of 'retuned', 'physical-2026a', 'physical'"),
     (["ladder"], "command line", "--out", None, "required option of hydroknee ladder, "
      "not given", "a directory"),
     # a scenario key: the records' range (m > 0 kg)
@@ -1375,8 +1402,9 @@ def test_ladder_runs_a_users_law_beside_the_built_ins(tmp_path, monkeypatch):
     assert res.exit_code == 0, res.output
     metrics = json.loads((tmp_path / "lad" / "metrics.json").read_text())
     rows = [r for r in metrics["rows"] if r["controller"] == "cli_user_law:Hold"]
-    assert len(rows) == 7 and (tmp_path / "lad" / "ladder.png").stat().st_size > 0
-    last = sorted((tmp_path / "lad" / "rungs").glob("*.toml"))[-1]
+    assert len(rows) == 11 and (tmp_path / "lad" / "ladder.png").stat().st_size > 0
+    last = max((tmp_path / "lad" / "rungs").glob("*.toml"),
+               key=lambda p: int(p.name.split("-", 1)[0]))  # the top rung
     cfg = load_scenario_file(last).with_controller("cli_user_law:Hold")
     direct = simulate(cfg.model_copy(update={"simulation": cfg.simulation.model_copy(
         update={"duration": 0.03})}))

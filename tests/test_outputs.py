@@ -46,7 +46,7 @@ COMMANDS = {
                                                       "study/provenance.json"]),
     "ladder": (["ladder", "--quiet", "--duration", "0.01", "--controllers", "sf",
                 "--out", "{o}/ladder"], ["ladder/report.md", "ladder/metrics.json",
-                                         "ladder/rungs/7-sampled.toml"]),
+                                         "ladder/rungs/11-sampled.toml"]),
     "compare": (["compare", "--quiet", "--duration", "0.01", "--controllers", "sf",
                  "--out", "{o}/cmp"], ["cmp/report.md", "cmp/table.csv",
                                        "cmp/scenarios/sf.toml"]),

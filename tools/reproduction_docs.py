@@ -4,8 +4,10 @@
     hydroknee reproduce --out results
     hydroknee ladder --preset physical-2026a --out ladder-physical-2026a
     hydroknee ladder --preset retuned --out ladder-retuned
+    hydroknee ladder --preset physical --out ladder-physical
     python tools/reproduction_docs.py results/metrics.json README.md docs/*.md \\
-        --ladder ladder-physical-2026a/metrics.json --ladder ladder-retuned/metrics.json
+        --ladder ladder-physical-2026a/metrics.json --ladder ladder-retuned/metrics.json \\
+        --ladder ladder-physical/metrics.json
 
 ``--check`` writes nothing and exits 1 if a page differs from the runs. The tables are
 a reproduction's (:func:`hydroknee.paper.report.doc_tables`) or a ladder run's

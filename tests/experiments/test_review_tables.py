@@ -49,6 +49,22 @@ def test_the_ladders_row_and_tables():
     assert "limit cycle" not in ladder.settled_table(summary)  # the pages' table
     assert "**limit cycle**" in ladder.settled_table(summary, review=True)
     assert "chatter" not in ladder.effort_table(summary)
-    assert "| 94.7 | 322 | 0 | 0.490 | 0.0518 |" in ladder.effort_table(summary, review=True)
+    effort = ladder.effort_table(summary, review=True).splitlines()
+    assert effort[0].endswith(" | chatter RMS [mm/s] | cavitation episodes b | cavitation "
+                              "episodes s | command variation [V] | supply energy [J] | "
+                              "work on the load [J] | work back [J] | efficiency |")
+    assert _bars(effort[0]) == _bars(effort[1]) == _bars(effort[2]) == 17
+    assert effort[2].endswith("| 94.7 | 322 | 0 | 0.490 | 10700 | 555 | -429 | 0.0518 |")
+    margin = {d: {"peak_speed": 0.27, "peak_need": 1e-5, "available_at_peak": 2e-5,
+                  "margin_at_peak": 2.0, "min_margin": 2.0} for d in ("extend", "retract")}
+    tables = ladder.doc_tables({**summary, "preset": "physical", "flow_margin": margin,
+                                "rungs": [{"name": "sampled", "title": "+ 1 kHz", "keys": []}]})
+    assert set(tables) == {"ladder:physical", "ladder-effort:physical", "ladder-review:physical",
+                           "ladder-effort-review:physical", "ladder-rungs:physical", "ladder-margin:physical"}
+    assert tables["ladder-rungs:physical"].endswith("| 1. `sampled` | (defaults) | 1 kHz |")
+    assert tables["ladder-margin:physical"].endswith("| retract | 0.270 | 0.600 | 1.20 | 2.00 | 2.00 |")
+    assert "chatter" not in tables["ladder-effort:physical"]
+    assert tables["ladder-effort-review:physical"] == "\n".join(effort)
+    assert "**limit cycle**" in tables["ladder-review:physical"]
     old = {k: v for k, v in row.items() if k not in rt.LADDER_COLUMNS}
     assert "chatter" not in ladder.effort_table({**summary, "rows": [old]}, review=True)

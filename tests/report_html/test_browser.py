@@ -170,7 +170,7 @@ def test_ladder_table_equals_metrics_json(pages, result_dirs):
     rows = json.loads((result_dirs["ladder"] / "metrics.json").read_text())["rows"]
     by = {(r["rung"], r["controller"]): r for r in rows}
     table = _find(_tables(pages["ladder"][0]), "rung", "max abs z1 [mm]")
-    assert len(table["rows"]) == len(rows) == 14  # 7 rungs x 2 controllers
+    assert len(table["rows"]) == len(rows) == 22  # the physical ladder: 11 rungs x 2 controllers
     _check_columns(table, lambda row: by[(re.sub(r"^\d+\.\s*", "", row[0]), row[1])], {
         "settled RMS z1 [mm]": ("rms_z1_settled", 1e3), "max abs z1 [mm]": ("max_abs_z1", 1e3),
         "RMS u [V]": ("rms_u", 1.0), "max abs u [V]": ("max_abs_u", 1.0),

@@ -13,9 +13,10 @@ from .common import (Command, InputError, Progress, check_output, force_option, 
 
 @click.command(cls=Command)
 @scenario_option
-@click.option("--preset", type=click.Choice(["retuned", "physical-2026a"]), default=None,
+@click.option("--preset", type=click.Choice(["retuned", "physical-2026a", "physical"]), default=None,
               help="whose gains (and reference, disturbance, initial state) the ladder "
-              "runs when no --scenario is given  [default: physical-2026a]")
+              "runs when no --scenario is given; physical climbs to the physical preset's plant, "
+              "the others to the physical-2026a preset's  [default: physical]")
 @set_option
 @click.option("--duration", type=click.FloatRange(min=0, min_open=True), default=None,
               help="horizon of every run [s]; default: the scenario's simulation.duration")
@@ -34,8 +35,9 @@ from .common import (Command, InputError, Progress, check_output, force_option, 
 def ladder(scenario_file, preset, overrides, duration, seed, controllers_text, out_dir, html,
            force, quiet):
     """Run the six controllers of the study on each rung of the fidelity ladder, from the
-    paper's valve to the physical-2026a plant (docs/fidelity.md), and write the table, the
-    figure of the settled error across rungs and the report.
+    paper's valve to the top preset's plant (physical-2026a, or physical for the physical preset and a
+    scenario of it; docs/fidelity.md), and write the table, the figure of the settled
+    error across rungs and the report.
 
     Every rung runs even where validation would refuse it (the report lists what it
     says); a run stopped by an event is recorded (exit code 0). A --scenario (e.g. a
@@ -53,7 +55,7 @@ def ladder(scenario_file, preset, overrides, duration, seed, controllers_text, o
     if seed is not None:
         values["simulation.seed"] = seed
     if scenario_file is None and preset is None:
-        preset = "physical-2026a"
+        preset = "physical"
     names = list(CONTROLLERS) if controllers_text is None else \
         parse_controllers(controllers_text)
     scenario = load_scenario(scenario_file, preset, values, "study" if controllers_text is None

@@ -17,7 +17,7 @@ from .. import __version__
 from ..tracking import TRACKING_FRACTION
 from ..fmt import sig
 from . import review_tables as rt
-from .ladder_rungs import RUNGS, LadderResult
+from .ladder_rungs import LadderResult
 
 
 #: Columns of the ladder's table (``table.csv``), with their units.
@@ -61,7 +61,7 @@ def run_row(rung: str, name: str, m: dict) -> dict:
 def table_rows(result: LadderResult) -> list[dict]:
     """Every (rung, controller) row, rungs bottom to top."""
     return [run_row(rung.name, name, r.metrics)
-            for rung, runs in zip(RUNGS, result.runs) for name, r in runs.items()]
+            for rung, runs in zip(result.rungs, result.runs) for name, r in runs.items()]
 
 
 def _failure(row: dict, kb: float) -> str:
@@ -93,17 +93,18 @@ def first_failures(result: LadderResult) -> dict[str, dict]:
     """
     rows = table_rows(result)
     kb = result.configs[0].controller.kb
+    rungs = result.rungs
     out = {}
     for name in result.runs[0]:
         mine = [r for r in rows if r["controller"] == name]
         first = next((i for i, r in enumerate(mine) if not r["tracks"]), None)
         out[name] = {
-            "rung": None if first is None else RUNGS[first].name,
+            "rung": None if first is None else rungs[first].name,
             "index": first,
             "why": "tracks on every rung" if first is None else _failure(mine[first], kb),
-            "held_below": [RUNGS[i].name for i in range(first if first is not None
+            "held_below": [rungs[i].name for i in range(first if first is not None
                                                          else len(mine))],
-            "tracks_on": [RUNGS[i].name for i, r in enumerate(mine) if r["tracks"]],
+            "tracks_on": [rungs[i].name for i, r in enumerate(mine) if r["tracks"]],
         }
     return out
 
@@ -119,8 +120,10 @@ def ladder_figure(result: LadderResult, title: str | None = None):
 
     rows = table_rows(result)
     kb = result.configs[0].controller.kb
-    fig, ax = plt.subplots(figsize=(8.0, 4.8), layout="constrained")
-    x = np.arange(len(RUNGS))
+    rungs = result.rungs
+    wide = len(rungs) > 7  # more rungs than the physical-2026a preset's: more room for their names
+    fig, ax = plt.subplots(figsize=(10.0 if wide else 8.0, 4.8), layout="constrained")
+    x = np.arange(len(rungs))
     top = 10 ** math.ceil(math.log10(kb * 1e3)) * 2
     for name in result.runs[0]:
         color, label = STYLE[name]
@@ -135,7 +138,7 @@ def ladder_figure(result: LadderResult, title: str | None = None):
                label=f"C1 tracking criterion ({sig(TRACKING_FRACTION * kb * 1e3)} mm)")
     ax.axhline(kb * 1e3, color="black", ls="--", lw=1.0, label=r"$k_b$")
     ax.set_yscale("log")
-    ax.set_xticks(x, [f"{i + 1}. {r.name}" for i, r in enumerate(RUNGS)], rotation=20)
+    ax.set_xticks(x, [f"{i + 1}. {r.name}" for i, r in enumerate(rungs)], rotation=20)
     ax.set_ylabel("settled RMS error of $z_1$ after 1 s [mm]")
     ax.set_title(title or f"fidelity ladder, {result.preset} gains (x: stopped by an event)")
     ax.grid(alpha=0.3, which="both")
@@ -157,7 +160,7 @@ def rung_table(result: LadderResult) -> str:
             "RMS u [V] | max abs u [V] | saturated [s] | cavitating b / s [s] | "
             "min / max P [MPa] | event |" + rt.HEADER)
     lines = [head, "|" + "|".join(["---"] * (head.count("|") - 1)) + "|"]
-    for i, (rung, runs) in enumerate(zip(RUNGS, result.runs)):
+    for i, (rung, runs) in enumerate(zip(result.rungs, result.runs)):
         for name, r in runs.items():
             row = run_row(rung.name, name, r.metrics)
             ev = f"{row['event']} at {sig(row['event_time'], 4)} s" if row["event"] else "–"
@@ -176,7 +179,7 @@ def claims_by_rung(result: LadderResult) -> str:
     (Markdown table)."""
     names = result.claim_names
     lines = ["| rung | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
-    for i, (rung, claims) in enumerate(zip(RUNGS, result.claims)):
+    for i, (rung, claims) in enumerate(zip(result.rungs, result.claims)):
         if not claims:
             continue
         cells = [("held" if claims[c]["held"] else "no") for c in names]
@@ -195,18 +198,45 @@ def failures_table(result: LadderResult) -> str:
     return "\n".join(lines) + "\n"
 
 
-def margin_table(fm: dict) -> str:
+def margin_table(fm: dict, num=None) -> str:
     """The flow margin of a valve at full command (Markdown), from
-    :func:`hydroknee.flow.flow_margin`'s record ``fm``."""
+    :func:`hydroknee.flow.flow_margin`'s record ``fm``; ``num`` formats the numbers
+    (default :func:`~hydroknee.fmt.sig`)."""
+    num = sig if num is None else num
     lines = ["| direction | peak speed [m/s] | peak flow needed [L/min] | valve at full "
              "command [L/min] | margin at the peak | smallest margin over the cycle |",
              "|---|---|---|---|---|---|"]
     for label in ("extend", "retract"):
         d = fm[label]
-        lines.append(f"| {label} | {sig(d['peak_speed'])} | {sig(d['peak_need'] * 6e4)} | "
-                     f"{sig(d['available_at_peak'] * 6e4)} | {sig(d['margin_at_peak'])} | "
-                     f"{sig(d['min_margin'])} |")
+        lines.append(f"| {label} | {num(d['peak_speed'], 3)} | "
+                     f"{num(d['peak_need'] * 6e4, 3)} | "
+                     f"{num(d['available_at_peak'] * 6e4, 3)} | "
+                     f"{num(d['margin_at_peak'], 3)} | {num(d['min_margin'], 3)} |")
     return "\n".join(lines) + "\n"
+
+
+def _key_groups(keys) -> list[str]:
+    """Keys as code, a run of more than eight of one section as ``section.*`` with their
+    number (the leg rung's whole ``[leg]``)."""
+    out, i = [], 0
+    while i < len(keys):
+        sec = keys[i].partition(".")[0]
+        j = i
+        while j < len(keys) and keys[j].partition(".")[0] == sec:
+            j += 1
+        out += [f"`{sec}.*` ({j - i} keys)"] if j - i > 8 else [f"`{k}`" for k in keys[i:j]]
+        i = j
+    return out
+
+
+def rungs_table(summary: dict) -> str:
+    """The rungs of a ladder run (Markdown, from ``metrics.json``): each rung's keys and
+    its title, which states the top preset's values."""
+    lines = ["| rung | keys | what it adds |", "|---|---|---|"]
+    for i, r in enumerate(summary["rungs"]):
+        keys = ", ".join(_key_groups(r["keys"])) or "(defaults)"
+        lines.append(f"| {i + 1}. `{r['name']}` | {keys} | {r['title'].removeprefix('+ ')} |")
+    return "\n".join(lines)
 
 
 def _by_rung(summary: dict) -> list[tuple[int, str, list[dict]]]:
@@ -264,36 +294,61 @@ def effort_table(summary: dict, num=None, review: bool = False) -> str:
     through: the largest command over the run and after the settle time, the time the
     valve is saturated, the time chamber b and s cavitate, and the pressure range; with
     ``review`` and the reviewer's metrics in the record (:mod:`hydroknee.experiments.review_tables`),
-    the chatter RMS, the cavitation episodes, the command's variation and the
+    the chatter RMS, the cavitation episodes, the command's variation, the supply energy,
+    the mechanical work done on the load and back (``F x2`` positive and negative) and the
     efficiency too."""
     num = sig if num is None else num
     review = review and rt.has_review(summary["rows"])
     lines = ["| rung | max abs u [V] | max abs u after the settle time [V] | saturated [s] | "
              "cavitating b [s] | cavitating s [s] | min P [MPa] | max P [MPa] |"
              + (" chatter RMS [mm/s] | cavitation episodes b | cavitation episodes s | "
-                "command variation [V] | efficiency |" if review else ""),
-             "|---|---|---|---|---|---|---|---|" + ("---|" * 5 if review else "")]
+                "command variation [V] | supply energy [J] | work on the load [J] | "
+                "work back [J] | efficiency |" if review else ""),
+             "|---|---|---|---|---|---|---|---|" + ("---|" * 8 if review else "")]
     for i, rung, rows in _by_rung(summary):
-        def col(key, scale=1.0):
-            return _span([None if r[key] is None else r[key] * scale for r in rows], num)
+        def col(key, scale=1.0, digits=3):
+            return _span([None if r[key] is None else r[key] * scale for r in rows], num,
+                         digits)
         lines.append(f"| {i + 1}. {rung} | {col('max_abs_u')} | {col('max_abs_u_settled')} | "
                      f"{col('saturation_time')} | {col('cavitation_time_b')} | "
                      f"{col('cavitation_time_s')} | {col('min_pressure', 1e-6)} | "
                      f"{col('max_pressure', 1e-6)} |"
-                     + (f" {col('chatter_velocity_rms', 1e3)} | {col('cavitation_episodes_b')} "
-                        f"| {col('cavitation_episodes_s')} | {col('command_variation')} | "
-                        f"{col('efficiency')} |" if review else ""))
+                     # the episodes are counts: one digit prints them whole
+                     + (f" {col('chatter_velocity_rms', 1e3)} | "
+                        f"{col('cavitation_episodes_b', digits=1)} | "
+                        f"{col('cavitation_episodes_s', digits=1)} | {col('command_variation')} | "
+                        f"{col('supply_energy')} | {col('mechanical_work_positive')} | "
+                        f"{col('mechanical_work_negative')} | {col('efficiency')} |"
+                        if review else ""))
     return "\n".join(lines)
 
 
 def doc_tables(summary: dict, num=None, review: bool = False) -> dict[str, str]:
     """The tables docs/fidelity.md carries for a ladder run (its ``metrics.json``), by
     block name: ``ladder:PRESET`` (:func:`settled_table`) and ``ladder-effort:PRESET``
-    (:func:`effort_table`); ``review`` adds the reviewer's metrics (off: the pages'
-    tables as they were recorded before these metrics existed)."""
+    (:func:`effort_table`), ``review`` adding the reviewer's metrics to them (off: the
+    pages' tables as they were recorded before these metrics existed); and always, for
+    the sections written since, ``ladder-review:PRESET`` and ``ladder-effort-review:PRESET``,
+    the same tables with the reviewer's metrics (the limit cycles, the chatter, the
+    cavitation episodes, the energy), ``ladder-rungs:PRESET`` (:func:`rungs_table`) and
+    ``ladder-margin:PRESET``, the top rung's flow margin (:func:`margin_table`)."""
     preset = summary["preset"]
     return {f"ladder:{preset}": settled_table(summary, num, review),
-            f"ladder-effort:{preset}": effort_table(summary, num, review)}
+            f"ladder-effort:{preset}": effort_table(summary, num, review),
+            f"ladder-review:{preset}": settled_table(summary, num, True),
+            f"ladder-effort-review:{preset}": effort_table(summary, num, True),
+            f"ladder-rungs:{preset}": rungs_table(summary),
+            f"ladder-margin:{preset}": margin_table(summary["flow_margin"], num).rstrip("\n")}
+
+
+def _kv_exceptions(result: LadderResult) -> str:
+    """The orifice rungs on which the model's ``kv`` is not the top's (an overlap below
+    the rung that removes it changes the valve's full opening), as a clause; ``""``
+    for none."""
+    odd = [f"{result.model_kv[i]:.4g} on rung {i + 1} ({rung.name})"
+           for i, (rung, cfg) in enumerate(zip(result.rungs, result.configs))
+           if cfg.plant.valve_model == "orifice" and result.model_kv[i] != result.model_kv[-1]]
+    return f" except {', '.join(odd)}" if odd else ""
 
 
 def render_report(result: LadderResult) -> str:
@@ -303,14 +358,16 @@ def render_report(result: LadderResult) -> str:
     parts = [
         f"# Fidelity ladder: `{result.preset}` gains\n",
         f"hydroknee {__version__}; every run {sig(sim.duration)} s, seed {sim.seed}; "
-        "each rung adds the keys of one physical effect, from the `physical-2026a` preset, to "
+        f"each rung adds the keys of one physical effect, from the `{result.top}` preset, to "
         "the rungs below it (docs/fidelity.md). The controllers keep the paper's model "
         f"(7)-(9); their kv is {result.model_kv[0]:.4g} m^3/(s V) on "
         f"the paper's valve and {result.model_kv[-1]:.4g} m^3/(s V) (the orifice "
-        "valve's linearised flow gain at the expected load) from the orifice rung on.\n",
+        "valve's linearised flow gain at the expected load) from the orifice rung on"
+        f"{_kv_exceptions(result)}.\n",
         *([result.claims_note + "\n"] if result.claims_note else []),
         "## Rungs\n",
-        "\n".join(f"{i + 1}. **{r.name}**: {r.title}" for i, r in enumerate(RUNGS)) + "\n",
+        "\n".join(f"{i + 1}. **{r.name}**: {r.title}" for i, r in enumerate(result.rungs))
+        + "\n",
         "## Where each controller stops tracking\n",
         failures_table(result),
         *(["## Claims per rung\n", claims_by_rung(result)] if result.claim_names else []),
@@ -323,7 +380,7 @@ def render_report(result: LadderResult) -> str:
     if refused:
         parts.append("## What validation says about each rung\n")
         for i, probs in refused:
-            parts.append(f"- rung {i + 1} ({RUNGS[i].name}): " + "; ".join(probs))
+            parts.append(f"- rung {i + 1} ({result.rungs[i].name}): " + "; ".join(probs))
         parts.append("\nA rung is run even where validation would refuse it, to show "
                      "what happens there.\n")
     return "\n".join(parts)
@@ -337,17 +394,19 @@ def summary(result: LadderResult) -> dict:
         "hydroknee_version": __version__,
         "duration": result.configs[0].simulation.duration,
         "seed": result.configs[0].simulation.seed,
-        "rungs": [{"name": r.name, "title": r.title, "keys": list(r.keys)} for r in RUNGS],
+        "rungs": [{"name": r.name, "title": r.title, "keys": list(r.keys)}
+                  for r in result.rungs],
         "rows": table_rows(result),
-        "claims": {RUNGS[i].name: {c: v["held"] for c, v in cl.items()}
+        "claims": {result.rungs[i].name: {c: v["held"] for c, v in cl.items()}
                    for i, cl in enumerate(result.claims) if cl},
         "first_failures": first_failures(result),
         "flow_margin": result.flow_margin,
-        "problems": {RUNGS[i].name: p for i, p in enumerate(result.problems)},
+        "problems": {result.rungs[i].name: p for i, p in enumerate(result.problems)},
         "model_kv": list(result.model_kv),
     }
 
 
 __all__ = ["TABLE_COLUMNS", "run_row", "table_rows", "first_failures", "ladder_figure",
            "rung_table", "claims_by_rung", "failures_table", "margin_table",
-           "settled_table", "effort_table", "doc_tables", "render_report", "summary"]
+           "settled_table", "effort_table", "rungs_table", "doc_tables", "render_report",
+           "summary"]

@@ -1,13 +1,16 @@
-"""The fidelity ladder's rungs (:data:`RUNGS`: each the one below it plus the keys of one
-more physical effect, taken from the ``physical-2026a`` preset), their configurations, and the
-record of a ladder run (:class:`LadderResult`). :mod:`hydroknee.experiments.ladder`
-runs them; :mod:`hydroknee.experiments.ladder_report` renders what they show."""
+"""The fidelity ladder's rungs, per top preset (:data:`LADDERS`: each rung the one below
+it plus the keys of one more physical effect, taken from the top preset), their
+configurations, and the record of a ladder run (:class:`LadderResult`).
+:mod:`hydroknee.experiments.ladder` runs them; :mod:`hydroknee.experiments.ladder_report`
+renders what they show (from the record only: the rungs' titles are written here, from
+the top preset's values, before any run)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from ..fmt import sig
 from ..params import Config
 from ..presets import get as get_preset
 from ..scenario import apply_overrides
@@ -24,48 +27,213 @@ class Rung:
     keys: tuple[str, ...]
 
 
-#: The rungs, bottom to top; each adds its keys to those of the rungs below it.
-RUNGS: tuple[Rung, ...] = (
-    Rung("paper", "the paper's valve (3)-(4), unbounded command", ()),
-    Rung("saturation", "+ the valve's rated input, +-10 V", ("plant.command_limit",)),
-    Rung("orifice", "+ critically lapped 4/3 servo valve: orifice flow, 14 MPa supply, "
-         "tank, 20 L/min at 3.5 MPa per land",
-         ("plant.valve_model", "plant.supply_pressure", "plant.tank_pressure",
-          "plant.rated_flow", "plant.rated_pressure_drop", "plant.laminar_pressure")),
-    Rung("spool", "+ spool dynamics, second order, 100 Hz",
-         ("plant.spool_bandwidth", "plant.spool_damping")),
-    Rung("cavitation", "+ cavitation floor and relief valve",
-         ("plant.pressure_clamp", "plant.min_pressure", "plant.max_pressure")),
-    Rung("friction", "+ Coulomb and Stribeck seal friction",
-         ("plant.coulomb_friction", "plant.stribeck_friction", "plant.stribeck_velocity",
-          "plant.friction_velocity")),
-    Rung("sampled", "+ 1 kHz sampled-data control, 1 um position quantisation, 10 kPa "
-         "pressure noise, velocity by difference",
-         ("controller.sample_period", "controller.delay_samples",
-          "sensor.position_resolution", "sensor.position_noise", "sensor.pressure_noise",
-          "sensor.velocity")),
-)
+@dataclass(frozen=True)
+class _Spec:
+    """A rung before a top is chosen: its keys and its title as a function of the top
+    preset's configuration."""
 
+    keys: tuple[str, ...]
+    title: Callable[[Config], str]
+
+
+def _n(x: float) -> str:
+    """A value of a title, three significant digits, no trailing zeros (``20``, ``1.1``)."""
+    return f"{float(sig(x)):g}"
+
+
+def _paper_title(top: Config, kv: float | None = None) -> str:
+    return "the paper's valve (3)-(4), unbounded command" + (
+        "" if kv is None else f", kv = {kv:.4g} m^3/(s V) (the top's orifice valve "
+        "linearised at the expected load)")
+
+
+def _orifice_title(top: Config) -> str:
+    pl = top.plant
+    return (f"+ critically lapped 4/3 servo valve: orifice flow, "
+            f"{_n(pl.supply_pressure / 1e6)} MPa supply, tank, {_n(pl.rated_flow * 6e4)} "
+            f"L/min at {_n(pl.rated_pressure_drop / 1e6)} MPa per land")
+
+
+def _leg_title(top: Config) -> str:
+    from ..sim.packing import controller_model
+
+    leg, pl = top.leg, top.plant
+    mass = controller_model(top)["mass"]
+    how = (" (the leg's equivalent mass at the reference's mean angle)"
+           if top.controller.mass == "leg" else "")
+    return (f"+ the leg as the load: {_n(leg.mass)} kg shank and foot, "
+            f"{_n(leg.inertia)} kg m^2 about the knee, {_n(leg.passive_damping)} N m s/rad "
+            f"passive damping, on a {_n(pl.mass)} kg rod; the controllers' model mass "
+            f"{_n(mass)} kg{how}")
+
+
+def _lap_title(top: Config) -> str:
+    pl = top.plant
+    lap = ("zero-lapped valve (no overlap)"
+           if pl.deadband_upper == pl.deadband_lower == 0.0 else
+           f"the valve's overlap, {_n(pl.deadband_upper)} / {_n(pl.deadband_lower)} V")
+    leak = (f", null leakage {_n(100 * pl.null_leakage / pl.rated_flow)} % of the rated "
+            "flow" if pl.null_leakage > 0.0 else "")
+    return f"+ {lap}{leak}"
+
+
+def _sampled_title(top: Config) -> str:
+    ct, se = top.controller, top.sensor
+    parts = [f"{_n(1e-3 / ct.sample_period)} kHz sampled-data control"]
+    if ct.delay_samples:
+        parts.append(f"the command {ct.delay_samples} sample"
+                     f"{'s' if ct.delay_samples > 1 else ''} late")
+    if se.position_resolution > 0.0:
+        parts.append(f"{_n(se.position_resolution * 1e6)} um position quantisation")
+    if se.position_noise > 0.0:
+        parts.append(f"{_n(se.position_noise * 1e6)} um position noise")
+    if se.pressure_noise > 0.0:
+        parts.append(f"{_n(se.pressure_noise / 1e3)} kPa pressure noise")
+    parts.append("velocity by difference" if se.velocity == "difference"
+                 else f"velocity {se.velocity}")
+    return "+ " + ", ".join(parts)
+
+
+_LEG_KEYS = ("plant.load", "plant.mass",
+             *(f"leg.{k}" for k in Config().leg.model_dump()), "controller.mass")
+_ORIFICE_KEYS = ("plant.valve_model", "plant.supply_pressure", "plant.tank_pressure",
+                 "plant.rated_flow", "plant.rated_pressure_drop", "plant.laminar_pressure")
+
+#: Every rung any ladder has, by name (:data:`LADDERS` orders them per top).
+SPECS: dict[str, _Spec] = {
+    "paper": _Spec((), _paper_title),
+    "leg": _Spec(_LEG_KEYS, _leg_title),
+    "saturation": _Spec(("plant.command_limit",), lambda top: (
+        f"+ the valve's rated input, +-{_n(top.plant.command_limit)} V")),
+    "orifice": _Spec(_ORIFICE_KEYS, _orifice_title),
+    "lap": _Spec(("plant.deadband_upper", "plant.deadband_lower", "plant.null_leakage"),
+                 _lap_title),
+    "spool": _Spec(("plant.spool_bandwidth", "plant.spool_damping"), lambda top: (
+        f"+ spool dynamics, second order, {_n(top.plant.spool_bandwidth)} Hz")),
+    "slew": _Spec(("plant.spool_slew_rate",), lambda top: (
+        f"+ the spool's slew-rate limit, {_n(top.plant.spool_slew_rate)} V/s")),
+    "cavitation": _Spec(("plant.pressure_clamp", "plant.min_pressure", "plant.max_pressure"),
+                        lambda top: "+ cavitation floor" + (
+                            f" at {_n(top.plant.min_pressure / 1e3)} kPa"
+                            if top.plant.min_pressure > 0.0 else "") + " and relief valve"),
+    "air": _Spec(("plant.air_fraction", "plant.polytropic_exponent"), lambda top: (
+        f"+ {_n(100 * top.plant.air_fraction)} % entrained air in the oil, polytropic "
+        f"exponent {_n(top.plant.polytropic_exponent)}")),
+    "friction": _Spec(("plant.coulomb_friction", "plant.stribeck_friction",
+                       "plant.stribeck_velocity", "plant.friction_velocity"),
+                      lambda top: "+ Coulomb and Stribeck seal friction"),
+    "sampled": _Spec(("controller.sample_period", "controller.delay_samples",
+                      "sensor.position_resolution", "sensor.position_noise",
+                      "sensor.pressure_noise", "sensor.velocity"), _sampled_title),
+}
+
+
+@dataclass(frozen=True)
+class Ladder:
+    """A top preset's ladder.
+
+    Attributes
+    ----------
+    top : str
+        The preset whose plant is the top rung (and whose values the rungs' keys take).
+    rungs : tuple of str
+        Names of its rungs in :data:`SPECS`, bottom to top.
+    extra_keys : dict
+        Rung name to keys it takes from the top on this ladder besides its own.
+    paper_valve_gain : bool
+        Below the rung that brings ``plant.valve_gain`` (an extra key), the paper's valve
+        has the top's orifice valve's linearised gain at the expected load
+        (:func:`hydroknee.plant.servo_valve.model_valve_gain` of the top), instead of
+        the paper's default.
+    """
+
+    top: str
+    rungs: tuple[str, ...]
+    extra_keys: dict = field(default_factory=dict)
+    paper_valve_gain: bool = False
+
+
+#: The ladders, by top preset. ``physical-2026a`` climbs in the seven rungs it always had.
+#: ``physical`` adds the leg (second: every valve rung then drives the leg), the valve's lap
+#: (after the orifice: null leakage needs the orifice valve without overlap), the spool's
+#: slew limit (after the spool it limits), and air (after the cavitation floor: air
+#: needs the clamp with a floor of at least 1 kPa); its paper valve is its orifice
+#: valve linearised, and the orifice rung restores the preset's ``plant.valve_gain``
+#: (the orifice valve does not read it), so that the top rung is the preset.
+LADDERS: dict[str, Ladder] = {
+    "physical-2026a": Ladder("physical-2026a", ("paper", "saturation", "orifice", "spool", "cavitation",
+                                    "friction", "sampled")),
+    "physical": Ladder("physical", ("paper", "leg", "saturation", "orifice", "lap", "spool", "slew",
+                          "cavitation", "air", "friction", "sampled"),
+                  extra_keys={"orifice": ("plant.valve_gain",)}, paper_valve_gain=True),
+}
+#: The presets whose gains the ladder can run, and the top preset each climbs to.
+TOPS = {"retuned": "physical-2026a", "physical-2026a": "physical-2026a", "physical": "physical"}
 #: The presets whose gains the ladder can run.
-LADDER_PRESETS = ("retuned", "physical-2026a")
-#: The preset whose plant is the ladder's top rung.
+LADDER_PRESETS = tuple(TOPS)
+#: The default top preset (of a preset or a scenario not in :data:`TOPS`).
 TOP = "physical-2026a"
 
-_ALL_KEYS = tuple(k for r in RUNGS for k in r.keys)
+
+def ladder_of(preset: str) -> Ladder:
+    """The ladder a preset's gains climb: :data:`TOPS`'s; for a tuned ``<plant>-<controller>``
+    preset (``physical-sf``), its plant's (the longest top that names it); :data:`TOP`'s for any
+    other name (a scenario's label)."""
+    if preset in TOPS:
+        return LADDERS[TOPS[preset]]
+    plants = [top for top in LADDERS if preset.startswith(top + "-")]
+    return LADDERS[max(plants, key=len)] if plants else LADDERS[TOP]
 
 
-def rung_overrides(index: int, top: Config | None = None) -> dict[str, object]:
+def _paper_kv(ladder: Ladder, top: Config) -> float | None:
+    if not ladder.paper_valve_gain:
+        return None
+    from ..plant.servo_valve import model_valve_gain
+
+    return model_valve_gain(top)
+
+
+def ladder_rungs(ladder: Ladder | str = TOP, top: Config | None = None) -> tuple[Rung, ...]:
+    """The rungs of ``ladder`` (or of a top preset's name), titles and keys from the
+    top preset's configuration ``top`` (default: the preset's)."""
+    ladder = LADDERS[ladder] if isinstance(ladder, str) else ladder
+    top = get_preset(ladder.top) if top is None else top
+    kv = _paper_kv(ladder, top)
+    out = []
+    for name in ladder.rungs:
+        spec = SPECS[name]
+        title = _paper_title(top, kv) if name == "paper" else spec.title(top)
+        out.append(Rung(name, title, spec.keys + tuple(ladder.extra_keys.get(name, ()))))
+    return tuple(out)
+
+
+def rung_overrides(index: int, top: Config | None = None,
+                   ladder: Ladder | str = TOP) -> dict[str, object]:
     """The ladder's keys on rung ``index`` (0 = ``paper``): the top plant's values for
-    the keys of rungs ``1 .. index``, the paper's defaults for the others."""
-    top = get_preset(TOP) if top is None else top
+    the keys of rungs ``1 .. index``, the paper's defaults for the others (the paper
+    valve's linearised gain for ``plant.valve_gain`` where :attr:`Ladder.paper_valve_gain`)."""
+    ladder = LADDERS[ladder] if isinstance(ladder, str) else ladder
+    top = get_preset(ladder.top) if top is None else top
+    rungs = ladder_rungs(ladder, top)
     paper = Config()
-    on = {k for r in RUNGS[1:index + 1] for k in r.keys}
-    return {k: key_value(top if k in on else paper, k) for k in _ALL_KEYS}
+    bottom = {k: key_value(paper, k) for r in rungs for k in r.keys}
+    kv = _paper_kv(ladder, top)
+    if kv is not None:
+        bottom["plant.valve_gain"] = kv
+    on = {k for r in rungs[1:index + 1] for k in r.keys}
+    return {k: key_value(top, k) if k in on else v for k, v in bottom.items()}
 
 
-def rung_configs(base: Config, top: Config | None = None) -> list[Config]:
-    """``base`` (a preset's configuration) on every rung, bottom to top."""
-    return [apply_overrides(base, rung_overrides(i, top)) for i in range(len(RUNGS))]
+def rung_configs(base: Config, top: Config | None = None,
+                 ladder: Ladder | str = TOP) -> list[Config]:
+    """``base`` (a preset's configuration) on every rung of ``ladder``, bottom to top."""
+    ladder = LADDERS[ladder] if isinstance(ladder, str) else ladder
+    return [apply_overrides(base, rung_overrides(i, top, ladder))
+            for i in range(len(ladder.rungs))]
+
+
+#: The rungs of the default top's ladder (``physical-2026a``).
+RUNGS: tuple[Rung, ...] = ladder_rungs(TOP)
 
 
 @dataclass(frozen=True)
@@ -101,6 +269,10 @@ class LadderResult:
     ----------
     preset : str
         The preset whose gains ran.
+    top : str
+        The preset whose plant is the top rung.
+    rungs : tuple of Rung
+        The ladder's rungs, bottom to top.
     configs : tuple of Config
         The configuration of each rung (controller switches of the configuration
         itself; each run sets its own).
@@ -126,6 +298,8 @@ class LadderResult:
     """
 
     preset: str
+    top: str
+    rungs: tuple[Rung, ...]
     configs: tuple[Config, ...]
     runs: tuple[dict[str, RunResult], ...] = field(repr=False)
     claims: tuple[dict, ...] = field(repr=False)
@@ -136,5 +310,6 @@ class LadderResult:
     claims_note: str = ""
 
 
-__all__ = ["Rung", "RUNGS", "LADDER_PRESETS", "TOP", "rung_overrides", "rung_configs",
-           "LadderResult", "Verdict"]
+__all__ = ["Rung", "SPECS", "Ladder", "LADDERS", "TOPS", "RUNGS", "LADDER_PRESETS", "TOP",
+           "ladder_of", "ladder_rungs", "rung_overrides", "rung_configs", "LadderResult",
+           "Verdict"]
