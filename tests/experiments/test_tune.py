@@ -169,7 +169,9 @@ def test_hydroknee_tune_writes_a_record_a_scenario_and_the_next_command(repo, tm
         update={"duration": 1.5})}), seed=s).metrics["rms_z1_settled"] for s in TRAINING_SEEDS]
     assert metrics["best"]["cost"] == pytest.approx(np.mean(costs), rel=1e-12)
     report = (out / "report.md").read_text()
-    assert "hydroknee compare --preset physical-2026a --controllers pid,sf," + LAW in report
+    # the default plant is the sized leg plant, physical
+    assert metrics["plant"] == "physical"
+    assert "hydroknee compare --preset physical --controllers pid,sf," + LAW in report
     assert f"--set controller.python.params.kp={kp!r}" in report
     assert (out / "convergence.png").stat().st_size > 0
     before = (out / "metrics.json").read_text()
@@ -197,3 +199,16 @@ def test_hydroknee_tune_refuses_a_bad_space_file_by_key(repo, tmp_path):
                      "--out", str(tmp_path / "t")])
     assert res.exit_code == 2 and "space.plant.mass" in res.output and "low < high" in res.output
     assert not (tmp_path / "t").exists()
+
+
+def test_the_tune_command_offers_every_plant_of_the_fair_tuning():
+    """--preset takes exactly the plants the fair tuning has a record of: the files
+    src/hydroknee/data/fair/<plant>.json (read from the package's directory here, not from
+    the constant the command reads); another preset is refused, naming each plant."""
+    fair = Path(__file__).resolve().parents[2] / "src" / "hydroknee" / "data" / "fair"
+    plants = sorted(p.stem for p in fair.glob("*.json"))
+    assert "physical" in plants and "physical-2026a" in plants
+    res = _tune_cli(["--controller", "pid", "--preset", "paper", "--out", "never", "--quiet"])
+    assert res.exit_code == 2 and "--preset" in res.output, res.output
+    assert all(f"'{p}'" in res.output for p in plants), res.output
+    assert not Path("never").exists()

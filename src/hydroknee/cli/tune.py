@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import click
 
+from ..preset_data import FAIR_PLANTS
 from .common import (Command, ControllerName, InputError, Progress, check_output,
                      force_option, output_error, quiet_option)
 
@@ -22,7 +23,7 @@ def _names():
 @click.option("--space", "space_file", type=click.Path(dir_okay=False), default=None,
               help="the search box, a TOML file of [space] \"KEY\" = {low, high, log} and "
                    "an optional [start]; default: the law's declared box")
-@click.option("--preset", type=click.Choice(["retuned", "physical-2026a"]), default="physical-2026a",
+@click.option("--preset", type=click.Choice(FAIR_PLANTS), default="physical",
               show_default=True, help="the plant the comparison tunes on")
 @click.option("--budget", type=click.IntRange(min=1), default=None,
               help="evaluations of the search  [default: the comparison's, 798]")
