@@ -141,3 +141,20 @@ def test_the_linear_loop_predicts_the_simulated_response_to_a_small_offset():
     assert not stopped and ratio < 0.5
     stopped, ratio = growth(1.25)
     assert stopped or ratio > 2.0
+
+
+def test_the_operating_points_of_the_leg_plant_are_found_without_overflow():
+    """On the physical preset's small chambers with air, chamber b's pressure rates at
+    the command's two limits reach magnitudes whose product overflows a float; the
+    operating point compares their signs instead, so the default ``hydroknee margins``
+    run warns of nothing. Each point found lies between the tank's and the supply's
+    pressures, where a rod at rest can be held."""
+    import warnings
+
+    cfg = presets.get("physical-pid")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        points = [M.point_margins(cfg, t).point for t in M.reference_times(cfg, 4)]
+    for pt in points:
+        for P in (pt.Pb, pt.Ps):
+            assert cfg.plant.tank_pressure < P < cfg.plant.supply_pressure, pt

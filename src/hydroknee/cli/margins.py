@@ -17,7 +17,7 @@ DEFAULT_CONTROLLERS = ("sf", *(b for b in BASELINES
 
 
 @click.command(cls=Command)
-@click.option("--preset", default="physical-2026a", show_default=True,
+@click.option("--preset", default="physical", show_default=True,
               help="the plant (and reference, sampling, delay) whose loop is linearised; "
                    "each controller takes its tuned gains PRESET-NAME where they exist")
 @click.option("--controllers", "controllers_text", default=",".join(DEFAULT_CONTROLLERS),

@@ -194,7 +194,8 @@ def operating_point_state(config: Config, p: np.ndarray, x1: float) -> tuple:
         a1, a2 = rates(Pb1, Ps, 0.0)[L.VP], rates(Pb1 + 1e5, Ps, 0.0)[L.VP]
         Pb = Pb1 - a1 * 1e5 / (a2 - a1) if a2 != a1 else Pb1
         f = (lambda u: rates(Pb, Ps, u)[L.PB])
-        if f(0.0) == 0.0 or f(-u_lim) * f(u_lim) > 0:
+        lo, hi = f(-u_lim), f(u_lim)  # their signs compared: a product may overflow
+        if f(0.0) == 0.0 or (lo > 0.0 and hi > 0.0) or (lo < 0.0 and hi < 0.0):
             u = 0.0
         else:
             u = brentq(f, -u_lim, u_lim, xtol=1e-15, rtol=1e-15)
