@@ -66,6 +66,29 @@ def test_estimate_on_a_symmetric_cylinder_matches_its_transfer_function():
     np.testing.assert_allclose(np.abs(res.model), np.abs(G), rtol=1e-9)
 
 
+
+def test_the_model_of_a_leg_load_moves_the_legs_equivalent_mass():
+    """With the leg as the load (the physical preset) the rod moves the shank and foot:
+    their inertia J about the knee through the linkage's arm r = dx1/dq, J / r^2 [kg],
+    plus the rod's own plant.mass. The model is then the paper-load model of a rod that
+    carries that mass as a point mass: r is taken here by central differences of the
+    linkage's rod position (eqs 11-12) at the reference's mean angle, where the chirp
+    starts (the model is linearised at the initial rod position)."""
+    from hydroknee.experiments.bode import model_response
+    from hydroknee.plant.linkage import geometry, rod_position
+
+    cfg = chirp_config(get("physical"), f0=5.0, f1=300.0)
+    assert cfg.plant.load == "leg"
+    q, h = cfg.reference.mean_angle, 1e-6
+    geom = geometry(cfg.kinematics)
+    r = abs(float(rod_position(q + h, geom) - rod_position(q - h, geom))) / (2 * h)
+    m_eq = cfg.leg.inertia / r ** 2 + cfg.plant.mass
+    assert m_eq > 100 * cfg.plant.mass  # the leg, not the rod, is what the valve moves
+    point = apply_overrides(cfg, {"plant.load": "paper", "plant.mass": m_eq})
+    f = np.geomspace(1.0, 300.0, 50)
+    np.testing.assert_allclose(model_response(cfg, f), model_response(point, f), rtol=1e-6)
+
+
 def test_centring_offset_balances_the_mean_flow():
     """For the paper's valve with equal deadbands the mean speed over a sine cycle is
     kv (mean of E(u)+ / Ab + mean of E(u)- / As): retracting is tau times faster per

@@ -178,12 +178,17 @@ def model_response(config: Config, f) -> np.ndarray:
 
     With entrained air (``plant.air_fraction > 0``) each chamber's ``beta`` is its
     effective modulus at its initial pressure
-    (:func:`hydroknee.analysis.rates.operating_moduli`).
+    (:func:`hydroknee.analysis.rates.operating_moduli`). ``m`` is the mass the rod moves:
+    ``plant.mass`` for the paper's load, and for the leg (``plant.load = "leg"``, where
+    ``plant.mass`` is the rod's own) the leg's equivalent mass at the rod, ``J / r^2 +
+    m_rod`` at the reference's mean angle (:func:`hydroknee.plant.leg.model_mass`).
     """
     from ..analysis.rates import operating_moduli
+    from ..plant.leg import model_mass
     from ..reference_table import initial_rod_state
 
     pl = config.plant
+    m = model_mass(config) if pl.load == "leg" else pl.mass
     x0 = initial_rod_state(config.initial, config.reference, config.kinematics)[0]
     Vb, Vs = pl.volume_b + pl.area_b * x0, pl.volume_s - pl.area_s * x0
     tau = pl.area_b / pl.area_s
@@ -192,11 +197,11 @@ def model_response(config: Config, f) -> np.ndarray:
     if pl.air_fraction == 0.0:
         b = pl.bulk_modulus
         G = kv * b * (pl.area_b / Vb + pl.area_s / (tau * Vs)) / (
-            pl.mass * s ** 2 + pl.damping * s + b * (pl.area_b ** 2 / Vb + pl.area_s ** 2 / Vs))
+            m * s ** 2 + pl.damping * s + b * (pl.area_b ** 2 / Vb + pl.area_s ** 2 / Vs))
     else:  # oil with air: each chamber's beta_e (F2) at its initial pressure
         bb, bs = operating_moduli(config)
         G = kv * (bb * pl.area_b / Vb + bs * pl.area_s / (tau * Vs)) / (
-            pl.mass * s ** 2 + pl.damping * s
+            m * s ** 2 + pl.damping * s
             + bb * pl.area_b ** 2 / Vb + bs * pl.area_s ** 2 / Vs)
     if pl.spool_bandwidth > 0:
         w = 2 * np.pi * pl.spool_bandwidth
