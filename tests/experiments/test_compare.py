@@ -124,3 +124,41 @@ def test_compare_reads_a_resolved_scenario_file_with_its_schema_version(tmp_path
     preset, values = scenario_overrides(str(path))
     assert preset == "physical-2026a" and values["plant.bulk_modulus"] == 1.25e9
     assert "schema_version" not in values
+
+
+def test_compare_runs_a_resolved_scenario_file_without_its_output_and_validation(tmp_path):
+    """A resolved scenario (fitted.toml of hydroknee identify, a result's scenario.toml)
+    carries [output] and [validation], which are no keys of the simulated configuration:
+    compare --scenario leaves them out and runs, and the entry's configuration is the
+    file's own scenario (every key resolved, so the run hydroknee.simulate makes of the
+    file is the same run: a second path); validation.strict = true is refused with
+    exit 2, naming the key."""
+    from click.testing import CliRunner
+
+    from hydroknee import presets, provenance
+    from hydroknee.cli import main
+    from hydroknee.cli.compare import scenario_overrides
+    from hydroknee.experiments.compare import run_compare, table_rows
+    from hydroknee.scenario import Scenario, apply_overrides, load
+    from hydroknee.sim.simulate import simulate
+
+    sc = Scenario(**dict(apply_overrides(presets.get("physical-2026a"),
+                                         {"plant.bulk_modulus": 1.25e9,
+                                          "simulation.duration": 0.2,
+                                          "simulation.settle_time": 0.1})),
+                  preset="physical-2026a")
+    path = tmp_path / "fitted.toml"
+    path.write_text(provenance.scenario_text(sc))
+    assert "[output]" in path.read_text() and "[validation]" in path.read_text()
+    preset, values = scenario_overrides(str(path))
+    assert not [k for k in values if k.startswith(("output.", "validation."))]
+    result = run_compare(preset, ["pid"], seeds=[0], overrides=values, sample_periods=())
+    row = table_rows(result)[0]
+    direct = simulate(load(path), "pid").metrics
+    assert row["rms_z1_settled_mean"] == direct["rms_z1_settled"] > 0.0
+    strict = tmp_path / "strict.toml"
+    strict.write_text(path.read_text().replace("strict = false", "strict = true"))
+    res = CliRunner().invoke(main, ["compare", "--quiet", "--scenario", str(strict),
+                                    "--controllers", "pid", "--out", str(tmp_path / "c")])
+    assert res.exit_code == 2 and "validation.strict = True" in res.output, res.output
+    assert not (tmp_path / "c").exists()

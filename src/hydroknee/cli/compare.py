@@ -36,7 +36,12 @@ def parse_controllers(text: str) -> list[str]:
 def scenario_overrides(path: str) -> tuple[str, dict]:
     """``(base preset, dotted keys)`` of a scenario file, its relative table path made
     absolute: what ``compare --scenario`` applies to every entry on top of the preset its
-    gains come from (through the one override applier)."""
+    gains come from (through the one override applier).
+
+    A resolved scenario (``scenario.toml``, ``fitted.toml``) also holds ``[output]``,
+    where a single run writes its files (compare writes to its ``--out``), and
+    ``[validation]``: both are left out, the simulated configuration being the rest;
+    ``validation.strict = true``, a mode compare does not have, is refused."""
     from ..scenario import ScenarioError
     from ..scenario.keys import dotted_items
     from ..scenario.toml_io import raw_data
@@ -48,6 +53,12 @@ def scenario_overrides(path: str) -> tuple[str, dict]:
     preset = raw.pop("preset", "paper")
     raw.pop("description", None)
     raw.pop("schema_version", None)  # a resolved scenario.toml's layout (read by raw_data)
+    raw.pop("output", None)
+    checks = raw.pop("validation", None)
+    if isinstance(checks, dict) and checks.get("strict", False) is not False:
+        raise InputError(f"{path}: validation.strict = {checks['strict']!r}: hydroknee "
+                         "compare has no strict mode (it prints each entry's warnings); "
+                         "allowed: false, or no [validation] table")
     values = {}
     for section, table in raw.items():
         if not isinstance(table, dict):
