@@ -7,13 +7,17 @@ times ``kff``::
 
 ``kff`` is the inverse of the valve's velocity gain, the rod speed one volt gives:
 ``kv / Ab = 3.98e-5 / 7e-4 = 0.0569 m/s per V`` on the ``physical-2026a`` preset (its
-linearised orifice gain and bore-side area), so ``kff = 17.6 V s/m``. With ``kp = 1000
-V/m`` the position loop's gain is ``kp kv / Ab = 57 1/s``.
+linearised orifice gain and bore-side area), so ``kff = 17.6 V s/m``, the default. With
+``kp = 1000 V/m`` the position loop's gain is ``kp kv / Ab = 57 1/s``. On the
+``physical`` preset (the leg's plant: a 1.1 L/min valve on a 6.7 mm bore) the same
+reading gives ``kv / Ab = 1.75e-6 / 3.55e-5 = 0.0492 m/s per V``, ``kff = 20.3 V s/m``
+and a loop gain of 49 1/s at the default ``kp``; ``hydroknee tune`` searches the two
+gains on a plant (docs/your-controller.md).
 
 Run it from the repository's root directory (the module is found from the current
 directory)::
 
-    hydroknee simulate --preset physical-2026a --controller examples.p_feedforward:PFeedForward
+    hydroknee simulate --preset physical --controller examples.p_feedforward:PFeedForward
 """
 
 from __future__ import annotations

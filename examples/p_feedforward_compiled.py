@@ -9,7 +9,7 @@ error, which the loop logs as the column ``state.error``. The whole closed loop 
 runs in compiled code, without a Python call per sample. Run it from the repository's
 root directory::
 
-    hydroknee simulate --preset physical-2026a --controller examples.p_feedforward_compiled:PFeedForwardCompiled
+    hydroknee simulate --preset physical --controller examples.p_feedforward_compiled:PFeedForwardCompiled
 """
 
 from __future__ import annotations

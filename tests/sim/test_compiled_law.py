@@ -168,11 +168,16 @@ class Both(CompiledConstant):
 
 
 @COMPILED
-def test_the_compiled_p_feedforward_law_equals_the_python_one_bit_for_bit():
-    """The physical-2026a preset (pressure noise, position quantisation, difference velocity,
-    the delay line): the same law as step(t, y) in Python and as a compiled step_array
-    gives the same run bit for bit, its logged error too."""
-    cfg = physical(**{"controller.python.params": {"kp": 2000.0, "kff": 17.6}})
+@pytest.mark.parametrize("preset", ["physical-2026a", "physical"])
+def test_the_compiled_p_feedforward_law_equals_the_python_one_bit_for_bit(preset):
+    """The physical-2026a preset (pressure noise, position quantisation, difference
+    velocity, the delay line) and the physical one (the leg as the load, air in the oil,
+    one sample of delay; docs/your-controller.md runs the law there): the same law as
+    step(t, y) in Python and as a compiled step_array gives the same run bit for bit, its
+    logged error too."""
+    cfg = apply_overrides(presets.get(preset), {
+        "simulation.duration": 0.2,
+        "controller.python.params": {"kp": 2000.0, "kff": 17.6}})
     ref = simulate(cfg, "examples.p_feedforward:PFeedForward")
     run = simulate(cfg, "examples.p_feedforward_compiled:PFeedForwardCompiled")
     assert ref.metrics["event"] is None and run.metrics["event"] is None
