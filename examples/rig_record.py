@@ -22,11 +22,11 @@ def main(argv=None) -> int:
     ap.add_argument("run", help="a CSV written by hydroknee simulate (one row per sample)")
     ap.add_argument("record", help="the record to write")
     ap.add_argument("--position-resolution", type=float, default=1e-6,
-                    help="the encoder's quantisation step [m] (the physical-2026a preset's)")
+                    help="the encoder's quantisation step [m] (the physical presets')")
     ap.add_argument("--position-noise", type=float, default=0.0,
                     help="Gaussian noise on the rod position before quantisation, RMS [m]")
     ap.add_argument("--pressure-noise", type=float, default=1e4,
-                    help="Gaussian noise on each pressure, RMS [Pa] (the physical-2026a preset's)")
+                    help="Gaussian noise on each pressure, RMS [Pa] (the physical presets')")
     ap.add_argument("--seed", type=int, default=0, help="seed of the noise")
     args = ap.parse_args(argv)
 

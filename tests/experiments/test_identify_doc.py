@@ -14,15 +14,16 @@ import os
 import sys
 from pathlib import Path
 
+import pytest
 from click.testing import CliRunner
 
 ROOT = Path(__file__).resolve().parents[2]
 PAGE = ROOT / "docs" / "identify.md"
-TRUTH = {"plant.bulk_modulus": 1.25e9, "plant.rated_flow": 3.8333e-4,
-         "plant.internal_leakage": 3e-13, "plant.coulomb_friction": 55.0}
-FIT = "plant.bulk_modulus,plant.rated_flow,plant.internal_leakage,plant.coulomb_friction"
-LOWER = ["--set", "plant.spool_bandwidth=0", "--set", "plant.coulomb_friction=0",
-         "--set", "plant.stribeck_friction=0"]
+TRUTH = {"plant.air_fraction": 0.015, "plant.rated_flow": 2.116e-5,
+         "plant.internal_leakage": 3e-13, "plant.coulomb_friction": 12.38}
+FIT = "plant.air_fraction,plant.rated_flow,plant.internal_leakage,plant.coulomb_friction"
+LOWER = ["--set", "plant.spool_bandwidth=0", "--set", "plant.spool_slew_rate=0",
+         "--set", "plant.coulomb_friction=0", "--set", "plant.stribeck_friction=0"]
 #: The record's length [s] and the precisions the seconds table asks for [-].
 SECONDS, TARGETS = 2.0, (1e-2, 1e-4)
 
@@ -48,24 +49,30 @@ def pipeline(directory: Path) -> dict:
     os.chdir(directory)
     try:
         rig = str(ROOT / "scenarios" / "identify" / "rig.toml")
-        _cli("experiment", "--preset", "physical-2026a", "--kind", "multisine", "--amplitude", "3",
+        _cli("experiment", "--preset", "physical", "--kind", "multisine", "--amplitude", "1",
              "--band", "1:40", "--duration", "2", "--out", "exp")
         _cli("simulate", "--scenario", rig, "--set", "input.file=exp/input.csv", "--out",
              "truth.csv")
         _rig_record("truth.csv", "rig.csv", "--seed", "1")
-        _cli("experiment", "--preset", "physical-2026a", "--kind", "chirp", "--amplitude", "3",
+        _cli("experiment", "--preset", "physical", "--kind", "chirp", "--amplitude", "1",
              "--band", "1:30", "--duration", "2", "--out", "exp-val")
         _cli("simulate", "--scenario", rig, "--set", "input.file=exp-val/input.csv", "--out",
              "truth-val.csv")
         _rig_record("truth-val.csv", "val.csv", "--seed", "2")
-        _cli("identify", "--data", "rig.csv", "--preset", "physical-2026a", "--fit", FIT,
+        _cli("identify", "--data", "rig.csv", "--preset", "physical", "--fit", FIT,
              "--validate", "val.csv", "--out", "fit")
-        _cli("identify", "--data", "rig.csv", "--preset", "physical-2026a", *LOWER, "--fit",
+        _cli("identify", "--data", "rig.csv", "--preset", "physical", *LOWER, "--fit",
              FIT.rpartition(",")[0], "--validate", "val.csv", "--out", "fit-lower")
         return {name: json.loads(Path(name, "fit.json").read_text())
                 for name in ("fit", "fit-lower")}
     finally:
         os.chdir(here)
+
+
+def pairs(fit: dict) -> list[str]:
+    """The page's words for each pair the fit names as not separately identifiable."""
+    return [f"`{a}` and `{b}` (correlation {p['correlation']:+.3f})"
+            for p in fit["strongly_correlated"] for a, b in [p["keys"]]]
 
 
 def tables(fits: dict) -> list[str]:
@@ -86,7 +93,7 @@ def tables(fits: dict) -> list[str]:
             f"{SECONDS * (half / target) ** 2:.3g}" for target in TARGETS) + " |")
     side = ["| model | residual scale | fit on the record (x1, Pb, Ps) [%] | "
             "fit on val.csv (x1, Pb, Ps) [%] |", "|---|---|---|---|"]
-    for name, label in (("fit", "the physical-2026a plant (right structure)"),
+    for name, label in (("fit", "the physical plant (right structure)"),
                         ("fit-lower", "without spool dynamics and friction")):
         g = fits[name]
         own = ", ".join(f"{c['fit_percent']:.2f}" for c in g["channels"].values())
@@ -102,10 +109,45 @@ def test_the_hidden_rig_is_the_truth_the_page_reveals():
     assert {k: getattr(rig.plant, k.split(".")[1]) for k in TRUTH} == TRUTH
 
 
-def test_the_pages_numbers_are_those_its_commands_give(tmp_path):
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """The page's commands run once: their directory and the two fits."""
+    where = tmp_path_factory.mktemp("identify")
+    return where, pipeline(where)
+
+
+def test_the_pages_numbers_are_those_its_commands_give(runs):
     text = PAGE.read_text()
-    for table in tables(pipeline(tmp_path)):
+    for table in tables(runs[1]):
         assert table in text, table
+    words = " ".join(text.split())
+    assert runs[1]["fit"]["strongly_correlated"]
+    for pair in pairs(runs[1]["fit"]):
+        assert pair in words, pair
+
+
+def test_without_the_encoders_steps_every_interval_holds_the_truth(runs):
+    """Section 5: the page's record misses the air fraction's truth; the same truth
+    recorded with the same pressure noise but a 1 nm encoder, fitted with that
+    resolution, holds it in every interval. The truth is the rig's (an oracle the fit
+    does not see); the page's own fit misses it, so the check is not vacuous."""
+    where, fits = runs
+    missed = [p["key"] for p in fits["fit"]["parameters"]
+              if not p["interval_95"][0] <= TRUTH[p["key"]] <= p["interval_95"][1]]
+    assert missed == ["plant.air_fraction"]
+    here = os.getcwd()
+    os.chdir(where)
+    try:
+        _rig_record("truth.csv", "rig-fine.csv", "--seed", "1",
+                    "--position-resolution", "1e-9")
+        _cli("identify", "--data", "rig-fine.csv", "--preset", "physical", "--set",
+             "sensor.position_resolution=1e-9", "--fit", FIT, "--out", "fit-fine")
+        fine = json.loads(Path("fit-fine", "fit.json").read_text())
+    finally:
+        os.chdir(here)
+    for p in fine["parameters"]:
+        lo, hi = p["interval_95"]
+        assert lo <= TRUTH[p["key"]] <= hi, p
 
 
 if __name__ == "__main__":  # the tables; with a directory, its runs (the page's figures) kept
@@ -114,6 +156,8 @@ if __name__ == "__main__":  # the tables; with a directory, its runs (the page's
     with tempfile.TemporaryDirectory() as tmp:
         where = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tmp)
         where.mkdir(parents=True, exist_ok=True)
-        for table in tables(pipeline(where)):
+        fits = pipeline(where)
+        for table in tables(fits):
             print(table + "\n")
+        print("not separately identifiable: " + "; ".join(pairs(fits["fit"])))
     sys.exit(0)
