@@ -169,7 +169,7 @@ def test_the_prose_numbers():
     assert f"({n['r_min']:.0f} mm/rad)" in text
     assert round(n["stall_ratio"]) == 2  # "about twice"
     m = sizing_docs.run_metrics()
-    assert (f"track at {m['pid']['rms_z1_settled'] * 1e3:.2f} and "
+    assert (f"track the swing at {m['pid']['rms_z1_settled'] * 1e3:.2f} and "
             f"{m['sf']['rms_z1_settled'] * 1e3:.2f} mm RMS") in readme
     for r in m.values():  # "about a tenth"
         assert 0.08 < r["mechanical_work_positive"] / r["supply_energy"] < 0.15
