@@ -873,6 +873,18 @@ def test_compare_applies_a_scenario_files_sub_tables(tmp_path):
     assert res.exit_code == 0, res.output
     assert load(out / "scenarios" / "pid.toml").controller.pid.kp == 25.0
     assert presets.get("retuned-pid").controller.pid.kp != 25.0
+    # the table says that the gain it ran is not the tuned preset's
+    row = json.loads((out / "metrics.json").read_text())["table"][0]
+    assert row["preset"] == "retuned-pid, with controller.pid.kp from --set or the scenario"
+    assert row["preset"] in (out / "report.md").read_text()
+    # the same value as the preset's is not a change: the label is the preset alone
+    same = presets.get("retuned-pid").controller.pid.kp
+    scen.write_text(f'preset = "retuned"\n\n[controller.pid]\nkp = {same!r}\n')
+    res = _run(["compare", "--quiet", "--scenario", str(scen), "--controllers", "pid",
+                "--seeds", "3", "--duration", "0.05", "--set",
+                "simulation.settle_time=0.02", "--out", str(out), "--force"])
+    assert res.exit_code == 0, res.output
+    assert json.loads((out / "metrics.json").read_text())["table"][0]["preset"] == "retuned-pid"
 
 
 @pytest.mark.parametrize("args, expected", [
