@@ -1,5 +1,6 @@
-"""The one writer of ``benchmarks/RESULTS.md``: each benchmark's ``--write`` replaces its
-own section (from its ``## `` heading to the next one) in place, or appends it."""
+"""The one writer and reader of ``benchmarks/RESULTS.md``: each benchmark's ``--write``
+replaces its own section (from its ``## `` heading to the next one) in place, or appends
+it; the tests that pin documented figures read a section and its table rows back."""
 
 from __future__ import annotations
 
@@ -25,3 +26,21 @@ def write_section(heading: str, text: str, path: Path = RESULTS) -> Path:
         doc = doc.rstrip("\n") + "\n\n" + section
     path.write_text(doc)
     return path
+
+
+def read_section(title: str, path: Path = RESULTS) -> str:
+    """The section of ``path`` whose heading is ``## TITLE...``, up to the next ``## ``."""
+    text = path.read_text()
+    start = text.index(f"## {title}")
+    end = text.find("\n## ", start + 3)
+    return text[start:end if end > 0 else None]
+
+
+def table_row(section: str, first_cell: str) -> list[str]:
+    """The cells of the Markdown table row of ``section`` whose first cell is
+    ``first_cell``; AssertionError when there is none."""
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if cells and cells[0] == first_cell:
+            return cells
+    raise AssertionError(f"no row {first_cell!r}")

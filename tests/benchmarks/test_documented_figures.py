@@ -6,22 +6,10 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from benchmarks._results import read_section, table_row
+
 REPO = Path(__file__).resolve().parents[2]
-RESULTS = (REPO / "benchmarks" / "RESULTS.md").read_text()
-
-
-def _section(title: str) -> str:
-    start = RESULTS.index(f"## {title}")
-    end = RESULTS.find("\n## ", start + 3)
-    return RESULTS[start:end if end > 0 else None]
-
-
-def _row(section: str, first_cell: str) -> list[str]:
-    for line in section.splitlines():
-        cells = [c.strip() for c in line.strip("|").split("|")]
-        if cells and cells[0] == first_cell:
-            return cells
-    raise AssertionError(f"no row {first_cell!r}")
+_section, _row = read_section, table_row
 
 
 def test_a_python_laws_cost_per_sample_is_the_recorded_one():

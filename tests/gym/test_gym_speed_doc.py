@@ -7,22 +7,16 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from benchmarks._results import read_section, table_row
+
 REPO = Path(__file__).resolve().parents[2]
 
 
 def _section() -> str:
-    text = (REPO / "benchmarks" / "RESULTS.md").read_text()
-    start = text.index("## Gymnasium environment")
-    end = text.find("\n## ", start + 3)
-    return text[start:end if end > 0 else None]
+    return read_section("Gymnasium environment")
 
 
-def _row(section: str, first_cell: str) -> list[str]:
-    for line in section.splitlines():
-        cells = [c.strip() for c in line.strip("|").split("|")]
-        if cells and cells[0] == first_cell:
-            return cells
-    raise AssertionError(f"no row {first_cell!r}")
+_row = table_row
 
 
 def _flat(path: Path) -> str:
