@@ -30,16 +30,14 @@ import numpy as np
 from .. import provenance as prov
 from ..control.registry import is_user_law, user_law_overrides
 from ..params import ALL_CONTROLLERS, BASELINES, Config, with_controller
-from ..preset_data import FAIR_GAINS
 from ..presets import PRESETS, get as get_preset
 from ..result import ExperimentResult, write_result
 from ..scenario import Scenario, apply_overrides
-from ..scenario.keys import key_value
 from ..sim.batch import simulate_many
 from ..sim.simulate import resolve_step
 from ..sim.step import StepError
 from ..stats import mean_interval, wilson_interval
-from .entries import split_name
+from .entries import gains_label, split_name
 from .compare_figures import (SERIES_COLUMNS, error_envelope, rate_figure, series_frame,
                               tracking_figure)
 from ..fmt import sig
@@ -280,24 +278,6 @@ def _violated(m: dict) -> bool:
         m["event"] is not None and m["event"]["type"] == "barrier_violation")
 
 
-def gains_label(result: CompareResult, name: str) -> str:
-    """The table's "gains (preset)" for entry ``name``: the preset its gains come from,
-    and the searched gain keys (those the fair tuning searches for its law) that the
-    comparison's overrides (``--set``, a ``--scenario`` file) changed from that preset's
-    values, which then run instead of the preset's."""
-    preset = result.presets[name]
-    base, _ = split_name(name)
-    if is_user_law(base):
-        return preset
-    keys = sorted({k for by_controller in FAIR_GAINS.values()
-                   for k in by_controller.get(base, {})})
-    named = with_controller(get_preset(preset), base)
-    changed = [k for k in keys if key_value(result.configs[name], k) != key_value(named, k)]
-    if not changed:
-        return preset
-    return f"{preset}, with {', '.join(changed)} from --set or the scenario"
-
-
 def table_rows(result: CompareResult) -> list[dict]:
     """One row per controller (:data:`TABLE_COLUMNS`); ``None`` where no run settled."""
     first = result.controllers[0]
@@ -307,7 +287,8 @@ def table_rows(result: CompareResult) -> list[dict]:
         ms = [r.metrics for r in result.runs[name]]
         done = [m for m in ms if not m["stopped_early"] and m["rms_z1_settled"] is not None]
         row = {k: None for k in TABLE_COLUMNS}
-        row.update(controller=name, preset=gains_label(result, name), runs=len(ms),
+        row.update(controller=name, runs=len(ms),
+                   preset=gains_label(result.presets[name], result.configs[name], name),
                    events=sum(m["stopped_early"] for m in ms))
         if done:
             mean, lo, hi = mean_interval([m["rms_z1_settled"] for m in done])
