@@ -1,13 +1,13 @@
 """The fair-tuned controllers of the physical plant holding the knee still: what the
 comparison's sinusoid does not show (docs/comparison.md, "Holding still").
 
-``python tools/exo_holds.py --record docs/comparison/holds-physical.json`` runs each controller
+``python tools/holds.py --record docs/comparison/holds-physical.json`` runs each controller
 of :data:`CONTROLLERS` with its tuned gains (the ``physical-<controller>`` presets) on a
 constant reference at each knee angle of :data:`ANGLES_DEG` (``reference.amplitude = 0``)
 with the disturbance off, :data:`DURATION` s from rest on the reference (the metrics
 after :data:`SETTLE` s), seed 0, and
-writes their metrics as a record; ``python tools/exo_holds.py docs/comparison.md`` writes
-the page's table from that record. ``tests/experiments/test_exo_holds.py`` checks the
+writes their metrics as a record; ``python tools/holds.py docs/comparison.md`` writes
+the page's table from that record. ``tests/experiments/test_holds.py`` checks the
 table against the record and re-runs entries of the record.
 
 With the reference still, any sustained motion is the loop's own: the chatter metrics
@@ -126,7 +126,7 @@ def doc_tables(path: Path = RECORD) -> dict[str, str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the physical plant's holds into a record, or write the page's table from it."""
-    ap = argparse.ArgumentParser(prog="python tools/exo_holds.py",
+    ap = argparse.ArgumentParser(prog="python tools/holds.py",
                                  description=main.__doc__.splitlines()[0])
     ap.add_argument("pages", type=Path, nargs="*", help="pages whose table to rewrite")
     ap.add_argument("--record", type=Path, help="run the holds and write this record")

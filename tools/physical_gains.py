@@ -1,5 +1,5 @@
 """The `physical` preset's gains by a small grid (docs/exoskeleton.md, "The controllers on it"):
-``python tools/exo_gains.py`` runs the PID's and the state feedback's grids on the preset,
+``python tools/physical_gains.py`` runs the PID's and the state feedback's grids on the preset,
 each point validated (a point with a validation error is skipped), 2 s, seed 0, and
 prints the best points by the settled RMS error. Not the fair search: a grid that picks
 gains validation accepts under the preset's one sample of delay."""

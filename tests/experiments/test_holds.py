@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from hydroknee.fmt import sig
-from tools import exo_holds
+from tools import holds
 from tools.pages import doc_blocks
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -27,7 +27,7 @@ OSCILLATING = 1e-3
 
 @pytest.fixture(scope="module")
 def record() -> dict:
-    return json.loads(exo_holds.RECORD.read_text())
+    return json.loads(holds.RECORD.read_text())
 
 
 def _flat(text: str) -> str:
@@ -36,13 +36,13 @@ def _flat(text: str) -> str:
 
 def test_the_page_shows_the_records_table(record):
     blocks = dict(doc_blocks(PAGE.read_text()))
-    assert blocks["comparison:holds-physical"] == exo_holds.table(record)
+    assert blocks["comparison:holds-physical"] == holds.table(record)
 
 
 def test_the_record_holds_every_controller_at_every_angle(record):
     assert [(h["controller"], h["angle_deg"]) for h in record["holds"]] == [
-        (c, a) for c in exo_holds.CONTROLLERS for a in exo_holds.ANGLES_DEG]
-    assert record["duration"] == exo_holds.DURATION
+        (c, a) for c in holds.CONTROLLERS for a in holds.ANGLES_DEG]
+    assert record["duration"] == holds.DURATION
 
 
 @pytest.mark.parametrize("controller, angle", [("sf", 99.0), ("pid", 63.0), ("smc", 117.0),
@@ -50,8 +50,8 @@ def test_the_record_holds_every_controller_at_every_angle(record):
 def test_a_hold_re_run_gives_the_recorded_metrics(record, controller, angle):
     recorded = next(h for h in record["holds"]
                     if h["controller"] == controller and h["angle_deg"] == angle)
-    now = exo_holds.run_hold(controller, angle)
-    for key in exo_holds.METRICS:
+    now = holds.run_hold(controller, angle)
+    for key in holds.METRICS:
         assert now[key] == pytest.approx(recorded[key], rel=1e-6), key
 
 
