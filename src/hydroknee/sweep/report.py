@@ -36,6 +36,7 @@ import numpy as np
 from .. import provenance as prov
 from ..outputs import check_writable
 from ..stats import Z95, wilson_interval  # noqa: F401 - the report's interval
+from .coords import python_value, selections
 from .report_markdown import report_markdown
 from .review import review_table
 from .store import EVENT_CODES, open_dataset
@@ -72,26 +73,13 @@ def _settled_name(ds) -> str:
     return "rms_z1_settled" if bool(np.isfinite(settled.values).any()) else "rms_z1"
 
 
-def _rows(ds, keep: list[str]):
-    """Index tuples and selections of every combination of the ``keep`` dimensions."""
-    import itertools
-
-    values = [list(ds[k].values) for k in keep]
-    for combo in itertools.product(*values):
-        yield dict(zip(keep, [_py(v) for v in combo]))
-
-
-def _py(v):
-    return v.item() if isinstance(v, np.generic) else v
-
-
 def violation_table(ds, keep: list[str] | None = None) -> list[dict]:
     """``P(|z1| >= kb)`` with 95 % Wilson intervals per combination of ``keep``
     (default: controller and every grid key), pooled over the other dimensions."""
     keep = ["controller", *grid_keys(ds)] if keep is None else keep
     pool = _pool_dims(ds, keep)
     out = []
-    for sel in _rows(ds, keep):
+    for sel in selections(ds, keep):
         part = ds.sel(sel)
         v = part["violated"].values
         n, k = int(v.size), int(v.sum())
@@ -110,7 +98,7 @@ def quantile_table(ds, keep: list[str] | None = None,
     keep = ["controller", *grid_keys(ds)] if keep is None else keep
     name = _settled_name(ds)
     out = []
-    for sel in _rows(ds, keep):
+    for sel in selections(ds, keep):
         part = ds.sel(sel)
         values = part[name].values[~part["stopped_early"].values]
         values = values[np.isfinite(values)]
@@ -130,7 +118,7 @@ def event_table(ds, keep: list[str] | None = None) -> list[dict]:
     names[0] = "none"
     present = sorted({int(c) for c in np.unique(ds["event"].values)})
     out = []
-    for sel in _rows(ds, keep):
+    for sel in selections(ds, keep):
         codes = ds.sel(sel)["event"].values.ravel()
         row = {**sel, "runs": int(codes.size)}
         for c in present:
@@ -163,7 +151,7 @@ def sensitivity_table(ds) -> tuple[str, list[dict]]:
         for c in ds["controller"].values:
             num = den = 0.0
             runs = 0
-            for sel in _rows(ds, grid):
+            for sel in selections(ds, grid):
                 part = ds.sel({"controller": c, **sel})
                 y = part[name]
                 ok = (~part["stopped_early"] & np.isfinite(y)).values
@@ -216,17 +204,17 @@ def simulate_command(ds, index: dict, scenario_file: str | os.PathLike) -> str:
     parts = ["hydroknee", "simulate", "--scenario", str(scenario_file),
              "--controller", str(index["controller"]), "--seed", str(int(index["seed"]))]
     for key in grid_keys(ds):
-        parts += ["--set", f"{key}={_set_value(_py(index[key]))}"]
+        parts += ["--set", f"{key}={_set_value(python_value(index[key]))}"]
     if "sample" in index:
         for key in random_keys(ds):
-            value = _py(ds[key].sel(sample=index["sample"]).values[()])
+            value = python_value(ds[key].sel(sample=index["sample"]).values[()])
             parts += ["--set", f"{key}={_set_value(value)}"]
     return " ".join(shlex.quote(p) for p in parts)
 
 
 def _index_of(ds, flat: int, dims: list[str], shape: tuple) -> dict:
     pos = np.unravel_index(flat, shape)
-    return {d: _py(ds[d].values[i]) for d, i in zip(dims, pos)}
+    return {d: python_value(ds[d].values[i]) for d, i in zip(dims, pos)}
 
 
 def notable_runs(ds) -> list[tuple[str, dict]]:
@@ -373,7 +361,7 @@ def summarize(ds, scenario_file: str | os.PathLike = "scenario.toml") -> dict:
                 f"{r['wilson_high']:.4g}] (pooled over every grid point)"
                 for r in by_controller]
     commands = [{"what": what, "index": idx, "command": simulate_command(ds, idx, scenario_file),
-                 "metrics": {m: _py(ds[m].sel(idx).values[()]) for m in RECORDED_METRICS
+                 "metrics": {m: python_value(ds[m].sel(idx).values[()]) for m in RECORDED_METRICS
                              if m in ds}}
                 for what, idx in notable_runs(ds)]
     return {"runs": int(ds["violated"].size), "dimensions": _dims(ds),

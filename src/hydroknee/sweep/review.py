@@ -21,19 +21,16 @@ paper's valve's supply energy, a chatter the plant step cannot resolve), is ``na
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
+
+from .coords import selections
 
 
 #: Quantiles of the chatter and of the supply energy in the table.
 CHATTER_QUANTILES = (0.5, 0.95)
 SUPPLY_QUANTILES = (0.05, 0.5, 0.95)
-
-
-def _py(v):
-    return v.item() if isinstance(v, np.generic) else v
 
 
 def _completed(part, name: str, done: np.ndarray) -> np.ndarray | None:
@@ -66,8 +63,7 @@ def review_table(ds, keep: list[str]) -> list[dict]:
         ``supply_energy_q05``, ``_q50`` and ``_q95`` [J].
     """
     out = []
-    for combo in itertools.product(*(list(ds[k].values) for k in keep)):
-        sel = dict(zip(keep, [_py(v) for v in combo]))
+    for sel in selections(ds, keep):
         part = ds.sel(sel)
         done = ~np.asarray(part["stopped_early"].values, dtype=bool)
         row = {**sel, "completed": int(done.sum())}
