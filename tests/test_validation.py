@@ -24,10 +24,8 @@ _TUNED = tuple(presets.PRESETS[len(presets.PLANT_PRESETS):])
 
 
 def _plant_and_controller(name):
-    """``physical-2026a-sf-dbi`` to ``("physical-2026a", "sf-dbi")``: the longest fair plant
-    the name starts with (a plant's name may hold a hyphen)."""
-    plant = max((p for p in presets.FAIR_PLANTS if name.startswith(p + "-")), key=len)
-    return plant, name[len(plant) + 1:]
+    """``physical-2026a-sf-dbi`` to ``("physical-2026a", "sf-dbi")``."""
+    return presets.TUNED_PRESETS[name]
 
 
 def test_tuned_presets_come_after_the_five_base_presets():

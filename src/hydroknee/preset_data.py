@@ -86,6 +86,13 @@ PRESET_OVERRIDES.update(_fair_presets(PRESET_OVERRIDES))
 
 PRESETS = tuple(PRESET_OVERRIDES)
 
+#: Each tuned preset's name to its ``(plant, controller)`` (``physical-2026a-sf-dbi`` to
+#: ``("physical-2026a", "sf-dbi")``: a plant's name may hold a hyphen, so the name is not
+#: split but looked up).
+TUNED_PRESETS: dict[str, tuple[str, str]] = {
+    f"{plant}-{name}": (plant, name) for plant, by_controller in FAIR_GAINS.items()
+    for name in by_controller}
+
 
 __all__ = ["STUDY_PRESETS", "PLANT_PRESETS", "FAIR_PLANTS", "BASELINE_FIXED", "FAIR_GAINS",
-           "PRESET_OVERRIDES", "PRESETS"]
+           "PRESET_OVERRIDES", "PRESETS", "TUNED_PRESETS"]

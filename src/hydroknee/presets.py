@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from .params import Config
 from .preset_data import (BASELINE_FIXED, FAIR_GAINS, FAIR_PLANTS, PLANT_PRESETS,
-                          PRESET_OVERRIDES, PRESETS, STUDY_PRESETS)
+                          PRESET_OVERRIDES, PRESETS, STUDY_PRESETS, TUNED_PRESETS)
 from .scenario import apply_overrides
 
 
@@ -24,4 +24,4 @@ def get(name: str) -> Config:
 
 
 __all__ = ["get", "STUDY_PRESETS", "PLANT_PRESETS", "FAIR_PLANTS", "BASELINE_FIXED",
-           "FAIR_GAINS", "PRESET_OVERRIDES", "PRESETS"]
+           "FAIR_GAINS", "PRESET_OVERRIDES", "PRESETS", "TUNED_PRESETS"]

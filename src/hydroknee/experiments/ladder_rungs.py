@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 from ..fmt import sig
 from ..params import Config
+from ..preset_data import TUNED_PRESETS
 from ..presets import get as get_preset
 from ..scenario import apply_overrides
 from ..scenario.keys import key_value
@@ -177,12 +178,10 @@ TOP = "physical-2026a"
 
 def ladder_of(preset: str) -> Ladder:
     """The ladder a preset's gains climb: :data:`TOPS`'s; for a tuned ``<plant>-<controller>``
-    preset (``physical-sf``), its plant's (the longest top that names it); :data:`TOP`'s for any
-    other name (a scenario's label)."""
-    if preset in TOPS:
-        return LADDERS[TOPS[preset]]
-    plants = [top for top in LADDERS if preset.startswith(top + "-")]
-    return LADDERS[max(plants, key=len)] if plants else LADDERS[TOP]
+    preset (``physical-sf``), its plant's (:data:`hydroknee.preset_data.TUNED_PRESETS`);
+    :data:`TOP`'s for any other name (a scenario's label)."""
+    plant = TUNED_PRESETS[preset][0] if preset in TUNED_PRESETS else preset
+    return LADDERS[TOPS.get(plant, TOP)]
 
 
 def _paper_kv(ladder: Ladder, top: Config) -> float | None:
@@ -193,18 +192,35 @@ def _paper_kv(ladder: Ladder, top: Config) -> float | None:
     return model_valve_gain(top)
 
 
+def _rung_keys(ladder: Ladder) -> list[tuple[str, ...]]:
+    """Each rung's keys on ``ladder``: its own and the ladder's extra ones for it."""
+    return [SPECS[name].keys + tuple(ladder.extra_keys.get(name, ())) for name in ladder.rungs]
+
+
 def ladder_rungs(ladder: Ladder | str = TOP, top: Config | None = None) -> tuple[Rung, ...]:
     """The rungs of ``ladder`` (or of a top preset's name), titles and keys from the
     top preset's configuration ``top`` (default: the preset's)."""
     ladder = LADDERS[ladder] if isinstance(ladder, str) else ladder
     top = get_preset(ladder.top) if top is None else top
     kv = _paper_kv(ladder, top)
+    return tuple(Rung(name, _paper_title(top, kv) if name == "paper" else SPECS[name].title(top),
+                      keys) for name, keys in zip(ladder.rungs, _rung_keys(ladder)))
+
+
+def _every_rung_overrides(ladder: Ladder, top: Config) -> list[dict[str, object]]:
+    """:func:`rung_overrides` of every rung, bottom to top, the paper's values and the
+    paper valve's gain found once."""
+    keys = _rung_keys(ladder)
+    paper = Config()
+    bottom = {k: key_value(paper, k) for ks in keys for k in ks}
+    kv = _paper_kv(ladder, top)
+    if kv is not None:
+        bottom["plant.valve_gain"] = kv
     out = []
-    for name in ladder.rungs:
-        spec = SPECS[name]
-        title = _paper_title(top, kv) if name == "paper" else spec.title(top)
-        out.append(Rung(name, title, spec.keys + tuple(ladder.extra_keys.get(name, ()))))
-    return tuple(out)
+    for index in range(len(keys)):
+        on = {k for ks in keys[1:index + 1] for k in ks}
+        out.append({k: key_value(top, k) if k in on else v for k, v in bottom.items()})
+    return out
 
 
 def rung_overrides(index: int, top: Config | None = None,
@@ -214,22 +230,15 @@ def rung_overrides(index: int, top: Config | None = None,
     valve's linearised gain for ``plant.valve_gain`` where :attr:`Ladder.paper_valve_gain`)."""
     ladder = LADDERS[ladder] if isinstance(ladder, str) else ladder
     top = get_preset(ladder.top) if top is None else top
-    rungs = ladder_rungs(ladder, top)
-    paper = Config()
-    bottom = {k: key_value(paper, k) for r in rungs for k in r.keys}
-    kv = _paper_kv(ladder, top)
-    if kv is not None:
-        bottom["plant.valve_gain"] = kv
-    on = {k for r in rungs[1:index + 1] for k in r.keys}
-    return {k: key_value(top, k) if k in on else v for k, v in bottom.items()}
+    return _every_rung_overrides(ladder, top)[index]
 
 
 def rung_configs(base: Config, top: Config | None = None,
                  ladder: Ladder | str = TOP) -> list[Config]:
     """``base`` (a preset's configuration) on every rung of ``ladder``, bottom to top."""
     ladder = LADDERS[ladder] if isinstance(ladder, str) else ladder
-    return [apply_overrides(base, rung_overrides(i, top, ladder))
-            for i in range(len(ladder.rungs))]
+    top = get_preset(ladder.top) if top is None else top
+    return [apply_overrides(base, o) for o in _every_rung_overrides(ladder, top)]
 
 
 #: The rungs of the default top's ladder (``physical-2026a``).
