@@ -33,9 +33,9 @@ from hydroknee.fmt import sig
 from hydroknee.preset_data import FAIR_GAINS
 from tools.pages import REPO_ROOT as ROOT, pages_main
 
-#: The plant of study 3: its tuned presets are ``<EXO_PLANT>-<controller>``, its reports
-#: ``docs/figures/robustness/<EXO_PLANT>/<controller>/``.
-EXO_PLANT = "physical"
+#: The plant of study 3: its tuned presets are ``<STUDY3_PLANT>-<controller>``, its reports
+#: ``docs/figures/robustness/<STUDY3_PLANT>/<controller>/``.
+STUDY3_PLANT = "physical"
 
 
 def _summary(root: Path, study: str) -> dict:
@@ -100,9 +100,9 @@ def _num(x) -> str:
     return "-" if x is None else sig(x)
 
 
-def exo_summaries(root: str | Path = ROOT) -> dict[str, dict]:
+def study3_summaries(root: str | Path = ROOT) -> dict[str, dict]:
     """Study 3's reports' ``summary.json`` by controller, in the fair tuning's order."""
-    return {c: _summary(Path(root), f"{EXO_PLANT}/{c}") for c in FAIR_GAINS[EXO_PLANT]}
+    return {c: _summary(Path(root), f"{STUDY3_PLANT}/{c}") for c in FAIR_GAINS[STUDY3_PLANT]}
 
 
 def _only(rows: list[dict], controller: str) -> dict:
@@ -110,7 +110,7 @@ def _only(rows: list[dict], controller: str) -> dict:
     return row
 
 
-def exo_table(summaries: dict[str, dict]) -> str:
+def study3_table(summaries: dict[str, dict]) -> str:
     """Study 3: violations, events and settled-error quantiles per controller (µm)."""
     lines = ["| controller | tuned preset | runs | P(\\|z1\\| >= kb) | 95 % Wilson interval | "
              "stopped by an event | settled RMS error of the completed runs [µm]: "
@@ -121,14 +121,14 @@ def exo_table(summaries: dict[str, dict]) -> str:
         stops = ", ".join(f"{name} {round(share * ev['runs'])}" for name, share in ev.items()
                           if name not in ("controller", "runs", "none") and share)
         qs = " / ".join(_um(q[k]) for k in ("q05", "q50", "q95", "max"))
-        lines.append(f"| {c} | {EXO_PLANT}-{c} | {v['runs']} | {sig(v['p'])} | "
+        lines.append(f"| {c} | {STUDY3_PLANT}-{c} | {v['runs']} | {sig(v['p'])} | "
                      f"[{sig(v['wilson_low'])}, {sig(v['wilson_high'])}] | "
                      f"{v['stopped_early']}{f' ({stops})' if stops else ''} | "
                      f"{qs} ({q['completed']} runs) |")
     return "\n".join(lines)
 
 
-def exo_review_table(summaries: dict[str, dict]) -> str:
+def study3_review_table(summaries: dict[str, dict]) -> str:
     """Study 3: chatter, limit cycles, cavitation and supply energy per controller."""
     lines = ["| controller | completed runs | chatter RMS [mm/s]: 50 % / 95 % / max | largest "
              "chatter / reference velocity RMS | in a limit cycle | runs with cavitation "
@@ -147,7 +147,7 @@ def exo_review_table(summaries: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
-def exo_sensitivity_table(summaries: dict[str, dict]) -> str:
+def study3_sensitivity_table(summaries: dict[str, dict]) -> str:
     """Study 3: Spearman's rho of each drawn key with the settled RMS error, per
     controller (one report each), the keys ranked by the mean |rho| over them."""
     names = list(summaries)
@@ -171,13 +171,13 @@ def doc_tables(root: str | Path = ROOT) -> dict[str, str]:
     """Every robustness block's table, from the reports under ``root``."""
     root = Path(root)
     study1, kb = _summary(root, "retuned"), _summary(root, "kb")
-    exo = exo_summaries(root)
+    study3 = study3_summaries(root)
     return {"robustness:study1": study_table(study1),
             "robustness:sensitivity": sensitivity_table(study1),
             "robustness:kb": kb_table(kb),
-            f"robustness:{EXO_PLANT}": exo_table(exo),
-            f"robustness:{EXO_PLANT}-review": exo_review_table(exo),
-            f"robustness:{EXO_PLANT}-sensitivity": exo_sensitivity_table(exo)}
+            f"robustness:{STUDY3_PLANT}": study3_table(study3),
+            f"robustness:{STUDY3_PLANT}-review": study3_review_table(study3),
+            f"robustness:{STUDY3_PLANT}-sensitivity": study3_sensitivity_table(study3)}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
