@@ -74,8 +74,8 @@ def _config(horizon, random=True, hold=True):
     return apply_overrides(get(PRESET), {
         "simulation.duration": horizon, "controller.sample_period": 1e-5 if hold else 0.0,
         "disturbance.random": random,
-        "controller.output_feedback": False, "controller.disturbance_observer": True,
-        "controller.barrier": True, "simulation.log_every": 100})
+        "controller.backstepping.output_feedback": False, "controller.backstepping.disturbance_observer": True,
+        "controller.backstepping.barrier": True, "simulation.log_every": 100})
 
 
 def _rand_per_step(config):
@@ -235,9 +235,9 @@ def _nominal(horizon, hold, x2_0=0.0):
     return apply_overrides(get("paper"), {
         "plant.valve_gain": 3e-6, "plant.deadband_upper": 0.0, "plant.deadband_lower": 0.0,
         "plant.internal_leakage": 0.0, "plant.external_leakage": 0.0,
-        "disturbance.scale": 0.0, "controller.direction_aware_gain": True,
-        "controller.k3": 3000.0, "controller.kd": 50.0, "controller.output_feedback": False,
-        "controller.disturbance_observer": True, "controller.barrier": True,
+        "disturbance.scale": 0.0, "controller.backstepping.direction_aware_gain": True,
+        "controller.backstepping.k3": 3000.0, "controller.backstepping.kd": 50.0, "controller.backstepping.output_feedback": False,
+        "controller.backstepping.disturbance_observer": True, "controller.backstepping.barrier": True,
         "initial.rod_velocity": x2_0, "controller.sample_period": 1e-5 if hold else 0.0,
         "simulation.duration": horizon,
         "simulation.log_every": 1})

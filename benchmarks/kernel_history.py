@@ -43,8 +43,8 @@ COMMITS = [
 #: The loop timed at every commit: the paper preset with the SPEC's measured working
 #: gains (it runs the whole second; the paper loop itself stops at 0.55 s). Spelled out
 #: so that later changes of the presets do not change what is timed.
-LOOP = {"plant.valve_gain": 3e-6, "controller.direction_aware_gain": True,
-        "controller.k3": 3000.0, "controller.kd": 50.0}
+LOOP = {"plant.valve_gain": 3e-6, "controller.backstepping.direction_aware_gain": True,
+        "controller.backstepping.k3": 3000.0, "controller.backstepping.kd": 50.0}
 
 _TIMER = textwrap.dedent("""
     import sys, time

@@ -54,7 +54,7 @@ def _cfg(**over):
     return apply_overrides(get("retuned"), over)
 
 
-SLOW_GAINS = {"controller.k2": 300.0, "controller.k3": 500.0, "controller.kd": 50.0}
+SLOW_GAINS = {"controller.backstepping.k2": 300.0, "controller.backstepping.k3": 500.0, "controller.backstepping.kd": 50.0}
 
 
 def _best(fn, repeats):

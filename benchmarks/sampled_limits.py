@@ -34,7 +34,7 @@ def _run(name, T, d):
 def main():
     base = get("retuned")
     k, what, _ = sampled_law_limit(base, ["sf"])
-    eps = base.controller.observer_epsilon
+    eps = base.controller.backstepping.observer_epsilon
     print(f"retuned preset: fastest loop {what} = {k:g} 1/s, epsilon = {eps:g} s, "
           f"{HORIZON:g} s runs, seed 0\n")
     print("| controller | delay | bound kT | last stable | first stopped | event |")

@@ -13,21 +13,36 @@ from hydroknee.params import (
     PlantParams,
     SimParams,
 )
+from hydroknee.control.law import BacksteppingParams
 from hydroknee.plant.linkage import geometry
 
 
 def make_config(base: Config | None = None, **sections) -> Config:
     """``base`` (default: the paper preset) with fields of its sections replaced.
 
-    ``make_config(plant={"valve_gain": 3e-6}, simulation={"duration": 0.1})``.
+    ``make_config(plant={"valve_gain": 3e-6}, simulation={"duration": 0.1})``; a table
+    of a section as a dict of its own, ``controller={"backstepping": {"k1": 5.0}}``.
     """
     config = base if base is not None else Config()
     update = {}
     for name, fields in sections.items():
         if name not in Config.model_fields:
             raise ValueError(f"no section {name!r}; sections: {', '.join(Config.model_fields)}")
-        update[name] = getattr(config, name).model_copy(update=fields)
+        update[name] = _copy(getattr(config, name), fields, name)
     return config.model_copy(update=update)
+
+
+def _copy(record, fields: dict, where: str):
+    """``record`` with ``fields`` replaced (a dict for a sub-record); an unknown name is
+    an error, not an attribute no code reads."""
+    out = {}
+    for key, value in fields.items():
+        if key not in type(record).model_fields:
+            raise ValueError(f"{where} has no field {key!r}")
+        current = getattr(record, key)
+        out[key] = (_copy(current, value, f"{where}.{key}")
+                    if isinstance(value, dict) and hasattr(current, "model_copy") else value)
+    return record.model_copy(update=out)
 
 
 def nominal_config(duration=0.2, dt=1e-5, log_every=100, **sections) -> Config:
@@ -44,8 +59,8 @@ def nominal_config(duration=0.2, dt=1e-5, log_every=100, **sections) -> Config:
         plant=PlantParams(valve_gain=3e-6, deadband_upper=0.0, deadband_lower=0.0,
                           internal_leakage=0.0, external_leakage=0.0),
         disturbance=DisturbanceParams(scale=0.0),
-        controller=ControllerParams(direction_aware_gain=True, k3=3000.0, kd=50.0,
-                                    sample_period=0.0),
+        controller=ControllerParams(backstepping=BacksteppingParams(
+            direction_aware_gain=True, k3=3000.0, kd=50.0), sample_period=0.0),
         simulation=SimParams(duration=duration, dt=dt, log_every=log_every),
     )
     return make_config(base, **sections)
@@ -56,7 +71,8 @@ def retuned_config(duration=0.2, dt=1e-5, log_every=100, **sections) -> Config:
     with ``kv = 3e-6``, ``k3 = 3000``, ``kd = 50`` and the direction-aware gain."""
     base = Config(
         plant=PlantParams(valve_gain=3e-6),
-        controller=ControllerParams(direction_aware_gain=True, k3=3000.0, kd=50.0),
+        controller=ControllerParams(backstepping=BacksteppingParams(
+            direction_aware_gain=True, k3=3000.0, kd=50.0)),
         simulation=SimParams(duration=duration, dt=dt, log_every=log_every),
     )
     return make_config(base, **sections)

@@ -106,32 +106,32 @@ BAD_INPUTS = [
     # = 0.9e9 * 1.00001e-9 * (10869.57 + 142857.14) = 138355 1/s; 0.5 / 138355 = 3.614e-6 s
     ("leakage-too-stiff-for-dt", "set", ["plant.internal_leakage=1e-9"],
      ["simulation.dt", "leakage", "plant.internal_leakage", "<= 3.61e-06 s"]),
-    ("k1-zero", "set", ["controller.k1=0"], ["controller.k1", "> 0 1/s"]),
-    ("k3-negative", "set", ["controller.k3=-100"], ["controller.k3", "> 0 1/s"]),
+    ("k1-zero", "set", ["controller.backstepping.k1=0"], ["controller.backstepping.k1", "> 0 1/s"]),
+    ("k3-negative", "set", ["controller.backstepping.k3=-100"], ["controller.backstepping.k3", "> 0 1/s"]),
     ("kb-zero", "set", ["controller.kb=0"], ["controller.kb", "> 0 m"]),
     # z1(0) = 0 - x1d(0) = d7 - L(90 deg) = 0.22986010 - sqrt(0.037) = 0.22986010 - 0.19235384
     # (tests/plant/test_linkage.py works L(90 deg) out from the mount points)
     ("kb-below-initial-error", "set", ["controller.kb=0.03"],
      ["controller.kb = 0.03", "> |z1(0)| = 0.0375063 m", "barrier"]),
-    ("barrier-not-a-bool", "set", ["controller.barrier=maybe"],
-     ["controller.barrier", "true or false"]),
-    ("rbf-nodes-too-many", "set", ["controller.rbf_nodes=100"],
-     ["controller.rbf_nodes = 100", ">= 1 and <= 64"]),
-    ("rbf-width-zero", "set", ["controller.rbf_width=0"], ["controller.rbf_width", "> 0"]),
+    ("barrier-not-a-bool", "set", ["controller.backstepping.barrier=maybe"],
+     ["controller.backstepping.barrier", "true or false"]),
+    ("rbf-nodes-too-many", "set", ["controller.backstepping.rbf_nodes=100"],
+     ["controller.backstepping.rbf_nodes = 100", ">= 1 and <= 64"]),
+    ("rbf-width-zero", "set", ["controller.backstepping.rbf_width=0"], ["controller.backstepping.rbf_width", "> 0"]),
     ("k2-unstable-strict", "args",
-     ["simulate", *SHORT, "--strict", "--set", "controller.k2=0.5"],
-     ["controller.k2 = 0.5", "> 1 1/s", "stability condition"]),
+     ["simulate", *SHORT, "--strict", "--set", "controller.backstepping.k2=0.5"],
+     ["controller.backstepping.k2 = 0.5", "> 1 1/s", "stability condition"]),
     # continuous control integrates (51) by RK4: rate 1/eps = 1e6 1/s (beta1 = 2), so
     # dt <= 0.5 / 1e6 = 5e-7 s
     ("observer-too-fast-for-dt", "args",
-     ["simulate", *SHORT, "--controller", "of", "--set", "controller.observer_epsilon=1e-6",
+     ["simulate", *SHORT, "--controller", "of", "--set", "controller.backstepping.observer_epsilon=1e-6",
       "--set", "controller.sample_period=0"],
-     ["simulation.dt", "controller.observer_epsilon", "<= 5e-07 s"]),
+     ["simulation.dt", "controller.backstepping.observer_epsilon", "<= 5e-07 s"]),
     # paper gains: k3 = 100 1/s is the fastest loop; no delay, bound kT = 2, refused from
     # 0.6 x 2 = 1.2: T < 1.2 / 100 = 0.012 s; T = 0.03 s gives kT = 3
     ("sample-period-unstable", "args",
      ["simulate", *SHORT, "--set", "controller.sample_period=0.03", "--set", "simulation.dt=1e-5"],
-     ["controller.sample_period = 0.03", "unstable", "controller.k3 = 100 1/s", "is 3,",
+     ["controller.sample_period = 0.03", "unstable", "controller.backstepping.k3 = 100 1/s", "is 3,",
       "< 0.012 s"]),
     # the retuned gains at 10 kHz with one sample of delay (the sampled-data recipe of the
     # README before it moved to 25 kHz): k3 = 6073 1/s is the fastest loop; one sample of
@@ -140,7 +140,7 @@ BAD_INPUTS = [
      ["simulate", *SHORT, "--controller", "sf", "--preset", "retuned",
       "--set", "controller.sample_period=1e-4", "--set", "controller.delay_samples=1",
       "--set", "simulation.dt=auto"],
-     ["controller.sample_period = 0.0001", "unstable", "controller.k3 = 6073 1/s",
+     ["controller.sample_period = 0.0001", "unstable", "controller.backstepping.k3 = 6073 1/s",
       "1 sample of delay", "< 9.88e-05 s"]),
     ("sample-period-not-a-multiple", "set", ["controller.sample_period=1.5e-5"],
      ["controller.sample_period = 1.5e-05", "whole multiple of simulation.dt = 1e-05 s"]),
@@ -253,7 +253,7 @@ BAD_INPUTS = [
     ("file-output-clash", "file", '[output]\nmetrics = "timeseries.csv"\n',
      ["output.metrics", "must differ from output.timeseries"]),
     ("file-strict-key", "file", "[controller]\nk3 = 0.9\n[validation]\nstrict = true\n",
-     ["controller.k3 = 0.9", "> 1 1/s", "stability condition"]),
+     ["controller.backstepping.k3 = 0.9", "> 1 1/s", "stability condition"]),
     ("file-missing", "args", ["simulate", "--scenario", "no/such/file.toml"],
      ["no/such/file.toml", "not found", "an existing TOML file"]),
     ("scenario-and-preset", "args",
@@ -275,8 +275,8 @@ BAD_INPUTS = [
      ["batch", "--controller", "sf", "--scenario", "no/such/file.toml"],
      ["no/such/file.toml", "not found"]),
     ("batch-strict", "args",
-     ["batch", "--controller", "sf", "--set", "controller.k3=0.5", "--strict"],
-     ["controller.k3 = 0.5", "stability condition", "--strict"]),
+     ["batch", "--controller", "sf", "--set", "controller.backstepping.k3=0.5", "--strict"],
+     ["controller.backstepping.k3 = 0.5", "stability condition", "--strict"]),
     # kb = 0.01 m < |z1(0)| = 37.5 mm: refused for a barrier law only (the test below
     # shows sf-noblf runs with it)
     ("batch-kb-below-initial-error", "args",
@@ -359,7 +359,7 @@ BAD_INPUTS = [
                                      "--set", "controller.sample_period=0"],
      ["controller.sample_period = 0.0", "> 0 s"]),
     ("schema-version-newer", "file", "schema_version = 9\n",
-     ["schema_version = 9", "an integer from 1 to 2"]),
+     ["schema_version = 9", "an integer from 1 to 3"]),
     # the leg, the wearer, the sized valve and the recorded input: each refused naming
     # itself and its range, or the key it needs
     ("load-unknown", "set", ["plant.load=knee"],
@@ -500,9 +500,9 @@ def test_cross_checks_skip_keys_already_invalid(repo_cwd):
 
 
 def test_warning_without_strict_runs(tmp_path):
-    res = _run(["simulate", *SHORT, "--set", "controller.k2=0.5"])
+    res = _run(["simulate", *SHORT, "--set", "controller.backstepping.k2=0.5"])
     assert res.exit_code == 0, res.output
-    assert "warning: controller.k2 = 0.5" in res.stderr
+    assert "warning: controller.backstepping.k2 = 0.5" in res.stderr
     assert json.loads(res.stdout)["stopped_early"] is False
 
 
@@ -625,17 +625,20 @@ def test_former_section_names_in_set_give_the_same_scenario_with_a_warning():
 def test_set_reaches_a_baselines_sub_table(tmp_path):
     """--set controller.pid.kp=30 sets config.controller.pid.kp, and the scenario shows it
     in its [controller.pid] table; the rest of that table is the preset's."""
+    other = _run(["scenario", "show", "--preset", "retuned-pid", "--set",
+                  "controller.ladrc.observer_bandwidth=400"])  # not the law that runs
+    assert other.exit_code == 2 and "controller.ladrc.observer_bandwidth" in other.stderr
     res = _run(["scenario", "show", "--preset", "retuned-pid", "--set", "controller.pid.kp=30",
-                "--set", "controller.ladrc.observer_bandwidth=400", "--no-comments"])
+                "--no-comments"])
     assert res.exit_code == 0, res.output
     path = tmp_path / "pid.toml"
     path.write_text(res.stdout)
     cfg = load(path)
     assert cfg.controller.pid.kp == 30.0
-    assert cfg.controller.ladrc.observer_bandwidth == 400.0
     assert cfg.controller.pid.ki == presets.get("retuned-pid").controller.pid.ki
     pid = res.stdout.index("[controller.pid]\n")
-    assert res.stdout.index("[controller]\n") < pid < res.stdout.index("[controller.ladrc]\n")
+    assert res.stdout.index("[controller]\n") < pid < res.stdout.index("[sensor]\n")
+    assert "[controller.ladrc]" not in res.stdout
     assert "kp = 30.0\n" in res.stdout[pid:]
     run = _run(["simulate", *SHORT, "--preset", "retuned-pid", "--set", "controller.pid.kp=30",
                 "--out", str(tmp_path / "run")])
@@ -1231,8 +1234,8 @@ def test_batch_where_some_runs_stop_says_how_many_and_exits_0(tmp_path):
     reconstruction's second finding, docs/reproduction.md: that law diverges) reach kb at 0.27 s; with the direction-aware
     gain the same k3 completes 0.7 s. One of two runs stops: exit 0, counted."""
     res = _run(["batch", "--controller", "sf", "--preset", "retuned", "--quiet", "--duration",
-                "0.7", "--vary", "controller.k3=100", "--vary",
-                "controller.direction_aware_gain=true,false"])
+                "0.7", "--vary", "controller.backstepping.k3=100", "--vary",
+                "controller.backstepping.direction_aware_gain=true,false"])
     assert res.exit_code == 0, res.output
     summary = json.loads(res.stdout)
     assert (summary["completed"], summary["stopped"]) == (1, 1)
@@ -1417,7 +1420,11 @@ def test_ladder_runs_a_users_law_beside_the_built_ins(tmp_path, monkeypatch):
     assert len(rows) == 11 and (tmp_path / "lad" / "ladder.png").stat().st_size > 0
     last = max((tmp_path / "lad" / "rungs").glob("*.toml"),
                key=lambda p: int(p.name.split("-", 1)[0]))  # the top rung
-    cfg = load_scenario_file(last).with_controller("cli_user_law:Hold")
+    # the rung's file holds the base's law's table; the user's law's params are the --set
+    cfg = load_scenario_file(last, overrides={"controller.kind": "python",
+                                              "controller.python.path": "cli_user_law:Hold",
+                                              "controller.python.params.u": "0.5"}
+                             ).with_controller("cli_user_law:Hold")
     direct = simulate(cfg.model_copy(update={"simulation": cfg.simulation.model_copy(
         update={"duration": 0.03})}))
     assert rows[-1]["rms_u"] == direct.metrics["rms_u"] == pytest.approx(0.5)

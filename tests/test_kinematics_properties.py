@@ -89,7 +89,7 @@ def test_scenario_reference_outside_reach_is_a_clean_error(mean, amplitude):
     lo, hi = geom.angle_range
     inside = lo < mean - amplitude and mean + amplitude < hi
     overrides = {"reference.mean_angle": mean, "reference.amplitude": amplitude,
-                 "controller.barrier": False}
+                 "controller.backstepping.barrier": False}
     try:
         load_validated(overrides=overrides)
     except ScenarioError as exc:

@@ -85,7 +85,7 @@ def test_the_mechanism_does_not_move_when_the_reference_changes():
     from hydroknee.presets import get
     from hydroknee.scenario import apply_overrides
 
-    short = {"simulation.duration": 0.02, "simulation.log_every": 1, "controller.barrier": False}
+    short = {"simulation.duration": 0.02, "simulation.log_every": 1, "controller.backstepping.barrier": False}
     base = simulate(apply_overrides(get("paper"), short), None)
     still = simulate(apply_overrides(get("paper"), {**short, "reference.amplitude": 0.0}), None)
     assert np.all(np.abs(still.series["x1d"] + 0.0375) < 5e-5)

@@ -22,6 +22,8 @@ from hydroknee.scenario import (SECTIONS, TOP_LEVEL, OutputParams, Problem, Scen
                                 ScenarioError, ValidationParams, all_keys, coerce, from_preset,
                                 load, parse_toml, resolve, to_toml)
 from hydroknee.scenario.keys import key_field, leaf_keys, subrecord
+from hydroknee.scenario.records import LAW_TABLES
+from hydroknee.control.registry import law_table_of
 
 ROOT = Path(__file__).resolve().parents[1]
 FAST = settings(max_examples=60, deadline=None,
@@ -238,8 +240,10 @@ def test_set_strings_convert_like_typed_values(data):
             else "{" + ", ".join(f"{k} = {tomllib_repr(v)}" for k, v in value.items()) + "}"
             if isinstance(value, dict)  # a free table: a TOML inline table
             else repr(value))
-    typed = resolve(None, {key: value})
-    from_text = resolve(None, {key: text})
+    law = law_table_of(key)  # a key of a law's table: with that law running
+    run = {"controller.kind": law} if law else {}
+    typed = resolve(None, {**run, key: value})
+    from_text = resolve(None, {**run, key: text})
     assert typed.problems == from_text.problems == []
     assert typed.scenario == from_text.scenario
 
@@ -264,7 +268,7 @@ def test_file_overrides_base_and_set_overrides_file():
     sc = load(text='preset = "retuned"\n[plant]\nvalve_gain = 1e-6\nmass = 12\n',
               overrides={"plant.mass": "11", "simulation.seed": "4"})
     base = presets.get("retuned")
-    assert sc.controller.k3 == base.controller.k3  # from the preset
+    assert sc.controller.backstepping.k3 == base.controller.backstepping.k3  # from the preset
     assert sc.plant.valve_gain == 1e-6  # from the file
     assert sc.plant.mass == 11.0  # --set wins
     assert sc.simulation.seed == 4
@@ -317,7 +321,8 @@ def test_controller_name_follows_the_switches():
     assert sc.controller_name == "sf"
     assert sc.with_controller("of-noblf").controller_name == "of-noblf"
     odd = sc.model_copy(update={"controller": sc.controller.model_copy(
-        update={"output_feedback": True, "disturbance_observer": False, "barrier": False})})
+        update={"backstepping": sc.controller.backstepping.model_copy(update={
+            "output_feedback": True, "disturbance_observer": False, "barrier": False})})})
     assert odd.controller_name == "custom"
 
 
@@ -351,9 +356,13 @@ def test_paper_scenario_file_is_the_paper_preset_complete():
 
 
 def assert_complete(table: dict, record, name: str):
-    """``table`` holds every key of ``record``, and every key of its sub-tables."""
-    assert set(table) == set(record.model_fields), f"[{name}] is not complete"
-    for field in record.model_fields:
+    """``table`` holds every key of ``record``, and every key of its sub-tables; of the
+    laws' tables of ``[controller]``, exactly the one of its ``kind``."""
+    fields = set(record.model_fields)
+    if name == "controller":
+        fields -= {law for law in LAW_TABLES if law != table["kind"]}
+    assert set(table) == fields, f"[{name}] is not complete"
+    for field in fields:
         if subrecord(record, field) is not None:
             assert_complete(table[field], subrecord(record, field), f"{name}.{field}")
 
@@ -448,23 +457,23 @@ def test_pid_and_ladrc_keys_are_three_part_dotted_keys():
     assert canonical_key("controller.kb.x") is None
 
 
-def test_scenario_with_pid_and_ladrc_tables_round_trips_through_toml():
-    text = ('preset = "retuned-pid"\n[controller]\nsample_period = 2e-4\n'
-            "[controller.pid]\nkp = 31.5\nanti_windup = false\n"
-            "[controller.ladrc]\nobserver_bandwidth = 450.0\n")
+def test_scenario_with_a_pid_table_round_trips_through_toml():
+    text = ('schema_version = 3\npreset = "retuned-pid"\n[controller]\nsample_period = 2e-4\n'
+            "[controller.pid]\nkp = 31.5\nanti_windup = false\n")
     sc = load(text=text)
     base = presets.get("retuned-pid").controller
     assert sc.controller.sample_period == 2e-4
     assert sc.controller.pid.kp == 31.5 and sc.controller.pid.anti_windup is False
     assert sc.controller.pid.ki == base.pid.ki  # the rest of the table: the preset's
-    assert sc.controller.ladrc.observer_bandwidth == 450.0
-    assert sc.controller.ladrc.controller_bandwidth == base.ladrc.controller_bandwidth
+    with pytest.raises(ScenarioError, match="controller.ladrc"):  # not the law that runs
+        load(text=text + "[controller.ladrc]\nobserver_bandwidth = 450.0\n")
     for written in (to_toml(sc, header=["round trip"]), sc.canonical_toml()):
         raw = tomllib.loads(written)
         assert raw["controller"]["pid"]["kp"] == 31.5
         assert "pid_kp" not in raw["controller"]
+        assert {k for k, v in raw["controller"].items() if isinstance(v, dict)} == {"pid"}
         assert written.index("[controller]") < written.index("[controller.pid]") \
-            < written.index("[controller.ladrc]") < written.index("[sensor]")
+            < written.index("[sensor]")
         again = load(text=written)
         assert again == sc and again.sha256() == sc.sha256()
     commented = to_toml(sc)
@@ -483,7 +492,8 @@ def test_set_reaches_config_controller_pid():
     assert cfg.controller.pid.kp == 30.0 and cfg.controller.ladrc.observer_bandwidth == 90.0
     assert cfg.controller.pid.ki == Config().controller.pid.ki
     # a file's partial table and --set on top: both apply, key by key
-    sc = load(text="[controller.pid]\nki = 5.0\n", overrides={"controller.pid.kp": "30"})
+    sc = load(text='schema_version = 3\n[controller]\nkind = "pid"\n[controller.pid]\nki = 5.0\n',
+              overrides={"controller.pid.kp": "30"})
     assert (sc.controller.pid.kp, sc.controller.pid.ki) == (30.0, 5.0)
 
 
@@ -509,16 +519,17 @@ def test_flat_spelling_of_a_baseline_key_hints_at_its_sub_table():
 
 
 def test_bad_values_of_a_sub_table_name_the_full_key_and_its_range():
-    for raw, overrides in (({"controller": {"pid": {"kp": -1.0}}}, None),
-                           (None, {"controller.pid.kp": -1.0}),
-                           (None, {"controller.pid.kp": "-1"})):
+    pid = {"controller.kind": "pid"}
+    for raw, overrides in (({"controller": {"kind": "pid", "pid": {"kp": -1.0}}}, None),
+                           (None, {**pid, "controller.pid.kp": -1.0}),
+                           (None, {**pid, "controller.pid.kp": "-1"})):
         msgs = _problems(raw, overrides)
         assert len(msgs) == 1, msgs
         assert msgs[0].startswith("controller.pid.kp = -1.0: out of range")
         assert msgs[0].endswith("allowed: a number > 0 1/s")
     (msg,) = _problems({"controller": {"pid": {"kp": "x"}}})
     assert msg.startswith("controller.pid.kp = 'x': wrong type") and "> 0 1/s" in msg
-    (msg,) = _problems(None, {"controller.pid.kp": "x"})
+    (msg,) = _problems(None, {**pid, "controller.pid.kp": "x"})
     assert msg.startswith("controller.pid.kp = 'x': expected a number (from --set)")
     (msg,) = _problems({"controller": {"pid": {"kpp": 1.0}}})
     assert msg.startswith("controller.pid.kpp = 1.0: unknown key; did you mean controller.pid.kp?")
@@ -527,7 +538,8 @@ def test_bad_values_of_a_sub_table_name_the_full_key_and_its_range():
     assert msg.startswith("controller.pid = 3") and "a table [controller.pid]" in msg
     (msg,) = _problems(None, {"controller.pid": 3})
     assert msg.startswith("controller.pid = 3: unknown key; [controller.pid] is a table")
-    (msg,) = _problems(None, {"controller.ladrc.observer_bandwidth": 0.0})
+    (msg,) = _problems(None, {"controller.kind": "ladrc",
+                              "controller.ladrc.observer_bandwidth": 0.0})
     assert msg.startswith("controller.ladrc.observer_bandwidth = 0.0: out of range")
     # a bad key of a sub-table leaves the others of the file applied
     res = resolve({"controller": {"pid": {"kp": -1.0, "ki": 7.0}}})

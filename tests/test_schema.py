@@ -43,7 +43,7 @@ valve_gain = 2e-6
 #: ``OLD`` in the new spelling, written by hand.
 NEW = """\
 preset = "retuned"
-schema_version = 2
+schema_version = 3
 
 [simulation]
 duration = 0.25
@@ -60,7 +60,7 @@ valve_gain = 2e-6
 #: tables renamed, the version inserted after the leading comment.
 UPGRADED = f"""\
 # a scenario of the first layout
-# layout version of the scenario file; a file without it is version 1; this version of hydroknee writes 2 and reads 1 to 2
+# layout version of the scenario file; a file without it is version 1; this version of hydroknee writes 3 and reads 1 to 3
 schema_version = {SCHEMA_VERSION}
 preset = "retuned"   # the base
 
@@ -208,7 +208,7 @@ def test_upgrade_keeps_the_comments_and_reloads_to_the_same_scenario_without_war
         again = load(text=up.text)
     assert again == old
     data = tomllib.loads(up.text)
-    assert data["schema_version"] == 2 and not {"sim", "linkage"} & set(data)
+    assert data["schema_version"] == 3 and not {"sim", "linkage"} & set(data)
     assert upgrade_text(up.text).text == up.text  # nothing more to do
 
 
@@ -231,7 +231,7 @@ def test_upgrade_without_comments_when_the_text_defeats_the_rewrite():
     text = 'description = """\n[sim]\n"""\n[sim]\nseed = 4\n'
     up = upgrade_text(text)
     assert not up.comments_kept
-    assert tomllib.loads(up.text) == {"schema_version": 2, "description": "[sim]\n",
+    assert tomllib.loads(up.text) == {"schema_version": 3, "description": "[sim]\n",
                                       "simulation": {"seed": 4}}
 
 
@@ -262,8 +262,8 @@ def test_upgrade_command_refuses_to_overwrite_without_force(tmp_path):
 
 @pytest.mark.parametrize("text, words", [
     ("preset = \n", ["not valid TOML"]),
-    ("schema_version = 3\n", ["schema_version = 3", "newer version", "1 to 2"]),
-    ("schema_version = \"2\"\n", ["schema_version = '2'", "an integer from 1 to 2"]),
+    ("schema_version = 4\n", ["schema_version = 4", "newer version", "1 to 3"]),
+    ("schema_version = \"2\"\n", ["schema_version = '2'", "an integer from 1 to 3"]),
     ("[sim]\nstep = 1e-5\n", ["simulation.step", "unknown key", "did you mean"]),
     ("[linkage]\nd1 = -1.0\n", ["kinematics.d1 = -1.0", "> 0"]),
     ("[sim]\nseed = 1\n[simulation]\nseed = 2\n", ["both sim.seed and simulation.seed"]),
@@ -287,9 +287,10 @@ def test_upgrade_of_a_missing_file_exits_2(tmp_path):
 
 def test_a_layout_this_version_does_not_read_is_refused_when_loading():
     with pytest.raises(ScenarioError) as exc:
-        load(text="schema_version = 3\n")
-    assert "schema_version = 3" in exc.value.message()
-    assert load(text="schema_version = 1\n") == load(text="schema_version = 2\n")
+        load(text="schema_version = 4\n")
+    assert "schema_version = 4" in exc.value.message()
+    assert load(text="schema_version = 1\n") == load(text="schema_version = 2\n") \
+        == load(text="schema_version = 3\n")
 
 
 # ---- schema_version in what is written -------------------------------------------------------
@@ -299,18 +300,18 @@ def test_written_results_carry_the_schema_version(tmp_path):
     res = _run(["simulate", "--preset", "paper", "--controller", "sf", "--duration", "0.005",
                 "--out", str(out)])
     assert res.exit_code == 0, res.output
-    assert tomllib.loads((out / "scenario.toml").read_text())["schema_version"] == 2
+    assert tomllib.loads((out / "scenario.toml").read_text())["schema_version"] == 3
     prov = json.loads((out / "provenance.json").read_text())
-    assert prov["scenario_schema_version"] == 2
+    assert prov["scenario_schema_version"] == 3
     csv = tmp_path / "run.csv"
     res = _run(["simulate", "--preset", "paper", "--controller", "sf", "--duration", "0.005",
                 "--out", str(csv)])
     assert res.exit_code == 0, res.output
-    assert tomllib.loads((tmp_path / "run.scenario.toml").read_text())["schema_version"] == 2
+    assert tomllib.loads((tmp_path / "run.scenario.toml").read_text())["schema_version"] == 3
     assert json.loads((tmp_path / "run.provenance.json").read_text())[
-        "scenario_schema_version"] == 2
+        "scenario_schema_version"] == 3
     show = _run(["scenario", "show", "--preset", "physical-2026a"])
-    assert tomllib.loads(show.stdout)["schema_version"] == 2
+    assert tomllib.loads(show.stdout)["schema_version"] == 3
 
 
 def test_the_shipped_scenarios_are_of_the_current_layout():
@@ -354,3 +355,114 @@ def test_every_key_string_of_the_checks_is_a_key():
         assert sec not in ("sim", "linkage"), f"{tok}: a former section name"
         full = canonical_key(tok)
         assert full == tok or table_record(tok) is not None, f"{tok} is not a key"
+
+
+# ---- layout 3: the law's table, a discriminated union on the law's name ----------------------
+
+#: A file of layout 2: the backstepping law's keys in [controller] itself, and a table of a
+#: law that does not run (a layout-2 dump held every law's table).
+LAYOUT2 = """\
+schema_version = 2
+preset = "retuned"
+
+[controller]
+k1 = 8.0        # the virtual law's gain
+sample_period = 1e-4
+
+[controller.pid]
+kp = 30.0
+"""
+
+#: The same run written in layout 3 by hand.
+LAYOUT3 = """\
+schema_version = 3
+preset = "retuned"
+
+[controller]
+sample_period = 1e-4
+
+[controller.backstepping]
+k1 = 8.0
+"""
+
+
+def test_a_layout_2_file_is_read_as_its_layout_3_spelling_with_a_warning():
+    with pytest.warns(FutureWarning) as caught:
+        old = load(text=LAYOUT2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        new = load(text=LAYOUT3)
+    assert old.sha256() == new.sha256()
+    assert new.controller.backstepping.k1 == 8.0 and new.controller.kind == "backstepping"
+    texts = [str(w.message) for w in caught]
+    assert any("k1" in t and "[controller.backstepping]" in t for t in texts), texts
+    assert any("[controller.pid]" in t and "left out" in t for t in texts), texts
+
+
+def test_upgrade_moves_the_backstepping_keys_and_comments_out_the_other_laws_table():
+    up = upgrade_text(LAYOUT2)
+    assert up.comments_kept and up.old_version == 2
+    assert "backstepping.k1 = 8.0        # the virtual law's gain" in up.text
+    assert "# [controller.pid]" in up.text and "# kp = 30.0" in up.text
+    data = tomllib.loads(up.text)
+    assert data["controller"] == {"backstepping": {"k1": 8.0}, "sample_period": 1e-4}
+    assert data["schema_version"] == 3
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        again = load(text=up.text)
+    assert again.sha256() == load(text=LAYOUT3).sha256()
+    assert upgrade_text(up.text).changes == []  # current now
+
+
+def test_a_table_of_a_law_that_does_not_run_is_refused():
+    text = LAYOUT3.replace("[controller]\n", '[controller]\nkind = "pid"\n')
+    with pytest.raises(ScenarioError) as exc:
+        load(text=text)
+    msg = exc.value.message()
+    assert "controller.backstepping" in msg and "'pid'" in msg
+    # the same table with the law that runs it is fine
+    assert load(text=LAYOUT3).controller.backstepping.k1 == 8.0
+    with pytest.raises(ScenarioError) as exc:  # a --set key of another law's table
+        load(text=LAYOUT3, overrides={"controller.pid.kp": "3"})
+    assert "controller.pid.kp" in exc.value.message()
+    assert "'backstepping'" in exc.value.message()
+
+
+def test_a_set_of_another_laws_key_exits_2_on_the_command_line():
+    res = _run(["scenario", "show", "--preset", "physical-sf",
+                "--set", "controller.pid.kp=3"])
+    assert res.exit_code == 2 and "Traceback" not in res.output
+    assert "controller.pid.kp" in res.stderr and "pid law" in res.stderr
+    res = _run(["scenario", "show", "--preset", "physical", "--set", "controller.k1=3"])
+    assert res.exit_code == 2 and "controller.backstepping.k1" in res.stderr
+
+
+def test_a_tuned_preset_carries_its_laws_table_only():
+    shown = tomllib.loads(_run(["scenario", "show", "--preset", "physical-pid"]).stdout)
+    laws = {k for k, v in shown["controller"].items() if isinstance(v, dict)}
+    assert shown["controller"]["kind"] == "pid" and laws == {"pid"}
+    # its gains are the fair tuning's record (data/fair/physical.json), read directly
+    record = json.loads((ROOT / "src/hydroknee/data/fair/physical.json").read_text())
+    gains = record["controllers"]["pid"]["gains"]
+    assert shown["controller"]["pid"]["kp"] == gains["controller.pid.kp"]
+
+
+def test_a_plant_preset_carries_a_table_per_law_and_a_switch_finds_it():
+    """``physical`` names its own PID gains; ``--controller pid`` on it runs them, and
+    the dump then holds the PID's table, not the backstepping law's."""
+    own = tomllib.loads((ROOT / "src/hydroknee/data/presets/physical.toml").read_text())
+    sc = load(preset="physical", overrides={"controller.kind": "pid"})
+    assert sc.controller.pid.kp == own["controller"]["pid"]["kp"]
+    data = tomllib.loads(sc.canonical_toml())
+    assert "pid" in data["controller"] and "backstepping" not in data["controller"]
+
+
+def test_the_hash_does_not_see_the_tables_of_laws_that_do_not_run():
+    base = presets.get("physical-sf")
+    other = apply_overrides(base, {"controller.pid.kp": 1.0, "controller.smc.surface_bandwidth": 9.0})
+    assert other.controller.pid.kp == 1.0  # kept, for a switch to the PID
+    from hydroknee.scenario import Scenario
+
+    assert Scenario(**dict(base)).sha256() == Scenario(**dict(other)).sha256()
+    assert Scenario(**dict(base.with_controller("pid"))).sha256() != \
+        Scenario(**dict(other.with_controller("pid"))).sha256()

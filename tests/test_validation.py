@@ -99,7 +99,7 @@ def test_hydraulic_natural_frequency_is_the_plants_oscillation_mode(x0):
     """Independent route to the fastest rate validation reports: the eigenvalues of
     the linearised plant, at the initial rod position (chamber volumes Vb + Ab x0,
     Vs - As x0)."""
-    sc = load(overrides={"initial.rod_position": x0, "controller.barrier": False})
+    sc = load(overrides={"initial.rod_position": x0, "controller.backstepping.barrier": False})
     rate, what, _, _ = time_scales(sc, "study")[0]
     assert "hydraulic natural frequency" in what
     assert rate == pytest.approx(hydraulic_mode(sc), rel=1e-9)
@@ -112,7 +112,7 @@ def test_hydraulic_natural_frequency_by_hand():
     3e-4*0.02 = 1e-6, 49e-8/106e-6 + 9e-8/1e-6 = 4.6226415e-3 + 9e-2 = 9.4622642e-2,
     omega_h^2 = 8516037.7, omega_h = 2918.225 rad/s."""
     assert time_scales(from_preset("paper"), "study")[0][0] == pytest.approx(1279.254, rel=1e-6)
-    near_end = load(overrides={"initial.rod_position": 0.02, "controller.barrier": False})
+    near_end = load(overrides={"initial.rod_position": 0.02, "controller.backstepping.barrier": False})
     assert time_scales(near_end)[0][0] == pytest.approx(2918.225, rel=1e-6)
 
 
@@ -134,12 +134,12 @@ def test_observer_rate_counts_only_for_output_feedback_under_continuous_control(
     since the law fed by it diverges once T is a fair share of epsilon ((d + 1) T / eps
     = 1e-5 / 1e-6 = 10 >= 0.3)."""
     cont = {"controller.sample_period": 0.0}
-    sc = load(overrides={"controller.observer_epsilon": 1e-6, **cont})
+    sc = load(overrides={"controller.backstepping.observer_epsilon": 1e-6, **cont})
     assert "simulation.dt" not in _keys(check(sc, ["sf"]))
     assert "simulation.dt" in _keys(check(sc, ["of"]))
-    fast_beta = load(overrides={"controller.observer_beta1": 1e4, **cont})
+    fast_beta = load(overrides={"controller.backstepping.observer_beta1": 1e4, **cont})
     assert "simulation.dt" in _keys(check(fast_beta, ["of"]))
-    sampled = load(overrides={"controller.observer_epsilon": 1e-6})
+    sampled = load(overrides={"controller.backstepping.observer_epsilon": 1e-6})
     assert check(sampled, ["sf"]) == []
     refused = check(sampled, ["of"])
     assert _keys(refused) == ["controller.sample_period"]
@@ -152,40 +152,40 @@ def test_kd_counts_only_with_the_disturbance_observer():
     kd = 1e5 1/s at T = 1e-5 s: (k2 + kd) T = 1.0006 >= 1 refused at no delay? The bound
     without delay is kT < 2, so 1.0006 is a warning (within a factor 2), and kd = 3e5
     ((60 + 3e5) 1e-5 = 3.0006 >= 2) an error."""
-    sc = load(overrides={"controller.kd": 3e5})
+    sc = load(overrides={"controller.backstepping.kd": 3e5})
     assert check(sc, ["sf-nodob"]) == []
     errors = [p for p in check(sc, ["sf"]) if p.severity == "error"]
     assert _keys(errors) == ["controller.sample_period"]
     # kT = (60 + 3e5) * 1e-5 = 3.0006 against the bound kT = 2; refused from 0.6 of the
     # bound, so allowed T < 0.6 * 2 / 300060 = 1.2 / 300060 = 3.9992e-6 s
     assert "unstable" in str(errors[0]) and "< 3.999e-06 s" in str(errors[0])
-    warned = check(load(overrides={"controller.kd": 1e5}), ["sf"])
+    warned = check(load(overrides={"controller.backstepping.kd": 1e5}), ["sf"])
     assert _keys(warned) == ["controller.sample_period"] and warned[0].severity == "warning"
-    cont = load(overrides={"controller.kd": 1e5, "controller.sample_period": 0.0})
+    cont = load(overrides={"controller.backstepping.kd": 1e5, "controller.sample_period": 0.0})
     assert "simulation.dt" not in _keys(check(cont, ["sf-nodob"]))
     assert "simulation.dt" in _keys(check(cont, ["sf"]))
 
 
 def test_stability_conditions_are_warnings_per_feedback_type():
-    sc = load(overrides={"controller.k2": 1.2, "controller.k3": 1.2})
+    sc = load(overrides={"controller.backstepping.k2": 1.2, "controller.backstepping.k3": 1.2})
     assert check(sc, ["sf"]) == []
     warned = check(sc, ["of"])
-    assert sorted(_keys(warned)) == ["controller.k2", "controller.k3"]
+    assert sorted(_keys(warned)) == ["controller.backstepping.k2", "controller.backstepping.k3"]
     assert all(p.severity == "warning" for p in warned)
     assert "3/2" not in str(warned[0]) and "> 1.5" in str(warned[0])
-    no_dob = load(overrides={"controller.kd": 0.5})
+    no_dob = load(overrides={"controller.backstepping.kd": 0.5})
     assert check(no_dob, ["sf-nodob"]) == []
-    assert _keys(check(no_dob, ["sf"])) == ["controller.kd"]
+    assert _keys(check(no_dob, ["sf"])) == ["controller.backstepping.kd"]
 
 
 def test_strict_makes_warnings_errors():
-    scenario, found = load_validated(overrides={"controller.k3": 0.5})
-    assert _keys(found) == ["controller.k3"]
+    scenario, found = load_validated(overrides={"controller.backstepping.k3": 0.5})
+    assert _keys(found) == ["controller.backstepping.k3"]
     with pytest.raises(ScenarioError) as exc:
-        load_validated(overrides={"controller.k3": 0.5}, strict=True)
-    assert _keys(exc.value.problems) == ["controller.k3"]
+        load_validated(overrides={"controller.backstepping.k3": 0.5}, strict=True)
+    assert _keys(exc.value.problems) == ["controller.backstepping.k3"]
     with pytest.raises(ScenarioError):
-        load_validated(overrides={"controller.k3": 0.5, "validation.strict": True})
+        load_validated(overrides={"controller.backstepping.k3": 0.5, "validation.strict": True})
 
 
 def test_barrier_check_uses_the_initial_error():
@@ -209,7 +209,7 @@ def test_reference_and_initial_position_limits_use_the_linkage_and_cylinder():
     lo, hi = max(xmin, r_lo), xmax
     for x, ok in ((lo + 1e-9, True), (lo, False), (hi - 1e-9, True), (hi, False)):
         problems = check(load(overrides={"initial.rod_position": x,
-                                         "controller.barrier": False}))
+                                         "controller.backstepping.barrier": False}))
         assert ("initial.rod_position" in _keys(problems)) is not ok, x
 
 
@@ -236,11 +236,11 @@ def test_runner_validates_before_running(tmp_path):
 
 
 def test_runner_issues_warnings():
-    sc = load(overrides={"controller.k2": 0.5, "simulation.duration": 0.01})
+    sc = load(overrides={"controller.backstepping.k2": 0.5, "simulation.duration": 0.01})
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         result = runner.simulate(sc)
-    assert any(issubclass(w.category, ScenarioWarning) and "controller.k2" in str(w.message)
+    assert any(issubclass(w.category, ScenarioWarning) and "controller.backstepping.k2" in str(w.message)
                for w in caught)
     assert result.metrics["steps"] == 1000  # it ran: 0.01 s / 1e-5 s
     with pytest.raises(ScenarioError):
@@ -330,8 +330,8 @@ def test_the_flow_check_of_a_table_does_not_pack_the_controller():
 
     gait = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                         "scenarios", "gait", "gait-physical-2026a.toml")
-    for extreme in ({"controller.rbf_width": 5e-324}, {"controller.observer_beta1": 1e308},
-                    {"controller.observer_epsilon": 5e-324},
+    for extreme in ({"controller.backstepping.rbf_width": 5e-324}, {"controller.backstepping.observer_beta1": 1e308},
+                    {"controller.backstepping.observer_epsilon": 5e-324},
                     {"controller.sample_period": 1e308}, {"simulation.dt": 5e-324}):
         check(load(gait, overrides=extreme), "study")
 
@@ -436,7 +436,7 @@ def test_open_loop_needs_no_gains_and_a_sampler():
     """The open-loop controller has no law: the stability conditions and the sampled
     law's bound do not apply to it (gains that would be refused pass), but it needs a
     sample period, and a chirp above half the sampling rate is a warning."""
-    sc = load(overrides={"controller.open_loop": True, "controller.k2": 0.5,
+    sc = load(overrides={"controller.open_loop": True, "controller.backstepping.k2": 0.5,
                          "controller.sample_period": 0.03})
     assert check(sc, ["open-loop"]) == []
     assert "controller.sample_period" in _keys(check(load(overrides={

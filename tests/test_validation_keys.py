@@ -99,7 +99,7 @@ def test_every_key_group_is_made_of_scenario_keys():
 _VARIATIONS = [{}, {"simulation.dt": 1e-3}, {"controller.sample_period": 1.5e-5},
                {"controller.sample_period": 1e-3, "controller.delay_samples": 1},
                {"controller.sample_period": 2e-4, "sensor.velocity": "observer"},
-               {"controller.k2": 0.5, "controller.kd": 0.2}, {"controller.kb": 1e-6},
+               {"controller.backstepping.k2": 0.5, "controller.backstepping.kd": 0.2}, {"controller.kb": 1e-6},
                {"reference.amplitude": 3.0}, {"reference.mean_angle": 2.5},
                {"initial.rod_position": 0.5}, {"simulation.duration": 1e6},
                {"disturbance.random_period": 1.5e-5},

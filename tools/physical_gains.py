@@ -19,7 +19,7 @@ GRIDS = {
              "controller.pid.acceleration_feedforward": ka}
             for kp, f, ka in itertools.product([5, 10, 20, 40, 80, 160, 250], [0, 0.25, 1.0],
                                                [0, 3e-3, 1e-2, 3e-2])],
-    "sf": [{"controller.k1": k1, "controller.k2": k2, "controller.k3": k3}
+    "sf": [{"controller.backstepping.k1": k1, "controller.backstepping.k2": k2, "controller.backstepping.k3": k3}
            for k1, k2, k3 in itertools.product([20, 60, 150], [60, 150, 250], [100, 250])],
 }
 

@@ -134,7 +134,7 @@ DERIVED: dict[int, tuple[str, str]] = {
     D7: ("m", "the actuator length at x1 = 0 (kinematics.d7, or derived from the "
               "reference's extension)"),
     Q_OFF: ("rad", "q1 + q3, the linkage's fixed angles: q = Q_OFF + q2(x1)"),
-    BLF: ("-", "1 when the law has the barrier and controller.barrier is on (not open loop)"),
+    BLF: ("-", "1 when the law has the barrier and controller.backstepping.barrier is on (not open loop)"),
     X_MIN: ("m", "the rod's lower end stop, where chamber b's volume reaches zero"),
     X_MAX: ("m", "the rod's upper end stop, where chamber s's volume reaches zero"),
     L_MIN: ("m", "the shortest actuator length the linkage reaches"),

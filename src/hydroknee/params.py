@@ -22,7 +22,7 @@ from pydantic import Field, create_model, model_validator
 from .control.open_loop import InputParams  # noqa: F401  (the [input] section)
 from .control.python_law import USER_LAW
 from .control.registry import (ALL_CONTROLLERS, BASELINES, FEEDBACK_CONTROLLERS, LAWS,  # noqa: F401
-                               STUDY_CONTROLLERS, user_law_path)
+                               STUDY_CONTROLLERS, switch_keys, user_law_path)
 from .bounds import (MAX_AREA, MAX_VOLUME, MAX_PRESSURE, MAX_FORCE, MAX_BULK_MODULUS, MAX_MASS, MAX_DAMPING, MAX_FLOW, MAX_VALVE_GAIN, MAX_LEAKAGE, MAX_SPOOL_BANDWIDTH, MAX_AIR_FRACTION, MAX_LENGTH)  # noqa: F401
 from .fields import RENAMED_SECTIONS, warn_renamed  # noqa: F401
 from .fields import Record as _Record
@@ -114,34 +114,22 @@ def _and(words: list[str]) -> str:
 
 
 class _ControllerKeys(_Record):
-    """Backstepping controller of section 3 (state or output feedback) and its switches."""
+    """The controller: its law, what every law shares, and the table of the law that runs.
 
-    output_feedback: bool = Field(
-        False, description="estimate the velocity with the high-gain observer (51)"
-    )
-    disturbance_observer: bool = Field(True, description="use the disturbance observer (27)-(28)")
-    barrier: bool = Field(
-        True, description="barrier Lyapunov term z1/(kb^2 - z1^2) in (31); false uses z1"
-    )
-    direction_aware_gain: bool = Field(
-        False, description="use tau g(x1) as the input gain when the velocity estimate is negative"
-    )
-    k1: float = Field(20.0, gt=0, description="k1: gain of the virtual law (19) [1/s]")
-    k2: float = Field(60.0, gt=0, description="k2: gain of the virtual law (31) [1/s]")
-    k3: float = Field(100.0, gt=0, description="k3: gain of the control law (37) [1/s]")
-    kd: float = Field(5.0, gt=0, description="kd: disturbance observer gain (27) [1/s]")
-    kb: float = Field(0.05, gt=0, description="kb: bound on the tracking error |z1| [m]")
-    rbf_nodes: int = Field(11, ge=1, le=64, description="number of RBF nodes [-]")
-    rbf_center_min: float = Field(-1.5, description="first RBF centre value [-]")
-    rbf_center_max: float = Field(1.5, description="last RBF centre value [-]")
-    rbf_width: float = Field(1.0, gt=0, description="c_i: RBF width (not given by the paper) [-]")
-    adaptation_gain: float = Field(120.0, gt=0, description="Phi_h: NN adaptation gain (38) [-]")
-    sigma: float = Field(0.01, ge=0, description="sigma_h: sigma-modification (38) [-]")
-    initial_weight: float = Field(0.0, description="W_hat(0), every component [-]")
-    observer_epsilon: float = Field(0.002, gt=0, description="epsilon of the high-gain observer (51) [s]")
-    observer_beta1: float = Field(
-        2.0, gt=0, description="beta1 of the high-gain observer (51) (not given; 2 = critical) [-]"
-    )
+    ``kind`` names the law; the error bound, the sampling, the delay, the deadband inverse
+    and the controller's model of the plant are shared; the law's own parameters are the
+    table ``[controller.<kind>]``."""
+
+    kind: Literal[tuple(LAWS)] = Field(  # type: ignore[valid-type]
+        "backstepping", description="the law; of the laws' tables the scenario gives its "
+        "table controller.<kind> alone (hydroknee.control.registry): " + "; ".join(
+            f"{k}, {x.summary}" for k, x in LAWS.items()) + "; " + _and(
+            [k for k, x in LAWS.items() if x.sampled_only])
+        + " need controller.sample_period > 0")
+    kb: float = Field(
+        0.05, gt=0, description="kb: bound on the tracking error |z1|, which every law is "
+        "judged by (the violation metrics); for a law with the barrier (backstepping) its "
+        "kb of (31), at which the run stops [m]")
     sample_period: float = Field(
         1e-5, ge=0,
         description="period at which the law is evaluated and its states advanced, a whole "
@@ -152,11 +140,6 @@ class _ControllerKeys(_Record):
         False, description="no feedback: the valve command is the signal of the input "
         "section (the open-loop controller; the barrier, the observers and the network are "
         "off)")
-    kind: Literal[tuple(LAWS)] = Field(  # type: ignore[valid-type]
-        "backstepping", description="the law (hydroknee.control.registry): " + "; ".join(
-            f"{k}, {x.summary}" for k, x in LAWS.items()) + "; " + _and(
-            [k for k, x in LAWS.items() if x.sampled_only])
-        + " need controller.sample_period > 0")
     deadband_inverse: bool = Field(
         False, description="add the inverse of the valve's deadband (4) to the command: "
         "+plant.deadband_upper above controller.deadband_band, -plant.deadband_lower below "
@@ -187,9 +170,35 @@ class _ControllerKeys(_Record):
         "subtracts below -controller.deadband_band; \"plant\": plant.deadband_lower [V]")
 
 
-#: The controller's record: the backstepping law's keys and switches above, then one
-#: sub-table ``[controller.<kind>]`` per law that declares a record of its own
-#: (:data:`hydroknee.control.registry.LAWS`).
+    @property
+    def law_params(self):
+        """The table of the law that runs, ``[controller.<kind>]`` (``None`` for a law
+        without parameters)."""
+        return getattr(self, self.kind, None)
+
+    def running(self) -> dict[str, Any]:
+        """What the run uses: the shared keys and the table of the law that runs (the
+        other laws' tables left out), by name."""
+        return {k: getattr(self, k) for k in type(self).model_fields
+                if k not in LAWS or k == self.kind}
+
+    def __eq__(self, other: object) -> bool:
+        """Equal when they run alike: the same shared keys and the same table of the same
+        law, whatever the other laws' tables hold (a scenario file does not carry them)."""
+        if not isinstance(other, _ControllerKeys):
+            return NotImplemented
+        return self.running() == other.running()
+
+    def __hash__(self) -> int:
+        return hash(repr(sorted(self.running().items())))
+
+
+#: The controller's record: the keys every law shares above, then one sub-table
+#: ``[controller.<kind>]`` per law that declares a record of its own
+#: (:data:`hydroknee.control.registry.LAWS`). A scenario file, its dump and its hash
+#: hold only the table of the law ``kind`` names (a discriminated union on the law's
+#: name, :mod:`hydroknee.scenario`); the record keeps a table for every law, so that a
+#: preset can carry its parameters for each law and a switch of ``kind`` finds them.
 ControllerParams = create_model(
     "ControllerParams", __base__=_ControllerKeys, __module__=__name__,
     **{kind: (x.record, x.record()) for kind, x in LAWS.items() if x.record is not None})
@@ -345,15 +354,32 @@ class Config(_Record):
         """
         path = user_law_path(name)
         if path is not None:  # a user's law (docs/your-controller.md)
-            ctrl = self.controller.model_copy(update={
-                **USER_LAW, "python": self.controller.python.model_copy(update={"path": path})})
+            ctrl = _switched(self.controller, USER_LAW).model_copy(update={
+                "python": self.controller.python.model_copy(update={"path": path})})
             return self.model_copy(update={"controller": ctrl})
         if name not in ALL_CONTROLLERS:
             raise ValueError(
                 f"unknown controller {name!r}; expected one of {', '.join(ALL_CONTROLLERS)}"
             )
-        ctrl = self.controller.model_copy(update=ALL_CONTROLLERS[name])
-        return self.model_copy(update={"controller": ctrl})
+        return self.model_copy(update={
+            "controller": _switched(self.controller, ALL_CONTROLLERS[name])})
+
+
+def _switched(controller: ControllerParams, switches) -> ControllerParams:
+    """``controller`` with a named controller's switches set (their keys:
+    :func:`hydroknee.control.registry.switch_keys`); the tables of the other laws are
+    kept, so that a switch back to one of them finds its parameters."""
+    update: dict[str, Any] = {}
+    tables: dict[str, dict[str, Any]] = {}
+    for key, value in switch_keys(switches).items():
+        table, dot, name = key.rpartition(".")
+        if dot:
+            tables.setdefault(table, {})[name] = value
+        else:
+            update[key] = value
+    for table, values in tables.items():
+        update[table] = getattr(controller, table).model_copy(update=values)
+    return controller.model_copy(update=update)
 
 
 #: The plant quantities of which the controller keeps its own model value:

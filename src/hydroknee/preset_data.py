@@ -18,6 +18,7 @@ import json
 import tomllib
 from importlib import resources
 
+from .control.registry import switch_keys
 from .params import ALL_CONTROLLERS
 
 #: The presets of the paper's plant, which ``hydroknee reproduce`` compares side by side;
@@ -67,17 +68,23 @@ FAIR_GAINS: dict[str, dict[str, dict[str, float]]] = _fair_gains()
 
 
 def _fair_presets(plants: dict[str, dict[str, object]]) -> dict[str, dict[str, object]]:
-    """``<plant>-<controller>``: the plant's preset, the controller's switches (its
-    :data:`hydroknee.params.ALL_CONTROLLERS` entry), for the PID, the LADRC and the
-    sliding mode the deadband inverse (:data:`BASELINE_FIXED`, which their searches held
-    on), and the searched gains."""
+    """``<plant>-<controller>``: a preset of the law's parameters. The plant's preset,
+    the controller's switches (its :data:`hydroknee.params.ALL_CONTROLLERS` entry), for
+    the PID, the LADRC and the sliding mode the deadband inverse
+    (:data:`BASELINE_FIXED`, which their searches held on), and the searched gains: its
+    file, dump and hash hold its law's table alone (``physical-pid``: ``[controller.pid]``),
+    and the plant's tables of the other laws stay with it, for a switch of the law (the
+    study's controllers on ``physical-pid`` run ``physical``'s backstepping gains)."""
     out = {}
     for plant, by_controller in FAIR_GAINS.items():
         for name, gains in by_controller.items():
-            switches = {f"controller.{k}": v for k, v in ALL_CONTROLLERS[name].items()}
-            extra = BASELINE_FIXED if ALL_CONTROLLERS[name]["kind"] != "backstepping" else {}
+            kind = ALL_CONTROLLERS[name]["kind"]
+            switches = {f"controller.{k}": v
+                        for k, v in switch_keys(ALL_CONTROLLERS[name]).items()}
+            extra = BASELINE_FIXED if kind != "backstepping" else {}
             out[f"{plant}-{name}"] = {**plants[plant], **switches, **extra, **gains}
     return out
+
 
 
 #: Overrides of each preset relative to the ``paper`` defaults, as dotted keys.

@@ -16,11 +16,14 @@ def get(name: str) -> Config:
     """The named preset as a configuration.
 
     Its overrides are applied to the defaults by the one override applier,
-    :func:`hydroknee.scenario.apply_overrides`.
+    :func:`hydroknee.scenario.apply_overrides`, tables of every law included: a plant's
+    preset carries its parameters for each law it names (``physical``'s own PID gains,
+    which ``--controller pid`` on it runs); a tuned preset's dump holds its law's table
+    only.
     """
     if name not in PRESET_OVERRIDES:
         raise KeyError(f"unknown preset {name!r}; expected one of {', '.join(PRESETS)}")
-    return apply_overrides(Config(), PRESET_OVERRIDES[name])
+    return apply_overrides(Config(), PRESET_OVERRIDES[name], any_law=True)
 
 
 __all__ = ["get", "STUDY_PRESETS", "PLANT_PRESETS", "FAIR_PLANTS", "BASELINE_FIXED",

@@ -98,7 +98,7 @@ class Controller:
         self._p = pack(config)
         self._X0 = initial_state(config)
         self._reads_velocity = (config.controller.kind == "backstepping"
-                                and not config.controller.output_feedback
+                                and not config.controller.backstepping.output_feedback
                                 and config.sensor.velocity == "exact")
         self.reset()
 

@@ -77,8 +77,8 @@ def test_the_user_laws_own_check_names_the_sample_period_and_the_path():
 
     def problems(**overrides):
         cfg = apply_overrides(Config(), {"controller.kind": "python",
-                                         "controller.disturbance_observer": False,
-                                         "controller.barrier": False, **overrides})
+                                         "controller.backstepping.disturbance_observer": False,
+                                         "controller.backstepping.barrier": False, **overrides})
         return [p for p in check(Scenario(**dict(cfg))) if p.key in (
             "controller.sample_period", "controller.python.path")]
 

@@ -98,12 +98,12 @@ def test_the_ladrc_observer_state_follows_the_rod():
 
 def test_the_initial_state_is_every_laws_declared_initial_values():
     """The controller's block starts at the declared values: the high-gain observer's w1
-    at the rod with initial.observer = "rod", the weights at controller.initial_weight,
-    as many as controller.rbf_nodes; a PID's states at 0."""
+    at the rod with initial.observer = "rod", the weights at controller.backstepping.initial_weight,
+    as many as controller.backstepping.rbf_nodes; a PID's states at 0."""
     from hydroknee.control import law, pid
     cfg = apply_overrides(presets.get("retuned"), {"initial.observer": "rod",
-                                                   "controller.initial_weight": 0.25,
-                                                   "controller.rbf_nodes": 7})
+                                                   "controller.backstepping.initial_weight": 0.25,
+                                                   "controller.backstepping.rbf_nodes": 7})
     X = initial_state(cfg)
     assert X.shape == (L.X_LAW0 + 6 + 7,)
     assert X[law.W1] == X[L.XP] and X[law.ZHAT] == 0.0 and X[law.W2] == 0.0

@@ -37,7 +37,7 @@ def test_tuned_gains_come_from_the_controllers_preset():
 def test_name_at_preset_runs_that_presets_gains():
     chosen, cfg = controller_config("physical-2026a", "sf@retuned")
     assert chosen == "retuned"
-    assert cfg.controller.k1 == presets.get("retuned").controller.k1
+    assert cfg.controller.backstepping.k1 == presets.get("retuned").controller.backstepping.k1
     assert cfg.plant == presets.get("retuned").plant
     with pytest.raises(ValueError, match="unknown preset 'nope'"):
         controller_config("retuned", "sf@nope")
@@ -152,13 +152,39 @@ def test_compare_runs_a_resolved_scenario_file_without_its_output_and_validation
     assert "[output]" in path.read_text() and "[validation]" in path.read_text()
     preset, values = scenario_overrides(str(path))
     assert not [k for k in values if k.startswith(("output.", "validation."))]
-    result = run_compare(preset, ["pid"], seeds=[0], overrides=values, sample_periods=())
+    # the file's law's entry runs the file's table (per-law keys): the same run
+    result = run_compare(preset, ["sf"], seeds=[0], overrides=values, sample_periods=())
     row = table_rows(result)[0]
-    direct = simulate(load(path), "pid").metrics
+    direct = simulate(load(path), "sf").metrics
     assert row["rms_z1_settled_mean"] == direct["rms_z1_settled"] > 0.0
+    # another law's entry runs its tuned table, with the file's shared keys
+    pid = run_compare(preset, ["pid"], seeds=[0], overrides=values, sample_periods=())
+    tuned = presets.get("physical-2026a-pid").controller.pid
+    assert pid.configs["pid"].controller.pid == tuned
+    assert pid.configs["pid"].plant.bulk_modulus == 1.25e9
     strict = tmp_path / "strict.toml"
     strict.write_text(path.read_text().replace("strict = false", "strict = true"))
     res = CliRunner().invoke(main, ["compare", "--quiet", "--scenario", str(strict),
                                     "--controllers", "pid", "--out", str(tmp_path / "c")])
     assert res.exit_code == 2 and "validation.strict = True" in res.output, res.output
     assert not (tmp_path / "c").exists()
+
+
+def test_a_set_of_a_laws_table_reaches_the_entries_of_that_law_only():
+    """Per-law ``--set``: controller.pid.kp changes the PID entry, not the state feedback's
+    configuration, which is its tuned preset's (apart from the shared key also set)."""
+    from hydroknee.experiments.compare import run_compare
+    from hydroknee.scenario import ScenarioError
+
+    values = {"controller.pid.kp": 123.0, "controller.kb": 0.04}
+    _, pid = controller_config("physical", "pid", overrides=values)
+    _, sf = controller_config("physical", "sf", overrides=values)
+    assert pid.controller.pid.kp == 123.0 and pid.controller.kind == "pid"
+    tuned_sf = presets.get("physical-sf")
+    assert sf.controller.kb == 0.04 == pid.controller.kb  # a shared key: every entry
+    assert sf.controller.backstepping == tuned_sf.controller.backstepping
+    assert sf.controller.pid == tuned_sf.controller.pid  # the inactive table untouched
+    # a key of a law no entry runs changes nothing, and is refused before any run
+    with pytest.raises(ScenarioError, match="no controller of the comparison runs the smc"):
+        run_compare("physical", ["sf", "pid"], seeds=[0], duration=0.01,
+                    overrides={"controller.smc.switching_gain": 0.1}, sample_periods=())

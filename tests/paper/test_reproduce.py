@@ -36,10 +36,10 @@ def test_every_output_file_exists(study):
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]
     # the stored results name the layout their scenario is written in, and the
     # configuration in metrics.json is that scenario's, section for section
-    assert tomllib.loads((out / "scenario.toml").read_text())["schema_version"] == 2
-    assert json.loads((out / "provenance.json").read_text())["scenario_schema_version"] == 2
+    assert tomllib.loads((out / "scenario.toml").read_text())["schema_version"] == 3
+    assert json.loads((out / "provenance.json").read_text())["scenario_schema_version"] == 3
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["schema_version"] == 2
+    assert metrics["schema_version"] == 3
     written = scenario.load(out / "scenario.toml")
     assert metrics["config"] == written.model_dump(mode="json", include=set(
         metrics["config"]))
@@ -141,7 +141,7 @@ def test_the_paper_preset_at_its_own_horizon_and_seed_is_the_papers_study():
         assert is_paper_study(apply_overrides(get(name), {"simulation.duration": 2.0,
                                                           "simulation.seed": 7}), name)
     assert not is_paper_study(get("physical-2026a"), "physical-2026a")
-    assert not is_paper_study(apply_overrides(get("paper"), {"controller.k3": 3000.0}),
+    assert not is_paper_study(apply_overrides(get("paper"), {"controller.backstepping.k3": 3000.0}),
                               "paper")
     assert not is_paper_study(get("retuned"), "paper")  # its label is not its content
 

@@ -32,8 +32,8 @@ retune_module = importlib.import_module("hydroknee.paper.search.retune")
 
 SPACE = {
     "kv": [("1e-06", {"plant.valve_gain": 1e-6}), ("3e-06", {"plant.valve_gain": 3e-6})],
-    "direction_aware": [("off", {"controller.direction_aware_gain": False}),
-                        ("on", {"controller.direction_aware_gain": True})],
+    "direction_aware": [("off", {"controller.backstepping.direction_aware_gain": False}),
+                        ("on", {"controller.backstepping.direction_aware_gain": True})],
 }
 
 
@@ -43,12 +43,12 @@ def test_grid_is_the_full_product():
     assert {tuple(p["labels"].values()) for p in points} == {
         ("1e-06", "off"), ("1e-06", "on"), ("3e-06", "off"), ("3e-06", "on")}
     for p in points:
-        assert set(p["overrides"]) == {"plant.valve_gain", "controller.direction_aware_gain"}
+        assert set(p["overrides"]) == {"plant.valve_gain", "controller.backstepping.direction_aware_gain"}
 
 
 def test_calibration_may_not_touch_published_gains():
     with pytest.raises(ValueError, match="open quantities"):
-        search.calibrate({"k3": [("3000", {"controller.k3": 3000.0})]}, processes=1)
+        search.calibrate({"k3": [("3000", {"controller.backstepping.k3": 3000.0})]}, processes=1)
 
 
 def test_calibrate_tiny(tmp_path):
@@ -108,7 +108,7 @@ def test_cost_penalises_stopped_runs():
 
 def test_retune_tiny(tmp_path):
     log = tmp_path / "retune.log"
-    bounds = {"controller.k3": (2.5, 3.7), "controller.kd": (0.5, 2.0)}
+    bounds = {"controller.backstepping.k3": (2.5, 3.7), "controller.backstepping.kd": (0.5, 2.0)}
     res = search.retune(bounds=bounds, budget=6, popsize=3, duration=1.2, seeds=(1,),
                         verify_top=2, verify_duration=1.3, claims_seed=0,
                         rod_positions=(-0.01,), processes=1, log=log)
@@ -118,14 +118,14 @@ def test_retune_tiny(tmp_path):
     assert costs == sorted(costs)
     assert min(costs) == pytest.approx(res.de_best_cost)
     for r in res.rows:
-        assert set(r["overrides"]) == {"plant.valve_gain", "controller.direction_aware_gain",
-                                       "controller.k3", "controller.kd"}
-        lo, hi = bounds["controller.k3"]
-        assert 10 ** lo * 0.999 <= r["overrides"]["controller.k3"] <= 10 ** hi * 1.001
+        assert set(r["overrides"]) == {"plant.valve_gain", "controller.backstepping.direction_aware_gain",
+                                       "controller.backstepping.k3", "controller.backstepping.kd"}
+        lo, hi = bounds["controller.backstepping.k3"]
+        assert 10 ** lo * 0.999 <= r["overrides"]["controller.backstepping.k3"] <= 10 ** hi * 1.001
         # feasible points cost less than every infeasible one
         assert (r["cost"] < search.INFEASIBLE) == r["feasible"]
     # the start point (k3 = 3000, kd = 50) is in the initial population
-    assert any(r["overrides"]["controller.k3"] == 3000.0 and r["overrides"]["controller.kd"]
+    assert any(r["overrides"]["controller.backstepping.k3"] == 3000.0 and r["overrides"]["controller.backstepping.kd"]
                == 50.0 for r in res.rows)
     best = res.best
     assert best["feasible"]
@@ -153,9 +153,9 @@ def test_calibrate_finds_the_setting_whose_runs_complete():
     # with the direction-aware gain from x1(0) = 0 every run completes, each
     # constrained one adding less than kb. Neither holds a claim, so the second is best.
     space = {"setting": [
-        ("stops", {"plant.valve_gain": 3e-6, "controller.direction_aware_gain": False,
+        ("stops", {"plant.valve_gain": 3e-6, "controller.backstepping.direction_aware_gain": False,
                    "initial.rod_position": 0.008}),
-        ("completes", {"plant.valve_gain": 3e-6, "controller.direction_aware_gain": True,
+        ("completes", {"plant.valve_gain": 3e-6, "controller.backstepping.direction_aware_gain": True,
                        "initial.rod_position": 0.0}),
     ]}
     res = search.calibrate(space, duration=1.2, seeds=(1,), verify_top=2,
@@ -193,7 +193,7 @@ def test_calibrate_ranks_claims_then_cost_then_departures(monkeypatch):
 
     def fake(overrides, duration, seeds):
         calls.append((duration, tuple(seeds)))
-        kv, beta1 = overrides["plant.valve_gain"], overrides["controller.observer_beta1"]
+        kv, beta1 = overrides["plant.valve_gain"], overrides["controller.backstepping.observer_beta1"]
         claims = ("C2",) if kv == 5e-6 else ()
         cost = (0.10 if claims else 0.05) + (0.001 if duration == 1.3 and beta1 == 2.0
                                               else 0.0)
@@ -201,7 +201,7 @@ def test_calibrate_ranks_claims_then_cost_then_departures(monkeypatch):
 
     monkeypatch.setattr(common, "evaluate_setting", fake)
     space = {"kv": [(f"{kv:g}", {"plant.valve_gain": kv}) for kv in (1e-6, 5e-6, 2e-6)],
-             "beta1": [(f"{b:g}", {"controller.observer_beta1": b}) for b in (4.0, 2.0)]}
+             "beta1": [(f"{b:g}", {"controller.backstepping.observer_beta1": b}) for b in (4.0, 2.0)]}
     res = search.calibrate(space, duration=1.2, seeds=(1,), verify_top=3,
                            verify_duration=1.3, verify_seeds=(0, 2), processes=1)
     ranked = [(r["labels"]["kv"], r["labels"]["beta1"]) for r in res.rows]
@@ -213,7 +213,7 @@ def test_calibrate_ranks_claims_then_cost_then_departures(monkeypatch):
                                        ("1e-06", "2", 3)]
     assert res.best is res.verified[0]
     assert res.best["overrides"] == {"plant.valve_gain": 5e-6,
-                                     "controller.observer_beta1": 4.0}
+                                     "controller.backstepping.observer_beta1": 4.0}
     assert res.settings["verify_top"] == 3 and res.table["rows"][0][:4] == [1, "5e-06", "2",
                                                                             "C2"]
 
@@ -232,7 +232,7 @@ def test_calibrate_budget_screens_a_seeded_subset(monkeypatch):
 
 def test_retune_keeps_the_start_point_when_it_is_the_minimum(monkeypatch):
     # cost: squared distance of x from the start point; kd above 100 is infeasible
-    bounds = {"controller.k3": (2.5, 3.7), "controller.kd": (0.5, 2.0)}
+    bounds = {"controller.backstepping.k3": (2.5, 3.7), "controller.backstepping.kd": (0.5, 2.0)}
     centre = np.log10([search.RETUNE_START[k] for k in bounds])
 
     def details(self, x):
@@ -253,8 +253,8 @@ def test_retune_keeps_the_start_point_when_it_is_the_minimum(monkeypatch):
                         processes=1, top=100)
     assert res.n_evaluations == 18 and res.settings["generations"] == 2
     assert res.de_best_cost == 0.0 and res.rows[0]["cost"] == 0.0
-    assert res.best["overrides"]["controller.k3"] == 3000.0
-    assert res.best["overrides"]["controller.kd"] == 50.0
+    assert res.best["overrides"]["controller.backstepping.k3"] == 3000.0
+    assert res.best["overrides"]["controller.backstepping.kd"] == 50.0
     assert res.n_feasible == sum(r["feasible"] for r in res.rows)
     feasible = [r for r in res.rows if r["feasible"]]
     assert [r["search_rank"] for r in res.verified] == [r["rank"] for r in feasible[:3]]
@@ -326,7 +326,7 @@ def test_physical_objective_refuses_what_validation_refuses_without_running_it()
     obj = search.RetuneObjective(keys, search.physical_fixed(), 0.2, (1,), None, 10.0, True,
                                  "settled")
     x = [math.log10(search.PHYSICAL_START[k]) for k in keys]
-    x[keys.index("controller.k3")] = math.log10(2000.0)
+    x[keys.index("controller.backstepping.k3")] = math.log10(2000.0)
     d = obj.details(x)
     assert not d["feasible"] and d["cost"] == 2 * search.INFEASIBLE and d["runs"] == {}
     assert d["failure"]["reason"].startswith("validation: error controller.sample_period")

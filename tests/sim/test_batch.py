@@ -27,7 +27,7 @@ def test_jobs_are_variations_times_seeds():
 
 @pytest.mark.parametrize("threads", [1, 2])
 def test_batch_runs_equal_single_runs_exactly(base, threads):
-    variations = [{}, {"plant.valve_gain": 2e-6}, {"controller.rbf_nodes": 5,
+    variations = [{}, {"plant.valve_gain": 2e-6}, {"controller.backstepping.rbf_nodes": 5,
                                                    "simulation.duration": 0.03}]
     runs = run_batch(base, "of", seeds=[0, 7], variations=variations, keep_series=True,
                      threads=threads, chunk=3)

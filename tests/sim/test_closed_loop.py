@@ -56,7 +56,7 @@ def test_rhs_is_the_plant_of_eq5(retuned, make, vp, controller):
     """The kernel's plant derivative, checked with the parameters taken from the
     configuration (not from the packed vector): x1' = x2, x2' = x3 - c/m x2 - fd - fe,
     x3' = f + g B(E(u)) + h, eqs (5)-(10)."""
-    cfg = make(retuned(), controller={"output_feedback": controller == "of"})
+    cfg = make(retuned(), controller={"backstepping": {"output_feedback": controller == "of"}})
     pl, ds = cfg.plant, cfg.disturbance
     X = initial_state(cfg)
     X[L.XP], X[L.VP], X[L.PB], X[L.PS] = 0.004, vp, 3.4e6, 6.1e6
@@ -171,7 +171,7 @@ def test_rhs_status_codes(retuned, make):
     out = closed_loop_rhs_at(0.0, X, 0.5, p, np.empty_like(X))
     assert out[0] == L.BARRIER and out[2] >= KB
     # the quadratic law has no such limit
-    p_q = pack(make(cfg, controller={"barrier": False}))
+    p_q = pack(make(cfg, controller={"backstepping": {"barrier": False}}))
     assert closed_loop_rhs_at(0.0, X, 0.5, p_q, np.empty_like(X))[0] == L.OK
 
 
@@ -472,9 +472,9 @@ def test_non_finite_from_overflowing_weights(retuned):
     """A finite but absurd adaptation gain (Phi = 1e100) with wide nodes (Pi ~ 1): the
     weights overflow within the first step; the run stops, reporting the valid
     initial state, and no NaN reaches the metrics."""
-    r = simulate(retuned(duration=0.01, controller={
+    r = simulate(retuned(duration=0.01, controller={"backstepping": {
         "adaptation_gain": 1e100, "rbf_width": 1e3, "direction_aware_gain": True,
-        "k3": 3000.0, "kd": 50.0, "sample_period": 0.0}), "sf",
+        "k3": 3000.0, "kd": 50.0}, "sample_period": 0.0}), "sf",
         validate=False)  # validation refuses dt against the adaptation rate 1e98 1/s
     ev = r.metrics["event"]
     assert ev["type"] == "non_finite" and ev["time"] == 0.0
@@ -518,8 +518,8 @@ def test_diverging_step_is_integration_unstable_not_an_end_stop(retuned):
     (eps = 1e-7 s, dt = 1e-5 s) makes RK4 diverge within a step. The stage states leave the stroke, but the rod at the
     step's start is mid-stroke and nearly at rest, so the event is the integration's,
     not a physical end stop."""
-    r = simulate(retuned(duration=0.05, controller={"observer_epsilon": 1e-7,
-                                                    "sample_period": 0.0}), "of",
+    r = simulate(retuned(duration=0.05, controller={
+        "backstepping": {"observer_epsilon": 1e-7}, "sample_period": 0.0}), "of",
                  validate=False)  # validation refuses dt against the observer's 1e7 1/s
     ev = r.metrics["event"]
     assert ev["type"] == "integration_unstable"

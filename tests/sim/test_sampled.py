@@ -180,8 +180,8 @@ def test_difference_velocity_of_a_ramp_is_its_slope():
 
     T, v = 1e-3, 0.02
     cfg = apply_overrides(get("retuned"), {"controller.sample_period": T,
-                                            "controller.k3": 900.0, "controller.k2": 300.0,
-                                            "controller.kd": 100.0,
+                                            "controller.backstepping.k3": 900.0, "controller.backstepping.k2": 300.0,
+                                            "controller.backstepping.kd": 100.0,
                                             "sensor.velocity": "difference"})
     ctrl = Controller(cfg, "sf")
     ctrl.step(0.0, {"x1": -0.0375, "Pb": 3e6, "Ps": 7e6})

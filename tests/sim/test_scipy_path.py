@@ -58,7 +58,7 @@ def test_output_feedback_kernel_converges_at_first_order(nominal):
     estimate, not of the rod velocity, so the right-hand side jumps when the two differ
     and fixed-step RK4 drops to first order: measured max |x1 - x1_ivp| over 0.3 s of
     1.39e-5, 7.4e-6, 3.8e-6 m at dt = 4e-5, 2e-5, 1e-5 (ratios 1.87, 1.93)."""
-    cfg = nominal(duration=0.3, dt=1e-5, log_every=100, controller={"output_feedback": True})
+    cfg = nominal(duration=0.3, dt=1e-5, log_every=100, controller={"backstepping": {"output_feedback": True}})
     ref = solve_ivp_closed_loop(cfg, rtol=1e-10)
     errs = []
     for dt in (4e-5, 2e-5, 1e-5):

@@ -50,3 +50,18 @@ def test_run_configuration_is_the_point_applied_to_the_base(small_spec):
     assert controller == "of" and seed == 1
     assert overrides["controller.kb"] == 0.04
     assert overrides["plant.mass"] == float(plan.samples["plant.mass"][2])
+
+
+def test_a_key_of_a_laws_table_varies_that_laws_runs_only(tmp_path):
+    """Per-law sweep keys: along controller.pid.kp the PID's runs take each value, the
+    state feedback's are one configuration (its law has no such key)."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text('preset = "physical"\ncontrollers = ["sf", "pid"]\nduration = 0.02\n'
+                    'seeds = [0]\n\n[grid]\n"controller.pid.kp" = [100.0, 200.0]\n')
+    plan, problems = load(spec)
+    assert not problems
+    sf = [plan.config((0, i, 0)) for i in range(2)]
+    pid = [plan.config((1, i, 0)) for i in range(2)]
+    assert [c.controller.pid.kp for c in pid] == [100.0, 200.0]
+    assert sf[0] == sf[1] == plan.base_config("sf")
+    assert sf[0].controller.kind == "backstepping" and pid[0].controller.kind == "pid"

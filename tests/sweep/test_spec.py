@@ -36,8 +36,8 @@ BAD_SPECS = [
      ["plant.mass", "at least one value"]),
     ("grid-value-out-of-range", HEAD + '[grid]\n"plant.mass" = [10.0, -1.0]\n',
      ["plant.mass = -1.0", "> 0 and <= 10000 kg", "grid value 2 of plant.mass"]),
-    ("grid-value-wrong-type", HEAD + '[grid]\n"controller.k1" = [1.0, "fast"]\n',
-     ["controller.k1 = 'fast'", "grid value 2 of controller.k1"]),
+    ("grid-value-wrong-type", HEAD + '[grid]\n"controller.backstepping.k1" = [1.0, "fast"]\n',
+     ["controller.backstepping.k1 = 'fast'", "grid value 2 of controller.backstepping.k1"]),
     ("grid-point-cross-field", HEAD + '[grid]\n"controller.kb" = [0.05, 0.01]\n',
      ["controller.kb = 0.01", "grid point controller.kb=0.01", "z1(0)"]),
     ("duplicate-grid-and-random", HEAD + '[grid]\n"plant.mass" = [9.0, 10.0]\n[random]\n'
@@ -48,8 +48,8 @@ BAD_SPECS = [
     ("sample-out-of-range", HEAD + '[random]\nsamples = 50\nseed = 3\n"plant.mass" = '
      '{ dist = "normal", mean = 0.5, std = 1.0 }\n',
      ["plant.mass = -", "> 0 and <= 10000 kg", "sample "]),
-    ("controller-switch-in-grid", HEAD + '[grid]\n"controller.barrier" = [true, false]\n',
-     ["controller.barrier", "`controllers`"]),
+    ("controller-switch-in-grid", HEAD + '[grid]\n"controller.backstepping.barrier" = [true, false]\n',
+     ["controller.backstepping.barrier", "`controllers`"]),
     ("seed-in-section", HEAD + "[simulation]\nseed = 3\n", ["simulation.seed", "`seeds`"]),
     ("unknown-controller", 'preset = "retuned"\ncontrollers = ["sf", "lqr"]\n',
      ["controllers = 'lqr'", "unknown controller"]),
@@ -75,6 +75,10 @@ BAD_SPECS = [
      ["controller.pid.kp = -1.0", "> 0 1/s"]),
     ("sub-table-as-a-value", HEAD + "[controller]\npid = 3\n",
      ["controller.pid = 3", "a table [controller.pid]"]),
+    ("a-law-no-controller-runs", HEAD + '[grid]\n"controller.pid.kp" = [10.0, 20.0]\n',
+     ["controller.pid.kp", "pid law", "no controller of the sweep runs the pid law"]),
+    ("a-table-of-a-law-no-controller-runs", HEAD + '[controller.smc]\nswitching_gain = 0.1\n',
+     ["controller.smc.switching_gain", "no controller of the sweep runs the smc law"]),
 ]
 
 

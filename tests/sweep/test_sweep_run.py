@@ -68,8 +68,8 @@ def test_dataset_is_labelled(small_local):
     prov = json.loads(ds.attrs["provenance"])
     assert prov["command"] == "sweep" and prov["sweep_sha256"] == plan.spec.sha256()
     # the layout the base scenario is written in, recorded three ways
-    assert ds.attrs["scenario_schema_version"] == prov["scenario_schema_version"] == 2
-    assert tomllib.loads(ds.attrs["scenario"])["schema_version"] == 2
+    assert ds.attrs["scenario_schema_version"] == prov["scenario_schema_version"] == 3
+    assert tomllib.loads(ds.attrs["scenario"])["schema_version"] == 3
     # the store holds metrics, not time series
     assert not any(v.startswith("series.") for v in ds.data_vars)
 

@@ -60,9 +60,10 @@ def selected_controllers(config: Config, controllers=None) -> dict[str, dict[str
             return {controller_name(ct): dict(ALL_CONTROLLERS[ct.kind],
                                               deadband_inverse=ct.deadband_inverse,
                                               open_loop=False)}
-        return {controller_name(ct): dict(output_feedback=ct.output_feedback,
-                                          disturbance_observer=ct.disturbance_observer,
-                                          barrier=ct.barrier, open_loop=False,
+        bs = ct.backstepping
+        return {controller_name(ct): dict(output_feedback=bs.output_feedback,
+                                          disturbance_observer=bs.disturbance_observer,
+                                          barrier=bs.barrier, open_loop=False,
                                           kind="backstepping",
                                           deadband_inverse=ct.deadband_inverse)}
     if controllers == "study":
@@ -130,7 +131,7 @@ def _time_scales(config: Config, controllers,
                  plant_only: bool) -> list[tuple[float, str, str, tuple]]:
     sel = selected_controllers(config, controllers)
     pl = _Floats(config.plant)
-    ct = _Floats(config.controller)
+    ct = _Floats(config.controller.backstepping)
     x0 = np.float64(initial_rod(config))
     vb0, vs0 = chamber_volumes(x0, pl.area_b, pl.area_s, pl.volume_b, pl.volume_s)
     out = []
@@ -184,18 +185,18 @@ def _time_scales(config: Config, controllers,
     if plant_only or not sel:
         return _fastest_first(out)
     for k in ("k1", "k2", "k3"):
-        out.append((getattr(ct, k), f"the gain controller.{k}", f"controller.{k}",
-                    (f"controller.{k}",)))
+        key = f"controller.backstepping.{k}"
+        out.append((getattr(ct, k), f"the gain {key}", key, (key,)))
     if any(s["disturbance_observer"] for s in sel.values()):
-        out.append((ct.kd, "the gain controller.kd", "controller.kd", ("controller.kd",)))
+        out.append((ct.kd, "the gain controller.backstepping.kd", "controller.backstepping.kd", ("controller.backstepping.kd",)))
     if any(s["output_feedback"] for s in sel.values()):
         b = ct.observer_beta1
         rate = max(1.0, (b + np.sqrt(max(b * b - 4.0, 0.0))) / 2.0) / ct.observer_epsilon
         out.append((rate, "the high-gain observer rate max(1, (beta1 + sqrt(beta1^2 - 4))/2)"
-                    "/epsilon", "controller.observer_epsilon",
-                    ("controller.observer_epsilon", "controller.observer_beta1")))
+                    "/epsilon", "controller.backstepping.observer_epsilon",
+                    ("controller.backstepping.observer_epsilon", "controller.backstepping.observer_beta1")))
     out.append((ct.adaptation_gain * ct.sigma, "the adaptation rate Phi_h sigma_h",
-                "controller.adaptation_gain", ("controller.adaptation_gain", "controller.sigma")))
+                "controller.backstepping.adaptation_gain", ("controller.backstepping.adaptation_gain", "controller.backstepping.sigma")))
     return _fastest_first(out)
 
 
@@ -303,13 +304,13 @@ def sampled_law_limit(config: Config, controllers=None) -> tuple[float, str, tup
     of ``k1``, ``k2 + kd`` (``k2`` without the disturbance observer: ``D_hat = Z_hat +
     kd z2`` adds ``kd`` to the gain on ``z2`` in (31)) and ``k3``."""
     sel = closed_loop_laws(selected_controllers(config, controllers))
-    ct = config.controller
+    ct = config.controller.backstepping
     dob = any(s["disturbance_observer"] for s in sel.values())
-    loops = [(ct.k1, "the gain controller.k1", ("controller.k1",)),
-             (ct.k2 + ct.kd, "the gain on z2, controller.k2 + controller.kd",
-              ("controller.k2", "controller.kd")) if dob else
-             (ct.k2, "the gain controller.k2", ("controller.k2",)),
-             (ct.k3, "the gain controller.k3", ("controller.k3",))]
+    loops = [(ct.k1, "the gain controller.backstepping.k1", ("controller.backstepping.k1",)),
+             (ct.k2 + ct.kd, "the gain on z2, controller.backstepping.k2 + controller.backstepping.kd",
+              ("controller.backstepping.k2", "controller.backstepping.kd")) if dob else
+             (ct.k2, "the gain controller.backstepping.k2", ("controller.backstepping.k2",)),
+             (ct.k3, "the gain controller.backstepping.k3", ("controller.backstepping.k3",))]
     return max(loops, key=lambda item: item[0])
 
 

@@ -375,14 +375,14 @@ html_option = click.option("--html", is_flag=True, help="also write report.html,
 def controller_switches(controller: str | None) -> dict:
     """The ``--set`` values that select a named controller's switches, or a user's law
     by its import path (``package.module:Class``, a name with a colon)."""
-    from ..control.registry import is_user_law, user_law_overrides
+    from ..control.registry import is_user_law, switch_keys, user_law_overrides
     from ..params import ALL_CONTROLLERS
 
     if controller is None:
         return {}
     if is_user_law(controller):
         return user_law_overrides(controller)
-    return {f"controller.{k}": v for k, v in ALL_CONTROLLERS[controller].items()}
+    return {f"controller.{k}": v for k, v in switch_keys(ALL_CONTROLLERS[controller]).items()}
 
 
 class ControllerName(click.ParamType):

@@ -44,12 +44,15 @@ def scenario_overrides(path: str) -> tuple[str, dict]:
     ``validation.strict = true``, a mode compare does not have, is refused."""
     from ..scenario import ScenarioError
     from ..scenario.keys import dotted_items
+    from ..scenario.law_tables import UNION_VERSION, file_version, legacy_controller
     from ..scenario.toml_io import raw_data
 
     try:
         raw = raw_data(path)
     except ScenarioError as exc:
         raise InputError(exc.message()) from None
+    if file_version(raw) < UNION_VERSION:  # the backstepping keys of layouts 1 and 2
+        legacy_controller(raw, path)
     preset = raw.pop("preset", "paper")
     raw.pop("description", None)
     raw.pop("schema_version", None)  # a resolved scenario.toml's layout (read by raw_data)
@@ -126,6 +129,7 @@ def compare(scenario_file, preset, controllers_text, gains, seeds, duration, ove
     seed_list = parse_seeds(seeds) if seeds is not None else None
     values = {**from_file, **parse_set(overrides)}
     # bad keys and values: exit 2, all at once
+    # (per-law keys: the table of each entry's law, and no other)
     load_scenario(None, preset, values, list(dict.fromkeys(n.partition("@")[0] for n in names)))
     check_output(out_dir, force)
     bar = Progress(not quiet)

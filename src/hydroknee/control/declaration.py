@@ -147,8 +147,9 @@ class Law:
         The module that implements it.
     record : type or None
         Its parameter record, the scenario table ``[controller.<kind>]`` (a
-        :class:`hydroknee.fields.Record`); ``None`` for a law whose parameters are
-        ``[controller]``'s own keys (the backstepping law of section 3).
+        :class:`hydroknee.fields.Record`), which a scenario gives only while
+        ``controller.kind`` names this law (a discriminated union on the law's name);
+        ``None`` for a law without parameters of its own.
     controllers : mapping
         The named controllers it runs, name -> the ``controller.*`` switches that select
         them (``kind`` included), in the order they are listed everywhere.
@@ -163,7 +164,7 @@ class Law:
         :func:`hydroknee.control.dispatch.law_sample` with the arguments its parameter
         names ask for, among ``t, x1d, dx1d, ddx1d, x1m, x2m, Pbm, Psm, X, S, p``.
     barrier : bool
-        Whether it has the barrier Lyapunov function: ``controller.barrier`` then sets
+        Whether it has the barrier Lyapunov function: ``controller.backstepping.barrier`` then sets
         the shared switch :data:`hydroknee.layout.BLF`, and the run stops at
         ``|z1| >= kb``.
     sampled_only : bool

@@ -27,7 +27,10 @@ import math
 
 import numpy as np
 
+from pydantic import Field
+
 from .._jit import kernel
+from ..fields import Record
 from ..observers.high_gain import hgo_rates, hgo_sample, hgo_sample_matrices, hgo_velocity
 from ..plant.cylinder import chamber_pressure, load_acceleration
 from ..sensors import difference_velocity
@@ -38,6 +41,44 @@ from .declaration import Law, State, Style
 from .disturbance_observer import dob_rate, dob_sample, dob_sample_constant
 from .rbf import rbf_constants, rbf_sample_constants, rbf_update
 from .valve_inverse import model_deadband_inverse
+
+#: The backstepping law's switches that the named controllers set (its table's keys;
+#: a named controller of another law has none of them: each is ``False`` in its set).
+SWITCHES = ("output_feedback", "disturbance_observer", "barrier")
+
+
+class BacksteppingParams(Record):
+    """The backstepping law of section 3 (controller.kind = "backstepping", control.law).
+
+    Its switches (state or output feedback, the disturbance observer, the barrier) and
+    its gains: the scenario table ``[controller.backstepping]``."""
+
+    output_feedback: bool = Field(
+        False, description="estimate the velocity with the high-gain observer (51)"
+    )
+    disturbance_observer: bool = Field(True, description="use the disturbance observer (27)-(28)")
+    barrier: bool = Field(
+        True, description="barrier Lyapunov term z1/(kb^2 - z1^2) in (31); false uses z1"
+    )
+    direction_aware_gain: bool = Field(
+        False, description="use tau g(x1) as the input gain when the velocity estimate is negative"
+    )
+    k1: float = Field(20.0, gt=0, description="k1: gain of the virtual law (19) [1/s]")
+    k2: float = Field(60.0, gt=0, description="k2: gain of the virtual law (31) [1/s]")
+    k3: float = Field(100.0, gt=0, description="k3: gain of the control law (37) [1/s]")
+    kd: float = Field(5.0, gt=0, description="kd: disturbance observer gain (27) [1/s]")
+    rbf_nodes: int = Field(11, ge=1, le=64, description="number of RBF nodes [-]")
+    rbf_center_min: float = Field(-1.5, description="first RBF centre value [-]")
+    rbf_center_max: float = Field(1.5, description="last RBF centre value [-]")
+    rbf_width: float = Field(1.0, gt=0, description="c_i: RBF width (not given by the paper) [-]")
+    adaptation_gain: float = Field(120.0, gt=0, description="Phi_h: NN adaptation gain (38) [-]")
+    sigma: float = Field(0.01, ge=0, description="sigma_h: sigma-modification (38) [-]")
+    initial_weight: float = Field(0.0, description="W_hat(0), every component [-]")
+    observer_epsilon: float = Field(0.002, gt=0, description="epsilon of the high-gain observer (51) [s]")
+    observer_beta1: float = Field(
+        2.0, gt=0, description="beta1 of the high-gain observer (51) (not given; 2 = critical) [-]"
+    )
+
 
 #: The backstepping law's slots of the parameter vector: its own slice from
 #: :data:`hydroknee.layout.LAW0`, filled by its declaration's ``pack``.
@@ -56,8 +97,8 @@ STATES = (
           initial=lambda config, x0: x0 if config.initial.observer == "rod" else 0.0),
     State("w2", "m", 2, "the high-gain observer's estimate of epsilon x2 (51)"),
     State("W_hat", "-", 6, "the RBF network's weights (38)",
-          initial=lambda config, x0: config.controller.initial_weight,
-          count=lambda controller: controller.rbf_nodes),
+          initial=lambda config, x0: config.controller.backstepping.initial_weight,
+          count=lambda controller: controller.backstepping.rbf_nodes),
 )
 #: The indices of those states in ``X`` (the weights ``W_hat[0:N]`` from ``W0`` on).
 ZHAT, W1, W2, W0 = (L.X_LAW0 + x.slot for x in STATES)
@@ -215,7 +256,7 @@ def _pack(controller, T: float) -> dict[int, float]:
     constants, its observers' switches (off for the open-loop controller, which has no
     observers or network; the barrier's switch is shared, :data:`hydroknee.layout.BLF`) and, under sampled-data control (``T > 0``
     [s]), the exact one-sample updates of (27), (38) and (51)."""
-    ct = controller
+    ct = controller.backstepping
     v0, dv, inv_c2, decay = rbf_constants(ct.rbf_nodes, ct.rbf_center_min, ct.rbf_center_max,
                                           ct.rbf_width)
     if T > 0:
@@ -224,7 +265,7 @@ def _pack(controller, T: float) -> dict[int, float]:
         F, G = hgo_sample_matrices(ct.observer_epsilon, ct.observer_beta1, T)
     else:  # continuous control: the rates of (27), (38), (51) are used instead
         e_dob, w_a, w_b, F, G = 0.0, 0.0, 0.0, np.zeros((2, 2)), np.zeros(2)
-    on = not ct.open_loop
+    on = not controller.open_loop
     return {
         K1: ct.k1, K2: ct.k2, K3: ct.k3, KD: ct.kd, DAG: ct.direction_aware_gain,
         RBF_V0: v0, RBF_DV: dv, RBF_INV_C2: inv_c2, RBF_DECAY: decay,
@@ -284,7 +325,7 @@ def _stability_conditions(ctx) -> list[Problem]:
                 True: ("output feedback", STABILITY_OUTPUT, "section 3.2, after eq 68")}
     problems = []
     for k in ("k1", "k2", "k3", "kd"):
-        value = getattr(ctx.scenario.controller, k)
+        value = getattr(ctx.scenario.controller.backstepping, k)
         broken, strictest = [], -math.inf
         for of, (label, cond, where) in families.items():
             names = [n for n, s in ctx.closed_loop_laws.items()
@@ -297,9 +338,9 @@ def _stability_conditions(ctx) -> list[Problem]:
                 broken.append(f"{k} > {cond[k]:g} for {label} ({', '.join(names)}; {where})")
         if broken:
             problems.append(Problem(
-                f"controller.{k}", value, f"> {strictest:g} 1/s",
+                f"controller.backstepping.{k}", value, f"> {strictest:g} 1/s",
                 "violates the paper's stability condition " + " and ".join(broken),
-                severity="warning", depends=(f"controller.{k}",)))
+                severity="warning", depends=(f"controller.backstepping.{k}",)))
     return problems
 
 
@@ -332,32 +373,32 @@ def _sampled_law_stability(ctx) -> list[Problem]:
     if sc.sensor.velocity == "observer":
         observed = list(ctx.closed_loop_laws)
     if observed:
-        ratio = (d + 1) * T / ct.observer_epsilon
+        ratio = (d + 1) * T / ct.backstepping.observer_epsilon
         if ratio >= 0.5 * OBSERVER_SAMPLE_LIMIT:
             error = ratio >= OBSERVER_SAMPLE_LIMIT
-            limit = (1.0 if error else 0.5) * OBSERVER_SAMPLE_LIMIT * ct.observer_epsilon / (d + 1)
+            limit = (1.0 if error else 0.5) * OBSERVER_SAMPLE_LIMIT * ct.backstepping.observer_epsilon / (d + 1)
             verdict = ("the sampled law with the high-gain observer is unstable" if error
                        else "close to the stability limit of the sampled law with the "
                        "high-gain observer")
             problems.append(Problem(
                 "controller.sample_period", T, f"< {limit:.4g} s at {delay} "
-                f"(epsilon = {ct.observer_epsilon!r} s), or a slower observer",
+                f"(epsilon = {ct.backstepping.observer_epsilon!r} s), or a slower observer",
                 f"{verdict} ({', '.join(observed)}): (delay + 1) T / epsilon = {ratio:.3g} "
                 f"(measured: the retuned output-feedback loop diverges from 0.31 without "
                 f"delay and 0.39 with one sample; refused from {OBSERVER_SAMPLE_LIMIT:g})",
                 severity="error" if error else "warning",
-                depends=deps + ("controller.observer_epsilon",)))
+                depends=deps + ("controller.backstepping.observer_epsilon",)))
     return problems
 
 INITIAL_BARRIER_ERROR = Check("initial_barrier_error", ("controller.kb", "initial.rod_position",
                                                         "reference.frequency") + STROKE_KEYS,
                               _initial_barrier_error, stage="initial")
-STABILITY_CONDITIONS = Check("stability_conditions", ("controller.k1", "controller.k2",
-                                                      "controller.k3", "controller.kd"),
+STABILITY_CONDITIONS = Check("stability_conditions", ("controller.backstepping.k1", "controller.backstepping.k2",
+                                                      "controller.backstepping.k3", "controller.backstepping.kd"),
                              _stability_conditions, stage="gains")
 SAMPLED_LAW_STABILITY = Check("sampled_law_stability", (
-    "controller.sample_period", "controller.delay_samples", "controller.k1", "controller.k2",
-    "controller.k3", "controller.kd", "controller.observer_epsilon", "sensor.velocity"),
+    "controller.sample_period", "controller.delay_samples", "controller.backstepping.k1", "controller.backstepping.k2",
+    "controller.backstepping.k3", "controller.backstepping.kd", "controller.backstepping.observer_epsilon", "sensor.velocity"),
     _sampled_law_stability, stage="sampled")
 
 
@@ -373,14 +414,15 @@ STUDY_CONTROLLERS: dict[str, dict[str, bool]] = {
 
 #: The backstepping law's declaration (:mod:`hydroknee.control.registry`): the study's
 #: six controllers and the state-feedback law with a deadband inverse (``sf-dbi``). Its
-#: parameters are ``[controller]``'s own keys; its fair-search box is the plant presets'
+#: parameters are the table ``[controller.backstepping]`` (:class:`BacksteppingParams`);
+#: its fair-search box is the plant presets'
 #: own (:mod:`hydroknee.paper.search.retune`); its checks are its initial barrier
 #: error, the paper's stability conditions and its sampled loop (above), which
 #: validation runs (:mod:`hydroknee.validation.registry`).
 LAW = Law(
     kind="backstepping", code=0, slots=24, barrier=True,
-    summary="the backstepping law of section 3 (with the switches above)",
-    module=__name__, record=None,
+    summary="the backstepping law of section 3 (its switches and gains: controller.backstepping)",
+    module=__name__, record=BacksteppingParams,
     controllers={
         **{name: dict(switches, kind="backstepping", deadband_inverse=False)
            for name, switches in STUDY_CONTROLLERS.items()},

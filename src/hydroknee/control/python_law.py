@@ -148,7 +148,7 @@ USER_LAW_CHECK = Check("user_law", ("controller.kind", "controller.sample_period
 #: is :data:`USER_LAW_CHECK`.
 LAW = Law(
     kind="python", code=4, slots=0,
-    summary="a law written in Python, named by [controller.python] path",
+    summary="a law written in Python, named by controller.python.path",
     module=__name__, record=PythonLawParams, controllers={}, styles={},
     pack=_pack, sample=python_law_sample, sampled_only=True, checks=(USER_LAW_CHECK,),
 )

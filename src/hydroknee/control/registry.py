@@ -81,6 +81,55 @@ ALL_CONTROLLERS: dict[str, dict[str, object]] = {
     **open_loop.CONTROLLERS,
 }
 
+def switch_keys(switches) -> dict[str, object]:
+    """The ``[controller]`` keys, dotted from ``controller.``, that select a named
+    controller's switches (an entry of :data:`ALL_CONTROLLERS`): ``kind``, ``open_loop``
+    and ``deadband_inverse`` as they are, the backstepping law's switches
+    (:data:`hydroknee.control.law.SWITCHES`) as keys of its table
+    ``backstepping.<switch>`` where the controller runs that law; another law has none of
+    them (each is ``False`` in its set) and none is given.
+
+    Raises
+    ------
+    ValueError
+        A set that turns a backstepping switch on for another law.
+    """
+    kind = str(switches["kind"])
+    out: dict[str, object] = {}
+    for key, value in switches.items():
+        if key not in law.SWITCHES:
+            out[key] = value
+        elif kind == "backstepping":
+            out[f"backstepping.{key}"] = value
+        elif value:
+            raise ValueError(f"{key} = true: a switch of the backstepping law, which the "
+                             f"{kind} law does not have")
+    return out
+
+
+def law_table_of(key: str) -> str | None:
+    """The law whose table ``[controller.<kind>]`` holds the dotted key ``key``
+    (``controller.pid.kp`` -> ``pid``), else ``None`` (a key every law shares, or one of
+    another section)."""
+    parts = key.strip().split(".")
+    if len(parts) > 2 and parts[0] == "controller" and parts[1] in LAWS \
+            and LAWS[parts[1]].record is not None:
+        return parts[1]
+    return None
+
+
+def has_switches(controller, switches) -> bool:
+    """Whether the ``[controller]`` record ``controller`` has a named controller's
+    ``switches`` (:func:`switch_keys`)."""
+    for key, value in switch_keys(switches).items():
+        node = controller
+        for part in key.split("."):
+            node = getattr(node, part)
+        if node != value:
+            return False
+    return True
+
+
 #: How each named controller is drawn.
 STYLES: dict[str, Style] = {
     **{name: style for x in LAWS.values() for name, style in x.styles.items()},
@@ -126,6 +175,14 @@ def law_of(name: str) -> Law:
         For a name that is not a named controller (:data:`ALL_CONTROLLERS`).
     """
     return LAWS[str(ALL_CONTROLLERS[name]["kind"])]
+
+
+def law_kind(name: str) -> str:
+    """The law a controller's name runs: its named controller's ``kind``, ``python`` for
+    a user's law; ``""`` for an unknown name."""
+    if is_user_law(name):
+        return "python"
+    return str(ALL_CONTROLLERS.get(str(name), {}).get("kind", ""))
 
 
 def sampled_laws() -> tuple[str, ...]:
@@ -182,10 +239,10 @@ def user_law_overrides(name: str) -> dict[str, object]:
     :data:`hydroknee.control.python_law.USER_LAW`."""
     path = user_law_path(name) or name
     return {"controller.python.path": path,
-            **{f"controller.{k}": v for k, v in python_law.USER_LAW.items()}}
+            **{f"controller.{k}": v for k, v in switch_keys(python_law.USER_LAW).items()}}
 
 
-__all__ = ["CONTROLLER_KINDS", "STATE_COLUMNS", "USER_COLOURS", "style_of", "ENTRY_POINT_GROUP", "plugin_laws",
+__all__ = ["law_kind", "switch_keys", "has_switches", "law_table_of", "CONTROLLER_KINDS", "STATE_COLUMNS", "USER_COLOURS", "style_of", "ENTRY_POINT_GROUP", "plugin_laws",
            "is_user_law", "names_user_law", "user_law_path", "is_import_path", "import_path_ok",
            "user_law_overrides", "LAWS", "STUDY_CONTROLLERS", "FEEDBACK_CONTROLLERS", "BASELINES",
            "ALL_CONTROLLERS", "STYLES", "FAIR_CONTROLLERS", "law_of", "sampled_laws"]

@@ -122,8 +122,8 @@ def chirp_config(base: Config, *, f0: float = BODE_F0, f1: float = BODE_F1,
     dt = base.simulation.dt
     log_every = max(1, int(1.0 / (20.0 * f1 * dt)))
     cfg = apply_overrides(base, {
-        "controller.open_loop": True, "controller.output_feedback": False,
-        "controller.disturbance_observer": False, "controller.barrier": False,
+        "controller.open_loop": True, "controller.backstepping.output_feedback": False,
+        "controller.backstepping.disturbance_observer": False, "controller.backstepping.barrier": False,
         "controller.sample_period": dt, "controller.delay_samples": 0,
         "sensor.position_noise": 0.0, "sensor.pressure_noise": 0.0,
         "sensor.position_resolution": 0.0, "sensor.velocity": "exact",

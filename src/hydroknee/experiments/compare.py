@@ -28,16 +28,16 @@ from pathlib import Path
 import numpy as np
 
 from .. import provenance as prov
-from ..control.registry import is_user_law, user_law_overrides
-from ..params import ALL_CONTROLLERS, BASELINES, Config, with_controller
+from ..control.registry import is_user_law
+from ..params import ALL_CONTROLLERS, BASELINES, Config
 from ..presets import PRESETS, get as get_preset
 from ..result import ExperimentResult, write_result
-from ..scenario import Scenario, apply_overrides
+from ..scenario import Scenario, apply_overrides, for_law, with_controller_overrides
 from ..sim.batch import simulate_many
 from ..sim.simulate import resolve_step
 from ..sim.step import StepError
 from ..stats import mean_interval, wilson_interval
-from .entries import gains_label, split_name
+from .entries import check_laws, gains_label, split_name
 from .compare_figures import (SERIES_COLUMNS, error_envelope, rate_figure, series_frame,
                               tracking_figure)
 from ..fmt import sig
@@ -82,7 +82,10 @@ def controller_config(plant: str, controller: str, gains: str = "tuned",
         ``tuned``: the controller's preset from the fair tuning (:func:`tuned_preset`);
         ``preset``: the plant preset's own gains.
     overrides : dict, optional
-        Dotted keys applied on top (``--set``), by the one override applier.
+        Dotted keys applied on top (``--set``), by the one override applier: the keys
+        every law shares and those of the entry's law's table, not another law's
+        (per-law ``--set``, :func:`hydroknee.scenario.with_controller_overrides`); the
+        controller's switches win.
     """
     base, fixed = split_name(controller)
     if is_user_law(base):  # a user's law: the plant preset's scenario, the law's path
@@ -90,8 +93,8 @@ def controller_config(plant: str, controller: str, gains: str = "tuned",
             raise ValueError(f"{controller!r}: unknown preset {fixed!r}; expected one of "
                              f"{', '.join(PRESETS)}")
         name = fixed or plant
-        return name, apply_overrides(get_preset(name), {**user_law_overrides(base),
-                                                        **dict(overrides or {})})
+        return name, with_controller_overrides(get_preset(name), base, dict(overrides or {}),
+                                               per_law=True)
     if base not in ALL_CONTROLLERS or base == "open-loop":
         names = [n for n in ALL_CONTROLLERS if n != "open-loop"]
         raise ValueError(f"unknown controller {base!r}; expected one of "
@@ -102,8 +105,8 @@ def controller_config(plant: str, controller: str, gains: str = "tuned",
     if gains not in ("tuned", "preset"):
         raise ValueError(f"gains {gains!r}: 'tuned' or 'preset'")
     name = tuned_preset(plant, controller) if gains == "tuned" or fixed else plant
-    cfg = apply_overrides(get_preset(name), dict(overrides or {}))
-    return name, with_controller(cfg, base)
+    return name, with_controller_overrides(get_preset(name), base, dict(overrides or {}),
+                                           per_law=True)
 
 
 @dataclass(frozen=True)
@@ -185,7 +188,9 @@ def run_compare(plant: str = "retuned", controllers: Sequence[str] = COMPARE_CON
         raise ValueError("--controllers: name at least one controller")
     if len(set(controllers)) != len(controllers):
         raise ValueError(f"--controllers {','.join(controllers)}: a controller is repeated")
-    scenario = _with(get_preset(plant), dict(overrides or {}))  # its horizon and seed
+    check_laws(controllers, dict(overrides or {}))
+    # its horizon and seed (the keys every law shares)
+    scenario = _with(get_preset(plant), for_law(dict(overrides or {}), None))
     if seeds is None:
         seeds = (scenario.simulation.seed,)
     seeds = tuple(int(s) for s in seeds)

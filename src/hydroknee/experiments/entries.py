@@ -4,10 +4,23 @@ controller's name, or ``NAME@PRESET`` for that controller with a named preset's 
 from __future__ import annotations
 
 from ..control.registry import is_user_law
+from ..control.registry import law_kind
 from ..params import Config, with_controller
+from ..scenario import ScenarioError, unrun_law_keys
 from ..preset_data import FAIR_GAINS
 from ..presets import get as get_preset
 from ..scenario.keys import key_value
+
+
+def check_laws(entries, overrides: dict) -> None:
+    """Refuse (:class:`~hydroknee.scenario.ScenarioError`) the keys of a law's table
+    that none of ``entries`` runs, nor the law ``overrides`` name (a scenario file's
+    own): per-law ``--set`` would change nothing with them."""
+    laws = {law_kind(split_name(n)[0]) for n in entries} | {
+        v for k, v in overrides.items() if str(k).strip() == "controller.kind"}
+    unrun = unrun_law_keys(overrides, laws, "of the comparison ")
+    if unrun:
+        raise ScenarioError(unrun)
 
 
 def split_name(entry: str) -> tuple[str, str | None]:

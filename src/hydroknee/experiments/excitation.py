@@ -122,8 +122,8 @@ def experiment_config(base: Config, input_file: str, duration: float, rate: floa
     x0 = 0.5 * (max(xmin, r_lo) + min(xmax, r_hi))
     T = 1.0 / rate
     cfg = apply_overrides(base, {
-        "controller.open_loop": True, "controller.output_feedback": False,
-        "controller.disturbance_observer": False, "controller.barrier": False,
+        "controller.open_loop": True, "controller.backstepping.output_feedback": False,
+        "controller.backstepping.disturbance_observer": False, "controller.backstepping.barrier": False,
         "controller.deadband_inverse": False, "controller.kind": "backstepping",
         "controller.sample_period": T, "disturbance.scale": 0.0,
         "initial.rod_position": x0, "initial.rod_velocity": 0.0,

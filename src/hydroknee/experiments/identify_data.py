@@ -233,8 +233,8 @@ def replay_scenario(scenario, record: Record):
 
     T = record.period
     over = {"controller.open_loop": True, "controller.kind": "backstepping",
-            "controller.output_feedback": False, "controller.disturbance_observer": False,
-            "controller.barrier": False, "controller.deadband_inverse": False,
+            "controller.backstepping.output_feedback": False, "controller.backstepping.disturbance_observer": False,
+            "controller.backstepping.barrier": False, "controller.deadband_inverse": False,
             "controller.sample_period": T, "input.kind": "table",
             "input.file": record.path, "input.time_column": record.time_column,
             "input.value_column": record.channels["u"].column, "input.table_start": 0.0,

@@ -321,6 +321,7 @@ def render_report(summary: dict, figures: list[str], initial: tuple[float, float
     (x1 [m], x2 [m/s]) the analysis resolved
     (:attr:`hydroknee.paper.reproduce.Reproduction.initial`)."""
     cfg = summary["config"]
+    bs = cfg["controller"]["backstepping"]  # the law of the study
     kb = cfg["controller"]["kb"]
     lines = [
         f"# Reproduction of the simulation study — `{summary['preset']}` preset",
@@ -377,12 +378,12 @@ def render_report(summary: dict, figures: list[str], initial: tuple[float, float
         f"Cle = {cfg['plant']['external_leakage']:g} m³/(s·Pa)",
         f"- initial state {_initial_text(cfg, initial)}, Pb = {cfg['initial']['pressure_b']:g} Pa, "
         f"Ps = {cfg['initial']['pressure_s']:g} Pa",
-        f"- RBF width c = {cfg['controller']['rbf_width']:g}, observer β1 = "
-        f"{cfg['controller']['observer_beta1']:g}",
-        f"- direction-aware input gain: {cfg['controller']['direction_aware_gain']}",
-        f"- gains k1 = {cfg['controller']['k1']:g}, k2 = {cfg['controller']['k2']:g}, "
-        f"k3 = {cfg['controller']['k3']:g}, kd = {cfg['controller']['kd']:g}, "
-        f"Φh = {cfg['controller']['adaptation_gain']:g}, σh = {cfg['controller']['sigma']:g}",
+        f"- RBF width c = {bs['rbf_width']:g}, observer β1 = "
+        f"{bs['observer_beta1']:g}",
+        f"- direction-aware input gain: {bs['direction_aware_gain']}",
+        f"- gains k1 = {bs['k1']:g}, k2 = {bs['k2']:g}, "
+        f"k3 = {bs['k3']:g}, kd = {bs['kd']:g}, "
+        f"Φh = {bs['adaptation_gain']:g}, σh = {bs['sigma']:g}",
         "",
     ]
     if summary.get("comparison"):

@@ -30,7 +30,8 @@ example.
 
 The package is split by job: :mod:`.problems` (what is wrong), :mod:`.records` (the
 record), :mod:`.keys` (key documentation, hints, ``--set`` conversion),
-:mod:`.resolve` (the one override applier), :mod:`.toml_io` (files),
+:mod:`.resolve` (the one override applier), :mod:`.law_tables` (the law's table, a
+discriminated union on the law's name), :mod:`.per_law` (per-law keys), :mod:`.toml_io` (files),
 :mod:`.upgrade` (files of an older layout rewritten) and
 :mod:`.loading` (a file loaded and fully validated in one call, above
 :mod:`hydroknee.validation`; not imported here).
@@ -43,6 +44,7 @@ from .records import (CONFIG_SECTIONS, PROVENANCE_FILE, RESERVED_NAMES, SCENARIO
                       SCHEMA_VERSION, SECTIONS, TOP_LEVEL, OutputParams, Scenario,
                       ValidationParams, controller_name)
 from .resolve import Resolution, apply_overrides, resolve
+from .per_law import for_law, unrun_law_keys, with_controller_overrides
 from .toml_io import from_preset, load, parse_toml, raw_data, read_toml, to_toml
 from .upgrade import upgrade_text
 
@@ -52,4 +54,4 @@ __all__ = ["Scenario", "OutputParams", "ValidationParams", "Problem", "ScenarioE
            "apply_overrides", "from_preset", "to_toml", "read_toml", "parse_toml", "raw_data",
            "controller_name", "all_keys", "canonical_key", "coerce", "section_record",
            "suggest_key", "field_range", "field_doc", "SCENARIO_FILE", "PROVENANCE_FILE",
-           "RESERVED_NAMES"]
+           "RESERVED_NAMES", "for_law", "unrun_law_keys", "with_controller_overrides"]

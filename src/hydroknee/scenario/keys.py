@@ -13,6 +13,8 @@ import tomli_w
 from annotated_types import Ge, Gt, Le, Lt
 from pydantic import BaseModel
 
+from ..control.law import BacksteppingParams
+from ..control.registry import law_table_of  # noqa: F401  (a scenario key's law)
 from ..params import RENAMED_SECTIONS
 from .problems import Problem
 from .records import SECTIONS, TOP_LEVEL
@@ -211,6 +213,13 @@ def all_keys() -> list[str]:
     return keys
 
 
+#: The backstepping law's keys that layouts 1 and 2 gave in ``[controller]`` itself, to
+#: their place in its table (``controller.k1`` -> ``controller.backstepping.k1``).
+MOVED_KEYS: dict[str, str] = {f"controller.{name}": f"controller.backstepping.{name}"
+                              for name in BacksteppingParams.model_fields}
+
+
+
 def _flat(key: str) -> str:
     """The one-level spelling of a nested key: ``controller.pid.kp`` ->
     ``controller.pid_kp`` (how the baselines' keys were once spelt)."""
@@ -227,6 +236,9 @@ def suggest_key(key: str) -> str:
     parts = key.split(".")
     parts[0] = RENAMED_SECTIONS.get(parts[0], parts[0])
     canon = ".".join(parts)
+    if canon in MOVED_KEYS:
+        return (f"; the backstepping law's keys are in its table (scenario layout 3): "
+                f"did you mean {MOVED_KEYS[canon]}?")
     keys = all_keys()
     if table_record(canon) is not None:
         kind = "a section" if len(parts) == 1 else "a table"
@@ -416,7 +428,7 @@ def key_table() -> str:
     test keeps the two equal)."""
     from .records import SCHEMA_VERSION, SCHEMA_VERSION_DOC, Scenario
 
-    data = Scenario().to_data()
+    data = Scenario().to_data(every_law=True)
     rows = ["| key | default (`paper`) | allowed | meaning [unit] |", "|---|---|---|---|",
             f"| `schema_version` | `{SCHEMA_VERSION}` | an integer from 1 to "
             f"{SCHEMA_VERSION} | {SCHEMA_VERSION_DOC} |",

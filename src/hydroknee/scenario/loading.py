@@ -12,7 +12,10 @@ import os
 from collections.abc import Iterable, Mapping
 from typing import Any
 
+from ..control.registry import law_kind
 from ..validation import check
+from .law_tables import UNION_VERSION, file_version
+from .per_law import unrun_law_keys, unrun_law_tables
 from .problems import Problem, ScenarioError, split
 from .records import Scenario
 from .resolve import resolve
@@ -36,7 +39,10 @@ def load_validated(path: str | os.PathLike | None = None, *, text: str | None = 
         Dotted-key overrides (``--set``), applied last.
     controllers : None, "study" or iterable of str
         Controllers the run will use (see
-        :func:`hydroknee.analysis.rates.selected_controllers`).
+        :func:`hydroknee.analysis.rates.selected_controllers`). ``None``: the
+        scenario's own, whose law's table is the only one the file and ``overrides``
+        may give; named controllers: the table of each of their laws and of the
+        scenario's own, and no other (per-law keys, :mod:`hydroknee.scenario.law_tables`).
     strict : bool, optional
         Treat warnings as errors; default the scenario's ``validation.strict``.
     only : iterable of str, optional
@@ -54,7 +60,19 @@ def load_validated(path: str | os.PathLike | None = None, *, text: str | None = 
         With every error found, field-level and cross-field together.
     """
     raw = raw_data(path, text, preset)
-    res = resolve(raw, overrides, origin=str(path) if path is not None else "scenario")
+    origin = str(path) if path is not None else "scenario"
+    if controllers is None or (not isinstance(controllers, str) and not controllers):
+        # the scenario's own law (or none runs): its table alone
+        res = resolve(raw, overrides, origin=origin)
+    else:  # the laws of the controllers the command runs: each may have its table
+        laws = {"backstepping"} if controllers == "study" else {
+            law_kind(n) for n in ([controllers] if isinstance(controllers, str)
+                                  else controllers)}
+        res = resolve(raw, overrides, origin=origin, any_law=True)
+        laws.add(res.scenario.controller.kind)  # the scenario's own law's table is its own
+        if file_version(raw) >= UNION_VERSION:
+            res.problems += unrun_law_tables(raw.get("controller"), laws)
+        res.problems += unrun_law_keys(dict(overrides or {}), laws)
     cross = check(res.scenario, controllers, invalid=res.invalid, only=only)
     strict = bool(strict) or res.scenario.validation.strict
     errors, warnings = split(cross, strict)

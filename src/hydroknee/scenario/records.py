@@ -10,9 +10,13 @@ from pathlib import PurePosixPath, PureWindowsPath
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
+from ..control.registry import LAWS, has_switches
 from ..params import ALL_CONTROLLERS, Config, ControllerParams
 from ..preset_data import PRESETS
 from .problems import did_you_mean
+
+#: The law tables of ``[controller]``: ``[controller.<kind>]`` for each law with a record.
+LAW_TABLES: tuple[str, ...] = tuple(k for k, x in LAWS.items() if x.record is not None)
 
 #: Files every result directory carries besides the results themselves.
 SCENARIO_FILE = "scenario.toml"
@@ -22,9 +26,12 @@ RESERVED_NAMES = (SCENARIO_FILE, PROVENANCE_FILE)
 #: The layout of scenario files this version writes: its top-level ``schema_version``.
 #: 1 (a file without the key): the layout before the key existed; 2: every section by its
 #: one name (``[kinematics]``, ``[simulation]``; the former ``[linkage]`` and ``[sim]``
-#: are read with a warning) and the key itself. ``hydroknee scenario upgrade`` rewrites a
-#: file of an older version.
-SCHEMA_VERSION = 2
+#: are read with a warning) and the key itself; 3: the law's table as a discriminated
+#: union on its name, ``[controller.<kind>]`` for the law ``controller.kind`` names and
+#: no other, the backstepping law's keys in ``[controller.backstepping]`` (an older file's
+#: are read from ``[controller]``, with a warning). ``hydroknee scenario upgrade``
+#: rewrites a file of an older version.
+SCHEMA_VERSION = 3
 #: Description of the ``schema_version`` key of scenario files.
 SCHEMA_VERSION_DOC = ("layout version of the scenario file; a file without it is version "
                       f"1; this version of hydroknee writes {SCHEMA_VERSION} and reads 1 to "
@@ -117,10 +124,21 @@ class Scenario(Config):
         return controller_name(self.controller)
 
     # ---- serialisation ------------------------------------------------------------------
-    def to_data(self) -> dict:
+    def to_data(self, *, every_law: bool = False) -> dict:
         """Plain nested dict, in the canonical key order (:data:`TOP_LEVEL`, then
-        :data:`SECTIONS`)."""
+        :data:`SECTIONS`).
+
+        Parameters
+        ----------
+        every_law : bool
+            Keep the tables of the laws that do not run (what a preset carries for each
+            law, :class:`~hydroknee.params.ControllerParams`); by default ``[controller]``
+            holds the table of its ``kind``'s law only, as a file does and as is hashed.
+        """
         data = self.model_dump(mode="python")
+        if not every_law:
+            data["controller"] = {k: v for k, v in data["controller"].items()
+                                  if k not in LAW_TABLES or k == self.controller.kind}
         return {key: data[key] for key in (*TOP_LEVEL, *SECTIONS)}
 
     def canonical_toml(self) -> str:
@@ -141,7 +159,7 @@ def controller_name(controller: ControllerParams) -> str:
     if controller.kind == "python":
         return controller.python.path or "custom"
     for name, switches in ALL_CONTROLLERS.items():
-        if all(getattr(controller, k) == v for k, v in switches.items()):
+        if has_switches(controller, switches):
             return name
     return "custom"
 

@@ -13,12 +13,14 @@ from pydantic import ValidationError
 
 from ..params import RENAMED_SECTIONS, Config, warn_renamed
 from ..preset_data import PRESET_OVERRIDES, PRESETS
-from .keys import (canonical_key, choices, coerce, field_doc, field_range, free_entry,
-                   free_value, key_annotation,
+from .keys import (canonical_key, choices, coerce, field_doc, field_range,
+                   free_entry, free_value, key_annotation,
                    key_field, key_part, renamed_key, section_record, subrecord,
                    table_record, unknown_key, value_at)
 from .problems import NO_VALUE, Problem, ScenarioError, did_you_mean
-from .records import CONFIG_SECTIONS, SCHEMA_VERSION, SECTIONS, TOP_LEVEL, Scenario
+from .records import (CONFIG_SECTIONS, LAW_TABLES, SCHEMA_VERSION, SECTIONS, TOP_LEVEL,
+                      Scenario)
+from .law_tables import UNION_VERSION, file_version, legacy_controller, other_law_tables
 
 
 def _field_of(loc: list[str]) -> tuple | None:
@@ -184,8 +186,8 @@ def _convert_hold_steps(data: dict, value: Any, period_given: bool) -> Problem |
 
 def _base_data(preset: str) -> dict:
     """The named preset's data as a scenario's (its overrides on the defaults)."""
-    return Scenario(**dict(apply_overrides(Config(), PRESET_OVERRIDES[preset])),
-                    preset=preset).to_data()
+    return Scenario(**dict(apply_overrides(Config(), PRESET_OVERRIDES[preset], any_law=True)),
+                    preset=preset).to_data(every_law=True)
 
 
 def _schema_version(raw: dict) -> Problem | None:
@@ -259,7 +261,8 @@ def _parent(data: dict, base: dict, parts: list[str]) -> dict:
 
 def resolve(raw: Mapping[str, Any] | None = None,
             overrides: Mapping[str, Any] | None = None, *,
-            base: Scenario | Config | None = None, origin: str = "scenario") -> Resolution:
+            base: Scenario | Config | None = None, origin: str = "scenario",
+            any_law: bool = False) -> Resolution:
     """Resolve a scenario from parsed TOML data and dotted-key overrides.
 
     This is the one place where values are applied on top of a base: scenario files,
@@ -281,6 +284,11 @@ def resolve(raw: Mapping[str, Any] | None = None,
         ``base`` are exclusive.
     origin : str
         Name of the source used in messages about the file as a whole.
+    any_law : bool
+        Let ``raw`` and ``overrides`` set the tables of laws that do not run (a preset's
+        parameters for each law, a sweep's base for each of its controllers); otherwise
+        a table of another law than the one ``controller.kind`` names, in the file or
+        by a key of ``overrides``, is a problem.
 
     Returns
     -------
@@ -290,6 +298,11 @@ def resolve(raw: Mapping[str, Any] | None = None,
     overrides = dict(overrides or {})
     problems: list[Problem] = []
     invalid: set[str] = set()
+    legacy = bool(raw) and file_version(raw) < UNION_VERSION
+    if legacy:
+        legacy_controller(raw, origin)
+    file_tables = [k for k in (raw.get("controller") or {}) if k in LAW_TABLES] \
+        if isinstance(raw.get("controller"), dict) else []
     version_problem = _schema_version(raw)
     if version_problem is not None:
         problems.append(version_problem)
@@ -308,7 +321,7 @@ def resolve(raw: Mapping[str, Any] | None = None,
             raise ValueError("give a base or a raw scenario naming a preset, not both")
         if not isinstance(base, Scenario):
             base = Scenario(**dict(base))
-        data, base = base.to_data(), base.to_data()
+        data, base = base.to_data(every_law=True), base.to_data(every_law=True)
     else:
         preset = raw.get("preset", "paper")
         if not isinstance(preset, str) or preset not in PRESETS:
@@ -336,6 +349,8 @@ def resolve(raw: Mapping[str, Any] | None = None,
         else:
             problems.append(unknown_key(key_part(str(key)), value))
 
+    file_kind = data["controller"].get("kind") if isinstance(data.get("controller"), dict) \
+        else None  # the file's law (or its preset's), before --set and --controller
     for dotted, value in overrides.items():
         free = free_entry(str(dotted))
         if free is not None:  # an entry of a free table: controller.python.params.kp
@@ -371,6 +386,13 @@ def resolve(raw: Mapping[str, Any] | None = None,
     for sec in SECTIONS:
         if not isinstance(data.get(sec), dict):
             data[sec] = copy.deepcopy(base[sec])
+    kind = data["controller"].get("kind")
+    if isinstance(kind, str) and kind in LAW_TABLES and not any_law:
+        keys = [canonical_key(str(k)) or str(k) for k in overrides]
+        file_kind = file_kind if file_kind in LAW_TABLES else kind
+        found = other_law_tables(file_kind, kind, file_tables, keys, legacy, origin)
+        problems += found
+        invalid.update(p.key for p in found)
     if hold_given:
         problem = _convert_hold_steps(data, hold_value, period_given)
         if problem is not None:
@@ -427,7 +449,8 @@ def not_configuration_keys(overrides: Mapping[str, Any]) -> list[Problem]:
     return problems
 
 
-def apply_overrides(config: Config, overrides: Mapping[str, Any]) -> Config:
+def apply_overrides(config: Config, overrides: Mapping[str, Any], *,
+                    any_law: bool = True) -> Config:
     """``config`` with dotted-key overrides applied and validated field by field.
 
     The Python API's face of :func:`resolve`: the same keys, conversions and messages
@@ -443,6 +466,11 @@ def apply_overrides(config: Config, overrides: Mapping[str, Any]) -> Config:
         ``simulation.`` and ``kinematics.``, with a ``FutureWarning``); a
         :class:`~hydroknee.params.Config` refuses keys of ``[output]`` and
         ``[validation]``, which it does not hold.
+    any_law : bool
+        Also set the tables of laws that do not run (the default of the Python API: a
+        configuration keeps each law's table, which changes nothing in its run until a
+        switch to that law, :meth:`~hydroknee.params.Config.with_controller`); false
+        refuses them, as a scenario file and ``--set`` do (:func:`resolve`).
 
     Returns
     -------
@@ -456,7 +484,7 @@ def apply_overrides(config: Config, overrides: Mapping[str, Any]) -> Config:
     """
     scenario = isinstance(config, Scenario)
     problems = [] if scenario else not_configuration_keys(overrides)
-    res = resolve(None, overrides, base=config)
+    res = resolve(None, overrides, base=config, any_law=any_law)
     problems += res.problems
     if problems:
         raise ScenarioError(problems)

@@ -169,5 +169,7 @@ def _table_lines(lines: list[str], table: str, doc: str, record, data: dict) -> 
         else:
             lines.append(_toml_line(name, data[name]))
     for name in sub_tables(record):
+        if name not in data:  # the table of a law that does not run
+            continue
         sub = subrecord(record, name)
         _table_lines(lines, f"{table}.{name}", _first_line(sub.__doc__), sub, data[name])

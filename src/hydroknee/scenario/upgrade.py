@@ -6,7 +6,11 @@ stay: a table ``[sim]`` or ``[linkage]`` (and ``[sim.x]``, a dotted key ``sim.dt
 or an inline table ``sim = {...}`` at the top level) takes its section's one name,
 ``[simulation]`` or ``[kinematics]``; a replaced ``disturbance.hold_steps`` becomes the
 ``disturbance.random_period`` it is read as; and the top-level ``schema_version`` is set
-to :data:`~.records.SCHEMA_VERSION`. The result is parsed again and must hold exactly
+to :data:`~.records.SCHEMA_VERSION`. From layout 3 the law's table is a discriminated
+union on its name: a key of the backstepping law given in ``[controller]`` (``k1 = ...``,
+or ``controller.k1 = ...`` at the top level) becomes the dotted key
+``backstepping.k1 = ...`` of its table, and a table of a law that does not run (the file's
+``controller.kind``, else its preset's) is commented out, its lines kept. The result is parsed again and must hold exactly
 the data the old file is read as; when the text defeats the line-by-line rewrite (a
 multi-line string that spans a table header, say), the file is written from its data
 instead, without its comments, and :func:`upgrade_text` says so.
@@ -22,8 +26,9 @@ from dataclasses import dataclass
 import tomli_w
 
 from ..params import RENAMED_SECTIONS
+from .keys import MOVED_KEYS
 from .problems import Problem, ScenarioError
-from .records import SCHEMA_VERSION, SCHEMA_VERSION_DOC
+from .records import LAW_TABLES, SCHEMA_VERSION, SCHEMA_VERSION_DOC
 from .toml_io import parse_toml
 
 _HEADER = re.compile(r"^(\s*\[\[?\s*)(\"[^\"]*\"|'[^']*'|[A-Za-z0-9_-]+)(.*)$")
@@ -87,9 +92,8 @@ def _expected(data: dict, origin: str) -> tuple[dict, list[str]]:
     return out, changes
 
 
-def _random_period(data: dict, origin: str) -> float | None:
-    """The ``disturbance.random_period`` a file's ``hold_steps`` is read as (``None``
-    without one); a file that does not resolve raises :class:`ScenarioError`."""
+def _resolved(data: dict, origin: str):
+    """The file's scenario; a file that does not resolve raises :class:`ScenarioError`."""
     from .resolve import resolve
 
     with warnings.catch_warnings():
@@ -97,10 +101,40 @@ def _random_period(data: dict, origin: str) -> float | None:
         res = resolve(data, origin=origin)
     if res.problems:
         raise ScenarioError(res.problems)
+    return res.scenario
+
+
+def _random_period(data: dict, scenario) -> float | None:
+    """The ``disturbance.random_period`` a file's ``hold_steps`` is read as (``None``
+    without one)."""
     table = data.get("disturbance")
     if isinstance(table, dict) and "hold_steps" in table:
-        return res.scenario.disturbance.random_period
+        return scenario.disturbance.random_period
     return None
+
+
+def _union(expected: dict, kind: str, changes: list[str]) -> tuple[list[str], list[str]]:
+    """Layout 3's ``[controller]`` in ``expected`` (in place): the backstepping law's keys
+    into its table, the tables of the laws other than ``kind`` out. Returns the moved
+    keys and the dropped laws."""
+    table = expected.get("controller")
+    if not isinstance(table, dict):
+        return [], []
+    table = dict(table)
+    moved = [k for k in table if f"controller.{k}" in MOVED_KEYS]
+    if moved:
+        own = dict(table.get("backstepping") or {})
+        for name in moved:
+            own[name] = table.pop(name)
+        table["backstepping"] = own
+        changes.append("controller." + ", controller.".join(moved)
+                       + " -> [controller.backstepping]")
+    dropped = [k for k in table if k in LAW_TABLES and k != kind]
+    for law in dropped:
+        del table[law]
+        changes.append(f"[controller.{law}] commented out (the run's law is {kind!r})")
+    expected["controller"] = table
+    return moved, dropped
 
 
 def upgrade_text(text: str, origin: str = "scenario") -> Upgrade:
@@ -127,7 +161,10 @@ def upgrade_text(text: str, origin: str = "scenario") -> Upgrade:
     data = parse_toml(text, origin)
     old_version = _version(data, origin)
     expected, changes = _expected(data, origin)
-    period = _random_period(data, origin)
+    scenario = _resolved(data, origin)
+    period = _random_period(data, scenario)
+    moved, dropped = ([], []) if old_version >= 3 else _union(
+        expected, scenario.controller.kind, changes)
     if period is not None:
         hold = data["disturbance"]["hold_steps"]
         expected["disturbance"] = {("random_period" if k == "hold_steps" else k):
@@ -137,7 +174,7 @@ def upgrade_text(text: str, origin: str = "scenario") -> Upgrade:
                        f"{period!r}")
     if old_version != SCHEMA_VERSION:
         changes.insert(0, f"schema_version {old_version} -> {SCHEMA_VERSION}")
-    new = _rewrite(text, "schema_version" in data, period)
+    new = _rewrite(text, "schema_version" in data, period, moved, dropped)
     try:
         kept = tomllib.loads(new) == expected
     except tomllib.TOMLDecodeError:
@@ -147,10 +184,18 @@ def upgrade_text(text: str, origin: str = "scenario") -> Upgrade:
     return Upgrade(text=new, old_version=old_version, comments_kept=kept, changes=changes)
 
 
-def _rewrite(text: str, has_version: bool, period: float | None) -> str:
+def _law_of_table(name: str, rest: str) -> str | None:
+    """The law of a table header ``[controller.<law>...]`` (its first name ``name`` and
+    what follows it), else ``None``."""
+    match = re.match(r"\s*\.\s*([A-Za-z0-9_-]+)", rest)
+    return match.group(1) if name == "controller" and match else None
+
+
+def _rewrite(text: str, has_version: bool, period: float | None, moved=(),
+             dropped=()) -> str:
     """The line-by-line rewrite (checked by the caller against the data)."""
     lines = text.splitlines(keepends=True)
-    out, table, inserted = [], None, has_version
+    out, table, inserted, muted = [], None, has_version, False
     for line in lines:
         stripped = line.strip()
         header = _HEADER.match(line) if stripped.startswith("[") else None
@@ -163,12 +208,30 @@ def _rewrite(text: str, has_version: bool, period: float | None) -> str:
             table = name
             if name != first:
                 line = header.group(1) + name + header.group(3) + _eol(line)
-            out.append(line)
+            muted = _law_of_table(name, header.group(3)) in dropped
+            if muted:
+                out.append("# (layout 3: the table of a law that does not run)\n")
+            out.append(("# " + line) if muted else line)
+            continue
+        if muted:
+            out.append(("# " + line) if stripped else line)
             continue
         key = _KEY.match(line) if stripped and not stripped.startswith("#") else None
         if key is not None:
             first = _bare(key.group(2))
-            if table is None and first == "schema_version":
+            rest = key.group(3)
+            law = re.match(r"\s*\.\s*([A-Za-z0-9_-]+)", rest)
+            if table == "controller" and first in moved:
+                line = f"{key.group(1)}backstepping.{first}{rest}{_eol(line)}"
+            elif table == "controller" and first in dropped and law is not None:
+                line = "# " + line
+            elif table is None and first == "controller" and law is not None \
+                    and law.group(1) in moved and re.match(r"\s*\.\s*[A-Za-z0-9_-]+\s*=", rest):
+                line = f"{key.group(1)}controller.backstepping{rest}{_eol(line)}"
+            elif table is None and first == "controller" and law is not None \
+                    and law.group(1) in dropped:
+                line = "# " + line
+            elif table is None and first == "schema_version":
                 line = f"{key.group(1)}schema_version = {SCHEMA_VERSION}{_eol(line)}"
             elif table is None and first in RENAMED_SECTIONS:
                 line = key.group(1) + RENAMED_SECTIONS[first] + key.group(3) + _eol(line)

@@ -19,8 +19,8 @@ from numba import prange
 
 from .._jit import kernel
 from ..disturbance import n_random_samples, random_samples, steps_per_draw
-from ..params import Config, with_controller
-from ..scenario import apply_overrides
+from ..params import Config
+from ..scenario import with_controller_overrides
 from .. import layout as L
 from .closed_loop import init_accumulators, run_closed_loop
 from ..sensors import has_noise, noise_samples
@@ -222,8 +222,9 @@ def run_batch(base: Config, controller: str | None = None, *, seeds: Iterable[in
     all_jobs = jobs(seeds, variations)
     configs = []
     for overrides, seed in all_jobs:
-        cfg = apply_overrides(base, {**overrides, "simulation.seed": seed})
-        configs.append(with_controller(cfg, controller) if controller else cfg)
+        # the controller first, so that a variation may set its law's table
+        configs.append(with_controller_overrides(base, controller,
+                                                 {**overrides, "simulation.seed": seed}))
     results = simulate_many(configs, [controller or "custom"] * len(configs),
                             keep_series=keep_series, threads=threads, chunk=chunk,
                             progress=progress)

@@ -63,7 +63,7 @@ def pack(config: Config) -> np.ndarray:
     values.update({
         L.TAU: flow_factor(pl.area_b, pl.area_s),
         L.D5: geom.d5, L.D6: geom.d6, L.D7: geom.d7, L.Q_OFF: geom.q_offset,
-        L.BLF: ct.barrier and LAWS[ct.kind].barrier and not ct.open_loop,
+        L.BLF: LAWS[ct.kind].barrier and ct.law_params.barrier and not ct.open_loop,
         L.X_MIN: x_min, L.X_MAX: x_max, L.L_MIN: l_min, L.L_MAX: l_max,
         L.SAMPLE_N: N, L.T_S: T, L.VEL_MODE: L.VELOCITY_MODES[sn.velocity],
         L.VALVE_MODEL: L.VALVE_MODELS[pl.valve_model],

@@ -112,7 +112,7 @@ def default_atol(config: Config, rtol: float) -> np.ndarray:
     position 1 V and velocity 1e3 V/s, observer state ``Z_hat`` 1e1 m/s^2, ``w1`` 1e-2 m,
     ``w2 = eps x2_hat`` ``eps`` x 1e-1 m, RBF weights 1 [-].
     """
-    n_w = config.controller.rbf_nodes
+    n_w = config.controller.backstepping.rbf_nodes
     scale = np.ones(W0 + n_w)
     scale[L.XP] = 1e-2
     scale[L.VP] = 1e-1
@@ -122,7 +122,7 @@ def default_atol(config: Config, rtol: float) -> np.ndarray:
     scale[L.VSP] = 1e3
     scale[ZHAT] = 1e1
     scale[W1] = 1e-2
-    scale[W2] = config.controller.observer_epsilon * 1e-1
+    scale[W2] = config.controller.backstepping.observer_epsilon * 1e-1
     return rtol * scale
 
 

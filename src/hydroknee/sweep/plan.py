@@ -21,7 +21,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from ..params import Config
-from ..scenario import Problem, apply_overrides, resolve
+from ..scenario import Problem, apply_overrides, for_law, resolve
 from ..validation import check, split
 from . import distributions as D
 from .spec import SweepError, SweepSpec, parse
@@ -139,8 +139,9 @@ class SweepPlan:
     def config(self, index: tuple[int, ...]) -> Config:
         """The configuration of the run at ``index``."""
         controller, overrides, seed = self.point(index)
-        return apply_overrides(self.base_config(controller),
-                               {**overrides, "simulation.seed": seed})
+        base = self.base_config(controller)  # the keys of its law's table only
+        return apply_overrides(base, {**for_law(overrides, base.controller.kind),
+                                      "simulation.seed": seed})
 
     def chunk_configs(self, chunk: int) -> tuple[list[Config], list[str]]:
         """Configurations and controller names of a chunk's runs, in C order."""
@@ -210,7 +211,7 @@ def check_points(plan: SweepPlan, strict: bool = False,
         for i, v in enumerate(values):
             v = _plain(v)
             if repr(v) not in seen:
-                seen[repr(v)] = resolve(None, {key: v}, base=spec.base).problems
+                seen[repr(v)] = resolve(None, {key: v}, base=spec.base, any_law=True).problems
             if seen[repr(v)]:
                 bad_samples.add(i)
                 errors += [p.within(f"sample {i}") for p in seen[repr(v)]]
@@ -227,7 +228,7 @@ def check_points(plan: SweepPlan, strict: bool = False,
             overrides = dict(gp)
             if s is not None:
                 overrides.update({k: _plain(v[s]) for k, v in plan.samples.items()})
-            res = resolve(None, overrides, base=spec.base)
+            res = resolve(None, overrides, base=spec.base, any_law=True)  # per-law keys
             errs, warns = split(check(res.scenario, list(spec.controllers),
                                       invalid=res.invalid), strict)
             label = _label(plan, gp, s)

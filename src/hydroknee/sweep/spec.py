@@ -42,10 +42,11 @@ from .. import __version__
 from ..control.registry import names_user_law
 from ..params import FEEDBACK_CONTROLLERS as CONTROLLERS, warn_renamed
 from ..scenario import (CONFIG_SECTIONS, NO_VALUE, SECTIONS, Problem, Scenario, ScenarioError,
-                        canonical_key, parse_toml, read_toml, resolve)
+                        canonical_key, parse_toml, read_toml, resolve, unrun_law_keys)
 from ..scenario.toml_io import anchor_table
-from ..scenario.keys import (free_entry, key_annotation, key_value, renamed_key,
-                             unknown_key)
+from ..scenario.keys import (dotted_items, free_entry, key_annotation, key_value,
+                             renamed_key, unknown_key)
+from ..scenario.per_law import unrun_law_tables
 from ..scenario.resolve import renamed_tables
 from . import distributions as D
 
@@ -53,9 +54,9 @@ from . import distributions as D
 DEFAULT_CHUNK = 128
 #: Keys a sweep sets itself, and what sets them.
 RESERVED_KEYS = {
-    "controller.output_feedback": "`controllers`",
-    "controller.disturbance_observer": "`controllers`",
-    "controller.barrier": "`controllers`",
+    "controller.backstepping.output_feedback": "`controllers`",
+    "controller.backstepping.disturbance_observer": "`controllers`",
+    "controller.backstepping.barrier": "`controllers`",
     "simulation.seed": "`seeds`",
 }
 #: Top-level keys of a spec besides the scenario sections.
@@ -210,7 +211,9 @@ def parse_seeds(value: Any) -> list[int]:
 
 
 def _field_problems(base: Scenario, key: str, value: Any, where: str) -> list[Problem]:
-    res = resolve(None, {key: value}, base=base)
+    # a key of another law's table than the base's is checked by its field here; which
+    # controllers it applies to, by parse (per-law keys)
+    res = resolve(None, {key: value}, base=base, any_law=True)
     return [p.within(where) for p in res.problems]
 
 
@@ -295,11 +298,10 @@ def parse(path: str | os.PathLike | None = None, *, text: str | None = None,
     anchor_table(sections, here / "spec.toml")  # a table beside the spec
     for sec, table in sections.items():
         if isinstance(table, dict):
-            for name, value in table.items():
-                if f"{sec}.{name}" in RESERVED_KEYS:
-                    problems.append(Problem(f"{sec}.{name}", value, "set it with "
-                                            + RESERVED_KEYS[f"{sec}.{name}"],
-                                            f"the sweep sets {sec}.{name} itself"))
+            for key, value in dotted_items(table, sec):
+                if key in RESERVED_KEYS:
+                    problems.append(Problem(key, value, "set it with " + RESERVED_KEYS[key],
+                                            f"the sweep sets {key} itself"))
 
     # ---- the base scenario --------------------------------------------------------------
     if "scenario" in raw:
@@ -336,7 +338,8 @@ def parse(path: str | os.PathLike | None = None, *, text: str | None = None,
             problems.append(Problem("duration", duration, "a number > 0 s", "expected a number"))
         else:
             extra["simulation.duration"] = float(duration)
-    res = resolve(merged, extra, origin=origin)
+    # the base may hold the table of each law its controllers run (checked below)
+    res = resolve(merged, extra, origin=origin, any_law=True)
     problems += res.problems
     base = res.scenario
 
@@ -460,6 +463,10 @@ def parse(path: str | os.PathLike | None = None, *, text: str | None = None,
             if samples is not None and rseed is not None and params \
                     and len(params) == len(entries):
                 rnd = RandomSpec(samples, rseed, params)
+    kinds = {base.with_controller(n).controller.kind for n in names}  # per-law keys
+    if kinds and not any(p.key == "controllers" for p in problems):  # its tables and dimensions
+        problems += unrun_law_tables(sections.get("controller"), kinds, "of the sweep ") \
+            + unrun_law_keys({**grid, **(rnd.parameters if rnd else {})}, kinds, "of the sweep ")
     spec = SweepSpec(base=base, controllers=tuple(names), seeds=tuple(seeds), grid=grid,
                      random=rnd, chunk=chunk, traces=traces,
                      strict=base.validation.strict, text=text or "", source=origin,

@@ -185,6 +185,7 @@ class FairObjective:
 
     def config(self, overrides: dict[str, object]) -> Config:
         """The configuration of a point, the controller's switches set."""
+        # the fixed keys are the plant preset's, with its parameters for each law
         cfg = apply_overrides(Config(), {**overrides, "simulation.duration": self.duration})
         return with_controller(cfg, self.controller)
 

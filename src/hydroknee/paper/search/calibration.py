@@ -32,8 +32,8 @@ from .record import CalibrationResult
 #: deviation); the only keys :func:`calibrate` may vary.
 OPEN_QUANTITIES = frozenset({
     "plant.valve_gain", "plant.internal_leakage", "plant.external_leakage",
-    "controller.rbf_width", "controller.observer_beta1",
-    "controller.direction_aware_gain",
+    "controller.backstepping.rbf_width", "controller.backstepping.observer_beta1",
+    "controller.backstepping.direction_aware_gain",
     "initial.rod_position", "initial.rod_velocity",
     "initial.pressure_b", "initial.pressure_s",
 })
@@ -44,16 +44,16 @@ OPEN_QUANTITIES = frozenset({
 CALIBRATION_SPACE: dict[str, list[tuple[str, dict[str, object]]]] = {
     "kv": [(f"{kv:g}", {"plant.valve_gain": kv})
            for kv in (3e-8, 1e-7, 2e-7, 5e-7, 1e-6, 2e-6, 3e-6, 5e-6, 1e-5, 3e-5)],
-    "rbf_width": [(f"{c:g}", {"controller.rbf_width": c}) for c in (0.5, 1.0, 4.0)],
-    "beta1": [(f"{b:g}", {"controller.observer_beta1": b}) for b in (1.0, 2.0, 4.0)],
+    "rbf_width": [(f"{c:g}", {"controller.backstepping.rbf_width": c}) for c in (0.5, 1.0, 4.0)],
+    "beta1": [(f"{b:g}", {"controller.backstepping.observer_beta1": b}) for b in (1.0, 2.0, 4.0)],
     "leakage": [
         ("nominal", {"plant.internal_leakage": 1e-13, "plant.external_leakage": 1e-14}),
         ("none", {"plant.internal_leakage": 0.0, "plant.external_leakage": 0.0}),
     ],
     "x1_0": [(f"{x * 1e3:g}mm", {"initial.rod_position": x})
              for x in (0.0, -0.005, -0.010, -0.025, -0.0375, 0.008)],
-    "direction_aware": [("off", {"controller.direction_aware_gain": False}),
-                        ("on", {"controller.direction_aware_gain": True})],
+    "direction_aware": [("off", {"controller.backstepping.direction_aware_gain": False}),
+                        ("on", {"controller.backstepping.direction_aware_gain": True})],
 }
 
 #: Default horizon of the calibration's screening [s] (the figures use 10 s).

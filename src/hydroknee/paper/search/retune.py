@@ -47,7 +47,7 @@ from .record import RetuneResult
 #: ``x1(0) = 0``, nominal leakage, RBF width 1, ``beta1 = 2``).
 RETUNE_FIXED: dict[str, object] = {
     "plant.valve_gain": 3e-6,
-    "controller.direction_aware_gain": True,
+    "controller.backstepping.direction_aware_gain": True,
 }
 
 def physical_fixed() -> dict[str, object]:

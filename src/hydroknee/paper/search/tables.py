@@ -15,9 +15,9 @@ from ...fmt import sig
 from .record import RetuneResult
 
 #: Short names of the searched keys, in the tables' column order.
-_COLUMNS = {"controller.k1": "k1", "controller.k2": "k2", "controller.k3": "k3",
-            "controller.kd": "kd", "controller.adaptation_gain": "Phi_h",
-            "controller.sigma": "sigma_h", "controller.observer_epsilon": "epsilon [s]"}
+_COLUMNS = {"controller.backstepping.k1": "k1", "controller.backstepping.k2": "k2", "controller.backstepping.k3": "k3",
+            "controller.backstepping.kd": "kd", "controller.backstepping.adaptation_gain": "Phi_h",
+            "controller.backstepping.sigma": "sigma_h", "controller.backstepping.observer_epsilon": "epsilon [s]"}
 
 
 def _gain(v: float) -> str:
