@@ -610,12 +610,13 @@ def test_former_section_names_in_set_give_the_same_scenario_with_a_warning():
                 "kinematics.d1=0.06", "--no-comments"])
     assert new.exit_code == 0, new.output
     assert "duration = 0.5" in new.stdout and "d1 = 0.06" in new.stdout
-    with pytest.warns(FutureWarning) as caught:
-        old = _run(["scenario", "show", "--set", "sim.duration=0.5", "--set", "linkage.d1=0.06",
-                    "--no-comments"])
+    old = _run(["scenario", "show", "--set", "sim.duration=0.5", "--set", "linkage.d1=0.06",
+                "--no-comments"])
     assert old.exit_code == 0, old.output
     assert old.stdout == new.stdout
-    texts = [str(w.message) for w in caught]
+    # on the command line a warning is a line of its own, without a source line
+    texts = [t for t in old.stderr.splitlines() if t.startswith("warning: ")]
+    assert "Warning" not in old.stderr and "common.py" not in old.stderr
     assert any("sim.duration is deprecated" in t and "write simulation.duration" in t
                for t in texts), texts
     assert any("linkage.d1 is deprecated" in t and "write kinematics.d1" in t

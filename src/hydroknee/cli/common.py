@@ -10,6 +10,7 @@ from pathlib import Path
 
 import signal
 import sys
+import warnings
 
 import click
 
@@ -236,10 +237,17 @@ class Group(click.Group):
 Group.group_class = Group
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A Python warning on the command line: ``warning: MESSAGE`` on stderr, as the
+    scenario's warnings are written, without the source line a library warning shows."""
+    click.echo(f"warning: {message}", err=True)
+
+
 class SignalGroup(Group):
     """Turns SIGINT/SIGTERM into an orderly stop: staged outputs are removed, the exit
     code is ``128 + signal``; a usage error raised while a command runs is reported
-    like the others."""
+    like the others; a Python warning (an older file's layout read, say) is written as
+    the scenario's warnings are, ``warning: ...`` on stderr."""
 
     def invoke(self, ctx):
         received = {}
@@ -254,7 +262,9 @@ class SignalGroup(Group):
         except ValueError:  # not the main thread
             pass
         try:
-            return super().invoke(ctx)
+            with warnings.catch_warnings():
+                warnings.showwarning = _show_warning
+                return super().invoke(ctx)
         except KeyboardInterrupt as exc:  # a command may attach a `note` on what is kept
             raise Interrupted(received.get("signum", signal.SIGINT),
                               getattr(exc, "note", None)) from None

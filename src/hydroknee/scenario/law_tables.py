@@ -66,14 +66,15 @@ def other_law_tables(file_kind: str, kind: str, file_tables, override_keys, lega
     whose dump held every law's table, has them dropped with a ``FutureWarning``
     instead."""
     problems = []
-    for law in file_tables:
-        if law == file_kind:
-            continue
-        if legacy:
-            warnings.warn(f"[controller.{law}] of {origin} is left out: the file's law is "
-                          f"{file_kind!r} (controller.kind), and a file of layout 3 gives "
-                          "its law's table only", FutureWarning, stacklevel=4)
-            continue
+    others = [law for law in file_tables if law != file_kind]
+    if legacy and others:
+        warnings.warn(", ".join(f"[controller.{law}]" for law in others)
+                      + f" of {origin} {'is' if len(others) == 1 else 'are'} left out: the "
+                      f"file's law is {file_kind!r} (controller.kind), and a file of layout 3 "
+                      "gives its law's table only (hydroknee scenario upgrade FILE rewrites "
+                      "the file)", FutureWarning, stacklevel=4)
+        others = []
+    for law in others:
         problems.append(Problem(
             f"controller.{law}", NO_VALUE, f"the table of the law controller.kind names, "
             f"[controller.{file_kind}]",
