@@ -240,6 +240,26 @@ def test_sweep_tables_equal_summary_json(pages, result_dirs):
         "95 %": ("q95", 1e3), "max": ("max", 1e3)})
 
 
+def test_sweep_page_shows_the_reviewers_table_of_summary_json(pages, result_dirs):
+    """The reviewer's table (chatter, limit cycles, cavitation, supply energy) on the
+    sweep's page, cell by cell against summary.json's ``review`` rows."""
+    summary = json.loads((result_dirs["sweep"] / "summary.json").read_text())
+    review = {(r["controller"], r["controller.kb"]): r for r in summary["review"]}
+    table = _find(_tables(pages["sweep"][0]), "controller", "limit cycles")
+    assert len(table["rows"]) == len(review) == 4
+    head = table["head"]
+    for row in table["rows"]:
+        rec = review[(row[0], float(row[1]))]
+        cells = row[head.index("chatter RMS [mm/s]: 50 % / 95 % / max")].split(" / ")
+        assert len(cells) == 3
+        for cell, q in zip(cells, ("q50", "q95", "max")):
+            value = rec[f"chatter_velocity_rms_{q}"]
+            assert same(cell, None if value is None else value * 1e3), (row, q, rec)
+        assert same(row[head.index("completed")], rec["completed"])
+        assert same(row[head.index("limit cycles")], rec["limit_cycle_runs"])
+        assert same(row[head.index("runs with cavitation")], rec["cavitation_runs"])
+
+
 def _plot_box(page, index: int) -> dict:
     """The drag area of the page's ``index``-th plot, in page pixels."""
     return page.locator(".hk-plot").nth(index).locator(".nsewdrag").first.bounding_box()
