@@ -65,3 +65,24 @@ def test_a_key_of_a_laws_table_varies_that_laws_runs_only(tmp_path):
     assert [c.controller.pid.kp for c in pid] == [100.0, 200.0]
     assert sf[0] == sf[1] == plan.base_config("sf")
     assert sf[0].controller.kind == "backstepping" and pid[0].controller.kind == "pid"
+
+
+def test_a_warning_whose_numbers_move_with_the_draw_is_printed_once(tmp_path):
+    """The spool warning quotes each draw's own resonance: one warning stands for every
+    point it holds at, their number counted here point by point with the checks."""
+    from hydroknee.validation import check
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text('preset = "physical"\ncontrollers = ["pid"]\nduration = 0.02\n'
+                    'seeds = [0]\n\n[random]\nsamples = 12\nseed = 1\n'
+                    '"plant.bulk_modulus" = { dist = "uniform", low = 1.2e9, high = 2.4e9 }\n')
+    plan, warnings = load(spec)
+    spool = [w for w in warnings if w.key == "plant.spool_bandwidth"]
+    by_point = [any(p.key == "plant.spool_bandwidth" and p.severity == "warning"
+                    for p in check(plan.config((0, s, 0)), ["pid"]))
+                for s in range(12)]
+    n = sum(by_point)
+    assert 1 < n < 12  # the draws straddle the bound, so the texts differ
+    assert len(spool) == 1
+    first = by_point.index(True)
+    assert f"at {n} points, first sample {first}" in str(spool[0])

@@ -89,7 +89,10 @@ def test_bad_spec_exit_2_names_the_problem(tmp_path, case):
     runner = CliRunner()
     res = runner.invoke(main, ["sweep", "check", str(spec), "--no-estimate"])
     assert res.exit_code == 2, res.output
-    assert res.output.startswith("error: "), res.output
+    # the error, after any warning line (a former key's spelling read, say)
+    lines = res.output.splitlines()
+    first = next(i for i, line in enumerate(lines) if not line.startswith("warning: "))
+    assert lines[first].startswith("error: "), res.output
     assert "Traceback" not in res.output
     for f in fragments:
         assert f in res.output, (f, res.output)

@@ -16,6 +16,7 @@ Zarr store), so writing a chunk never touches another chunk's files.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Iterator
 
 import numpy as np
@@ -203,7 +204,7 @@ def check_points(plan: SweepPlan, strict: bool = False,
     """
     spec = plan.spec
     errors: list[Problem] = []
-    warned: dict[str, list] = {}
+    warned: dict[tuple, list] = {}
     n_samples = spec.random.samples if spec.random else 0
     bad_samples: set[int] = set()
     for key, values in plan.samples.items():
@@ -234,13 +235,26 @@ def check_points(plan: SweepPlan, strict: bool = False,
             label = _label(plan, gp, s)
             errors += [p.within(label) for p in res.problems + errs]
             for w in warns:
-                entry = warned.setdefault(str(w), [w, 0, label])
+                entry = warned.setdefault(_warning_shape(w), [w, 0, label])
                 entry[1] += 1
             if progress is not None and (done % 200 == 0 or done == total):
                 progress(done, total)
-    warnings = [w.within(label if n == 1 else f"at {n} points, first {label}")
+    warnings = [w.within(label if n == 1 else f"at {n} points, first {label}, whose "
+                         "numbers these are")
                 for w, n, label in warned.values()]
     return errors, warnings
+
+
+#: A number in a warning's text (a point's own resonance, limit, ...).
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
+def _warning_shape(w: Problem) -> tuple:
+    """What makes two points' warnings one: the key, its value, and the reason and the
+    allowed range with their numbers left out (a draw of the load moves the resonance a
+    spool warning quotes); the first point's warning stands for them, with its numbers."""
+    return (w.key, repr(w.value), w.severity, _NUMBER.sub("#", w.reason),
+            _NUMBER.sub("#", w.allowed))
 
 
 def _product(lists: list[tuple]) -> Iterator[tuple]:
