@@ -1,8 +1,8 @@
 """Per-law keys: how ``compare``, sweeps, batches and the commands that run several
 controllers from one base apply their ``--set`` and sweep keys, the law's table being a
 discriminated union on the law's name (:mod:`.law_tables`). A key every law shares
-reaches every run, a key of a law's table the runs of that law, and a key of a law that
-no run is refused.
+reaches every run, a key of a law's table the runs of that law, and a key of the table of
+a law that no run uses is refused.
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ def for_law(overrides: Mapping[str, Any], kind: str | None) -> dict[str, Any]:
 
 
 def unrun_law_keys(overrides: Mapping[str, Any], kinds, where: str = "") -> list[Problem]:
-    """Problems for the keys of a law's table that none of the laws ``kinds`` (those of
-    the entries a command runs) is: such a key would change nothing."""
+    """Problems for the keys of a law's table whose law is none of ``kinds`` (the laws of
+    the entries a command runs): such a key would change nothing."""
     kinds = set(kinds)
     problems = []
     for key, value in overrides.items():
