@@ -22,8 +22,7 @@ from hydroknee.scenario import (SECTIONS, TOP_LEVEL, OutputParams, Problem, Scen
                                 ScenarioError, ValidationParams, all_keys, coerce, from_preset,
                                 load, parse_toml, resolve, to_toml)
 from hydroknee.scenario.keys import key_field, leaf_keys, subrecord
-from hydroknee.scenario.records import LAW_TABLES
-from hydroknee.control.registry import law_table_of
+from hydroknee.control.registry import LAW_TABLES, law_table_of
 
 ROOT = Path(__file__).resolve().parents[1]
 FAST = settings(max_examples=60, deadline=None,

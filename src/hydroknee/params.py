@@ -22,6 +22,7 @@ from pydantic import Field, create_model, model_validator
 from .control.open_loop import InputParams  # noqa: F401  (the [input] section)
 from .control.python_law import USER_LAW
 from .control.registry import (ALL_CONTROLLERS, BASELINES, FEEDBACK_CONTROLLERS, LAWS,  # noqa: F401
+                               LAW_TABLES,
                                STUDY_CONTROLLERS, switch_keys, user_law_path)
 from .bounds import (MAX_AREA, MAX_VOLUME, MAX_PRESSURE, MAX_FORCE, MAX_BULK_MODULUS, MAX_MASS, MAX_DAMPING, MAX_FLOW, MAX_VALVE_GAIN, MAX_LEAKAGE, MAX_SPOOL_BANDWIDTH, MAX_AIR_FRACTION, MAX_LENGTH)  # noqa: F401
 from .fields import RENAMED_SECTIONS, warn_renamed  # noqa: F401
@@ -180,7 +181,7 @@ class _ControllerKeys(_Record):
         """What the run uses: the shared keys and the table of the law that runs (the
         other laws' tables left out), by name."""
         return {k: getattr(self, k) for k in type(self).model_fields
-                if k not in LAWS or k == self.kind}
+                if k not in LAW_TABLES or k == self.kind}
 
     def __eq__(self, other: object) -> bool:
         """Equal when they run alike: the same shared keys and the same table of the same

@@ -51,6 +51,9 @@ def _declared_laws() -> list[Law]:
 #: Every law, by its ``controller.kind``, in the order of their codes.
 LAWS: dict[str, Law] = {x.kind: x for x in _declared_laws()}
 
+#: The law tables of ``[controller]``: ``[controller.<kind>]`` for each law with a record.
+LAW_TABLES: tuple[str, ...] = tuple(k for k, x in LAWS.items() if x.record is not None)
+
 #: The columns the laws' logged states add to a run's series, ``<kind>.<state>`` ->
 #: its declaration (:attr:`hydroknee.control.declaration.State.logged`).
 STATE_COLUMNS: dict[str, State] = {name: x for law in LAWS.values()
@@ -112,8 +115,7 @@ def law_table_of(key: str) -> str | None:
     (``controller.pid.kp`` -> ``pid``), else ``None`` (a key every law shares, or one of
     another section)."""
     parts = key.strip().split(".")
-    if len(parts) > 2 and parts[0] == "controller" and parts[1] in LAWS \
-            and LAWS[parts[1]].record is not None:
+    if len(parts) > 2 and parts[0] == "controller" and parts[1] in LAW_TABLES:
         return parts[1]
     return None
 
@@ -121,13 +123,8 @@ def law_table_of(key: str) -> str | None:
 def has_switches(controller, switches) -> bool:
     """Whether the ``[controller]`` record ``controller`` has a named controller's
     ``switches`` (:func:`switch_keys`)."""
-    for key, value in switch_keys(switches).items():
-        node = controller
-        for part in key.split("."):
-            node = getattr(node, part)
-        if node != value:
-            return False
-    return True
+    return all(functools.reduce(getattr, key.split("."), controller) == value
+               for key, value in switch_keys(switches).items())
 
 
 #: How each named controller is drawn.
@@ -242,7 +239,7 @@ def user_law_overrides(name: str) -> dict[str, object]:
             **{f"controller.{k}": v for k, v in switch_keys(python_law.USER_LAW).items()}}
 
 
-__all__ = ["law_kind", "switch_keys", "has_switches", "law_table_of", "CONTROLLER_KINDS", "STATE_COLUMNS", "USER_COLOURS", "style_of", "ENTRY_POINT_GROUP", "plugin_laws",
+__all__ = ["LAW_TABLES", "law_kind", "switch_keys", "has_switches", "law_table_of", "CONTROLLER_KINDS", "STATE_COLUMNS", "USER_COLOURS", "style_of", "ENTRY_POINT_GROUP", "plugin_laws",
            "is_user_law", "names_user_law", "user_law_path", "is_import_path", "import_path_ok",
            "user_law_overrides", "LAWS", "STUDY_CONTROLLERS", "FEEDBACK_CONTROLLERS", "BASELINES",
            "ALL_CONTROLLERS", "STYLES", "FAIR_CONTROLLERS", "law_of", "sampled_laws"]

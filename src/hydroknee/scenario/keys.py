@@ -14,7 +14,6 @@ from annotated_types import Ge, Gt, Le, Lt
 from pydantic import BaseModel
 
 from ..control.law import BacksteppingParams
-from ..control.registry import law_table_of  # noqa: F401  (a scenario key's law)
 from ..params import RENAMED_SECTIONS
 from .problems import Problem
 from .records import SECTIONS, TOP_LEVEL
@@ -217,7 +216,6 @@ def all_keys() -> list[str]:
 #: their place in its table (``controller.k1`` -> ``controller.backstepping.k1``).
 MOVED_KEYS: dict[str, str] = {f"controller.{name}": f"controller.backstepping.{name}"
                               for name in BacksteppingParams.model_fields}
-
 
 
 def _flat(key: str) -> str:

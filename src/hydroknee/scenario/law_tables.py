@@ -13,7 +13,8 @@ from __future__ import annotations
 import warnings
 from collections.abc import Mapping
 
-from .keys import MOVED_KEYS, law_table_of
+from ..control.registry import law_table_of
+from .keys import MOVED_KEYS
 from .problems import NO_VALUE, Problem
 from .records import SCHEMA_VERSION
 

@@ -12,7 +12,7 @@ import os
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from ..control.registry import law_kind
+from ..control.registry import STUDY_CONTROLLERS, law_kind
 from ..validation import check
 from .law_tables import UNION_VERSION, file_version
 from .per_law import unrun_law_keys, unrun_law_tables
@@ -65,9 +65,9 @@ def load_validated(path: str | os.PathLike | None = None, *, text: str | None = 
         # the scenario's own law (or none runs): its table alone
         res = resolve(raw, overrides, origin=origin)
     else:  # the laws of the controllers the command runs: each may have its table
-        laws = {"backstepping"} if controllers == "study" else {
-            law_kind(n) for n in ([controllers] if isinstance(controllers, str)
-                                  else controllers)}
+        names = (STUDY_CONTROLLERS if controllers == "study" else [controllers]
+                 if isinstance(controllers, str) else controllers)
+        laws = {law_kind(n) for n in names}
         res = resolve(raw, overrides, origin=origin, any_law=True)
         laws.add(res.scenario.controller.kind)  # the scenario's own law's table is its own
         if file_version(raw) >= UNION_VERSION:

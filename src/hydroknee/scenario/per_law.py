@@ -11,7 +11,8 @@ from collections.abc import Mapping
 from typing import Any
 
 from ..params import Config
-from .keys import canonical_key, dotted_items, law_table_of
+from ..control.registry import LAW_TABLES, law_table_of
+from .keys import canonical_key, dotted_items
 from .problems import Problem
 from .resolve import apply_overrides
 
@@ -64,7 +65,7 @@ def unrun_law_tables(tables: Mapping, kinds, where: str = "") -> list[Problem]:
     ``[controller]`` data ``tables`` (a sweep spec's own)."""
     given = {}
     for law, table in (tables if isinstance(tables, Mapping) else {}).items():
-        if isinstance(table, Mapping) and law_table_of(f"controller.{law}.x") is not None:
+        if isinstance(table, Mapping) and law in LAW_TABLES:
             given.update(dotted_items(table, f"controller.{law}"))
     return unrun_law_keys(given, kinds, where)
 

@@ -10,13 +10,10 @@ from pathlib import PurePosixPath, PureWindowsPath
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
-from ..control.registry import LAWS, has_switches
+from ..control.registry import has_switches
 from ..params import ALL_CONTROLLERS, Config, ControllerParams
 from ..preset_data import PRESETS
 from .problems import did_you_mean
-
-#: The law tables of ``[controller]``: ``[controller.<kind>]`` for each law with a record.
-LAW_TABLES: tuple[str, ...] = tuple(k for k, x in LAWS.items() if x.record is not None)
 
 #: Files every result directory carries besides the results themselves.
 SCENARIO_FILE = "scenario.toml"
@@ -136,9 +133,9 @@ class Scenario(Config):
             holds the table of its ``kind``'s law only, as a file does and as is hashed.
         """
         data = self.model_dump(mode="python")
-        if not every_law:
-            data["controller"] = {k: v for k, v in data["controller"].items()
-                                  if k not in LAW_TABLES or k == self.controller.kind}
+        if not every_law:  # what runs (ControllerParams.running)
+            running = self.controller.running()
+            data["controller"] = {k: v for k, v in data["controller"].items() if k in running}
         return {key: data[key] for key in (*TOP_LEVEL, *SECTIONS)}
 
     def canonical_toml(self) -> str:

@@ -11,6 +11,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from ..control.registry import LAW_TABLES
 from ..params import RENAMED_SECTIONS, Config, warn_renamed
 from ..preset_data import PRESET_OVERRIDES, PRESETS
 from .keys import (canonical_key, choices, coerce, field_doc, field_range,
@@ -18,8 +19,7 @@ from .keys import (canonical_key, choices, coerce, field_doc, field_range,
                    key_field, key_part, renamed_key, section_record, subrecord,
                    table_record, unknown_key, value_at)
 from .problems import NO_VALUE, Problem, ScenarioError, did_you_mean
-from .records import (CONFIG_SECTIONS, LAW_TABLES, SCHEMA_VERSION, SECTIONS, TOP_LEVEL,
-                      Scenario)
+from .records import CONFIG_SECTIONS, SCHEMA_VERSION, SECTIONS, TOP_LEVEL, Scenario
 from .law_tables import UNION_VERSION, file_version, legacy_controller, other_law_tables
 
 

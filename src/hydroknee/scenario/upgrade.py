@@ -25,10 +25,11 @@ from dataclasses import dataclass
 
 import tomli_w
 
+from ..control.registry import LAW_TABLES
 from ..params import RENAMED_SECTIONS
 from .keys import MOVED_KEYS
 from .problems import Problem, ScenarioError
-from .records import LAW_TABLES, SCHEMA_VERSION, SCHEMA_VERSION_DOC
+from .records import SCHEMA_VERSION, SCHEMA_VERSION_DOC
 from .toml_io import parse_toml
 
 _HEADER = re.compile(r"^(\s*\[\[?\s*)(\"[^\"]*\"|'[^']*'|[A-Za-z0-9_-]+)(.*)$")
